@@ -1,0 +1,145 @@
+//! `assemble`: the NAVIER side of the pipeline. Writes bundles.
+//!
+//! Today: `assemble import BUNDLE --out DIR` rewrites any bundle (foreign file
+//! names, gzip, symmetric storage) as a canonical one with default file names.
+//! The reactor mesh (`assemble mesh`) and the finite element assembly
+//! (`assemble --level NAME --re RE --sc SC --out DIR`) are specified in the
+//! project's issues and refuse to run until they land.
+
+use clap::{Args, Parser, Subcommand};
+use flowlqr::bundle::{Bundle, BundleWriter, Provenance};
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+#[derive(Parser, Debug)]
+#[command(name = "assemble", version, about = "Assemble the linearized coupled reactor flow (Navier-Stokes + diffusion-convection) and write it as a bundle",
+    long_about = None, args_conflicts_with_subcommands = true)]
+struct Cli {
+    #[command(subcommand)]
+    cmd: Option<Cmd>,
+    #[command(flatten)]
+    asm: AssembleArgs,
+}
+
+#[derive(Args, Debug)]
+struct AssembleArgs {
+    /// Refinement level of the reactor mesh (`assemble mesh --list` lists them; `paper` is 3 / 9 / 11)
+    #[arg(long)]
+    level: Option<String>,
+    /// A user's Gmsh mesh (.msh 2.2 or 4.1) with physical groups inflow, wall, outflow, obstacle, control*
+    #[arg(long)]
+    mesh: Option<PathBuf>,
+    /// Reynolds number Re
+    #[arg(long, default_value_t = 1.0)]
+    re: f64,
+    /// Schmidt number Sc
+    #[arg(long, default_value_t = 1.0)]
+    sc: f64,
+    /// Output bundle directory
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// No progress output
+    #[arg(long, short)]
+    quiet: bool,
+}
+
+#[derive(Subcommand, Debug)]
+enum Cmd {
+    /// Build the reactor mesh of a refinement level and write it as Gmsh .msh
+    Mesh {
+        #[arg(long)]
+        level: Option<String>,
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// List the level names
+        #[arg(long)]
+        list: bool,
+    },
+    /// Rewrite any bundle as a canonical one (default file names, general storage)
+    Import {
+        /// Bundle directory or problem.json
+        bundle: PathBuf,
+        /// Output bundle directory
+        #[arg(long)]
+        out: PathBuf,
+    },
+}
+
+fn import(src: &std::path::Path, out: &std::path::Path) -> flowlqr::Result<()> {
+    let b = Bundle::load(src)?;
+    let s = b.sizes();
+    let mut man = b.manifest.clone();
+    man.matrices.clear();
+    man.nv = Some(s.nv);
+    man.np = Some(s.np);
+    man.nc = Some(s.nc);
+    man.m = Some(s.m);
+    man.mc = Some(s.mc);
+    man.p = Some(s.p);
+    man.provenance = Some(Provenance {
+        tool: "assemble import".into(),
+        version: env!("CARGO_PKG_VERSION").into(),
+        command: std::env::args().collect::<Vec<_>>().join(" "),
+        date: flowlqr::report::now_rfc3339(),
+    });
+    if man.description.is_empty() {
+        man.description = format!("imported from {}", b.dir.display());
+    }
+    let mut sparse = vec![("Mz", &b.mz), ("Az", &b.az)];
+    for (n, m) in [("G", &b.g), ("Mc", &b.mc), ("Ac", &b.ac), ("Rw", &b.rw)] {
+        if let Some(m) = m {
+            sparse.push((n, m));
+        }
+    }
+    let mut dense = vec![("Bz", &b.bz)];
+    for (n, m) in [("Bc", &b.bc), ("Cz", &b.cz), ("Cc", &b.cc), ("K0", &b.k0)] {
+        if let Some(m) = m {
+            dense.push((n, m));
+        }
+    }
+    BundleWriter {
+        manifest: man,
+        sparse,
+        dense,
+    }
+    .write(out)?;
+    println!(
+        "wrote bundle {} (nv = {}, np = {}, nc = {})",
+        out.display(),
+        s.nv,
+        s.np,
+        s.nc
+    );
+    Ok(())
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let res = match cli.cmd {
+        Some(Cmd::Import { bundle, out }) => import(&bundle, &out),
+        Some(Cmd::Mesh { .. }) => Err(flowlqr::Error::Input(
+            "assemble mesh: the reactor mesh is not implemented yet (issue: `assemble`, part 1)"
+                .into(),
+        )),
+        None => {
+            let _ = (
+                &cli.asm.level,
+                &cli.asm.mesh,
+                cli.asm.re,
+                cli.asm.sc,
+                &cli.asm.out,
+                cli.asm.quiet,
+            );
+            Err(flowlqr::Error::Input(
+                "assemble: the finite element assembly is not implemented yet (issue: `assemble`, part 2); `assemble import` works".into(),
+            ))
+        }
+    };
+    match res {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("error: {e}");
+            ExitCode::from(e.exit_code() as u8)
+        }
+    }
+}
