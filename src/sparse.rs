@@ -193,6 +193,13 @@ impl Csc {
         d.max_abs()
     }
 
+    /// `alpha * self`.
+    pub fn scaled(&self, alpha: f64) -> Csc {
+        let mut c = self.clone();
+        c.vals.iter_mut().for_each(|v| *v *= alpha);
+        c
+    }
+
     /// `alpha * self + beta * other` (same shape).
     pub fn add_scaled(&self, alpha: f64, other: &Csc, beta: f64) -> Csc {
         assert_eq!((self.nrows, self.ncols), (other.nrows, other.ncols));

@@ -1,0 +1,218 @@
+//! Low-rank ADI for the projected Lyapunov equation of one Newton step
+//!
+//! ```text
+//!   op(Ã) X M + M X op(Ã)^T = -W W^T       (op(Ã) = (A - B K)^T for control)
+//! ```
+//!
+//! in the residual-factor formulation with real arithmetic for complex
+//! conjugate shift pairs (Benner, Kürschner, Saak 2013, "Efficient handling of
+//! complex shift parameters in the low-rank ADI method"). The residual is
+//! `W_i W_i^T`, so its norm `||W_i||_2^2` costs no extra solve. The right-hand
+//! side factor must already be projected (`Π~ W`); every `V_i` then lies on the
+//! manifold and every `W_i` stays in the range of `Π~` (seed paper, Alg. 1).
+//!
+//! The feedback is accumulated on the fly, `K^T += (M Z_i)(Z_i^T Bq)`, so the
+//! factor `Z` need not be stored (Alg. 1, lines 4 and 7).
+
+use crate::closed_loop::ClosedLoop;
+use crate::error::Result;
+use crate::operator::{split, to_complex, Operator};
+use crate::shifts;
+use crate::sparse::{hcat, norm2};
+use faer::{c64, Mat};
+
+/// How shifts evolve during ADI.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
+pub enum ShiftMode {
+    /// Cycle through a fixed list (Penzl, file).
+    Fixed,
+    /// Recompute from the iterates of each sweep (self-generating).
+    Projection,
+}
+
+/// Options of one ADI run.
+#[derive(Clone, Debug)]
+pub struct AdiOptions {
+    /// Stop when `||W_i||^2 <= tol * ||W_0||^2`.
+    pub tol: f64,
+    pub max_steps: usize,
+    pub mode: ShiftMode,
+    /// Keep the low-rank factor `Z`.
+    pub keep_z: bool,
+}
+
+/// Outcome of one ADI run.
+pub struct AdiResult {
+    /// Accumulated `K^T = M Z Z^T Bq` (n x r).
+    pub kt: Mat<f64>,
+    /// Final residual factor.
+    pub w: Mat<f64>,
+    /// Relative residual `||W_i||^2 / ||W_0||^2` after each step.
+    pub res: Vec<f64>,
+    pub converged: bool,
+    /// Why it stopped when not converged.
+    pub why: String,
+    pub z: Option<Mat<f64>>,
+    /// Shifts in the order used.
+    pub used: Vec<c64>,
+}
+
+/// Run LR-ADI on the closed loop `cl` with projected right-hand-side factor `w0`.
+/// `shifts` is the current shift list (replaced in projection mode).
+/// `progress(step, rel_res)` is called after every step.
+pub fn lradi<O: Operator>(
+    cl: &mut ClosedLoop<'_, O>,
+    bq: &Mat<f64>,
+    w0: Mat<f64>,
+    shifts: &mut Vec<c64>,
+    opts: &AdiOptions,
+    progress: &mut dyn FnMut(usize, f64),
+) -> Result<AdiResult> {
+    let n = cl.n();
+    let r = bq.ncols();
+    let mut kt = Mat::<f64>::zeros(n, r);
+    let mut w = w0;
+    let res0 = norm2(w.as_ref()).powi(2);
+    let mut res = Vec::new();
+    let mut z: Option<Mat<f64>> = if opts.keep_z {
+        Some(Mat::zeros(n, 0))
+    } else {
+        None
+    };
+    let mut used = Vec::new();
+    if res0 == 0.0 {
+        return Ok(AdiResult {
+            kt,
+            w,
+            res,
+            converged: true,
+            why: String::new(),
+            z,
+            used,
+        });
+    }
+    let mut sweep_vs: Mat<f64> = Mat::zeros(n, 0);
+    let mut k = 0usize; // position in the shift list
+    let mut step = 0usize;
+    let add =
+        |kt: &mut Mat<f64>, z: &mut Option<Mat<f64>>, zi: &Mat<f64>, cl: &ClosedLoop<'_, O>| {
+            let mzi = cl.op.mul_m(zi.as_ref());
+            let zb = zi.transpose() * bq;
+            *kt += &mzi * &zb;
+            if let Some(zz) = z.as_mut() {
+                *zz = hcat(zz.as_ref(), zi.as_ref());
+            }
+        };
+    while step < opts.max_steps {
+        if shifts.is_empty() {
+            return Ok(AdiResult {
+                kt,
+                w,
+                res,
+                converged: false,
+                why: "no shifts".into(),
+                z,
+                used,
+            });
+        }
+        if k >= shifts.len() {
+            k = 0;
+            if opts.mode == ShiftMode::Projection && sweep_vs.ncols() > 0 {
+                let new = shifts::projection(cl, sweep_vs.as_ref(), 2 * shifts.len().max(6))?;
+                if !new.is_empty() {
+                    *shifts = new;
+                }
+                sweep_vs = Mat::zeros(n, 0);
+            }
+        }
+        let q = shifts[k];
+        used.push(q);
+        if q.im == 0.0 {
+            // real shift (Alg. 1, lines 3 and 6)
+            let v = cl.solve_real(q.re, w.as_ref())?;
+            let mv = cl.op.mul_m(v.as_ref());
+            w += (-2.0 * q.re) * &mv;
+            let zi = (-2.0 * q.re).sqrt() * &v;
+            add(&mut kt, &mut z, &zi, cl);
+            if opts.mode == ShiftMode::Projection {
+                sweep_vs = hcat(sweep_vs.as_ref(), v.as_ref());
+            }
+            k += 1;
+            step += 1;
+        } else {
+            // complex pair q, conj(q): one complex solve, real updates
+            let v = cl.solve_complex(q, to_complex(w.as_ref()).as_ref())?;
+            let (vr, vi) = split(v.as_ref());
+            let gamma = 2.0 * (-q.re).sqrt();
+            let delta = q.re / q.im;
+            let vrd = &vr + delta * &vi;
+            let mv = cl.op.mul_m(vrd.as_ref());
+            w += (gamma * gamma) * &mv;
+            let z1 = gamma * &vrd;
+            let z2 = (gamma * (delta * delta + 1.0).sqrt()) * &vi;
+            add(&mut kt, &mut z, &hcat(z1.as_ref(), z2.as_ref()), cl);
+            if opts.mode == ShiftMode::Projection {
+                sweep_vs = hcat(sweep_vs.as_ref(), hcat(vr.as_ref(), vi.as_ref()).as_ref());
+            }
+            used.push(q.conj());
+            // the list holds q followed by conj(q)
+            k += if k + 1 < shifts.len() && shifts[k + 1] == q.conj() {
+                2
+            } else {
+                1
+            };
+            step += 2;
+        }
+        let rel = norm2(w.as_ref()).powi(2) / res0;
+        res.push(rel);
+        progress(step, rel);
+        if !rel.is_finite() {
+            return Ok(AdiResult {
+                kt,
+                w,
+                res,
+                converged: false,
+                why: "ADI residual is not finite".into(),
+                z,
+                used,
+            });
+        }
+        if rel <= opts.tol {
+            return Ok(AdiResult {
+                kt,
+                w,
+                res,
+                converged: true,
+                why: String::new(),
+                z,
+                used,
+            });
+        }
+        if rel > 1e12 {
+            return Ok(AdiResult {
+                kt,
+                w,
+                res,
+                converged: false,
+                why: format!(
+                    "ADI diverged (relative residual {rel:.1e}): is the closed loop unstable?"
+                ),
+                z,
+                used,
+            });
+        }
+    }
+    let last = res.last().copied().unwrap_or(1.0);
+    Ok(AdiResult {
+        kt,
+        w,
+        res,
+        converged: false,
+        why: format!(
+            "ADI reached the maximum of {} steps at relative residual {last:.2e}",
+            opts.max_steps
+        ),
+        z,
+        used,
+    })
+}

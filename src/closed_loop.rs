@@ -1,0 +1,117 @@
+//! The closed-loop operator `op(A - Bq K) + q M` of a Newton step, solved by
+//! Sherman-Morrison-Woodbury on top of the operator's factorization of
+//! `op(A) + q M`, so one factorization per shift serves every Newton step
+//! (seed paper, Sect. 2.4, "following the algebra in [5]").
+//!
+//! For the control equation `op(A - B K) = A^T - K^T B^T`; for the filter
+//! equation `A - L C` with `L = K^T`, `Bq = C^T`. Both are `op(A) - U V^T` with
+//! `U = K^T` and `V = Bq`:
+//!
+//! ```text
+//! (F - U V^T)^-1 y = F^-1 y + F^-1 U (I - V^T F^-1 U)^-1 V^T F^-1 y
+//! ```
+//!
+//! where `F^-1` is the constrained solve, so the result stays on the manifold.
+
+use crate::error::{Error, Result};
+use crate::operator::{to_complex, Operator, Trans};
+use faer::linalg::solvers::{PartialPivLu, Solve};
+use faer::{c64, Mat, MatRef};
+use std::collections::HashMap;
+
+/// `op(A) - K^T Bq^T` with cached Woodbury corrections per shift.
+pub struct ClosedLoop<'a, O: Operator> {
+    pub op: &'a mut O,
+    pub trans: Trans,
+    /// `K^T` (n x r); `None` is the open loop.
+    kt: Option<Mat<f64>>,
+    /// `Bq` (n x r).
+    bq: Mat<f64>,
+    bq_c: Mat<c64>,
+    real: HashMap<u64, (Mat<f64>, PartialPivLu<f64>)>,
+    complex: HashMap<(u64, u64), (Mat<c64>, PartialPivLu<c64>)>,
+}
+
+impl<'a, O: Operator> ClosedLoop<'a, O> {
+    pub fn new(op: &'a mut O, trans: Trans, kt: Option<Mat<f64>>, bq: Mat<f64>) -> Self {
+        let bq_c = to_complex(bq.as_ref());
+        ClosedLoop {
+            op,
+            trans,
+            kt,
+            bq,
+            bq_c,
+            real: HashMap::new(),
+            complex: HashMap::new(),
+        }
+    }
+
+    pub fn n(&self) -> usize {
+        self.op.n()
+    }
+
+    pub fn kt(&self) -> Option<&Mat<f64>> {
+        self.kt.as_ref()
+    }
+
+    /// `op(A - Bq K) x`.
+    pub fn mul_a(&self, x: MatRef<'_, f64>) -> Mat<f64> {
+        let mut y = self.op.mul_a(self.trans, x);
+        if let Some(kt) = &self.kt {
+            let bx = self.bq.transpose() * x;
+            y -= kt * &bx;
+        }
+        y
+    }
+
+    fn singular(q: c64) -> Error {
+        Error::Numerical(format!(
+            "Sherman-Morrison-Woodbury capacitance matrix is singular at shift {}{:+}i: the closed-loop matrix is singular",
+            q.re, q.im
+        ))
+    }
+
+    /// Solve `[[op(A - Bq K) + q M, G~], [G~^T, 0]] [y; *] = [x; 0]`, real shift.
+    pub fn solve_real(&mut self, q: f64, x: MatRef<'_, f64>) -> Result<Mat<f64>> {
+        let v0 = self.op.solve_real(q, self.trans, x)?;
+        let Some(kt) = &self.kt else { return Ok(v0) };
+        let key = q.to_bits();
+        if !self.real.contains_key(&key) {
+            let vu = self.op.solve_real(q, self.trans, kt.as_ref())?;
+            let r = vu.ncols();
+            let cap = Mat::<f64>::identity(r, r) - self.bq.transpose() * &vu;
+            let lu = cap.partial_piv_lu();
+            self.real.insert(key, (vu, lu));
+        }
+        let (vu, lu) = &self.real[&key];
+        let c = lu.solve(self.bq.transpose() * &v0);
+        if c.col_iter().any(|col| col.iter().any(|v| !v.is_finite())) {
+            return Err(Self::singular(c64::new(q, 0.0)));
+        }
+        Ok(v0 + vu * &c)
+    }
+
+    /// The same for a complex shift.
+    pub fn solve_complex(&mut self, q: c64, x: MatRef<'_, c64>) -> Result<Mat<c64>> {
+        let v0 = self.op.solve_complex(q, self.trans, x)?;
+        let Some(kt) = &self.kt else { return Ok(v0) };
+        let key = (q.re.to_bits(), q.im.to_bits());
+        if !self.complex.contains_key(&key) {
+            let vu = self
+                .op
+                .solve_complex(q, self.trans, to_complex(kt.as_ref()).as_ref())?;
+            let r = vu.ncols();
+            let cap = Mat::<c64>::identity(r, r) - self.bq_c.transpose() * &vu;
+            let lu = cap.partial_piv_lu();
+            self.complex.insert(key, (vu, lu));
+        }
+        let (vu, lu) = &self.complex[&key];
+        let c = lu.solve(self.bq_c.transpose() * &v0);
+        if c.col_iter()
+            .any(|col| col.iter().any(|v| !(v.re.is_finite() && v.im.is_finite())))
+        {
+            return Err(Self::singular(q));
+        }
+        Ok(v0 + vu * &c)
+    }
+}

@@ -1,0 +1,146 @@
+//! Dense reference solver for small problems, independent of Newton-ADI: the
+//! projected system is formed explicitly with an orthonormal basis `Θ` of
+//! `ker G~^T` (from an SVD), reduced to a standard CARE, and solved through
+//! the matrix sign function of its Hamiltonian (Roberts 1971, with Frobenius
+//! norm scaling), then `K = Bq^T Θ X~ Θ^T M`.
+
+use crate::error::{Error, Result};
+use faer::linalg::solvers::{DenseSolveCore, Solve, SolveLstsq};
+use faer::Mat;
+
+/// Orthonormal basis of `ker(gt)` for `gt` (np x n) of full row rank.
+pub fn null_basis(gt: &Mat<f64>) -> Result<Mat<f64>> {
+    let (np, n) = (gt.nrows(), gt.ncols());
+    if np == 0 {
+        return Ok(Mat::identity(n, n));
+    }
+    let svd = gt
+        .svd()
+        .map_err(|e| Error::Numerical(format!("SVD failed: {e:?}")))?;
+    let s = svd.S();
+    let smax = (0..np).map(|i| s[i]).fold(0.0, f64::max);
+    let smin = (0..np).map(|i| s[i]).fold(f64::INFINITY, f64::min);
+    if !(smin > 1e-12 * smax) {
+        return Err(Error::Numerical(format!(
+            "G is rank deficient (sigma_min / sigma_max = {:.1e})",
+            smin / smax
+        )));
+    }
+    let v = svd.V();
+    Ok(v.subcols(np, n - np).to_owned())
+}
+
+/// Stabilizing solution `P` of `F^T P + P F - P Bs Bs^T P + Q = 0` by the sign function.
+pub fn care_sign(f: &Mat<f64>, bs: &Mat<f64>, q: &Mat<f64>) -> Result<Mat<f64>> {
+    let r = f.nrows();
+    let g = bs * bs.transpose();
+    let mut z = Mat::<f64>::zeros(2 * r, 2 * r);
+    z.as_mut().submatrix_mut(0, 0, r, r).copy_from(f);
+    z.as_mut().submatrix_mut(0, r, r, r).copy_from(-&g);
+    z.as_mut().submatrix_mut(r, 0, r, r).copy_from(-q);
+    z.as_mut()
+        .submatrix_mut(r, r, r, r)
+        .copy_from(-f.transpose());
+    // quadratic convergence, then rounding: stop two steps after the change
+    // fell below 1e-10 (or at once when it is at rounding level)
+    let mut converged = false;
+    let mut extra = None;
+    for _ in 0..100 {
+        let zi = z.partial_piv_lu().inverse();
+        let c = if extra.is_some() {
+            1.0
+        } else {
+            (zi.norm_l2() / z.norm_l2()).sqrt()
+        };
+        let znew = (&z * (0.5 * c)) + (&zi * (0.5 / c));
+        let diff = (&znew - &z).norm_l2() / znew.norm_l2();
+        z = znew;
+        if diff < 1e-15 {
+            converged = true;
+            break;
+        }
+        match extra {
+            None if diff < 1e-10 => extra = Some(2),
+            Some(0) => {
+                converged = diff < 1e-8;
+                break;
+            }
+            Some(k) => extra = Some(k - 1),
+            None => {}
+        }
+    }
+    if !converged || !z.norm_l2().is_finite() {
+        return Err(Error::Numerical(
+            "sign function iteration did not converge (Hamiltonian has imaginary eigenvalues?)"
+                .into(),
+        ));
+    }
+    // [W12; W22 + I] P = -[W11 + I; W21]
+    let mut lhs = Mat::<f64>::zeros(2 * r, r);
+    let mut rhs = Mat::<f64>::zeros(2 * r, r);
+    lhs.as_mut()
+        .subrows_mut(0, r)
+        .copy_from(z.as_ref().submatrix(0, r, r, r));
+    lhs.as_mut()
+        .subrows_mut(r, r)
+        .copy_from(z.as_ref().submatrix(r, r, r, r) + Mat::<f64>::identity(r, r));
+    rhs.as_mut()
+        .subrows_mut(0, r)
+        .copy_from(-(z.as_ref().submatrix(0, 0, r, r) + Mat::<f64>::identity(r, r)));
+    rhs.as_mut()
+        .subrows_mut(r, r)
+        .copy_from(-z.as_ref().submatrix(r, 0, r, r));
+    let p = lhs.qr().solve_lstsq(&rhs);
+    Ok((&p + p.transpose()) * 0.5)
+}
+
+/// Reference gain `K = Bq^T X M` (r x n) of the projected control-form ARE
+/// `A^T X M + M X A - M X Bq Bq^T X M + λ Cq Cq^T = 0` on `ker G~^T`.
+/// For the filter equation pass `A^T` for `a` (and `Bq = C^T`, `Cq = B`).
+pub fn reference_gain(
+    m: &Mat<f64>,
+    a: &Mat<f64>,
+    gt: &Mat<f64>,
+    bq: &Mat<f64>,
+    cq: &Mat<f64>,
+    lambda: f64,
+) -> Result<Mat<f64>> {
+    let th = null_basis(gt)?;
+    let mp = th.transpose() * m * &th;
+    let ap = th.transpose() * a * &th;
+    let bp = th.transpose() * bq;
+    let cp = th.transpose() * cq;
+    let lu = mp.partial_piv_lu();
+    let f = lu.solve(&ap);
+    let bs = lu.solve(&bp);
+    let q = (&cp * cp.transpose()) * lambda;
+    let p = care_sign(&f, &bs, &q)?;
+    // X~ = Mp^-1 P Mp^-1
+    let mpi = lu.inverse();
+    let xt = &mpi * &p * &mpi;
+    let x = &th * &xt * th.transpose();
+    Ok(bq.transpose() * &x * m)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn scalar_care_matches_closed_form() {
+        // f p + p f - p^2 b^2 + q = 0  =>  p = (f + sqrt(f^2 + b^2 q)) / b^2
+        let (f, b, q) = (0.7, 1.3, 2.0);
+        let p = care_sign(
+            &Mat::from_fn(1, 1, |_, _| f),
+            &Mat::from_fn(1, 1, |_, _| b),
+            &Mat::from_fn(1, 1, |_, _| q),
+        )
+        .unwrap();
+        let exact = (f + (f * f + b * b * q).sqrt()) / (b * b);
+        assert!(
+            (p[(0, 0)] - exact).abs() < 1e-13 * exact,
+            "{} vs {exact}",
+            p[(0, 0)]
+        );
+    }
+}

@@ -1,0 +1,341 @@
+//! The generalized low-rank Cholesky-factor Newton method in feedback form
+//! (seed paper, Algorithm 1) for the projected Riccati equations
+//!
+//! ```text
+//! control (2.18): A^T X M + M X A - M X B B^T X M + λ C^T C = 0,  K = B^T X M
+//! filter (dual):  A Y M + M Y A^T - M Y C^T C Y M + λ B B^T = 0,  L = M Y C^T
+//! ```
+//!
+//! on the hidden manifold `G~^T x = 0`. Both are the same iteration with
+//! `Bq` (B, resp. C^T) in the quadratic term and `Cq` (C^T, resp. B) in the
+//! constant term. Newton step m solves by ADI
+//!
+//! ```text
+//! op(A - Bq K_{m-1}) X M + M X op(A - Bq K_{m-1})^T = -W W^T,  W = Π~ [√λ Cq, K_{m-1}^T]
+//! ```
+//!
+//! and accumulates `K_m = Bq^T X_m M` during ADI. The Riccati residual of
+//! `X_m` is `W_end W_end^T - ΔK^T ΔK` with `ΔK = K_m - K_{m-1}` (a low-rank,
+//! indefinite identity), so its norm costs one small QR.
+
+use crate::adi::{lradi, AdiOptions, ShiftMode};
+use crate::closed_loop::ClosedLoop;
+use crate::error::{Error, Result};
+use crate::operator::{Operator, Trans};
+use crate::shifts::{self, ShiftInfo};
+use crate::sparse::{fro, hcat, norm2};
+use faer::{c64, Mat, MatRef};
+use serde::Serialize;
+use std::time::Instant;
+
+/// Which Riccati equation.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Equation {
+    /// LQR feedback `K` (m x n), eq. 2.18.
+    Control,
+    /// Observer gain `L` (n x p) of the dual equation.
+    Filter,
+}
+
+/// Where shifts come from.
+#[derive(Clone, Debug)]
+pub enum ShiftSource {
+    /// Penzl's heuristic with `kp`, `km` Arnoldi steps and `l0` shifts.
+    Penzl { kp: usize, km: usize, l0: usize },
+    /// Self-generating projection shifts.
+    Projection,
+    /// Given by the user.
+    Given(Vec<c64>),
+}
+
+/// Options of the Newton iteration.
+#[derive(Clone, Debug)]
+pub struct NewtonOptions {
+    pub equation: Equation,
+    pub lambda: f64,
+    /// Stop on `||K_m - K_{m-1}||_F / ||K_m||_F < newton_tol`.
+    pub newton_tol: f64,
+    /// Also stop on a normalized Riccati residual below this (when set).
+    pub residual_tol: Option<f64>,
+    pub adi_tol: f64,
+    pub max_newton: usize,
+    pub max_adi: usize,
+    pub shifts: ShiftSource,
+    /// Keep the low-rank factor of the last step.
+    pub keep_z: bool,
+}
+
+impl Default for NewtonOptions {
+    fn default() -> Self {
+        NewtonOptions {
+            equation: Equation::Control,
+            lambda: 1.0,
+            newton_tol: 1e-8,
+            residual_tol: None,
+            adi_tol: 1e-7,
+            max_newton: 30,
+            max_adi: 500,
+            shifts: ShiftSource::Penzl {
+                kp: 50,
+                km: 25,
+                l0: 20,
+            },
+            keep_z: false,
+        }
+    }
+}
+
+/// One Newton step as reported.
+#[derive(Clone, Debug, Serialize)]
+pub struct NewtonStep {
+    pub step: usize,
+    pub adi_steps: usize,
+    pub adi_converged: bool,
+    /// `||K_m - K_{m-1}||_F / ||K_m||_F`
+    pub rel_change: f64,
+    /// `||R(X_m)||_2 / ||λ Π~ Cq Cq^T Π~^T||_2`
+    pub residual: f64,
+    /// Relative ADI residual after each ADI step.
+    pub adi_residuals: Vec<f64>,
+    pub seconds: f64,
+}
+
+/// Result of the Newton iteration.
+pub struct NewtonResult {
+    /// `K` (control, m x n) or `L^T` (filter, p x n): the gain as rows.
+    pub k: Mat<f64>,
+    pub steps: Vec<NewtonStep>,
+    pub converged: bool,
+    pub why: String,
+    pub shifts: Vec<c64>,
+    pub shift_info: ShiftInfo,
+    pub z: Option<Mat<f64>>,
+    /// Seconds spent computing shifts.
+    pub shift_seconds: f64,
+}
+
+/// Progress events for a user interface.
+pub enum Event<'a> {
+    Shifts(&'a [c64]),
+    NewtonStart(usize),
+    Adi(usize, f64),
+    NewtonDone(&'a NewtonStep),
+}
+
+/// Spectral norm of the symmetric indefinite `U D U^T` with `D = diag(I_a, -I_b)`
+/// via a thin QR of `U = [U_a, U_b]`.
+pub fn lowrank_indefinite_norm(ua: MatRef<'_, f64>, ub: MatRef<'_, f64>) -> f64 {
+    let u = hcat(ua, ub);
+    if u.ncols() == 0 {
+        return 0.0;
+    }
+    let qr = u.qr();
+    let r = qr.thin_R().to_owned();
+    let k = r.ncols();
+    let mut d = Mat::<f64>::zeros(k, k);
+    for i in 0..k {
+        d[(i, i)] = if i < ua.ncols() { 1.0 } else { -1.0 };
+    }
+    let core = &r * &d * r.transpose();
+    let core = (&core + core.transpose()) * 0.5;
+    core.self_adjoint_eigenvalues(faer::Side::Lower)
+        .unwrap_or_default()
+        .into_iter()
+        .fold(0.0, |m, x| m.max(x.abs()))
+}
+
+/// Run Newton-ADI on `op`. `bq` (n x r) is B for control, C^T for filter; `cq`
+/// (n x s) is C^T for control, B for filter; `k0` (r x n) is an initial gain
+/// (rows of K, or L^T), stabilizing when the open loop is not.
+pub fn solve<O: Operator>(
+    op: &mut O,
+    bq: &Mat<f64>,
+    cq: &Mat<f64>,
+    k0: Option<&Mat<f64>>,
+    opts: &NewtonOptions,
+    events: &mut dyn FnMut(Event<'_>),
+) -> Result<NewtonResult> {
+    let n = op.n();
+    let trans = match opts.equation {
+        Equation::Control => Trans::T,
+        Equation::Filter => Trans::N,
+    };
+    if cq.ncols() == 0 || fro(cq.as_ref()) == 0.0 {
+        return Err(Error::Input(match opts.equation {
+            Equation::Control => "the bundle has no output matrix (Cz or Cc): the control Riccati equation has no constant term".into(),
+            Equation::Filter => "the bundle has no input matrix: the filter Riccati equation has no constant term".into(),
+        }));
+    }
+    if bq.ncols() == 0 || fro(bq.as_ref()) == 0.0 {
+        return Err(Error::Input(match opts.equation {
+            Equation::Control => {
+                "the bundle has no (nonzero) input matrix B: nothing to feed back".into()
+            }
+            Equation::Filter => {
+                "the bundle has no (nonzero) output matrix C: the filter needs one".into()
+            }
+        }));
+    }
+    if !(opts.lambda > 0.0 && opts.lambda.is_finite()) {
+        return Err(Error::Input(format!(
+            "--lambda must be positive, got {}",
+            opts.lambda
+        )));
+    }
+    // projected constant term Π~ √λ Cq, and the projected initial gain
+    let pcq = op.project(cq.as_ref())? * opts.lambda.sqrt();
+    let cnorm = norm2(pcq.as_ref()).powi(2);
+    if !(cnorm > 1e-20 * opts.lambda * norm2(cq.as_ref()).powi(2)) {
+        return Err(Error::Input(
+            "the output matrix vanishes on the manifold G^T z = 0: nothing to control".into(),
+        ));
+    }
+    let mut kt: Option<Mat<f64>> = match k0 {
+        Some(k0) => {
+            if k0.nrows() != bq.ncols() || k0.ncols() != n {
+                return Err(Error::Input(format!(
+                    "K0 is {} x {} but must be {} x {}",
+                    k0.nrows(),
+                    k0.ncols(),
+                    bq.ncols(),
+                    n
+                )));
+            }
+            Some(op.project(k0.transpose())?)
+        }
+        None => None,
+    };
+
+    // shifts from the initial closed loop, reused by every Newton step
+    let t_shift = Instant::now();
+    let mut shift_info = ShiftInfo::default();
+    let (mut shifts, mode) = {
+        let mut cl = ClosedLoop::new(op, trans, kt.clone(), bq.clone());
+        match &opts.shifts {
+            ShiftSource::Penzl { kp, km, l0 } => {
+                let (s, info) = shifts::penzl(&mut cl, *kp, *km, *l0)?;
+                shift_info = info;
+                (s, ShiftMode::Fixed)
+            }
+            ShiftSource::Given(s) => (s.clone(), ShiftMode::Fixed),
+            ShiftSource::Projection => {
+                let mut w0 = pcq.clone();
+                if let Some(kt) = &kt {
+                    w0 = hcat(w0.as_ref(), kt.as_ref());
+                }
+                let v = cl.solve_real(0.0, w0.as_ref())?;
+                let s = shifts::projection(&cl, v.as_ref(), 10)?;
+                (s, ShiftMode::Projection)
+            }
+        }
+    };
+    if !shift_info.unstable.is_empty() {
+        let (re, im) = shift_info.unstable[0];
+        let what = if k0.is_some() {
+            "the closed loop with the initial feedback K0 is unstable"
+        } else {
+            "the open loop is unstable and no initial feedback K0 was given (bundle K0 or --k0)"
+        };
+        return Err(Error::Numerical(format!(
+            "{what}: converged Ritz value {re:.6e}{im:+.6e}i in the right half plane"
+        )));
+    }
+    if shifts.is_empty() {
+        return Err(Error::Numerical("no stable shift candidates: the (closed-loop) pencil looks unstable; give a stabilizing K0 or shifts in a file".into()));
+    }
+    let shift_seconds = t_shift.elapsed().as_secs_f64();
+    events(Event::Shifts(&shifts));
+
+    let adi_opts = AdiOptions {
+        tol: opts.adi_tol,
+        max_steps: opts.max_adi,
+        mode,
+        keep_z: opts.keep_z,
+    };
+    let mut steps = Vec::new();
+    let mut z = None;
+    let mut converged = false;
+    let mut why = String::new();
+    let mut k_rows: Mat<f64> = kt
+        .as_ref()
+        .map(|k| k.transpose().to_owned())
+        .unwrap_or_else(|| Mat::zeros(bq.ncols(), n));
+    for m in 1..=opts.max_newton {
+        let t0 = Instant::now();
+        events(Event::NewtonStart(m));
+        let w0 = match &kt {
+            Some(k) => hcat(pcq.as_ref(), k.as_ref()),
+            None => pcq.clone(),
+        };
+        let mut cl = ClosedLoop::new(op, trans, kt.clone(), bq.clone());
+        let adi = lradi(&mut cl, bq, w0, &mut shifts, &adi_opts, &mut |i, r| {
+            events(Event::Adi(i, r))
+        })?;
+        drop(cl);
+        let knew = adi.kt; // n x r, K_m^T
+        let dk = match &kt {
+            Some(k) => &knew - k,
+            None => knew.clone(),
+        };
+        let kn = fro(knew.as_ref());
+        let rel_change = if kn > 0.0 {
+            fro(dk.as_ref()) / kn
+        } else {
+            f64::INFINITY
+        };
+        let residual = lowrank_indefinite_norm(adi.w.as_ref(), dk.as_ref()) / cnorm;
+        let step = NewtonStep {
+            step: m,
+            adi_steps: adi.used.len(),
+            adi_converged: adi.converged,
+            rel_change,
+            residual,
+            adi_residuals: adi.res.clone(),
+            seconds: t0.elapsed().as_secs_f64(),
+        };
+        events(Event::NewtonDone(&step));
+        steps.push(step);
+        k_rows = knew.transpose().to_owned();
+        kt = Some(knew);
+        z = adi.z;
+        if !adi.converged {
+            why = format!("Newton step {m}: {}", adi.why);
+            if !rel_change.is_finite()
+                || adi.why.contains("diverged")
+                || adi.why.contains("not finite")
+            {
+                break;
+            }
+        }
+        if !rel_change.is_finite() || !residual.is_finite() {
+            why = format!("Newton step {m}: non-finite feedback (relative change {rel_change}, residual {residual})");
+            break;
+        }
+        if rel_change < opts.newton_tol || opts.residual_tol.is_some_and(|t| residual < t) {
+            converged = true;
+            why.clear();
+            break;
+        }
+    }
+    if !converged && why.is_empty() {
+        let last = steps
+            .last()
+            .map(|s| (s.rel_change, s.residual))
+            .unwrap_or((f64::NAN, f64::NAN));
+        why = format!(
+            "maximum of {} Newton steps reached: relative change {:.2e} > {:.1e} (normalized residual {:.2e})",
+            opts.max_newton, last.0, opts.newton_tol, last.1
+        );
+    }
+    Ok(NewtonResult {
+        k: k_rows,
+        steps,
+        converged,
+        why,
+        shifts,
+        shift_info,
+        z,
+        shift_seconds,
+    })
+}

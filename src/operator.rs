@@ -1,0 +1,103 @@
+//! What the algorithms need to know of the system, and nothing more: the
+//! analogue of M-M.E.S.S.'s "user supplied functions". Newton ([`crate::newton`])
+//! and ADI ([`crate::adi`]) are written once against [`Operator`]; the index-2
+//! saddle-point case ([`crate::saddle::SaddlePointOperator`], coupled or plain
+//! Navier-Stokes) and the ordinary state-space case
+//! ([`crate::statespace::StateSpaceOperator`]) implement it.
+//!
+//! All vectors are of the state dimension `n = nv + nc`. For the index-2 case
+//! every solve is constrained: it returns the part `y` of the solution of
+//! `[[F, G~], [G~^T, 0]] [y; *] = [x; 0]`, so `y` lies on the hidden manifold
+//! `G~^T y = 0` and the projector `Π~` is never formed (seed paper, eq. 2.20).
+
+use crate::error::Result;
+use faer::{c64, Mat, MatRef};
+use serde::Serialize;
+
+/// Which of the two shifted operators is meant.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+pub enum Trans {
+    /// `A + q M`: the filter (dual) equation.
+    N,
+    /// `A^T + q M`: the control equation (eq. 2.20).
+    T,
+}
+
+/// Counters an operator keeps for the report.
+#[derive(Clone, Debug, Default, Serialize)]
+pub struct OpStats {
+    /// Numeric factorizations in real arithmetic.
+    pub factorizations_real: usize,
+    /// Numeric factorizations in complex arithmetic.
+    pub factorizations_complex: usize,
+    /// Factorizations evicted to stay within the memory budget.
+    pub evictions: usize,
+    /// Shifted solves (counted per right-hand side column).
+    pub solves: usize,
+    /// Solves with the mass saddle point (projections, Arnoldi with M^-1 A).
+    pub mass_solves: usize,
+    /// Seconds in numeric factorizations.
+    pub factor_seconds: f64,
+    /// Seconds in triangular solves.
+    pub solve_seconds: f64,
+    /// Largest memory held by cached factorizations at once (bytes, estimated).
+    pub peak_factor_bytes: usize,
+}
+
+/// The system `M x' = A x + G~ p + B u, 0 = G~^T x` as the algorithms see it.
+pub trait Operator {
+    /// State dimension `n = nv + nc`.
+    fn n(&self) -> usize;
+
+    /// Whether solves carry the index-2 constraint `G~^T y = 0`.
+    fn constrained(&self) -> bool;
+
+    /// `A x` (`Trans::N`) or `A^T x` (`Trans::T`).
+    fn mul_a(&self, trans: Trans, x: MatRef<'_, f64>) -> Mat<f64>;
+
+    /// `M x` (M is symmetric).
+    fn mul_m(&self, x: MatRef<'_, f64>) -> Mat<f64>;
+
+    /// `y` with `[[M, G~], [G~^T, 0]] [y; *] = [x; 0]`: `y = M^-1 x` in the
+    /// state-space case; in the index-2 case `y = Θ (Θ^T M Θ)^-1 Θ^T x`.
+    fn solve_m(&mut self, x: MatRef<'_, f64>) -> Result<Mat<f64>>;
+
+    /// `Π~ x = M solve_m(x)`: the projection of a right-hand-side factor onto
+    /// the range in which the projected residuals live (seed paper, Sect. 2.3).
+    fn project(&mut self, x: MatRef<'_, f64>) -> Result<Mat<f64>> {
+        let y = self.solve_m(x)?;
+        Ok(self.mul_m(y.as_ref()))
+    }
+
+    /// `y` with `[[op(A) + q M, G~], [G~^T, 0]] [y; *] = [x; 0]` for a real shift.
+    fn solve_real(&mut self, q: f64, trans: Trans, x: MatRef<'_, f64>) -> Result<Mat<f64>>;
+
+    /// The same for a complex shift; `q` and `conj(q)` share one factorization.
+    fn solve_complex(&mut self, q: c64, trans: Trans, x: MatRef<'_, c64>) -> Result<Mat<c64>>;
+
+    /// Counters so far.
+    fn stats(&self) -> OpStats;
+
+    /// One line describing the operator and its factorization strategy.
+    fn describe(&self) -> String;
+}
+
+/// Split a complex matrix into real and imaginary parts.
+pub fn split(x: MatRef<'_, c64>) -> (Mat<f64>, Mat<f64>) {
+    (
+        Mat::from_fn(x.nrows(), x.ncols(), |i, j| x[(i, j)].re),
+        Mat::from_fn(x.nrows(), x.ncols(), |i, j| x[(i, j)].im),
+    )
+}
+
+/// Combine real and imaginary parts.
+pub fn join(re: MatRef<'_, f64>, im: MatRef<'_, f64>) -> Mat<c64> {
+    Mat::from_fn(re.nrows(), re.ncols(), |i, j| {
+        c64::new(re[(i, j)], im[(i, j)])
+    })
+}
+
+/// Real matrix as complex.
+pub fn to_complex(x: MatRef<'_, f64>) -> Mat<c64> {
+    Mat::from_fn(x.nrows(), x.ncols(), |i, j| c64::new(x[(i, j)], 0.0))
+}

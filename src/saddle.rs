@@ -1,0 +1,434 @@
+//! The index-2 case: shifted solves as sparse saddle-point solves (seed paper,
+//! eq. 2.20 and the matrix below it), using the block-triangular structure of
+//! the coupled system:
+//!
+//! ```text
+//!  [ Az^T + q Mz   -Rw^T          G ] [Λz]   [Yz]
+//!  [ 0              Ac^T + q Mc   0 ] [Λc] = [Yc]
+//!  [ G^T            0             0 ] [ *]   [ 0]
+//! ```
+//!
+//! so `Λc` comes from the concentration block alone and `Λz` from the
+//! Navier-Stokes saddle point `[[Az^T + q Mz, G], [G^T, 0]]` with the right-hand
+//! side `Yz + Rw^T Λc`; the full coupled matrix is never factored. The filter
+//! equation uses the transposed blocks, solved with the same factorizations.
+
+use crate::error::{Error, Result};
+use crate::factor::{FactorCache, Scalar, ShiftedPattern, SparseLu};
+use crate::operator::{join, split, OpStats, Operator, Trans};
+use crate::sparse::Csc;
+use faer::{c64, Mat, MatMut, MatRef};
+use std::time::Instant;
+
+/// `y += alpha * op(a) * x` for real sparse `a` and real or complex `x`.
+pub(crate) fn spmm_acc<T: Scalar>(
+    a: &Csc,
+    trans: bool,
+    alpha: f64,
+    x: MatRef<'_, T>,
+    mut y: MatMut<'_, T>,
+) {
+    let al = T::from_f64(alpha);
+    for c in 0..x.ncols() {
+        for j in 0..a.ncols {
+            let (ri, vi) = a.col(j);
+            if trans {
+                let mut s = T::from_f64(0.0);
+                for (&i, &v) in ri.iter().zip(vi) {
+                    s += T::from_f64(v) * x[(i, c)];
+                }
+                y[(j, c)] += al * s;
+            } else {
+                let xj = al * x[(j, c)];
+                for (&i, &v) in ri.iter().zip(vi) {
+                    y[(i, c)] += T::from_f64(v) * xj;
+                }
+            }
+        }
+    }
+}
+
+/// Factorizations for one shift.
+pub(crate) struct BlockLu<T: Scalar> {
+    ns: SparseLu<T>,
+    c: Option<SparseLu<T>>,
+}
+
+impl<T: Scalar> BlockLu<T> {
+    fn bytes(&self) -> usize {
+        self.ns.bytes + self.c.as_ref().map_or(0, |c| c.bytes)
+    }
+}
+
+pub(crate) enum ShiftFactor {
+    Real(BlockLu<f64>),
+    Complex(BlockLu<c64>),
+}
+
+/// Index-2 operator of a bundle with `G` (coupled when `nc > 0`).
+pub struct SaddlePointOperator {
+    nv: usize,
+    np: usize,
+    nc: usize,
+    mz: Csc,
+    az: Csc,
+    g: Csc,
+    mc: Option<Csc>,
+    ac: Option<Csc>,
+    rw: Option<Csc>,
+    /// `[[Az^T, G], [G^T, 0]] + q [[Mz, 0], [0, 0]]`
+    ns: ShiftedPattern,
+    /// `Ac^T + q Mc`
+    conc: Option<ShiftedPattern>,
+    /// `[[Mz, G], [G^T, 0]]` and `Mc`, factored once.
+    mass_ns: SparseLu<f64>,
+    mass_c: Option<SparseLu<f64>>,
+    cache: FactorCache<ShiftFactor>,
+    stats: OpStats,
+}
+
+impl SaddlePointOperator {
+    /// Build from the blocks of a bundle; `budget` bounds the memory of cached
+    /// factorizations (bytes). Checks that `G` has full column rank through the
+    /// mass saddle point.
+    #[allow(clippy::too_many_arguments)]
+    pub fn new(
+        mz: Csc,
+        az: Csc,
+        g: Csc,
+        mc: Option<Csc>,
+        ac: Option<Csc>,
+        rw: Option<Csc>,
+        budget: usize,
+    ) -> Result<Self> {
+        let (nv, np) = (g.nrows, g.ncols);
+        let nc = mc.as_ref().map_or(0, |m| m.nrows);
+        let gt = g.transpose();
+        let azt = az.transpose();
+        let ns = ShiftedPattern::new(
+            "Navier-Stokes saddle point [[Az^T + q Mz, G], [G^T, 0]]",
+            nv + np,
+            &[(0, 0, &azt), (0, nv, &g), (nv, 0, &gt)],
+            &[(0, 0, &mz)],
+        )?;
+        let conc = match (&mc, &ac) {
+            (Some(mc), Some(ac)) => Some(ShiftedPattern::new(
+                "concentration block Ac^T + q Mc",
+                nc,
+                &[(0, 0, &ac.transpose())],
+                &[(0, 0, mc)],
+            )?),
+            _ => None,
+        };
+        let t = Instant::now();
+        let mass_pat = ShiftedPattern::new(
+            "mass saddle point [[Mz, G], [G^T, 0]]",
+            nv + np,
+            &[(0, 0, &mz), (0, nv, &g), (nv, 0, &gt)],
+            &[],
+        )?;
+        let mass_ns = mass_pat.factor(0.0f64)?;
+        let mass_c = match &mc {
+            Some(mc) => Some(ShiftedPattern::new("Mc", nc, &[(0, 0, mc)], &[])?.factor(0.0f64)?),
+            None => None,
+        };
+        let mut op = SaddlePointOperator {
+            nv,
+            np,
+            nc,
+            mz,
+            az,
+            g,
+            mc,
+            ac,
+            rw,
+            ns,
+            conc,
+            mass_ns,
+            mass_c,
+            cache: FactorCache::new(budget),
+            stats: OpStats {
+                factorizations_real: 1,
+                ..Default::default()
+            },
+        };
+        op.stats.factor_seconds += t.elapsed().as_secs_f64();
+        op.check_rank()?;
+        Ok(op)
+    }
+
+    /// `G` has full column rank iff `[[Mz, G], [G^T, 0]]` is nonsingular (Mz SPD).
+    /// Solve with a pseudo-random right-hand side and check the residual.
+    fn check_rank(&self) -> Result<()> {
+        let (nv, np) = (self.nv, self.np);
+        let mut s: u64 = 0x2545F4914F6CDD1D;
+        let mut rnd = || {
+            s ^= s << 13;
+            s ^= s >> 7;
+            s ^= s << 17;
+            (s >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+        };
+        let b = Mat::from_fn(nv + np, 1, |_, _| rnd());
+        let mut x = b.clone();
+        self.mass_ns.solve_in_place(false, x.as_mut());
+        let xv = x.as_ref().subrows(0, nv);
+        let xp = x.as_ref().subrows(nv, np);
+        let mut r = b.clone();
+        {
+            let mut rv = r.as_mut().subrows_mut(0, nv);
+            self.mz.mul_acc(false, -1.0, xv, rv.as_mut());
+            self.g.mul_acc(false, -1.0, xp, rv.as_mut());
+        }
+        self.g
+            .mul_acc(true, -1.0, xv, r.as_mut().subrows_mut(nv, np));
+        let (rn, bn, xn) = (
+            crate::sparse::fro(r.as_ref()),
+            crate::sparse::fro(b.as_ref()),
+            crate::sparse::fro(x.as_ref()),
+        );
+        let scale = self.mz.max_abs().max(self.g.max_abs());
+        if !xn.is_finite() || rn > 1e-8 * (bn + scale * xn) {
+            return Err(Error::Numerical(format!(
+                "G does not have full column rank: the saddle point [[Mz, G], [G^T, 0]] is singular (relative residual {:.1e})",
+                rn / (bn + scale * xn)
+            )));
+        }
+        Ok(())
+    }
+
+    fn factor<T: Scalar>(&mut self, q: T) -> Result<BlockLu<T>> {
+        let t = Instant::now();
+        let ns = self.ns.factor(q)?;
+        let c = match &self.conc {
+            Some(p) => Some(p.factor(q)?),
+            None => None,
+        };
+        self.stats.factor_seconds += t.elapsed().as_secs_f64();
+        Ok(BlockLu { ns, c })
+    }
+
+    /// Solve with the factorizations of one shift (see the module docs).
+    fn apply<T: Scalar>(
+        nv: usize,
+        np: usize,
+        nc: usize,
+        rw: Option<&Csc>,
+        f: &BlockLu<T>,
+        trans: Trans,
+        x: MatRef<'_, T>,
+    ) -> Mat<T> {
+        let k = x.ncols();
+        let mut y = Mat::<T>::zeros(nv + nc, k);
+        let mut big = Mat::<T>::zeros(nv + np, k);
+        match trans {
+            Trans::T => {
+                if let Some(cf) = &f.c {
+                    let mut yc = x.subrows(nv, nc).to_owned();
+                    cf.solve_in_place(false, yc.as_mut());
+                    big.as_mut().subrows_mut(0, nv).copy_from(x.subrows(0, nv));
+                    if let Some(rw) = rw {
+                        spmm_acc(rw, true, 1.0, yc.as_ref(), big.as_mut().subrows_mut(0, nv));
+                    }
+                    y.as_mut().subrows_mut(nv, nc).copy_from(&yc);
+                } else {
+                    big.as_mut().subrows_mut(0, nv).copy_from(x.subrows(0, nv));
+                }
+                f.ns.solve_in_place(false, big.as_mut());
+                y.as_mut()
+                    .subrows_mut(0, nv)
+                    .copy_from(big.as_ref().subrows(0, nv));
+            }
+            Trans::N => {
+                big.as_mut().subrows_mut(0, nv).copy_from(x.subrows(0, nv));
+                f.ns.solve_in_place(true, big.as_mut());
+                y.as_mut()
+                    .subrows_mut(0, nv)
+                    .copy_from(big.as_ref().subrows(0, nv));
+                if let Some(cf) = &f.c {
+                    let mut yc = x.subrows(nv, nc).to_owned();
+                    if let Some(rw) = rw {
+                        spmm_acc(rw, false, 1.0, big.as_ref().subrows(0, nv), yc.as_mut());
+                    }
+                    cf.solve_in_place(true, yc.as_mut());
+                    y.as_mut().subrows_mut(nv, nc).copy_from(&yc);
+                }
+            }
+        }
+        y
+    }
+
+    fn ensure(&mut self, q: c64) -> Result<(u64, u64)> {
+        let key = FactorCache::<ShiftFactor>::key(q);
+        if !self.cache.contains(key) {
+            let f = if q.im == 0.0 {
+                self.stats.factorizations_real += 1;
+                ShiftFactor::Real(self.factor(q.re)?)
+            } else {
+                self.stats.factorizations_complex += 1;
+                ShiftFactor::Complex(self.factor(c64::new(q.re, q.im.abs()))?)
+            };
+            let bytes = match &f {
+                ShiftFactor::Real(b) => b.bytes(),
+                ShiftFactor::Complex(b) => b.bytes(),
+            };
+            self.cache.insert(key, f, bytes);
+            self.stats.evictions = self.cache.evictions;
+            self.stats.peak_factor_bytes = self.cache.peak;
+        }
+        Ok(key)
+    }
+
+    fn check_finite<T: Scalar>(&self, y: &Mat<T>, q: c64) -> Result<()> {
+        if y.col_iter().all(|c| c.iter().all(|v| v.is_finite_val())) {
+            Ok(())
+        } else {
+            Err(Error::Numerical(format!(
+                "the saddle-point solve at shift q = {}{:+}i gave non-finite values: the shifted matrix is singular",
+                q.re, q.im
+            )))
+        }
+    }
+}
+
+impl Operator for SaddlePointOperator {
+    fn n(&self) -> usize {
+        self.nv + self.nc
+    }
+
+    fn constrained(&self) -> bool {
+        true
+    }
+
+    fn mul_a(&self, trans: Trans, x: MatRef<'_, f64>) -> Mat<f64> {
+        let (nv, nc) = (self.nv, self.nc);
+        let mut y = Mat::zeros(nv + nc, x.ncols());
+        let t = trans == Trans::T;
+        // A = [[Az, 0], [-Rw, Ac]]
+        self.az
+            .mul_acc(t, 1.0, x.subrows(0, nv), y.as_mut().subrows_mut(0, nv));
+        if let Some(ac) = &self.ac {
+            ac.mul_acc(t, 1.0, x.subrows(nv, nc), y.as_mut().subrows_mut(nv, nc));
+        }
+        if let Some(rw) = &self.rw {
+            if t {
+                rw.mul_acc(true, -1.0, x.subrows(nv, nc), y.as_mut().subrows_mut(0, nv));
+            } else {
+                rw.mul_acc(
+                    false,
+                    -1.0,
+                    x.subrows(0, nv),
+                    y.as_mut().subrows_mut(nv, nc),
+                );
+            }
+        }
+        y
+    }
+
+    fn mul_m(&self, x: MatRef<'_, f64>) -> Mat<f64> {
+        let (nv, nc) = (self.nv, self.nc);
+        let mut y = Mat::zeros(nv + nc, x.ncols());
+        self.mz
+            .mul_acc(false, 1.0, x.subrows(0, nv), y.as_mut().subrows_mut(0, nv));
+        if let Some(mc) = &self.mc {
+            mc.mul_acc(
+                false,
+                1.0,
+                x.subrows(nv, nc),
+                y.as_mut().subrows_mut(nv, nc),
+            );
+        }
+        y
+    }
+
+    fn solve_m(&mut self, x: MatRef<'_, f64>) -> Result<Mat<f64>> {
+        let t = Instant::now();
+        let (nv, np, nc) = (self.nv, self.np, self.nc);
+        let mut big = Mat::zeros(nv + np, x.ncols());
+        big.as_mut().subrows_mut(0, nv).copy_from(x.subrows(0, nv));
+        self.mass_ns.solve_in_place(false, big.as_mut());
+        let mut y = Mat::zeros(nv + nc, x.ncols());
+        y.as_mut()
+            .subrows_mut(0, nv)
+            .copy_from(big.as_ref().subrows(0, nv));
+        if let Some(mcf) = &self.mass_c {
+            let mut yc = x.subrows(nv, nc).to_owned();
+            mcf.solve_in_place(false, yc.as_mut());
+            y.as_mut().subrows_mut(nv, nc).copy_from(&yc);
+        }
+        self.stats.mass_solves += x.ncols();
+        self.stats.solve_seconds += t.elapsed().as_secs_f64();
+        Ok(y)
+    }
+
+    fn solve_real(&mut self, q: f64, trans: Trans, x: MatRef<'_, f64>) -> Result<Mat<f64>> {
+        let key = self.ensure(c64::new(q, 0.0))?;
+        let t = Instant::now();
+        let (nv, np, nc) = (self.nv, self.np, self.nc);
+        let y = match self.cache.get(key) {
+            Some(ShiftFactor::Real(f)) => Self::apply(nv, np, nc, self.rw.as_ref(), f, trans, x),
+            _ => unreachable!("real shift has a real factorization"),
+        };
+        self.stats.solves += x.ncols();
+        self.stats.solve_seconds += t.elapsed().as_secs_f64();
+        self.check_finite(&y, c64::new(q, 0.0))?;
+        Ok(y)
+    }
+
+    fn solve_complex(&mut self, q: c64, trans: Trans, x: MatRef<'_, c64>) -> Result<Mat<c64>> {
+        if q.im == 0.0 {
+            let (re, im) = split(x);
+            let both = crate::sparse::hcat(re.as_ref(), im.as_ref());
+            let y = self.solve_real(q.re, trans, both.as_ref())?;
+            let k = x.ncols();
+            return Ok(join(y.as_ref().subcols(0, k), y.as_ref().subcols(k, k)));
+        }
+        let key = self.ensure(q)?;
+        let t = Instant::now();
+        let (nv, np, nc) = (self.nv, self.np, self.nc);
+        // the cache holds the factorization for Im q > 0; conj(F + q M)^-1 conj(x) serves conj(q)
+        let conj = q.im < 0.0;
+        let xin = if conj {
+            Mat::from_fn(x.nrows(), x.ncols(), |i, j| x[(i, j)].conj())
+        } else {
+            x.to_owned()
+        };
+        let mut y = match self.cache.get(key) {
+            Some(ShiftFactor::Complex(f)) => {
+                Self::apply(nv, np, nc, self.rw.as_ref(), f, trans, xin.as_ref())
+            }
+            _ => unreachable!("complex shift has a complex factorization"),
+        };
+        if conj {
+            y = Mat::from_fn(y.nrows(), y.ncols(), |i, j| y[(i, j)].conj());
+        }
+        self.stats.solves += x.ncols();
+        self.stats.solve_seconds += t.elapsed().as_secs_f64();
+        self.check_finite(&y, q)?;
+        Ok(y)
+    }
+
+    fn stats(&self) -> OpStats {
+        self.stats.clone()
+    }
+
+    fn describe(&self) -> String {
+        format!(
+            "index-2 saddle point: nv = {}, np = {}, nc = {}; NS block {} x {} (nnz {}){}",
+            self.nv,
+            self.np,
+            self.nc,
+            self.nv + self.np,
+            self.nv + self.np,
+            self.ns.nnz(),
+            match &self.conc {
+                Some(c) => format!(
+                    ", concentration block {} x {} (nnz {}) factored separately",
+                    self.nc,
+                    self.nc,
+                    c.nnz()
+                ),
+                None => String::new(),
+            }
+        )
+    }
+}

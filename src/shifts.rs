@@ -1,0 +1,375 @@
+//! ADI shift parameters `q` for the projected pencil, never projected
+//! explicitly: Arnoldi runs on `M^-1 A` and `A^-1 M` restricted to the hidden
+//! manifold, each step one constrained solve.
+//!
+//! * [`penzl`]: Penzl's heuristic (Penzl 1999/2000, `lp_mnmx`) on the stable
+//!   Ritz values of both Arnoldi processes; unstable Ritz values are never
+//!   shifts; conjugate pairs stay together.
+//! * [`projection`]: self-generating shifts, the stable eigenvalues of the
+//!   pencil projected onto the span of recent ADI iterates (Benner, Kürschner,
+//!   Saak 2014).
+//! * [`read_file`]: shifts given by the user.
+
+use crate::closed_loop::ClosedLoop;
+use crate::error::{Error, Result};
+use crate::operator::Operator;
+use faer::linalg::solvers::Solve;
+use faer::{c64, Mat, MatRef};
+use std::path::Path;
+
+/// Result of an Arnoldi run.
+pub struct Arnoldi {
+    /// Ritz values.
+    pub ritz: Vec<c64>,
+    /// Residual estimate of each Ritz pair, relative to |θ|.
+    pub rel_residual: Vec<f64>,
+}
+
+/// `k` steps of Arnoldi with `apply`, starting from `v0`, with full
+/// reorthogonalization. Stops early on an invariant subspace.
+pub fn arnoldi<F>(mut apply: F, v0: MatRef<'_, f64>, k: usize) -> Result<Arnoldi>
+where
+    F: FnMut(MatRef<'_, f64>) -> Result<Mat<f64>>,
+{
+    let n = v0.nrows();
+    let k = k.min(n);
+    let mut v = Mat::<f64>::zeros(n, k + 1);
+    let nrm = v0.col(0).norm_l2();
+    if !(nrm > 0.0) {
+        return Err(Error::Numerical("Arnoldi: zero start vector".into()));
+    }
+    for i in 0..n {
+        v[(i, 0)] = v0[(i, 0)] / nrm;
+    }
+    let mut h = Mat::<f64>::zeros(k + 1, k);
+    let mut steps = k;
+    for j in 0..k {
+        let mut w = apply(v.as_ref().subcols(j, 1))?;
+        for _pass in 0..2 {
+            let coef = v.as_ref().subcols(0, j + 1).transpose() * &w;
+            w -= v.as_ref().subcols(0, j + 1) * &coef;
+            for i in 0..=j {
+                h[(i, j)] += coef[(i, 0)];
+            }
+        }
+        let beta = w.col(0).norm_l2();
+        h[(j + 1, j)] = beta;
+        let hnorm = h.as_ref().subrows(0, j + 2).subcols(0, j + 1).norm_l2();
+        if !(beta > 1e-12 * hnorm) {
+            steps = j + 1;
+            break;
+        }
+        for i in 0..n {
+            v[(i, j + 1)] = w[(i, 0)] / beta;
+        }
+    }
+    let hk = h.as_ref().subrows(0, steps).subcols(0, steps).to_owned();
+    let beta = h[(steps.min(k), steps - 1)];
+    let eig = hk.eigen().map_err(|e| {
+        Error::Numerical(format!(
+            "Arnoldi: eigenvalues of the Hessenberg matrix failed: {e:?}"
+        ))
+    })?;
+    let s = eig.S();
+    let u = eig.U();
+    let mut ritz = Vec::with_capacity(steps);
+    let mut rel = Vec::with_capacity(steps);
+    for i in 0..steps {
+        let theta = s[i];
+        let col = u.col(i);
+        let unorm: f64 = col.iter().map(|z| z.norm_sqr()).sum::<f64>().sqrt();
+        let last = col[steps - 1].norm() / unorm.max(f64::MIN_POSITIVE);
+        ritz.push(theta);
+        rel.push(beta.abs() * last / theta.norm().max(f64::MIN_POSITIVE));
+    }
+    Ok(Arnoldi {
+        ritz,
+        rel_residual: rel,
+    })
+}
+
+/// A deterministic pseudo-random start block.
+pub fn start_vector(n: usize, seed: u64) -> Mat<f64> {
+    let mut s = seed | 1;
+    Mat::from_fn(n, 1, |_, _| {
+        s ^= s << 13;
+        s ^= s >> 7;
+        s ^= s << 17;
+        (s >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+    })
+}
+
+/// What Penzl's heuristic saw and chose.
+#[derive(Clone, Debug, Default, serde::Serialize)]
+pub struct ShiftInfo {
+    pub ritz_large: Vec<(f64, f64)>,
+    pub ritz_small: Vec<(f64, f64)>,
+    /// Converged Ritz values in the closed right half plane: proof of instability.
+    pub unstable: Vec<(f64, f64)>,
+}
+
+/// `prod |(t - p) / (t + p)|` over `p` in `ps`.
+fn rat(ps: &[c64], t: c64) -> f64 {
+    ps.iter().map(|&p| ((t - p) / (t + p)).norm()).product()
+}
+
+/// Penzl's `lp_mnmx`: choose up to `l0` (`l0 + 1` to keep a pair) shifts from
+/// the stable candidate set `rv` (closed under conjugation), minimizing
+/// greedily the max of the ADI rational function over `rv`.
+pub fn lp_mnmx(rv: &[c64], l0: usize) -> Vec<c64> {
+    let with_conj = |p: c64| {
+        if p.im != 0.0 {
+            vec![p, p.conj()]
+        } else {
+            vec![p]
+        }
+    };
+    if rv.is_empty() {
+        return vec![];
+    }
+    if rv.len() <= l0 {
+        return normalize_pairs(rv.to_vec());
+    }
+    // first shift: the candidate whose rational function (with its conjugate) has the smallest max
+    let mut best = (f64::INFINITY, rv[0]);
+    for &x in rv {
+        if x.im < 0.0 {
+            continue;
+        }
+        let ps = with_conj(x);
+        let m = rv.iter().map(|&t| rat(&ps, t)).fold(0.0, f64::max);
+        if m < best.0 {
+            best = (m, x);
+        }
+    }
+    let mut p = with_conj(best.1);
+    while p.len() < l0 {
+        let (mut worst, mut arg) = (-1.0, None);
+        for &t in rv {
+            let v = rat(&p, t);
+            if v > worst {
+                worst = v;
+                arg = Some(t);
+            }
+        }
+        match arg {
+            Some(t) if worst > 0.0 => p.extend(with_conj(if t.im < 0.0 { t.conj() } else { t })),
+            _ => break,
+        }
+    }
+    normalize_pairs(p)
+}
+
+/// Order shifts so that each complex shift with positive imaginary part is
+/// followed by its conjugate; drop duplicates; add missing conjugates.
+pub fn normalize_pairs(ps: Vec<c64>) -> Vec<c64> {
+    let mut out: Vec<c64> = Vec::new();
+    for p in ps {
+        let p = if p.im < 0.0 { p.conj() } else { p };
+        let tol = 1e-12 * p.norm();
+        if out.iter().any(|&o| (o - p).norm() <= tol) {
+            continue;
+        }
+        out.push(p);
+        if p.im != 0.0 {
+            out.push(p.conj());
+        }
+    }
+    out
+}
+
+/// Penzl's heuristic for the closed loop `cl`: `kp` Arnoldi steps with
+/// `M^-1 op(A - BK)`, `km` with its inverse, `l0` shifts.
+pub fn penzl<O: Operator>(
+    cl: &mut ClosedLoop<'_, O>,
+    kp: usize,
+    km: usize,
+    l0: usize,
+) -> Result<(Vec<c64>, ShiftInfo)> {
+    let n = cl.n();
+    let r0 = start_vector(n, 0x9E3779B97F4A7C15);
+    let v0 = cl.op.solve_m(r0.as_ref())?; // on the manifold
+    let large = arnoldi(
+        |x| {
+            let ax = cl.mul_a(x);
+            cl.op.solve_m(ax.as_ref())
+        },
+        v0.as_ref(),
+        kp,
+    )?;
+    let small = arnoldi(
+        |x| {
+            let mx = cl.op.mul_m(x);
+            cl.solve_real(0.0, mx.as_ref())
+        },
+        v0.as_ref(),
+        km,
+    )?;
+    let mut info = ShiftInfo::default();
+    let mut rv = Vec::new();
+    let conv_tol = 1e-6;
+    for (i, &t) in large.ritz.iter().enumerate() {
+        info.ritz_large.push((t.re, t.im));
+        if t.re < 0.0 {
+            rv.push(t);
+        } else if large.rel_residual[i] < conv_tol {
+            info.unstable.push((t.re, t.im));
+        }
+    }
+    for (i, &mu) in small.ritz.iter().enumerate() {
+        if mu.norm() == 0.0 {
+            continue;
+        }
+        let t = c64::new(1.0, 0.0) / mu;
+        info.ritz_small.push((t.re, t.im));
+        if t.re < 0.0 {
+            rv.push(t);
+        } else if small.rel_residual[i] < conv_tol {
+            info.unstable.push((t.re, t.im));
+        }
+    }
+    // make the candidate set closed under conjugation
+    let mut full = Vec::new();
+    for t in rv {
+        full.push(t);
+        if t.im != 0.0
+            && !full
+                .iter()
+                .any(|&o: &c64| (o - t.conj()).norm() <= 1e-10 * t.norm())
+        {
+            full.push(t.conj());
+        }
+    }
+    Ok((lp_mnmx(&full, l0), info))
+}
+
+/// Self-generating projection shifts: the stable eigenvalues of
+/// `(U^T op(A - BK) U, U^T M U)` with `U` an orthonormal basis of `span(vs)`
+/// (vectors on the manifold). At most `max` shifts, by `lp_mnmx` when more.
+pub fn projection<O: Operator>(
+    cl: &ClosedLoop<'_, O>,
+    vs: MatRef<'_, f64>,
+    max: usize,
+) -> Result<Vec<c64>> {
+    if vs.ncols() == 0 {
+        return Ok(vec![]);
+    }
+    let qr = vs.qr();
+    let q = qr.compute_thin_Q();
+    let r = qr.thin_R();
+    // drop directions that are numerically dependent
+    let rmax = (0..r.ncols().min(r.nrows()))
+        .map(|i| r[(i, i)].abs())
+        .fold(0.0, f64::max);
+    let keep: Vec<usize> = (0..r.ncols().min(r.nrows()))
+        .filter(|&i| r[(i, i)].abs() > 1e-10 * rmax)
+        .collect();
+    let u = Mat::from_fn(q.nrows(), keep.len(), |i, j| q[(i, keep[j])]);
+    if u.ncols() == 0 {
+        return Ok(vec![]);
+    }
+    let au = cl.mul_a(u.as_ref());
+    let mu = cl.op.mul_m(u.as_ref());
+    let ah = u.transpose() * &au;
+    let mh = u.transpose() * &mu;
+    let f = mh.partial_piv_lu().solve(&ah);
+    let ev = f
+        .eigenvalues()
+        .map_err(|e| Error::Numerical(format!("projection shifts: eigenvalues failed: {e:?}")))?;
+    let stable: Vec<c64> = ev
+        .into_iter()
+        .filter(|t| t.re < 0.0 && t.re.is_finite() && t.im.is_finite())
+        .collect();
+    Ok(lp_mnmx(&stable, max))
+}
+
+/// Read shifts from a text file: one per line, `re` or `re im`; `#` comments.
+/// Shifts must have negative real part; missing conjugates are added.
+pub fn read_file(path: &Path) -> Result<Vec<c64>> {
+    let text =
+        std::fs::read_to_string(path).map_err(|e| Error::io(path, "cannot read shift file", e))?;
+    let mut out = Vec::new();
+    for (no, line) in text.lines().enumerate() {
+        let l = line.split('#').next().unwrap_or("").trim();
+        if l.is_empty() {
+            continue;
+        }
+        let parts: Vec<&str> = l
+            .split(|c: char| c.is_whitespace() || c == ',')
+            .filter(|s| !s.is_empty())
+            .collect();
+        let parse = |s: &str| s.parse::<f64>().ok().filter(|v| v.is_finite());
+        let q = match parts.as_slice() {
+            [re] => parse(re).map(|r| c64::new(r, 0.0)),
+            [re, im] => parse(re).zip(parse(im)).map(|(r, i)| c64::new(r, i)),
+            _ => None,
+        }
+        .ok_or_else(|| {
+            Error::parse(path, no + 1, format!("expected 're' or 're im', got '{l}'"))
+        })?;
+        if !(q.re < 0.0) {
+            return Err(Error::parse(
+                path,
+                no + 1,
+                format!("shift {l} must have negative real part"),
+            ));
+        }
+        out.push(q);
+    }
+    if out.is_empty() {
+        return Err(Error::parse(path, 1, "no shifts in file"));
+    }
+    Ok(normalize_pairs(out))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn lp_mnmx_keeps_pairs_and_stability() {
+        let rv: Vec<c64> = (1..30)
+            .flat_map(|k| {
+                let t = c64::new(-(k as f64), (k % 3) as f64);
+                if t.im != 0.0 {
+                    vec![t, t.conj()]
+                } else {
+                    vec![t]
+                }
+            })
+            .collect();
+        let p = lp_mnmx(&rv, 8);
+        assert!(p.len() >= 8 && p.len() <= 9);
+        let mut i = 0;
+        while i < p.len() {
+            assert!(p[i].re < 0.0);
+            if p[i].im != 0.0 {
+                assert_eq!(p[i + 1], p[i].conj());
+                i += 2;
+            } else {
+                i += 1;
+            }
+        }
+        // the chosen set must beat a naive choice of the 8 smallest magnitudes on the max of |r|
+        let score = |ps: &[c64]| rv.iter().map(|&t| rat(ps, t)).fold(0.0, f64::max);
+        let naive = normalize_pairs(rv[..8].to_vec());
+        assert!(score(&p) < score(&naive));
+    }
+
+    #[test]
+    fn arnoldi_finds_eigenvalues_of_a_diagonal() {
+        let d: Vec<f64> = (1..=40).map(|k| -(k as f64)).collect();
+        let v0 = Mat::from_fn(40, 1, |i, _| 1.0 + i as f64 * 0.01);
+        let a = arnoldi(
+            |x| Ok(Mat::from_fn(40, 1, |i, _| d[i] * x[(i, 0)])),
+            v0.as_ref(),
+            40,
+        )
+        .unwrap();
+        let mut r: Vec<f64> = a.ritz.iter().map(|z| z.re).collect();
+        r.sort_by(|a, b| a.partial_cmp(b).unwrap());
+        for (k, x) in r.iter().enumerate() {
+            assert!((x - (-(40.0 - k as f64))).abs() < 1e-8, "{r:?}");
+        }
+    }
+}

@@ -1,0 +1,188 @@
+//! The ordinary (generalized) state-space case `M x' = A x + B u` with
+//! invertible `M` and no constraint: bundles without `G`, and tests.
+
+use crate::error::{Error, Result};
+use crate::factor::{FactorCache, ShiftedPattern, SparseLu};
+use crate::operator::{join, split, OpStats, Operator, Trans};
+use crate::sparse::Csc;
+use faer::{c64, Mat, MatRef};
+use std::time::Instant;
+
+enum Factor {
+    Real(SparseLu<f64>),
+    Complex(SparseLu<c64>),
+}
+
+/// State-space operator with sparse `M` (symmetric, invertible) and `A`.
+pub struct StateSpaceOperator {
+    m: Csc,
+    a: Csc,
+    /// `A^T + q M`
+    pat: ShiftedPattern,
+    m_lu: SparseLu<f64>,
+    cache: FactorCache<Factor>,
+    stats: OpStats,
+}
+
+impl StateSpaceOperator {
+    pub fn new(m: Csc, a: Csc, budget: usize) -> Result<Self> {
+        let n = m.nrows;
+        let pat = ShiftedPattern::new("A^T + q M", n, &[(0, 0, &a.transpose())], &[(0, 0, &m)])?;
+        let m_lu = ShiftedPattern::new("M", n, &[(0, 0, &m)], &[])?.factor(0.0f64)?;
+        Ok(StateSpaceOperator {
+            m,
+            a,
+            pat,
+            m_lu,
+            cache: FactorCache::new(budget),
+            stats: OpStats {
+                factorizations_real: 1,
+                ..Default::default()
+            },
+        })
+    }
+
+    /// From the blocks of a bundle without `G`: `M = blkdiag(Mz, Mc)`,
+    /// `A = [[Az, 0], [-Rw, Ac]]` (eq. 2.12).
+    pub fn from_blocks(
+        mz: &Csc,
+        az: &Csc,
+        mc: Option<&Csc>,
+        ac: Option<&Csc>,
+        rw: Option<&Csc>,
+        budget: usize,
+    ) -> Result<Self> {
+        let nv = mz.nrows;
+        let nc = mc.map_or(0, |m| m.nrows);
+        let n = nv + nc;
+        let mut mb = vec![(0, 0, mz)];
+        let mut ab = vec![(0, 0, az)];
+        if let (Some(mc), Some(ac)) = (mc, ac) {
+            mb.push((nv, nv, mc));
+            ab.push((nv, nv, ac));
+        }
+        let mrw;
+        if let Some(rw) = rw {
+            mrw = rw.scaled(-1.0);
+            ab.push((nv, 0, &mrw));
+        }
+        Self::new(
+            Csc::from_blocks(n, n, &mb),
+            Csc::from_blocks(n, n, &ab),
+            budget,
+        )
+    }
+
+    fn ensure(&mut self, q: c64) -> Result<(u64, u64)> {
+        let key = FactorCache::<Factor>::key(q);
+        if !self.cache.contains(key) {
+            let t = Instant::now();
+            let (f, bytes) = if q.im == 0.0 {
+                self.stats.factorizations_real += 1;
+                let f = self.pat.factor(q.re)?;
+                let b = f.bytes;
+                (Factor::Real(f), b)
+            } else {
+                self.stats.factorizations_complex += 1;
+                let f = self.pat.factor(c64::new(q.re, q.im.abs()))?;
+                let b = f.bytes;
+                (Factor::Complex(f), b)
+            };
+            self.stats.factor_seconds += t.elapsed().as_secs_f64();
+            self.cache.insert(key, f, bytes);
+            self.stats.evictions = self.cache.evictions;
+            self.stats.peak_factor_bytes = self.cache.peak;
+        }
+        Ok(key)
+    }
+}
+
+fn finite<T: crate::factor::Scalar>(y: &Mat<T>, what: &str) -> Result<()> {
+    if y.col_iter().all(|c| c.iter().all(|v| v.is_finite_val())) {
+        Ok(())
+    } else {
+        Err(Error::Numerical(format!(
+            "{what}: solve gave non-finite values (singular matrix)"
+        )))
+    }
+}
+
+impl Operator for StateSpaceOperator {
+    fn n(&self) -> usize {
+        self.m.nrows
+    }
+    fn constrained(&self) -> bool {
+        false
+    }
+    fn mul_a(&self, trans: Trans, x: MatRef<'_, f64>) -> Mat<f64> {
+        self.a.mul(trans == Trans::T, x)
+    }
+    fn mul_m(&self, x: MatRef<'_, f64>) -> Mat<f64> {
+        self.m.mul(false, x)
+    }
+    fn solve_m(&mut self, x: MatRef<'_, f64>) -> Result<Mat<f64>> {
+        let t = Instant::now();
+        let mut y = x.to_owned();
+        self.m_lu.solve_in_place(false, y.as_mut());
+        self.stats.mass_solves += x.ncols();
+        self.stats.solve_seconds += t.elapsed().as_secs_f64();
+        finite(&y, "M")?;
+        Ok(y)
+    }
+    fn project(&mut self, x: MatRef<'_, f64>) -> Result<Mat<f64>> {
+        Ok(x.to_owned())
+    }
+    fn solve_real(&mut self, q: f64, trans: Trans, x: MatRef<'_, f64>) -> Result<Mat<f64>> {
+        let key = self.ensure(c64::new(q, 0.0))?;
+        let t = Instant::now();
+        let mut y = x.to_owned();
+        match self.cache.get(key) {
+            Some(Factor::Real(f)) => f.solve_in_place(trans == Trans::N, y.as_mut()),
+            _ => unreachable!(),
+        }
+        self.stats.solves += x.ncols();
+        self.stats.solve_seconds += t.elapsed().as_secs_f64();
+        finite(&y, "A^T + q M")?;
+        Ok(y)
+    }
+    fn solve_complex(&mut self, q: c64, trans: Trans, x: MatRef<'_, c64>) -> Result<Mat<c64>> {
+        if q.im == 0.0 {
+            let (re, im) = split(x);
+            let both = crate::sparse::hcat(re.as_ref(), im.as_ref());
+            let y = self.solve_real(q.re, trans, both.as_ref())?;
+            let k = x.ncols();
+            return Ok(join(y.as_ref().subcols(0, k), y.as_ref().subcols(k, k)));
+        }
+        let key = self.ensure(q)?;
+        let t = Instant::now();
+        let conj = q.im < 0.0;
+        let mut y = Mat::from_fn(x.nrows(), x.ncols(), |i, j| {
+            if conj {
+                x[(i, j)].conj()
+            } else {
+                x[(i, j)]
+            }
+        });
+        match self.cache.get(key) {
+            Some(Factor::Complex(f)) => f.solve_in_place(trans == Trans::N, y.as_mut()),
+            _ => unreachable!(),
+        }
+        if conj {
+            y = Mat::from_fn(y.nrows(), y.ncols(), |i, j| y[(i, j)].conj());
+        }
+        self.stats.solves += x.ncols();
+        self.stats.solve_seconds += t.elapsed().as_secs_f64();
+        finite(&y, "A^T + q M")?;
+        Ok(y)
+    }
+    fn stats(&self) -> OpStats {
+        self.stats.clone()
+    }
+    fn describe(&self) -> String {
+        format!(
+            "state space: n = {}, A^T + q M nnz {}",
+            self.m.nrows,
+            self.pat.nnz()
+        )
+    }
+}

@@ -1,0 +1,113 @@
+//! From a bundle to the operator and the thin blocks of Newton-ADI: builds
+//! `B = blkdiag(Bz, Bc)`, `C^T = [Cz, Cc]^T` (eq. 2.12) and picks the operator
+//! implementation: index-2 saddle point when the bundle has `G`, state space
+//! otherwise.
+
+use crate::bundle::Bundle;
+use crate::error::Result;
+use crate::newton::{self, Equation, Event, NewtonOptions, NewtonResult};
+use crate::operator::{OpStats, Operator};
+use crate::saddle::SaddlePointOperator;
+use crate::statespace::StateSpaceOperator;
+use faer::Mat;
+
+/// `B = blkdiag(Bz, Bc)` (n x (m + mc)).
+pub fn input_matrix(b: &Bundle) -> Mat<f64> {
+    let s = b.sizes();
+    let mut out = Mat::zeros(s.n(), s.inputs());
+    out.as_mut().submatrix_mut(0, 0, s.nv, s.m).copy_from(&b.bz);
+    if let Some(bc) = &b.bc {
+        out.as_mut()
+            .submatrix_mut(s.nv, s.m, s.nc, s.mc)
+            .copy_from(bc);
+    }
+    out
+}
+
+/// `C^T = [Cz, Cc]^T` (n x p).
+pub fn output_matrix_t(b: &Bundle) -> Mat<f64> {
+    let s = b.sizes();
+    let mut out = Mat::zeros(s.n(), s.p);
+    if let Some(cz) = &b.cz {
+        out.as_mut()
+            .submatrix_mut(0, 0, s.nv, s.p)
+            .copy_from(cz.transpose());
+    }
+    if let Some(cc) = &b.cc {
+        out.as_mut()
+            .submatrix_mut(s.nv, 0, s.nc, s.p)
+            .copy_from(cc.transpose());
+    }
+    out
+}
+
+/// What a solve returns besides the Newton result.
+pub struct SolveOutcome {
+    pub result: NewtonResult,
+    pub stats: OpStats,
+    pub operator: String,
+    pub setup_seconds: f64,
+}
+
+/// Run Newton-ADI on a bundle. `k0` is the initial gain in rows (K0 for
+/// control, L0^T for filter); `budget` bounds cached factorizations (bytes).
+pub fn solve_bundle(
+    b: &Bundle,
+    k0: Option<&Mat<f64>>,
+    opts: &NewtonOptions,
+    budget: usize,
+    events: &mut dyn FnMut(Event<'_>),
+) -> Result<SolveOutcome> {
+    let bmat = input_matrix(b);
+    let ct = output_matrix_t(b);
+    let (bq, cq) = match opts.equation {
+        Equation::Control => (bmat, ct),
+        Equation::Filter => (ct, bmat),
+    };
+    let t = std::time::Instant::now();
+    match &b.g {
+        Some(g) => {
+            let mut op = SaddlePointOperator::new(
+                b.mz.clone(),
+                b.az.clone(),
+                g.clone(),
+                b.mc.clone(),
+                b.ac.clone(),
+                b.rw.clone(),
+                budget,
+            )?;
+            let setup = t.elapsed().as_secs_f64();
+            run(&mut op, &bq, &cq, k0, opts, events, setup)
+        }
+        None => {
+            let mut op = StateSpaceOperator::from_blocks(
+                &b.mz,
+                &b.az,
+                b.mc.as_ref(),
+                b.ac.as_ref(),
+                b.rw.as_ref(),
+                budget,
+            )?;
+            let setup = t.elapsed().as_secs_f64();
+            run(&mut op, &bq, &cq, k0, opts, events, setup)
+        }
+    }
+}
+
+fn run<O: Operator>(
+    op: &mut O,
+    bq: &Mat<f64>,
+    cq: &Mat<f64>,
+    k0: Option<&Mat<f64>>,
+    opts: &NewtonOptions,
+    events: &mut dyn FnMut(Event<'_>),
+    setup_seconds: f64,
+) -> Result<SolveOutcome> {
+    let result = newton::solve(op, bq, cq, k0, opts, events)?;
+    Ok(SolveOutcome {
+        result,
+        stats: op.stats(),
+        operator: op.describe(),
+        setup_seconds,
+    })
+}
