@@ -39,6 +39,8 @@ pub struct AdiOptions {
     pub mode: ShiftMode,
     /// Keep the low-rank factor `Z`.
     pub keep_z: bool,
+    /// Number of shifts generated per sweep in projection mode.
+    pub max_shifts: usize,
 }
 
 /// Outcome of one ADI run.
@@ -118,7 +120,7 @@ pub fn lradi<O: Operator>(
         if k >= shifts.len() {
             k = 0;
             if opts.mode == ShiftMode::Projection && sweep_vs.ncols() > 0 {
-                let new = shifts::projection(cl, sweep_vs.as_ref(), 2 * shifts.len().max(6))?;
+                let new = shifts::projection(cl, sweep_vs.as_ref(), opts.max_shifts)?;
                 if !new.is_empty() {
                     *shifts = new;
                 }

@@ -56,6 +56,8 @@ pub struct ShiftedPattern {
     base: Vec<f64>,
     mass: Vec<f64>,
     symbolic: SymbolicLu<usize>,
+    /// Largest factor size measured so far, real and complex (bytes).
+    measured: std::cell::Cell<[usize; 2]>,
 }
 
 impl ShiftedPattern {
@@ -91,6 +93,7 @@ impl ShiftedPattern {
             mass: pm.vals,
             pat: pb,
             symbolic,
+            measured: Default::default(),
         })
     }
 
@@ -119,9 +122,17 @@ impl ShiftedPattern {
                 ))
             })?;
         let after = crate::report::rss_bytes().unwrap_or(0);
-        // RSS growth is the honest measure of the factor's size; the floor guards
-        // against allocator reuse hiding it.
-        let bytes = (after.saturating_sub(before) as usize).max(self.nnz() * (T::BYTES + 8) * 2);
+        // RSS growth measures the factor's size while the allocator has nothing
+        // to reuse (the first factorization of a pattern); later ones, which the
+        // allocator may place in freed memory, take the largest size seen, since
+        // every shift of a pattern has about the same fill.
+        let k = usize::from(T::BYTES == 16);
+        let mut seen = self.measured.get();
+        seen[k] = seen[k]
+            .max(after.saturating_sub(before) as usize)
+            .max(self.nnz() * (T::BYTES + 8) * 2);
+        self.measured.set(seen);
+        let bytes = seen[k];
         Ok(SparseLu {
             lu,
             n: self.n(),

@@ -237,26 +237,32 @@ pub fn solve<O: Operator>(
         } else {
             "the open loop is unstable and no initial feedback K0 was given (bundle K0 or --k0)"
         };
-        return Err(Error::Numerical(format!(
+        return Err(Error::Input(format!(
             "{what}: converged Ritz value {re:.6e}{im:+.6e}i in the right half plane"
         )));
     }
     if shifts.is_empty() {
-        return Err(Error::Numerical("no stable shift candidates: the (closed-loop) pencil looks unstable; give a stabilizing K0 or shifts in a file".into()));
+        return Err(Error::Input("no stable shift candidates: the (closed-loop) pencil looks unstable; give a stabilizing K0 or shifts in a file".into()));
     }
     let shift_seconds = t_shift.elapsed().as_secs_f64();
     events(Event::Shifts(&shifts));
 
+    let max_shifts = match &opts.shifts {
+        ShiftSource::Penzl { l0, .. } => *l0,
+        _ => 10,
+    };
     let adi_opts = AdiOptions {
         tol: opts.adi_tol,
         max_steps: opts.max_adi,
         mode,
         keep_z: opts.keep_z,
+        max_shifts,
     };
     let mut steps = Vec::new();
     let mut z = None;
     let mut converged = false;
     let mut why = String::new();
+    let mut adi_failures: Vec<String> = Vec::new();
     let mut k_rows: Mat<f64> = kt
         .as_ref()
         .map(|k| k.transpose().to_owned())
@@ -300,11 +306,9 @@ pub fn solve<O: Operator>(
         kt = Some(knew);
         z = adi.z;
         if !adi.converged {
-            why = format!("Newton step {m}: {}", adi.why);
-            if !rel_change.is_finite()
-                || adi.why.contains("diverged")
-                || adi.why.contains("not finite")
-            {
+            adi_failures.push(format!("Newton step {m}: {}", adi.why));
+            if adi.why.contains("diverged") || adi.why.contains("not finite") {
+                why = adi_failures.last().unwrap().clone();
                 break;
             }
         }
@@ -327,6 +331,12 @@ pub fn solve<O: Operator>(
             "maximum of {} Newton steps reached: relative change {:.2e} > {:.1e} (normalized residual {:.2e})",
             opts.max_newton, last.0, opts.newton_tol, last.1
         );
+        if let Some(f) = adi_failures.last() {
+            why += &format!(
+                "; ADI did not converge in {} steps, last: {f}",
+                adi_failures.len()
+            );
+        }
     }
     Ok(NewtonResult {
         k: k_rows,

@@ -44,6 +44,22 @@ pub struct OpStats {
     pub peak_factor_bytes: usize,
 }
 
+impl OpStats {
+    /// Counters accumulated since `before` (peak memory stays absolute).
+    pub fn since(&self, before: &OpStats) -> OpStats {
+        OpStats {
+            factorizations_real: self.factorizations_real - before.factorizations_real,
+            factorizations_complex: self.factorizations_complex - before.factorizations_complex,
+            evictions: self.evictions - before.evictions,
+            solves: self.solves - before.solves,
+            mass_solves: self.mass_solves - before.mass_solves,
+            factor_seconds: self.factor_seconds - before.factor_seconds,
+            solve_seconds: self.solve_seconds - before.solve_seconds,
+            peak_factor_bytes: self.peak_factor_bytes,
+        }
+    }
+}
+
 /// The system `M x' = A x + G~ p + B u, 0 = G~^T x` as the algorithms see it.
 pub trait Operator {
     /// State dimension `n = nv + nc`.

@@ -188,7 +188,7 @@ impl SaddlePointOperator {
         );
         let scale = self.mz.max_abs().max(self.g.max_abs());
         if !xn.is_finite() || rn > 1e-8 * (bn + scale * xn) {
-            return Err(Error::Numerical(format!(
+            return Err(Error::Input(format!(
                 "G does not have full column rank: the saddle point [[Mz, G], [G^T, 0]] is singular (relative residual {:.1e})",
                 rn / (bn + scale * xn)
             )));

@@ -49,6 +49,83 @@ pub struct SolveOutcome {
     pub setup_seconds: f64,
 }
 
+/// Run Newton-ADI on a bundle for each `λ` in `lambdas`, with one operator:
+/// its factorizations (which do not depend on λ) are reused across the list.
+/// `on_lambda(λ)` is called before each solve. Counters in each outcome are
+/// those of that solve alone.
+pub fn solve_bundle_many(
+    b: &Bundle,
+    k0: Option<&Mat<f64>>,
+    opts: &NewtonOptions,
+    lambdas: &[f64],
+    budget: usize,
+    on_lambda: &mut dyn FnMut(f64),
+    events: &mut dyn FnMut(Event<'_>),
+) -> Result<Vec<SolveOutcome>> {
+    let bmat = input_matrix(b);
+    let ct = output_matrix_t(b);
+    let (bq, cq) = match opts.equation {
+        Equation::Control => (bmat, ct),
+        Equation::Filter => (ct, bmat),
+    };
+    let t = std::time::Instant::now();
+    let mut many = |op: &mut dyn FnMut(
+        &NewtonOptions,
+        &mut dyn FnMut(Event<'_>),
+    ) -> Result<SolveOutcome>|
+     -> Result<Vec<SolveOutcome>> {
+        let mut outs = Vec::new();
+        for &l in lambdas {
+            on_lambda(l);
+            let o = NewtonOptions {
+                lambda: l,
+                ..opts.clone()
+            };
+            outs.push(op(&o, events)?);
+        }
+        Ok(outs)
+    };
+    match &b.g {
+        Some(g) => {
+            let mut op = SaddlePointOperator::new(
+                b.mz.clone(),
+                b.az.clone(),
+                g.clone(),
+                b.mc.clone(),
+                b.ac.clone(),
+                b.rw.clone(),
+                budget,
+            )?;
+            let mut setup = t.elapsed().as_secs_f64();
+            many(&mut |o, ev| {
+                let before = op.stats();
+                let mut r = run(&mut op, &bq, &cq, k0, o, ev, setup)?;
+                r.stats = r.stats.since(&before);
+                setup = 0.0;
+                Ok(r)
+            })
+        }
+        None => {
+            let mut op = StateSpaceOperator::from_blocks(
+                &b.mz,
+                &b.az,
+                b.mc.as_ref(),
+                b.ac.as_ref(),
+                b.rw.as_ref(),
+                budget,
+            )?;
+            let mut setup = t.elapsed().as_secs_f64();
+            many(&mut |o, ev| {
+                let before = op.stats();
+                let mut r = run(&mut op, &bq, &cq, k0, o, ev, setup)?;
+                r.stats = r.stats.since(&before);
+                setup = 0.0;
+                Ok(r)
+            })
+        }
+    }
+}
+
 /// Run Newton-ADI on a bundle. `k0` is the initial gain in rows (K0 for
 /// control, L0^T for filter); `budget` bounds cached factorizations (bytes).
 pub fn solve_bundle(

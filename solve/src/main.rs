@@ -1,40 +1,427 @@
-//! `solve`: load a bundle and compute the LQR feedback by Newton-ADI.
-use clap::Parser;
+//! `solve`: load a bundle and compute the LQR feedback by the generalized
+//! low-rank Cholesky-factor Newton-ADI method (seed paper, Algorithm 1).
+//! A thin layer over the `flowlqr` library: options, progress, output files.
+
+use clap::{Parser, ValueEnum};
+use faer::{c64, Mat};
 use flowlqr::bundle::Bundle;
-use std::path::PathBuf;
+use flowlqr::newton::{Equation, Event, NewtonOptions, ShiftSource};
+use flowlqr::plot::{log_plot, Series};
+use flowlqr::report;
+use flowlqr::system::{solve_bundle_many, SolveOutcome};
+use flowlqr::{atomic, mtx, Error, Result};
+use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+use serde_json::json;
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
+use std::time::Instant;
+
+#[derive(Clone, Copy, Debug, ValueEnum)]
+enum Eq {
+    /// LQR feedback K (m x n): A^T X M + M X A - M X B B^T X M + λ C^T C = 0
+    Control,
+    /// Observer gain L (n x p) of the dual equation: A Y M + M Y A^T - M Y C^T C Y M + λ B B^T = 0
+    Filter,
+}
 
 #[derive(Parser, Debug)]
 #[command(
     name = "solve",
     version,
-    about = "Riccati feedback K (u = -K x) of a bundle by the index-2 low-rank Newton-ADI method"
+    about = "Riccati feedback K (u = -K x) of a bundle by the index-2 low-rank Newton-ADI method",
+    after_help = "Outputs in DIR: K.mtx (control) or L.mtx (filter), report.json, newton.svg; with several \
+λ one subdirectory lambda_<L> each.\nExit codes: 0 converged, 1 a tolerance was not reached (results still written), 2 bad input."
 )]
 struct Cli {
     /// Bundle directory (or its problem.json)
     bundle: PathBuf,
-    /// Output directory (K.mtx, report.json, newton.svg)
+    /// Output directory
     #[arg(long)]
     out: PathBuf,
+    /// Output weight λ of the cost 1/2 ∫ λ|y|² + |u|² dt (eq. 2.18); a comma list solves for each, reusing factorizations
+    #[arg(long, default_value = "1", value_delimiter = ',')]
+    lambda: Vec<f64>,
+    /// Newton stops when ||K_m - K_{m-1}||_F / ||K_m||_F < T (the paper's criterion)
+    #[arg(long, default_value_t = 1e-8)]
+    newton_tol: f64,
+    /// Newton also stops when the normalized Riccati residual is below T
+    #[arg(long)]
+    residual_tol: Option<f64>,
+    /// ADI stops when its residual norm, relative to the initial one, is below T
+    #[arg(long, default_value_t = 1e-7)]
+    adi_tol: f64,
+    #[arg(long, default_value_t = 30)]
+    max_newton: usize,
+    #[arg(long, default_value_t = 1000)]
+    max_adi: usize,
+    /// Initial feedback K0 (Matrix Market, (m+mc) x n; for the filter p x n or n x p); overrides the bundle's K0
+    #[arg(long)]
+    k0: Option<PathBuf>,
+    /// Ignore the bundle's K0
+    #[arg(long, conflicts_with = "k0")]
+    no_k0: bool,
+    /// Which Riccati equation
+    #[arg(long, value_enum, default_value_t = Eq::Control)]
+    equation: Eq,
+    /// Shifts: `penzl` (heuristic from Ritz values), `projection` (self-generating), or a file of `re [im]` lines
+    #[arg(long, default_value = "penzl")]
+    shifts: String,
+    /// Number of Penzl shifts
+    #[arg(long, default_value_t = 20)]
+    num_shifts: usize,
+    /// Arnoldi steps with M^-1 A (Penzl)
+    #[arg(long, default_value_t = 50)]
+    arnoldi_plus: usize,
+    /// Arnoldi steps with A^-1 M (Penzl)
+    #[arg(long, default_value_t = 25)]
+    arnoldi_minus: usize,
+    /// Memory for cached factorizations, e.g. 8G, 512M (default: half the machine's RAM)
+    #[arg(long)]
+    memory_budget: Option<String>,
+    /// Also write the low-rank factor Z of the last Newton step (Z.mtx)
+    #[arg(long)]
+    write_z: bool,
     /// Only load, validate and summarize the bundle
     #[arg(long)]
     check: bool,
+    /// No progress output (for scripts)
     #[arg(long, short)]
     quiet: bool,
 }
 
+fn parse_bytes(s: &str) -> Result<usize> {
+    let t = s.trim().to_ascii_uppercase();
+    let t = t.trim_end_matches('B').trim_end_matches('I');
+    let (num, mult) = match t.chars().last() {
+        Some('K') => (&t[..t.len() - 1], 1u64 << 10),
+        Some('M') => (&t[..t.len() - 1], 1 << 20),
+        Some('G') => (&t[..t.len() - 1], 1 << 30),
+        Some('T') => (&t[..t.len() - 1], 1 << 40),
+        _ => (t, 1),
+    };
+    num.trim()
+        .parse::<f64>()
+        .ok()
+        .filter(|v| *v > 0.0 && v.is_finite())
+        .map(|v| (v * mult as f64) as usize)
+        .ok_or_else(|| {
+            Error::Input(format!(
+                "--memory-budget: cannot read '{s}' (e.g. 8G, 512M)"
+            ))
+        })
+}
+
+fn fmt_lambda(l: f64) -> String {
+    let s = format!("{l}");
+    s.replace('+', "")
+}
+
+fn run(cli: &Cli) -> Result<i32> {
+    let t_all = Instant::now();
+    let t_load = Instant::now();
+    let b = Bundle::load(&cli.bundle)?;
+    let load_seconds = t_load.elapsed().as_secs_f64();
+    if !cli.quiet || cli.check {
+        eprint!("{}", b.summary());
+    }
+    if cli.check {
+        return Ok(0);
+    }
+    let s = b.sizes();
+    let n = s.n();
+    let equation = match cli.equation {
+        Eq::Control => Equation::Control,
+        Eq::Filter => Equation::Filter,
+    };
+    let rows = match equation {
+        Equation::Control => s.inputs(),
+        Equation::Filter => s.p,
+    };
+    // initial gain as rows (K0, or L0^T for the filter)
+    let k0: Option<Mat<f64>> = if cli.no_k0 {
+        None
+    } else if let Some(f) = &cli.k0 {
+        let k = mtx::read(f)?.into_dense();
+        let k = if k.nrows() == n && k.ncols() == rows && rows != n {
+            k.transpose().to_owned()
+        } else {
+            k
+        };
+        if k.nrows() != rows || k.ncols() != n {
+            return Err(Error::Matrix {
+                name: "K0".into(),
+                path: f.clone(),
+                msg: format!(
+                    "is {} x {} but must be {rows} x {n} (rows: gains, columns: [z; c])",
+                    k.nrows(),
+                    k.ncols()
+                ),
+            });
+        }
+        Some(k)
+    } else if equation == Equation::Control {
+        b.k0.clone()
+    } else {
+        None
+    };
+    let shifts = match cli.shifts.as_str() {
+        "penzl" => ShiftSource::Penzl {
+            kp: cli.arnoldi_plus,
+            km: cli.arnoldi_minus,
+            l0: cli.num_shifts,
+        },
+        "projection" => ShiftSource::Projection,
+        f => ShiftSource::Given(flowlqr::shifts::read_file(Path::new(f))?),
+    };
+    for &(name, v) in &[("--newton-tol", cli.newton_tol), ("--adi-tol", cli.adi_tol)] {
+        if !(v > 0.0 && v < 1.0) {
+            return Err(Error::Input(format!("{name} must be in (0, 1), got {v}")));
+        }
+    }
+    for &l in &cli.lambda {
+        if !(l > 0.0 && l.is_finite()) {
+            return Err(Error::Input(format!("--lambda must be positive, got {l}")));
+        }
+    }
+    let budget = match &cli.memory_budget {
+        Some(s) => parse_bytes(s)?,
+        None => report::total_memory_bytes()
+            .map(|b| (b / 2) as usize)
+            .unwrap_or(4 << 30),
+    };
+    atomic::create_dir(&cli.out)?;
+    let opts = NewtonOptions {
+        equation,
+        lambda: cli.lambda[0],
+        newton_tol: cli.newton_tol,
+        residual_tol: cli.residual_tol,
+        adi_tol: cli.adi_tol,
+        max_newton: cli.max_newton,
+        max_adi: cli.max_adi,
+        shifts,
+        keep_z: cli.write_z,
+    };
+
+    let pb = if cli.quiet {
+        ProgressBar::hidden()
+    } else {
+        ProgressBar::with_draw_target(Some(cli.max_newton as u64), ProgressDrawTarget::stderr())
+    };
+    pb.set_style(
+        ProgressStyle::with_template("{spinner} Newton {pos}/{len} {elapsed_precise} {msg}")
+            .unwrap(),
+    );
+    let quiet = cli.quiet;
+    let lam_now = std::cell::Cell::new(cli.lambda[0]);
+    let mut events = |e: Event<'_>| match e {
+        Event::Shifts(q) => {
+            if !quiet {
+                let nc = q.iter().filter(|z| z.im != 0.0).count();
+                pb.suspend(|| eprintln!("shifts: {} ({} complex)", q.len(), nc));
+            }
+        }
+        Event::NewtonStart(m) => {
+            pb.set_position(m as u64 - 1);
+            pb.set_message(format!("λ = {}", lam_now.get()));
+        }
+        Event::Adi(i, r) => pb.set_message(format!(
+            "λ = {}  ADI step {i}  residual {r:.2e}",
+            lam_now.get()
+        )),
+        Event::NewtonDone(st) => {
+            pb.set_position(st.step as u64);
+            if !quiet {
+                pb.suspend(|| {
+                    eprintln!(
+                        "λ = {}  Newton {:>2}: ADI steps {:>4}  rel. change {:.3e}  residual {:.3e}  {:.2} s",
+                        lam_now.get(),
+                        st.step, st.adi_steps, st.rel_change, st.residual, st.seconds
+                    )
+                });
+            }
+        }
+    };
+    let outcomes = solve_bundle_many(
+        &b,
+        k0.as_ref(),
+        &opts,
+        &cli.lambda,
+        budget,
+        &mut |l| lam_now.set(l),
+        &mut events,
+    )?;
+    pb.finish_and_clear();
+
+    let mut code = 0;
+    let multi = cli.lambda.len() > 1;
+    for (l, out) in cli.lambda.iter().zip(&outcomes) {
+        let dir = if multi {
+            cli.out.join(format!("lambda_{}", fmt_lambda(*l)))
+        } else {
+            cli.out.clone()
+        };
+        atomic::create_dir(&dir)?;
+        let t_write = Instant::now();
+        write_outputs(
+            cli,
+            &b,
+            &dir,
+            *l,
+            equation,
+            out,
+            load_seconds,
+            budget,
+            t_all,
+        )?;
+        let _ = t_write;
+        if !out.result.converged {
+            code = 1;
+            if !cli.quiet {
+                eprintln!("λ = {l}: not converged: {}", out.result.why);
+            }
+        } else if !cli.quiet {
+            let st = out.result.steps.last().unwrap();
+            eprintln!(
+                "λ = {l}: converged in {} Newton steps ({} ADI steps), rel. change {:.2e}, normalized residual {:.2e}; wrote {}",
+                out.result.steps.len(),
+                out.result.steps.iter().map(|s| s.adi_steps).sum::<usize>(),
+                st.rel_change,
+                st.residual,
+                dir.display()
+            );
+        }
+    }
+    Ok(code)
+}
+
+#[allow(clippy::too_many_arguments)]
+fn write_outputs(
+    cli: &Cli,
+    b: &Bundle,
+    dir: &Path,
+    lambda: f64,
+    equation: Equation,
+    out: &SolveOutcome,
+    load_seconds: f64,
+    budget: usize,
+    t_all: Instant,
+) -> Result<()> {
+    let t = Instant::now();
+    let r = &out.result;
+    let s = b.sizes();
+    let (kname, kmat) = match equation {
+        Equation::Control => ("K.mtx", r.k.clone()),
+        Equation::Filter => ("L.mtx", r.k.transpose().to_owned()),
+    };
+    let comment = format!(
+        "{} of {} (λ = {lambda}) by flowlqr solve {}; columns/rows ordered [z; c]; status {}",
+        if equation == Equation::Control {
+            "LQR feedback K, u = -K x,"
+        } else {
+            "observer gain L"
+        },
+        b.dir.display(),
+        env!("CARGO_PKG_VERSION"),
+        if r.converged {
+            "converged"
+        } else {
+            "not converged"
+        }
+    );
+    mtx::write_dense(&dir.join(kname), kmat.as_ref(), &comment)?;
+    let mut files = vec![kname.to_string(), "report.json".into(), "newton.svg".into()];
+    if let Some(z) = &r.z {
+        mtx::write_dense(
+            &dir.join("Z.mtx"),
+            z.as_ref(),
+            "low-rank factor Z of the last Newton step, X = Z Z^T",
+        )?;
+        files.push("Z.mtx".into());
+    }
+    let series = vec![
+        Series {
+            label: "rel. change of K".into(),
+            points: r
+                .steps
+                .iter()
+                .map(|st| (st.step as f64, st.rel_change))
+                .collect(),
+        },
+        Series {
+            label: "normalized residual".into(),
+            points: r
+                .steps
+                .iter()
+                .map(|st| (st.step as f64, st.residual))
+                .collect(),
+        },
+    ];
+    let svg = log_plot(
+        &format!("Newton-ADI convergence, λ = {lambda}"),
+        "Newton step m",
+        "||K_m - K_(m-1)||_F / ||K_m||_F",
+        &series,
+    );
+    atomic::write_bytes(&dir.join("newton.svg"), svg.as_bytes())?;
+    let write_seconds = t.elapsed().as_secs_f64();
+    let shifts: Vec<[f64; 2]> = r.shifts.iter().map(|q: &c64| [q.re, q.im]).collect();
+    let adi_total: usize = r.steps.iter().map(|st| st.adi_steps).sum();
+    let newton_seconds: f64 = r.steps.iter().map(|st| st.seconds).sum();
+    let last = r.steps.last();
+    let rep = json!({
+        "tool": "flowlqr solve",
+        "version": env!("CARGO_PKG_VERSION"),
+        "date": report::now_rfc3339(),
+        "command": std::env::args().collect::<Vec<_>>().join(" "),
+        "bundle": b.dir.display().to_string(),
+        "sizes": { "nv": s.nv, "np": s.np, "nc": s.nc, "m": s.m, "mc": s.mc, "p": s.p, "n": s.n(),
+                   "manifold_dim": s.n() - s.np },
+        "operator": out.operator,
+        "options": {
+            "equation": equation, "lambda": lambda, "newton_tol": cli.newton_tol, "residual_tol": cli.residual_tol,
+            "adi_tol": cli.adi_tol, "max_newton": cli.max_newton, "max_adi": cli.max_adi,
+            "shifts": cli.shifts, "num_shifts": cli.num_shifts, "arnoldi_plus": cli.arnoldi_plus,
+            "arnoldi_minus": cli.arnoldi_minus, "memory_budget_bytes": budget,
+            "k0": if cli.no_k0 { "none".to_string() } else if let Some(f) = &cli.k0 { f.display().to_string() } else if b.k0.is_some() && equation == Equation::Control { "bundle K0".into() } else { "none (K0 = 0)".into() },
+        },
+        "status": {
+            "converged": r.converged,
+            "why": if r.converged { format!("relative change below {:e}", cli.newton_tol) } else { r.why.clone() },
+        },
+        "newton_steps": r.steps.len(),
+        "adi_steps_total": adi_total,
+        "adi_steps_average": if r.steps.is_empty() { 0.0 } else { adi_total as f64 / r.steps.len() as f64 },
+        "final_rel_change": last.map(|st| st.rel_change),
+        "final_residual": last.map(|st| st.residual),
+        "residual_definition": "||Π~ R(X) Π~^T||_2 / ||λ Π~ C^T C Π~^T||_2 (control; B B^T for the filter), from low-rank factors",
+        "steps": r.steps,
+        "shifts": shifts,
+        "ritz_values": r.shift_info,
+        "counts": out.stats,
+        "seconds": {
+            "load": load_seconds,
+            "setup_factorizations": out.setup_seconds,
+            "shifts": r.shift_seconds,
+            "newton": newton_seconds,
+            "factorizations": out.stats.factor_seconds,
+            "solves": out.stats.solve_seconds,
+            "write": write_seconds,
+            "total_so_far": t_all.elapsed().as_secs_f64(),
+        },
+        "peak_memory_bytes": report::peak_rss_bytes(),
+        "files": files,
+    });
+    atomic::write_bytes(
+        &dir.join("report.json"),
+        (serde_json::to_string_pretty(&rep).unwrap() + "\n").as_bytes(),
+    )?;
+    Ok(())
+}
+
 fn main() -> ExitCode {
     let cli = Cli::parse();
-    let res = (|| -> flowlqr::Result<()> {
-        let b = Bundle::load(&cli.bundle)?;
-        if !cli.quiet {
-            print!("{}", b.summary());
-        }
-        let _ = (&cli.out, cli.check);
-        Ok(())
-    })();
-    match res {
-        Ok(()) => ExitCode::SUCCESS,
+    match run(&cli) {
+        Ok(code) => ExitCode::from(code as u8),
         Err(e) => {
             eprintln!("error: {e}");
             ExitCode::from(e.exit_code() as u8)

@@ -1,0 +1,110 @@
+//! Newton-ADI on the external NAVIER data (../shared/data/nse-cylinder-lvl1):
+//! Re 100 from K0 = 0 and Re 300 from Feed0, to a normalized Riccati residual
+//! of 1e-10, and closed loops whose converged rightmost Ritz values (through
+//! saddle-point solves) lie in the left half plane. Skips with a notice when
+//! the data are absent.
+use flowlqr::bundle::Bundle;
+use flowlqr::closed_loop::ClosedLoop;
+use flowlqr::newton::NewtonOptions;
+use flowlqr::operator::Trans;
+use flowlqr::saddle::SaddlePointOperator;
+use flowlqr::shifts;
+use flowlqr::system::{input_matrix, solve_bundle};
+use std::path::Path;
+
+fn load(name: &str) -> Option<Bundle> {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
+    if !root
+        .join("../shared/data/nse-cylinder-lvl1/re300_A.mtx")
+        .is_file()
+    {
+        eprintln!("NOTICE: ../shared/data/nse-cylinder-lvl1 is absent: skipping {name}");
+        return None;
+    }
+    Some(Bundle::load(&root.join("matrices").join(name)).unwrap())
+}
+
+fn op(b: &Bundle) -> SaddlePointOperator {
+    SaddlePointOperator::new(
+        b.mz.clone(),
+        b.az.clone(),
+        b.g.clone().unwrap(),
+        None,
+        None,
+        None,
+        1 << 30,
+    )
+    .unwrap()
+}
+
+/// Converged Ritz values of the closed loop in the right half plane.
+fn unstable_ritz(b: &Bundle, k: Option<&faer::Mat<f64>>) -> Vec<(f64, f64)> {
+    let mut o = op(b);
+    let mut cl = ClosedLoop::new(
+        &mut o,
+        Trans::T,
+        k.map(|k| k.transpose().to_owned()),
+        input_matrix(b),
+    );
+    let (_, info) = shifts::penzl(&mut cl, 60, 60, 20).unwrap();
+    info.unstable
+}
+
+fn solve_to_1e10(b: &Bundle) -> faer::Mat<f64> {
+    let opts = NewtonOptions {
+        adi_tol: 1e-12,
+        ..Default::default()
+    };
+    let out = solve_bundle(b, b.k0.as_ref(), &opts, 1 << 30, &mut |_| {}).unwrap();
+    let r = &out.result;
+    assert!(r.converged, "{}", r.why);
+    let last = r.steps.last().unwrap();
+    eprintln!(
+        "{} Newton steps, residual {:.2e}, factorizations {} + {}",
+        r.steps.len(),
+        last.residual,
+        out.stats.factorizations_real,
+        out.stats.factorizations_complex
+    );
+    assert!(
+        last.residual <= 1e-10,
+        "normalized residual {:.2e}",
+        last.residual
+    );
+    // one factorization per distinct shift (conjugates share), plus the q = 0 one for Penzl
+    let distinct = r.shifts.iter().filter(|q| q.im >= 0.0).count();
+    assert!(
+        out.stats.factorizations_real + out.stats.factorizations_complex <= distinct + 2,
+        "{:?}",
+        out.stats
+    );
+    r.k.clone()
+}
+
+#[test]
+fn re100_from_zero_and_stable_closed_loop() {
+    let Some(b) = load("nse-re100") else { return };
+    assert!(
+        unstable_ritz(&b, None).is_empty(),
+        "Re 100 open loop should be stable"
+    );
+    let k = solve_to_1e10(&b);
+    assert!(unstable_ritz(&b, Some(&k)).is_empty());
+}
+
+#[test]
+fn re300_from_feed0_and_stable_closed_loop() {
+    let Some(b) = load("nse-re300") else { return };
+    // the open loop is unstable, and the check sees it (the check is not vacuous)
+    let open = unstable_ritz(&b, None);
+    assert!(
+        !open.is_empty(),
+        "Re 300 open loop must show unstable Ritz values"
+    );
+    assert!(
+        unstable_ritz(&b, b.k0.as_ref()).is_empty(),
+        "Feed0 must stabilize"
+    );
+    let k = solve_to_1e10(&b);
+    assert!(unstable_ritz(&b, Some(&k)).is_empty());
+}
