@@ -1,0 +1,143 @@
+//! The `solve` command line as users' scripts call it: outputs, exit codes,
+//! one-line errors for bad cases.
+use flowlqr::bundle::{Bundle, BundleWriter};
+use flowlqr::synthetic::Synthetic;
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+fn tmp(tag: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("flowlqr-cli-{tag}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+fn write(b: &Bundle, dir: &Path) {
+    let mut sparse = vec![("Mz", &b.mz), ("Az", &b.az)];
+    for (n, m) in [("G", &b.g), ("Mc", &b.mc), ("Ac", &b.ac), ("Rw", &b.rw)] {
+        if let Some(m) = m {
+            sparse.push((n, m));
+        }
+    }
+    let mut dense = vec![("Bz", &b.bz)];
+    for (n, m) in [("Cz", &b.cz), ("Cc", &b.cc), ("K0", &b.k0)] {
+        if let Some(m) = m {
+            dense.push((n, m));
+        }
+    }
+    BundleWriter { manifest: b.manifest.clone(), sparse, dense }.write(dir).unwrap();
+}
+
+fn solve(args: &[&str]) -> (i32, String) {
+    let o = Command::new(env!("CARGO_BIN_EXE_solve")).args(args).output().unwrap();
+    (o.status.code().unwrap_or(-1), String::from_utf8_lossy(&o.stderr).into_owned())
+}
+
+#[test]
+fn converged_run_writes_k_report_and_plot() {
+    let d = tmp("ok");
+    let b = Synthetic::default().bundle();
+    write(&b, &d.join("bundle"));
+    let out = d.join("out");
+    let (code, err) = solve(&[d.join("bundle").to_str().unwrap(), "--out", out.to_str().unwrap(), "--quiet", "--lambda", "1,10"]);
+    assert_eq!(code, 0, "{err}");
+    assert!(err.is_empty(), "--quiet must be quiet: {err}");
+    for l in ["lambda_1", "lambda_10"] {
+        let k = flowlqr::mtx::read(&out.join(l).join("K.mtx")).unwrap().into_dense();
+        assert_eq!((k.nrows(), k.ncols()), (2, b.sizes().n()));
+        let rep: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out.join(l).join("report.json")).unwrap()).unwrap();
+        assert_eq!(rep["status"]["converged"], true);
+        assert!(rep["final_rel_change"].as_f64().unwrap() < 1e-8);
+        assert!(rep["steps"].as_array().unwrap().len() >= 2);
+        assert!(std::fs::read_to_string(out.join(l).join("newton.svg")).unwrap().starts_with("<svg"));
+    }
+    // the second λ reuses the factorizations of the first
+    let rep: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out.join("lambda_10/report.json")).unwrap()).unwrap();
+    let c = &rep["counts"];
+    assert_eq!(c["factorizations_real"].as_u64().unwrap() + c["factorizations_complex"].as_u64().unwrap(), 0, "{c}");
+}
+
+#[test]
+fn not_converged_exits_1_and_still_writes() {
+    let d = tmp("nc");
+    write(&Synthetic::default().bundle(), &d.join("bundle"));
+    let out = d.join("out");
+    let (code, err) = solve(&[d.join("bundle").to_str().unwrap(), "--out", out.to_str().unwrap(), "--quiet", "--max-newton", "1"]);
+    assert_eq!(code, 1, "{err}");
+    let rep: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out.join("report.json")).unwrap()).unwrap();
+    assert_eq!(rep["status"]["converged"], false);
+    assert!(rep["status"]["why"].as_str().unwrap().contains("maximum of 1 Newton steps"));
+    assert!(out.join("K.mtx").is_file());
+}
+
+fn one_line_error(args: &[&str], want: &str) {
+    let (code, err) = solve(args);
+    assert_eq!(code, 2, "{err}");
+    assert_eq!(err.trim_end().lines().count(), 1, "not one line: {err}");
+    assert!(err.contains(want), "'{err}' lacks '{want}'");
+}
+
+#[test]
+fn rank_deficient_g_is_refused() {
+    let d = tmp("rank");
+    let mut b = Synthetic::default().bundle();
+    // add a column equal to the sum of two others: no zero column, but rank deficient
+    let g = b.g.as_ref().unwrap();
+    let extra = g.add_scaled(1.0, g, 0.0);
+    let (c0, c1) = (extra.col(0), extra.col(1));
+    let mut rows: Vec<usize> = vec![];
+    let mut cols: Vec<usize> = vec![];
+    let mut vals: Vec<f64> = vec![];
+    for j in 0..g.ncols {
+        let (ri, vi) = g.col(j);
+        rows.extend(ri);
+        cols.extend(std::iter::repeat(j).take(ri.len()));
+        vals.extend(vi);
+    }
+    for (ri, vi) in [c0, c1] {
+        rows.extend(ri);
+        cols.extend(std::iter::repeat(g.ncols).take(ri.len()));
+        vals.extend(vi);
+    }
+    b.g = Some(flowlqr::sparse::Csc::from_triplets(g.nrows, g.ncols + 1, &rows, &cols, &vals));
+    b.manifest.np = None;
+    write(&b, &d.join("bundle"));
+    one_line_error(&[d.join("bundle").to_str().unwrap(), "--out", d.join("o").to_str().unwrap(), "--quiet"], "G does not have full column rank");
+}
+
+#[test]
+fn unstable_open_loop_without_k0_and_a_bad_k0_are_refused() {
+    let d = tmp("k0");
+    let b = Synthetic { sigma: 8.0, ..Default::default() }.bundle();
+    write(&b, &d.join("bundle"));
+    let bundle = d.join("bundle");
+    one_line_error(&[bundle.to_str().unwrap(), "--out", d.join("o").to_str().unwrap(), "--quiet"], "open loop is unstable");
+    // K0 = 0 given explicitly does not stabilize either
+    let k0 = faer::Mat::<f64>::zeros(2, b.sizes().n());
+    flowlqr::mtx::write_dense(&d.join("k0.mtx"), k0.as_ref(), "").unwrap();
+    one_line_error(
+        &[bundle.to_str().unwrap(), "--out", d.join("o").to_str().unwrap(), "--quiet", "--k0", d.join("k0.mtx").to_str().unwrap()],
+        "closed loop with the initial feedback K0 is unstable",
+    );
+}
+
+#[test]
+fn bundle_without_output_is_refused() {
+    let d = tmp("noout");
+    let mut b = Synthetic::default().bundle();
+    b.cc = None;
+    b.cz = None;
+    b.manifest.p = None;
+    write(&b, &d.join("bundle"));
+    one_line_error(&[d.join("bundle").to_str().unwrap(), "--out", d.join("o").to_str().unwrap(), "--quiet"], "no output matrix");
+}
+
+#[test]
+fn every_bad_bundle_of_the_corpus_exits_2_with_one_line() {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../tests/bad_bundles");
+    let text = std::fs::read_to_string(dir.join("expected.txt")).unwrap();
+    for line in text.lines().filter(|l| !l.starts_with('#')) {
+        let (name, want) = line.split_once(" | ").unwrap();
+        one_line_error(&[dir.join(name).to_str().unwrap(), "--out", tmp("corpus").to_str().unwrap(), "--quiet"], want);
+    }
+}
