@@ -55,6 +55,21 @@ enum Cmd {
         #[arg(long)]
         list: bool,
     },
+    /// Write a small synthetic bundle (MAC finite differences, Oseen + transport in a box) for tests and examples
+    Synthetic {
+        #[arg(long, default_value_t = 12)]
+        nx: usize,
+        #[arg(long, default_value_t = 8)]
+        ny: usize,
+        /// Destabilizing reaction σ of the flow (σ > ~5 makes the open loop unstable)
+        #[arg(long, default_value_t = 0.0)]
+        sigma: f64,
+        /// Without the concentration (plain Oseen)
+        #[arg(long)]
+        no_concentration: bool,
+        #[arg(long)]
+        out: PathBuf,
+    },
     /// Rewrite any bundle as a canonical one (default file names, general storage)
     Import {
         /// Bundle directory or problem.json
@@ -113,10 +128,78 @@ fn import(src: &std::path::Path, out: &std::path::Path) -> flowlqr::Result<()> {
     Ok(())
 }
 
+fn synthetic(
+    nx: usize,
+    ny: usize,
+    sigma: f64,
+    concentration: bool,
+    out: &std::path::Path,
+) -> flowlqr::Result<()> {
+    if nx < 2 || ny < 2 {
+        return Err(flowlqr::Error::Input(
+            "assemble synthetic: --nx and --ny must be at least 2".into(),
+        ));
+    }
+    let b = flowlqr::synthetic::Synthetic {
+        nx,
+        ny,
+        sigma,
+        concentration,
+        ..Default::default()
+    }
+    .bundle();
+    let mut man = b.manifest.clone();
+    man.provenance = Some(Provenance {
+        tool: "assemble synthetic".into(),
+        version: env!("CARGO_PKG_VERSION").into(),
+        command: std::env::args().collect::<Vec<_>>().join(" "),
+        date: flowlqr::report::now_rfc3339(),
+    });
+    man.parameters.insert("nu".into(), serde_json::json!(0.05));
+    man.parameters
+        .insert("kappa".into(), serde_json::json!(0.05));
+    man.parameters
+        .insert("sigma".into(), serde_json::json!(sigma));
+    let mut sparse = vec![("Mz", &b.mz), ("Az", &b.az)];
+    for (n, m) in [("G", &b.g), ("Mc", &b.mc), ("Ac", &b.ac), ("Rw", &b.rw)] {
+        if let Some(m) = m {
+            sparse.push((n, m));
+        }
+    }
+    let mut dense = vec![("Bz", &b.bz)];
+    for (n, m) in [("Cz", &b.cz), ("Cc", &b.cc)] {
+        if let Some(m) = m {
+            dense.push((n, m));
+        }
+    }
+    BundleWriter {
+        manifest: man,
+        sparse,
+        dense,
+    }
+    .write(out)?;
+    let s = b.sizes();
+    println!(
+        "wrote synthetic bundle {} (nv = {}, np = {}, nc = {})",
+        out.display(),
+        s.nv,
+        s.np,
+        s.nc
+    );
+    Ok(())
+}
+
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let res = match cli.cmd {
         Some(Cmd::Import { bundle, out }) => import(&bundle, &out),
+        Some(Cmd::Synthetic {
+            nx,
+            ny,
+            sigma,
+            no_concentration,
+            out,
+        }) => synthetic(nx, ny, sigma, !no_concentration, &out),
         Some(Cmd::Mesh { .. }) => Err(flowlqr::Error::Input(
             "assemble mesh: the reactor mesh is not implemented yet (issue: `assemble`, part 1)"
                 .into(),

@@ -25,12 +25,24 @@ fn write(b: &Bundle, dir: &Path) {
             dense.push((n, m));
         }
     }
-    BundleWriter { manifest: b.manifest.clone(), sparse, dense }.write(dir).unwrap();
+    BundleWriter {
+        manifest: b.manifest.clone(),
+        sparse,
+        dense,
+    }
+    .write(dir)
+    .unwrap();
 }
 
 fn solve(args: &[&str]) -> (i32, String) {
-    let o = Command::new(env!("CARGO_BIN_EXE_solve")).args(args).output().unwrap();
-    (o.status.code().unwrap_or(-1), String::from_utf8_lossy(&o.stderr).into_owned())
+    let o = Command::new(env!("CARGO_BIN_EXE_solve"))
+        .args(args)
+        .output()
+        .unwrap();
+    (
+        o.status.code().unwrap_or(-1),
+        String::from_utf8_lossy(&o.stderr).into_owned(),
+    )
 }
 
 #[test]
@@ -39,22 +51,42 @@ fn converged_run_writes_k_report_and_plot() {
     let b = Synthetic::default().bundle();
     write(&b, &d.join("bundle"));
     let out = d.join("out");
-    let (code, err) = solve(&[d.join("bundle").to_str().unwrap(), "--out", out.to_str().unwrap(), "--quiet", "--lambda", "1,10"]);
+    let (code, err) = solve(&[
+        d.join("bundle").to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--quiet",
+        "--lambda",
+        "1,10",
+    ]);
     assert_eq!(code, 0, "{err}");
     assert!(err.is_empty(), "--quiet must be quiet: {err}");
     for l in ["lambda_1", "lambda_10"] {
-        let k = flowlqr::mtx::read(&out.join(l).join("K.mtx")).unwrap().into_dense();
+        let k = flowlqr::mtx::read(&out.join(l).join("K.mtx"))
+            .unwrap()
+            .into_dense();
         assert_eq!((k.nrows(), k.ncols()), (2, b.sizes().n()));
-        let rep: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out.join(l).join("report.json")).unwrap()).unwrap();
+        let rep: serde_json::Value = serde_json::from_str(
+            &std::fs::read_to_string(out.join(l).join("report.json")).unwrap(),
+        )
+        .unwrap();
         assert_eq!(rep["status"]["converged"], true);
         assert!(rep["final_rel_change"].as_f64().unwrap() < 1e-8);
         assert!(rep["steps"].as_array().unwrap().len() >= 2);
-        assert!(std::fs::read_to_string(out.join(l).join("newton.svg")).unwrap().starts_with("<svg"));
+        assert!(std::fs::read_to_string(out.join(l).join("newton.svg"))
+            .unwrap()
+            .starts_with("<svg"));
     }
     // the second λ reuses the factorizations of the first
-    let rep: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out.join("lambda_10/report.json")).unwrap()).unwrap();
+    let rep: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("lambda_10/report.json")).unwrap())
+            .unwrap();
     let c = &rep["counts"];
-    assert_eq!(c["factorizations_real"].as_u64().unwrap() + c["factorizations_complex"].as_u64().unwrap(), 0, "{c}");
+    assert_eq!(
+        c["factorizations_real"].as_u64().unwrap() + c["factorizations_complex"].as_u64().unwrap(),
+        0,
+        "{c}"
+    );
 }
 
 #[test]
@@ -62,11 +94,22 @@ fn not_converged_exits_1_and_still_writes() {
     let d = tmp("nc");
     write(&Synthetic::default().bundle(), &d.join("bundle"));
     let out = d.join("out");
-    let (code, err) = solve(&[d.join("bundle").to_str().unwrap(), "--out", out.to_str().unwrap(), "--quiet", "--max-newton", "1"]);
+    let (code, err) = solve(&[
+        d.join("bundle").to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--quiet",
+        "--max-newton",
+        "1",
+    ]);
     assert_eq!(code, 1, "{err}");
-    let rep: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out.join("report.json")).unwrap()).unwrap();
+    let rep: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("report.json")).unwrap()).unwrap();
     assert_eq!(rep["status"]["converged"], false);
-    assert!(rep["status"]["why"].as_str().unwrap().contains("maximum of 1 Newton steps"));
+    assert!(rep["status"]["why"]
+        .as_str()
+        .unwrap()
+        .contains("maximum of 1 Newton steps"));
     assert!(out.join("K.mtx").is_file());
 }
 
@@ -99,24 +142,57 @@ fn rank_deficient_g_is_refused() {
         cols.extend(std::iter::repeat(g.ncols).take(ri.len()));
         vals.extend(vi);
     }
-    b.g = Some(flowlqr::sparse::Csc::from_triplets(g.nrows, g.ncols + 1, &rows, &cols, &vals));
+    b.g = Some(flowlqr::sparse::Csc::from_triplets(
+        g.nrows,
+        g.ncols + 1,
+        &rows,
+        &cols,
+        &vals,
+    ));
     b.manifest.np = None;
     write(&b, &d.join("bundle"));
-    one_line_error(&[d.join("bundle").to_str().unwrap(), "--out", d.join("o").to_str().unwrap(), "--quiet"], "G does not have full column rank");
+    one_line_error(
+        &[
+            d.join("bundle").to_str().unwrap(),
+            "--out",
+            d.join("o").to_str().unwrap(),
+            "--quiet",
+        ],
+        "G does not have full column rank",
+    );
 }
 
 #[test]
 fn unstable_open_loop_without_k0_and_a_bad_k0_are_refused() {
     let d = tmp("k0");
-    let b = Synthetic { sigma: 8.0, ..Default::default() }.bundle();
+    let b = Synthetic {
+        sigma: 8.0,
+        ..Default::default()
+    }
+    .bundle();
     write(&b, &d.join("bundle"));
     let bundle = d.join("bundle");
-    one_line_error(&[bundle.to_str().unwrap(), "--out", d.join("o").to_str().unwrap(), "--quiet"], "open loop is unstable");
+    one_line_error(
+        &[
+            bundle.to_str().unwrap(),
+            "--out",
+            d.join("o").to_str().unwrap(),
+            "--quiet",
+        ],
+        "open loop is unstable",
+    );
     // K0 = 0 given explicitly does not stabilize either
     let k0 = faer::Mat::<f64>::zeros(2, b.sizes().n());
     flowlqr::mtx::write_dense(&d.join("k0.mtx"), k0.as_ref(), "").unwrap();
     one_line_error(
-        &[bundle.to_str().unwrap(), "--out", d.join("o").to_str().unwrap(), "--quiet", "--k0", d.join("k0.mtx").to_str().unwrap()],
+        &[
+            bundle.to_str().unwrap(),
+            "--out",
+            d.join("o").to_str().unwrap(),
+            "--quiet",
+            "--k0",
+            d.join("k0.mtx").to_str().unwrap(),
+        ],
         "closed loop with the initial feedback K0 is unstable",
     );
 }
@@ -129,7 +205,15 @@ fn bundle_without_output_is_refused() {
     b.cz = None;
     b.manifest.p = None;
     write(&b, &d.join("bundle"));
-    one_line_error(&[d.join("bundle").to_str().unwrap(), "--out", d.join("o").to_str().unwrap(), "--quiet"], "no output matrix");
+    one_line_error(
+        &[
+            d.join("bundle").to_str().unwrap(),
+            "--out",
+            d.join("o").to_str().unwrap(),
+            "--quiet",
+        ],
+        "no output matrix",
+    );
 }
 
 #[test]
@@ -138,6 +222,14 @@ fn every_bad_bundle_of_the_corpus_exits_2_with_one_line() {
     let text = std::fs::read_to_string(dir.join("expected.txt")).unwrap();
     for line in text.lines().filter(|l| !l.starts_with('#')) {
         let (name, want) = line.split_once(" | ").unwrap();
-        one_line_error(&[dir.join(name).to_str().unwrap(), "--out", tmp("corpus").to_str().unwrap(), "--quiet"], want);
+        one_line_error(
+            &[
+                dir.join(name).to_str().unwrap(),
+                "--out",
+                tmp("corpus").to_str().unwrap(),
+                "--quiet",
+            ],
+            want,
+        );
     }
 }
