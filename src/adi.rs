@@ -105,17 +105,19 @@ pub fn lradi<O: Operator>(
                 *zz = hcat(zz.as_ref(), zi.as_ref());
             }
         };
-    while step < opts.max_steps {
+    let (converged, why) = 'adi: loop {
+        if step >= opts.max_steps {
+            let last = res.last().copied().unwrap_or(1.0);
+            break 'adi (
+                false,
+                format!(
+                    "ADI reached the maximum of {} steps at relative residual {last:.2e}",
+                    opts.max_steps
+                ),
+            );
+        }
         if shifts.is_empty() {
-            return Ok(AdiResult {
-                kt,
-                w,
-                res,
-                converged: false,
-                why: "no shifts".into(),
-                z,
-                used,
-            });
+            break 'adi (false, "no shifts".into());
         }
         if k >= shifts.len() {
             k = 0;
@@ -169,51 +171,24 @@ pub fn lradi<O: Operator>(
         res.push(rel);
         progress(step, rel);
         if !rel.is_finite() {
-            return Ok(AdiResult {
-                kt,
-                w,
-                res,
-                converged: false,
-                why: "ADI residual is not finite".into(),
-                z,
-                used,
-            });
+            break 'adi (false, "ADI residual is not finite".into());
         }
         if rel <= opts.tol {
-            return Ok(AdiResult {
-                kt,
-                w,
-                res,
-                converged: true,
-                why: String::new(),
-                z,
-                used,
-            });
+            break 'adi (true, String::new());
         }
         if rel > 1e12 {
-            return Ok(AdiResult {
-                kt,
-                w,
-                res,
-                converged: false,
-                why: format!(
-                    "ADI diverged (relative residual {rel:.1e}): is the closed loop unstable?"
-                ),
-                z,
-                used,
-            });
+            break 'adi (
+                false,
+                format!("ADI diverged (relative residual {rel:.1e}): is the closed loop unstable?"),
+            );
         }
-    }
-    let last = res.last().copied().unwrap_or(1.0);
+    };
     Ok(AdiResult {
         kt,
         w,
         res,
-        converged: false,
-        why: format!(
-            "ADI reached the maximum of {} steps at relative residual {last:.2e}",
-            opts.max_steps
-        ),
+        converged,
+        why,
         z,
         used,
     })

@@ -522,6 +522,8 @@ impl Bundle {
                 let r = a.asymmetry() / a.max_abs().max(f64::MIN_POSITIVE);
                 if r == 0.0 {
                     "symmetric".into()
+                } else if r <= 1e-12 {
+                    format!("symmetric to rounding (rel. asymmetry {r:.1e})")
                 } else {
                     format!("nonsymmetric (rel. asymmetry {r:.1e})")
                 }
@@ -568,6 +570,39 @@ impl Bundle {
             out += &format!("  parameter {k} = {v}\n");
         }
         out
+    }
+}
+
+impl Bundle {
+    /// A writer for every matrix this bundle holds, under `manifest`.
+    pub fn writer(&self, manifest: Manifest) -> BundleWriter<'_> {
+        let mut sparse = vec![("Mz", &self.mz), ("Az", &self.az)];
+        for (n, m) in [
+            ("G", &self.g),
+            ("Mc", &self.mc),
+            ("Ac", &self.ac),
+            ("Rw", &self.rw),
+        ] {
+            if let Some(m) = m {
+                sparse.push((n, m));
+            }
+        }
+        let mut dense = vec![("Bz", &self.bz)];
+        for (n, m) in [
+            ("Bc", &self.bc),
+            ("Cz", &self.cz),
+            ("Cc", &self.cc),
+            ("K0", &self.k0),
+        ] {
+            if let Some(m) = m {
+                dense.push((n, m));
+            }
+        }
+        BundleWriter {
+            manifest,
+            sparse,
+            dense,
+        }
     }
 }
 

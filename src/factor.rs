@@ -47,6 +47,11 @@ impl Scalar for c64 {
     }
 }
 
+/// Whether every entry of `y` is finite.
+pub fn all_finite<T: Scalar>(y: &faer::Mat<T>) -> bool {
+    y.col_iter().all(|c| c.iter().all(|v| v.is_finite_val()))
+}
+
 /// The pattern of `base + q * mass` (union of both patterns), its two value
 /// arrays on that pattern, and the symbolic LU, computed once.
 pub struct ShiftedPattern {

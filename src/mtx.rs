@@ -154,16 +154,13 @@ pub fn parse(path: &Path, bytes: &[u8]) -> Result<MtxData> {
         Format::Coordinate => {
             let nnz = toks.usize_tok(path, size_no, "number of entries")?;
             toks.end(path, size_no)?;
-            let cap = nrows.saturating_mul(ncols);
-            if nnz > cap && symmetry == Symmetry::General || nnz > MAX_DIM {
-                // duplicates are allowed, but not more than 2^40 entries in any case
-                if nnz > MAX_DIM {
-                    return Err(Error::parse(
-                        path,
-                        size_no,
-                        format!("{nnz} entries is too many"),
-                    ));
-                }
+            // duplicates are allowed (they are summed), but not more than 2^40 entries
+            if nnz > MAX_DIM {
+                return Err(Error::parse(
+                    path,
+                    size_no,
+                    format!("{nnz} entries is too many"),
+                ));
             }
             read_coordinate(path, &mut lines, nrows, ncols, nnz, field, symmetry)
         }

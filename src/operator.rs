@@ -88,8 +88,27 @@ pub trait Operator {
     /// `y` with `[[op(A) + q M, G~], [G~^T, 0]] [y; *] = [x; 0]` for a real shift.
     fn solve_real(&mut self, q: f64, trans: Trans, x: MatRef<'_, f64>) -> Result<Mat<f64>>;
 
-    /// The same for a complex shift; `q` and `conj(q)` share one factorization.
-    fn solve_complex(&mut self, q: c64, trans: Trans, x: MatRef<'_, c64>) -> Result<Mat<c64>>;
+    /// The same for a complex shift. A real `q` goes to [`Operator::solve_real`]
+    /// with the real and imaginary parts stacked; `conj(q)` is served by the
+    /// factorization for `q` through `(F + conj(q) M)^-1 x = conj((F + q M)^-1 conj(x))`.
+    fn solve_complex(&mut self, q: c64, trans: Trans, x: MatRef<'_, c64>) -> Result<Mat<c64>> {
+        if q.im == 0.0 {
+            let (re, im) = split(x);
+            let both = crate::sparse::hcat(re.as_ref(), im.as_ref());
+            let y = self.solve_real(q.re, trans, both.as_ref())?;
+            let k = x.ncols();
+            return Ok(join(y.as_ref().subcols(0, k), y.as_ref().subcols(k, k)));
+        }
+        if q.im > 0.0 {
+            return self.solve_complex_upper(q, trans, x);
+        }
+        let y = self.solve_complex_upper(q.conj(), trans, conj(x).as_ref())?;
+        Ok(conj(y.as_ref()))
+    }
+
+    /// Constrained solve for a shift with `Im q > 0`.
+    fn solve_complex_upper(&mut self, q: c64, trans: Trans, x: MatRef<'_, c64>)
+        -> Result<Mat<c64>>;
 
     /// Counters so far.
     fn stats(&self) -> OpStats;
@@ -111,6 +130,11 @@ pub fn join(re: MatRef<'_, f64>, im: MatRef<'_, f64>) -> Mat<c64> {
     Mat::from_fn(re.nrows(), re.ncols(), |i, j| {
         c64::new(re[(i, j)], im[(i, j)])
     })
+}
+
+/// Entrywise complex conjugate.
+pub fn conj(x: MatRef<'_, c64>) -> Mat<c64> {
+    Mat::from_fn(x.nrows(), x.ncols(), |i, j| x[(i, j)].conj())
 }
 
 /// Real matrix as complex.

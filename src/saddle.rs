@@ -15,7 +15,7 @@
 
 use crate::error::{Error, Result};
 use crate::factor::{FactorCache, Scalar, ShiftedPattern, SparseLu};
-use crate::operator::{join, split, OpStats, Operator, Trans};
+use crate::operator::{OpStats, Operator, Trans};
 use crate::sparse::Csc;
 use faer::{c64, Mat, MatMut, MatRef};
 use std::time::Instant;
@@ -279,7 +279,7 @@ impl SaddlePointOperator {
     }
 
     fn check_finite<T: Scalar>(&self, y: &Mat<T>, q: c64) -> Result<()> {
-        if y.col_iter().all(|c| c.iter().all(|v| v.is_finite_val())) {
+        if crate::factor::all_finite(y) {
             Ok(())
         } else {
             Err(Error::Numerical(format!(
@@ -374,33 +374,19 @@ impl Operator for SaddlePointOperator {
         Ok(y)
     }
 
-    fn solve_complex(&mut self, q: c64, trans: Trans, x: MatRef<'_, c64>) -> Result<Mat<c64>> {
-        if q.im == 0.0 {
-            let (re, im) = split(x);
-            let both = crate::sparse::hcat(re.as_ref(), im.as_ref());
-            let y = self.solve_real(q.re, trans, both.as_ref())?;
-            let k = x.ncols();
-            return Ok(join(y.as_ref().subcols(0, k), y.as_ref().subcols(k, k)));
-        }
+    fn solve_complex_upper(
+        &mut self,
+        q: c64,
+        trans: Trans,
+        x: MatRef<'_, c64>,
+    ) -> Result<Mat<c64>> {
         let key = self.ensure(q)?;
         let t = Instant::now();
         let (nv, np, nc) = (self.nv, self.np, self.nc);
-        // the cache holds the factorization for Im q > 0; conj(F + q M)^-1 conj(x) serves conj(q)
-        let conj = q.im < 0.0;
-        let xin = if conj {
-            Mat::from_fn(x.nrows(), x.ncols(), |i, j| x[(i, j)].conj())
-        } else {
-            x.to_owned()
-        };
-        let mut y = match self.cache.get(key) {
-            Some(ShiftFactor::Complex(f)) => {
-                Self::apply(nv, np, nc, self.rw.as_ref(), f, trans, xin.as_ref())
-            }
+        let y = match self.cache.get(key) {
+            Some(ShiftFactor::Complex(f)) => Self::apply(nv, np, nc, self.rw.as_ref(), f, trans, x),
             _ => unreachable!("complex shift has a complex factorization"),
         };
-        if conj {
-            y = Mat::from_fn(y.nrows(), y.ncols(), |i, j| y[(i, j)].conj());
-        }
         self.stats.solves += x.ncols();
         self.stats.solve_seconds += t.elapsed().as_secs_f64();
         self.check_finite(&y, q)?;

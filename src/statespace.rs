@@ -3,7 +3,7 @@
 
 use crate::error::{Error, Result};
 use crate::factor::{FactorCache, ShiftedPattern, SparseLu};
-use crate::operator::{join, split, OpStats, Operator, Trans};
+use crate::operator::{OpStats, Operator, Trans};
 use crate::sparse::Csc;
 use faer::{c64, Mat, MatRef};
 use std::time::Instant;
@@ -98,7 +98,7 @@ impl StateSpaceOperator {
 }
 
 fn finite<T: crate::factor::Scalar>(y: &Mat<T>, what: &str) -> Result<()> {
-    if y.col_iter().all(|c| c.iter().all(|v| v.is_finite_val())) {
+    if crate::factor::all_finite(y) {
         Ok(())
     } else {
         Err(Error::Numerical(format!(
@@ -145,30 +145,18 @@ impl Operator for StateSpaceOperator {
         finite(&y, "A^T + q M")?;
         Ok(y)
     }
-    fn solve_complex(&mut self, q: c64, trans: Trans, x: MatRef<'_, c64>) -> Result<Mat<c64>> {
-        if q.im == 0.0 {
-            let (re, im) = split(x);
-            let both = crate::sparse::hcat(re.as_ref(), im.as_ref());
-            let y = self.solve_real(q.re, trans, both.as_ref())?;
-            let k = x.ncols();
-            return Ok(join(y.as_ref().subcols(0, k), y.as_ref().subcols(k, k)));
-        }
+    fn solve_complex_upper(
+        &mut self,
+        q: c64,
+        trans: Trans,
+        x: MatRef<'_, c64>,
+    ) -> Result<Mat<c64>> {
         let key = self.ensure(q)?;
         let t = Instant::now();
-        let conj = q.im < 0.0;
-        let mut y = Mat::from_fn(x.nrows(), x.ncols(), |i, j| {
-            if conj {
-                x[(i, j)].conj()
-            } else {
-                x[(i, j)]
-            }
-        });
+        let mut y = x.to_owned();
         match self.cache.get(key) {
             Some(Factor::Complex(f)) => f.solve_in_place(trans == Trans::N, y.as_mut()),
-            _ => unreachable!(),
-        }
-        if conj {
-            y = Mat::from_fn(y.nrows(), y.ncols(), |i, j| y[(i, j)].conj());
+            _ => unreachable!("complex shift has a complex factorization"),
         }
         self.stats.solves += x.ncols();
         self.stats.solve_seconds += t.elapsed().as_secs_f64();

@@ -69,21 +69,12 @@ pub fn solve_bundle_many(
         Equation::Filter => (ct, bmat),
     };
     let t = std::time::Instant::now();
-    let mut many = |op: &mut dyn FnMut(
-        &NewtonOptions,
-        &mut dyn FnMut(Event<'_>),
-    ) -> Result<SolveOutcome>|
-     -> Result<Vec<SolveOutcome>> {
-        let mut outs = Vec::new();
-        for &l in lambdas {
-            on_lambda(l);
-            let o = NewtonOptions {
-                lambda: l,
-                ..opts.clone()
-            };
-            outs.push(op(&o, events)?);
-        }
-        Ok(outs)
+    let run = Run {
+        bq: &bq,
+        cq: &cq,
+        k0,
+        opts,
+        lambdas,
     };
     match &b.g {
         Some(g) => {
@@ -96,14 +87,7 @@ pub fn solve_bundle_many(
                 b.rw.clone(),
                 budget,
             )?;
-            let mut setup = t.elapsed().as_secs_f64();
-            many(&mut |o, ev| {
-                let before = op.stats();
-                let mut r = run(&mut op, &bq, &cq, k0, o, ev, setup)?;
-                r.stats = r.stats.since(&before);
-                setup = 0.0;
-                Ok(r)
-            })
+            run.all(&mut op, t.elapsed().as_secs_f64(), on_lambda, events)
         }
         None => {
             let mut op = StateSpaceOperator::from_blocks(
@@ -114,20 +98,14 @@ pub fn solve_bundle_many(
                 b.rw.as_ref(),
                 budget,
             )?;
-            let mut setup = t.elapsed().as_secs_f64();
-            many(&mut |o, ev| {
-                let before = op.stats();
-                let mut r = run(&mut op, &bq, &cq, k0, o, ev, setup)?;
-                r.stats = r.stats.since(&before);
-                setup = 0.0;
-                Ok(r)
-            })
+            run.all(&mut op, t.elapsed().as_secs_f64(), on_lambda, events)
         }
     }
 }
 
-/// Run Newton-ADI on a bundle. `k0` is the initial gain in rows (K0 for
-/// control, L0^T for filter); `budget` bounds cached factorizations (bytes).
+/// Run Newton-ADI on a bundle for one `λ` (`opts.lambda`). `k0` is the
+/// initial gain in rows (K0 for control, L0^T for filter); `budget` bounds
+/// cached factorizations (bytes).
 pub fn solve_bundle(
     b: &Bundle,
     k0: Option<&Mat<f64>>,
@@ -135,56 +113,44 @@ pub fn solve_bundle(
     budget: usize,
     events: &mut dyn FnMut(Event<'_>),
 ) -> Result<SolveOutcome> {
-    let bmat = input_matrix(b);
-    let ct = output_matrix_t(b);
-    let (bq, cq) = match opts.equation {
-        Equation::Control => (bmat, ct),
-        Equation::Filter => (ct, bmat),
-    };
-    let t = std::time::Instant::now();
-    match &b.g {
-        Some(g) => {
-            let mut op = SaddlePointOperator::new(
-                b.mz.clone(),
-                b.az.clone(),
-                g.clone(),
-                b.mc.clone(),
-                b.ac.clone(),
-                b.rw.clone(),
-                budget,
-            )?;
-            let setup = t.elapsed().as_secs_f64();
-            run(&mut op, &bq, &cq, k0, opts, events, setup)
-        }
-        None => {
-            let mut op = StateSpaceOperator::from_blocks(
-                &b.mz,
-                &b.az,
-                b.mc.as_ref(),
-                b.ac.as_ref(),
-                b.rw.as_ref(),
-                budget,
-            )?;
-            let setup = t.elapsed().as_secs_f64();
-            run(&mut op, &bq, &cq, k0, opts, events, setup)
-        }
-    }
+    let mut outs = solve_bundle_many(b, k0, opts, &[opts.lambda], budget, &mut |_| {}, events)?;
+    Ok(outs.remove(0))
 }
 
-fn run<O: Operator>(
-    op: &mut O,
-    bq: &Mat<f64>,
-    cq: &Mat<f64>,
-    k0: Option<&Mat<f64>>,
-    opts: &NewtonOptions,
-    events: &mut dyn FnMut(Event<'_>),
-    setup_seconds: f64,
-) -> Result<SolveOutcome> {
-    let result = newton::solve(op, bq, cq, k0, opts, events)?;
-    Ok(SolveOutcome {
-        result,
-        stats: op.stats(),
-        operator: op.describe(),
-        setup_seconds,
-    })
+/// The λ loop, generic over the operator.
+struct Run<'a> {
+    bq: &'a Mat<f64>,
+    cq: &'a Mat<f64>,
+    k0: Option<&'a Mat<f64>>,
+    opts: &'a NewtonOptions,
+    lambdas: &'a [f64],
+}
+
+impl Run<'_> {
+    fn all<O: Operator>(
+        &self,
+        op: &mut O,
+        mut setup_seconds: f64,
+        on_lambda: &mut dyn FnMut(f64),
+        events: &mut dyn FnMut(Event<'_>),
+    ) -> Result<Vec<SolveOutcome>> {
+        let mut outs = Vec::with_capacity(self.lambdas.len());
+        for &lambda in self.lambdas {
+            on_lambda(lambda);
+            let opts = NewtonOptions {
+                lambda,
+                ..self.opts.clone()
+            };
+            let before = op.stats();
+            let result = newton::solve(op, self.bq, self.cq, self.k0, &opts, events)?;
+            outs.push(SolveOutcome {
+                result,
+                stats: op.stats().since(&before),
+                operator: op.describe(),
+                setup_seconds,
+            });
+            setup_seconds = 0.0;
+        }
+        Ok(outs)
+    }
 }

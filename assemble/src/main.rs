@@ -7,7 +7,7 @@
 //! project's issues and refuse to run until they land.
 
 use clap::{Args, Parser, Subcommand};
-use flowlqr::bundle::{Bundle, BundleWriter, Provenance};
+use flowlqr::bundle::{Bundle, Provenance};
 use std::path::PathBuf;
 use std::process::ExitCode;
 
@@ -100,24 +100,7 @@ fn import(src: &std::path::Path, out: &std::path::Path) -> flowlqr::Result<()> {
     if man.description.is_empty() {
         man.description = format!("imported from {}", b.dir.display());
     }
-    let mut sparse = vec![("Mz", &b.mz), ("Az", &b.az)];
-    for (n, m) in [("G", &b.g), ("Mc", &b.mc), ("Ac", &b.ac), ("Rw", &b.rw)] {
-        if let Some(m) = m {
-            sparse.push((n, m));
-        }
-    }
-    let mut dense = vec![("Bz", &b.bz)];
-    for (n, m) in [("Bc", &b.bc), ("Cz", &b.cz), ("Cc", &b.cc), ("K0", &b.k0)] {
-        if let Some(m) = m {
-            dense.push((n, m));
-        }
-    }
-    BundleWriter {
-        manifest: man,
-        sparse,
-        dense,
-    }
-    .write(out)?;
+    b.writer(man).write(out)?;
     println!(
         "wrote bundle {} (nv = {}, np = {}, nc = {})",
         out.display(),
@@ -160,24 +143,7 @@ fn synthetic(
         .insert("kappa".into(), serde_json::json!(0.05));
     man.parameters
         .insert("sigma".into(), serde_json::json!(sigma));
-    let mut sparse = vec![("Mz", &b.mz), ("Az", &b.az)];
-    for (n, m) in [("G", &b.g), ("Mc", &b.mc), ("Ac", &b.ac), ("Rw", &b.rw)] {
-        if let Some(m) = m {
-            sparse.push((n, m));
-        }
-    }
-    let mut dense = vec![("Bz", &b.bz)];
-    for (n, m) in [("Cz", &b.cz), ("Cc", &b.cc)] {
-        if let Some(m) = m {
-            dense.push((n, m));
-        }
-    }
-    BundleWriter {
-        manifest: man,
-        sparse,
-        dense,
-    }
-    .write(out)?;
+    b.writer(man).write(out)?;
     let s = b.sizes();
     println!(
         "wrote synthetic bundle {} (nv = {}, np = {}, nc = {})",

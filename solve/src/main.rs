@@ -261,7 +261,6 @@ fn run(cli: &Cli) -> Result<i32> {
             cli.out.clone()
         };
         atomic::create_dir(&dir)?;
-        let t_write = Instant::now();
         write_outputs(
             cli,
             &b,
@@ -273,7 +272,6 @@ fn run(cli: &Cli) -> Result<i32> {
             budget,
             t_all,
         )?;
-        let _ = t_write;
         if !out.result.converged {
             code = 1;
             if !cli.quiet {

@@ -1,6 +1,6 @@
 //! The `solve` command line as users' scripts call it: outputs, exit codes,
 //! one-line errors for bad cases.
-use flowlqr::bundle::{Bundle, BundleWriter};
+use flowlqr::bundle::Bundle;
 use flowlqr::synthetic::Synthetic;
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -13,25 +13,7 @@ fn tmp(tag: &str) -> PathBuf {
 }
 
 fn write(b: &Bundle, dir: &Path) {
-    let mut sparse = vec![("Mz", &b.mz), ("Az", &b.az)];
-    for (n, m) in [("G", &b.g), ("Mc", &b.mc), ("Ac", &b.ac), ("Rw", &b.rw)] {
-        if let Some(m) = m {
-            sparse.push((n, m));
-        }
-    }
-    let mut dense = vec![("Bz", &b.bz)];
-    for (n, m) in [("Cz", &b.cz), ("Cc", &b.cc), ("K0", &b.k0)] {
-        if let Some(m) = m {
-            dense.push((n, m));
-        }
-    }
-    BundleWriter {
-        manifest: b.manifest.clone(),
-        sparse,
-        dense,
-    }
-    .write(dir)
-    .unwrap();
+    b.writer(b.manifest.clone()).write(dir).unwrap();
 }
 
 fn solve(args: &[&str]) -> (i32, String) {
