@@ -11,6 +11,9 @@ use flowlqr::bundle::{Bundle, Provenance};
 use std::path::PathBuf;
 use std::process::ExitCode;
 
+mod mesh_cmd;
+use mesh_cmd::MeshArgs;
+
 #[derive(Parser, Debug)]
 #[command(name = "assemble", version, about = "Assemble the linearized coupled reactor flow (Navier-Stokes + diffusion-convection) and write it as a bundle",
     long_about = None, args_conflicts_with_subcommands = true)]
@@ -45,16 +48,8 @@ struct AssembleArgs {
 
 #[derive(Subcommand, Debug)]
 enum Cmd {
-    /// Build the reactor mesh of a refinement level and write it as Gmsh .msh
-    Mesh {
-        #[arg(long)]
-        level: Option<String>,
-        #[arg(long)]
-        out: Option<PathBuf>,
-        /// List the level names
-        #[arg(long)]
-        list: bool,
-    },
+    /// Build the reactor mesh of a refinement level (or refine a user's mesh) and write it as Gmsh .msh
+    Mesh(MeshArgs),
     /// Write a small synthetic bundle (MAC finite differences, Oseen + transport in a box) for tests and examples
     Synthetic {
         #[arg(long, default_value_t = 12)]
@@ -166,10 +161,7 @@ fn main() -> ExitCode {
             no_concentration,
             out,
         }) => synthetic(nx, ny, sigma, !no_concentration, &out),
-        Some(Cmd::Mesh { .. }) => Err(flowlqr::Error::Input(
-            "assemble mesh: the reactor mesh is not implemented yet (issue: `assemble`, part 1)"
-                .into(),
-        )),
+        Some(Cmd::Mesh(args)) => mesh_cmd::run(&args),
         None => {
             let _ = (
                 &cli.asm.level,

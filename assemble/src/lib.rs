@@ -1,0 +1,14 @@
+//! The `assemble` side of the pipeline (the part NAVIER played in the seed
+//! paper): reactor geometry -> coarse mesh -> newest-vertex bisection ->
+//! numbering -> mesh files.
+//!
+//! Data flows one way: [`geometry`] -> [`mesh`] -> [`refinement`] ([`levels`])
+//! -> [`numbering`] -> [`gmsh`], [`vtu`].
+
+pub mod geometry;
+pub mod gmsh;
+pub mod levels;
+pub mod mesh;
+pub mod numbering;
+pub mod refinement;
+pub mod vtu;

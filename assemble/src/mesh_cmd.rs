@@ -1,0 +1,209 @@
+//! `assemble mesh`: build, refine, describe and write meshes.
+
+use assemble::geometry::Reactor;
+use assemble::gmsh::{self, Version};
+use assemble::levels::{self, LEVELS};
+use assemble::mesh::Mesh;
+use assemble::numbering;
+use assemble::refinement::{refine_by_rules, refine_uniform};
+use clap::Args;
+use flowlqr::{Error, Result};
+use std::path::PathBuf;
+use std::time::Instant;
+
+/// Geometry of the reactor (defaults: see `assemble::geometry`).
+#[derive(Args, Debug, Clone)]
+pub struct GeometryArgs {
+    /// Length of the inflow and outflow channels
+    #[arg(long, default_value_t = 3.0)]
+    pub channel_length: f64,
+    /// Width of both channels
+    #[arg(long, default_value_t = 1.0)]
+    pub channel_width: f64,
+    /// Length of the chamber in the flow direction (x)
+    #[arg(long, default_value_t = 7.0)]
+    pub chamber_length: f64,
+    /// Height of the chamber (y)
+    #[arg(long, default_value_t = 5.0)]
+    pub chamber_height: f64,
+    /// Lower edge of the channels above the chamber's bottom wall
+    #[arg(long, default_value_t = 2.0)]
+    pub channel_y: f64,
+    /// Side of the square obstacle
+    #[arg(long, default_value_t = 1.5)]
+    pub obstacle_size: f64,
+    /// Obstacle's lower-left corner from the chamber's lower-left corner, x
+    #[arg(long, default_value_t = 2.75)]
+    pub obstacle_x: f64,
+    /// Obstacle's lower-left corner from the chamber's lower-left corner, y
+    #[arg(long, default_value_t = 2.5)]
+    pub obstacle_y: f64,
+    /// Number of control segments on the inflow boundary
+    #[arg(long, default_value_t = 2)]
+    pub controls: usize,
+    /// Longest edge of a coarse cell
+    #[arg(long, default_value_t = 1.0)]
+    pub hmax: f64,
+}
+
+impl GeometryArgs {
+    pub fn reactor(&self) -> Reactor {
+        Reactor {
+            channel_length: self.channel_length,
+            channel_width: self.channel_width,
+            chamber_length: self.chamber_length,
+            chamber_height: self.chamber_height,
+            channel_y: self.channel_y,
+            obstacle_size: self.obstacle_size,
+            obstacle_x: self.obstacle_x,
+            obstacle_y: self.obstacle_y,
+            controls: self.controls,
+            hmax: self.hmax,
+        }
+    }
+}
+
+#[derive(Args, Debug)]
+pub struct MeshArgs {
+    /// Refinement level (`--list` shows them; `paper` is 3 / 9 / 11; G/O/R for custom counts)
+    #[arg(long)]
+    pub level: Option<String>,
+    /// Start from a user's Gmsh mesh instead of the reactor
+    #[arg(long, conflicts_with = "level")]
+    pub mesh: Option<PathBuf>,
+    /// With --mesh: bisect every triangle this many times (newest-vertex bisection; files not written by us get the longest-edge labelling first)
+    #[arg(long, default_value_t = 0)]
+    pub refine: u32,
+    /// Output mesh (.msh)
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// .msh version of the output
+    #[arg(long, default_value = "4.1")]
+    pub format: Version,
+    /// Also write the mesh for ParaView (.vtu, with boundary tags and refinement level)
+    #[arg(long)]
+    pub vtu: Option<PathBuf>,
+    /// Keep the numbering of the bisection instead of reverse Cuthill-McKee
+    #[arg(long)]
+    pub no_renumber: bool,
+    /// Print the statistics as JSON
+    #[arg(long)]
+    pub json: bool,
+    /// List the level names
+    #[arg(long)]
+    pub list: bool,
+    #[command(flatten)]
+    pub geometry: GeometryArgs,
+}
+
+/// Build the mesh the arguments describe; returns it with its level name.
+pub fn build(
+    level: Option<&str>,
+    mesh: Option<&std::path::Path>,
+    refine: u32,
+    geometry: &GeometryArgs,
+    renumber: bool,
+) -> Result<(Mesh, String)> {
+    let (mut m, name) = match (level, mesh) {
+        (_, Some(path)) => {
+            let f = gmsh::read_file(path)?;
+            let mut m = f.mesh;
+            if refine > 0 {
+                if !f.labelled {
+                    m.label_longest_edge();
+                }
+                refine_uniform(&mut m, refine);
+            }
+            (m, format!("{} refined {refine}x", path.display()))
+        }
+        (Some(l), None) => {
+            let lv = levels::level(l)?;
+            let r = geometry.reactor();
+            let mut m = r.coarse_mesh()?;
+            refine_by_rules(&mut m, &lv.rules(&r));
+            (
+                m,
+                format!("{} ({}/{}/{})", lv.name, lv.global, lv.outflow, lv.obstacle),
+            )
+        }
+        (None, None) => {
+            return Err(Error::Input(
+                "assemble mesh: give --level NAME (see --list) or --mesh FILE.msh".into(),
+            ))
+        }
+    };
+    if renumber {
+        numbering::renumber(&mut m);
+    }
+    Ok((m, name))
+}
+
+pub fn run(a: &MeshArgs) -> Result<()> {
+    if a.list {
+        println!(
+            "{:<8} {:>6} {:>7} {:>8}  note",
+            "level", "global", "outflow", "obstacle"
+        );
+        for l in LEVELS {
+            println!(
+                "{:<8} {:>6} {:>7} {:>8}  {}",
+                l.name, l.global, l.outflow, l.obstacle, l.note
+            );
+        }
+        return Ok(());
+    }
+    let t0 = Instant::now();
+    let (m, name) = build(
+        a.level.as_deref(),
+        a.mesh.as_deref(),
+        a.refine,
+        &a.geometry,
+        !a.no_renumber,
+    )?;
+    let t_build = t0.elapsed().as_secs_f64();
+    let t1 = Instant::now();
+    if let Some(out) = &a.out {
+        gmsh::write(&m, out, a.format)?;
+    }
+    if let Some(v) = &a.vtu {
+        assemble::vtu::write_mesh(&m, v)?;
+    }
+    let t_write = t1.elapsed().as_secs_f64();
+    let c = m.counts();
+    let q = m.quality();
+    let max_gen = m.generation.iter().copied().max().unwrap_or(0);
+    let bw = numbering::bandwidth(&m);
+    if a.json {
+        let j = serde_json::json!({
+            "level": name, "counts": c, "min_angle": q.min_angle, "max_angle": q.max_angle,
+            "max_generation": max_gen, "bandwidth": bw, "area": m.area(),
+            "time_build_s": t_build, "time_write_s": t_write,
+            "peak_rss_bytes": flowlqr::report::peak_rss_bytes(),
+        });
+        println!("{}", serde_json::to_string_pretty(&j).unwrap());
+    } else {
+        println!("level          {name}");
+        println!("vertices       {}", c.vertices);
+        println!("triangles      {}", c.triangles);
+        println!("edges          {}", c.edges);
+        println!("P2 velocity    {} ({} free: nv)", c.p2_velocity, c.nv);
+        println!("P1 pressure    {} (np)", c.np);
+        println!("P1 conc.       {} ({} free: nc)", c.vertices, c.nc);
+        println!(
+            "angles         {:.2} .. {:.2} degrees",
+            q.min_angle, q.max_angle
+        );
+        println!("generations    0 .. {max_gen}");
+        println!("bandwidth      {bw} (P1 vertex graph)");
+        println!(
+            "time           {:.3} s build, {:.3} s write; peak memory {:.1} MiB",
+            t_build,
+            t_write,
+            flowlqr::report::peak_rss_bytes().unwrap_or(0) as f64 / 1048576.0
+        );
+        if let Some(out) = &a.out {
+            println!("wrote          {}", out.display());
+        }
+    }
+    Ok(())
+}

@@ -1,0 +1,126 @@
+//! `assemble mesh` as users' scripts call it.
+use std::path::PathBuf;
+use std::process::Command;
+
+fn tmp(tag: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("assemble-cli-{tag}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+fn run(args: &[&str]) -> (i32, String, String) {
+    let o = Command::new(env!("CARGO_BIN_EXE_assemble"))
+        .args(args)
+        .output()
+        .unwrap();
+    (
+        o.status.code().unwrap_or(-1),
+        String::from_utf8_lossy(&o.stdout).into_owned(),
+        String::from_utf8_lossy(&o.stderr).into_owned(),
+    )
+}
+
+#[test]
+fn mesh_list_names_the_paper_level() {
+    let (code, out, _) = run(&["mesh", "--list"]);
+    assert_eq!(code, 0);
+    let paper = out
+        .lines()
+        .find(|l| l.starts_with("paper"))
+        .expect("paper level");
+    let w: Vec<&str> = paper.split_whitespace().collect();
+    assert_eq!(&w[1..4], &["3", "9", "11"]);
+}
+
+#[test]
+fn mesh_writes_msh_and_vtu_deterministically() {
+    let d = tmp("mesh");
+    let (a, b, v) = (d.join("a.msh"), d.join("b.msh"), d.join("a.vtu"));
+    let (code, out, err) = run(&[
+        "mesh",
+        "--level",
+        "tiny",
+        "--out",
+        a.to_str().unwrap(),
+        "--vtu",
+        v.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 0, "{err}");
+    for key in [
+        "vertices",
+        "triangles",
+        "P2 velocity",
+        "P1 pressure",
+        "angles",
+    ] {
+        assert!(out.contains(key), "missing {key} in\n{out}");
+    }
+    let (code, _, _) = run(&["mesh", "--level", "tiny", "--out", b.to_str().unwrap()]);
+    assert_eq!(code, 0);
+    assert!(
+        std::fs::read(&a).unwrap() == std::fs::read(&b).unwrap(),
+        "outputs differ"
+    );
+    let vtu = std::fs::read_to_string(&v).unwrap();
+    assert!(vtu.contains("Name=\"generation\"") && vtu.contains("Name=\"boundary\""));
+    // the written mesh reads back, refines, and reports the same counts at --refine 0
+    let (code, out2, err) = run(&[
+        "mesh",
+        "--mesh",
+        a.to_str().unwrap(),
+        "--format",
+        "2.2",
+        "--out",
+        b.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let tri = |s: &str| {
+        s.lines()
+            .find(|l| l.starts_with("triangles"))
+            .unwrap()
+            .to_string()
+    };
+    assert_eq!(tri(&out), tri(&out2));
+    let (code, out3, err) = run(&[
+        "mesh",
+        "--mesh",
+        b.to_str().unwrap(),
+        "--refine",
+        "2",
+        "--json",
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let j: serde_json::Value = serde_json::from_str(&out3).unwrap();
+    let n0: u64 = tri(&out)
+        .split_whitespace()
+        .nth(1)
+        .unwrap()
+        .parse()
+        .unwrap();
+    // our file keeps its labelling: every triangle bisected twice, closure adds a few
+    let nt = j["counts"]["triangles"].as_u64().unwrap();
+    assert!(nt >= 4 * n0 && nt < 5 * n0, "{nt} vs {n0}");
+    assert!((j["area"].as_f64().unwrap() - 38.75).abs() < 1e-10);
+}
+
+#[test]
+fn bad_level_and_bad_mesh_exit_2_with_one_line() {
+    let (code, _, err) = run(&["mesh", "--level", "huge"]);
+    assert_eq!(code, 2);
+    assert_eq!(err.trim().lines().count(), 1, "{err}");
+    assert!(err.contains("unknown level"));
+    let d = tmp("bad");
+    let f = d.join("quad.msh");
+    std::fs::write(&f, "$MeshFormat\n4.1 0 8\n$EndMeshFormat\n$Entities\n0 0 1 0\n1 0 0 0 1 1 0 0 0\n$EndEntities\n$Nodes\n1 4 1 4\n2 1 0 4\n1\n2\n3\n4\n0 0 0\n1 0 0\n1 1 0\n0 1 0\n$EndNodes\n$Elements\n1 1 1 1\n2 1 3 1\n1 1 2 3 4\n$EndElements\n").unwrap();
+    let (code, _, err) = run(&["mesh", "--mesh", f.to_str().unwrap()]);
+    assert_eq!(code, 2);
+    assert_eq!(err.trim().lines().count(), 1, "{err}");
+    assert!(
+        err.contains("quad.msh:22:") && err.contains("quadrilateral"),
+        "{err}"
+    );
+    let (code, _, err) = run(&["mesh", "--mesh", d.join("missing.msh").to_str().unwrap()]);
+    assert_eq!(code, 2);
+    assert!(err.contains("missing.msh"));
+}
