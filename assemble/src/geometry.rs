@@ -301,3 +301,71 @@ fn subdivide(p: &mut Vec<f64>, hmax: f64) -> Vec<f64> {
     }
     out
 }
+
+/// Sides of a rectangle, for [`rectangle`].
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Side {
+    Bottom,
+    Right,
+    Top,
+    Left,
+}
+
+/// A structured mesh of the rectangle `[x0, x1] x [y0, y1]` with `nx x ny`
+/// cells cut along alternating diagonals (compatible newest-vertex labelling),
+/// boundary edges tagged by `tag(side, midpoint)`. Used for channels and
+/// manufactured solutions.
+pub fn rectangle(
+    r: Rect,
+    nx: usize,
+    ny: usize,
+    tag: impl Fn(Side, [f64; 2]) -> Tag,
+) -> Result<Mesh> {
+    if nx == 0 || ny == 0 || !(r.x1 > r.x0 && r.y1 > r.y0) {
+        return Err(Error::Input("rectangle: empty".into()));
+    }
+    let xs: Vec<f64> = (0..=nx)
+        .map(|i| r.x0 + (r.x1 - r.x0) * i as f64 / nx as f64)
+        .collect();
+    let ys: Vec<f64> = (0..=ny)
+        .map(|j| r.y0 + (r.y1 - r.y0) * j as f64 / ny as f64)
+        .collect();
+    let v = |i: usize, j: usize| j * (nx + 1) + i;
+    let mut vertices = Vec::with_capacity((nx + 1) * (ny + 1));
+    for y in &ys {
+        for x in &xs {
+            vertices.push([*x, *y]);
+        }
+    }
+    let mut triangles = Vec::new();
+    let mut boundary = Vec::new();
+    for j in 0..ny {
+        for i in 0..nx {
+            let (p00, p10, p11, p01) = (v(i, j), v(i + 1, j), v(i + 1, j + 1), v(i, j + 1));
+            if (i + j) % 2 == 0 {
+                triangles.push([p10, p11, p00]);
+                triangles.push([p01, p00, p11]);
+            } else {
+                triangles.push([p00, p10, p01]);
+                triangles.push([p11, p01, p10]);
+            }
+        }
+    }
+    let mid = |a: usize, b: usize, vs: &Vec<[f64; 2]>| {
+        [0.5 * (vs[a][0] + vs[b][0]), 0.5 * (vs[a][1] + vs[b][1])]
+    };
+    for i in 0..nx {
+        let (a, b) = (v(i, 0), v(i + 1, 0));
+        boundary.push(([a, b], tag(Side::Bottom, mid(a, b, &vertices))));
+        let (a, b) = (v(i + 1, ny), v(i, ny));
+        boundary.push(([a, b], tag(Side::Top, mid(a, b, &vertices))));
+    }
+    for j in 0..ny {
+        let (a, b) = (v(nx, j), v(nx, j + 1));
+        boundary.push(([a, b], tag(Side::Right, mid(a, b, &vertices))));
+        let (a, b) = (v(0, j + 1), v(0, j));
+        boundary.push(([a, b], tag(Side::Left, mid(a, b, &vertices))));
+    }
+    let generation = vec![0; triangles.len()];
+    Mesh::new(vertices, triangles, generation, boundary)
+}

@@ -5,10 +5,17 @@
 //! Data flows one way: [`geometry`] -> [`mesh`] -> [`refinement`] ([`levels`])
 //! -> [`numbering`] -> [`gmsh`], [`vtu`].
 
+pub mod assembly;
+pub mod dofs;
+pub mod elements;
 pub mod geometry;
 pub mod gmsh;
 pub mod levels;
+pub mod linearization;
 pub mod mesh;
 pub mod numbering;
+pub mod output;
+pub mod quadrature;
 pub mod refinement;
+pub mod steady;
 pub mod vtu;

@@ -1,16 +1,18 @@
 //! `assemble`: the NAVIER side of the pipeline. Writes bundles.
 //!
-//! Today: `assemble import BUNDLE --out DIR` rewrites any bundle (foreign file
-//! names, gzip, symmetric storage) as a canonical one with default file names.
-//! The reactor mesh (`assemble mesh`) and the finite element assembly
-//! (`assemble --level NAME --re RE --sc SC --out DIR`) are specified in the
-//! project's issues and refuse to run until they land.
+//! * `assemble --level NAME --re RE --sc SC --out DIR` (or `--mesh FILE.msh`):
+//!   mesh, steady state, linearization, bundle;
+//! * `assemble mesh`: the reactor meshes and Gmsh files;
+//! * `assemble import BUNDLE --out DIR` rewrites any bundle (foreign file
+//!   names, gzip, symmetric storage) as a canonical one with default file names;
+//! * `assemble synthetic`: small MAC test bundles.
 
 use clap::{Args, Parser, Subcommand};
 use flowlqr::bundle::{Bundle, Provenance};
 use std::path::PathBuf;
 use std::process::ExitCode;
 
+mod assemble_cmd;
 mod mesh_cmd;
 use mesh_cmd::MeshArgs;
 
@@ -25,25 +27,42 @@ struct Cli {
 }
 
 #[derive(Args, Debug)]
-struct AssembleArgs {
+pub struct AssembleArgs {
     /// Refinement level of the reactor mesh (`assemble mesh --list` lists them; `paper` is 3 / 9 / 11)
     #[arg(long)]
-    level: Option<String>,
+    pub level: Option<String>,
     /// A user's Gmsh mesh (.msh 2.2 or 4.1) with physical groups inflow, wall, outflow, obstacle, control*
-    #[arg(long)]
-    mesh: Option<PathBuf>,
-    /// Reynolds number Re
+    #[arg(long, conflicts_with = "level")]
+    pub mesh: Option<PathBuf>,
+    /// With --mesh: bisect every triangle this many times first
+    #[arg(long, default_value_t = 0)]
+    pub refine: u32,
+    /// Reynolds number Re (ν = 1/Re)
     #[arg(long, default_value_t = 1.0)]
-    re: f64,
-    /// Schmidt number Sc
+    pub re: f64,
+    /// Schmidt number Sc (κ = 1/(Re Sc))
     #[arg(long, default_value_t = 1.0)]
-    sc: f64,
+    pub sc: f64,
+    /// Robin penalty ε of the boundary control on the control segments
+    #[arg(long, default_value_t = 1e-3)]
+    pub penalty: f64,
+    /// Peak velocity of the parabolic inflow
+    #[arg(long, default_value_t = 1.0)]
+    pub inflow_peak: f64,
+    /// Concentration on the inflow boundary (2.3a)
+    #[arg(long, default_value_t = 1.0)]
+    pub h_in: f64,
+    /// Relative tolerance of the steady Newton iteration
+    #[arg(long, default_value_t = 1e-11)]
+    pub steady_tol: f64,
     /// Output bundle directory
     #[arg(long)]
-    out: Option<PathBuf>,
+    pub out: Option<PathBuf>,
     /// No progress output
     #[arg(long, short)]
-    quiet: bool,
+    pub quiet: bool,
+    #[command(flatten)]
+    pub geometry: mesh_cmd::GeometryArgs,
 }
 
 #[derive(Subcommand, Debug)]
@@ -162,19 +181,7 @@ fn main() -> ExitCode {
             out,
         }) => synthetic(nx, ny, sigma, !no_concentration, &out),
         Some(Cmd::Mesh(args)) => mesh_cmd::run(&args),
-        None => {
-            let _ = (
-                &cli.asm.level,
-                &cli.asm.mesh,
-                cli.asm.re,
-                cli.asm.sc,
-                &cli.asm.out,
-                cli.asm.quiet,
-            );
-            Err(flowlqr::Error::Input(
-                "assemble: the finite element assembly is not implemented yet (issue: `assemble`, part 2); `assemble import` works".into(),
-            ))
-        }
+        None => assemble_cmd::run(&cli.asm),
     };
     match res {
         Ok(()) => ExitCode::SUCCESS,

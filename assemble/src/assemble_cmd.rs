@@ -1,0 +1,149 @@
+//! `assemble --level NAME --re RE --sc SC --out DIR`: the whole NAVIER side.
+
+use crate::AssembleArgs;
+use assemble::linearization::{assemble, Params};
+use assemble::output::write_bundle;
+use assemble::steady::SteadyOptions;
+use flowlqr::bundle::{Manifest, Provenance};
+use flowlqr::{Error, Result};
+use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+use std::time::Instant;
+
+pub fn run(a: &AssembleArgs) -> Result<()> {
+    let out = a.out.as_ref().ok_or_else(|| {
+        Error::Input(
+            "assemble: give --out DIR (and --level NAME or --mesh FILE.msh; see --help)".into(),
+        )
+    })?;
+    if a.level.is_none() && a.mesh.is_none() {
+        return Err(Error::Input(
+            "assemble: give --level NAME (see `assemble mesh --list`) or --mesh FILE.msh".into(),
+        ));
+    }
+    let params = Params {
+        re: a.re,
+        sc: a.sc,
+        penalty: a.penalty,
+        inflow_peak: a.inflow_peak,
+        h_in: a.h_in,
+        steady: SteadyOptions {
+            tol: a.steady_tol,
+            ..Default::default()
+        },
+    };
+    params.validate()?;
+    let bar = if a.quiet {
+        ProgressBar::hidden()
+    } else {
+        let b = ProgressBar::with_draw_target(Some(5), ProgressDrawTarget::stderr());
+        b.set_style(
+            ProgressStyle::with_template("{prefix:>12} [{bar:20}] {pos}/{len} {msg}")
+                .unwrap()
+                .progress_chars("=> "),
+        );
+        b
+    };
+    let mut timing = serde_json::Map::new();
+    let t = Instant::now();
+    bar.set_prefix("mesh");
+    let (mesh, level_name) = crate::mesh_cmd::build(
+        a.level.as_deref(),
+        a.mesh.as_deref(),
+        a.refine,
+        &a.geometry,
+        true,
+    )?;
+    timing.insert("mesh".into(), serde_json::json!(t.elapsed().as_secs_f64()));
+    bar.println(format!(
+        "mesh {level_name}: {} vertices, {} triangles",
+        mesh.vertices.len(),
+        mesh.triangles.len()
+    ));
+    bar.inc(1);
+    bar.set_prefix("steady");
+    let b2 = bar.clone();
+    let mut log = move |s: &assemble::steady::NewtonStep| {
+        let what = if s.stokes {
+            "Stokes".to_string()
+        } else {
+            format!("Navier-Stokes Re = {}", s.re)
+        };
+        b2.println(format!(
+            "  steady {what}: iteration {} residual {:.3e}",
+            s.iteration, s.residual
+        ));
+        b2.set_message(format!(
+            "Newton {} residual {:.2e}",
+            s.iteration, s.residual
+        ));
+    };
+    let t = Instant::now();
+    let asm = assemble(mesh, &params, &mut log)?;
+    let total = t.elapsed().as_secs_f64();
+    timing.insert("steady".into(), serde_json::json!(asm.time_steady));
+    timing.insert(
+        "linearization".into(),
+        serde_json::json!(asm.time_linearization),
+    );
+    timing.insert(
+        "assembly_other".into(),
+        serde_json::json!((total - asm.time_steady - asm.time_linearization).max(0.0)),
+    );
+    bar.inc(2);
+    bar.set_prefix("writing");
+    let t = Instant::now();
+    let mut man = Manifest::new();
+    man.provenance = Some(Provenance {
+        tool: "assemble".into(),
+        version: env!("CARGO_PKG_VERSION").into(),
+        command: std::env::args().collect::<Vec<_>>().join(" "),
+        date: flowlqr::report::now_rfc3339(),
+    });
+    man.description = format!(
+        "Linearized Navier-Stokes + diffusion-convection in the reactor (seed paper, Sect. 3): P2-P1 / P1, mesh {level_name}, Re = {}, Sc = {}",
+        a.re, a.sc
+    );
+    man.parameters
+        .insert("mesh".into(), serde_json::json!(level_name));
+    let c = asm.space.mesh.counts();
+    man.extra.insert("mesh_counts".into(), serde_json::json!(c));
+    // the manifest is written last, so timing of the writing phase is measured up to it
+    let written = write_bundle(&asm, out, man.clone())?;
+    timing.insert(
+        "writing".into(),
+        serde_json::json!(t.elapsed().as_secs_f64()),
+    );
+    let mut man = written;
+    man.extra
+        .insert("timing_s".into(), serde_json::Value::Object(timing.clone()));
+    man.extra.insert(
+        "peak_rss_bytes".into(),
+        serde_json::json!(flowlqr::report::peak_rss_bytes()),
+    );
+    flowlqr::atomic::write_bytes(&out.join("problem.json"), man.to_json().as_bytes())?;
+    bar.inc(2);
+    bar.finish_and_clear();
+    if !a.quiet {
+        eprintln!(
+            "wrote bundle {}: nv = {}, np = {}, nc = {}, m = {}; q = {:.6e}, drag = {:.6e}, lift = {:.6e}",
+            out.display(),
+            asm.mz.nrows,
+            asm.g.ncols,
+            asm.mc.nrows,
+            asm.bz.ncols(),
+            asm.q,
+            asm.drag,
+            asm.lift
+        );
+        let f = |k: &str| timing.get(k).and_then(|v| v.as_f64()).unwrap_or(0.0);
+        eprintln!(
+            "time: mesh {:.2} s, steady {:.2} s, linearization {:.2} s, writing {:.2} s; peak memory {:.0} MiB",
+            f("mesh"),
+            f("steady"),
+            f("linearization"),
+            f("writing"),
+            flowlqr::report::peak_rss_bytes().unwrap_or(0) as f64 / 1048576.0
+        );
+    }
+    Ok(())
+}

@@ -1,0 +1,142 @@
+//! Writing what `assemble` computed: the bundle (matrices, manifest), the
+//! mesh, the steady fields for ParaView, and the coordinates of every unknown.
+//!
+//! Besides the bundle's matrices the directory holds
+//!
+//! * `mesh.msh` — the mesh (Gmsh 4.1),
+//! * `steady.vtu` — w, p and c_w on quadratic triangles (VTK type 22),
+//! * `dofs_z.mtx` — nv x 3 array: x, y and the component (0 = x, 1 = y) of
+//!   each velocity unknown, in the order of the rows of Mz,
+//! * `dofs_c.mtx` — nc x 2 array: x, y of each concentration unknown,
+//!
+//! so that a row of K, split into its z and c parts, can be drawn as a field.
+
+use crate::gmsh;
+use crate::linearization::Assembled;
+use crate::vtu::{Data, Grid, VTK_QUADRATIC_TRIANGLE};
+use faer::Mat;
+use flowlqr::bundle::{Bundle, Manifest};
+use flowlqr::Result;
+use std::path::Path;
+
+/// The steady fields on the P2 nodes: velocity, and P1 pressure and
+/// concentration interpolated linearly at the edge nodes.
+pub fn write_steady_vtu(a: &Assembled, path: &Path) -> Result<()> {
+    let s = &a.space;
+    let nv = s.nvert();
+    let w: Vec<[f64; 2]> = (0..s.nnodes())
+        .map(|n| [a.flow.u[2 * n], a.flow.u[2 * n + 1]])
+        .collect();
+    let p1 = |f: &[f64]| -> Vec<f64> {
+        let mut out = f.to_vec();
+        for [x, y] in &s.topo.edges {
+            out.push(0.5 * (f[*x] + f[*y]));
+        }
+        out
+    };
+    let (p, c) = (p1(&a.flow.p), p1(&a.cw));
+    let cells = (0..s.mesh.triangles.len())
+        .map(|t| {
+            let n = s.p2_nodes(t);
+            (
+                VTK_QUADRATIC_TRIANGLE,
+                vec![n[0], n[1], n[2], n[5], n[3], n[4]],
+            )
+        })
+        .collect();
+    let gen: Vec<i32> = s.mesh.generation.iter().map(|&g| g as i32).collect();
+    let _ = nv;
+    Grid {
+        points: &s.nodes,
+        cells,
+        point_data: vec![
+            ("velocity", Data::Vector(&w)),
+            ("pressure", Data::Scalar(&p)),
+            ("concentration", Data::Scalar(&c)),
+        ],
+        cell_data: vec![("generation", Data::Int(&gen))],
+    }
+    .write(path)
+}
+
+/// Write the bundle directory. `manifest` carries parameters, provenance and
+/// description; sizes, results and file names are filled in here.
+pub fn write_bundle(a: &Assembled, dir: &Path, mut manifest: Manifest) -> Result<Manifest> {
+    flowlqr::atomic::create_dir(dir)?;
+    let s = &a.space;
+    gmsh::write(&s.mesh, &dir.join("mesh.msh"), gmsh::Version::V41)?;
+    write_steady_vtu(a, &dir.join("steady.vtu"))?;
+    let dz = Mat::from_fn(s.vel_free_list.len(), 3, |i, k| {
+        let full = s.vel_free_list[i];
+        match k {
+            2 => (full % 2) as f64,
+            _ => s.nodes[full / 2][k],
+        }
+    });
+    flowlqr::mtx::write_dense(
+        &dir.join("dofs_z.mtx"),
+        dz.as_ref(),
+        "x, y, component of each velocity unknown (rows of Mz)",
+    )?;
+    let dc = Mat::from_fn(s.conc_free_list.len(), 2, |i, k| {
+        s.mesh.vertices[s.conc_free_list[i]][k]
+    });
+    flowlqr::mtx::write_dense(
+        &dir.join("dofs_c.mtx"),
+        dc.as_ref(),
+        "x, y of each concentration unknown (rows of Mc)",
+    )?;
+    manifest.nv = Some(a.mz.nrows);
+    manifest.np = Some(a.g.ncols);
+    manifest.nc = Some(a.mc.nrows);
+    manifest.m = Some(a.bz.ncols());
+    manifest.mc = Some(0);
+    manifest.p = Some(1);
+    let p = &a.params;
+    for (k, v) in [
+        ("Re", p.re),
+        ("Sc", p.sc),
+        ("penalty", p.penalty),
+        ("inflow_peak", p.inflow_peak),
+        ("h_in", p.h_in),
+    ] {
+        manifest.parameters.insert(k.into(), serde_json::json!(v));
+    }
+    let ex = &mut manifest.extra;
+    ex.insert("q".into(), serde_json::json!(a.q));
+    ex.insert("drag".into(), serde_json::json!(a.drag));
+    ex.insert("lift".into(), serde_json::json!(a.lift));
+    ex.insert(
+        "steady".into(),
+        serde_json::json!({
+            "newton": a.flow.history,
+            "residual": a.flow.residual,
+            "relative_residual": a.flow.relative_residual,
+            "concentration_residual": a.conc_residual,
+        }),
+    );
+    ex.insert(
+        "files".into(),
+        serde_json::json!({
+            "mesh": "mesh.msh", "steady": "steady.vtu",
+            "dofs_z": "dofs_z.mtx", "dofs_c": "dofs_c.mtx",
+        }),
+    );
+    let bundle = Bundle {
+        dir: dir.to_path_buf(),
+        manifest: manifest.clone(),
+        mz: a.mz.clone(),
+        az: a.az.clone(),
+        g: Some(a.g.clone()),
+        mc: Some(a.mc.clone()),
+        ac: Some(a.ac.clone()),
+        rw: Some(a.rw.clone()),
+        bz: a.bz.clone(),
+        bc: None,
+        cz: Some(a.cz.clone()),
+        cc: Some(a.cc.clone()),
+        k0: None,
+        files: Default::default(),
+    };
+    bundle.writer(manifest).write(dir)
+}
