@@ -94,6 +94,40 @@ pub fn care_sign(f: &Mat<f64>, bs: &Mat<f64>, q: &Mat<f64>) -> Result<Mat<f64>> 
     Ok((&p + p.transpose()) * 0.5)
 }
 
+/// Dense `M`, `A` and `G~^T` of a bundle (eq. 2.12), for references on small cases.
+pub fn dense_system(b: &crate::bundle::Bundle) -> (Mat<f64>, Mat<f64>, Mat<f64>) {
+    let s = b.sizes();
+    let n = s.n();
+    let mut m = Mat::zeros(n, n);
+    let mut a = Mat::zeros(n, n);
+    m.as_mut()
+        .submatrix_mut(0, 0, s.nv, s.nv)
+        .copy_from(b.mz.to_dense());
+    a.as_mut()
+        .submatrix_mut(0, 0, s.nv, s.nv)
+        .copy_from(b.az.to_dense());
+    if let (Some(mc), Some(ac)) = (&b.mc, &b.ac) {
+        m.as_mut()
+            .submatrix_mut(s.nv, s.nv, s.nc, s.nc)
+            .copy_from(mc.to_dense());
+        a.as_mut()
+            .submatrix_mut(s.nv, s.nv, s.nc, s.nc)
+            .copy_from(ac.to_dense());
+    }
+    if let Some(rw) = &b.rw {
+        a.as_mut()
+            .submatrix_mut(s.nv, 0, s.nc, s.nv)
+            .copy_from(-rw.to_dense());
+    }
+    let mut gt = Mat::zeros(s.np, n);
+    if let Some(g) = &b.g {
+        gt.as_mut()
+            .submatrix_mut(0, 0, s.np, s.nv)
+            .copy_from(g.to_dense().transpose());
+    }
+    (m, a, gt)
+}
+
 /// Reference gain `K = Bq^T X M` (r x n) of the projected control-form ARE
 /// `A^T X M + M X A - M X Bq Bq^T X M + λ Cq Cq^T = 0` on `ker G~^T`.
 /// For the filter equation pass `A^T` for `a` (and `Bq = C^T`, `Cq = B`).

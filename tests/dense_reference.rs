@@ -7,40 +7,6 @@ use flowlqr::newton::{Equation, NewtonOptions, ShiftSource};
 use flowlqr::synthetic::Synthetic;
 use flowlqr::system::{input_matrix, output_matrix_t, solve_bundle};
 
-/// Dense M, A, G~^T of a bundle.
-fn dense_blocks(b: &Bundle) -> (Mat<f64>, Mat<f64>, Mat<f64>) {
-    let s = b.sizes();
-    let n = s.n();
-    let mut m = Mat::zeros(n, n);
-    let mut a = Mat::zeros(n, n);
-    m.as_mut()
-        .submatrix_mut(0, 0, s.nv, s.nv)
-        .copy_from(b.mz.to_dense());
-    a.as_mut()
-        .submatrix_mut(0, 0, s.nv, s.nv)
-        .copy_from(b.az.to_dense());
-    if let (Some(mc), Some(ac)) = (&b.mc, &b.ac) {
-        m.as_mut()
-            .submatrix_mut(s.nv, s.nv, s.nc, s.nc)
-            .copy_from(mc.to_dense());
-        a.as_mut()
-            .submatrix_mut(s.nv, s.nv, s.nc, s.nc)
-            .copy_from(ac.to_dense());
-    }
-    if let Some(rw) = &b.rw {
-        a.as_mut()
-            .submatrix_mut(s.nv, 0, s.nc, s.nv)
-            .copy_from(-rw.to_dense());
-    }
-    let mut gt = Mat::zeros(s.np, n);
-    if let Some(g) = &b.g {
-        gt.as_mut()
-            .submatrix_mut(0, 0, s.np, s.nv)
-            .copy_from(g.to_dense().transpose());
-    }
-    (m, a, gt)
-}
-
 fn rel_err(a: &Mat<f64>, b: &Mat<f64>) -> f64 {
     (a - b).norm_l2() / b.norm_l2()
 }
@@ -58,7 +24,7 @@ fn tight(equation: Equation, lambda: f64) -> NewtonOptions {
 }
 
 fn check(b: &Bundle, k0: Option<&Mat<f64>>, opts: &NewtonOptions) -> f64 {
-    let (m, a, gt) = dense_blocks(b);
+    let (m, a, gt) = dense::dense_system(b);
     let (bm, ct) = (input_matrix(b), output_matrix_t(b));
     let kref = match opts.equation {
         Equation::Control => dense::reference_gain(&m, &a, &gt, &bm, &ct, opts.lambda).unwrap(),
@@ -118,7 +84,7 @@ fn unstable_flow_from_stabilizing_k0_matches() {
         ..Default::default()
     }
     .bundle();
-    let (m, a, gt) = dense_blocks(&b);
+    let (m, a, gt) = dense::dense_system(&b);
     let (bm, ct) = (input_matrix(&b), output_matrix_t(&b));
     // the open loop is unstable: the projected pencil has eigenvalues in C+
     let th = dense::null_basis(&gt).unwrap();
@@ -228,7 +194,7 @@ fn newton_converges_quadratically_once_close() {
         ..Default::default()
     }
     .bundle();
-    let (m, a, gt) = dense_blocks(&b);
+    let (m, a, gt) = dense::dense_system(&b);
     let k0 =
         dense::reference_gain(&m, &a, &gt, &input_matrix(&b), &output_matrix_t(&b), 1e-3).unwrap();
     let out = solve_bundle(
