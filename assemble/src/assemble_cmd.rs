@@ -54,24 +54,34 @@ pub fn run(a: &AssembleArgs) -> Result<()> {
         true,
     )?;
     timing.insert("mesh".into(), serde_json::json!(t.elapsed().as_secs_f64()));
-    bar.println(format!(
-        "mesh {level_name}: {} vertices, {} triangles",
-        mesh.vertices.len(),
-        mesh.triangles.len()
-    ));
+    if !a.quiet {
+        bar.suspend(|| {
+            eprintln!(
+                "mesh {level_name}: {} vertices, {} triangles",
+                mesh.vertices.len(),
+                mesh.triangles.len()
+            )
+        });
+    }
     bar.inc(1);
     bar.set_prefix("steady");
     let b2 = bar.clone();
+    let quiet = a.quiet;
     let mut log = move |s: &assemble::steady::NewtonStep| {
+        if quiet {
+            return;
+        }
         let what = if s.stokes {
             "Stokes".to_string()
         } else {
             format!("Navier-Stokes Re = {}", s.re)
         };
-        b2.println(format!(
-            "  steady {what}: iteration {} residual {:.3e}",
-            s.iteration, s.residual
-        ));
+        b2.suspend(|| {
+            eprintln!(
+                "  steady {what}: iteration {} residual {:.3e}",
+                s.iteration, s.residual
+            )
+        });
         b2.set_message(format!(
             "Newton {} residual {:.2e}",
             s.iteration, s.residual

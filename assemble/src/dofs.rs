@@ -18,7 +18,7 @@
 //!
 //! A node on a Dirichlet edge is fixed even if it also lies on a Robin edge.
 
-use crate::mesh::{Boundary, Mesh, Tag, Topology};
+use crate::mesh::{Mesh, Tag, Topology};
 
 /// The discrete spaces on a mesh.
 pub struct Space {
@@ -40,7 +40,7 @@ pub struct Space {
 
 /// Whether a boundary edge carries a Dirichlet velocity condition.
 pub fn velocity_dirichlet(t: &Tag) -> bool {
-    t.control.is_none() && t.kind != Boundary::Outflow
+    t.velocity_dirichlet()
 }
 
 /// Whether a boundary edge carries the Robin (penalized Dirichlet) control condition.
@@ -50,7 +50,7 @@ pub fn velocity_robin(t: &Tag) -> bool {
 
 /// Whether a boundary edge carries a Dirichlet concentration condition.
 pub fn concentration_dirichlet(t: &Tag) -> bool {
-    matches!(t.kind, Boundary::Inflow | Boundary::Obstacle)
+    t.concentration_dirichlet()
 }
 
 impl Space {

@@ -7,6 +7,19 @@
 //!   names, gzip, symmetric storage) as a canonical one with default file names;
 //! * `assemble synthetic`: small MAC test bundles.
 
+/// `println!` that ends the process quietly when stdout is closed early
+/// (`assemble mesh --list | head`) instead of panicking.
+macro_rules! out {
+    ($($t:tt)*) => {{
+        use std::io::Write as _;
+        if let Err(e) = writeln!(std::io::stdout(), $($t)*) {
+            if e.kind() == std::io::ErrorKind::BrokenPipe {
+                std::process::exit(0);
+            }
+        }
+    }};
+}
+
 use clap::{Args, Parser, Subcommand};
 use flowlqr::bundle::{Bundle, Provenance};
 use std::path::PathBuf;
@@ -58,6 +71,9 @@ pub struct AssembleArgs {
     /// Output bundle directory
     #[arg(long)]
     pub out: Option<PathBuf>,
+    /// Keep the numbering of the bisection instead of reverse Cuthill-McKee (for benchmarks)
+    #[arg(long)]
+    pub no_renumber: bool,
     /// No progress output
     #[arg(long, short)]
     pub quiet: bool,
@@ -115,7 +131,7 @@ fn import(src: &std::path::Path, out: &std::path::Path) -> flowlqr::Result<()> {
         man.description = format!("imported from {}", b.dir.display());
     }
     b.writer(man).write(out)?;
-    println!(
+    out!(
         "wrote bundle {} (nv = {}, np = {}, nc = {})",
         out.display(),
         s.nv,
@@ -159,7 +175,7 @@ fn synthetic(
         .insert("sigma".into(), serde_json::json!(sigma));
     b.writer(man).write(out)?;
     let s = b.sizes();
-    println!(
+    out!(
         "wrote synthetic bundle {} (nv = {}, np = {}, nc = {})",
         out.display(),
         s.nv,

@@ -64,6 +64,15 @@ impl Tag {
             control: None,
         }
     }
+    /// The velocity is prescribed (Dirichlet) on this edge: every part but
+    /// the outflow, unless a control segment makes it a Robin edge.
+    pub fn velocity_dirichlet(&self) -> bool {
+        self.control.is_none() && self.kind != Boundary::Outflow
+    }
+    /// The concentration is prescribed on this edge (Γ_in, Γ_r).
+    pub fn concentration_dirichlet(&self) -> bool {
+        matches!(self.kind, Boundary::Inflow | Boundary::Obstacle)
+    }
 }
 
 /// A conforming triangle mesh.
@@ -393,7 +402,7 @@ pub struct Counts {
     /// All P2 velocity unknowns, 2 (vertices + edges).
     pub p2_velocity: usize,
     /// P2 velocity unknowns not fixed by Dirichlet conditions (all boundary
-    /// parts but the outflow): `nv` of the bundle.
+    /// parts but the outflow and the control segments): `nv` of the bundle.
     pub nv: usize,
     /// P1 pressure unknowns (all kept with the do-nothing outflow): `np`.
     pub np: usize,
@@ -409,11 +418,11 @@ impl Mesh {
         let mut vel_fixed = vec![false; nvert];
         let mut conc_fixed = vec![false; nvert];
         for ([a, b], t) in &self.boundary {
-            if t.kind != Boundary::Outflow {
+            if t.velocity_dirichlet() {
                 vel_fixed[*a] = true;
                 vel_fixed[*b] = true;
             }
-            if matches!(t.kind, Boundary::Inflow | Boundary::Obstacle) {
+            if t.concentration_dirichlet() {
                 conc_fixed[*a] = true;
                 conc_fixed[*b] = true;
             }
@@ -421,7 +430,7 @@ impl Mesh {
         let fixed_edges = topo
             .edge_tag
             .iter()
-            .filter(|t| t.is_some_and(|t| t.kind != Boundary::Outflow))
+            .filter(|t| t.is_some_and(|t| t.velocity_dirichlet()))
             .count();
         let fixed_v = vel_fixed.iter().filter(|&&f| f).count();
         Counts {

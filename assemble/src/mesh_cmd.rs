@@ -140,14 +140,21 @@ pub fn build(
 
 pub fn run(a: &MeshArgs) -> Result<()> {
     if a.list {
-        println!(
+        out!(
             "{:<8} {:>6} {:>7} {:>8}  note",
-            "level", "global", "outflow", "obstacle"
+            "level",
+            "global",
+            "outflow",
+            "obstacle"
         );
         for l in LEVELS {
-            println!(
+            out!(
                 "{:<8} {:>6} {:>7} {:>8}  {}",
-                l.name, l.global, l.outflow, l.obstacle, l.note
+                l.name,
+                l.global,
+                l.outflow,
+                l.obstacle,
+                l.note
             );
         }
         return Ok(());
@@ -180,29 +187,30 @@ pub fn run(a: &MeshArgs) -> Result<()> {
             "time_build_s": t_build, "time_write_s": t_write,
             "peak_rss_bytes": flowlqr::report::peak_rss_bytes(),
         });
-        println!("{}", serde_json::to_string_pretty(&j).unwrap());
+        out!("{}", serde_json::to_string_pretty(&j).unwrap());
     } else {
-        println!("level          {name}");
-        println!("vertices       {}", c.vertices);
-        println!("triangles      {}", c.triangles);
-        println!("edges          {}", c.edges);
-        println!("P2 velocity    {} ({} free: nv)", c.p2_velocity, c.nv);
-        println!("P1 pressure    {} (np)", c.np);
-        println!("P1 conc.       {} ({} free: nc)", c.vertices, c.nc);
-        println!(
+        out!("level          {name}");
+        out!("vertices       {}", c.vertices);
+        out!("triangles      {}", c.triangles);
+        out!("edges          {}", c.edges);
+        out!("P2 velocity    {} ({} free: nv)", c.p2_velocity, c.nv);
+        out!("P1 pressure    {} (np)", c.np);
+        out!("P1 conc.       {} ({} free: nc)", c.vertices, c.nc);
+        out!(
             "angles         {:.2} .. {:.2} degrees",
-            q.min_angle, q.max_angle
+            q.min_angle,
+            q.max_angle
         );
-        println!("generations    0 .. {max_gen}");
-        println!("bandwidth      {bw} (P1 vertex graph)");
-        println!(
+        out!("generations    0 .. {max_gen}");
+        out!("bandwidth      {bw} (P1 vertex graph)");
+        out!(
             "time           {:.3} s build, {:.3} s write; peak memory {:.1} MiB",
             t_build,
             t_write,
             flowlqr::report::peak_rss_bytes().unwrap_or(0) as f64 / 1048576.0
         );
         if let Some(out) = &a.out {
-            println!("wrote          {}", out.display());
+            out!("wrote          {}", out.display());
         }
     }
     Ok(())

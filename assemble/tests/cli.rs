@@ -124,3 +124,71 @@ fn bad_level_and_bad_mesh_exit_2_with_one_line() {
     assert_eq!(code, 2);
     assert!(err.contains("missing.msh"));
 }
+
+#[test]
+fn assemble_level_writes_a_bundle_that_solve_reads() {
+    let d = tmp("asm");
+    let out = d.join("bundle");
+    let (code, _, err) = run(&[
+        "--level",
+        "coarse",
+        "--re",
+        "10",
+        "--sc",
+        "10",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 0, "{err}");
+    assert!(
+        err.contains("steady") && err.contains("residual"),
+        "no Newton log:\n{err}"
+    );
+    let man: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("problem.json")).unwrap()).unwrap();
+    for k in [
+        "drag",
+        "lift",
+        "q",
+        "steady",
+        "timing_s",
+        "parameters",
+        "provenance",
+    ] {
+        assert!(man.get(k).is_some(), "problem.json lacks {k}");
+    }
+    assert_eq!(man["parameters"]["Re"], serde_json::json!(10.0));
+    let b = flowlqr::bundle::Bundle::load(&out).unwrap();
+    assert_eq!(b.sizes().m, 2);
+    // quiet: nothing on stderr
+    let (code, _, err) = run(&[
+        "--level",
+        "coarse",
+        "--out",
+        d.join("q").to_str().unwrap(),
+        "--quiet",
+    ]);
+    assert_eq!(code, 0);
+    assert!(err.is_empty(), "{err}");
+}
+
+#[test]
+fn assemble_refuses_bad_parameters_with_one_line() {
+    let d = tmp("asmbad");
+    for args in [
+        vec!["--level", "coarse", "--re=-1", "--out"],
+        vec!["--level", "nosuch", "--out"],
+        vec!["--mesh", "/nonexistent.msh", "--out"],
+    ] {
+        let mut a = args.clone();
+        let o = d.join("x");
+        a.push(o.to_str().unwrap());
+        let (code, _, err) = run(&a);
+        assert_eq!(code, 2, "{args:?}: {err}");
+        assert_eq!(err.trim().lines().count(), 1, "{args:?}: {err}");
+        assert!(!o.join("problem.json").exists());
+    }
+    let (code, _, err) = run(&["--level", "coarse"]);
+    assert_eq!(code, 2);
+    assert!(err.contains("--out"));
+}
