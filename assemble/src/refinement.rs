@@ -35,10 +35,78 @@ pub enum Rule {
     },
     /// Triangles with a vertex on a boundary edge of this kind reach generation `k`.
     Touching(crate::mesh::Boundary, u32),
+    /// Triangles whose centroid lies within `width` of a boundary edge of
+    /// this kind reach generation `k`.
+    Band {
+        kind: crate::mesh::Boundary,
+        width: f64,
+        k: u32,
+    },
+}
+
+/// Distances to a set of segments, bucketed on a uniform grid of cell size
+/// `width` so that a query looks at the 3 x 3 cells around the point only.
+struct SegmentGrid {
+    width: f64,
+    cells: std::collections::HashMap<(i64, i64), Vec<usize>>,
+    segs: Vec<([f64; 2], [f64; 2])>,
+}
+
+impl SegmentGrid {
+    fn new(segs: Vec<([f64; 2], [f64; 2])>, width: f64) -> Self {
+        let mut cells: std::collections::HashMap<(i64, i64), Vec<usize>> = Default::default();
+        let cell = |x: f64| (x / width).floor() as i64;
+        for (s, (a, b)) in segs.iter().enumerate() {
+            let (x0, x1) = (cell(a[0].min(b[0])), cell(a[0].max(b[0])));
+            let (y0, y1) = (cell(a[1].min(b[1])), cell(a[1].max(b[1])));
+            for i in x0..=x1 {
+                for j in y0..=y1 {
+                    cells.entry((i, j)).or_default().push(s);
+                }
+            }
+        }
+        SegmentGrid { width, cells, segs }
+    }
+    fn within(&self, p: [f64; 2]) -> bool {
+        let (ci, cj) = (
+            (p[0] / self.width).floor() as i64,
+            (p[1] / self.width).floor() as i64,
+        );
+        for i in ci - 1..=ci + 1 {
+            for j in cj - 1..=cj + 1 {
+                for &s in self.cells.get(&(i, j)).map(|v| v.as_slice()).unwrap_or(&[]) {
+                    let (a, b) = self.segs[s];
+                    let (dx, dy) = (b[0] - a[0], b[1] - a[1]);
+                    let t = (((p[0] - a[0]) * dx + (p[1] - a[1]) * dy) / (dx * dx + dy * dy))
+                        .clamp(0.0, 1.0);
+                    let (qx, qy) = (a[0] + t * dx - p[0], a[1] + t * dy - p[1]);
+                    if qx * qx + qy * qy <= self.width * self.width {
+                        return true;
+                    }
+                }
+            }
+        }
+        false
+    }
 }
 
 impl Rule {
     fn target(&self, m: &Mesh, touch: &mut Option<Vec<bool>>, t: usize) -> u32 {
+        if let Rule::Band { kind, width, k } = *self {
+            let on = touch.get_or_insert_with(|| {
+                let segs = m
+                    .boundary
+                    .iter()
+                    .filter(|(_, tag)| tag.kind == kind)
+                    .map(|([a, b], _)| (m.vertices[*a], m.vertices[*b]))
+                    .collect();
+                let g = SegmentGrid::new(segs, width);
+                (0..m.triangles.len())
+                    .map(|t| g.within(m.centroid(t)))
+                    .collect()
+            });
+            return if on[t] { k } else { 0 };
+        }
         match *self {
             Rule::Everywhere(k) => k,
             Rule::Region { x0, y0, x1, y1, k } => {
@@ -49,6 +117,7 @@ impl Rule {
                     0
                 }
             }
+            Rule::Band { .. } => unreachable!(),
             Rule::Touching(b, k) => {
                 let on = touch.get_or_insert_with(|| m.touching(|tag| tag.kind == b));
                 if on[t] {

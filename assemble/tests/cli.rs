@@ -192,3 +192,55 @@ fn assemble_refuses_bad_parameters_with_one_line() {
     assert_eq!(code, 2);
     assert!(err.contains("--out"));
 }
+
+#[test]
+fn a_users_msh_assembles_like_the_level_it_came_from() {
+    let d = tmp("usermesh");
+    let msh = d.join("coarse.msh");
+    let (code, _, err) = run(&[
+        "mesh",
+        "--level",
+        "coarse",
+        "--format",
+        "2.2",
+        "--out",
+        msh.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let a = d.join("a");
+    let b = d.join("b");
+    assert_eq!(
+        run(&[
+            "--level",
+            "coarse",
+            "--re",
+            "5",
+            "--out",
+            a.to_str().unwrap(),
+            "-q"
+        ])
+        .0,
+        0
+    );
+    let (code, _, err) = run(&[
+        "--mesh",
+        msh.to_str().unwrap(),
+        "--re",
+        "5",
+        "--out",
+        b.to_str().unwrap(),
+        "-q",
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let ja: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(a.join("problem.json")).unwrap()).unwrap();
+    let jb: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(b.join("problem.json")).unwrap()).unwrap();
+    for k in ["nv", "np", "nc", "m", "p"] {
+        assert_eq!(ja[k], jb[k], "{k}");
+    }
+    for k in ["q", "drag", "lift"] {
+        let (x, y) = (ja[k].as_f64().unwrap(), jb[k].as_f64().unwrap());
+        assert!((x - y).abs() <= 1e-9 * x.abs().max(1.0), "{k}: {x} vs {y}");
+    }
+}

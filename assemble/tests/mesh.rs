@@ -388,3 +388,47 @@ $Elements\n3 6 1 6\n1 1 1 1\n1 4 1\n1 2 1 3\n2 1 2\n3 2 3\n4 3 4\n2 1 2 2\n5 1 2
     assert!((m.boundary_length(|t| t.control == Some(1)) - 1.0).abs() < 1e-15);
     assert!((m.boundary_length(|t| t.kind == Boundary::Wall) - 3.0).abs() < 1e-15);
 }
+
+#[test]
+fn band_refinement_refines_near_the_obstacle_only() {
+    let r = Reactor::default();
+    let mut m = r.coarse_mesh().unwrap();
+    let width = 0.3;
+    refine_by_rules(
+        &mut m,
+        &[
+            Rule::Everywhere(1),
+            Rule::Band {
+                kind: Boundary::Obstacle,
+                width,
+                k: 6,
+            },
+        ],
+    );
+    m.check().unwrap();
+    check_exact_geometry(&m, &r);
+    let ob = r.obstacle();
+    let dist = |c: [f64; 2]| {
+        let dx = (ob.x0 - c[0]).max(c[0] - ob.x1).max(0.0);
+        let dy = (ob.y0 - c[1]).max(c[1] - ob.y1).max(0.0);
+        (dx * dx + dy * dy).sqrt()
+    };
+    for t in 0..m.triangles.len() {
+        let c = m.centroid(t);
+        if dist(c) <= width - 1e-12 {
+            assert!(
+                m.generation[t] >= 6,
+                "triangle at distance {} of generation {}",
+                dist(c),
+                m.generation[t]
+            );
+        }
+        if dist(c) > 2.0 {
+            assert!(
+                m.generation[t] <= 2,
+                "far triangle refined: {}",
+                m.generation[t]
+            );
+        }
+    }
+}
