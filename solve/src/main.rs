@@ -16,6 +16,8 @@ use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::time::Instant;
 
+mod study;
+
 #[derive(Clone, Copy, Debug, ValueEnum)]
 enum Eq {
     /// LQR feedback K (m x n): A^T X M + M X A - M X B B^T X M + λ C^T C = 0
@@ -30,7 +32,7 @@ enum Eq {
     version,
     about = "Riccati feedback K (u = -K x) of a bundle by the index-2 low-rank Newton-ADI method",
     after_help = "Outputs in DIR: K.mtx (control) or L.mtx (filter), report.json, newton.svg; with several \
-λ one subdirectory lambda_<L> each.\nExit codes: 0 converged, 1 a tolerance was not reached (results still written), 2 bad input."
+λ one subdirectory lambda_<L> each.\n`solve study STUDY.json --out DIR` runs a batch study (see README).\nExit codes: 0 converged, 1 a tolerance was not reached (results still written), 2 bad input."
 )]
 struct Cli {
     /// Bundle directory (or its problem.json)
@@ -416,9 +418,32 @@ fn write_outputs(
     Ok(())
 }
 
+/// `solve study STUDY.json --out DIR`: the paper's study as one batch.
+#[derive(Parser, Debug)]
+#[command(
+    name = "solve study",
+    about = "Run a batch study (assemble each set once, solve for every λ, ADI-tolerance study) and write reports, figures and results.md"
+)]
+struct StudyCli {
+    /// Study file (JSON; see studies/paper.json)
+    study: PathBuf,
+    /// Output directory
+    #[arg(long)]
+    out: PathBuf,
+    /// No progress output
+    #[arg(long, short)]
+    quiet: bool,
+}
+
 fn main() -> ExitCode {
-    let cli = Cli::parse();
-    match run(&cli) {
+    let args: Vec<std::ffi::OsString> = std::env::args_os().collect();
+    let res = if args.get(1).is_some_and(|a| a == "study") {
+        let s = StudyCli::parse_from(&args[1..]);
+        study::run_study(&s.study, &s.out, s.quiet)
+    } else {
+        run(&Cli::parse())
+    };
+    match res {
         Ok(code) => ExitCode::from(code as u8),
         Err(e) => {
             eprintln!("error: {e}");

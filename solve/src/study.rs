@@ -1,0 +1,738 @@
+//! `solve study STUDY.json --out DIR`: the seed paper's numerical study
+//! (Sect. 3) as one batch. For each (Re, Sc) set it runs `assemble` once and
+//! `solve --lambda L1,L2,...` once (so factorizations are shared across λ),
+//! then the ADI-tolerance study of one set, the separate-run comparison of the
+//! λ reuse, and renders the figures (Fig. 2 per λ, Fig. 3a/3b) and the page
+//! `results.md` with tables and the paper's qualitative findings checked on
+//! our numbers. Every step is a separate process, as in a user's script, so
+//! each report has its own time and peak memory.
+
+use flowlqr::plot::{bar_plot, log_plot, Series};
+use flowlqr::{atomic, Error, Result};
+use serde::Deserialize;
+use serde_json::Value;
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+use std::process::Command;
+use std::time::Instant;
+
+/// A (Re, Sc) set.
+#[derive(Clone, Debug, Deserialize)]
+pub struct Set {
+    pub name: String,
+    pub re: f64,
+    pub sc: f64,
+}
+
+/// The ADI-tolerance study (the paper's Fig. 3).
+#[derive(Clone, Debug, Deserialize)]
+pub struct AdiStudy {
+    pub set: String,
+    pub lambda: f64,
+    pub adi_tols: Vec<f64>,
+}
+
+/// The study file.
+#[derive(Clone, Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Study {
+    #[serde(default)]
+    pub title: String,
+    /// Mesh level for `assemble --level`.
+    pub level: String,
+    pub sets: Vec<Set>,
+    pub lambdas: Vec<f64>,
+    #[serde(default = "d_newton")]
+    pub newton_tol: f64,
+    #[serde(default = "d_adi")]
+    pub adi_tol: f64,
+    #[serde(default)]
+    pub adi_study: Option<AdiStudy>,
+    /// Also solve one set with one λ per call, to measure the reuse.
+    #[serde(default)]
+    pub reuse_set: Option<String>,
+    /// Extra arguments for every `solve` call (e.g. ["--max-newton", "40"]).
+    #[serde(default)]
+    pub solve_args: Vec<String>,
+    /// Markdown appended to the results page (discussion).
+    #[serde(default)]
+    pub notes: String,
+}
+fn d_newton() -> f64 {
+    1e-8
+}
+fn d_adi() -> f64 {
+    1e-7
+}
+
+impl Study {
+    pub fn read(path: &Path) -> Result<Study> {
+        let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, "cannot read", e))?;
+        let s: Study = serde_json::from_str(&text).map_err(|e| Error::Manifest {
+            path: path.to_path_buf(),
+            msg: format!("study file: {e}"),
+        })?;
+        let bad = |m: String| {
+            Err(Error::Manifest {
+                path: path.to_path_buf(),
+                msg: m,
+            })
+        };
+        if s.sets.is_empty() || s.lambdas.is_empty() {
+            return bad("study file: `sets` and `lambdas` must not be empty".into());
+        }
+        for set in &s.sets {
+            if !(set.re > 0.0 && set.sc > 0.0) || set.name.is_empty() || set.name.contains('/') {
+                return bad(format!(
+                    "study file: set `{}` needs a plain name and positive re, sc",
+                    set.name
+                ));
+            }
+        }
+        if s.lambdas.iter().any(|l| !(*l > 0.0 && l.is_finite())) {
+            return bad("study file: every λ must be positive".into());
+        }
+        if let Some(a) = &s.adi_study {
+            if !s.sets.iter().any(|x| x.name == a.set) {
+                return bad(format!(
+                    "study file: adi_study.set `{}` is not a set",
+                    a.set
+                ));
+            }
+        }
+        if let Some(r) = &s.reuse_set {
+            if !s.sets.iter().any(|x| &x.name == r) {
+                return bad(format!("study file: reuse_set `{r}` is not a set"));
+            }
+        }
+        Ok(s)
+    }
+    fn set(&self, name: &str) -> &Set {
+        self.sets.iter().find(|s| s.name == name).unwrap()
+    }
+}
+
+fn sibling(name: &str) -> Result<PathBuf> {
+    if let Ok(p) = std::env::var(format!("FLOWLQR_{}", name.to_ascii_uppercase())) {
+        return Ok(PathBuf::from(p));
+    }
+    let me = std::env::current_exe()
+        .map_err(|e| Error::Input(format!("cannot locate the solve binary: {e}")))?;
+    let p = me.with_file_name(format!("{name}{}", std::env::consts::EXE_SUFFIX));
+    if p.is_file() {
+        Ok(p)
+    } else {
+        Err(Error::Input(format!(
+            "`{name}` binary not found next to solve ({}); build the workspace (cargo build --release) or set FLOWLQR_{}",
+            p.display(),
+            name.to_ascii_uppercase()
+        )))
+    }
+}
+
+/// Run a program; returns (exit code, seconds). Exit code 1 of `solve` (a
+/// tolerance not reached) is a result, not a failure.
+fn run(prog: &Path, args: &[String], quiet: bool) -> Result<(i32, f64)> {
+    if !quiet {
+        eprintln!(
+            "$ {} {}",
+            prog.file_name().unwrap().to_string_lossy(),
+            args.join(" ")
+        );
+    }
+    let t = Instant::now();
+    let out = Command::new(prog)
+        .args(args)
+        .output()
+        .map_err(|e| Error::io(prog, "cannot run", e))?;
+    let code = out.status.code().unwrap_or(-1);
+    if code != 0 && code != 1 {
+        let err = String::from_utf8_lossy(&out.stderr);
+        return Err(Error::Input(format!(
+            "{} {} failed (exit {code}): {}",
+            prog.display(),
+            args.join(" "),
+            err.trim().lines().last().unwrap_or("")
+        )));
+    }
+    Ok((code, t.elapsed().as_secs_f64()))
+}
+
+fn fmt_l(l: f64) -> String {
+    format!("{l}").replace('+', "")
+}
+
+fn read_json(p: &Path) -> Result<Value> {
+    let t = std::fs::read_to_string(p).map_err(|e| Error::io(p, "cannot read", e))?;
+    serde_json::from_str(&t).map_err(|e| Error::Manifest {
+        path: p.to_path_buf(),
+        msg: e.to_string(),
+    })
+}
+
+/// One solve report, reduced to what the study shows.
+#[derive(Clone, Debug)]
+pub struct Run {
+    pub set: String,
+    pub lambda: f64,
+    pub adi_tol: f64,
+    pub rel_change: Vec<f64>,
+    pub residual: Vec<f64>,
+    pub adi_steps: Vec<usize>,
+    pub converged: bool,
+    pub why: String,
+    pub report: Value,
+}
+
+impl Run {
+    fn load(path: &Path, set: &str, lambda: f64, adi_tol: f64) -> Result<Run> {
+        let r = read_json(path)?;
+        let steps = r["steps"].as_array().cloned().unwrap_or_default();
+        let f = |k: &str| {
+            steps
+                .iter()
+                .map(|s| s[k].as_f64().unwrap_or(f64::NAN))
+                .collect::<Vec<_>>()
+        };
+        Ok(Run {
+            set: set.into(),
+            lambda,
+            adi_tol,
+            rel_change: f("rel_change"),
+            residual: f("residual"),
+            adi_steps: steps
+                .iter()
+                .map(|s| s["adi_steps"].as_u64().unwrap_or(0) as usize)
+                .collect(),
+            converged: r["status"]["converged"].as_bool().unwrap_or(false),
+            why: r["status"]["why"].as_str().unwrap_or("").into(),
+            report: r,
+        })
+    }
+    pub fn newton_steps(&self) -> usize {
+        self.rel_change.len()
+    }
+    pub fn adi_total(&self) -> usize {
+        self.adi_steps.iter().sum()
+    }
+    /// Quadratic convergence seen: some step with rel. change below 1e-2
+    /// whose successor is below 10 times its square (and the change decreased).
+    pub fn quadratic(&self) -> bool {
+        self.rel_change
+            .windows(2)
+            .any(|w| w[0] < 1e-2 && w[1] <= 10.0 * w[0] * w[0])
+    }
+    /// Stagnation: the normalized residual stops decreasing (last three
+    /// within a factor 2) while the rel. change is still above 1e-6 at some
+    /// point after it levelled off, or Newton hit its limit.
+    pub fn stagnates(&self) -> bool {
+        if !self.converged {
+            return true;
+        }
+        let n = self.residual.len();
+        n >= 4 && {
+            let r = &self.residual[n - 3..];
+            let flat = r.iter().fold(0.0f64, |a, &b| a.max(b))
+                <= 2.0 * r.iter().fold(f64::INFINITY, |a, &b| a.min(b));
+            let slow = self
+                .rel_change
+                .windows(2)
+                .filter(|w| w[0] < 1e-3 && w[1] > 1e-2 * w[0])
+                .count()
+                >= 1;
+            flat && slow
+        }
+    }
+}
+
+/// Verdict of one of the paper's findings on our numbers.
+#[derive(Clone, Debug)]
+pub struct Finding {
+    pub claim: String,
+    pub holds: bool,
+    pub evidence: String,
+}
+
+/// The paper's qualitative findings checked on the runs.
+pub fn findings(study: &Study, runs: &[Run], adi: &[Run]) -> Vec<Finding> {
+    let mut out = Vec::new();
+    let steps = |set: &str, l: f64| {
+        runs.iter()
+            .find(|r| r.set == set && r.lambda == l)
+            .map(|r| r.newton_steps())
+    };
+    // more Newton steps for larger Re·Sc (group means, per λ)
+    let mut groups: Vec<f64> = study.sets.iter().map(|s| s.re * s.sc).collect();
+    groups.sort_by(f64::total_cmp);
+    groups.dedup_by(|a, b| ((*a - *b) / *b).abs() < 1e-9);
+    let mut ok = true;
+    let mut ev = String::new();
+    for &l in &study.lambdas {
+        let means: Vec<f64> = groups
+            .iter()
+            .map(|g| {
+                let v: Vec<f64> = study
+                    .sets
+                    .iter()
+                    .filter(|s| ((s.re * s.sc - g) / g).abs() < 1e-9)
+                    .filter_map(|s| steps(&s.name, l))
+                    .map(|n| n as f64)
+                    .collect();
+                v.iter().sum::<f64>() / v.len().max(1) as f64
+            })
+            .collect();
+        ok &= means.windows(2).all(|w| w[1] >= w[0]);
+        let _ = write!(ev, "λ = {}: ", fmt_l(l));
+        for (g, m) in groups.iter().zip(&means) {
+            let _ = write!(ev, "Re·Sc = {g}: {m:.1}; ");
+        }
+    }
+    out.push(Finding {
+        claim: "More Newton steps for larger Re·Sc (mean over the sets of a product)".into(),
+        holds: ok,
+        evidence: ev.trim_end_matches("; ").into(),
+    });
+    // more Newton steps for larger λ
+    let mut ok = true;
+    let mut ev = String::new();
+    for s in &study.sets {
+        let v: Vec<usize> = study
+            .lambdas
+            .iter()
+            .filter_map(|&l| steps(&s.name, l))
+            .collect();
+        ok &= v.windows(2).all(|w| w[1] >= w[0]);
+        let _ = write!(ev, "{}: {:?}; ", s.name, v);
+    }
+    out.push(Finding {
+        claim: format!("More Newton steps for larger λ (λ = {:?})", study.lambdas),
+        holds: ok,
+        evidence: ev.trim_end_matches("; ").into(),
+    });
+    // slower convergence for the larger Re within a group
+    if let Some(a) = study.adi_study.as_ref() {
+        let tols = &a.adi_tols;
+        let first = adi.iter().find(|r| r.adi_tol == tols[0]);
+        let last = adi.iter().find(|r| r.adi_tol == *tols.last().unwrap());
+        if let (Some(f), Some(l)) = (first, last) {
+            out.push(Finding {
+                claim: format!("Set {} stagnates at tol_ADI = {:e}", a.set, tols[0]),
+                holds: f.stagnates(),
+                evidence: format!(
+                    "{} Newton steps, final rel. change {:.2e}, residuals of the last steps {:?}",
+                    f.newton_steps(),
+                    f.rel_change.last().copied().unwrap_or(f64::NAN),
+                    f.residual
+                        .iter()
+                        .rev()
+                        .take(3)
+                        .rev()
+                        .map(|r| format!("{r:.2e}"))
+                        .collect::<Vec<_>>()
+                ),
+            });
+            out.push(Finding {
+                claim: format!(
+                    "Set {} converges quadratically at tol_ADI = {:e}",
+                    a.set,
+                    tols.last().unwrap()
+                ),
+                holds: l.quadratic(),
+                evidence: format!(
+                    "rel. changes {:?}",
+                    l.rel_change
+                        .iter()
+                        .map(|r| format!("{r:.1e}"))
+                        .collect::<Vec<_>>()
+                ),
+            });
+            out.push(Finding {
+                claim: "A tighter tol_ADI costs more ADI steps per Newton step".into(),
+                holds: adi.windows(2).all(|w| {
+                    w[1].adi_total() as f64 / w[1].newton_steps().max(1) as f64
+                        >= w[0].adi_total() as f64 / w[0].newton_steps().max(1) as f64
+                }),
+                evidence: adi
+                    .iter()
+                    .map(|r| {
+                        format!(
+                            "{:e}: {:.1} per step",
+                            r.adi_tol,
+                            r.adi_total() as f64 / r.newton_steps().max(1) as f64
+                        )
+                    })
+                    .collect::<Vec<_>>()
+                    .join(", "),
+            });
+        }
+    }
+    out
+}
+
+fn sec(r: &Value, k: &str) -> f64 {
+    r["seconds"][k].as_f64().unwrap_or(0.0)
+}
+
+/// Run the study and write everything under `out`.
+pub fn run_study(path: &Path, out: &Path, quiet: bool) -> Result<i32> {
+    let study = Study::read(path)?;
+    let asm = sibling("assemble")?;
+    let solve =
+        std::env::current_exe().map_err(|e| Error::Input(format!("cannot locate solve: {e}")))?;
+    atomic::create_dir(out)?;
+    let t_all = Instant::now();
+    let lam_list = study
+        .lambdas
+        .iter()
+        .map(|l| fmt_l(*l))
+        .collect::<Vec<_>>()
+        .join(",");
+    let mut runs = Vec::new();
+    let mut asm_info = Vec::new();
+    let mut multi_seconds = std::collections::BTreeMap::new();
+    let mut code = 0;
+    for set in &study.sets {
+        let bdir = out.join("bundles").join(&set.name);
+        let (_, ta) = run(
+            &asm,
+            &[
+                "--level".into(),
+                study.level.clone(),
+                "--re".into(),
+                set.re.to_string(),
+                "--sc".into(),
+                set.sc.to_string(),
+                "--out".into(),
+                bdir.display().to_string(),
+                "--quiet".into(),
+            ],
+            quiet,
+        )?;
+        asm_info.push((set.name.clone(), read_json(&bdir.join("problem.json"))?, ta));
+        let rdir = out.join("runs").join(&set.name);
+        let mut args = vec![
+            bdir.display().to_string(),
+            "--out".into(),
+            rdir.display().to_string(),
+            "--lambda".into(),
+            lam_list.clone(),
+            "--newton-tol".into(),
+            format!("{:e}", study.newton_tol),
+            "--adi-tol".into(),
+            format!("{:e}", study.adi_tol),
+            "--quiet".into(),
+        ];
+        args.extend(study.solve_args.iter().cloned());
+        let (c, ts) = run(&solve, &args, quiet)?;
+        code = code.max(c);
+        multi_seconds.insert(set.name.clone(), ts);
+        for &l in &study.lambdas {
+            let d = if study.lambdas.len() > 1 {
+                rdir.join(format!("lambda_{}", fmt_l(l)))
+            } else {
+                rdir.clone()
+            };
+            runs.push(Run::load(
+                &d.join("report.json"),
+                &set.name,
+                l,
+                study.adi_tol,
+            )?);
+        }
+    }
+    // λ reuse against separate runs
+    let mut reuse = None;
+    if let (Some(name), true) = (&study.reuse_set, study.lambdas.len() > 1) {
+        let bdir = out.join("bundles").join(name);
+        let mut separate = 0.0;
+        for &l in &study.lambdas {
+            let mut args = vec![
+                bdir.display().to_string(),
+                "--out".into(),
+                out.join("separate")
+                    .join(name)
+                    .join(format!("lambda_{}", fmt_l(l)))
+                    .display()
+                    .to_string(),
+                "--lambda".into(),
+                fmt_l(l),
+                "--newton-tol".into(),
+                format!("{:e}", study.newton_tol),
+                "--adi-tol".into(),
+                format!("{:e}", study.adi_tol),
+                "--quiet".into(),
+            ];
+            args.extend(study.solve_args.iter().cloned());
+            separate += run(&solve, &args, quiet)?.1;
+        }
+        reuse = Some((name.clone(), multi_seconds[name], separate));
+    }
+    // ADI tolerance study
+    let mut adi = Vec::new();
+    if let Some(a) = &study.adi_study {
+        let bdir = out.join("bundles").join(&a.set);
+        for &tol in &a.adi_tols {
+            let d = out.join("adi").join(format!("tol_{tol:e}"));
+            let mut args = vec![
+                bdir.display().to_string(),
+                "--out".into(),
+                d.display().to_string(),
+                "--lambda".into(),
+                fmt_l(a.lambda),
+                "--newton-tol".into(),
+                format!("{:e}", study.newton_tol),
+                "--adi-tol".into(),
+                format!("{tol:e}"),
+                "--quiet".into(),
+            ];
+            args.extend(study.solve_args.iter().cloned());
+            run(&solve, &args, quiet)?;
+            adi.push(Run::load(&d.join("report.json"), &a.set, a.lambda, tol)?);
+        }
+    }
+    let fig = out.join("figures");
+    atomic::create_dir(&fig)?;
+    let mut figs2 = Vec::new();
+    for &l in &study.lambdas {
+        let series: Vec<Series> = study
+            .sets
+            .iter()
+            .filter_map(|s| runs.iter().find(|r| r.set == s.name && r.lambda == l))
+            .map(|r| {
+                let s = study.set(&r.set);
+                Series {
+                    label: format!("Set {} (Re {}, Sc {})", r.set, s.re, s.sc),
+                    points: r
+                        .rel_change
+                        .iter()
+                        .enumerate()
+                        .map(|(i, &v)| ((i + 1) as f64, v))
+                        .collect(),
+                }
+            })
+            .collect();
+        let name = format!("fig2_lambda_{}.svg", fmt_l(l));
+        let svg = log_plot(
+            &format!(
+                "Newton-ADI, λ = {} (tol_Newton {:e}, tol_ADI {:e})",
+                fmt_l(l),
+                study.newton_tol,
+                study.adi_tol
+            ),
+            "Newton step m",
+            "||K_m - K_(m-1)||_F / ||K_m||_F",
+            &series,
+        );
+        atomic::write_bytes(&fig.join(&name), svg.as_bytes())?;
+        figs2.push((l, name));
+    }
+    if let Some(a) = &study.adi_study {
+        let series: Vec<Series> = adi
+            .iter()
+            .map(|r| Series {
+                label: format!("tol_ADI = {:e}", r.adi_tol),
+                points: r
+                    .rel_change
+                    .iter()
+                    .enumerate()
+                    .map(|(i, &v)| ((i + 1) as f64, v))
+                    .collect(),
+            })
+            .collect();
+        let svg = log_plot(
+            &format!(
+                "Set {}, λ = {}: Newton convergence per tol_ADI",
+                a.set,
+                fmt_l(a.lambda)
+            ),
+            "Newton step m",
+            "||K_m - K_(m-1)||_F / ||K_m||_F",
+            &series,
+        );
+        atomic::write_bytes(&fig.join("fig3a_adi_tol.svg"), svg.as_bytes())?;
+        let maxn = adi.iter().map(|r| r.newton_steps()).max().unwrap_or(0);
+        let cats: Vec<String> = (1..=maxn).map(|m| m.to_string()).collect();
+        let bars: Vec<(String, Vec<f64>)> = adi
+            .iter()
+            .map(|r| {
+                (
+                    format!("tol_ADI = {:e}", r.adi_tol),
+                    r.adi_steps.iter().map(|&x| x as f64).collect(),
+                )
+            })
+            .collect();
+        let svg = bar_plot(
+            &format!(
+                "Set {}, λ = {}: ADI steps per Newton step (wide: average)",
+                a.set,
+                fmt_l(a.lambda)
+            ),
+            "Newton step m",
+            "ADI steps",
+            &cats,
+            &bars,
+            true,
+        );
+        atomic::write_bytes(&fig.join("fig3b_adi_steps.svg"), svg.as_bytes())?;
+    }
+    let found = findings(&study, &runs, &adi);
+    let page = render(
+        &study,
+        path,
+        &asm_info,
+        &runs,
+        &adi,
+        &figs2,
+        reuse.clone(),
+        &found,
+        t_all.elapsed().as_secs_f64(),
+    );
+    atomic::write_bytes(&out.join("results.md"), page.as_bytes())?;
+    let summary = serde_json::json!({
+        "study": path.display().to_string(),
+        "findings": found.iter().map(|f| serde_json::json!({"claim": f.claim, "holds": f.holds, "evidence": f.evidence})).collect::<Vec<_>>(),
+        "runs": runs.iter().chain(&adi).map(|r| serde_json::json!({
+            "set": r.set, "lambda": r.lambda, "adi_tol": r.adi_tol, "newton_steps": r.newton_steps(),
+            "adi_steps": r.adi_steps, "rel_change": r.rel_change, "residual": r.residual, "converged": r.converged,
+        })).collect::<Vec<_>>(),
+        "reuse": reuse.map(|(s, m, sep)| serde_json::json!({"set": s, "one_call_seconds": m, "separate_seconds": sep})),
+        "seconds": t_all.elapsed().as_secs_f64(),
+    });
+    atomic::write_bytes(
+        &out.join("study.json"),
+        (serde_json::to_string_pretty(&summary).unwrap() + "\n").as_bytes(),
+    )?;
+    if !quiet {
+        eprintln!(
+            "wrote {} ({:.0} s)",
+            out.join("results.md").display(),
+            t_all.elapsed().as_secs_f64()
+        );
+    }
+    Ok(code)
+}
+
+#[allow(clippy::too_many_arguments)]
+fn render(
+    study: &Study,
+    path: &Path,
+    asm: &[(String, Value, f64)],
+    runs: &[Run],
+    adi: &[Run],
+    figs2: &[(f64, String)],
+    reuse: Option<(String, f64, f64)>,
+    found: &[Finding],
+    seconds: f64,
+) -> String {
+    let mut s = String::new();
+    let title = if study.title.is_empty() {
+        "Numerical study"
+    } else {
+        &study.title
+    };
+    let _ = writeln!(s, "# {title}\n");
+    let _ = writeln!(
+        s,
+        "Made by `solve study {}` on {} ({:.0} s in all). Every number below comes from the reports under this directory.\n",
+        path.display(),
+        flowlqr::report::now_rfc3339(),
+        seconds
+    );
+    let _ = writeln!(s, "## Sets and sizes\n\nMesh level `{}`; tol_Newton = {:e}, tol_ADI = {:e}, heuristic Penzl shifts.\n", study.level, study.newton_tol, study.adi_tol);
+    let _ = writeln!(s, "| set | Re | Sc | Re·Sc | nv | np | nc | q | drag | lift | assemble s | peak MiB |\n| --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |");
+    for (name, man, ta) in asm {
+        let set = study.set(name);
+        let _ = writeln!(
+            s,
+            "| {name} | {} | {} | {} | {} | {} | {} | {:.4e} | {:.4e} | {:.4e} | {ta:.1} | {:.0} |",
+            set.re,
+            set.sc,
+            set.re * set.sc,
+            man["nv"],
+            man["np"],
+            man["nc"],
+            man["q"].as_f64().unwrap_or(f64::NAN),
+            man["drag"].as_f64().unwrap_or(f64::NAN),
+            man["lift"].as_f64().unwrap_or(f64::NAN),
+            man["peak_rss_bytes"].as_f64().unwrap_or(0.0) / 1048576.0
+        );
+    }
+    let _ = writeln!(
+        s,
+        "\n## Fig. 2: relative change of K over the Newton steps\n"
+    );
+    for (l, f) in figs2 {
+        let _ = writeln!(s, "![Fig. 2, λ = {}](figures/{f})\n", fmt_l(*l));
+    }
+    let _ = writeln!(s, "## Runs\n\n| set | λ | tol_ADI | status | Newton | ADI total | ADI avg | final rel. change | final residual | shifts s | factor s | solves s | total s | peak MiB |\n| --- | ---: | ---: | --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |");
+    for r in runs.iter().chain(adi) {
+        let rep = &r.report;
+        let _ = writeln!(
+            s,
+            "| {} | {} | {:e} | {} | {} | {} | {:.1} | {:.2e} | {:.2e} | {:.1} | {:.1} | {:.1} | {:.1} | {:.0} |",
+            r.set,
+            fmt_l(r.lambda),
+            r.adi_tol,
+            if r.converged { "converged".to_string() } else { format!("not converged: {}", r.why) },
+            r.newton_steps(),
+            r.adi_total(),
+            r.adi_total() as f64 / r.newton_steps().max(1) as f64,
+            r.rel_change.last().copied().unwrap_or(f64::NAN),
+            r.residual.last().copied().unwrap_or(f64::NAN),
+            sec(rep, "shifts"),
+            sec(rep, "factorizations"),
+            sec(rep, "solves"),
+            sec(rep, "total_so_far"),
+            rep["peak_memory_bytes"].as_f64().unwrap_or(0.0) / 1048576.0
+        );
+    }
+    let _ = writeln!(s, "\nWith several λ in one call the reports share the process: their times are per λ, the peak memory is the process's.\n");
+    if let Some(a) = &study.adi_study {
+        let _ = writeln!(
+            s,
+            "## Fig. 3: Set {}, λ = {}, tol_ADI in {:?}\n",
+            a.set,
+            fmt_l(a.lambda),
+            a.adi_tols
+        );
+        let _ = writeln!(
+            s,
+            "![Fig. 3a](figures/fig3a_adi_tol.svg)\n\n![Fig. 3b](figures/fig3b_adi_steps.svg)\n"
+        );
+        let _ = writeln!(s, "| tol_ADI | Newton steps | ADI steps per Newton step | average |\n| ---: | ---: | --- | ---: |");
+        for r in adi {
+            let _ = writeln!(
+                s,
+                "| {:e} | {} | {:?} | {:.1} |",
+                r.adi_tol,
+                r.newton_steps(),
+                r.adi_steps,
+                r.adi_total() as f64 / r.newton_steps().max(1) as f64
+            );
+        }
+        s.push('\n');
+    }
+    if let Some((name, one, sep)) = reuse {
+        let _ = writeln!(
+            s,
+            "## Reuse across λ\n\nSet {name}: `solve --lambda {}` in one call took {one:.1} s, one call per λ {sep:.1} s in all (ratio {:.2}): the factorizations and the shifts are computed once.\n",
+            study.lambdas.iter().map(|l| fmt_l(*l)).collect::<Vec<_>>().join(","),
+            sep / one.max(1e-9)
+        );
+    }
+    let _ = writeln!(s, "## The paper's findings on our numbers\n\n| finding | ours | evidence |\n| --- | --- | --- |");
+    for f in found {
+        let _ = writeln!(
+            s,
+            "| {} | {} | {} |",
+            f.claim,
+            if f.holds { "yes" } else { "**no**" },
+            f.evidence
+        );
+    }
+    s.push('\n');
+    if !study.notes.is_empty() {
+        let _ = writeln!(s, "## Discussion\n\n{}\n", study.notes.trim());
+    }
+    s
+}
