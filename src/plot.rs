@@ -1,7 +1,8 @@
-//! Minimal SVG line plots on a logarithmic y axis (Newton convergence, like
-//! the seed paper's Fig. 2).
+//! Small line and bar plots (Newton convergence like the seed paper's Fig. 2,
+//! ADI steps like its Fig. 3b), laid out once as a [`Figure`] of primitives
+//! and rendered to SVG or to PNG (8x8 bitmap font, no system fonts needed).
 
-/// One curve: label and (x, y) points; non-positive y are skipped.
+/// One curve: label and (x, y) points; non-positive y are skipped on log axes.
 pub struct Series {
     pub label: String,
     pub points: Vec<(f64, f64)>,
@@ -11,16 +12,373 @@ const COLORS: [&str; 8] = [
     "#1f77b4", "#d62728", "#2ca02c", "#ff7f0e", "#9467bd", "#8c564b", "#e377c2", "#17becf",
 ];
 
+/// Horizontal anchor of a text.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Anchor {
+    Start,
+    Middle,
+    End,
+}
+
+/// Drawing primitives in pixel coordinates.
+#[derive(Clone, Debug)]
+pub enum Shape {
+    Line {
+        x1: f64,
+        y1: f64,
+        x2: f64,
+        y2: f64,
+        color: &'static str,
+        width: f64,
+    },
+    Poly {
+        points: Vec<(f64, f64)>,
+        color: &'static str,
+        width: f64,
+    },
+    Circle {
+        x: f64,
+        y: f64,
+        r: f64,
+        color: &'static str,
+    },
+    Rect {
+        x: f64,
+        y: f64,
+        w: f64,
+        h: f64,
+        fill: Option<&'static str>,
+        stroke: Option<&'static str>,
+        opacity: f64,
+    },
+    Text {
+        x: f64,
+        y: f64,
+        text: String,
+        anchor: Anchor,
+        size: f64,
+        vertical: bool,
+    },
+}
+
+/// A laid-out figure.
+#[derive(Clone, Debug)]
+pub struct Figure {
+    pub width: f64,
+    pub height: f64,
+    pub shapes: Vec<Shape>,
+}
+
 fn esc(s: &str) -> String {
     s.replace('&', "&amp;")
         .replace('<', "&lt;")
         .replace('>', "&gt;")
 }
 
-/// Render series as an SVG document with a log10 y axis.
-pub fn log_plot(title: &str, xlabel: &str, ylabel: &str, series: &[Series]) -> String {
-    let (w, h) = (640.0, 420.0);
-    let (l, r, t, b) = (70.0, 170.0, 40.0, 50.0);
+impl Figure {
+    fn new(width: f64, height: f64) -> Figure {
+        let mut f = Figure {
+            width,
+            height,
+            shapes: Vec::new(),
+        };
+        f.rect(0.0, 0.0, width, height, Some("white"), None, 1.0);
+        f
+    }
+    fn line(&mut self, x1: f64, y1: f64, x2: f64, y2: f64, color: &'static str, width: f64) {
+        self.shapes.push(Shape::Line {
+            x1,
+            y1,
+            x2,
+            y2,
+            color,
+            width,
+        });
+    }
+    #[allow(clippy::too_many_arguments)]
+    fn rect(
+        &mut self,
+        x: f64,
+        y: f64,
+        w: f64,
+        h: f64,
+        fill: Option<&'static str>,
+        stroke: Option<&'static str>,
+        opacity: f64,
+    ) {
+        self.shapes.push(Shape::Rect {
+            x,
+            y,
+            w,
+            h,
+            fill,
+            stroke,
+            opacity,
+        });
+    }
+    fn text(&mut self, x: f64, y: f64, text: impl Into<String>, anchor: Anchor, size: f64) {
+        self.shapes.push(Shape::Text {
+            x,
+            y,
+            text: text.into(),
+            anchor,
+            size,
+            vertical: false,
+        });
+    }
+    fn vtext(&mut self, x: f64, y: f64, text: impl Into<String>) {
+        self.shapes.push(Shape::Text {
+            x,
+            y,
+            text: text.into(),
+            anchor: Anchor::Middle,
+            size: 12.0,
+            vertical: true,
+        });
+    }
+
+    /// The figure as an SVG document.
+    pub fn svg(&self) -> String {
+        let (w, h) = (self.width, self.height);
+        let mut s = format!("<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"{w}\" height=\"{h}\" viewBox=\"0 0 {w} {h}\" font-family=\"sans-serif\" font-size=\"12\">\n");
+        for sh in &self.shapes {
+            s += &match sh {
+                Shape::Line { x1, y1, x2, y2, color, width } => {
+                    format!("<line x1=\"{x1:.1}\" y1=\"{y1:.1}\" x2=\"{x2:.1}\" y2=\"{y2:.1}\" stroke=\"{color}\" stroke-width=\"{width}\"/>\n")
+                }
+                Shape::Poly { points, color, width } => {
+                    let p: Vec<String> = points.iter().map(|(x, y)| format!("{x:.1},{y:.1}")).collect();
+                    format!("<polyline fill=\"none\" stroke=\"{color}\" stroke-width=\"{width}\" points=\"{}\"/>\n", p.join(" "))
+                }
+                Shape::Circle { x, y, r, color } => format!("<circle cx=\"{x:.1}\" cy=\"{y:.1}\" r=\"{r}\" fill=\"{color}\"/>\n"),
+                Shape::Rect { x, y, w, h, fill, stroke, opacity } => format!(
+                    "<rect x=\"{x:.1}\" y=\"{y:.1}\" width=\"{w:.1}\" height=\"{h:.1}\" fill=\"{}\"{}{}/>\n",
+                    fill.unwrap_or("none"),
+                    stroke.map(|c| format!(" stroke=\"{c}\"")).unwrap_or_default(),
+                    if *opacity < 1.0 { format!(" fill-opacity=\"{opacity}\"") } else { String::new() }
+                ),
+                Shape::Text { x, y, text, anchor, size, vertical } => {
+                    let a = match anchor {
+                        Anchor::Start => "start",
+                        Anchor::Middle => "middle",
+                        Anchor::End => "end",
+                    };
+                    if *vertical {
+                        format!("<text transform=\"translate({x:.1} {y:.1}) rotate(-90)\" text-anchor=\"{a}\">{}</text>\n", esc(text))
+                    } else {
+                        let fs = if *size != 12.0 { format!(" font-size=\"{size}\"") } else { String::new() };
+                        format!("<text x=\"{x:.1}\" y=\"{y:.1}\" text-anchor=\"{a}\"{fs}>{}</text>\n", esc(text))
+                    }
+                }
+            };
+        }
+        s + "</svg>\n"
+    }
+
+    /// The figure as a PNG image, drawn at twice the SVG's size.
+    pub fn png(&self) -> Vec<u8> {
+        let sc = 2.0;
+        let (w, h) = ((self.width * sc) as usize, (self.height * sc) as usize);
+        let mut c = Canvas {
+            w,
+            h,
+            px: vec![255; w * h * 3],
+        };
+        for sh in &self.shapes {
+            match sh {
+                Shape::Line {
+                    x1,
+                    y1,
+                    x2,
+                    y2,
+                    color,
+                    width,
+                } => c.segment(
+                    x1 * sc,
+                    y1 * sc,
+                    x2 * sc,
+                    y2 * sc,
+                    rgb(color),
+                    (width * sc).max(1.0),
+                ),
+                Shape::Poly {
+                    points,
+                    color,
+                    width,
+                } => {
+                    for p in points.windows(2) {
+                        c.segment(
+                            p[0].0 * sc,
+                            p[0].1 * sc,
+                            p[1].0 * sc,
+                            p[1].1 * sc,
+                            rgb(color),
+                            width * sc,
+                        );
+                    }
+                }
+                Shape::Circle { x, y, r, color } => c.disc(x * sc, y * sc, r * sc, rgb(color), 1.0),
+                Shape::Rect {
+                    x,
+                    y,
+                    w,
+                    h,
+                    fill,
+                    stroke,
+                    opacity,
+                } => {
+                    if let Some(f) = fill {
+                        c.fill(x * sc, y * sc, w * sc, h * sc, rgb(f), *opacity);
+                    }
+                    if let Some(s) = stroke {
+                        let (x0, y0, x1, y1) = (x * sc, y * sc, (x + w) * sc, (y + h) * sc);
+                        for (a, b, cc, d) in [
+                            (x0, y0, x1, y0),
+                            (x1, y0, x1, y1),
+                            (x1, y1, x0, y1),
+                            (x0, y1, x0, y0),
+                        ] {
+                            c.segment(a, b, cc, d, rgb(s), sc);
+                        }
+                    }
+                }
+                Shape::Text {
+                    x,
+                    y,
+                    text,
+                    anchor,
+                    size,
+                    vertical,
+                } => {
+                    let g = if *size > 12.0 { 2 } else { 2 };
+                    c.text(x * sc, y * sc, text, *anchor, g, *vertical);
+                }
+            }
+        }
+        let mut out = Vec::new();
+        {
+            let mut enc = png::Encoder::new(&mut out, w as u32, h as u32);
+            enc.set_color(png::ColorType::Rgb);
+            enc.set_depth(png::BitDepth::Eight);
+            let mut wr = enc.write_header().expect("png header");
+            wr.write_image_data(&c.px).expect("png data");
+        }
+        out
+    }
+}
+
+fn rgb(c: &str) -> [u8; 3] {
+    match c {
+        "white" => [255; 3],
+        "black" => [0; 3],
+        _ => {
+            let h = c.trim_start_matches('#');
+            let v: Vec<u8> = if h.len() == 3 {
+                h.chars()
+                    .map(|ch| (ch.to_digit(16).unwrap_or(0) * 17) as u8)
+                    .collect()
+            } else {
+                (0..3)
+                    .map(|i| {
+                        u8::from_str_radix(h.get(2 * i..2 * i + 2).unwrap_or("00"), 16).unwrap_or(0)
+                    })
+                    .collect()
+            };
+            [v[0], v[1], v[2]]
+        }
+    }
+}
+
+struct Canvas {
+    w: usize,
+    h: usize,
+    px: Vec<u8>,
+}
+
+impl Canvas {
+    fn put(&mut self, x: i64, y: i64, c: [u8; 3], a: f64) {
+        if x < 0 || y < 0 || x as usize >= self.w || y as usize >= self.h {
+            return;
+        }
+        let i = (y as usize * self.w + x as usize) * 3;
+        for k in 0..3 {
+            self.px[i + k] = (self.px[i + k] as f64 * (1.0 - a) + c[k] as f64 * a).round() as u8;
+        }
+    }
+    fn fill(&mut self, x: f64, y: f64, w: f64, h: f64, c: [u8; 3], a: f64) {
+        for yy in y.round() as i64..(y + h).round() as i64 {
+            for xx in x.round() as i64..(x + w).round() as i64 {
+                self.put(xx, yy, c, a);
+            }
+        }
+    }
+    fn disc(&mut self, x: f64, y: f64, r: f64, c: [u8; 3], a: f64) {
+        let r = r.max(0.5);
+        for yy in (y - r).floor() as i64..=(y + r).ceil() as i64 {
+            for xx in (x - r).floor() as i64..=(x + r).ceil() as i64 {
+                let d = ((xx as f64 - x).powi(2) + (yy as f64 - y).powi(2)).sqrt();
+                if d <= r {
+                    self.put(xx, yy, c, a);
+                }
+            }
+        }
+    }
+    fn segment(&mut self, x1: f64, y1: f64, x2: f64, y2: f64, c: [u8; 3], width: f64) {
+        let len = ((x2 - x1).powi(2) + (y2 - y1).powi(2)).sqrt();
+        let n = (len / 0.5).ceil().max(1.0) as usize;
+        for k in 0..=n {
+            let t = k as f64 / n as f64;
+            self.disc(x1 + t * (x2 - x1), y1 + t * (y2 - y1), width / 2.0, c, 1.0);
+        }
+    }
+    fn text(&mut self, x: f64, y: f64, s: &str, anchor: Anchor, scale: i64, vertical: bool) {
+        use font8x8::UnicodeFonts;
+        let glyph = |ch: char| -> [u8; 8] {
+            font8x8::BASIC_FONTS
+                .get(ch)
+                .or_else(|| font8x8::GREEK_FONTS.get(ch))
+                .or_else(|| font8x8::LATIN_FONTS.get(ch))
+                .or_else(|| font8x8::MISC_FONTS.get(ch))
+                .or_else(|| font8x8::BASIC_FONTS.get(if ch == '·' { '*' } else { '?' }))
+                .unwrap_or([0; 8])
+        };
+        let adv = 8 * scale;
+        let total = adv * s.chars().count() as i64;
+        let start = match anchor {
+            Anchor::Start => 0,
+            Anchor::Middle => -total / 2,
+            Anchor::End => -total,
+        };
+        for (i, ch) in s.chars().enumerate() {
+            let g = glyph(ch);
+            let off = start + i as i64 * adv;
+            for (row, bits) in g.iter().enumerate() {
+                for col in 0..8 {
+                    if bits >> col & 1 == 1 {
+                        for dy in 0..scale {
+                            for dx in 0..scale {
+                                // baseline at y: glyph rows 0..8 sit above it
+                                let (u, v) =
+                                    (off + col * scale + dx, row as i64 * scale + dy - 7 * scale);
+                                if vertical {
+                                    self.put(x as i64 + v, y as i64 - u, [0; 3], 1.0);
+                                } else {
+                                    self.put(x as i64 + u, y as i64 + v, [0; 3], 1.0);
+                                }
+                            }
+                        }
+                    }
+                }
+            }
+        }
+    }
+}
+
+/// Line plot with a log10 y axis.
+pub fn log_figure(title: &str, xlabel: &str, ylabel: &str, series: &[Series]) -> Figure {
+    let (w, h) = (720.0, 420.0);
+    let (l, r, t, b) = (70.0, 230.0, 40.0, 50.0);
+    let mut f = Figure::new(w, h);
     let pts: Vec<(f64, f64)> = series
         .iter()
         .flat_map(|s| s.points.iter().copied())
@@ -43,79 +401,91 @@ pub fn log_plot(title: &str, xlabel: &str, ylabel: &str, series: &[Series]) -> S
     };
     let sx = |x: f64| l + (x - xmin) / (xmax - xmin).max(1.0) * (w - l - r);
     let sy = |y: f64| t + (yhi - y) / (yhi - ylo) * (h - t - b);
-    let mut s = format!("<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"{w}\" height=\"{h}\" viewBox=\"0 0 {w} {h}\" font-family=\"sans-serif\" font-size=\"12\">\n");
-    s += &format!("<rect width=\"{w}\" height=\"{h}\" fill=\"white\"/>\n<text x=\"{}\" y=\"22\" text-anchor=\"middle\" font-size=\"14\">{}</text>\n", (l + w - r) / 2.0, esc(title));
-    s += &format!(
-        "<rect x=\"{l}\" y=\"{t}\" width=\"{}\" height=\"{}\" fill=\"none\" stroke=\"black\"/>\n",
-        w - l - r,
-        h - t - b
-    );
+    f.text((l + w - r) / 2.0, 22.0, title, Anchor::Middle, 14.0);
     let mut e = ylo;
     while e <= yhi + 1e-9 {
         let y = sy(e);
-        s += &format!("<line x1=\"{l}\" y1=\"{y:.1}\" x2=\"{}\" y2=\"{y:.1}\" stroke=\"#ddd\"/><text x=\"{}\" y=\"{:.1}\" text-anchor=\"end\">1e{}</text>\n", w - r, l - 6.0, y + 4.0, e as i64);
+        f.line(l, y, w - r, y, "#ddd", 1.0);
+        f.text(
+            l - 6.0,
+            y + 4.0,
+            format!("1e{}", e as i64),
+            Anchor::End,
+            12.0,
+        );
         e += if yhi - ylo > 12.0 { 2.0 } else { 1.0 };
     }
+    f.rect(l, t, w - l - r, h - t - b, None, Some("black"), 1.0);
     let xticks = (xmax - xmin).max(1.0) as usize;
     let stepx = (xticks / 10).max(1);
     let mut k = xmin as usize;
     while (k as f64) <= xmax + 1e-9 {
-        let x = sx(k as f64);
-        s += &format!(
-            "<text x=\"{x:.1}\" y=\"{}\" text-anchor=\"middle\">{k}</text>\n",
-            h - b + 16.0
+        f.text(
+            sx(k as f64),
+            h - b + 16.0,
+            k.to_string(),
+            Anchor::Middle,
+            12.0,
         );
         k += stepx;
     }
-    s += &format!(
-        "<text x=\"{}\" y=\"{}\" text-anchor=\"middle\">{}</text>\n",
-        (l + w - r) / 2.0,
-        h - 10.0,
-        esc(xlabel)
-    );
-    s += &format!(
-        "<text transform=\"translate(16 {}) rotate(-90)\" text-anchor=\"middle\">{}</text>\n",
-        (t + h - b) / 2.0,
-        esc(ylabel)
-    );
+    f.text((l + w - r) / 2.0, h - 10.0, xlabel, Anchor::Middle, 12.0);
+    f.vtext(16.0, (t + h - b) / 2.0, ylabel);
     for (i, ser) in series.iter().enumerate() {
         let c = COLORS[i % COLORS.len()];
-        let p: Vec<String> = ser
+        let p: Vec<(f64, f64)> = ser
             .points
             .iter()
             .filter(|p| p.1 > 0.0 && p.1.is_finite())
-            .map(|p| format!("{:.1},{:.1}", sx(p.0), sy(p.1.log10())))
+            .map(|p| (sx(p.0), sy(p.1.log10())))
             .collect();
         if !p.is_empty() {
-            s += &format!(
-                "<polyline fill=\"none\" stroke=\"{c}\" stroke-width=\"2\" points=\"{}\"/>\n",
-                p.join(" ")
-            );
-            for q in &p {
-                let (x, y) = q.split_once(',').unwrap();
-                s += &format!("<circle cx=\"{x}\" cy=\"{y}\" r=\"3\" fill=\"{c}\"/>\n");
+            for &(x, y) in &p {
+                f.shapes.push(Shape::Circle {
+                    x,
+                    y,
+                    r: 3.0,
+                    color: c,
+                });
             }
+            f.shapes.push(Shape::Poly {
+                points: p,
+                color: c,
+                width: 2.0,
+            });
         }
         let ly = t + 16.0 + 18.0 * i as f64;
-        s += &format!("<line x1=\"{}\" y1=\"{ly}\" x2=\"{}\" y2=\"{ly}\" stroke=\"{c}\" stroke-width=\"2\"/><text x=\"{}\" y=\"{}\">{}</text>\n", w - r + 10.0, w - r + 30.0, w - r + 36.0, ly + 4.0, esc(&ser.label));
+        f.line(w - r + 10.0, ly, w - r + 30.0, ly, c, 2.0);
+        f.text(
+            w - r + 36.0,
+            ly + 4.0,
+            ser.label.clone(),
+            Anchor::Start,
+            12.0,
+        );
     }
-    s += "</svg>\n";
-    s
+    f
+}
+
+/// Render series as an SVG document with a log10 y axis.
+pub fn log_plot(title: &str, xlabel: &str, ylabel: &str, series: &[Series]) -> String {
+    log_figure(title, xlabel, ylabel, series).svg()
 }
 
 /// Grouped bar chart (like the seed paper's Fig. 3b): one group per x
-/// category, one bar per series; each series may add a wide background bar
-/// (its average) spanning the whole chart.
-pub fn bar_plot(
+/// category, one bar per series; with `averages` each series also gets a
+/// wide, light bar at its average behind its share of the chart.
+pub fn bar_figure(
     title: &str,
     xlabel: &str,
     ylabel: &str,
     categories: &[String],
     series: &[(String, Vec<f64>)],
     averages: bool,
-) -> String {
-    let (w, h) = (640.0, 420.0);
-    let (l, r, t, b) = (70.0, 170.0, 40.0, 50.0);
+) -> Figure {
+    let (w, h) = (720.0, 420.0);
+    let (l, r, t, b) = (70.0, 230.0, 40.0, 50.0);
+    let mut f = Figure::new(w, h);
     let ymax = series
         .iter()
         .flat_map(|s| s.1.iter().copied())
@@ -127,12 +497,18 @@ pub fn bar_plot(
     let nc = categories.len().max(1) as f64;
     let gw = (w - l - r) / nc;
     let bw = gw * 0.8 / series.len().max(1) as f64;
-    let mut s = format!("<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"{w}\" height=\"{h}\" viewBox=\"0 0 {w} {h}\" font-family=\"sans-serif\" font-size=\"12\">\n");
-    s += &format!("<rect width=\"{w}\" height=\"{h}\" fill=\"white\"/>\n<text x=\"{}\" y=\"22\" text-anchor=\"middle\" font-size=\"14\">{}</text>\n", (l + w - r) / 2.0, esc(title));
+    f.text((l + w - r) / 2.0, 22.0, title, Anchor::Middle, 14.0);
     for k in 0..=5 {
         let v = ymax * k as f64 / 5.0;
         let y = sy(v);
-        s += &format!("<line x1=\"{l}\" y1=\"{y:.1}\" x2=\"{}\" y2=\"{y:.1}\" stroke=\"#ddd\"/><text x=\"{}\" y=\"{:.1}\" text-anchor=\"end\">{}</text>\n", w - r, l - 6.0, y + 4.0, v.round());
+        f.line(l, y, w - r, y, "#ddd", 1.0);
+        f.text(
+            l - 6.0,
+            y + 4.0,
+            format!("{}", v.round()),
+            Anchor::End,
+            12.0,
+        );
     }
     if averages {
         for (i, (_, v)) in series.iter().enumerate() {
@@ -140,54 +516,105 @@ pub fn bar_plot(
                 continue;
             }
             let avg = v.iter().sum::<f64>() / v.len() as f64;
-            let c = COLORS[i % COLORS.len()];
             let x0 = l + (w - l - r) * i as f64 / series.len() as f64;
             let ww = (w - l - r) / series.len() as f64;
-            s += &format!("<rect x=\"{x0:.1}\" y=\"{:.1}\" width=\"{ww:.1}\" height=\"{:.1}\" fill=\"{c}\" fill-opacity=\"0.18\"/>\n", sy(avg), sy(0.0) - sy(avg));
+            f.rect(
+                x0,
+                sy(avg),
+                ww,
+                sy(0.0) - sy(avg),
+                Some(COLORS[i % COLORS.len()]),
+                None,
+                0.18,
+            );
         }
     }
     for (i, (_, v)) in series.iter().enumerate() {
-        let c = COLORS[i % COLORS.len()];
         for (k, &y) in v.iter().enumerate() {
             let x = l + gw * k as f64 + gw * 0.1 + bw * i as f64;
-            s += &format!(
-                "<rect x=\"{x:.1}\" y=\"{:.1}\" width=\"{:.1}\" height=\"{:.1}\" fill=\"{c}\"/>\n",
+            f.rect(
+                x,
                 sy(y),
                 bw * 0.9,
-                sy(0.0) - sy(y)
+                sy(0.0) - sy(y),
+                Some(COLORS[i % COLORS.len()]),
+                None,
+                1.0,
             );
         }
     }
     let step = (categories.len() / 15).max(1);
     for (k, cat) in categories.iter().enumerate().step_by(step) {
-        s += &format!(
-            "<text x=\"{:.1}\" y=\"{}\" text-anchor=\"middle\">{}</text>\n",
+        f.text(
             l + gw * (k as f64 + 0.5),
             h - b + 16.0,
-            esc(cat)
+            cat.clone(),
+            Anchor::Middle,
+            12.0,
         );
     }
-    s += &format!(
-        "<rect x=\"{l}\" y=\"{t}\" width=\"{}\" height=\"{}\" fill=\"none\" stroke=\"black\"/>\n",
-        w - l - r,
-        h - t - b
-    );
-    s += &format!(
-        "<text x=\"{}\" y=\"{}\" text-anchor=\"middle\">{}</text>\n",
-        (l + w - r) / 2.0,
-        h - 10.0,
-        esc(xlabel)
-    );
-    s += &format!(
-        "<text transform=\"translate(16 {}) rotate(-90)\" text-anchor=\"middle\">{}</text>\n",
-        (t + h - b) / 2.0,
-        esc(ylabel)
-    );
+    f.rect(l, t, w - l - r, h - t - b, None, Some("black"), 1.0);
+    f.text((l + w - r) / 2.0, h - 10.0, xlabel, Anchor::Middle, 12.0);
+    f.vtext(16.0, (t + h - b) / 2.0, ylabel);
     for (i, (label, _)) in series.iter().enumerate() {
-        let c = COLORS[i % COLORS.len()];
         let ly = t + 16.0 + 18.0 * i as f64;
-        s += &format!("<rect x=\"{}\" y=\"{}\" width=\"20\" height=\"10\" fill=\"{c}\"/><text x=\"{}\" y=\"{}\">{}</text>\n", w - r + 10.0, ly - 5.0, w - r + 36.0, ly + 4.0, esc(label));
+        f.rect(
+            w - r + 10.0,
+            ly - 5.0,
+            20.0,
+            10.0,
+            Some(COLORS[i % COLORS.len()]),
+            None,
+            1.0,
+        );
+        f.text(w - r + 36.0, ly + 4.0, label.clone(), Anchor::Start, 12.0);
     }
-    s += "</svg>\n";
-    s
+    f
+}
+
+/// [`bar_figure`] as SVG.
+pub fn bar_plot(
+    title: &str,
+    xlabel: &str,
+    ylabel: &str,
+    categories: &[String],
+    series: &[(String, Vec<f64>)],
+    averages: bool,
+) -> String {
+    bar_figure(title, xlabel, ylabel, categories, series, averages).svg()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn png_is_a_valid_image_with_drawn_pixels() {
+        let f = log_figure(
+            "t",
+            "x",
+            "y",
+            &[Series {
+                label: "a".into(),
+                points: vec![(1.0, 1.0), (2.0, 1e-3), (3.0, 1e-8)],
+            }],
+        );
+        let png = f.png();
+        assert_eq!(&png[..8], b"\x89PNG\r\n\x1a\n");
+        let dec = png::Decoder::new(std::io::Cursor::new(png));
+        let mut r = dec.read_info().unwrap();
+        let mut buf = vec![0; r.output_buffer_size()];
+        let info = r.next_frame(&mut buf).unwrap();
+        assert_eq!((info.width, info.height), (1440, 840));
+        // the curve's colour appears, and most of the image is white
+        let px: Vec<&[u8]> = buf.chunks(3).collect();
+        let blue = px
+            .iter()
+            .filter(|p| p[0] == 0x1f && p[1] == 0x77 && p[2] == 0xb4)
+            .count();
+        let white = px.iter().filter(|p| p.iter().all(|&v| v == 255)).count();
+        assert!(blue > 500, "{blue} curve pixels");
+        assert!(white > px.len() / 2);
+        assert!(f.svg().contains("<polyline"));
+    }
 }

@@ -427,9 +427,15 @@ fn write_outputs(
 struct StudyCli {
     /// Study file (JSON; see studies/paper.json)
     study: PathBuf,
-    /// Output directory
+    /// Output directory (bundles, reports)
     #[arg(long)]
     out: PathBuf,
+    /// Write the results page here instead of OUT/results.md (figures go to figures/ beside it)
+    #[arg(long)]
+    page: Option<PathBuf>,
+    /// Run nothing: re-read the reports under OUT and rewrite the figures and the page
+    #[arg(long)]
+    render_only: bool,
     /// No progress output
     #[arg(long, short)]
     quiet: bool,
@@ -439,7 +445,7 @@ fn main() -> ExitCode {
     let args: Vec<std::ffi::OsString> = std::env::args_os().collect();
     let res = if args.get(1).is_some_and(|a| a == "study") {
         let s = StudyCli::parse_from(&args[1..]);
-        study::run_study(&s.study, &s.out, s.quiet)
+        study::run_study(&s.study, &s.out, s.page.as_deref(), s.quiet, s.render_only)
     } else {
         run(&Cli::parse())
     };

@@ -7,7 +7,7 @@
 //! our numbers. Every step is a separate process, as in a user's script, so
 //! each report has its own time and peak memory.
 
-use flowlqr::plot::{bar_plot, log_plot, Series};
+use flowlqr::plot::{bar_figure, log_figure, Figure, Series};
 use flowlqr::{atomic, Error, Result};
 use serde::Deserialize;
 use serde_json::Value;
@@ -369,14 +369,48 @@ pub fn findings(study: &Study, runs: &[Run], adi: &[Run]) -> Vec<Finding> {
     out
 }
 
+/// Write `NAME.svg` and `NAME.png`.
+fn write_figure(dir: &Path, name: &str, f: &Figure) -> Result<()> {
+    atomic::write_bytes(&dir.join(format!("{name}.svg")), f.svg().as_bytes())?;
+    atomic::write_bytes(&dir.join(format!("{name}.png")), &f.png())
+}
+
 fn sec(r: &Value, k: &str) -> f64 {
     r["seconds"][k].as_f64().unwrap_or(0.0)
 }
 
 /// Run the study and write everything under `out`.
-pub fn run_study(path: &Path, out: &Path, quiet: bool) -> Result<i32> {
+/// `page`: where to write the results page (default `out/results.md`); its
+/// figures go to `figures/` beside it.
+/// With `render_only`, nothing is run: the reports already under `out` are
+/// read again and the figures and the page are rewritten (e.g. after editing
+/// the study's notes); process times come from the earlier `study.json` and
+/// the bundles' `problem.json`.
+pub fn run_study(
+    path: &Path,
+    out: &Path,
+    page: Option<&Path>,
+    quiet: bool,
+    render_only: bool,
+) -> Result<i32> {
     let study = Study::read(path)?;
-    let asm = sibling("assemble")?;
+    let previous = if render_only {
+        Some(read_json(&out.join("study.json"))?)
+    } else {
+        None
+    };
+    let asm = if render_only {
+        PathBuf::from("assemble")
+    } else {
+        sibling("assemble")?
+    };
+    let run = |prog: &Path, args: &[String], quiet: bool| -> Result<(i32, f64)> {
+        if render_only {
+            Ok((0, 0.0))
+        } else {
+            run(prog, args, quiet)
+        }
+    };
     let solve =
         std::env::current_exe().map_err(|e| Error::Input(format!("cannot locate solve: {e}")))?;
     atomic::create_dir(out)?;
@@ -408,7 +442,16 @@ pub fn run_study(path: &Path, out: &Path, quiet: bool) -> Result<i32> {
             ],
             quiet,
         )?;
-        asm_info.push((set.name.clone(), read_json(&bdir.join("problem.json"))?, ta));
+        let man = read_json(&bdir.join("problem.json"))?;
+        let ta = if render_only {
+            man["timing_s"]
+                .as_object()
+                .map(|m| m.values().filter_map(|v| v.as_f64()).sum())
+                .unwrap_or(0.0)
+        } else {
+            ta
+        };
+        asm_info.push((set.name.clone(), man, ta));
         let rdir = out.join("runs").join(&set.name);
         let mut args = vec![
             bdir.display().to_string(),
@@ -466,6 +509,14 @@ pub fn run_study(path: &Path, out: &Path, quiet: bool) -> Result<i32> {
             separate += run(&solve, &args, quiet)?.1;
         }
         reuse = Some((name.clone(), multi_seconds[name], separate));
+        if let Some(p) = &previous {
+            let r = &p["reuse"];
+            reuse = Some((
+                name.clone(),
+                r["one_call_seconds"].as_f64().unwrap_or(0.0),
+                r["separate_seconds"].as_f64().unwrap_or(0.0),
+            ));
+        }
     }
     // ADI tolerance study
     let mut adi = Vec::new();
@@ -490,7 +541,14 @@ pub fn run_study(path: &Path, out: &Path, quiet: bool) -> Result<i32> {
             adi.push(Run::load(&d.join("report.json"), &a.set, a.lambda, tol)?);
         }
     }
-    let fig = out.join("figures");
+    let page_path = page
+        .map(Path::to_path_buf)
+        .unwrap_or_else(|| out.join("results.md"));
+    let page_dir = page_path
+        .parent()
+        .map(Path::to_path_buf)
+        .unwrap_or_default();
+    let fig = page_dir.join("figures");
     atomic::create_dir(&fig)?;
     let mut figs2 = Vec::new();
     for &l in &study.lambdas {
@@ -511,8 +569,8 @@ pub fn run_study(path: &Path, out: &Path, quiet: bool) -> Result<i32> {
                 }
             })
             .collect();
-        let name = format!("fig2_lambda_{}.svg", fmt_l(l));
-        let svg = log_plot(
+        let name = format!("fig2_lambda_{}", fmt_l(l));
+        let f = log_figure(
             &format!(
                 "Newton-ADI, λ = {} (tol_Newton {:e}, tol_ADI {:e})",
                 fmt_l(l),
@@ -523,8 +581,8 @@ pub fn run_study(path: &Path, out: &Path, quiet: bool) -> Result<i32> {
             "||K_m - K_(m-1)||_F / ||K_m||_F",
             &series,
         );
-        atomic::write_bytes(&fig.join(&name), svg.as_bytes())?;
-        figs2.push((l, name));
+        write_figure(&fig, &name, &f)?;
+        figs2.push((l, format!("{name}.svg")));
     }
     if let Some(a) = &study.adi_study {
         let series: Vec<Series> = adi
@@ -539,7 +597,7 @@ pub fn run_study(path: &Path, out: &Path, quiet: bool) -> Result<i32> {
                     .collect(),
             })
             .collect();
-        let svg = log_plot(
+        let f = log_figure(
             &format!(
                 "Set {}, λ = {}: Newton convergence per tol_ADI",
                 a.set,
@@ -549,7 +607,7 @@ pub fn run_study(path: &Path, out: &Path, quiet: bool) -> Result<i32> {
             "||K_m - K_(m-1)||_F / ||K_m||_F",
             &series,
         );
-        atomic::write_bytes(&fig.join("fig3a_adi_tol.svg"), svg.as_bytes())?;
+        write_figure(&fig, "fig3a_adi_tol", &f)?;
         let maxn = adi.iter().map(|r| r.newton_steps()).max().unwrap_or(0);
         let cats: Vec<String> = (1..=maxn).map(|m| m.to_string()).collect();
         let bars: Vec<(String, Vec<f64>)> = adi
@@ -561,7 +619,7 @@ pub fn run_study(path: &Path, out: &Path, quiet: bool) -> Result<i32> {
                 )
             })
             .collect();
-        let svg = bar_plot(
+        let f = bar_figure(
             &format!(
                 "Set {}, λ = {}: ADI steps per Newton step (wide: average)",
                 a.set,
@@ -573,9 +631,13 @@ pub fn run_study(path: &Path, out: &Path, quiet: bool) -> Result<i32> {
             &bars,
             true,
         );
-        atomic::write_bytes(&fig.join("fig3b_adi_steps.svg"), svg.as_bytes())?;
+        write_figure(&fig, "fig3b_adi_steps", &f)?;
     }
     let found = findings(&study, &runs, &adi);
+    let seconds = previous
+        .as_ref()
+        .and_then(|p| p["seconds"].as_f64())
+        .unwrap_or_else(|| t_all.elapsed().as_secs_f64());
     let page = render(
         &study,
         path,
@@ -585,9 +647,9 @@ pub fn run_study(path: &Path, out: &Path, quiet: bool) -> Result<i32> {
         &figs2,
         reuse.clone(),
         &found,
-        t_all.elapsed().as_secs_f64(),
+        seconds,
     );
-    atomic::write_bytes(&out.join("results.md"), page.as_bytes())?;
+    atomic::write_bytes(&page_path, page.as_bytes())?;
     let summary = serde_json::json!({
         "study": path.display().to_string(),
         "findings": found.iter().map(|f| serde_json::json!({"claim": f.claim, "holds": f.holds, "evidence": f.evidence})).collect::<Vec<_>>(),
@@ -596,7 +658,7 @@ pub fn run_study(path: &Path, out: &Path, quiet: bool) -> Result<i32> {
             "adi_steps": r.adi_steps, "rel_change": r.rel_change, "residual": r.residual, "converged": r.converged,
         })).collect::<Vec<_>>(),
         "reuse": reuse.map(|(s, m, sep)| serde_json::json!({"set": s, "one_call_seconds": m, "separate_seconds": sep})),
-        "seconds": t_all.elapsed().as_secs_f64(),
+        "seconds": seconds,
     });
     atomic::write_bytes(
         &out.join("study.json"),
