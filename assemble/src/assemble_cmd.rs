@@ -15,7 +15,7 @@ pub fn run(a: &AssembleArgs) -> Result<()> {
             "assemble: give --out DIR (and --level NAME or --mesh FILE.msh; see --help)".into(),
         )
     })?;
-    if a.level.is_none() && a.mesh.is_none() {
+    if a.source.level.is_none() && a.source.mesh.is_none() {
         return Err(Error::Input(
             "assemble: give --level NAME (see `assemble mesh --list`) or --mesh FILE.msh".into(),
         ));
@@ -46,13 +46,7 @@ pub fn run(a: &AssembleArgs) -> Result<()> {
     let mut timing = serde_json::Map::new();
     let t = Instant::now();
     bar.set_prefix("mesh");
-    let (mesh, level_name) = crate::mesh_cmd::build(
-        a.level.as_deref(),
-        a.mesh.as_deref(),
-        a.refine,
-        &a.geometry,
-        true,
-    )?;
+    let (mesh, level_name) = crate::mesh_cmd::build(&a.source, !a.no_renumber)?;
     timing.insert("mesh".into(), serde_json::json!(t.elapsed().as_secs_f64()));
     if !a.quiet {
         bar.suspend(|| {

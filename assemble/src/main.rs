@@ -41,15 +41,8 @@ struct Cli {
 
 #[derive(Args, Debug)]
 pub struct AssembleArgs {
-    /// Refinement level of the reactor mesh (`assemble mesh --list` lists them; `paper` is 3 / 9 / 11)
-    #[arg(long)]
-    pub level: Option<String>,
-    /// A user's Gmsh mesh (.msh 2.2 or 4.1) with physical groups inflow, wall, outflow, obstacle, control*
-    #[arg(long, conflicts_with = "level")]
-    pub mesh: Option<PathBuf>,
-    /// With --mesh: bisect every triangle this many times first
-    #[arg(long, default_value_t = 0)]
-    pub refine: u32,
+    #[command(flatten)]
+    pub source: mesh_cmd::MeshSource,
     /// Reynolds number Re (ν = 1/Re)
     #[arg(long, default_value_t = 1.0)]
     pub re: f64,
@@ -77,8 +70,6 @@ pub struct AssembleArgs {
     /// No progress output
     #[arg(long, short)]
     pub quiet: bool,
-    #[command(flatten)]
-    pub geometry: mesh_cmd::GeometryArgs,
 }
 
 #[derive(Subcommand, Debug)]

@@ -63,17 +63,26 @@ impl GeometryArgs {
     }
 }
 
-#[derive(Args, Debug)]
-pub struct MeshArgs {
-    /// Refinement level (`--list` shows them; `paper` is 3 / 9 / 11; G/O/R for custom counts)
+/// Where a mesh comes from: a level of the reactor or a user's file.
+#[derive(Args, Debug, Clone)]
+pub struct MeshSource {
+    /// Refinement level of the reactor (`assemble mesh --list`; `paper` is 3 / 9 / 11; G/O/R for custom counts)
     #[arg(long)]
     pub level: Option<String>,
-    /// Start from a user's Gmsh mesh instead of the reactor
+    /// A user's Gmsh mesh (.msh 2.2 or 4.1) with physical groups inflow, wall, outflow, obstacle, control*
     #[arg(long, conflicts_with = "level")]
     pub mesh: Option<PathBuf>,
     /// With --mesh: bisect every triangle this many times (newest-vertex bisection; files not written by us get the longest-edge labelling first)
     #[arg(long, default_value_t = 0)]
     pub refine: u32,
+    #[command(flatten)]
+    pub geometry: GeometryArgs,
+}
+
+#[derive(Args, Debug)]
+pub struct MeshArgs {
+    #[command(flatten)]
+    pub source: MeshSource,
     /// Output mesh (.msh)
     #[arg(long)]
     pub out: Option<PathBuf>,
@@ -92,19 +101,12 @@ pub struct MeshArgs {
     /// List the level names
     #[arg(long)]
     pub list: bool,
-    #[command(flatten)]
-    pub geometry: GeometryArgs,
 }
 
 /// Build the mesh the arguments describe; returns it with its level name.
-pub fn build(
-    level: Option<&str>,
-    mesh: Option<&std::path::Path>,
-    refine: u32,
-    geometry: &GeometryArgs,
-    renumber: bool,
-) -> Result<(Mesh, String)> {
-    let (mut m, name) = match (level, mesh) {
+pub fn build(src: &MeshSource, renumber: bool) -> Result<(Mesh, String)> {
+    let (refine, geometry) = (src.refine, &src.geometry);
+    let (mut m, name) = match (src.level.as_deref(), src.mesh.as_deref()) {
         (_, Some(path)) => {
             let f = gmsh::read_file(path)?;
             let mut m = f.mesh;
@@ -160,13 +162,7 @@ pub fn run(a: &MeshArgs) -> Result<()> {
         return Ok(());
     }
     let t0 = Instant::now();
-    let (m, name) = build(
-        a.level.as_deref(),
-        a.mesh.as_deref(),
-        a.refine,
-        &a.geometry,
-        !a.no_renumber,
-    )?;
+    let (m, name) = build(&a.source, !a.no_renumber)?;
     let t_build = t0.elapsed().as_secs_f64();
     let t1 = Instant::now();
     if let Some(out) = &a.out {

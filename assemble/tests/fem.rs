@@ -1,13 +1,14 @@
 //! Finite elements: quadrature, exactness, convergence rates of manufactured
 //! solutions (Stokes, Navier-Stokes, diffusion-convection).
 
+mod common;
 use assemble::assembly::{integrate, FlowData};
 use assemble::dofs::Space;
 use assemble::elements::{p1_eval, p2_eval};
-use assemble::geometry::{rectangle, Rect, Side};
 use assemble::mesh::{Boundary, Tag};
 use assemble::quadrature::{collapsed, radon7, Rule};
 use assemble::steady::{solve_concentration, solve_flow, SteadyOptions};
+use common::zero_robin;
 
 fn fact(n: u32) -> f64 {
     (1..=n).map(|k| k as f64).product()
@@ -50,28 +51,7 @@ fn quadrature_rules_are_exact_to_their_degree() {
 }
 
 fn channel(nx: usize, ny: usize, len: f64) -> Space {
-    let m = rectangle(
-        Rect {
-            x0: 0.0,
-            y0: 0.0,
-            x1: len,
-            y1: 1.0,
-        },
-        nx,
-        ny,
-        |s, _| match s {
-            Side::Left => Tag::plain(Boundary::Inflow),
-            Side::Right => Tag::plain(Boundary::Outflow),
-            Side::Bottom => Tag::plain(Boundary::Obstacle),
-            Side::Top => Tag::plain(Boundary::Wall),
-        },
-    )
-    .unwrap();
-    Space::new(m)
-}
-
-fn zero_robin(_: &Tag, _: usize, _: usize, _: f64, _: [f64; 2]) -> [f64; 2] {
-    [0.0; 2]
+    Space::new(common::channel(nx, ny, len, 1.0))
 }
 
 #[test]
@@ -109,24 +89,7 @@ fn poiseuille_is_reproduced_to_rounding() {
 use std::f64::consts::PI;
 
 fn unit_square(n: usize) -> Space {
-    let m = rectangle(
-        Rect {
-            x0: 0.0,
-            y0: 0.0,
-            x1: 1.0,
-            y1: 1.0,
-        },
-        n,
-        n,
-        |s, _| match s {
-            Side::Left => Tag::plain(Boundary::Inflow),
-            Side::Right => Tag::plain(Boundary::Outflow),
-            Side::Bottom => Tag::plain(Boundary::Obstacle),
-            Side::Top => Tag::plain(Boundary::Wall),
-        },
-    )
-    .unwrap();
-    Space::new(m)
+    Space::new(common::channel(n, n, 1.0, 1.0))
 }
 
 fn u_ex(x: [f64; 2]) -> [f64; 2] {

@@ -2,14 +2,15 @@
 //! invariants, outputs against analytic values, the bundle through `solve`'s
 //! loader.
 
+mod common;
 use assemble::assembly::{
     concentration_operators, coupling, flow_residual, velocity_mass, FlowData,
 };
 use assemble::dofs::Space;
-use assemble::geometry::{rectangle, Reactor, Rect, Side};
+use assemble::geometry::Reactor;
 use assemble::levels::level;
 use assemble::linearization::{assemble, check_rank, flux, forces, Params, ReactorData};
-use assemble::mesh::{Boundary, Tag};
+use assemble::mesh::Tag;
 use assemble::steady::{solve_flow, SteadyOptions};
 use flowlqr::sparse::Csc;
 
@@ -327,26 +328,8 @@ fn g_has_full_column_rank_and_the_divergence_of_w_vanishes() {
     assert!(norm(&rp) < 1e-9, "divergence residual {}", norm(&rp));
 }
 
-/// A channel [0, L] x [0, 1]: inflow left (Dirichlet parabola), outflow right,
-/// the lower wall tagged `obstacle`.
 fn channel(nx: usize, ny: usize, len: f64) -> assemble::mesh::Mesh {
-    rectangle(
-        Rect {
-            x0: 0.0,
-            y0: 0.0,
-            x1: len,
-            y1: 1.0,
-        },
-        nx,
-        ny,
-        |s, _| match s {
-            Side::Left => Tag::plain(Boundary::Inflow),
-            Side::Right => Tag::plain(Boundary::Outflow),
-            Side::Bottom => Tag::plain(Boundary::Obstacle),
-            Side::Top => Tag::plain(Boundary::Wall),
-        },
-    )
-    .unwrap()
+    common::channel(nx, ny, len, 1.0)
 }
 
 #[test]

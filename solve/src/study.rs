@@ -107,6 +107,23 @@ impl Study {
         }
         Ok(s)
     }
+    /// Arguments of one `solve` call of the study.
+    fn solve_call(&self, bundle: &Path, out: &Path, lambdas: &str, adi_tol: f64) -> Vec<String> {
+        let mut a: Vec<String> = vec![
+            bundle.display().to_string(),
+            "--out".into(),
+            out.display().to_string(),
+            "--lambda".into(),
+            lambdas.into(),
+            "--newton-tol".into(),
+            format!("{:e}", self.newton_tol),
+            "--adi-tol".into(),
+            format!("{adi_tol:e}"),
+            "--quiet".into(),
+        ];
+        a.extend(self.solve_args.iter().cloned());
+        a
+    }
     fn set(&self, name: &str) -> &Set {
         self.sets.iter().find(|s| s.name == name).unwrap()
     }
@@ -453,19 +470,7 @@ pub fn run_study(
         };
         asm_info.push((set.name.clone(), man, ta));
         let rdir = out.join("runs").join(&set.name);
-        let mut args = vec![
-            bdir.display().to_string(),
-            "--out".into(),
-            rdir.display().to_string(),
-            "--lambda".into(),
-            lam_list.clone(),
-            "--newton-tol".into(),
-            format!("{:e}", study.newton_tol),
-            "--adi-tol".into(),
-            format!("{:e}", study.adi_tol),
-            "--quiet".into(),
-        ];
-        args.extend(study.solve_args.iter().cloned());
+        let args = study.solve_call(&bdir, &rdir, &lam_list, study.adi_tol);
         let (c, ts) = run(&solve, &args, quiet)?;
         code = code.max(c);
         multi_seconds.insert(set.name.clone(), ts);
@@ -489,23 +494,11 @@ pub fn run_study(
         let bdir = out.join("bundles").join(name);
         let mut separate = 0.0;
         for &l in &study.lambdas {
-            let mut args = vec![
-                bdir.display().to_string(),
-                "--out".into(),
-                out.join("separate")
-                    .join(name)
-                    .join(format!("lambda_{}", fmt_l(l)))
-                    .display()
-                    .to_string(),
-                "--lambda".into(),
-                fmt_l(l),
-                "--newton-tol".into(),
-                format!("{:e}", study.newton_tol),
-                "--adi-tol".into(),
-                format!("{:e}", study.adi_tol),
-                "--quiet".into(),
-            ];
-            args.extend(study.solve_args.iter().cloned());
+            let d = out
+                .join("separate")
+                .join(name)
+                .join(format!("lambda_{}", fmt_l(l)));
+            let args = study.solve_call(&bdir, &d, &fmt_l(l), study.adi_tol);
             separate += run(&solve, &args, quiet)?.1;
         }
         reuse = Some((name.clone(), multi_seconds[name], separate));
@@ -524,19 +517,7 @@ pub fn run_study(
         let bdir = out.join("bundles").join(&a.set);
         for &tol in &a.adi_tols {
             let d = out.join("adi").join(format!("tol_{tol:e}"));
-            let mut args = vec![
-                bdir.display().to_string(),
-                "--out".into(),
-                d.display().to_string(),
-                "--lambda".into(),
-                fmt_l(a.lambda),
-                "--newton-tol".into(),
-                format!("{:e}", study.newton_tol),
-                "--adi-tol".into(),
-                format!("{tol:e}"),
-                "--quiet".into(),
-            ];
-            args.extend(study.solve_args.iter().cloned());
+            let args = study.solve_call(&bdir, &d, &fmt_l(a.lambda), tol);
             run(&solve, &args, quiet)?;
             adi.push(Run::load(&d.join("report.json"), &a.set, a.lambda, tol)?);
         }

@@ -1,0 +1,31 @@
+//! Meshes shared by the finite element tests.
+#![allow(dead_code)]
+use assemble::geometry::{rectangle, Rect, Side};
+use assemble::mesh::{Boundary, Mesh, Tag};
+
+/// The rectangle [0, len] x [0, height] with `nx x ny` cells: inflow on the
+/// left, outflow on the right, the lower side tagged `obstacle`, the upper `wall`.
+pub fn channel(nx: usize, ny: usize, len: f64, height: f64) -> Mesh {
+    rectangle(
+        Rect {
+            x0: 0.0,
+            y0: 0.0,
+            x1: len,
+            y1: height,
+        },
+        nx,
+        ny,
+        |s, _| match s {
+            Side::Left => Tag::plain(Boundary::Inflow),
+            Side::Right => Tag::plain(Boundary::Outflow),
+            Side::Bottom => Tag::plain(Boundary::Obstacle),
+            Side::Top => Tag::plain(Boundary::Wall),
+        },
+    )
+    .unwrap()
+}
+
+/// Robin data that is zero everywhere (no control segments in these meshes).
+pub fn zero_robin(_: &Tag, _: usize, _: usize, _: f64, _: [f64; 2]) -> [f64; 2] {
+    [0.0; 2]
+}
