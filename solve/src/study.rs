@@ -326,7 +326,68 @@ pub fn findings(study: &Study, runs: &[Run], adi: &[Run]) -> Vec<Finding> {
         holds: ok,
         evidence: ev.trim_end_matches("; ").into(),
     });
-    // slower convergence for the larger Re within a group
+    // within a group of equal Re·Sc, the larger Re converges slightly slower
+    let mut pairs = 0;
+    let mut slower = 0;
+    let mut faster = 0;
+    let mut ev = String::new();
+    for &g in &groups {
+        let mut members: Vec<&Set> = study
+            .sets
+            .iter()
+            .filter(|s| ((s.re * s.sc - g) / g).abs() < 1e-9)
+            .collect();
+        if members.len() < 2 {
+            continue;
+        }
+        members.sort_by(|a, b| a.re.total_cmp(&b.re));
+        let (lo, hi) = (members[0], members[members.len() - 1]);
+        for &l in &study.lambdas {
+            if let (Some(a), Some(b)) = (
+                runs.iter().find(|r| r.set == lo.name && r.lambda == l),
+                runs.iter().find(|r| r.set == hi.name && r.lambda == l),
+            ) {
+                pairs += 1;
+                // compare Newton steps, then the step at which rel. change first falls below 1e-6
+                let key = |r: &Run| {
+                    (
+                        r.newton_steps(),
+                        r.rel_change
+                            .iter()
+                            .position(|&c| c < 1e-6)
+                            .unwrap_or(usize::MAX),
+                    )
+                };
+                match key(b).cmp(&key(a)) {
+                    std::cmp::Ordering::Greater => slower += 1,
+                    std::cmp::Ordering::Less => faster += 1,
+                    _ => {}
+                }
+                let _ = write!(
+                    ev,
+                    "Re·Sc = {g}, λ = {}: Set {} (Re {}) {} steps vs Set {} (Re {}) {}; ",
+                    fmt_l(l),
+                    lo.name,
+                    lo.re,
+                    a.newton_steps(),
+                    hi.name,
+                    hi.re,
+                    b.newton_steps()
+                );
+            }
+        }
+    }
+    if pairs > 0 {
+        out.push(Finding {
+            claim: "Within a group, the set with the larger Re converges slightly slower".into(),
+            holds: 2 * slower >= pairs && faster == 0,
+            evidence: format!(
+                "slower in {slower}, faster in {faster}, equal in {} of {pairs} comparisons: {}",
+                pairs - slower - faster,
+                ev.trim_end_matches("; ")
+            ),
+        });
+    }
     if let Some(a) = study.adi_study.as_ref() {
         let tols = &a.adi_tols;
         let first = adi.iter().find(|r| r.adi_tol == tols[0]);
@@ -566,26 +627,29 @@ pub fn run_study(
         figs2.push((l, format!("{name}.svg")));
     }
     if let Some(a) = &study.adi_study {
-        let series: Vec<Series> = adi
-            .iter()
-            .map(|r| Series {
-                label: format!("tol_ADI = {:e}", r.adi_tol),
-                points: r
-                    .rel_change
-                    .iter()
-                    .enumerate()
-                    .map(|(i, &v)| ((i + 1) as f64, v))
-                    .collect(),
-            })
-            .collect();
+        // relative change of K and, as a second curve per tolerance, the
+        // normalized Riccati residual, which levels off at about tol_ADI
+        let mut series: Vec<Series> = Vec::new();
+        for r in &adi {
+            for (what, v) in [("change", &r.rel_change), ("residual", &r.residual)] {
+                series.push(Series {
+                    label: format!("{what}, tol_ADI {:e}", r.adi_tol),
+                    points: v
+                        .iter()
+                        .enumerate()
+                        .map(|(i, &v)| ((i + 1) as f64, v))
+                        .collect(),
+                });
+            }
+        }
         let f = log_figure(
             &format!(
-                "Set {}, λ = {}: Newton convergence per tol_ADI",
+                "Set {}, λ = {}: rel. change of K and residual per tol_ADI",
                 a.set,
                 fmt_l(a.lambda)
             ),
             "Newton step m",
-            "||K_m - K_(m-1)||_F / ||K_m||_F",
+            "rel. change of K; normalized residual",
             &series,
         );
         write_figure(&fig, "fig3a_adi_tol", &f)?;
@@ -648,7 +712,7 @@ pub fn run_study(
     if !quiet {
         eprintln!(
             "wrote {} ({:.0} s)",
-            out.join("results.md").display(),
+            page_path.display(),
             t_all.elapsed().as_secs_f64()
         );
     }
