@@ -91,13 +91,13 @@ pub struct FlowResidual {
     pub jac: Option<Triplets>,
 }
 
-fn local_u(space: &Space, n6: &[usize; 6], u: &[f64]) -> [[f64; 6]; 2] {
+/// Local nodal values of the two velocity components on one triangle.
+fn local_u(n6: &[usize; 6], u: &[f64]) -> [[f64; 6]; 2] {
     let mut l = [[0.0; 6]; 2];
     for i in 0..6 {
         l[0][i] = u[2 * n6[i]];
         l[1][i] = u[2 * n6[i] + 1];
     }
-    let _ = space;
     l
 }
 
@@ -119,7 +119,7 @@ pub fn flow_residual(
         let n6 = space.p2_nodes(t);
         let tri = space.mesh.triangles[t];
         let geo = space.geometry(t);
-        let ul = local_u(space, &n6, u);
+        let ul = local_u(&n6, u);
         let pl = [p[tri[0]], p[tri[1]], p[tri[2]]];
         let mut ke = [[[[0.0; 6]; 6]; 2]; 2]; // ke[d][c][i][j]
         for pt in points(&geo, &rule) {
@@ -297,7 +297,7 @@ pub fn concentration_operators(space: &Space, kappa: f64, w: &[f64]) -> (Triplet
     for e in 0..nt {
         let n6 = space.p2_nodes(e);
         let tri = space.mesh.triangles[e];
-        let wl = local_u(space, &n6, w);
+        let wl = local_u(&n6, w);
         let mut me = [[0.0; 3]; 3];
         let mut ae = [[0.0; 3]; 3];
         for pt in points(&space.geometry(e), &rule) {

@@ -23,7 +23,6 @@ use std::path::Path;
 /// concentration interpolated linearly at the edge nodes.
 pub fn write_steady_vtu(a: &Assembled, path: &Path) -> Result<()> {
     let s = &a.space;
-    let nv = s.nvert();
     let w: Vec<[f64; 2]> = (0..s.nnodes())
         .map(|n| [a.flow.u[2 * n], a.flow.u[2 * n + 1]])
         .collect();
@@ -45,7 +44,6 @@ pub fn write_steady_vtu(a: &Assembled, path: &Path) -> Result<()> {
         })
         .collect();
     let gen: Vec<i32> = s.mesh.generation.iter().map(|&g| g as i32).collect();
-    let _ = nv;
     Grid {
         points: &s.nodes,
         cells,
