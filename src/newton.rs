@@ -90,7 +90,10 @@ impl Default for NewtonOptions {
 #[derive(Clone, Debug, Serialize)]
 pub struct NewtonStep {
     pub step: usize,
+    /// ADI steps of this Newton step, including discarded ones.
     pub adi_steps: usize,
+    /// ADI steps thrown away because the shifts were renewed mid-step.
+    pub adi_steps_discarded: usize,
     pub adi_converged: bool,
     /// `||K_m - K_{m-1}||_F / ||K_m||_F`
     pub rel_change: f64,
@@ -113,6 +116,9 @@ pub struct NewtonResult {
     pub z: Option<Mat<f64>>,
     /// Seconds spent computing shifts.
     pub shift_seconds: f64,
+    /// Newton steps before which the Penzl shifts were computed anew from
+    /// the current closed loop (ADI had slowed down with the old ones).
+    pub shifts_refreshed: Vec<usize>,
 }
 
 /// Progress events for a user interface.
@@ -244,8 +250,10 @@ pub fn solve<O: Operator>(
     if shifts.is_empty() {
         return Err(Error::Input("no stable shift candidates: the (closed-loop) pencil looks unstable; give a stabilizing K0 or shifts in a file".into()));
     }
-    let shift_seconds = t_shift.elapsed().as_secs_f64();
+    let mut shift_seconds = t_shift.elapsed().as_secs_f64();
     events(Event::Shifts(&shifts));
+    let mut fastest: Option<usize> = None;
+    let mut refreshed: Vec<usize> = Vec::new();
 
     let max_shifts = match &opts.shifts {
         ShiftSource::Penzl { l0, .. } => *l0,
@@ -274,11 +282,50 @@ pub fn solve<O: Operator>(
             Some(k) => hcat(pcq.as_ref(), k.as_ref()),
             None => pcq.clone(),
         };
+        // Penzl shifts come from the closed loop of K0; when the feedback has
+        // moved so far that they no longer fit (ADI needs more than three times
+        // the steps of the fastest Newton step so far), stop this ADI, compute
+        // the shifts anew from the current closed loop and redo the step.
+        let cap = match (&opts.shifts, fastest) {
+            (ShiftSource::Penzl { .. }, Some(f)) => (2 * f).max(60).min(opts.max_adi),
+            _ => opts.max_adi,
+        };
         let mut cl = ClosedLoop::new(op, trans, kt.clone(), bq.clone());
-        let adi = lradi(&mut cl, bq, w0, &mut shifts, &adi_opts, &mut |i, r| {
-            events(Event::Adi(i, r))
-        })?;
+        let capped = AdiOptions {
+            max_steps: cap,
+            ..adi_opts.clone()
+        };
+        let mut adi = lradi(
+            &mut cl,
+            bq,
+            w0.clone(),
+            &mut shifts,
+            &capped,
+            &mut |i, r| events(Event::Adi(i, r)),
+        )?;
+        let mut wasted = 0;
+        if !adi.converged && cap < opts.max_adi {
+            if let ShiftSource::Penzl { kp, km, l0 } = &opts.shifts {
+                let t_s = Instant::now();
+                let (s, info) = shifts::penzl(&mut cl, *kp, *km, *l0)?;
+                shift_seconds += t_s.elapsed().as_secs_f64();
+                if !s.is_empty() && info.unstable.is_empty() {
+                    cl.op.forget_shifted_factorizations();
+                    shifts = s;
+                    shift_info = info;
+                    refreshed.push(m);
+                    events(Event::Shifts(&shifts));
+                }
+                wasted = adi.used.len();
+                adi = lradi(&mut cl, bq, w0, &mut shifts, &adi_opts, &mut |i, r| {
+                    events(Event::Adi(i, r))
+                })?;
+            }
+        }
         drop(cl);
+        if adi.converged {
+            fastest = Some(fastest.map_or(adi.used.len(), |f: usize| f.min(adi.used.len())));
+        }
         let knew = adi.kt; // n x r, K_m^T
         let dk = match &kt {
             Some(k) => &knew - k,
@@ -293,7 +340,8 @@ pub fn solve<O: Operator>(
         let residual = lowrank_indefinite_norm(adi.w.as_ref(), dk.as_ref()) / cnorm;
         let step = NewtonStep {
             step: m,
-            adi_steps: adi.used.len(),
+            adi_steps: adi.used.len() + wasted,
+            adi_steps_discarded: wasted,
             adi_converged: adi.converged,
             rel_change,
             residual,
@@ -347,5 +395,6 @@ pub fn solve<O: Operator>(
         shift_info,
         z,
         shift_seconds,
+        shifts_refreshed: refreshed,
     })
 }

@@ -115,6 +115,10 @@ pub trait Operator {
 
     /// One line describing the operator and its factorization strategy.
     fn describe(&self) -> String;
+
+    /// Drop the cached shifted factorizations (the shifts were renewed, the
+    /// old ones will not be asked for again). Default: nothing cached.
+    fn forget_shifted_factorizations(&mut self) {}
 }
 
 /// Split a complex matrix into real and imaginary parts.

@@ -291,6 +291,10 @@ impl SaddlePointOperator {
 }
 
 impl Operator for SaddlePointOperator {
+    fn forget_shifted_factorizations(&mut self) {
+        self.cache.clear();
+    }
+
     fn n(&self) -> usize {
         self.nv + self.nc
     }

@@ -108,6 +108,10 @@ fn finite<T: crate::factor::Scalar>(y: &Mat<T>, what: &str) -> Result<()> {
 }
 
 impl Operator for StateSpaceOperator {
+    fn forget_shifted_factorizations(&mut self) {
+        self.cache.clear();
+    }
+
     fn n(&self) -> usize {
         self.m.nrows
     }

@@ -397,6 +397,7 @@ fn write_outputs(
         "steps": r.steps,
         "shifts": shifts,
         "ritz_values": r.shift_info,
+        "shifts_refreshed_before_steps": r.shifts_refreshed,
         "counts": out.stats,
         "seconds": {
             "load": load_seconds,
