@@ -300,6 +300,14 @@ pub fn assemble(
     {
         return Err(Error::Input("the mesh has no obstacle boundary Γ_r (physical group `obstacle`): the output is the flux through it".into()));
     }
+    if !space
+        .mesh
+        .boundary
+        .iter()
+        .any(|(_, t)| t.kind == Boundary::Outflow || t.control.is_some())
+    {
+        return Err(Error::Input("the mesh has no outflow boundary (physical group `outflow`) and no control segment: with velocity prescribed on the whole boundary the pressure is fixed only up to a constant and G is rank deficient".into()));
+    }
     let rd = ReactorData::new(&space, params);
     let m = &space.mesh;
     let robin = |t: &Tag, a: usize, b: usize, s: f64, _x: [f64; 2]| rd.robin(m, t, a, b, s);
