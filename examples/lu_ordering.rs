@@ -4,9 +4,9 @@
 //! Usage: cargo run --release --example lu_ordering -- BUNDLE
 use faer::dyn_stack::{MemBuffer, MemStack, StackReq};
 use faer::linalg::lu::partial_pivoting::factor::PartialPivLuParams;
+use faer::linalg::solvers::SolveCore;
 use faer::perm::PermRef;
 use faer::sparse::linalg::lu::supernodal;
-use faer::linalg::solvers::SolveCore;
 use faer::sparse::linalg::solvers::{Lu, SymbolicLu};
 use faer::sparse::linalg::{amd, qr, SymbolicSupernodalParams};
 use faer::{Conj, Mat, Par, Spec};
@@ -61,7 +61,14 @@ fn main() {
     ]);
     let mut mem = MemBuffer::new(req);
     let stack = MemStack::new(&mut mem);
-    amd::order_maybe_unsorted(&mut fwd, &mut inv, k.symbolic(), amd::Control::default(), stack).unwrap();
+    amd::order_maybe_unsorted(
+        &mut fwd,
+        &mut inv,
+        k.symbolic(),
+        amd::Control::default(),
+        stack,
+    )
+    .unwrap();
     let perm = PermRef::new_checked(&fwd, &inv, n);
     let mut etree = vec![0usize; n];
     let et = qr::col_etree(k.symbolic(), Some(perm), &mut etree, stack);
@@ -70,7 +77,15 @@ fn main() {
     let mut counts = vec![0usize; n];
     let mut min_col = vec![0usize; n];
     let et = qr::col_etree(k.symbolic(), Some(perm), &mut etree, stack);
-    qr::column_counts_ata(&mut counts, &mut min_col, kt.symbolic(), Some(perm), et, &post, stack);
+    qr::column_counts_ata(
+        &mut counts,
+        &mut min_col,
+        kt.symbolic(),
+        Some(perm),
+        et,
+        &post,
+        stack,
+    );
     let et = qr::col_etree(k.symbolic(), Some(perm), &mut etree, stack);
     let symb = supernodal::factorize_supernodal_symbolic_lu::<usize>(
         k.symbolic(),
@@ -85,7 +100,10 @@ fn main() {
     let ts = t.elapsed().as_secs_f64();
     let t = Instant::now();
     let params: Spec<PartialPivLuParams, f64> = Default::default();
-    let mut mem = MemBuffer::new(supernodal::factorize_supernodal_numeric_lu_scratch::<usize, f64>(&symb, params));
+    let mut mem = MemBuffer::new(supernodal::factorize_supernodal_numeric_lu_scratch::<
+        usize,
+        f64,
+    >(&symb, params));
     let stack = MemStack::new(&mut mem);
     let (mut rp, mut rpi) = (vec![0usize; n], vec![0usize; n]);
     let mut lu = supernodal::SupernodalLu::<usize, f64>::new();
@@ -106,7 +124,14 @@ fn main() {
     let mut x = rhs.clone();
     let mut work = x.clone();
     let t = Instant::now();
-    lu.solve_in_place_with_conj(PermRef::new_checked(&rp, &rpi, n), perm, Conj::No, x.as_mut(), Par::Seq, work.as_mut());
+    lu.solve_in_place_with_conj(
+        PermRef::new_checked(&rp, &rpi, n),
+        perm,
+        Conj::No,
+        x.as_mut(),
+        Par::Seq,
+        work.as_mut(),
+    );
     let tsol = t.elapsed().as_secs_f64();
     let res = k.mul(false, x.as_ref()) - &rhs;
     println!("AMD(A+A^T): symbolic {ts:.2} s numeric {tn:.2} s solve {tsol:.3} s, memory +{:.0} MiB, residual {:.1e}", rss() - r0, res.norm_l2());

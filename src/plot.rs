@@ -247,11 +247,11 @@ impl Figure {
                     y,
                     text,
                     anchor,
-                    size,
                     vertical,
+                    ..
                 } => {
-                    let g = if *size > 12.0 { 2 } else { 2 };
-                    c.text(x * sc, y * sc, text, *anchor, g, *vertical);
+                    // the 8x8 font at twice its size matches ~12 px SVG text
+                    c.text(x * sc, y * sc, text, *anchor, 2, *vertical);
                 }
             }
         }

@@ -1,9 +1,11 @@
 //! The `assemble` side of the pipeline (the part NAVIER played in the seed
 //! paper): reactor geometry -> coarse mesh -> newest-vertex bisection ->
-//! numbering -> mesh files.
+//! numbering -> finite elements -> steady state -> linearization -> bundle.
 //!
 //! Data flows one way: [`geometry`] -> [`mesh`] -> [`refinement`] ([`levels`])
-//! -> [`numbering`] -> [`gmsh`], [`vtu`].
+//! -> [`numbering`] (-> [`gmsh`], [`vtu`]) -> [`dofs`] ([`elements`],
+//! [`quadrature`]) -> [`assembly`] -> [`steady`] -> [`linearization`] ->
+//! [`output`].
 
 pub mod assembly;
 pub mod dofs;
