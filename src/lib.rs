@@ -15,6 +15,7 @@ pub mod closed_loop;
 pub mod dense;
 pub mod error;
 pub mod factor;
+pub mod lowrank;
 pub mod mtx;
 pub mod newton;
 pub mod operator;

@@ -21,6 +21,7 @@
 use crate::adi::{lradi, AdiOptions, ShiftMode};
 use crate::closed_loop::ClosedLoop;
 use crate::error::{Error, Result};
+use crate::lowrank::{line_search, SymLowRank};
 use crate::operator::{Operator, Trans};
 use crate::shifts::{self, ShiftInfo};
 use crate::sparse::{fro, hcat, norm2};
@@ -64,6 +65,8 @@ pub struct NewtonOptions {
     pub shifts: ShiftSource,
     /// Keep the low-rank factor of the last step.
     pub keep_z: bool,
+    /// Damp Newton steps by the exact line search on the residual norm.
+    pub line_search: bool,
 }
 
 impl Default for NewtonOptions {
@@ -82,6 +85,7 @@ impl Default for NewtonOptions {
                 l0: 20,
             },
             keep_z: false,
+            line_search: true,
         }
     }
 }
@@ -99,6 +103,8 @@ pub struct NewtonStep {
     pub rel_change: f64,
     /// `||R(X_m)||_2 / ||λ Π~ Cq Cq^T Π~^T||_2`
     pub residual: f64,
+    /// Line-search step size (1: the plain Newton step).
+    pub step_size: f64,
     /// Relative ADI residual after each ADI step.
     pub adi_residuals: Vec<f64>,
     pub seconds: f64,
@@ -253,6 +259,15 @@ pub fn solve<O: Operator>(
     let mut shift_seconds = t_shift.elapsed().as_secs_f64();
     events(Event::Shifts(&shifts));
     let mut fastest: Option<usize> = None;
+    let mut fallback: Option<(Mat<f64>, SymLowRank)> = None;
+    let mut no_search_next = false;
+    // the current Riccati residual R(X_m) as a low-rank matrix: for K0 = 0
+    // (X0 = 0) it is the constant term; with a K0 it is known after step 1
+    let mut r_cur: Option<SymLowRank> = if kt.is_none() {
+        Some(SymLowRank::new(n, &[(pcq.as_ref(), 1.0)]))
+    } else {
+        None
+    };
     let mut refreshed: Vec<usize> = Vec::new();
 
     let max_shifts = match &opts.shifts {
@@ -326,10 +341,53 @@ pub fn solve<O: Operator>(
         if adi.converged {
             fastest = Some(fastest.map_or(adi.used.len(), |f: usize| f.min(adi.used.len())));
         }
-        let knew = adi.kt; // n x r, K_m^T
-        let dk = match &kt {
-            Some(k) => &knew - k,
-            None => knew.clone(),
+        if !adi.converged && (adi.why.contains("diverged") || adi.why.contains("not finite")) {
+            if let Some((k1, r1)) = fallback.take() {
+                // the extrapolated step (t > 1) left the closed loop unstable:
+                // go back to the plain Newton step and redo this one
+                adi_failures.push(format!(
+                    "Newton step {m}: ADI diverged after a line-search step t > 1; redone from the plain Newton step"
+                ));
+                k_rows = k1.transpose().to_owned();
+                kt = Some(k1);
+                r_cur = Some(r1);
+                no_search_next = true;
+                continue;
+            }
+        }
+        let khat = adi.kt; // n x r, the Newton step's K^T
+        let dfull = match &kt {
+            Some(k) => &khat - k,
+            None => khat.clone(),
+        };
+        // line search on the Frobenius norm of the new residual (needs the
+        // current residual: known from K0 = 0, or after the first step)
+        let lres = SymLowRank::new(n, &[(adi.w.as_ref(), 1.0)]);
+        let dd = SymLowRank::new(n, &[(dfull.as_ref(), 1.0)]);
+        // only far from the solution: near it Newton converges quadratically
+        // and the ADI's inexactness would dominate the search
+        let far = steps.last().is_none_or(|s: &NewtonStep| s.residual > 1e-3);
+        let t = match (&r_cur, opts.line_search && far && !no_search_next) {
+            (Some(r), true) => line_search(r, &lres, &dd),
+            _ => 1.0,
+        };
+        no_search_next = false;
+        // for t > 1 keep the plain step, in case the extrapolation destabilizes
+        fallback = (t > 1.0).then(|| {
+            let k1 = match &kt {
+                Some(k) => k + &dfull,
+                None => dfull.clone(),
+            };
+            (k1, SymLowRank::combine(n, &[(&lres, 1.0), (&dd, -1.0)]))
+        });
+        let r_new = match (&r_cur, t != 1.0) {
+            (Some(r), true) => SymLowRank::combine(n, &[(r, 1.0 - t), (&lres, t), (&dd, -t * t)]),
+            _ => SymLowRank::combine(n, &[(&lres, 1.0), (&dd, -1.0)]),
+        };
+        let dk = if t != 1.0 { &dfull * t } else { dfull };
+        let knew = match &kt {
+            Some(k) => k + &dk,
+            None => dk.clone(),
         };
         let kn = fro(knew.as_ref());
         let rel_change = if kn > 0.0 {
@@ -337,7 +395,8 @@ pub fn solve<O: Operator>(
         } else {
             f64::INFINITY
         };
-        let residual = lowrank_indefinite_norm(adi.w.as_ref(), dk.as_ref()) / cnorm;
+        let residual = r_new.norm2() / cnorm;
+        r_cur = Some(r_new);
         let step = NewtonStep {
             step: m,
             adi_steps: adi.used.len() + wasted,
@@ -345,6 +404,7 @@ pub fn solve<O: Operator>(
             adi_converged: adi.converged,
             rel_change,
             residual,
+            step_size: t,
             adi_residuals: adi.res.clone(),
             seconds: t0.elapsed().as_secs_f64(),
         };
@@ -364,7 +424,10 @@ pub fn solve<O: Operator>(
             why = format!("Newton step {m}: non-finite feedback (relative change {rel_change}, residual {residual})");
             break;
         }
-        if rel_change < opts.newton_tol || opts.residual_tol.is_some_and(|t| residual < t) {
+        // a damped step is never the last one
+        if t == 1.0
+            && (rel_change < opts.newton_tol || opts.residual_tol.is_some_and(|t| residual < t))
+        {
             converged = true;
             why.clear();
             break;

@@ -83,6 +83,9 @@ struct Cli {
     /// Also write the low-rank factor Z of the last Newton step (Z.mtx)
     #[arg(long)]
     write_z: bool,
+    /// Plain Newton steps: no line search on the Riccati residual
+    #[arg(long)]
+    no_line_search: bool,
     /// Only load, validate and summarize the bundle
     #[arg(long)]
     check: bool,
@@ -202,6 +205,7 @@ fn run(cli: &Cli) -> Result<i32> {
         max_adi: cli.max_adi,
         shifts,
         keep_z: cli.write_z,
+        line_search: !cli.no_line_search,
     };
 
     let pb = if cli.quiet {
@@ -381,7 +385,7 @@ fn write_outputs(
             "equation": equation, "lambda": lambda, "newton_tol": cli.newton_tol, "residual_tol": cli.residual_tol,
             "adi_tol": cli.adi_tol, "max_newton": cli.max_newton, "max_adi": cli.max_adi,
             "shifts": cli.shifts, "num_shifts": cli.num_shifts, "arnoldi_plus": cli.arnoldi_plus,
-            "arnoldi_minus": cli.arnoldi_minus, "memory_budget_bytes": budget,
+            "arnoldi_minus": cli.arnoldi_minus, "memory_budget_bytes": budget, "line_search": !cli.no_line_search,
             "k0": if cli.no_k0 { "none".to_string() } else if let Some(f) = &cli.k0 { f.display().to_string() } else if b.k0.is_some() && equation == Equation::Control { "bundle K0".into() } else { "none (K0 = 0)".into() },
         },
         "status": {
