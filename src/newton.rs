@@ -25,7 +25,7 @@ use crate::lowrank::{line_search, SymLowRank};
 use crate::operator::{Operator, Trans};
 use crate::shifts::{self, ShiftInfo};
 use crate::sparse::{fro, hcat, norm2};
-use faer::{c64, Mat, MatRef};
+use faer::{c64, Mat};
 use serde::Serialize;
 use std::time::Instant;
 
@@ -133,28 +133,6 @@ pub enum Event<'a> {
     NewtonStart(usize),
     Adi(usize, f64),
     NewtonDone(&'a NewtonStep),
-}
-
-/// Spectral norm of the symmetric indefinite `U D U^T` with `D = diag(I_a, -I_b)`
-/// via a thin QR of `U = [U_a, U_b]`.
-pub fn lowrank_indefinite_norm(ua: MatRef<'_, f64>, ub: MatRef<'_, f64>) -> f64 {
-    let u = hcat(ua, ub);
-    if u.ncols() == 0 {
-        return 0.0;
-    }
-    let qr = u.qr();
-    let r = qr.thin_R().to_owned();
-    let k = r.ncols();
-    let mut d = Mat::<f64>::zeros(k, k);
-    for i in 0..k {
-        d[(i, i)] = if i < ua.ncols() { 1.0 } else { -1.0 };
-    }
-    let core = &r * &d * r.transpose();
-    let core = (&core + core.transpose()) * 0.5;
-    core.self_adjoint_eigenvalues(faer::Side::Lower)
-        .unwrap_or_default()
-        .into_iter()
-        .fold(0.0, |m, x| m.max(x.abs()))
 }
 
 /// Run Newton-ADI on `op`. `bq` (n x r) is B for control, C^T for filter; `cq`

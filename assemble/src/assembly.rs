@@ -20,7 +20,7 @@
 //! trilinear terms are of degree 5 on straight triangles); edge integrals use
 //! 4-point Gauss (degree 7).
 
-use crate::dofs::{velocity_robin, Space};
+use crate::dofs::Space;
 use crate::elements::{p1_eval, p2_edge_values, p2_eval, points, Point};
 use crate::mesh::{Boundary, Tag};
 use crate::quadrature::{edge_rule, radon7, Rule};
@@ -182,8 +182,8 @@ pub fn flow_residual(
     }
     // boundary terms
     let (et, ew) = edge_rule(4);
-    for (a, b, e, tag) in space.boundary_edges() {
-        let robin = velocity_robin(&tag);
+    for (a, b, e, tag) in space.boundary_edges.iter().copied() {
+        let robin = tag.velocity_robin();
         let traction = tag.kind == Boundary::Outflow && data.traction.is_some();
         if !robin && !traction {
             continue;
@@ -402,7 +402,7 @@ pub fn control_loads(
 ) -> Vec<Vec<f64>> {
     let mut cols = vec![vec![0.0; 2 * space.nnodes()]; controls];
     let (et, ew) = edge_rule(4);
-    for (a, b, e, tag) in space.boundary_edges() {
+    for (a, b, e, tag) in space.boundary_edges.iter().copied() {
         let Some(k) = tag.control else { continue };
         let k = k as usize - 1;
         if k >= controls {

@@ -36,21 +36,8 @@ pub struct Space {
     pub vel_free_list: Vec<usize>,
     pub conc_free: Vec<usize>,
     pub conc_free_list: Vec<usize>,
-}
-
-/// Whether a boundary edge carries a Dirichlet velocity condition.
-pub fn velocity_dirichlet(t: &Tag) -> bool {
-    t.velocity_dirichlet()
-}
-
-/// Whether a boundary edge carries the Robin (penalized Dirichlet) control condition.
-pub fn velocity_robin(t: &Tag) -> bool {
-    t.control.is_some()
-}
-
-/// Whether a boundary edge carries a Dirichlet concentration condition.
-pub fn concentration_dirichlet(t: &Tag) -> bool {
-    t.concentration_dirichlet()
+    /// Boundary edges: (vertex a, vertex b, edge node, tag), domain on the left.
+    pub boundary_edges: Vec<(usize, usize, usize, Tag)>,
 }
 
 impl Space {
@@ -67,12 +54,12 @@ impl Space {
         for (e, tag) in topo.edge_tag.iter().enumerate() {
             let Some(tag) = tag else { continue };
             let [a, b] = topo.edges[e];
-            if velocity_dirichlet(tag) {
+            if tag.velocity_dirichlet() {
                 vel_fixed[a] = true;
                 vel_fixed[b] = true;
                 vel_fixed[nv + e] = true;
             }
-            if concentration_dirichlet(tag) {
+            if tag.concentration_dirichlet() {
                 conc_fixed[a] = true;
                 conc_fixed[b] = true;
             }
@@ -95,9 +82,21 @@ impl Space {
                 conc_free_list.push(v);
             }
         }
+        let mut edge_of = std::collections::HashMap::new();
+        for (e, [a, b]) in topo.edges.iter().enumerate() {
+            if topo.edge_tag[e].is_some() {
+                edge_of.insert((*a, *b), e);
+            }
+        }
+        let boundary_edges = mesh
+            .boundary
+            .iter()
+            .map(|([a, b], tag)| (*a, *b, nv + edge_of[&((*a).min(*b), (*a).max(*b))], *tag))
+            .collect();
         Space {
             mesh,
             topo,
+            boundary_edges,
             nodes,
             vel_fixed,
             conc_fixed,
@@ -125,22 +124,6 @@ impl Space {
         let [a, b, c] = self.mesh.triangles[t];
         let v = &self.mesh.vertices;
         crate::elements::Geometry::new([v[a], v[b], v[c]])
-    }
-    /// Boundary edges: (vertex a, vertex b, edge node, tag), domain on the left.
-    pub fn boundary_edges(&self) -> Vec<(usize, usize, usize, Tag)> {
-        let mut out = Vec::with_capacity(self.mesh.boundary.len());
-        let nv = self.nvert();
-        let mut index = std::collections::HashMap::new();
-        for (e, [a, b]) in self.topo.edges.iter().enumerate() {
-            if self.topo.edge_tag[e].is_some() {
-                index.insert((*a, *b), e);
-            }
-        }
-        for ([a, b], tag) in &self.mesh.boundary {
-            let e = index[&((*a).min(*b), (*a).max(*b))];
-            out.push((*a, *b, nv + e, *tag));
-        }
-        out
     }
 }
 

@@ -193,7 +193,7 @@ impl ReactorData {
     /// Dirichlet values of the velocity (full vector).
     pub fn velocity_bc(&self, space: &Space) -> Vec<f64> {
         let mut u = vec![0.0; 2 * space.nnodes()];
-        for (a, b, e, tag) in space.boundary_edges() {
+        for (a, b, e, tag) in space.boundary_edges.iter().copied() {
             if tag.kind == Boundary::Inflow && tag.control.is_none() {
                 for (n, t) in [(a, 0.0), (b, 1.0), (e, 0.5)] {
                     // the profile vanishes at the ends of each inflow segment,
@@ -212,7 +212,7 @@ impl ReactorData {
 fn obstacle_nodes(space: &Space) -> (Vec<usize>, Vec<usize>) {
     let mut verts = vec![false; space.nvert()];
     let mut nodes = vec![false; space.nnodes()];
-    for (a, b, e, tag) in space.boundary_edges() {
+    for (a, b, e, tag) in space.boundary_edges.iter().copied() {
         if tag.kind == Boundary::Obstacle {
             verts[a] = true;
             verts[b] = true;

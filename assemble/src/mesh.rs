@@ -69,6 +69,11 @@ impl Tag {
     pub fn velocity_dirichlet(&self) -> bool {
         self.control.is_none() && self.kind != Boundary::Outflow
     }
+    /// The velocity carries the Robin (penalized Dirichlet) control
+    /// condition on this edge: it lies in a control segment.
+    pub fn velocity_robin(&self) -> bool {
+        self.control.is_some()
+    }
     /// The concentration is prescribed on this edge (Γ_in, Γ_r).
     pub fn concentration_dirichlet(&self) -> bool {
         matches!(self.kind, Boundary::Inflow | Boundary::Obstacle)

@@ -185,26 +185,31 @@ fn orders(errs: &[[f64; 3]]) -> Vec<[f64; 3]> {
         .collect()
 }
 
-#[test]
-fn stokes_converges_at_taylor_hood_rates() {
+/// Orders of the last refinement: velocity L2 ~ h^3, H1 ~ h^2, pressure L2 ~ h^2.
+fn assert_taylor_hood_rates(what: &str, nu: f64, convection: bool) {
     let errs: Vec<[f64; 3]> = [4, 8, 16, 32]
         .iter()
-        .map(|&n| flow_errors(n, 1.0, false))
+        .map(|&n| flow_errors(n, nu, convection))
         .collect();
     let o = orders(&errs);
     let last = o.last().unwrap();
-    eprintln!("Stokes errors {errs:?}\norders {o:?}");
+    eprintln!("{what} errors {errs:?}\norders {o:?}");
     assert!(
         last[0] > 2.8 && last[0] < 3.3,
-        "velocity L2 order {}",
+        "{what}: velocity L2 order {}",
         last[0]
     );
     assert!(
         last[1] > 1.85 && last[1] < 2.3,
-        "velocity H1 order {}",
+        "{what}: velocity H1 order {}",
         last[1]
     );
-    assert!(last[2] > 1.8, "pressure L2 order {}", last[2]);
+    assert!(last[2] > 1.8, "{what}: pressure L2 order {}", last[2]);
+}
+
+#[test]
+fn stokes_converges_at_taylor_hood_rates() {
+    assert_taylor_hood_rates("Stokes", 1.0, false);
 }
 
 /// ν = 0.2 (Re ≈ 16 on the velocity scale π): at ν = 0.05 the discrete
@@ -212,24 +217,7 @@ fn stokes_converges_at_taylor_hood_rates() {
 /// Newton from Stokes finds another one on fine meshes.
 #[test]
 fn navier_stokes_converges_at_taylor_hood_rates() {
-    let errs: Vec<[f64; 3]> = [4, 8, 16, 32]
-        .iter()
-        .map(|&n| flow_errors(n, 0.2, true))
-        .collect();
-    let o = orders(&errs);
-    let last = o.last().unwrap();
-    eprintln!("Navier-Stokes errors {errs:?}\norders {o:?}");
-    assert!(
-        last[0] > 2.8 && last[0] < 3.3,
-        "velocity L2 order {}",
-        last[0]
-    );
-    assert!(
-        last[1] > 1.85 && last[1] < 2.3,
-        "velocity H1 order {}",
-        last[1]
-    );
-    assert!(last[2] > 1.8, "pressure L2 order {}", last[2]);
+    assert_taylor_hood_rates("Navier-Stokes", 0.2, true);
 }
 
 fn c_ex(x: [f64; 2]) -> f64 {

@@ -443,42 +443,27 @@ fn flux_converges_under_refinement() {
 
 #[test]
 fn a_mesh_without_outflow_or_obstacle_is_refused() {
-    use assemble::geometry::{rectangle, Rect};
-    let closed = rectangle(
-        Rect {
-            x0: 0.0,
-            y0: 0.0,
-            x1: 1.0,
-            y1: 1.0,
-        },
-        3,
-        3,
-        |s, _| match s {
-            assemble::geometry::Side::Bottom => Tag::plain(assemble::mesh::Boundary::Obstacle),
-            _ => Tag::plain(assemble::mesh::Boundary::Wall),
-        },
-    )
-    .unwrap();
+    use assemble::geometry::Side;
+    use assemble::mesh::Boundary;
+    let closed = common::square(|s| {
+        if s == Side::Bottom {
+            Boundary::Obstacle
+        } else {
+            Boundary::Wall
+        }
+    });
     let e = assemble(closed, &Params::default(), &mut |_| {})
         .err()
         .unwrap();
     assert!(e.to_string().contains("no outflow"), "{e}");
     assert_eq!(e.exit_code(), 2);
-    let no_obstacle = rectangle(
-        Rect {
-            x0: 0.0,
-            y0: 0.0,
-            x1: 1.0,
-            y1: 1.0,
-        },
-        3,
-        3,
-        |s, _| match s {
-            assemble::geometry::Side::Right => Tag::plain(assemble::mesh::Boundary::Outflow),
-            _ => Tag::plain(assemble::mesh::Boundary::Wall),
-        },
-    )
-    .unwrap();
+    let no_obstacle = common::square(|s| {
+        if s == Side::Right {
+            Boundary::Outflow
+        } else {
+            Boundary::Wall
+        }
+    });
     let e = assemble(no_obstacle, &Params::default(), &mut |_| {})
         .err()
         .unwrap();

@@ -29,3 +29,19 @@ pub fn channel(nx: usize, ny: usize, len: f64, height: f64) -> Mesh {
 pub fn zero_robin(_: &Tag, _: usize, _: usize, _: f64, _: [f64; 2]) -> [f64; 2] {
     [0.0; 2]
 }
+
+/// The unit square in 3 x 3 cells with each side's boundary part from `kind`.
+pub fn square(kind: impl Fn(Side) -> Boundary) -> Mesh {
+    rectangle(
+        Rect {
+            x0: 0.0,
+            y0: 0.0,
+            x1: 1.0,
+            y1: 1.0,
+        },
+        3,
+        3,
+        |s, _| Tag::plain(kind(s)),
+    )
+    .unwrap()
+}
