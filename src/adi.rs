@@ -13,9 +13,16 @@
 //!
 //! The feedback is accumulated on the fly, `K^T += (M Z_i)(Z_i^T Bq)`, so the
 //! factor `Z` need not be stored (Alg. 1, lines 4 and 7).
+//!
+//! An indefinite right-hand side `-W D W^T` (`D` diagonal, `±1`: the Riccati
+//! residual that the residual form of Newton's step has on its right) is
+//! handled by the same recursion in `LDL^T` form (Lang, Mena, Saak 2014): each
+//! column keeps its sign, `X ≈ Σ Z_i D Z_i^T`, the residual is `W_i D W_i^T`
+//! and its norm a small QR.
 
 use crate::closed_loop::ClosedLoop;
 use crate::error::Result;
+use crate::lowrank::SymLowRank;
 use crate::operator::{split, to_complex, Operator};
 use crate::shifts;
 use crate::sparse::{hcat, norm2};
@@ -57,15 +64,19 @@ pub struct AdiResult {
     pub z: Option<Mat<f64>>,
     /// Shifts in the order used.
     pub used: Vec<c64>,
+    /// Column signs `D` of `w` (and of `z`) for an indefinite right-hand side.
+    pub signs: Option<Vec<f64>>,
 }
 
-/// Run LR-ADI on the closed loop `cl` with projected right-hand-side factor `w0`.
-/// `shifts` is the current shift list (replaced in projection mode).
-/// `progress(step, rel_res)` is called after every step.
+/// Run LR-ADI on the closed loop `cl` with projected right-hand-side factor
+/// `w0` (`-W W^T`, or `-W D W^T` with `signs = Some(D)`). `shifts` is the
+/// current shift list (replaced in projection mode). `progress(step, rel_res)`
+/// is called after every step.
 pub fn lradi<O: Operator>(
     cl: &mut ClosedLoop<'_, O>,
     bq: &Mat<f64>,
     w0: Mat<f64>,
+    signs: Option<Vec<f64>>,
     shifts: &mut Vec<c64>,
     opts: &AdiOptions,
     progress: &mut dyn FnMut(usize, f64),
@@ -74,7 +85,15 @@ pub fn lradi<O: Operator>(
     let r = bq.ncols();
     let mut kt = Mat::<f64>::zeros(n, r);
     let mut w = w0;
-    let res0 = norm2(w.as_ref()).powi(2);
+    if let Some(d) = &signs {
+        assert_eq!(d.len(), w.ncols(), "one sign per column of W");
+    }
+    // ||W D W^T||_2 (= ||W||_2^2 for D = I)
+    let resnorm = |w: &Mat<f64>| match &signs {
+        None => norm2(w.as_ref()).powi(2),
+        Some(d) => SymLowRank::weighted(w.as_ref(), d).norm2(),
+    };
+    let res0 = resnorm(&w);
     let mut res = Vec::new();
     let mut z: Option<Mat<f64>> = if opts.keep_z {
         Some(Mat::zeros(n, 0))
@@ -91,20 +110,29 @@ pub fn lradi<O: Operator>(
             why: String::new(),
             z,
             used,
+            signs,
         });
     }
     let mut sweep_vs: Mat<f64> = Mat::zeros(n, 0);
     let mut k = 0usize; // position in the shift list
     let mut step = 0usize;
-    let add =
-        |kt: &mut Mat<f64>, z: &mut Option<Mat<f64>>, zi: &Mat<f64>, cl: &ClosedLoop<'_, O>| {
-            let mzi = cl.op.mul_m(zi.as_ref());
-            let zb = zi.transpose() * bq;
-            *kt += &mzi * &zb;
-            if let Some(zz) = z.as_mut() {
-                *zz = hcat(zz.as_ref(), zi.as_ref());
+    // K^T += (M Z_i) D (Z_i^T Bq), with M Z_i known from the residual update
+    let add = |kt: &mut Mat<f64>, z: &mut Option<Mat<f64>>, zi: &Mat<f64>, mzi: &Mat<f64>| {
+        let mut zb = zi.transpose() * bq;
+        if let Some(d) = &signs {
+            // K^T += (M Z_i) D (Z_i^T Bq); a complex pair has two blocks
+            for i in 0..zb.nrows() {
+                let di = d[i % d.len()];
+                for j in 0..zb.ncols() {
+                    zb[(i, j)] *= di;
+                }
             }
-        };
+        }
+        *kt += mzi * &zb;
+        if let Some(zz) = z.as_mut() {
+            *zz = hcat(zz.as_ref(), zi.as_ref());
+        }
+    };
     let (converged, why) = 'adi: loop {
         if step >= opts.max_steps {
             let last = res.last().copied().unwrap_or(1.0);
@@ -136,8 +164,8 @@ pub fn lradi<O: Operator>(
             let v = cl.solve_real(q.re, w.as_ref())?;
             let mv = cl.op.mul_m(v.as_ref());
             w += (-2.0 * q.re) * &mv;
-            let zi = (-2.0 * q.re).sqrt() * &v;
-            add(&mut kt, &mut z, &zi, cl);
+            let c = (-2.0 * q.re).sqrt();
+            add(&mut kt, &mut z, &(c * &v), &(c * &mv));
             if opts.mode == ShiftMode::Projection {
                 sweep_vs = hcat(sweep_vs.as_ref(), v.as_ref());
             }
@@ -150,11 +178,20 @@ pub fn lradi<O: Operator>(
             let gamma = 2.0 * (-q.re).sqrt();
             let delta = q.re / q.im;
             let vrd = &vr + delta * &vi;
-            let mv = cl.op.mul_m(vrd.as_ref());
-            w += (gamma * gamma) * &mv;
+            let mv = cl.op.mul_m(hcat(vrd.as_ref(), vi.as_ref()).as_ref());
+            let r = vrd.ncols();
+            let (mvrd, mvi) = (mv.as_ref().subcols(0, r), mv.as_ref().subcols(r, r));
+            w += (gamma * gamma) * mvrd;
+            let c2 = gamma * (delta * delta + 1.0).sqrt();
             let z1 = gamma * &vrd;
-            let z2 = (gamma * (delta * delta + 1.0).sqrt()) * &vi;
-            add(&mut kt, &mut z, &hcat(z1.as_ref(), z2.as_ref()), cl);
+            let z2 = c2 * &vi;
+            let (mz1, mz2) = (gamma * mvrd, c2 * mvi);
+            add(
+                &mut kt,
+                &mut z,
+                &hcat(z1.as_ref(), z2.as_ref()),
+                &hcat(mz1.as_ref(), mz2.as_ref()),
+            );
             if opts.mode == ShiftMode::Projection {
                 sweep_vs = hcat(sweep_vs.as_ref(), hcat(vr.as_ref(), vi.as_ref()).as_ref());
             }
@@ -167,7 +204,7 @@ pub fn lradi<O: Operator>(
             };
             step += 2;
         }
-        let rel = norm2(w.as_ref()).powi(2) / res0;
+        let rel = resnorm(&w) / res0;
         res.push(rel);
         progress(step, rel);
         if !rel.is_finite() {
@@ -191,5 +228,6 @@ pub fn lradi<O: Operator>(
         why,
         z,
         used,
+        signs,
     })
 }

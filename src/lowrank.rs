@@ -29,6 +29,36 @@ impl SymLowRank {
         compress(u, s)
     }
 
+    /// `F diag(d) F^T` with one signed weight per column of `F`, compressed.
+    pub fn weighted(f: MatRef<'_, f64>, d: &[f64]) -> SymLowRank {
+        assert_eq!(f.ncols(), d.len(), "one weight per column");
+        compress(f.to_owned(), d.to_vec())
+    }
+
+    /// The factors `(F, d)` with `F diag(d) F^T = self`, `d = ±1`.
+    pub fn signed_factor(&self) -> (Mat<f64>, Vec<f64>) {
+        let f = Mat::from_fn(self.u.nrows(), self.s.len(), |i, j| {
+            self.u[(i, j)] * self.s[j].abs().sqrt()
+        });
+        (f, self.s.iter().map(|x| x.signum()).collect())
+    }
+
+    /// Split into the eigen-pieces with `|s_i| > rel * max |s|` and the rest:
+    /// `self = kept + dropped`, `||dropped||_2 <= rel ||self||_2`.
+    pub fn split(&self, rel: f64) -> (SymLowRank, SymLowRank) {
+        let big = self.norm2();
+        let pick = |keep: bool| {
+            let idx: Vec<usize> = (0..self.s.len())
+                .filter(|&i| (self.s[i].abs() > rel * big) == keep)
+                .collect();
+            SymLowRank {
+                u: Mat::from_fn(self.u.nrows(), idx.len(), |i, j| self.u[(i, idx[j])]),
+                s: idx.iter().map(|&i| self.s[i]).collect(),
+            }
+        };
+        (pick(true), pick(false))
+    }
+
     /// `Σ_k w_k A_k` for low-rank terms.
     pub fn combine(n: usize, terms: &[(&SymLowRank, f64)]) -> SymLowRank {
         let cols: usize = terms.iter().map(|(a, _)| a.u.ncols()).sum();

@@ -50,6 +50,25 @@ pub enum ShiftSource {
     Given(Vec<c64>),
 }
 
+/// What each Newton step's Lyapunov equation solves for.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum NewtonForm {
+    /// Kleinman's form, the paper's Algorithm 1: `X_m` itself, with the
+    /// right-hand side `W = Π~ [√λ Cq, K_{m-1}^T]`. The Riccati residual
+    /// cannot drop below the ADI tolerance.
+    Kleinman,
+    /// The residual (defect-correction) form: the update `Δ = X_m - X_{m-1}`
+    /// from `op(Ã) Δ M + M Δ op(Ã)^T = -R(X_{m-1})`, whose right-hand side is
+    /// the low-rank, indefinite Riccati residual `W_end W_end^T - ΔK^T ΔK` of
+    /// the previous step (eq. 2.21), solved by ADI in `LDL^T` form to a
+    /// tolerance relative to `||R(X_{m-1})||`. The same step as Kleinman's up
+    /// to the ADI error, which now shrinks with the residual: the residual
+    /// keeps falling quadratically below `adi_tol`, with cheap last steps.
+    /// The first step from a `K0` is a Kleinman step (`R(X_0)` is unknown).
+    Residual,
+}
+
 /// Options of the Newton iteration.
 #[derive(Clone, Debug)]
 pub struct NewtonOptions {
@@ -67,6 +86,11 @@ pub struct NewtonOptions {
     pub keep_z: bool,
     /// Damp Newton steps by the exact line search on the residual norm.
     pub line_search: bool,
+    /// Inexact Newton: step `m` stops its ADI once the Lyapunov residual is
+    /// below `η_m ||R(X_{m-1})||` (never tighter than `adi_tol`), see
+    /// [`adi_tolerance`]; `None`: every step to `adi_tol` (Algorithm 1).
+    pub inexact: Option<f64>,
+    pub form: NewtonForm,
 }
 
 impl Default for NewtonOptions {
@@ -86,6 +110,8 @@ impl Default for NewtonOptions {
             },
             keep_z: false,
             line_search: true,
+            inexact: Some(0.1),
+            form: NewtonForm::Residual,
         }
     }
 }
@@ -105,6 +131,8 @@ pub struct NewtonStep {
     pub residual: f64,
     /// Line-search step size (1: the plain Newton step).
     pub step_size: f64,
+    /// ADI tolerance of this step (relative to `||W_0||^2`; see [`adi_tolerance`]).
+    pub adi_tol: f64,
     /// Relative ADI residual after each ADI step.
     pub adi_residuals: Vec<f64>,
     pub seconds: f64,
@@ -123,8 +151,50 @@ pub struct NewtonResult {
     /// Seconds spent computing shifts.
     pub shift_seconds: f64,
     /// Newton steps before which the Penzl shifts were computed anew from
-    /// the current closed loop (ADI had slowed down with the old ones).
+    /// the current closed loop (the feedback had moved, or ADI had slowed down).
     pub shifts_refreshed: Vec<usize>,
+    /// Every shift list used, the initial one first (projection mode: the
+    /// initial one only).
+    pub shift_sets: Vec<Vec<c64>>,
+}
+
+/// ADI tolerance (relative to `||W_0||^2`) of one Newton step.
+///
+/// Inexact Newton (Benner, Heinkenschloss, Saak, Weichelt 2016, with the
+/// quadratic forcing term of Feitzinger, Hylla, Sachs 2009): the Lyapunov
+/// residual `||W_i W_i^T||_2 = ||W_i||_2^2` of step `m` need only be below
+/// `η_m ||R(X_{m-1})||_2` with `η_m = min(η_max, r_{m-1})`, where `r` is the
+/// normalized Riccati residual `||R||_2 / ||λ Π~ Cq Cq^T Π~^T||_2`; far from
+/// the solution this is loose, near it `η_m ~ r` keeps Newton quadratic. The
+/// result is clamped to `[adi_tol, η_max^2]`: a Kleinman step solved too
+/// loosely may not stabilize. When `R(X_{m-1})` is unknown (the first step
+/// from a `K0`: `X_0` is not available) the step uses `η_max^2`.
+///
+/// `res0 = ||W_0||_2^2`, `cnorm = ||λ Π~ Cq Cq^T Π~^T||_2`.
+pub fn adi_tolerance(
+    adi_tol: f64,
+    eta_max: Option<f64>,
+    residual: Option<f64>,
+    cnorm: f64,
+    res0: f64,
+) -> f64 {
+    let Some(eta_max) = eta_max else {
+        return adi_tol;
+    };
+    let rel = match residual {
+        Some(r) if r < 1.0 && res0 > 0.0 => eta_max.min(r) * r * cnorm / res0,
+        _ => return adi_tol,
+    };
+    let loosest = eta_max * eta_max;
+    rel.clamp(adi_tol.min(loosest), loosest)
+}
+
+/// ADI tolerance (relative to `||R(X_{m-1})||`) of a residual-form step:
+/// `min(η_max, r_{m-1})` (quadratic forcing), never tighter than `floor`,
+/// never looser than `η_max`; `η_max = 0.1` for exact Newton.
+pub fn residual_form_tolerance(floor: f64, eta_max: Option<f64>, residual: f64) -> f64 {
+    let eta = eta_max.unwrap_or(0.1);
+    eta.min(residual).max(floor).min(eta)
 }
 
 /// Progress events for a user interface.
@@ -235,9 +305,11 @@ pub fn solve<O: Operator>(
         return Err(Error::Input("no stable shift candidates: the (closed-loop) pencil looks unstable; give a stabilizing K0 or shifts in a file".into()));
     }
     let mut shift_seconds = t_shift.elapsed().as_secs_f64();
+    let mut shift_sets = vec![shifts.clone()];
     events(Event::Shifts(&shifts));
+    // fewest ADI steps of a Newton step solved to the final tolerance adi_tol
     let mut fastest: Option<usize> = None;
-    let mut fallback: Option<(Mat<f64>, SymLowRank)> = None;
+    let mut fallback: Option<(Mat<f64>, SymLowRank, f64)> = None;
     let mut no_search_next = false;
     // the current Riccati residual R(X_m) as a low-rank matrix: for K0 = 0
     // (X0 = 0) it is the constant term; with a K0 it is known after step 1
@@ -268,30 +340,92 @@ pub fn solve<O: Operator>(
         .as_ref()
         .map(|k| k.transpose().to_owned())
         .unwrap_or_else(|| Mat::zeros(bq.ncols(), n));
-    for m in 1..=opts.max_newton {
+    // the state before the last accepted step and its ADI tolerance: when the
+    // next ADI diverges after an inexact step, that step is redone exactly
+    let mut before_last: Option<(Option<Mat<f64>>, Option<SymLowRank>, f64)> = None;
+    let mut force_exact = false;
+    for _attempt in 1..=opts.max_newton {
+        let m = steps.len() + 1;
         let t0 = Instant::now();
         events(Event::NewtonStart(m));
-        let w0 = match &kt {
-            Some(k) => hcat(pcq.as_ref(), k.as_ref()),
-            None => pcq.clone(),
+        let prev_residual = steps
+            .last()
+            .map(|s: &NewtonStep| s.residual)
+            .or(if kt.is_none() { Some(1.0) } else { None });
+        // the residual form needs R(X_{m-1}); the factor Z is that of X_m only in Kleinman's
+        let residual_form = opts.form == NewtonForm::Residual && !opts.keep_z;
+        // in the residual form, the eigen-pieces of R(X_{m-1}) far below the
+        // ADI tolerance stay out of the right-hand side (its rank would grow
+        // by every step) and are added back to the new residual
+        let mut dropped: Option<SymLowRank> = None;
+        let (w0, signs, tol_m) = match (&r_cur, prev_residual) {
+            (Some(r), Some(res)) if residual_form => {
+                // no step solves its Lyapunov equation below adi_tol (or a tenth
+                // of residual_tol) times ||λ Π~ Cq Cq^T Π~^T||: the accuracy
+                // Kleinman's form has at best
+                let target = opts
+                    .residual_tol
+                    .map_or(opts.adi_tol, |t| opts.adi_tol.min(0.1 * t))
+                    .max(1e-14);
+                let floor = target * cnorm / r.norm2().max(f64::MIN_POSITIVE);
+                let tol = residual_form_tolerance(floor, opts.inexact, res);
+                let (kept, rest) = r.split(0.1 * tol);
+                let (f, d) = kept.signed_factor();
+                dropped = Some(rest);
+                (f, Some(d), tol)
+            }
+            _ => {
+                let w0 = match &kt {
+                    Some(k) => hcat(pcq.as_ref(), k.as_ref()),
+                    None => pcq.clone(),
+                };
+                let res0 = norm2(w0.as_ref()).powi(2);
+                let tol = adi_tolerance(opts.adi_tol, opts.inexact, prev_residual, cnorm, res0);
+                (w0, None, tol)
+            }
         };
-        // Penzl shifts come from the closed loop of K0; when the feedback has
-        // moved so far that they no longer fit (ADI needs more than three times
-        // the steps of the fastest Newton step so far), stop this ADI, compute
-        // the shifts anew from the current closed loop and redo the step.
+        let is_residual_step = signs.is_some();
+        let tol_m = if force_exact { opts.adi_tol } else { tol_m };
+        force_exact = false;
+        let step_opts = AdiOptions {
+            tol: tol_m,
+            ..adi_opts.clone()
+        };
+        let final_tol = tol_m <= opts.adi_tol && !is_residual_step;
+        let mut cl = ClosedLoop::new(op, trans, kt.clone(), bq.clone());
+        // Penzl shifts come from the closed loop of K0. When the last step
+        // moved the feedback by more than half its norm they are computed
+        // anew from the current closed loop before the step; and when ADI
+        // needs more than twice the steps of the fastest step at the same
+        // tolerance, this ADI is stopped, the shifts renewed and the step redone.
+        if let (ShiftSource::Penzl { kp, km, l0 }, Some(last)) = (&opts.shifts, steps.last()) {
+            if last.rel_change > 0.9 && refreshed.last() != Some(&m) {
+                let t_s = Instant::now();
+                let (s, info) = shifts::penzl(&mut cl, *kp, *km, *l0)?;
+                shift_seconds += t_s.elapsed().as_secs_f64();
+                if !s.is_empty() && info.unstable.is_empty() {
+                    cl.op.forget_shifted_factorizations();
+                    shifts = s;
+                    shift_sets.push(shifts.clone());
+                    shift_info = info;
+                    refreshed.push(m);
+                    events(Event::Shifts(&shifts));
+                }
+            }
+        }
         let cap = match (&opts.shifts, fastest) {
-            (ShiftSource::Penzl { .. }, Some(f)) => (2 * f).max(60).min(opts.max_adi),
+            (ShiftSource::Penzl { .. }, Some(f)) if final_tol => (2 * f).max(60).min(opts.max_adi),
             _ => opts.max_adi,
         };
-        let mut cl = ClosedLoop::new(op, trans, kt.clone(), bq.clone());
         let capped = AdiOptions {
             max_steps: cap,
-            ..adi_opts.clone()
+            ..step_opts.clone()
         };
         let mut adi = lradi(
             &mut cl,
             bq,
             w0.clone(),
+            signs.clone(),
             &mut shifts,
             &capped,
             &mut |i, r| events(Event::Adi(i, r)),
@@ -305,42 +439,80 @@ pub fn solve<O: Operator>(
                 if !s.is_empty() && info.unstable.is_empty() {
                     cl.op.forget_shifted_factorizations();
                     shifts = s;
+                    shift_sets.push(shifts.clone());
                     shift_info = info;
                     refreshed.push(m);
                     events(Event::Shifts(&shifts));
                 }
                 wasted = adi.used.len();
-                adi = lradi(&mut cl, bq, w0, &mut shifts, &adi_opts, &mut |i, r| {
-                    events(Event::Adi(i, r))
-                })?;
+                adi = lradi(
+                    &mut cl,
+                    bq,
+                    w0,
+                    signs,
+                    &mut shifts,
+                    &step_opts,
+                    &mut |i, r| events(Event::Adi(i, r)),
+                )?;
             }
         }
         drop(cl);
-        if adi.converged {
+        if adi.converged && final_tol {
             fastest = Some(fastest.map_or(adi.used.len(), |f: usize| f.min(adi.used.len())));
         }
         if !adi.converged && (adi.why.contains("diverged") || adi.why.contains("not finite")) {
-            if let Some((k1, r1)) = fallback.take() {
+            if let Some((k1, r1, rel1)) = fallback.take() {
                 // the extrapolated step (t > 1) left the closed loop unstable:
                 // go back to the plain Newton step and redo this one
                 adi_failures.push(format!(
                     "Newton step {m}: ADI diverged after a line-search step t > 1; redone from the plain Newton step"
                 ));
+                if let Some(last) = steps.last_mut() {
+                    last.step_size = 1.0;
+                    last.rel_change = rel1;
+                    last.residual = r1.norm2() / cnorm;
+                }
                 k_rows = k1.transpose().to_owned();
                 kt = Some(k1);
                 r_cur = Some(r1);
                 no_search_next = true;
                 continue;
             }
+            if let Some((k_prev, r_prev, tol_prev)) = before_last.take() {
+                if tol_prev > opts.adi_tol {
+                    // an inexact Kleinman step need not stabilize: redo it to tol_ADI
+                    adi_failures.push(format!(
+                        "Newton step {m}: ADI diverged after the inexact step {}; that step redone with tol_ADI",
+                        m - 1
+                    ));
+                    steps.pop();
+                    k_rows = k_prev
+                        .as_ref()
+                        .map(|k| k.transpose().to_owned())
+                        .unwrap_or_else(|| Mat::zeros(bq.ncols(), n));
+                    kt = k_prev;
+                    r_cur = r_prev;
+                    force_exact = true;
+                    no_search_next = true;
+                    continue;
+                }
+            }
         }
-        let khat = adi.kt; // n x r, the Newton step's K^T
-        let dfull = match &kt {
-            Some(k) => &khat - k,
-            None => khat.clone(),
+        // ΔK^T = M Δ Bq: the ADI's K^T is X_m's in Kleinman's form, Δ's in the residual form
+        let dfull = match (&kt, is_residual_step) {
+            (_, true) | (None, _) => adi.kt,
+            (Some(k), false) => &adi.kt - k,
         };
         // line search on the Frobenius norm of the new residual (needs the
         // current residual: known from K0 = 0, or after the first step)
-        let lres = SymLowRank::new(n, &[(adi.w.as_ref(), 1.0)]);
+        let lres = match (&adi.signs, &dropped) {
+            (Some(d), Some(e)) => SymLowRank::combine(
+                n,
+                &[(&SymLowRank::weighted(adi.w.as_ref(), d), 1.0), (e, 1.0)],
+            ),
+            (Some(d), None) => SymLowRank::weighted(adi.w.as_ref(), d),
+            _ => SymLowRank::new(n, &[(adi.w.as_ref(), 1.0)]),
+        };
         let dd = SymLowRank::new(n, &[(dfull.as_ref(), 1.0)]);
         // only far from the solution: near it Newton converges quadratically
         // and the ADI's inexactness would dominate the search
@@ -356,7 +528,12 @@ pub fn solve<O: Operator>(
                 Some(k) => k + &dfull,
                 None => dfull.clone(),
             };
-            (k1, SymLowRank::combine(n, &[(&lres, 1.0), (&dd, -1.0)]))
+            let rel1 = fro(dfull.as_ref()) / fro(k1.as_ref()).max(f64::MIN_POSITIVE);
+            (
+                k1,
+                SymLowRank::combine(n, &[(&lres, 1.0), (&dd, -1.0)]),
+                rel1,
+            )
         });
         let r_new = match (&r_cur, t != 1.0) {
             (Some(r), true) => SymLowRank::combine(n, &[(r, 1.0 - t), (&lres, t), (&dd, -t * t)]),
@@ -374,6 +551,7 @@ pub fn solve<O: Operator>(
             f64::INFINITY
         };
         let residual = r_new.norm2() / cnorm;
+        before_last = Some((kt.clone(), r_cur.take(), tol_m));
         r_cur = Some(r_new);
         let step = NewtonStep {
             step: m,
@@ -383,6 +561,7 @@ pub fn solve<O: Operator>(
             rel_change,
             residual,
             step_size: t,
+            adi_tol: tol_m,
             adi_residuals: adi.res.clone(),
             seconds: t0.elapsed().as_secs_f64(),
         };
@@ -437,5 +616,6 @@ pub fn solve<O: Operator>(
         z,
         shift_seconds,
         shifts_refreshed: refreshed,
+        shift_sets,
     })
 }

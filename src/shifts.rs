@@ -276,9 +276,21 @@ pub fn projection<O: Operator>(
     let ev = f
         .eigenvalues()
         .map_err(|e| Error::Numerical(format!("projection shifts: eigenvalues failed: {e:?}")))?;
+    // unstable Ritz values of the projection are mirrored, not dropped (a
+    // projection of a stable pencil need not be stable; its mirror image
+    // still damps that part of the spectrum)
     let stable: Vec<c64> = ev
         .into_iter()
-        .filter(|t| t.re < 0.0 && t.re.is_finite() && t.im.is_finite())
+        .filter(|t| t.re.is_finite() && t.im.is_finite() && t.norm() > 0.0)
+        .map(|t| if t.re > 0.0 { -t } else { t })
+        .map(|t| {
+            if t.im.abs() < 1e-12 * t.norm() {
+                c64::new(t.re, 0.0)
+            } else {
+                t
+            }
+        })
+        .filter(|t| t.re < 0.0)
         .collect();
     Ok(lp_mnmx(&stable, max))
 }

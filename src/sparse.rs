@@ -263,32 +263,44 @@ impl Csc {
     /// transpose when `trans` is set.
     pub fn mul_acc(&self, trans: bool, alpha: f64, x: MatRef<'_, f64>, mut y: MatMut<'_, f64>) {
         let k = x.ncols();
+        // contiguous copies of the columns: plain slice loops, no index views
+        let mut xs = vec![0.0; x.nrows()];
+        let mut ys = vec![0.0; y.nrows()];
         if !trans {
             assert_eq!((x.nrows(), y.nrows()), (self.ncols, self.nrows));
             for c in 0..k {
-                let xc = x.col(c);
-                let mut yc = y.as_mut().col_mut(c);
-                for j in 0..self.ncols {
-                    let xj = alpha * xc[j];
+                for (v, &e) in xs.iter_mut().zip(x.col(c).iter()) {
+                    *v = e;
+                }
+                for (v, &e) in ys.iter_mut().zip(y.as_ref().col(c).iter()) {
+                    *v = e;
+                }
+                for (j, &xj) in xs.iter().enumerate() {
+                    let xj = alpha * xj;
                     if xj == 0.0 {
                         continue;
                     }
                     let (ri, vi) = self.col(j);
                     for (&i, &a) in ri.iter().zip(vi) {
-                        yc[i] += a * xj;
+                        ys[i] += a * xj;
                     }
+                }
+                for (v, &e) in y.as_mut().col_mut(c).iter_mut().zip(ys.iter()) {
+                    *v = e;
                 }
             }
         } else {
             assert_eq!((x.nrows(), y.nrows()), (self.nrows, self.ncols));
             for c in 0..k {
-                let xc = x.col(c);
+                for (v, &e) in xs.iter_mut().zip(x.col(c).iter()) {
+                    *v = e;
+                }
                 let mut yc = y.as_mut().col_mut(c);
                 for j in 0..self.ncols {
                     let (ri, vi) = self.col(j);
                     let mut s = 0.0;
                     for (&i, &a) in ri.iter().zip(vi) {
-                        s += a * xc[i];
+                        s += a * xs[i];
                     }
                     yc[j] += alpha * s;
                 }

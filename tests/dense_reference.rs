@@ -3,7 +3,7 @@
 use faer::Mat;
 use flowlqr::bundle::Bundle;
 use flowlqr::dense;
-use flowlqr::newton::{Equation, NewtonOptions, ShiftSource};
+use flowlqr::newton::{Equation, NewtonForm, NewtonOptions, ShiftSource};
 use flowlqr::synthetic::Synthetic;
 use flowlqr::system::{input_matrix, output_matrix_t, solve_bundle};
 
@@ -245,5 +245,45 @@ fn output_that_vanishes_on_the_manifold_is_refused() {
     assert!(
         err.to_string().contains("vanishes on the manifold"),
         "{err}"
+    );
+}
+
+#[test]
+fn residual_and_kleinman_forms_at_default_tolerances() {
+    // the same Newton steps, different right-hand sides: at the default
+    // tolerances (tol_ADI = 1e-7, inexact Newton) Kleinman's residual stops
+    // near tol_ADI, the residual form (indefinite LDL^T right-hand sides)
+    // goes on falling, and both gains agree with the dense reference
+    let b = Synthetic {
+        nx: 24,
+        ny: 18,
+        ..Default::default()
+    }
+    .bundle();
+    let mut errs = Vec::new();
+    for form in [NewtonForm::Residual, NewtonForm::Kleinman] {
+        let opts = NewtonOptions {
+            form,
+            ..Default::default()
+        };
+        let e = check(&b, None, &opts);
+        let out = solve_bundle(&b, None, &opts, 1 << 30, &mut |_| {}).unwrap();
+        let tols: Vec<f64> = out.result.steps.iter().map(|s| s.adi_tol).collect();
+        eprintln!("{form:?}: ADI tolerances {tols:?}");
+        errs.push((e, out.result.steps.last().unwrap().residual, tols));
+    }
+    let (e_res, r_res, tols_res) = &errs[0];
+    let (e_kl, r_kl, _) = &errs[1];
+    assert!(*e_res < 1e-9, "residual form: relative error {e_res:.2e}");
+    assert!(*e_kl < 1e-8, "Kleinman form: relative error {e_kl:.2e}");
+    assert!(
+        *r_res < 1e-9 && *r_kl < 1e-8,
+        "residuals {r_res:.2e}, {r_kl:.2e}"
+    );
+    // inexact Newton: the first steps are solved loosely, the last ones tighter
+    assert!(tols_res[0] >= 1e-2, "{tols_res:?}");
+    assert!(
+        tols_res.iter().skip(1).any(|&t| t < tols_res[0]),
+        "{tols_res:?}"
     );
 }

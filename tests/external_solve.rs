@@ -5,7 +5,7 @@
 //! the data are absent.
 use flowlqr::bundle::Bundle;
 use flowlqr::closed_loop::ClosedLoop;
-use flowlqr::newton::NewtonOptions;
+use flowlqr::newton::{NewtonForm, NewtonOptions};
 use flowlqr::operator::Trans;
 use flowlqr::saddle::SaddlePointOperator;
 use flowlqr::shifts;
@@ -50,10 +50,17 @@ fn unstable_ritz(b: &Bundle, k: Option<&faer::Mat<f64>>) -> Vec<(f64, f64)> {
     info.unstable
 }
 
-fn solve_to_1e10(b: &Bundle) -> faer::Mat<f64> {
-    let opts = NewtonOptions {
-        adi_tol: 1e-12,
-        ..Default::default()
+/// Solve to a normalized residual of 1e-10: the residual form with the
+/// default options gets there by itself; Kleinman's form (the paper's
+/// Algorithm 1) needs tol_ADI = 1e-12, its residual cannot drop below it.
+fn solve_to_1e10(b: &Bundle, form: NewtonForm) -> faer::Mat<f64> {
+    let opts = match form {
+        NewtonForm::Residual => NewtonOptions::default(),
+        NewtonForm::Kleinman => NewtonOptions {
+            adi_tol: 1e-12,
+            form,
+            ..Default::default()
+        },
     };
     let out = solve_bundle(b, b.k0.as_ref(), &opts, 1 << 30, &mut |_| {}).unwrap();
     let r = &out.result;
@@ -71,12 +78,19 @@ fn solve_to_1e10(b: &Bundle) -> faer::Mat<f64> {
         "normalized residual {:.2e}",
         last.residual
     );
-    // one factorization per distinct shift (conjugates share), plus the q = 0 one for Penzl
-    let distinct = r.shifts.iter().filter(|q| q.im >= 0.0).count();
+    // one factorization per distinct shift of each shift list (conjugates
+    // share one), plus the q = 0 one of each Penzl run and the mass matrix's
+    let distinct: usize = r
+        .shift_sets
+        .iter()
+        .map(|s| s.iter().filter(|q| q.im >= 0.0).count())
+        .sum();
     assert!(
-        out.stats.factorizations_real + out.stats.factorizations_complex <= distinct + 2,
-        "{:?}",
-        out.stats
+        out.stats.factorizations_real + out.stats.factorizations_complex
+            <= distinct + r.shift_sets.len() + 1,
+        "{:?} for {} shift lists",
+        out.stats,
+        r.shift_sets.len()
     );
     r.k.clone()
 }
@@ -88,7 +102,7 @@ fn re100_from_zero_and_stable_closed_loop() {
         unstable_ritz(&b, None).is_empty(),
         "Re 100 open loop should be stable"
     );
-    let k = solve_to_1e10(&b);
+    let k = solve_to_1e10(&b, NewtonForm::Kleinman);
     assert!(unstable_ritz(&b, Some(&k)).is_empty());
 }
 
@@ -105,6 +119,6 @@ fn re300_from_feed0_and_stable_closed_loop() {
         unstable_ritz(&b, b.k0.as_ref()).is_empty(),
         "Feed0 must stabilize"
     );
-    let k = solve_to_1e10(&b);
+    let k = solve_to_1e10(&b, NewtonForm::Residual);
     assert!(unstable_ritz(&b, Some(&k)).is_empty());
 }

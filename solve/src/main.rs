@@ -5,7 +5,7 @@
 use clap::{Parser, ValueEnum};
 use faer::{c64, Mat};
 use flowlqr::bundle::Bundle;
-use flowlqr::newton::{Equation, Event, NewtonOptions, ShiftSource};
+use flowlqr::newton::{Equation, Event, NewtonForm, NewtonOptions, ShiftSource};
 use flowlqr::plot::{log_plot, Series};
 use flowlqr::report;
 use flowlqr::system::{solve_bundle_many, SolveOutcome};
@@ -24,6 +24,14 @@ enum Eq {
     Control,
     /// Observer gain L (n x p) of the dual equation: A Y M + M Y A^T - M Y C^T C Y M + λ B B^T = 0
     Filter,
+}
+
+#[derive(Clone, Copy, Debug, ValueEnum)]
+enum Form {
+    /// Solve for the update X_m - X_{m-1}; right-hand side: the Riccati residual
+    Residual,
+    /// Solve for X_m (the paper's Algorithm 1)
+    Kleinman,
 }
 
 #[derive(Parser, Debug)]
@@ -86,6 +94,15 @@ struct Cli {
     /// Plain Newton steps: no line search on the Riccati residual
     #[arg(long)]
     no_line_search: bool,
+    /// Forcing bound η_max of inexact Newton: step m stops ADI once the Lyapunov residual is below min(η_max, r) ||R(X_{m-1})|| (r: normalized Riccati residual), never tighter than --adi-tol
+    #[arg(long, default_value_t = 0.1)]
+    forcing: f64,
+    /// Exact Newton as in the paper's Algorithm 1: every step runs ADI to --adi-tol
+    #[arg(long)]
+    no_inexact: bool,
+    /// What each Newton step solves for: `residual` (the update, right-hand side the low-rank Riccati residual; the residual keeps falling below --adi-tol) or `kleinman` (X itself, the paper's Algorithm 1)
+    #[arg(long, value_enum, default_value_t = Form::Residual)]
+    newton_form: Form,
     /// Only load, validate and summarize the bundle
     #[arg(long)]
     check: bool,
@@ -183,6 +200,12 @@ fn run(cli: &Cli) -> Result<i32> {
             return Err(Error::Input(format!("{name} must be in (0, 1), got {v}")));
         }
     }
+    if !(cli.forcing > 0.0 && cli.forcing < 1.0) {
+        return Err(Error::Input(format!(
+            "--forcing must be in (0, 1), got {}",
+            cli.forcing
+        )));
+    }
     for &l in &cli.lambda {
         if !(l > 0.0 && l.is_finite()) {
             return Err(Error::Input(format!("--lambda must be positive, got {l}")));
@@ -206,6 +229,11 @@ fn run(cli: &Cli) -> Result<i32> {
         shifts,
         keep_z: cli.write_z,
         line_search: !cli.no_line_search,
+        inexact: (!cli.no_inexact).then_some(cli.forcing),
+        form: match cli.newton_form {
+            Form::Residual => NewtonForm::Residual,
+            Form::Kleinman => NewtonForm::Kleinman,
+        },
     };
 
     let pb = if cli.quiet {
@@ -386,6 +414,7 @@ fn write_outputs(
             "adi_tol": cli.adi_tol, "max_newton": cli.max_newton, "max_adi": cli.max_adi,
             "shifts": cli.shifts, "num_shifts": cli.num_shifts, "arnoldi_plus": cli.arnoldi_plus,
             "arnoldi_minus": cli.arnoldi_minus, "memory_budget_bytes": budget, "line_search": !cli.no_line_search,
+            "newton_form": format!("{:?}", cli.newton_form).to_lowercase(), "inexact_forcing": if cli.no_inexact { None } else { Some(cli.forcing) },
             "k0": if cli.no_k0 { "none".to_string() } else if let Some(f) = &cli.k0 { f.display().to_string() } else if b.k0.is_some() && equation == Equation::Control { "bundle K0".into() } else { "none (K0 = 0)".into() },
         },
         "status": {
@@ -402,6 +431,7 @@ fn write_outputs(
         "shifts": shifts,
         "ritz_values": r.shift_info,
         "shifts_refreshed_before_steps": r.shifts_refreshed,
+        "shift_sets": r.shift_sets.iter().map(|set| set.iter().map(|q| [q.re, q.im]).collect::<Vec<_>>()).collect::<Vec<_>>(),
         "counts": out.stats,
         "seconds": {
             "load": load_seconds,
@@ -447,6 +477,9 @@ struct StudyCli {
 }
 
 fn main() -> ExitCode {
+    if std::env::var("FLOWLQR_SEQ").is_ok() {
+        faer::set_global_parallelism(faer::Par::Seq);
+    }
     let args: Vec<std::ffi::OsString> = std::env::args_os().collect();
     let res = if args.get(1).is_some_and(|a| a == "study") {
         let s = StudyCli::parse_from(&args[1..]);
