@@ -393,27 +393,34 @@ pub fn solve<O: Operator>(
         };
         let final_tol = tol_m <= opts.adi_tol && !is_residual_step;
         let mut cl = ClosedLoop::new(op, trans, kt.clone(), bq.clone());
-        // Penzl shifts come from the closed loop of K0. When the last step
-        // moved the feedback by more than half its norm they are computed
-        // anew from the current closed loop before the step; and when ADI
-        // needs more than twice the steps of the fastest step at the same
-        // tolerance, this ADI is stopped, the shifts renewed and the step redone.
-        if let (ShiftSource::Penzl { kp, km, l0 }, Some(last)) = (&opts.shifts, steps.last()) {
-            if last.rel_change > 0.9 && refreshed.last() != Some(&m) {
-                let t_s = Instant::now();
-                let (s, info) = shifts::penzl(&mut cl, *kp, *km, *l0)?;
-                shift_seconds += t_s.elapsed().as_secs_f64();
-                if !s.is_empty() && info.unstable.is_empty() {
-                    cl.op.forget_shifted_factorizations();
-                    shifts = s;
-                    shift_sets.push(shifts.clone());
-                    shift_info = info;
-                    refreshed.push(m);
-                    events(Event::Shifts(&shifts));
+        // Penzl shifts come from the closed loop of K0; when the feedback
+        // moves they may stop fitting. An ADI run is stopped, the shifts are
+        // computed anew from the current closed loop and the step is redone
+        // when it needs more than 60 steps right after a step that changed
+        // the feedback by more than 90 %, or, at the final tolerance, more
+        // than twice the steps of the fastest such step. (Renewing costs a
+        // Penzl run and one factorization per shift: on large problems whose
+        // ADI needs few steps it never pays, and is never triggered.)
+        macro_rules! renew_shifts {
+            () => {
+                if let ShiftSource::Penzl { kp, km, l0 } = &opts.shifts {
+                    let t_s = Instant::now();
+                    let (s, info) = shifts::penzl(&mut cl, *kp, *km, *l0)?;
+                    shift_seconds += t_s.elapsed().as_secs_f64();
+                    if !s.is_empty() && info.unstable.is_empty() {
+                        cl.op.forget_shifted_factorizations();
+                        shifts = s;
+                        shift_sets.push(shifts.clone());
+                        shift_info = info;
+                        refreshed.push(m);
+                        events(Event::Shifts(&shifts));
+                    }
                 }
-            }
+            };
         }
+        let moved = steps.last().is_some_and(|s| s.rel_change > 0.9);
         let cap = match (&opts.shifts, fastest) {
+            (ShiftSource::Penzl { .. }, _) if moved => 60.min(opts.max_adi),
             (ShiftSource::Penzl { .. }, Some(f)) if final_tol => (2 * f).max(60).min(opts.max_adi),
             _ => opts.max_adi,
         };
@@ -431,19 +438,9 @@ pub fn solve<O: Operator>(
             &mut |i, r| events(Event::Adi(i, r)),
         )?;
         let mut wasted = 0;
-        if !adi.converged && cap < opts.max_adi {
-            if let ShiftSource::Penzl { kp, km, l0 } = &opts.shifts {
-                let t_s = Instant::now();
-                let (s, info) = shifts::penzl(&mut cl, *kp, *km, *l0)?;
-                shift_seconds += t_s.elapsed().as_secs_f64();
-                if !s.is_empty() && info.unstable.is_empty() {
-                    cl.op.forget_shifted_factorizations();
-                    shifts = s;
-                    shift_sets.push(shifts.clone());
-                    shift_info = info;
-                    refreshed.push(m);
-                    events(Event::Shifts(&shifts));
-                }
+        if !adi.converged && cap < opts.max_adi && adi.used.len() >= cap {
+            if matches!(opts.shifts, ShiftSource::Penzl { .. }) {
+                renew_shifts!();
                 wasted = adi.used.len();
                 adi = lradi(
                     &mut cl,

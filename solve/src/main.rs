@@ -103,6 +103,11 @@ struct Cli {
     /// What each Newton step solves for: `residual` (the update, right-hand side the low-rank Riccati residual; the residual keeps falling below --adi-tol) or `kleinman` (X itself, the paper's Algorithm 1)
     #[arg(long, value_enum, default_value_t = Form::Residual)]
     newton_form: Form,
+    /// Threads for factorizations and dense kernels (default 1: on two cores
+    /// faer's parallel kernels were slower for every bundle measured, see
+    /// scripts/bench_solve.sh)
+    #[arg(long, default_value_t = 1)]
+    threads: usize,
     /// Only load, validate and summarize the bundle
     #[arg(long)]
     check: bool,
@@ -217,6 +222,10 @@ fn run(cli: &Cli) -> Result<i32> {
             .map(|b| (b / 2) as usize)
             .unwrap_or(4 << 30),
     };
+    faer::set_global_parallelism(match std::num::NonZeroUsize::new(cli.threads) {
+        Some(t) if t.get() > 1 => faer::Par::rayon(t.get()),
+        _ => faer::Par::Seq,
+    });
     atomic::create_dir(&cli.out)?;
     let opts = NewtonOptions {
         equation,
@@ -414,7 +423,7 @@ fn write_outputs(
             "adi_tol": cli.adi_tol, "max_newton": cli.max_newton, "max_adi": cli.max_adi,
             "shifts": cli.shifts, "num_shifts": cli.num_shifts, "arnoldi_plus": cli.arnoldi_plus,
             "arnoldi_minus": cli.arnoldi_minus, "memory_budget_bytes": budget, "line_search": !cli.no_line_search,
-            "newton_form": format!("{:?}", cli.newton_form).to_lowercase(), "inexact_forcing": if cli.no_inexact { None } else { Some(cli.forcing) },
+            "threads": cli.threads, "newton_form": format!("{:?}", cli.newton_form).to_lowercase(), "inexact_forcing": if cli.no_inexact { None } else { Some(cli.forcing) },
             "k0": if cli.no_k0 { "none".to_string() } else if let Some(f) = &cli.k0 { f.display().to_string() } else if b.k0.is_some() && equation == Equation::Control { "bundle K0".into() } else { "none (K0 = 0)".into() },
         },
         "status": {
@@ -477,9 +486,6 @@ struct StudyCli {
 }
 
 fn main() -> ExitCode {
-    if std::env::var("FLOWLQR_SEQ").is_ok() {
-        faer::set_global_parallelism(faer::Par::Seq);
-    }
     let args: Vec<std::ffi::OsString> = std::env::args_os().collect();
     let res = if args.get(1).is_some_and(|a| a == "study") {
         let s = StudyCli::parse_from(&args[1..]);

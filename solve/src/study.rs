@@ -32,6 +32,10 @@ pub struct AdiStudy {
     pub adi_tols: Vec<f64>,
 }
 
+fn d_true() -> bool {
+    true
+}
+
 /// The study file.
 #[derive(Clone, Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -54,6 +58,12 @@ pub struct Study {
     /// Extra arguments for every `solve` call (e.g. ["--max-newton", "40"]).
     #[serde(default)]
     pub solve_args: Vec<String>,
+    /// Run the paper's Algorithm 1 as it stands (Kleinman's form, every
+    /// step's ADI to tol_ADI: `--newton-form kleinman --no-inexact`), so that
+    /// ADI steps and tol_ADI mean what they mean in the paper. Default true;
+    /// false: `solve`'s defaults (residual form, inexact Newton).
+    #[serde(default = "d_true")]
+    pub paper_algorithm: bool,
     /// Markdown appended to the results page (discussion).
     #[serde(default)]
     pub notes: String,
@@ -121,6 +131,9 @@ impl Study {
             format!("{adi_tol:e}"),
             "--quiet".into(),
         ];
+        if self.paper_algorithm {
+            a.extend(["--newton-form", "kleinman", "--no-inexact"].map(String::from));
+        }
         a.extend(self.solve_args.iter().cloned());
         a
     }
