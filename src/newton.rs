@@ -106,7 +106,7 @@ impl Default for NewtonOptions {
             shifts: ShiftSource::Penzl {
                 kp: 50,
                 km: 25,
-                l0: 20,
+                l0: 12,
             },
             keep_z: false,
             line_search: true,

@@ -77,7 +77,7 @@ struct Cli {
     #[arg(long, default_value = "penzl")]
     shifts: String,
     /// Number of Penzl shifts
-    #[arg(long, default_value_t = 20)]
+    #[arg(long, default_value_t = 12)]
     num_shifts: usize,
     /// Arnoldi steps with M^-1 A (Penzl)
     #[arg(long, default_value_t = 50)]
