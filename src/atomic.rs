@@ -47,3 +47,42 @@ pub fn write_bytes(path: &Path, bytes: &[u8]) -> Result<()> {
 pub fn create_dir(dir: &Path) -> Result<()> {
     std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, "cannot create directory", e))
 }
+
+/// A fresh directory that is removed with everything in it when dropped
+/// (scratch space for tests and benchmarks; derefs to its path).
+pub struct ScratchDir(PathBuf);
+
+impl ScratchDir {
+    /// `temp_dir()/<tag>-<pid>`, emptied first.
+    pub fn new(tag: &str) -> ScratchDir {
+        let d = std::env::temp_dir().join(format!("{tag}-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&d);
+        std::fs::create_dir_all(&d).expect("cannot create a scratch directory");
+        ScratchDir(d)
+    }
+}
+
+impl std::ops::Deref for ScratchDir {
+    type Target = Path;
+    fn deref(&self) -> &Path {
+        &self.0
+    }
+}
+
+impl AsRef<Path> for ScratchDir {
+    fn as_ref(&self) -> &Path {
+        &self.0
+    }
+}
+
+impl AsRef<std::ffi::OsStr> for ScratchDir {
+    fn as_ref(&self) -> &std::ffi::OsStr {
+        self.0.as_os_str()
+    }
+}
+
+impl Drop for ScratchDir {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_dir_all(&self.0);
+    }
+}

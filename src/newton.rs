@@ -122,7 +122,9 @@ pub struct NewtonStep {
     pub step: usize,
     /// ADI steps of this Newton step, including discarded ones.
     pub adi_steps: usize,
-    /// ADI steps thrown away because the shifts were renewed mid-step.
+    /// ADI steps thrown away: of a run stopped to renew the shifts, of an
+    /// attempt that diverged and was redone (and of the inexact step redone
+    /// because of it).
     pub adi_steps_discarded: usize,
     pub adi_converged: bool,
     /// `||K_m - K_{m-1}||_F / ||K_m||_F`
@@ -344,6 +346,9 @@ pub fn solve<O: Operator>(
     // next ADI diverges after an inexact step, that step is redone exactly
     let mut before_last: Option<(Option<Mat<f64>>, Option<SymLowRank>, f64)> = None;
     let mut force_exact = false;
+    // ADI steps of attempts that diverged and were redone: counted with the
+    // step that replaces them
+    let mut lost_steps = 0usize;
     for _attempt in 1..=opts.max_newton {
         let m = steps.len() + 1;
         let t0 = Instant::now();
@@ -396,9 +401,10 @@ pub fn solve<O: Operator>(
         // Penzl shifts come from the closed loop of K0; when the feedback
         // moves they may stop fitting. An ADI run is stopped, the shifts are
         // computed anew from the current closed loop and the step is redone
-        // when it needs more than 60 steps right after a step that changed
-        // the feedback by more than 90 %, or, at the final tolerance, more
-        // than twice the steps of the fastest such step. (Renewing costs a
+        // when, right after a step that changed the feedback by more than
+        // 90 %, it needs more than twice the steps the last step would have
+        // needed at this tolerance (at least 60), or, at the final tolerance,
+        // more than twice the steps of the fastest such step. (Renewing costs a
         // Penzl run and one factorization per shift: on large problems whose
         // ADI needs few steps it never pays, and is never triggered.)
         macro_rules! renew_shifts {
@@ -418,9 +424,19 @@ pub fn solve<O: Operator>(
                 }
             };
         }
-        let moved = steps.last().is_some_and(|s| s.rel_change > 0.9);
+        // after a large change: twice the steps the last step would need at
+        // this tolerance (linear convergence: steps ~ ln tol), at least 60
+        let moved = steps
+            .last()
+            .filter(|s| s.rel_change > 0.9 && s.adi_tol < 1.0)
+            .map(|s| {
+                let kept = (s.adi_steps - s.adi_steps_discarded) as f64;
+                ((2.0 * kept * tol_m.ln() / s.adi_tol.ln()).ceil() as usize).max(60)
+            });
         let cap = match (&opts.shifts, fastest) {
-            (ShiftSource::Penzl { .. }, _) if moved => 60.min(opts.max_adi),
+            (ShiftSource::Penzl { .. }, _) if moved.is_some() => {
+                moved.unwrap_or(60).min(opts.max_adi)
+            }
             (ShiftSource::Penzl { .. }, Some(f)) if final_tol => (2 * f).max(60).min(opts.max_adi),
             _ => opts.max_adi,
         };
@@ -473,6 +489,7 @@ pub fn solve<O: Operator>(
                 kt = Some(k1);
                 r_cur = Some(r1);
                 no_search_next = true;
+                lost_steps += adi.used.len() + wasted;
                 continue;
             }
             if let Some((k_prev, r_prev, tol_prev)) = before_last.take() {
@@ -482,7 +499,9 @@ pub fn solve<O: Operator>(
                         "Newton step {m}: ADI diverged after the inexact step {}; that step redone with tol_ADI",
                         m - 1
                     ));
-                    steps.pop();
+                    if let Some(popped) = steps.pop() {
+                        lost_steps += popped.adi_steps;
+                    }
                     k_rows = k_prev
                         .as_ref()
                         .map(|k| k.transpose().to_owned())
@@ -491,6 +510,7 @@ pub fn solve<O: Operator>(
                     r_cur = r_prev;
                     force_exact = true;
                     no_search_next = true;
+                    lost_steps += adi.used.len() + wasted;
                     continue;
                 }
             }
@@ -552,8 +572,8 @@ pub fn solve<O: Operator>(
         r_cur = Some(r_new);
         let step = NewtonStep {
             step: m,
-            adi_steps: adi.used.len() + wasted,
-            adi_steps_discarded: wasted,
+            adi_steps: adi.used.len() + wasted + lost_steps,
+            adi_steps_discarded: wasted + lost_steps,
             adi_converged: adi.converged,
             rel_change,
             residual,
@@ -562,6 +582,7 @@ pub fn solve<O: Operator>(
             adi_residuals: adi.res.clone(),
             seconds: t0.elapsed().as_secs_f64(),
         };
+        lost_steps = 0;
         events(Event::NewtonDone(&step));
         steps.push(step);
         k_rows = knew.transpose().to_owned();

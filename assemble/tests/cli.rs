@@ -1,12 +1,9 @@
 //! `assemble mesh` as users' scripts call it.
-use std::path::PathBuf;
+use flowlqr::atomic::ScratchDir;
 use std::process::Command;
 
-fn tmp(tag: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("assemble-cli-{tag}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
+fn tmp(tag: &str) -> ScratchDir {
+    ScratchDir::new(&format!("assemble-cli-{tag}"))
 }
 
 fn run(args: &[&str]) -> (i32, String, String) {

@@ -6,6 +6,7 @@ use assemble::geometry::Reactor;
 use assemble::levels::level;
 use assemble::linearization::{assemble, Assembled, Params};
 use assemble::output::write_bundle;
+use flowlqr::atomic::ScratchDir;
 use flowlqr::bundle::{Bundle, Manifest};
 use flowlqr::closed_loop::ClosedLoop;
 use flowlqr::dense;
@@ -14,12 +15,9 @@ use flowlqr::operator::Trans;
 use flowlqr::saddle::SaddlePointOperator;
 use flowlqr::shifts;
 use flowlqr::system::{input_matrix, output_matrix_t, solve_bundle};
-use std::path::PathBuf;
 
-fn tmp(tag: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("assemble-pipe-{tag}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    d
+fn tmp(tag: &str) -> ScratchDir {
+    ScratchDir::new(&format!("assemble-pipe-{tag}"))
 }
 
 fn build(name: &str, re: f64, sc: f64) -> Assembled {

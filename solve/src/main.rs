@@ -88,7 +88,7 @@ struct Cli {
     /// Memory for cached factorizations, e.g. 8G, 512M (default: half the machine's RAM)
     #[arg(long)]
     memory_budget: Option<String>,
-    /// Also write the low-rank factor Z of the last Newton step (Z.mtx)
+    /// Also write the low-rank factor Z of the last Newton step (Z.mtx, X = Z Z^T); implies --newton-form kleinman
     #[arg(long)]
     write_z: bool,
     /// Plain Newton steps: no line search on the Riccati residual

@@ -1,15 +1,13 @@
 //! The `solve` command line as users' scripts call it: outputs, exit codes,
 //! one-line errors for bad cases.
+use flowlqr::atomic::ScratchDir;
 use flowlqr::bundle::Bundle;
 use flowlqr::synthetic::Synthetic;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::Command;
 
-fn tmp(tag: &str) -> PathBuf {
-    let d = std::env::temp_dir().join(format!("flowlqr-cli-{tag}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
-    d
+fn tmp(tag: &str) -> ScratchDir {
+    ScratchDir::new(&format!("flowlqr-cli-{tag}"))
 }
 
 fn write(b: &Bundle, dir: &Path) {
