@@ -1,5 +1,6 @@
 //! Experiment: faer's sparse LU with its COLAMD ordering against the
-//! low-level supernodal LU with an AMD ordering of the symmetric pattern, on
+//! low-level supernodal LU with AMD orderings of the symmetric pattern A + A^T
+//! and of the pattern of A^T A, on
 //! the Navier-Stokes saddle point [[Az^T + q Mz, G], [G^T, 0]] of a bundle.
 //! Usage: cargo run --release --example lu_ordering -- BUNDLE
 use faer::dyn_stack::{MemBuffer, MemStack, StackReq};
@@ -19,7 +20,12 @@ fn rss() -> f64 {
 }
 
 fn main() {
+    faer::set_global_parallelism(Par::Seq); // as `solve` runs by default
     let path = std::env::args().nth(1).expect("bundle");
+    // optional second argument: only one variant (colamd, amd, ata), so that
+    // the memory growth of each is measured in a fresh process
+    let only = std::env::args().nth(2);
+    let run = |v: &str| only.as_deref().is_none_or(|o| o == v);
     let b = Bundle::load(std::path::Path::new(&path)).unwrap();
     let (nv, np) = (b.mz.nrows, b.g.as_ref().unwrap().ncols);
     let g = b.g.clone().unwrap();
@@ -32,44 +38,102 @@ fn main() {
     println!("n = {n}, nnz = {}", k.nnz());
 
     // (a) faer's default
-    let r0 = rss();
-    let t = Instant::now();
-    let sym = SymbolicLu::try_new(k.symbolic()).unwrap();
-    let ts = t.elapsed().as_secs_f64();
-    let t = Instant::now();
-    let lu = Lu::try_new_with_symbolic(sym, k.faer_view(&k.vals)).unwrap();
-    let tn = t.elapsed().as_secs_f64();
-    let mut x = rhs.clone();
-    let t = Instant::now();
-    lu.solve_in_place_with_conj(Conj::No, x.as_mut());
-    let tsol = t.elapsed().as_secs_f64();
-    let res = k.mul(false, x.as_ref()) - &rhs;
-    println!("COLAMD: symbolic {ts:.2} s numeric {tn:.2} s solve {tsol:.3} s, memory +{:.0} MiB, residual {:.1e}", rss() - r0, res.norm_l2());
-    drop(lu);
+    if run("colamd") {
+        let r0 = rss();
+        let t = Instant::now();
+        let sym = SymbolicLu::try_new(k.symbolic()).unwrap();
+        let ts = t.elapsed().as_secs_f64();
+        let t = Instant::now();
+        let lu = Lu::try_new_with_symbolic(sym, k.faer_view(&k.vals)).unwrap();
+        let tn = t.elapsed().as_secs_f64();
+        let mut x = rhs.clone();
+        let t = Instant::now();
+        lu.solve_in_place_with_conj(Conj::No, x.as_mut());
+        let tsol = t.elapsed().as_secs_f64();
+        let res = k.mul(false, x.as_ref()) - &rhs;
+        println!("COLAMD: symbolic {ts:.2} s numeric {tn:.2} s solve {tsol:.3} s, memory +{:.0} MiB, residual {:.1e}", rss() - r0, res.norm_l2());
+        drop(lu);
+    }
 
-    // (b) AMD of the symmetric pattern, low-level supernodal LU
+    // (b) AMD of the symmetric pattern A + A^T
+    if run("amd") {
+        let t = Instant::now();
+        let (fwd, inv) = amd_order(&k);
+        println!("AMD order of A + A^T: {:.2} s", t.elapsed().as_secs_f64());
+        supernodal_run("AMD(A+A^T)", &k, &kt, &fwd, &inv, &rhs);
+    }
+    if !run("ata") {
+        return;
+    }
+
+    // (c) AMD of the pattern of A^T A, whose Cholesky structure is the one
+    // faer's supernodal LU takes (COLAMD approximates exactly this ordering)
+    let t = Instant::now();
+    let ata = ata_pattern(&k);
+    let (fwd, inv) = amd_order(&ata);
+    println!(
+        "AMD order of A^T A (nnz {}): {:.2} s",
+        ata.nnz(),
+        t.elapsed().as_secs_f64()
+    );
+    supernodal_run("AMD(A^T A)", &k, &kt, &fwd, &inv, &rhs);
+}
+
+/// The pattern of `A^T A` (values 1).
+fn ata_pattern(a: &Csc) -> Csc {
+    let at = a.transpose(); // column r of at = row r of a
+    let n = a.ncols;
+    let mut cols: Vec<Vec<usize>> = vec![Vec::new(); n];
+    for r in 0..at.ncols {
+        let (ri, _) = at.col(r);
+        for &j in ri {
+            cols[j].extend_from_slice(ri);
+        }
+    }
+    let (mut rr, mut cc, mut vv) = (Vec::new(), Vec::new(), Vec::new());
+    for (j, c) in cols.iter_mut().enumerate() {
+        c.sort_unstable();
+        c.dedup();
+        for &i in c.iter() {
+            rr.push(i);
+            cc.push(j);
+            vv.push(1.0);
+        }
+    }
+    Csc::from_triplets(n, n, &rr, &cc, &vv)
+}
+
+fn amd_order(a: &Csc) -> (Vec<usize>, Vec<usize>) {
+    let n = a.nrows;
+    let (mut fwd, mut inv) = (vec![0usize; n], vec![0usize; n]);
+    let mut mem = MemBuffer::new(amd::order_maybe_unsorted_scratch::<usize>(n, a.nnz()));
+    amd::order_maybe_unsorted(
+        &mut fwd,
+        &mut inv,
+        a.symbolic(),
+        amd::Control::default(),
+        MemStack::new(&mut mem),
+    )
+    .unwrap();
+    (fwd, inv)
+}
+
+/// faer's low-level supernodal LU with the column permutation `fwd`.
+fn supernodal_run(name: &str, k: &Csc, kt: &Csc, fwd: &[usize], inv: &[usize], rhs: &Mat<f64>) {
+    let n = k.nrows;
     let r0 = rss();
     let t = Instant::now();
-    let (mut fwd, mut inv) = (vec![0usize; n], vec![0usize; n]);
     let nnz = k.nnz();
     let req = StackReq::any_of(&[
-        amd::order_maybe_unsorted_scratch::<usize>(n, nnz),
         qr::col_etree_scratch::<usize>(n, n),
         qr::postorder_scratch::<usize>(n),
         qr::column_counts_aat_scratch::<usize>(n, n),
         supernodal::factorize_supernodal_symbolic_lu_scratch::<usize>(n, n),
     ]);
+    let _ = nnz;
     let mut mem = MemBuffer::new(req);
     let stack = MemStack::new(&mut mem);
-    amd::order_maybe_unsorted(
-        &mut fwd,
-        &mut inv,
-        k.symbolic(),
-        amd::Control::default(),
-        stack,
-    )
-    .unwrap();
-    let perm = PermRef::new_checked(&fwd, &inv, n);
+    let perm = PermRef::new_checked(fwd, inv, n);
     let mut etree = vec![0usize; n];
     let et = qr::col_etree(k.symbolic(), Some(perm), &mut etree, stack);
     let mut post = vec![0usize; n];
@@ -115,7 +179,7 @@ fn main() {
         kt.faer_view(&kt.vals),
         perm,
         &symb,
-        Par::rayon(0),
+        Par::Seq,
         stack,
         params,
     )
@@ -133,6 +197,6 @@ fn main() {
         work.as_mut(),
     );
     let tsol = t.elapsed().as_secs_f64();
-    let res = k.mul(false, x.as_ref()) - &rhs;
-    println!("AMD(A+A^T): symbolic {ts:.2} s numeric {tn:.2} s solve {tsol:.3} s, memory +{:.0} MiB, residual {:.1e}", rss() - r0, res.norm_l2());
+    let res = k.mul(false, x.as_ref()) - rhs;
+    println!("{name}: symbolic {ts:.2} s numeric {tn:.2} s solve {tsol:.3} s, memory +{:.0} MiB, residual {:.1e}", rss() - r0, res.norm_l2());
 }

@@ -1,14 +1,53 @@
 //! Sparse LU factorizations of shifted matrices `base + q * mass`, real or
 //! complex, with the symbolic analysis done once per pattern, and a cache of
 //! numeric factorizations kept within a memory budget.
+//!
+//! Two engines: faer's LU with its COLAMD ordering (which also picks a
+//! simplicial factorization for very sparse patterns), and, for patterns of
+//! at least [`AMD_ATA_MIN_N`] unknowns, faer's supernodal LU with an AMD
+//! ordering of `A^T A` (see [`crate::ordering`]): less fill and faster
+//! factorizations where they cost the most.
 
 use crate::error::{Error, Result};
 use crate::sparse::Csc;
 use faer::c64;
+use faer::dyn_stack::{MemBuffer, MemStack, StackReq};
+use faer::linalg::lu::partial_pivoting::factor::PartialPivLuParams;
 use faer::linalg::solvers::SolveCore;
+use faer::perm::PermRef;
+use faer::sparse::linalg::lu::supernodal::{self, SupernodalLu, SymbolicSupernodalLu};
+use faer::sparse::linalg::qr;
 use faer::sparse::linalg::solvers::{Lu, SymbolicLu};
-use faer::{Conj, MatMut};
+use faer::sparse::linalg::SymbolicSupernodalParams;
+use faer::{Conj, Mat, MatMut, Spec};
 use std::collections::HashMap;
+use std::sync::Arc;
+
+/// Patterns with at least this many unknowns get the AMD(A^T A) ordering.
+pub const AMD_ATA_MIN_N: usize = 20_000;
+
+/// Fill-reducing ordering and factorization engine of a pattern.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Ordering {
+    /// faer's LU with COLAMD (simplicial or supernodal, faer's choice).
+    Colamd,
+    /// faer's supernodal LU with an AMD ordering of the pattern of `A^T A`.
+    AmdAta,
+}
+
+/// The symbolic analysis of one pattern.
+enum Symbolic {
+    Faer(SymbolicLu<usize>),
+    Supernodal {
+        /// column permutation (forward, inverse)
+        perm: Arc<(Vec<usize>, Vec<usize>)>,
+        symb: Arc<SymbolicSupernodalLu<usize>>,
+        /// pattern of the transpose, and for each of its entries the
+        /// position of that entry in the pattern's values
+        pat_t: Csc,
+        t_map: Vec<usize>,
+    },
+}
 
 /// Scalars of the factorizations: `f64` for real shifts, `c64` for complex ones.
 pub trait Scalar:
@@ -60,18 +99,35 @@ pub struct ShiftedPattern {
     pat: Csc,
     base: Vec<f64>,
     mass: Vec<f64>,
-    symbolic: SymbolicLu<usize>,
+    symbolic: Symbolic,
     /// Largest factor size measured so far, real and complex (bytes).
     measured: std::cell::Cell<[usize; 2]>,
 }
 
 impl ShiftedPattern {
-    /// `base` and `mass` are given as blocks (row offset, col offset, matrix) of an `n x n` matrix.
+    /// `base` and `mass` are given as blocks (row offset, col offset, matrix)
+    /// of an `n x n` matrix; the ordering by size (see [`AMD_ATA_MIN_N`]).
     pub fn new(
         name: &str,
         n: usize,
         base: &[(usize, usize, &Csc)],
         mass: &[(usize, usize, &Csc)],
+    ) -> Result<Self> {
+        let ordering = if n >= AMD_ATA_MIN_N {
+            Ordering::AmdAta
+        } else {
+            Ordering::Colamd
+        };
+        Self::with_ordering(name, n, base, mass, ordering)
+    }
+
+    /// The same with a given ordering.
+    pub fn with_ordering(
+        name: &str,
+        n: usize,
+        base: &[(usize, usize, &Csc)],
+        mass: &[(usize, usize, &Csc)],
+        ordering: Ordering,
     ) -> Result<Self> {
         let (mut rr, mut cc, mut vb, mut vm) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
         for (blocks, is_mass) in [(base, false), (mass, true)] {
@@ -90,8 +146,14 @@ impl ShiftedPattern {
         let pb = Csc::from_triplets(n, n, &rr, &cc, &vb);
         let pm = Csc::from_triplets(n, n, &rr, &cc, &vm);
         debug_assert_eq!(pb.rowidx, pm.rowidx);
-        let symbolic = SymbolicLu::try_new(pb.symbolic())
-            .map_err(|e| Error::Numerical(format!("{name}: symbolic LU failed: {e:?}")))?;
+        let symbolic = match ordering {
+            Ordering::Colamd => Symbolic::Faer(
+                SymbolicLu::try_new(pb.symbolic())
+                    .map_err(|e| Error::Numerical(format!("{name}: symbolic LU failed: {e:?}")))?,
+            ),
+            Ordering::AmdAta => supernodal_symbolic(&pb)
+                .map_err(|e| Error::Numerical(format!("{name}: symbolic LU failed: {e}")))?,
+        };
         Ok(ShiftedPattern {
             name: name.into(),
             base: pb.vals.clone(),
@@ -119,13 +181,54 @@ impl ShiftedPattern {
             .map(|(&b, &m)| T::from_f64(b) + q * T::from_f64(m))
             .collect();
         let before = crate::report::rss_bytes().unwrap_or(0);
-        let lu = Lu::try_new_with_symbolic(self.symbolic.clone(), self.pat.faer_view(&vals))
-            .map_err(|e| {
-                Error::Numerical(format!(
-                    "{}: LU factorization failed (singular matrix?): {e:?}",
-                    self.name
-                ))
-            })?;
+        let failed = |e: String| {
+            Error::Numerical(format!(
+                "{}: LU factorization failed (singular matrix?): {e}",
+                self.name
+            ))
+        };
+        let lu = match &self.symbolic {
+            Symbolic::Faer(sym) => Engine::Faer(
+                Lu::try_new_with_symbolic(sym.clone(), self.pat.faer_view(&vals))
+                    .map_err(|e| failed(format!("{e:?}")))?,
+            ),
+            Symbolic::Supernodal {
+                perm,
+                symb,
+                pat_t,
+                t_map,
+            } => {
+                let n = self.n();
+                let vals_t: Vec<T> = t_map.iter().map(|&k| vals[k]).collect();
+                let params: Spec<PartialPivLuParams, T> = Default::default();
+                let mut mem =
+                    MemBuffer::try_new(supernodal::factorize_supernodal_numeric_lu_scratch::<
+                        usize,
+                        T,
+                    >(symb, params))
+                    .map_err(|_| failed("out of memory".into()))?;
+                let (mut rp, mut rpi) = (vec![0usize; n], vec![0usize; n]);
+                let mut lu = SupernodalLu::<usize, T>::new();
+                supernodal::factorize_supernodal_numeric_lu(
+                    &mut rp,
+                    &mut rpi,
+                    &mut lu,
+                    self.pat.faer_view(&vals),
+                    pat_t.faer_view(&vals_t),
+                    PermRef::new_checked(&perm.0, &perm.1, n),
+                    symb,
+                    faer::get_global_parallelism(),
+                    MemStack::new(&mut mem),
+                    params,
+                )
+                .map_err(|e| failed(format!("{e:?}")))?;
+                Engine::Supernodal {
+                    lu,
+                    row_perm: (rp, rpi),
+                    col_perm: perm.clone(),
+                }
+            }
+        };
         let after = crate::report::rss_bytes().unwrap_or(0);
         // RSS growth measures the factor's size while the allocator has nothing
         // to reuse (the first factorization of a pattern); later ones, which the
@@ -146,9 +249,98 @@ impl ShiftedPattern {
     }
 }
 
+/// Symbolic supernodal LU of `a`'s pattern with the AMD(A^T A) ordering.
+fn supernodal_symbolic(a: &Csc) -> std::result::Result<Symbolic, String> {
+    let n = a.nrows;
+    let (fwd, inv) = crate::ordering::amd_ata(a);
+    // transpose of the pattern, with the map from its entries to a's values
+    let mut count = vec![0usize; n + 1];
+    for &i in &a.rowidx {
+        count[i + 1] += 1;
+    }
+    for i in 0..n {
+        count[i + 1] += count[i];
+    }
+    let colptr = count.clone();
+    let mut next = count;
+    let mut rowidx = vec![0usize; a.nnz()];
+    let mut t_map = vec![0usize; a.nnz()];
+    for j in 0..n {
+        for k in a.colptr[j]..a.colptr[j + 1] {
+            let i = a.rowidx[k];
+            rowidx[next[i]] = j;
+            t_map[next[i]] = k;
+            next[i] += 1;
+        }
+    }
+    let pat_t = Csc {
+        nrows: n,
+        ncols: n,
+        colptr,
+        rowidx,
+        vals: vec![0.0; a.nnz()],
+    };
+    let req = StackReq::any_of(&[
+        qr::col_etree_scratch::<usize>(n, n),
+        qr::postorder_scratch::<usize>(n),
+        qr::column_counts_aat_scratch::<usize>(n, n),
+        supernodal::factorize_supernodal_symbolic_lu_scratch::<usize>(n, n),
+    ]);
+    let mut mem = MemBuffer::try_new(req).map_err(|_| "out of memory".to_string())?;
+    let stack = MemStack::new(&mut mem);
+    let perm = PermRef::new_checked(&fwd, &inv, n);
+    let mut etree = vec![0usize; n];
+    let mut post = vec![0usize; n];
+    let mut counts = vec![0usize; n];
+    let mut min_col = vec![0usize; n];
+    {
+        let et = qr::col_etree(a.symbolic(), Some(perm), &mut etree, stack);
+        qr::postorder(&mut post, et, stack);
+    }
+    {
+        let et = qr::col_etree(a.symbolic(), Some(perm), &mut etree, stack);
+        qr::column_counts_ata(
+            &mut counts,
+            &mut min_col,
+            pat_t.symbolic(),
+            Some(perm),
+            et,
+            &post,
+            stack,
+        );
+    }
+    let et = qr::col_etree(a.symbolic(), Some(perm), &mut etree, stack);
+    let symb = supernodal::factorize_supernodal_symbolic_lu::<usize>(
+        a.symbolic(),
+        Some(perm),
+        &min_col,
+        et,
+        &counts,
+        stack,
+        SymbolicSupernodalParams::default(),
+    )
+    .map_err(|e| format!("{e:?}"))?;
+    Ok(Symbolic::Supernodal {
+        perm: Arc::new((fwd, inv)),
+        symb: Arc::new(symb),
+        pat_t,
+        t_map,
+    })
+}
+
+/// The numeric factorization of one engine.
+enum Engine<T: Scalar> {
+    Faer(Lu<usize, T>),
+    Supernodal {
+        lu: SupernodalLu<usize, T>,
+        row_perm: (Vec<usize>, Vec<usize>),
+        col_perm: Arc<(Vec<usize>, Vec<usize>)>,
+    },
+}
+
 /// A numeric sparse LU factorization.
 pub struct SparseLu<T: Scalar> {
-    lu: Lu<usize, T>,
+    lu: Engine<T>,
     n: usize,
     /// Estimated memory held by the factorization.
     pub bytes: usize,
@@ -159,10 +351,37 @@ impl<T: Scalar> SparseLu<T> {
     /// (plain transpose, no conjugation).
     pub fn solve_in_place(&self, transpose: bool, rhs: MatMut<'_, T>) {
         debug_assert_eq!(rhs.nrows(), self.n);
-        if transpose {
-            self.lu.solve_transpose_in_place_with_conj(Conj::No, rhs);
-        } else {
-            self.lu.solve_in_place_with_conj(Conj::No, rhs);
+        match &self.lu {
+            Engine::Faer(lu) => {
+                if transpose {
+                    lu.solve_transpose_in_place_with_conj(Conj::No, rhs);
+                } else {
+                    lu.solve_in_place_with_conj(Conj::No, rhs);
+                }
+            }
+            Engine::Supernodal {
+                lu,
+                row_perm,
+                col_perm,
+            } => {
+                let n = self.n;
+                let rp = PermRef::new_checked(&row_perm.0, &row_perm.1, n);
+                let cp = PermRef::new_checked(&col_perm.0, &col_perm.1, n);
+                let mut work = Mat::<T>::zeros(n, rhs.ncols());
+                let par = faer::get_global_parallelism();
+                if transpose {
+                    lu.solve_transpose_in_place_with_conj(
+                        rp,
+                        cp,
+                        Conj::No,
+                        rhs,
+                        par,
+                        work.as_mut(),
+                    );
+                } else {
+                    lu.solve_in_place_with_conj(rp, cp, Conj::No, rhs, par, work.as_mut());
+                }
+            }
         }
     }
 }
@@ -234,5 +453,96 @@ impl<F> FactorCache<F> {
     pub fn clear(&mut self) {
         self.entries.clear();
         self.held = 0;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::synthetic::Synthetic;
+
+    /// Both engines solve the shifted saddle point `[[Az^T + q Mz, G], [G^T, 0]]`
+    /// of a synthetic flow, real and complex, plain and transposed, to the
+    /// same solution with a small residual.
+    #[test]
+    fn amd_ata_engine_agrees_with_colamd() {
+        let b = Synthetic {
+            nx: 30,
+            ny: 20,
+            concentration: false,
+            ..Default::default()
+        }
+        .bundle();
+        let g = b.g.clone().unwrap();
+        let (nv, np) = (b.mz.nrows, g.ncols);
+        let n = nv + np;
+        let (azt, gt) = (b.az.transpose(), g.transpose());
+        let base = [(0, 0, &azt), (0, nv, &g), (nv, 0, &gt)];
+        let mass = [(0, 0, &b.mz)];
+        let pats: Vec<ShiftedPattern> = [Ordering::Colamd, Ordering::AmdAta]
+            .into_iter()
+            .map(|o| ShiftedPattern::with_ordering("test", n, &base, &mass, o).unwrap())
+            .collect();
+        // the shifted matrix itself, for residuals
+        let q = c64::new(-0.7, 2.5);
+        let full = |q: c64, transpose: bool, x: &Mat<c64>| -> Mat<c64> {
+            let mut y = Mat::<c64>::zeros(n, x.ncols());
+            for (r0, c0, m, w) in base
+                .iter()
+                .map(|&(r, c, m)| (r, c, m, c64::new(1.0, 0.0)))
+                .chain(mass.iter().map(|&(r, c, m)| (r, c, m, q)))
+            {
+                for j in 0..m.ncols {
+                    let (ri, vi) = m.col(j);
+                    for (&i, &v) in ri.iter().zip(vi) {
+                        let (row, col) = if transpose {
+                            (c0 + j, r0 + i)
+                        } else {
+                            (r0 + i, c0 + j)
+                        };
+                        for c in 0..x.ncols() {
+                            let add = w * c64::new(v, 0.0) * x[(col, c)];
+                            y[(row, c)] += add;
+                        }
+                    }
+                }
+            }
+            y
+        };
+        let rhs = Mat::<c64>::from_fn(n, 2, |i, j| {
+            c64::new((i % 5) as f64 - 2.0, (j + i % 3) as f64)
+        });
+        for transpose in [false, true] {
+            let mut sols = Vec::new();
+            for p in &pats {
+                let lu = p.factor(q).unwrap();
+                let mut x = rhs.clone();
+                lu.solve_in_place(transpose, x.as_mut());
+                let r = full(q, transpose, &x) - &rhs;
+                assert!(
+                    r.norm_l2() < 1e-9 * rhs.norm_l2(),
+                    "residual {:.1e}",
+                    r.norm_l2()
+                );
+                sols.push(x);
+            }
+            let d = (&sols[0] - &sols[1]).norm_l2() / sols[0].norm_l2();
+            assert!(
+                d < 1e-9,
+                "engines differ by {d:.1e} (transpose {transpose})"
+            );
+        }
+        // a real shift through the same symbolic analysis
+        let lu = pats[1].factor(-1.3f64).unwrap();
+        let mut x = Mat::<f64>::from_fn(n, 1, |i, _| (i % 7) as f64);
+        let x0 = Mat::<c64>::from_fn(n, 1, |i, _| c64::new(x[(i, 0)], 0.0));
+        lu.solve_in_place(true, x.as_mut());
+        let xc = Mat::<c64>::from_fn(n, 1, |i, _| c64::new(x[(i, 0)], 0.0));
+        let r = full(c64::new(-1.3, 0.0), true, &xc) - &x0;
+        assert!(
+            r.norm_l2() < 1e-9 * x0.norm_l2(),
+            "real residual {:.1e}",
+            r.norm_l2()
+        );
     }
 }

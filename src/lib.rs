@@ -19,6 +19,7 @@ pub mod lowrank;
 pub mod mtx;
 pub mod newton;
 pub mod operator;
+pub mod ordering;
 pub mod plot;
 pub mod report;
 pub mod saddle;

@@ -1,0 +1,110 @@
+//! Fill-reducing column orderings for the sparse LU of the shifted saddle
+//! points.
+//!
+//! faer's supernodal LU (like SuperLU) takes its static structure from the
+//! Cholesky factor of `A^T A` (column elimination tree), and its default
+//! ordering is COLAMD, an approximate minimum degree ordering of `A^T A`
+//! computed without forming it. For the Taylor-Hood saddle points here an
+//! AMD ordering of the explicitly formed pattern of `A^T A` is better:
+//! measured with `cargo run --release --example lu_ordering -- BUNDLE [MODE]`
+//! on the reactor's `[[Az^T + q Mz, G], [G^T, 0]]`, numeric factorization
+//! 0.40 s against 0.53-0.75 s at n = 39 056, 3.9 s against 5.1 s at
+//! n = 140 282, triangular solves 12 % faster (less fill). An AMD ordering of
+//! the symmetric pattern `A + A^T` is much worse with this LU (6x slower,
+//! twice the memory), since the structure follows `A^T A`.
+
+use crate::sparse::Csc;
+use faer::dyn_stack::{MemBuffer, MemStack};
+use faer::sparse::linalg::amd;
+
+/// Column pattern of `A^T A` (values 1): columns `j` and `k` are coupled
+/// when some row of `A` holds both.
+pub fn ata_pattern(a: &Csc) -> Csc {
+    let at = a.transpose(); // column r of at = row r of a
+    let n = a.ncols;
+    let mut colptr = vec![0usize; n + 1];
+    let mut rowidx: Vec<usize> = Vec::new();
+    // columns of A^T A, one at a time, with a marker array
+    let mut mark = vec![usize::MAX; n];
+    for j in 0..n {
+        let start = rowidx.len();
+        let (rows, _) = a.col(j);
+        for &r in rows {
+            let (cols, _) = at.col(r);
+            for &k in cols {
+                if mark[k] != j {
+                    mark[k] = j;
+                    rowidx.push(k);
+                }
+            }
+        }
+        rowidx[start..].sort_unstable();
+        colptr[j + 1] = rowidx.len();
+    }
+    let vals = vec![1.0; rowidx.len()];
+    Csc {
+        nrows: n,
+        ncols: n,
+        colptr,
+        rowidx,
+        vals,
+    }
+}
+
+/// AMD ordering of the pattern of `A^T A`: `(fwd, inv)` with column `fwd[i]`
+/// of `A` eliminated `i`-th.
+pub fn amd_ata(a: &Csc) -> (Vec<usize>, Vec<usize>) {
+    let ata = ata_pattern(a);
+    let n = ata.nrows;
+    let (mut fwd, mut inv) = (vec![0usize; n], vec![0usize; n]);
+    let mut mem = MemBuffer::new(amd::order_scratch::<usize>(n, ata.nnz()));
+    amd::order(
+        &mut fwd,
+        &mut inv,
+        ata.symbolic(),
+        amd::Control::default(),
+        MemStack::new(&mut mem),
+    )
+    .expect("AMD ordering of a valid pattern");
+    (fwd, inv)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn ata_pattern_matches_the_product() {
+        // a small unsymmetric pattern, compared with the dense product
+        let (rr, cc): (Vec<usize>, Vec<usize>) = [
+            (0, 0),
+            (1, 0),
+            (1, 1),
+            (2, 2),
+            (0, 3),
+            (3, 3),
+            (2, 4),
+            (4, 4),
+            (4, 1),
+        ]
+        .into_iter()
+        .unzip();
+        let vals = vec![1.0; rr.len()];
+        let a = Csc::from_triplets(5, 5, &rr, &cc, &vals);
+        let p = ata_pattern(&a);
+        for j in 0..5 {
+            for k in 0..5 {
+                let dense = (0..5).any(|r| {
+                    rr.iter().zip(&cc).any(|(&i, &c)| i == r && c == j)
+                        && rr.iter().zip(&cc).any(|(&i, &c)| i == r && c == k)
+                });
+                let (rows, _) = p.col(j);
+                assert_eq!(rows.contains(&k), dense, "({k}, {j})");
+            }
+        }
+        let (fwd, inv) = amd_ata(&a);
+        for i in 0..5 {
+            assert_eq!(inv[fwd[i]], i);
+        }
+    }
+}
