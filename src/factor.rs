@@ -6,7 +6,8 @@
 //! simplicial factorization for very sparse patterns), and, for patterns of
 //! at least [`AMD_ATA_MIN_N`] unknowns, faer's supernodal LU with an AMD
 //! ordering of `A^T A` (see [`crate::ordering`]): less fill and faster
-//! factorizations where they cost the most.
+//! factorizations where they cost the most. (A third engine, AMD of
+//! `A + A^T`, is there for comparison only.)
 
 use crate::error::{Error, Result};
 use crate::sparse::Csc;
@@ -33,6 +34,9 @@ pub enum Ordering {
     Colamd,
     /// faer's supernodal LU with an AMD ordering of the pattern of `A^T A`.
     AmdAta,
+    /// faer's supernodal LU with an AMD ordering of `A + A^T` (for
+    /// comparison only: much more fill with this LU).
+    AmdSym,
 }
 
 /// The symbolic analysis of one pattern.
@@ -151,8 +155,15 @@ impl ShiftedPattern {
                 SymbolicLu::try_new(pb.symbolic())
                     .map_err(|e| Error::Numerical(format!("{name}: symbolic LU failed: {e:?}")))?,
             ),
-            Ordering::AmdAta => supernodal_symbolic(&pb)
-                .map_err(|e| Error::Numerical(format!("{name}: symbolic LU failed: {e}")))?,
+            Ordering::AmdAta | Ordering::AmdSym => {
+                let perm = if ordering == Ordering::AmdAta {
+                    crate::ordering::amd_ata(&pb)
+                } else {
+                    crate::ordering::amd_sym(&pb)
+                };
+                supernodal_symbolic(&pb, perm)
+                    .map_err(|e| Error::Numerical(format!("{name}: symbolic LU failed: {e}")))?
+            }
         };
         Ok(ShiftedPattern {
             name: name.into(),
@@ -249,10 +260,12 @@ impl ShiftedPattern {
     }
 }
 
-/// Symbolic supernodal LU of `a`'s pattern with the AMD(A^T A) ordering.
-fn supernodal_symbolic(a: &Csc) -> std::result::Result<Symbolic, String> {
+/// Symbolic supernodal LU of `a`'s pattern with the column ordering `(fwd, inv)`.
+fn supernodal_symbolic(
+    a: &Csc,
+    (fwd, inv): (Vec<usize>, Vec<usize>),
+) -> std::result::Result<Symbolic, String> {
     let n = a.nrows;
-    let (fwd, inv) = crate::ordering::amd_ata(a);
     // transpose of the pattern, with the map from its entries to a's values
     let mut count = vec![0usize; n + 1];
     for &i in &a.rowidx {

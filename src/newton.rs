@@ -160,7 +160,7 @@ pub struct NewtonResult {
     pub shift_sets: Vec<Vec<c64>>,
 }
 
-/// ADI tolerance (relative to `||W_0||^2`) of one Newton step.
+/// ADI tolerance (relative to `||W_0||^2`) of one Kleinman step.
 ///
 /// Inexact Newton (Benner, Heinkenschloss, Saak, Weichelt 2016, with the
 /// quadratic forcing term of Feitzinger, Hylla, Sachs 2009): the Lyapunov
@@ -169,8 +169,9 @@ pub struct NewtonResult {
 /// normalized Riccati residual `||R||_2 / ||λ Π~ Cq Cq^T Π~^T||_2`; far from
 /// the solution this is loose, near it `η_m ~ r` keeps Newton quadratic. The
 /// result is clamped to `[adi_tol, η_max^2]`: a Kleinman step solved too
-/// loosely may not stabilize. When `R(X_{m-1})` is unknown (the first step
-/// from a `K0`: `X_0` is not available) the step uses `η_max^2`.
+/// loosely may not stabilize. Far from the solution (`r_{m-1} >= 1`) and
+/// when `R(X_{m-1})` is unknown (the first step from a `K0`: `X_0` is not
+/// available) the step is solved to `adi_tol`.
 ///
 /// `res0 = ||W_0||_2^2`, `cnorm = ||λ Π~ Cq Cq^T Π~^T||_2`.
 pub fn adi_tolerance(

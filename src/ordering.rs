@@ -7,11 +7,12 @@
 //! computed without forming it. For the Taylor-Hood saddle points here an
 //! AMD ordering of the explicitly formed pattern of `A^T A` is better:
 //! measured with `cargo run --release --example lu_ordering -- BUNDLE [MODE]`
-//! on the reactor's `[[Az^T + q Mz, G], [G^T, 0]]`, numeric factorization
-//! 0.40 s against 0.53-0.75 s at n = 39 056, 3.9 s against 5.1 s at
-//! n = 140 282, triangular solves 12 % faster (less fill). An AMD ordering of
-//! the symmetric pattern `A + A^T` is much worse with this LU (6x slower,
-//! twice the memory), since the structure follows `A^T A`.
+//! on the reactor's `[[Az^T + q Mz, G], [G^T, 0]]` (real shift), numeric
+//! factorization 0.42 s against 0.62 s and half the factor memory (151 against
+//! 295 MiB) at n = 39 056, 2.6 s against 3.5 s and 1.18 against 1.71 GiB at
+//! n = 140 282. An AMD ordering of the symmetric pattern `A + A^T` is much
+//! worse with this LU (5x the time, 3x the memory), since the structure
+//! follows `A^T A`.
 
 use crate::sparse::Csc;
 use faer::dyn_stack::{MemBuffer, MemStack};
@@ -54,11 +55,16 @@ pub fn ata_pattern(a: &Csc) -> Csc {
 /// AMD ordering of the pattern of `A^T A`: `(fwd, inv)` with column `fwd[i]`
 /// of `A` eliminated `i`-th.
 pub fn amd_ata(a: &Csc) -> (Vec<usize>, Vec<usize>) {
-    let ata = ata_pattern(a);
+    amd_sym(&ata_pattern(a))
+}
+
+/// AMD ordering of the symmetric pattern `A + A^T` (for comparison: worse
+/// with faer's supernodal LU, see the module docs).
+pub fn amd_sym(ata: &Csc) -> (Vec<usize>, Vec<usize>) {
     let n = ata.nrows;
     let (mut fwd, mut inv) = (vec![0usize; n], vec![0usize; n]);
-    let mut mem = MemBuffer::new(amd::order_scratch::<usize>(n, ata.nnz()));
-    amd::order(
+    let mut mem = MemBuffer::new(amd::order_maybe_unsorted_scratch::<usize>(n, ata.nnz()));
+    amd::order_maybe_unsorted(
         &mut fwd,
         &mut inv,
         ata.symbolic(),
