@@ -64,19 +64,18 @@ pub struct AdiResult {
     pub z: Option<Mat<f64>>,
     /// Shifts in the order used.
     pub used: Vec<c64>,
-    /// Column signs `D` of `w` (and of `z`) for an indefinite right-hand side.
-    pub signs: Option<Vec<f64>>,
 }
 
 /// Run LR-ADI on the closed loop `cl` with projected right-hand-side factor
-/// `w0` (`-W W^T`, or `-W D W^T` with `signs = Some(D)`). `shifts` is the
+/// `w0` (`-W W^T`, or `-W D W^T` with `signs = Some(D)`; the final residual
+/// factor `w` of the result carries the same signs). `shifts` is the
 /// current shift list (replaced in projection mode). `progress(step, rel_res)`
 /// is called after every step.
 pub fn lradi<O: Operator>(
     cl: &mut ClosedLoop<'_, O>,
     bq: &Mat<f64>,
     w0: Mat<f64>,
-    signs: Option<Vec<f64>>,
+    signs: Option<&[f64]>,
     shifts: &mut Vec<c64>,
     opts: &AdiOptions,
     progress: &mut dyn FnMut(usize, f64),
@@ -85,11 +84,11 @@ pub fn lradi<O: Operator>(
     let r = bq.ncols();
     let mut kt = Mat::<f64>::zeros(n, r);
     let mut w = w0;
-    if let Some(d) = &signs {
+    if let Some(d) = signs {
         assert_eq!(d.len(), w.ncols(), "one sign per column of W");
     }
     // ||W D W^T||_2 (= ||W||_2^2 for D = I)
-    let resnorm = |w: &Mat<f64>| match &signs {
+    let resnorm = |w: &Mat<f64>| match signs {
         None => norm2(w.as_ref()).powi(2),
         Some(d) => SymLowRank::weighted(w.as_ref(), d).norm2(),
     };
@@ -110,7 +109,6 @@ pub fn lradi<O: Operator>(
             why: String::new(),
             z,
             used,
-            signs,
         });
     }
     let mut sweep_vs: Mat<f64> = Mat::zeros(n, 0);
@@ -119,7 +117,7 @@ pub fn lradi<O: Operator>(
     // K^T += (M Z_i) D (Z_i^T Bq), with M Z_i known from the residual update
     let add = |kt: &mut Mat<f64>, z: &mut Option<Mat<f64>>, zi: &Mat<f64>, mzi: &Mat<f64>| {
         let mut zb = zi.transpose() * bq;
-        if let Some(d) = &signs {
+        if let Some(d) = signs {
             // K^T += (M Z_i) D (Z_i^T Bq); a complex pair has two blocks
             for i in 0..zb.nrows() {
                 let di = d[i % d.len()];
@@ -228,6 +226,5 @@ pub fn lradi<O: Operator>(
         why,
         z,
         used,
-        signs,
     })
 }

@@ -339,10 +339,6 @@ pub fn solve<O: Operator>(
     let mut converged = false;
     let mut why = String::new();
     let mut adi_failures: Vec<String> = Vec::new();
-    let mut k_rows: Mat<f64> = kt
-        .as_ref()
-        .map(|k| k.transpose().to_owned())
-        .unwrap_or_else(|| Mat::zeros(bq.ncols(), n));
     // the state before the last accepted step and its ADI tolerance: when the
     // next ADI diverges after an inexact step, that step is redone exactly
     let mut before_last: Option<(Option<Mat<f64>>, Option<SymLowRank>, f64)> = None;
@@ -350,6 +346,8 @@ pub fn solve<O: Operator>(
     // ADI steps of attempts that diverged and were redone: counted with the
     // step that replaces them
     let mut lost_steps = 0usize;
+    // the residual form needs R(X_{m-1}); the factor Z is that of X_m only in Kleinman's
+    let residual_form = opts.form == NewtonForm::Residual && !opts.keep_z;
     for _attempt in 1..=opts.max_newton {
         let m = steps.len() + 1;
         let t0 = Instant::now();
@@ -358,8 +356,6 @@ pub fn solve<O: Operator>(
             .last()
             .map(|s: &NewtonStep| s.residual)
             .or(if kt.is_none() { Some(1.0) } else { None });
-        // the residual form needs R(X_{m-1}); the factor Z is that of X_m only in Kleinman's
-        let residual_form = opts.form == NewtonForm::Residual && !opts.keep_z;
         // in the residual form, the eigen-pieces of R(X_{m-1}) far below the
         // ADI tolerance stay out of the right-hand side (its rank would grow
         // by every step) and are added back to the new residual
@@ -374,7 +370,11 @@ pub fn solve<O: Operator>(
                     .map_or(opts.adi_tol, |t| opts.adi_tol.min(0.1 * t))
                     .max(1e-14);
                 let floor = target * cnorm / r.norm2().max(f64::MIN_POSITIVE);
-                let tol = residual_form_tolerance(floor, opts.inexact, res);
+                let tol = if force_exact {
+                    opts.adi_tol
+                } else {
+                    residual_form_tolerance(floor, opts.inexact, res)
+                };
                 let (kept, rest) = r.split(0.1 * tol);
                 let (f, d) = kept.signed_factor();
                 dropped = Some(rest);
@@ -386,12 +386,15 @@ pub fn solve<O: Operator>(
                     None => pcq.clone(),
                 };
                 let res0 = norm2(w0.as_ref()).powi(2);
-                let tol = adi_tolerance(opts.adi_tol, opts.inexact, prev_residual, cnorm, res0);
+                let tol = if force_exact {
+                    opts.adi_tol
+                } else {
+                    adi_tolerance(opts.adi_tol, opts.inexact, prev_residual, cnorm, res0)
+                };
                 (w0, None, tol)
             }
         };
         let is_residual_step = signs.is_some();
-        let tol_m = if force_exact { opts.adi_tol } else { tol_m };
         force_exact = false;
         let step_opts = AdiOptions {
             tol: tol_m,
@@ -408,23 +411,6 @@ pub fn solve<O: Operator>(
         // more than twice the steps of the fastest such step. (Renewing costs a
         // Penzl run and one factorization per shift: on large problems whose
         // ADI needs few steps it never pays, and is never triggered.)
-        macro_rules! renew_shifts {
-            () => {
-                if let ShiftSource::Penzl { kp, km, l0 } = &opts.shifts {
-                    let t_s = Instant::now();
-                    let (s, info) = shifts::penzl(&mut cl, *kp, *km, *l0)?;
-                    shift_seconds += t_s.elapsed().as_secs_f64();
-                    if !s.is_empty() && info.unstable.is_empty() {
-                        cl.op.forget_shifted_factorizations();
-                        shifts = s;
-                        shift_sets.push(shifts.clone());
-                        shift_info = info;
-                        refreshed.push(m);
-                        events(Event::Shifts(&shifts));
-                    }
-                }
-            };
-        }
         // after a large change: twice the steps the last step would need at
         // this tolerance (linear convergence: steps ~ ln tol), at least 60
         let moved = steps
@@ -434,11 +420,11 @@ pub fn solve<O: Operator>(
                 let kept = (s.adi_steps - s.adi_steps_discarded) as f64;
                 ((2.0 * kept * tol_m.ln() / s.adi_tol.ln()).ceil() as usize).max(60)
             });
-        let cap = match (&opts.shifts, fastest) {
-            (ShiftSource::Penzl { .. }, _) if moved.is_some() => {
-                moved.unwrap_or(60).min(opts.max_adi)
+        let cap = match (&opts.shifts, moved, fastest) {
+            (ShiftSource::Penzl { .. }, Some(c), _) => c.min(opts.max_adi),
+            (ShiftSource::Penzl { .. }, None, Some(f)) if final_tol => {
+                (2 * f).max(60).min(opts.max_adi)
             }
-            (ShiftSource::Penzl { .. }, Some(f)) if final_tol => (2 * f).max(60).min(opts.max_adi),
             _ => opts.max_adi,
         };
         let capped = AdiOptions {
@@ -449,26 +435,39 @@ pub fn solve<O: Operator>(
             &mut cl,
             bq,
             w0.clone(),
-            signs.clone(),
+            signs.as_deref(),
             &mut shifts,
             &capped,
             &mut |i, r| events(Event::Adi(i, r)),
         )?;
         let mut wasted = 0;
-        if !adi.converged && cap < opts.max_adi && adi.used.len() >= cap {
-            if matches!(opts.shifts, ShiftSource::Penzl { .. }) {
-                renew_shifts!();
-                wasted = adi.used.len();
-                adi = lradi(
-                    &mut cl,
-                    bq,
-                    w0,
-                    signs,
-                    &mut shifts,
-                    &step_opts,
-                    &mut |i, r| events(Event::Adi(i, r)),
-                )?;
+        // (cap < max_adi only for Penzl shifts)
+        if let (ShiftSource::Penzl { kp, km, l0 }, false, true) = (
+            &opts.shifts,
+            adi.converged,
+            cap < opts.max_adi && adi.used.len() >= cap,
+        ) {
+            let t_s = Instant::now();
+            let (s, info) = shifts::penzl(&mut cl, *kp, *km, *l0)?;
+            shift_seconds += t_s.elapsed().as_secs_f64();
+            if !s.is_empty() && info.unstable.is_empty() {
+                cl.op.forget_shifted_factorizations();
+                shifts = s;
+                shift_sets.push(shifts.clone());
+                shift_info = info;
+                refreshed.push(m);
+                events(Event::Shifts(&shifts));
             }
+            wasted = adi.used.len();
+            adi = lradi(
+                &mut cl,
+                bq,
+                w0,
+                signs.as_deref(),
+                &mut shifts,
+                &step_opts,
+                &mut |i, r| events(Event::Adi(i, r)),
+            )?;
         }
         drop(cl);
         if adi.converged && final_tol {
@@ -486,7 +485,6 @@ pub fn solve<O: Operator>(
                     last.rel_change = rel1;
                     last.residual = r1.norm2() / cnorm;
                 }
-                k_rows = k1.transpose().to_owned();
                 kt = Some(k1);
                 r_cur = Some(r1);
                 no_search_next = true;
@@ -503,10 +501,6 @@ pub fn solve<O: Operator>(
                     if let Some(popped) = steps.pop() {
                         lost_steps += popped.adi_steps;
                     }
-                    k_rows = k_prev
-                        .as_ref()
-                        .map(|k| k.transpose().to_owned())
-                        .unwrap_or_else(|| Mat::zeros(bq.ncols(), n));
                     kt = k_prev;
                     r_cur = r_prev;
                     force_exact = true;
@@ -523,7 +517,7 @@ pub fn solve<O: Operator>(
         };
         // line search on the Frobenius norm of the new residual (needs the
         // current residual: known from K0 = 0, or after the first step)
-        let lres = match (&adi.signs, &dropped) {
+        let lres = match (&signs, &dropped) {
             (Some(d), Some(e)) => SymLowRank::combine(
                 n,
                 &[(&SymLowRank::weighted(adi.w.as_ref(), d), 1.0), (e, 1.0)],
@@ -586,7 +580,6 @@ pub fn solve<O: Operator>(
         lost_steps = 0;
         events(Event::NewtonDone(&step));
         steps.push(step);
-        k_rows = knew.transpose().to_owned();
         kt = Some(knew);
         z = adi.z;
         if !adi.converged {
@@ -626,7 +619,9 @@ pub fn solve<O: Operator>(
         }
     }
     Ok(NewtonResult {
-        k: k_rows,
+        k: kt
+            .map(|k| k.transpose().to_owned())
+            .unwrap_or_else(|| Mat::zeros(bq.ncols(), n)),
         steps,
         converged,
         why,

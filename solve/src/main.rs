@@ -144,6 +144,23 @@ fn fmt_lambda(l: f64) -> String {
 }
 
 fn run(cli: &Cli) -> Result<i32> {
+    // options first: a bad flag fails before the bundle is read
+    for &(name, v) in &[("--newton-tol", cli.newton_tol), ("--adi-tol", cli.adi_tol)] {
+        if !(v > 0.0 && v < 1.0) {
+            return Err(Error::Input(format!("{name} must be in (0, 1), got {v}")));
+        }
+    }
+    if !(cli.forcing > 0.0 && cli.forcing < 1.0) {
+        return Err(Error::Input(format!(
+            "--forcing must be in (0, 1), got {}",
+            cli.forcing
+        )));
+    }
+    for &l in &cli.lambda {
+        if !(l > 0.0 && l.is_finite()) {
+            return Err(Error::Input(format!("--lambda must be positive, got {l}")));
+        }
+    }
     let t_all = Instant::now();
     let t_load = Instant::now();
     let b = Bundle::load(&cli.bundle)?;
@@ -200,22 +217,6 @@ fn run(cli: &Cli) -> Result<i32> {
         "projection" => ShiftSource::Projection,
         f => ShiftSource::Given(flowlqr::shifts::read_file(Path::new(f))?),
     };
-    for &(name, v) in &[("--newton-tol", cli.newton_tol), ("--adi-tol", cli.adi_tol)] {
-        if !(v > 0.0 && v < 1.0) {
-            return Err(Error::Input(format!("{name} must be in (0, 1), got {v}")));
-        }
-    }
-    if !(cli.forcing > 0.0 && cli.forcing < 1.0) {
-        return Err(Error::Input(format!(
-            "--forcing must be in (0, 1), got {}",
-            cli.forcing
-        )));
-    }
-    for &l in &cli.lambda {
-        if !(l > 0.0 && l.is_finite()) {
-            return Err(Error::Input(format!("--lambda must be positive, got {l}")));
-        }
-    }
     let budget = match &cli.memory_budget {
         Some(s) => parse_bytes(s)?,
         None => report::total_memory_bytes()

@@ -213,3 +213,29 @@ fn every_bad_bundle_of_the_corpus_exits_2_with_one_line() {
         );
     }
 }
+
+#[test]
+fn bad_solver_options_are_refused_before_the_bundle_is_read() {
+    let d = tmp("opts");
+    // the bundle does not even exist: the options are checked first
+    let bundle = d.join("missing");
+    let out = d.join("o");
+    for (flag, value, what) in [
+        ("--forcing", "1.5", "--forcing must be in (0, 1)"),
+        ("--adi-tol", "2", "--adi-tol must be in (0, 1)"),
+        ("--newton-tol", "0", "--newton-tol must be in (0, 1)"),
+    ] {
+        one_line_error(
+            &[
+                bundle.to_str().unwrap(),
+                "--out",
+                out.to_str().unwrap(),
+                flag,
+                value,
+                "--quiet",
+            ],
+            what,
+        );
+    }
+    assert!(!out.exists(), "no output directory for refused options");
+}
