@@ -1,32 +1,41 @@
 //! `flowlqr`: Riccati feedback stabilization of multi-field flows.
 //!
-//! The library behind the two binaries `assemble` and `solve`. Data flows one
-//! way: matrices -> [`bundle`] -> [`operator`] ([`saddle`], [`statespace`]) ->
-//! [`newton`] -> [`adi`] (with [`shifts`]) -> [`closed_loop`] (Woodbury) ->
-//! saddle-point solve ([`factor`]) -> K. Notation follows the seed paper
-//! (Bänsch, Benner, Saak, Weichelt, "Optimal control-based feedback
-//! stabilization of multi-field flow problems"): `mz`, `az`, `g`, `mc`, `ac`,
-//! `rw`, `bz`, `cc`, shifts `q`.
+//! The library behind the two binaries `assemble` and `solve`, in layers whose
+//! dependencies run one way, bottom to top:
+//!
+//! | layer | modules | what it is |
+//! | --- | --- | --- |
+//! | [`format`] | [`mtx`], [`bundle`], [`atomic`] | files: Matrix Market, the bundle, atomic writes |
+//! | [`algebra`] | [`sparse`], [`factor`], [`ordering`], [`lowrank`] | sparse and dense algebra, sparse LU and its cache |
+//! | [`operator`] | [`saddle`], [`statespace`], [`closed_loop`] | what the algorithms know of a system (the trait) and its implementations |
+//! | [`riccati`] | [`newton`], [`adi`], [`shifts`] | the algorithms, written once against [`operator::Operator`] |
+//! | [`system`] | | the driver: bundle -> operator -> Newton -> K |
+//! | [`output`] | [`report`], [`plot`] | reports and figures |
+//! | [`reference`] | [`dense`], [`synthetic`] | independent references and test data |
+//!
+//! Data flows one way: matrices -> [`bundle`] -> [`operator`] ([`saddle`],
+//! [`statespace`]) -> [`newton`] -> [`adi`] (with [`shifts`]) ->
+//! [`closed_loop`] (Woodbury) -> saddle-point solve ([`factor`]) -> K. Notation
+//! follows the seed paper (Bänsch, Benner, Saak, Weichelt, "Optimal
+//! control-based feedback stabilization of multi-field flow problems"): `mz`,
+//! `az`, `g`, `mc`, `ac`, `rw`, `bz`, `cc`, shifts `q`.
+//!
+//! Every module is also reachable at the crate root (`flowlqr::mtx`,
+//! `flowlqr::newton`, ...), the paths of earlier versions.
 
-pub mod adi;
-pub mod atomic;
-pub mod bundle;
-pub mod closed_loop;
-pub mod dense;
+pub mod algebra;
 pub mod error;
-pub mod factor;
-pub mod lowrank;
-pub mod mtx;
-pub mod newton;
+pub mod format;
 pub mod operator;
-pub mod ordering;
-pub mod plot;
-pub mod report;
-pub mod saddle;
-pub mod shifts;
-pub mod sparse;
-pub mod statespace;
-pub mod synthetic;
+pub mod output;
+pub mod reference;
+pub mod riccati;
 pub mod system;
 
+pub use algebra::{factor, lowrank, ordering, sparse};
 pub use error::{Error, Result};
+pub use format::{atomic, bundle, mtx};
+pub use operator::{closed_loop, saddle, statespace};
+pub use output::{plot, report};
+pub use reference::{dense, synthetic};
+pub use riccati::{adi, newton, shifts};

@@ -3,12 +3,12 @@
 //! implementation: index-2 saddle point when the bundle has `G`, state space
 //! otherwise.
 
-use crate::bundle::Bundle;
+use crate::format::bundle::Bundle;
 use crate::error::Result;
-use crate::newton::{self, Equation, Event, NewtonOptions, NewtonResult};
+use crate::riccati::newton::{self, Equation, Event, NewtonOptions, NewtonResult};
 use crate::operator::{OpStats, Operator};
-use crate::saddle::SaddlePointOperator;
-use crate::statespace::StateSpaceOperator;
+use crate::operator::saddle::SaddlePointOperator;
+use crate::operator::statespace::StateSpaceOperator;
 use faer::Mat;
 
 /// `B = blkdiag(Bz, Bc)` (n x (m + mc)).

@@ -12,8 +12,8 @@
 //! See README.md, "The bundle format", for the full contract.
 
 use crate::error::{Error, Result};
-use crate::mtx::{self, MtxData};
-use crate::sparse::Csc;
+use crate::format::mtx::{self, MtxData};
+use crate::algebra::sparse::Csc;
 use faer::Mat;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
@@ -618,7 +618,7 @@ impl BundleWriter<'_> {
     /// them; the manifest is written last, so a bundle that was interrupted has
     /// no manifest that points at half-written files.
     pub fn write(mut self, dir: &Path) -> Result<Manifest> {
-        crate::atomic::create_dir(dir)?;
+        crate::format::atomic::create_dir(dir)?;
         for (name, a) in &self.sparse {
             let f = format!("{name}.mtx");
             mtx::write_sparse(&dir.join(&f), a, &format!("{name} of a {FORMAT} bundle"))?;
@@ -633,7 +633,7 @@ impl BundleWriter<'_> {
             )?;
             self.manifest.matrices.insert(name.to_string(), f);
         }
-        crate::atomic::write_bytes(&dir.join(MANIFEST), self.manifest.to_json().as_bytes())?;
+        crate::format::atomic::write_bytes(&dir.join(MANIFEST), self.manifest.to_json().as_bytes())?;
         Ok(self.manifest)
     }
 }

@@ -5,12 +5,12 @@
 //! Two engines: faer's LU with its COLAMD ordering (which also picks a
 //! simplicial factorization for very sparse patterns), and, for patterns of
 //! at least [`AMD_ATA_MIN_N`] unknowns, faer's supernodal LU with an AMD
-//! ordering of `A^T A` (see [`crate::ordering`]): less fill and faster
+//! ordering of `A^T A` (see [`crate::algebra::ordering`]): less fill and faster
 //! factorizations where they cost the most. (A third engine, AMD of
 //! `A + A^T`, is there for comparison only.)
 
 use crate::error::{Error, Result};
-use crate::sparse::Csc;
+use crate::algebra::sparse::Csc;
 use faer::c64;
 use faer::dyn_stack::{MemBuffer, MemStack, StackReq};
 use faer::linalg::lu::partial_pivoting::factor::PartialPivLuParams;
@@ -157,9 +157,9 @@ impl ShiftedPattern {
             ),
             Ordering::AmdAta | Ordering::AmdSym => {
                 let perm = if ordering == Ordering::AmdAta {
-                    crate::ordering::amd_ata(&pb)
+                    crate::algebra::ordering::amd_ata(&pb)
                 } else {
-                    crate::ordering::amd_sym(&pb)
+                    crate::algebra::ordering::amd_sym(&pb)
                 };
                 supernodal_symbolic(&pb, perm)
                     .map_err(|e| Error::Numerical(format!("{name}: symbolic LU failed: {e}")))?
@@ -191,7 +191,7 @@ impl ShiftedPattern {
             .zip(&self.mass)
             .map(|(&b, &m)| T::from_f64(b) + q * T::from_f64(m))
             .collect();
-        let before = crate::report::rss_bytes().unwrap_or(0);
+        let before = crate::output::report::rss_bytes().unwrap_or(0);
         let failed = |e: String| {
             Error::Numerical(format!(
                 "{}: LU factorization failed (singular matrix?): {e}",
@@ -240,7 +240,7 @@ impl ShiftedPattern {
                 }
             }
         };
-        let after = crate::report::rss_bytes().unwrap_or(0);
+        let after = crate::output::report::rss_bytes().unwrap_or(0);
         // RSS growth measures the factor's size while the allocator has nothing
         // to reuse (the first factorization of a pattern); later ones, which the
         // allocator may place in freed memory, take the largest size seen, since
@@ -472,7 +472,7 @@ impl<F> FactorCache<F> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::synthetic::Synthetic;
+    use crate::reference::synthetic::Synthetic;
 
     /// Both engines solve the shifted saddle point `[[Az^T + q Mz, G], [G^T, 0]]`
     /// of a synthetic flow, real and complex, plain and transposed, to the

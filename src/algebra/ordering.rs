@@ -14,7 +14,7 @@
 //! worse with this LU (5x the time, 3x the memory), since the structure
 //! follows `A^T A`.
 
-use crate::sparse::Csc;
+use crate::algebra::sparse::Csc;
 use faer::dyn_stack::{MemBuffer, MemStack};
 use faer::sparse::linalg::amd;
 

@@ -95,7 +95,7 @@ pub fn care_sign(f: &Mat<f64>, bs: &Mat<f64>, q: &Mat<f64>) -> Result<Mat<f64>> 
 }
 
 /// Dense `M`, `A` and `G~^T` of a bundle (eq. 2.12), for references on small cases.
-pub fn dense_system(b: &crate::bundle::Bundle) -> (Mat<f64>, Mat<f64>, Mat<f64>) {
+pub fn dense_system(b: &crate::format::bundle::Bundle) -> (Mat<f64>, Mat<f64>, Mat<f64>) {
     let s = b.sizes();
     let n = s.n();
     let mut m = Mat::zeros(n, n);

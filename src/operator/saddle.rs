@@ -14,9 +14,9 @@
 //! equation uses the transposed blocks, solved with the same factorizations.
 
 use crate::error::{Error, Result};
-use crate::factor::{FactorCache, Scalar, ShiftedPattern, SparseLu};
+use crate::algebra::factor::{FactorCache, Scalar, ShiftedPattern, SparseLu};
 use crate::operator::{OpStats, Operator, Trans};
-use crate::sparse::Csc;
+use crate::algebra::sparse::Csc;
 use faer::{c64, Mat, MatMut, MatRef};
 use std::time::Instant;
 
@@ -182,9 +182,9 @@ impl SaddlePointOperator {
         self.g
             .mul_acc(true, -1.0, xv, r.as_mut().subrows_mut(nv, np));
         let (rn, bn, xn) = (
-            crate::sparse::fro(r.as_ref()),
-            crate::sparse::fro(b.as_ref()),
-            crate::sparse::fro(x.as_ref()),
+            crate::algebra::sparse::fro(r.as_ref()),
+            crate::algebra::sparse::fro(b.as_ref()),
+            crate::algebra::sparse::fro(x.as_ref()),
         );
         let scale = self.mz.max_abs().max(self.g.max_abs());
         if !xn.is_finite() || rn > 1e-8 * (bn + scale * xn) {
@@ -279,7 +279,7 @@ impl SaddlePointOperator {
     }
 
     fn check_finite<T: Scalar>(&self, y: &Mat<T>, q: c64) -> Result<()> {
-        if crate::factor::all_finite(y) {
+        if crate::algebra::factor::all_finite(y) {
             Ok(())
         } else {
             Err(Error::Numerical(format!(

@@ -2,9 +2,9 @@
 //! invertible `M` and no constraint: bundles without `G`, and tests.
 
 use crate::error::{Error, Result};
-use crate::factor::{FactorCache, ShiftedPattern, SparseLu};
+use crate::algebra::factor::{FactorCache, ShiftedPattern, SparseLu};
 use crate::operator::{OpStats, Operator, Trans};
-use crate::sparse::Csc;
+use crate::algebra::sparse::Csc;
 use faer::{c64, Mat, MatRef};
 use std::time::Instant;
 
@@ -97,8 +97,8 @@ impl StateSpaceOperator {
     }
 }
 
-fn finite<T: crate::factor::Scalar>(y: &Mat<T>, what: &str) -> Result<()> {
-    if crate::factor::all_finite(y) {
+fn finite<T: crate::algebra::factor::Scalar>(y: &Mat<T>, what: &str) -> Result<()> {
+    if crate::algebra::factor::all_finite(y) {
         Ok(())
     } else {
         Err(Error::Numerical(format!(

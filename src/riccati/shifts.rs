@@ -10,7 +10,7 @@
 //!   Saak 2014).
 //! * [`read_file`]: shifts given by the user.
 
-use crate::closed_loop::ClosedLoop;
+use crate::operator::closed_loop::ClosedLoop;
 use crate::error::{Error, Result};
 use crate::operator::Operator;
 use faer::linalg::solvers::Solve;

@@ -1,14 +1,18 @@
 //! What the algorithms need to know of the system, and nothing more: the
-//! analogue of M-M.E.S.S.'s "user supplied functions". Newton ([`crate::newton`])
-//! and ADI ([`crate::adi`]) are written once against [`Operator`]; the index-2
-//! saddle-point case ([`crate::saddle::SaddlePointOperator`], coupled or plain
+//! analogue of M-M.E.S.S.'s "user supplied functions". Newton ([`crate::riccati::newton`])
+//! and ADI ([`crate::riccati::adi`]) are written once against [`Operator`]; the index-2
+//! saddle-point case ([`crate::operator::saddle::SaddlePointOperator`], coupled or plain
 //! Navier-Stokes) and the ordinary state-space case
-//! ([`crate::statespace::StateSpaceOperator`]) implement it.
+//! ([`crate::operator::statespace::StateSpaceOperator`]) implement it.
 //!
 //! All vectors are of the state dimension `n = nv + nc`. For the index-2 case
 //! every solve is constrained: it returns the part `y` of the solution of
 //! `[[F, G~], [G~^T, 0]] [y; *] = [x; 0]`, so `y` lies on the hidden manifold
 //! `G~^T y = 0` and the projector `Π~` is never formed (seed paper, eq. 2.20).
+
+pub mod closed_loop;
+pub mod saddle;
+pub mod statespace;
 
 use crate::error::Result;
 use faer::{c64, Mat, MatRef};
@@ -94,7 +98,7 @@ pub trait Operator {
     fn solve_complex(&mut self, q: c64, trans: Trans, x: MatRef<'_, c64>) -> Result<Mat<c64>> {
         if q.im == 0.0 {
             let (re, im) = split(x);
-            let both = crate::sparse::hcat(re.as_ref(), im.as_ref());
+            let both = crate::algebra::sparse::hcat(re.as_ref(), im.as_ref());
             let y = self.solve_real(q.re, trans, both.as_ref())?;
             let k = x.ncols();
             return Ok(join(y.as_ref().subcols(0, k), y.as_ref().subcols(k, k)));

@@ -1,0 +1,8 @@
+//! Sparse and dense algebra: the CSC matrix and its products, sparse LU of
+//! shifted matrices with the factorization cache and its orderings, and
+//! symmetric low-rank matrices (Riccati residuals).
+
+pub mod factor;
+pub mod lowrank;
+pub mod ordering;
+pub mod sparse;

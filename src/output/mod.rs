@@ -1,0 +1,5 @@
+//! What runs hand to users: report helpers (time stamps, peak memory) and
+//! figures (SVG and PNG).
+
+pub mod plot;
+pub mod report;

@@ -1,0 +1,220 @@
+//! The generalized low-rank Cholesky-factor Newton method in feedback form
+//! (seed paper, Algorithm 1) for the projected Riccati equations
+//!
+//! ```text
+//! control (2.18): A^T X M + M X A - M X B B^T X M + λ C^T C = 0,  K = B^T X M
+//! filter (dual):  A Y M + M Y A^T - M Y C^T C Y M + λ B B^T = 0,  L = M Y C^T
+//! ```
+//!
+//! on the hidden manifold `G~^T x = 0`. Both are the same iteration with
+//! `Bq` (B, resp. C^T) in the quadratic term and `Cq` (C^T, resp. B) in the
+//! constant term. Newton step m solves by ADI
+//!
+//! ```text
+//! op(A - Bq K_{m-1}) X M + M X op(A - Bq K_{m-1})^T = -W W^T,  W = Π~ [√λ Cq, K_{m-1}^T]
+//! ```
+//!
+//! and accumulates `K_m = Bq^T X_m M` during ADI. The Riccati residual of
+//! `X_m` is `W_end W_end^T - ΔK^T ΔK` with `ΔK = K_m - K_{m-1}` (a low-rank,
+//! indefinite identity), so its norm costs one small QR.
+
+mod forcing;
+mod iteration;
+mod problem;
+mod shift_plan;
+mod update;
+
+pub use forcing::{adi_tolerance, residual_form_tolerance, right_hand_side, RhsInput, StepRhs};
+pub use iteration::{stopping_test, Iteration, Stop};
+pub use problem::Problem;
+pub use shift_plan::ShiftPlan;
+pub use update::{newton_update, PlainStep, Update};
+
+use crate::error::Result;
+use crate::operator::Operator;
+use crate::riccati::shifts::ShiftInfo;
+use faer::{c64, Mat};
+use serde::Serialize;
+use std::time::Instant;
+
+/// Which Riccati equation.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Equation {
+    /// LQR feedback `K` (m x n), eq. 2.18.
+    Control,
+    /// Observer gain `L` (n x p) of the dual equation.
+    Filter,
+}
+
+/// Where shifts come from.
+#[derive(Clone, Debug)]
+pub enum ShiftSource {
+    /// Penzl's heuristic with `kp`, `km` Arnoldi steps and `l0` shifts.
+    Penzl { kp: usize, km: usize, l0: usize },
+    /// Self-generating projection shifts.
+    Projection,
+    /// Given by the user.
+    Given(Vec<c64>),
+}
+
+/// What each Newton step's Lyapunov equation solves for.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum NewtonForm {
+    /// Kleinman's form, the paper's Algorithm 1: `X_m` itself, with the
+    /// right-hand side `W = Π~ [√λ Cq, K_{m-1}^T]`. The Riccati residual
+    /// cannot drop below the ADI tolerance.
+    Kleinman,
+    /// The residual (defect-correction) form: the update `Δ = X_m - X_{m-1}`
+    /// from `op(Ã) Δ M + M Δ op(Ã)^T = -R(X_{m-1})`, whose right-hand side is
+    /// the low-rank, indefinite Riccati residual `W_end W_end^T - ΔK^T ΔK` of
+    /// the previous step (eq. 2.21), solved by ADI in `LDL^T` form to a
+    /// tolerance relative to `||R(X_{m-1})||`. The same step as Kleinman's up
+    /// to the ADI error, which now shrinks with the residual: the residual
+    /// keeps falling quadratically below `adi_tol`, with cheap last steps.
+    /// The first step from a `K0` is a Kleinman step (`R(X_0)` is unknown).
+    Residual,
+}
+
+/// Options of the Newton iteration.
+#[derive(Clone, Debug)]
+pub struct NewtonOptions {
+    pub equation: Equation,
+    pub lambda: f64,
+    /// Stop on `||K_m - K_{m-1}||_F / ||K_m||_F < newton_tol`.
+    pub newton_tol: f64,
+    /// Also stop on a normalized Riccati residual below this (when set).
+    pub residual_tol: Option<f64>,
+    pub adi_tol: f64,
+    pub max_newton: usize,
+    pub max_adi: usize,
+    pub shifts: ShiftSource,
+    /// Keep the low-rank factor of the last step.
+    pub keep_z: bool,
+    /// Damp Newton steps by the exact line search on the residual norm.
+    pub line_search: bool,
+    /// Inexact Newton: step `m` stops its ADI once the Lyapunov residual is
+    /// below `η_m ||R(X_{m-1})||` (never tighter than `adi_tol`), see
+    /// [`adi_tolerance`]; `None`: every step to `adi_tol` (Algorithm 1).
+    pub inexact: Option<f64>,
+    pub form: NewtonForm,
+}
+
+impl Default for NewtonOptions {
+    fn default() -> Self {
+        NewtonOptions {
+            equation: Equation::Control,
+            lambda: 1.0,
+            newton_tol: 1e-8,
+            residual_tol: None,
+            adi_tol: 1e-7,
+            max_newton: 30,
+            max_adi: 500,
+            shifts: ShiftSource::Penzl {
+                kp: 50,
+                km: 25,
+                l0: 12,
+            },
+            keep_z: false,
+            line_search: true,
+            inexact: Some(0.1),
+            form: NewtonForm::Residual,
+        }
+    }
+}
+
+/// One Newton step as reported.
+#[derive(Clone, Debug, Serialize)]
+pub struct NewtonStep {
+    pub step: usize,
+    /// ADI steps of this Newton step, including discarded ones.
+    pub adi_steps: usize,
+    /// ADI steps thrown away: of a run stopped to renew the shifts, of an
+    /// attempt that diverged and was redone (and of the inexact step redone
+    /// because of it).
+    pub adi_steps_discarded: usize,
+    pub adi_converged: bool,
+    /// `||K_m - K_{m-1}||_F / ||K_m||_F`
+    pub rel_change: f64,
+    /// `||R(X_m)||_2 / ||λ Π~ Cq Cq^T Π~^T||_2`
+    pub residual: f64,
+    /// Line-search step size (1: the plain Newton step).
+    pub step_size: f64,
+    /// ADI tolerance of this step (relative to `||W_0||^2`; see [`adi_tolerance`]).
+    pub adi_tol: f64,
+    /// Relative ADI residual after each ADI step.
+    pub adi_residuals: Vec<f64>,
+    pub seconds: f64,
+}
+
+/// Result of the Newton iteration.
+pub struct NewtonResult {
+    /// `K` (control, m x n) or `L^T` (filter, p x n): the gain as rows.
+    pub k: Mat<f64>,
+    pub steps: Vec<NewtonStep>,
+    pub converged: bool,
+    pub why: String,
+    pub shifts: Vec<c64>,
+    pub shift_info: ShiftInfo,
+    pub z: Option<Mat<f64>>,
+    /// Seconds spent computing shifts.
+    pub shift_seconds: f64,
+    /// Newton steps before which the Penzl shifts were computed anew from
+    /// the current closed loop (the feedback had moved, or ADI had slowed down).
+    pub shifts_refreshed: Vec<usize>,
+    /// Every shift list used, the initial one first (projection mode: the
+    /// initial one only).
+    pub shift_sets: Vec<Vec<c64>>,
+}
+
+/// Progress events for a user interface.
+pub enum Event<'a> {
+    Shifts(&'a [c64]),
+    NewtonStart(usize),
+    Adi(usize, f64),
+    NewtonDone(&'a NewtonStep),
+}
+
+/// Run Newton-ADI on `op`. `bq` (n x r) is B for control, C^T for filter; `cq`
+/// (n x s) is C^T for control, B for filter; `k0` (r x n) is an initial gain
+/// (rows of K, or L^T), stabilizing when the open loop is not.
+///
+/// The steps of the method: check the problem and project the constant term
+/// ([`Problem`]), shifts from the closed loop of the initial gain
+/// ([`ShiftPlan::initial`]), then per Newton step the right-hand side and its
+/// forcing tolerance ([`right_hand_side`]), ADI with shift renewal
+/// ([`Iteration::run_adi`]), recovery from a diverged ADI
+/// ([`Iteration::redo_after_divergence`]), the update with the line search
+/// ([`newton_update`]) and the stopping test ([`stopping_test`]).
+pub fn solve<O: Operator>(
+    op: &mut O,
+    bq: &Mat<f64>,
+    cq: &Mat<f64>,
+    k0: Option<&Mat<f64>>,
+    opts: &NewtonOptions,
+    events: &mut dyn FnMut(Event<'_>),
+) -> Result<NewtonResult> {
+    let problem = Problem::new(op, bq, cq, opts)?;
+    let kt = problem.initial_gain(op, k0)?;
+    let plan = ShiftPlan::initial(op, &problem, kt.as_ref(), opts, k0.is_some())?;
+    events(Event::Shifts(&plan.shifts));
+    let mut it = Iteration::new(&problem, kt, plan);
+    let mut stop = None;
+    // attempts, including steps redone after a diverged ADI
+    for _attempt in 1..=opts.max_newton {
+        let m = it.steps.len() + 1;
+        let started = Instant::now();
+        events(Event::NewtonStart(m));
+        let rhs = it.right_hand_side(&problem, opts);
+        let (adi, wasted) = it.run_adi(op, &problem, &rhs, opts, m, events)?;
+        if it.redo_after_divergence(&adi, wasted, m, &problem, opts) {
+            continue;
+        }
+        stop = it.accept(&problem, opts, rhs, adi, wasted, m, started, events);
+        if stop.is_some() {
+            break;
+        }
+    }
+    Ok(it.finish(stop, opts, &problem))
+}
