@@ -86,7 +86,7 @@ impl Error {
         }
     }
     /// Exit code of the binaries: 2 for bad input, 1 for a numerical failure
-    /// (see README, "Exit codes").
+    /// (see README.md, "Exit codes").
     pub fn exit_code(&self) -> i32 {
         match self {
             Error::Numerical(_) => 1,

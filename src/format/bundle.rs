@@ -9,7 +9,7 @@
 //!    y    = Cz z + Cc c
 //! ```
 //!
-//! See README.md, "The bundle format", for the full contract.
+//! See docs/bundle.md for the full contract.
 
 use crate::error::{Error, Result};
 use crate::format::mtx::{self, MtxData};
@@ -26,7 +26,7 @@ pub const VERSION: u32 = 1;
 /// File name of the manifest inside a bundle directory.
 pub const MANIFEST: &str = "problem.json";
 
-/// Names of the matrices a bundle may hold, in the order of the README.
+/// Names of the matrices a bundle may hold, in the order of docs/bundle.md.
 pub const NAMES: [&str; 11] = [
     "Mz", "Az", "G", "Mc", "Ac", "Rw", "Bz", "Bc", "Cz", "Cc", "K0",
 ];
