@@ -8,7 +8,8 @@
 //! | [`format`] | [`mtx`], [`bundle`], [`atomic`] | files: Matrix Market, the bundle, atomic writes |
 //! | [`algebra`] | [`sparse`], [`factor`], [`ordering`], [`lowrank`] | sparse and dense algebra, sparse LU and its cache |
 //! | [`operator`] | [`saddle`], [`statespace`], [`closed_loop`] | what the algorithms know of a system (the trait) and its implementations |
-//! | [`riccati`] | [`newton`], [`adi`], [`shifts`] | the algorithms, written once against [`operator::Operator`] |
+//! | [`riccati`] | [`newton`], [`adi`], [`shifts`], [`bernoulli`] | the algorithms, written once against [`operator::Operator`] |
+//! | [`analysis`] | [`spectrum`] | rightmost eigenvalues of the open and closed loop |
 //! | [`system`] | | the driver: bundle -> operator -> Newton -> K |
 //! | [`output`] | [`report`], [`plot`] | reports and figures |
 //! | [`reference`] | [`dense`], [`synthetic`] | independent references and test data |
@@ -24,6 +25,7 @@
 //! `flowlqr::newton`, ...), the paths of earlier versions.
 
 pub mod algebra;
+pub mod analysis;
 pub mod error;
 pub mod format;
 pub mod operator;
@@ -38,4 +40,5 @@ pub use format::{atomic, bundle, mtx};
 pub use operator::{closed_loop, saddle, statespace};
 pub use output::{plot, report};
 pub use reference::{dense, synthetic};
-pub use riccati::{adi, newton, shifts};
+pub use analysis::spectrum;
+pub use riccati::{adi, bernoulli, newton, shifts};

@@ -3,13 +3,18 @@
 //! implementation: index-2 saddle point when the bundle has `G`, state space
 //! otherwise.
 
+use crate::analysis::spectrum::{self, Spectrum, SpectrumOptions};
+use crate::error::{Error, Result};
 use crate::format::bundle::Bundle;
-use crate::error::Result;
-use crate::riccati::newton::{self, Equation, Event, NewtonOptions, NewtonResult};
-use crate::operator::{OpStats, Operator};
+use crate::operator::closed_loop::ClosedLoop;
 use crate::operator::saddle::SaddlePointOperator;
 use crate::operator::statespace::StateSpaceOperator;
+use crate::operator::{OpStats, Operator, Trans};
+use crate::riccati::bernoulli::{self, Moved};
+use crate::riccati::newton::{self, Equation, Event, NewtonOptions, NewtonResult};
 use faer::Mat;
+use serde::Serialize;
+use std::time::Instant;
 
 /// `B = blkdiag(Bz, Bc)` (n x (m + mc)).
 pub fn input_matrix(b: &Bundle) -> Mat<f64> {
@@ -41,22 +46,84 @@ pub fn output_matrix_t(b: &Bundle) -> Mat<f64> {
     out
 }
 
+/// How the initial gain is found when none is given.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Initial {
+    /// Partial stabilization by the Bernoulli equation when the open loop is
+    /// unstable ([`bernoulli`]); zero when it is stable.
+    Bernoulli,
+    /// Zero; an unstable open loop is refused.
+    Zero,
+}
+
+/// How a run starts and what it checks besides Newton.
+#[derive(Clone, Debug)]
+pub struct StartOptions {
+    pub initial: Initial,
+    /// The spectra of the open loop (when no K0 is given), of the closed loop
+    /// with K0 and with the final K.
+    pub spectrum: SpectrumOptions,
+    /// Skip every spectrum (and with it the Bernoulli start).
+    pub no_spectra: bool,
+}
+
+impl Default for StartOptions {
+    fn default() -> Self {
+        StartOptions {
+            initial: Initial::Bernoulli,
+            spectrum: SpectrumOptions::default(),
+            no_spectra: false,
+        }
+    }
+}
+
+/// Where the initial gain came from and what it did.
+#[derive(Clone, Debug, Serialize)]
+pub struct InitialInfo {
+    /// `given` (bundle or file), `bernoulli`, or `zero`.
+    pub source: String,
+    /// The unstable eigenvalues the Bernoulli gain mirrored, and where to.
+    pub moved: Vec<Moved>,
+    pub seconds: f64,
+}
+
+/// The spectra of a run (each `None` when not computed).
+#[derive(Clone, Debug, Default, Serialize)]
+pub struct Spectra {
+    pub open_loop: Option<Spectrum>,
+    pub initial: Option<Spectrum>,
+    #[serde(rename = "final")]
+    pub final_: Option<Spectrum>,
+    /// No eigenvalue of the closed loop with the final gain was found in the
+    /// right half plane (within the region the spectrum covers).
+    pub closed_loop_stable: Option<bool>,
+    /// Seconds in spectra (factorizations included).
+    pub seconds: f64,
+    /// Operator counters of the spectra alone.
+    pub stats: OpStats,
+}
+
 /// What a solve returns besides the Newton result.
 pub struct SolveOutcome {
     pub result: NewtonResult,
     pub stats: OpStats,
     pub operator: String,
     pub setup_seconds: f64,
+    pub initial: InitialInfo,
+    pub spectra: Spectra,
 }
 
 /// Run Newton-ADI on a bundle for each `λ` in `lambdas`, with one operator:
 /// its factorizations (which do not depend on λ) are reused across the list.
 /// `on_lambda(λ)` is called before each solve. Counters in each outcome are
 /// those of that solve alone.
+#[allow(clippy::too_many_arguments)]
 pub fn solve_bundle_many(
     b: &Bundle,
     k0: Option<&Mat<f64>>,
     opts: &NewtonOptions,
+    start: &StartOptions,
     lambdas: &[f64],
     budget: usize,
     on_lambda: &mut dyn FnMut(f64),
@@ -74,6 +141,7 @@ pub fn solve_bundle_many(
         cq: &cq,
         k0,
         opts,
+        start,
         lambdas,
     };
     match &b.g {
@@ -113,7 +181,16 @@ pub fn solve_bundle(
     budget: usize,
     events: &mut dyn FnMut(Event<'_>),
 ) -> Result<SolveOutcome> {
-    let mut outs = solve_bundle_many(b, k0, opts, &[opts.lambda], budget, &mut |_| {}, events)?;
+    let mut outs = solve_bundle_many(
+        b,
+        k0,
+        opts,
+        &StartOptions::default(),
+        &[opts.lambda],
+        budget,
+        &mut |_| {},
+        events,
+    )?;
     Ok(outs.remove(0))
 }
 
@@ -123,10 +200,93 @@ struct Run<'a> {
     cq: &'a Mat<f64>,
     k0: Option<&'a Mat<f64>>,
     opts: &'a NewtonOptions,
+    start: &'a StartOptions,
     lambdas: &'a [f64],
 }
 
 impl Run<'_> {
+    /// Newton's closed loop `T = (Â - Bq K)^T` for the gain `k` (rows).
+    fn trans(&self) -> Trans {
+        match self.opts.equation {
+            Equation::Control => Trans::T,
+            Equation::Filter => Trans::N,
+        }
+    }
+
+    fn spectrum_of<O: Operator>(
+        &self,
+        op: &mut O,
+        k: Option<&Mat<f64>>,
+        keep_vectors: bool,
+    ) -> Result<Spectrum> {
+        let mut cl = ClosedLoop::new(
+            op,
+            self.trans(),
+            k.map(|k| k.transpose().to_owned()),
+            self.bq.clone(),
+        );
+        let opts = SpectrumOptions {
+            keep_vectors,
+            ..self.start.spectrum.clone()
+        };
+        spectrum::rightmost(&mut cl, &opts)
+    }
+
+    /// The initial gain: the given one (refused unless its closed loop is
+    /// stable), or from the open loop's spectrum: zero when stable, else the
+    /// Bernoulli gain (or, with `Initial::Zero`, a refusal naming the
+    /// unstable eigenvalues).
+    fn initial_gain<O: Operator>(
+        &self,
+        op: &mut O,
+        spectra: &mut Spectra,
+    ) -> Result<(Option<Mat<f64>>, InitialInfo)> {
+        let t = Instant::now();
+        let info = |source: &str, moved: Vec<Moved>| InitialInfo {
+            source: source.into(),
+            moved,
+            seconds: t.elapsed().as_secs_f64(),
+        };
+        if self.start.no_spectra {
+            let source = if self.k0.is_some() { "given" } else { "zero" };
+            return Ok((self.k0.cloned(), info(source, vec![])));
+        }
+        if let Some(k0) = self.k0 {
+            let sp = self.spectrum_of(op, Some(k0), false)?;
+            if !sp.stable() {
+                return Err(Error::Input(format!(
+                    "the initial feedback K0 does not stabilize: the closed loop keeps the eigenvalues {} in the right half plane",
+                    sp.describe_unstable()
+                )));
+            }
+            spectra.initial = Some(sp);
+            return Ok((Some(k0.clone()), info("given", vec![])));
+        }
+        let open = self.spectrum_of(op, None, true)?;
+        if open.stable() {
+            spectra.open_loop = Some(open);
+            return Ok((None, info("zero", vec![])));
+        }
+        if self.start.initial == Initial::Zero {
+            return Err(Error::Input(format!(
+                "the open loop is unstable, eigenvalues {} in the right half plane, and --initial zero was asked for: give a stabilizing K0 (--k0) or use --initial bernoulli",
+                open.describe_unstable()
+            )));
+        }
+        let init = bernoulli::initial_feedback(&*op, &open.unstable(), self.bq)?;
+        let sp = self.spectrum_of(op, Some(&init.k0), false)?;
+        if !sp.stable() {
+            return Err(Error::Numerical(format!(
+                "the Bernoulli feedback leaves the eigenvalues {} unstable (open loop: {})",
+                sp.describe_unstable(),
+                open.describe_unstable()
+            )));
+        }
+        spectra.open_loop = Some(strip(open));
+        spectra.initial = Some(sp);
+        Ok((Some(init.k0), info("bernoulli", init.moved)))
+    }
+
     fn all<O: Operator>(
         &self,
         op: &mut O,
@@ -134,6 +294,12 @@ impl Run<'_> {
         on_lambda: &mut dyn FnMut(f64),
         events: &mut dyn FnMut(Event<'_>),
     ) -> Result<Vec<SolveOutcome>> {
+        let t = Instant::now();
+        let before = op.stats();
+        let mut start_spectra = Spectra::default();
+        let (k0, initial) = self.initial_gain(op, &mut start_spectra)?;
+        start_spectra.seconds = t.elapsed().as_secs_f64();
+        start_spectra.stats = op.stats().since(&before);
         let mut outs = Vec::with_capacity(self.lambdas.len());
         for &lambda in self.lambdas {
             on_lambda(lambda);
@@ -142,15 +308,49 @@ impl Run<'_> {
                 ..self.opts.clone()
             };
             let before = op.stats();
-            let result = newton::solve(op, self.bq, self.cq, self.k0, &opts, events)?;
+            let result = newton::solve(op, self.bq, self.cq, k0.as_ref(), &opts, events)?;
+            let stats = op.stats().since(&before);
+            let mut spectra = start_spectra.clone();
+            if !self.start.no_spectra {
+                let (t, before) = (Instant::now(), op.stats());
+                let sp = self.spectrum_of(op, Some(&result.k), false)?;
+                spectra.closed_loop_stable = Some(sp.stable());
+                spectra.final_ = Some(sp);
+                spectra.seconds += t.elapsed().as_secs_f64();
+                let s = op.stats().since(&before);
+                spectra.stats = add_stats(&spectra.stats, &s);
+            }
             outs.push(SolveOutcome {
                 result,
-                stats: op.stats().since(&before),
+                stats,
                 operator: op.describe(),
                 setup_seconds,
+                initial: initial.clone(),
+                spectra,
             });
             setup_seconds = 0.0;
         }
         Ok(outs)
+    }
+}
+
+/// The spectrum without its eigenvectors (for the report).
+fn strip(mut s: Spectrum) -> Spectrum {
+    for e in &mut s.eigenvalues {
+        e.vector = None;
+    }
+    s
+}
+
+fn add_stats(a: &OpStats, b: &OpStats) -> OpStats {
+    OpStats {
+        factorizations_real: a.factorizations_real + b.factorizations_real,
+        factorizations_complex: a.factorizations_complex + b.factorizations_complex,
+        evictions: a.evictions + b.evictions,
+        solves: a.solves + b.solves,
+        mass_solves: a.mass_solves + b.mass_solves,
+        factor_seconds: a.factor_seconds + b.factor_seconds,
+        solve_seconds: a.solve_seconds + b.solve_seconds,
+        peak_factor_bytes: a.peak_factor_bytes.max(b.peak_factor_bytes),
     }
 }

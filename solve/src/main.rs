@@ -8,7 +8,8 @@ use flowlqr::bundle::Bundle;
 use flowlqr::newton::{Equation, Event, NewtonForm, NewtonOptions, ShiftSource};
 use flowlqr::plot::{log_plot, Series};
 use flowlqr::report;
-use flowlqr::system::{solve_bundle_many, SolveOutcome};
+use flowlqr::spectrum::SpectrumOptions;
+use flowlqr::system::{solve_bundle_many, Initial, SolveOutcome, StartOptions};
 use flowlqr::{atomic, mtx, Error, Result};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use serde_json::json;
@@ -32,6 +33,72 @@ enum Form {
     Residual,
     /// Solve for X_m (the paper's Algorithm 1)
     Kleinman,
+}
+
+#[derive(Clone, Copy, Debug, ValueEnum)]
+enum InitialArg {
+    /// Mirror the unstable eigenvalues by a small Bernoulli equation (zero when the open loop is stable)
+    Bernoulli,
+    /// Start from zero; refuse an unstable open loop
+    Zero,
+}
+
+/// How the rightmost eigenvalues are searched (shared by `solve` and `solve spectrum`).
+#[derive(clap::Args, Debug, Clone)]
+struct SpectrumArgs {
+    /// Shift-invert shifts cover the imaginary axis from 0 to this frequency (time units of the bundle)
+    #[arg(long, default_value_t = 30.0)]
+    omega_max: f64,
+    /// At most this many shifts on the imaginary axis (each a factorization)
+    #[arg(long, default_value_t = 6)]
+    spectrum_shifts: usize,
+    /// Krylov dimension per shift
+    #[arg(long, default_value_t = 40)]
+    spectrum_krylov: usize,
+    /// Extra shift `re,im` (or `re`) near an eigenvalue the default shifts may miss; repeatable
+    #[arg(long = "spectrum-shift", value_name = "RE,IM")]
+    spectrum_shift: Vec<String>,
+    /// Accept an eigenpair when its relative residual in the pencil is below this
+    #[arg(long, default_value_t = 1e-8)]
+    spectrum_tol: f64,
+}
+
+impl SpectrumArgs {
+    fn options(&self) -> Result<SpectrumOptions> {
+        if !(self.omega_max >= 0.0 && self.omega_max.is_finite()) {
+            return Err(Error::Input(format!("--omega-max must be >= 0, got {}", self.omega_max)));
+        }
+        if self.spectrum_shifts == 0 {
+            return Err(Error::Input("--spectrum-shifts must be at least 1".into()));
+        }
+        if self.spectrum_krylov < 2 {
+            return Err(Error::Input("--spectrum-krylov must be at least 2".into()));
+        }
+        if !(self.spectrum_tol > 0.0 && self.spectrum_tol < 1.0) {
+            return Err(Error::Input(format!("--spectrum-tol must be in (0, 1), got {}", self.spectrum_tol)));
+        }
+        let mut extra = Vec::new();
+        for t in &self.spectrum_shift {
+            let parts: Vec<&str> = t.split(',').map(str::trim).collect();
+            let num = |x: &str| x.parse::<f64>().ok().filter(|v| v.is_finite());
+            let q = match parts.as_slice() {
+                [re] => num(re).map(|re| c64::new(re, 0.0)),
+                [re, im] => num(re).zip(num(im)).map(|(re, im)| c64::new(re, im)),
+                _ => None,
+            };
+            extra.push(q.ok_or_else(|| {
+                Error::Input(format!("--spectrum-shift: cannot read '{t}' (e.g. 0,4.4)"))
+            })?);
+        }
+        Ok(SpectrumOptions {
+            krylov: self.spectrum_krylov,
+            omega_max: self.omega_max,
+            max_shifts: self.spectrum_shifts,
+            extra_shifts: extra,
+            tol: self.spectrum_tol,
+            keep_vectors: false,
+        })
+    }
 }
 
 #[derive(Parser, Debug)]
@@ -108,6 +175,14 @@ struct Cli {
     /// scripts/bench_solve.sh)
     #[arg(long, default_value_t = 1)]
     threads: usize,
+    /// How K0 is found when neither --k0 nor the bundle gives one
+    #[arg(long, value_enum, default_value_t = InitialArg::Bernoulli)]
+    initial: InitialArg,
+    /// Compute no spectra (no Bernoulli start, no closed-loop check)
+    #[arg(long)]
+    no_spectra: bool,
+    #[command(flatten)]
+    spectrum: SpectrumArgs,
     /// Only load, validate and summarize the bundle
     #[arg(long)]
     check: bool,
@@ -161,6 +236,7 @@ fn run(cli: &Cli) -> Result<i32> {
             return Err(Error::Input(format!("--lambda must be positive, got {l}")));
         }
     }
+    let spectrum = cli.spectrum.options()?;
     let t_all = Instant::now();
     let t_load = Instant::now();
     let b = Bundle::load(&cli.bundle)?;
@@ -285,10 +361,19 @@ fn run(cli: &Cli) -> Result<i32> {
             }
         }
     };
+    let start = StartOptions {
+        initial: match cli.initial {
+            InitialArg::Bernoulli => Initial::Bernoulli,
+            InitialArg::Zero => Initial::Zero,
+        },
+        spectrum,
+        no_spectra: cli.no_spectra,
+    };
     let outcomes = solve_bundle_many(
         &b,
         k0.as_ref(),
         &opts,
+        &start,
         &cli.lambda,
         budget,
         &mut |l| lam_now.set(l),
@@ -320,6 +405,15 @@ fn run(cli: &Cli) -> Result<i32> {
             code = 1;
             if !cli.quiet {
                 eprintln!("λ = {l}: not converged: {}", out.result.why);
+            }
+        } else if out.spectra.closed_loop_stable == Some(false) {
+            code = 1;
+            if !cli.quiet {
+                let sp = out.spectra.final_.as_ref().unwrap();
+                eprintln!(
+                    "λ = {l}: converged, but the closed loop keeps the eigenvalues {} in the right half plane",
+                    sp.describe_unstable()
+                );
             }
         } else if !cli.quiet {
             let st = out.result.steps.last().unwrap();
@@ -425,6 +519,7 @@ fn write_outputs(
             "shifts": cli.shifts, "num_shifts": cli.num_shifts, "arnoldi_plus": cli.arnoldi_plus,
             "arnoldi_minus": cli.arnoldi_minus, "memory_budget_bytes": budget, "line_search": !cli.no_line_search,
             "threads": cli.threads, "newton_form": format!("{:?}", cli.newton_form).to_lowercase(), "inexact_forcing": if cli.no_inexact { None } else { Some(cli.forcing) },
+            "initial": format!("{:?}", cli.initial).to_lowercase(),
             "k0": if cli.no_k0 { "none".to_string() } else if let Some(f) = &cli.k0 { f.display().to_string() } else if b.k0.is_some() && equation == Equation::Control { "bundle K0".into() } else { "none (K0 = 0)".into() },
         },
         "status": {
@@ -438,6 +533,9 @@ fn write_outputs(
         "final_residual": last.map(|st| st.residual),
         "residual_definition": "||Π~ R(X) Π~^T||_2 / ||λ Π~ C^T C Π~^T||_2 (control; B B^T for the filter), from low-rank factors",
         "steps": r.steps,
+        "initial_feedback": out.initial,
+        "spectra": out.spectra,
+        "closed_loop_stable": out.spectra.closed_loop_stable,
         "shifts": shifts,
         "ritz_values": r.shift_info,
         "shifts_refreshed_before_steps": r.shifts_refreshed,
@@ -447,6 +545,8 @@ fn write_outputs(
             "load": load_seconds,
             "setup_factorizations": out.setup_seconds,
             "shifts": r.shift_seconds,
+            "spectra": out.spectra.seconds,
+            "initial_feedback": out.initial.seconds,
             "newton": newton_seconds,
             "factorizations": out.stats.factor_seconds,
             "solves": out.stats.solve_seconds,

@@ -3,5 +3,6 @@
 //! its Lyapunov equations ([`adi`]) and the ADI shifts ([`shifts`]).
 
 pub mod adi;
+pub mod bernoulli;
 pub mod newton;
 pub mod shifts;

@@ -1,0 +1,373 @@
+//! The rightmost finite eigenvalues of the closed-loop pencil on the hidden
+//! manifold, without forming the projection.
+//!
+//! The pencil is the one Newton works with, `(T, M)` with
+//! `T = op(A) - U V^T` ([`ClosedLoop`]: `(A - B K)^T` for the control equation,
+//! `A - L C` for the filter; `K = 0` is the open loop). Its finite eigenvalues
+//! are those of the projected pencil `(Θ^T T Θ, Θ^T M Θ)` (seed paper, eq.
+//! 2.14), `n - np` of them; the `2 np` infinite ones never appear, because every
+//! vector of the Krylov spaces comes out of a constrained solve
+//! `[[T - σ M, G~], [G~^T, 0]] [y; *] = [M x; 0]` and so lies on the manifold
+//! `G~^T y = 0` (the purification that index-2 pencils need).
+//!
+//! Shift-invert Arnoldi at several shifts `σ`: the eigenvalues nearest to `σ`
+//! converge first (`θ = 1 / (λ - σ)`). The shifts run up the imaginary axis
+//! from 0: each run certifies the eigenvalues inside a disc around its shift
+//! (radius: the distance to the nearest Ritz value that did not converge), and
+//! the next shift is placed at the edge of that disc, at least
+//! `omega_max / (max_shifts - 1)` further, until `omega_max`. Eigenvalues of a
+//! real pencil come in conjugate pairs, so the upper half plane is enough.
+//! Every eigenpair is accepted only with a small residual in the original
+//! pencil, `||Π~ (T x - λ M x)|| <= tol (||Π~ T x|| + |λ| ||M x||)`.
+//!
+//! What this guarantees: every eigenvalue inside the union of the discs
+//! reported in [`ShiftRun::radius`] has been found. An eigenvalue outside it
+//! (far out along the imaginary axis, beyond `omega_max`, or in a gap between
+//! discs) can be missed: add a shift near it ([`SpectrumOptions::extra_shifts`]).
+//! Each distinct shift costs one factorization (complex for `Im σ != 0`),
+//! cached by the operator and reused for every feedback.
+
+use crate::error::{Error, Result};
+use crate::operator::closed_loop::ClosedLoop;
+use crate::operator::{join, split, Operator};
+use faer::{c64, Mat, MatRef};
+use serde::Serialize;
+use std::time::Instant;
+
+/// How the spectrum is searched.
+#[derive(Clone, Debug)]
+pub struct SpectrumOptions {
+    /// Krylov dimension per shift.
+    pub krylov: usize,
+    /// The shifts cover the imaginary axis from 0 to `omega_max`.
+    pub omega_max: f64,
+    /// At most this many shifts on the imaginary axis.
+    pub max_shifts: usize,
+    /// Shifts added by the user (the upper one of a pair is enough).
+    pub extra_shifts: Vec<c64>,
+    /// Acceptance tolerance of the relative eigenpair residual.
+    pub tol: f64,
+    /// Keep the eigenvectors (for the Bernoulli feedback, for simulations).
+    pub keep_vectors: bool,
+}
+
+impl Default for SpectrumOptions {
+    fn default() -> Self {
+        SpectrumOptions {
+            krylov: 40,
+            omega_max: 30.0,
+            max_shifts: 6,
+            extra_shifts: Vec::new(),
+            tol: 1e-8,
+            keep_vectors: false,
+        }
+    }
+}
+
+/// One accepted eigenpair.
+#[derive(Clone, Debug, Serialize)]
+pub struct Eigen {
+    pub re: f64,
+    pub im: f64,
+    /// Relative residual in the original pencil.
+    pub residual: f64,
+    /// The shift of the run that found it.
+    pub shift: [f64; 2],
+    /// Right eigenvector of `(T, M)`, `x^H M x = 1` (when kept).
+    #[serde(skip)]
+    pub vector: Option<Mat<c64>>,
+}
+
+impl Eigen {
+    pub fn value(&self) -> c64 {
+        c64::new(self.re, self.im)
+    }
+}
+
+/// One shift-invert run.
+#[derive(Clone, Debug, Serialize)]
+pub struct ShiftRun {
+    pub shift: [f64; 2],
+    /// Krylov dimension reached.
+    pub krylov: usize,
+    /// Eigenpairs accepted in this run.
+    pub accepted: usize,
+    /// Every eigenvalue within this distance of the shift was found.
+    pub radius: f64,
+}
+
+/// The rightmost eigenvalues found, rightmost first; with a complex pair only
+/// the member with `Im λ > 0` is listed.
+#[derive(Clone, Debug, Serialize)]
+pub struct Spectrum {
+    pub eigenvalues: Vec<Eigen>,
+    pub shifts: Vec<ShiftRun>,
+    pub seconds: f64,
+}
+
+impl Spectrum {
+    /// Eigenvalues with `Re λ > 0` (each pair once, `Im λ >= 0`).
+    pub fn unstable(&self) -> Vec<&Eigen> {
+        self.eigenvalues.iter().filter(|e| is_unstable(e)).collect()
+    }
+
+    /// No eigenvalue found in the closed right half plane.
+    pub fn stable(&self) -> bool {
+        self.unstable().is_empty()
+    }
+
+    /// The rightmost eigenvalue found.
+    pub fn rightmost(&self) -> Option<&Eigen> {
+        self.eigenvalues.first()
+    }
+
+    /// The unstable eigenvalues as text, `0.145 ± 4.39i, ...`.
+    pub fn describe_unstable(&self) -> String {
+        self.unstable()
+            .iter()
+            .map(|e| format_eigenvalue(e.value()))
+            .collect::<Vec<_>>()
+            .join(", ")
+    }
+
+    /// The first `count` eigenvalues.
+    pub fn truncate(&mut self, count: usize) {
+        self.eigenvalues.truncate(count);
+    }
+}
+
+/// `Re λ > 0` up to rounding (relative to `|λ|`).
+fn is_unstable(e: &Eigen) -> bool {
+    e.re > 1e-12 * e.value().norm().max(1e-300)
+}
+
+/// `a ± bi` for a pair, `a` for a real eigenvalue.
+pub fn format_eigenvalue(l: c64) -> String {
+    if l.im.abs() > 0.0 {
+        format!("{:.6e} ± {:.6e}i", l.re, l.im.abs())
+    } else {
+        format!("{:.6e}", l.re)
+    }
+}
+
+/// The rightmost eigenvalues of the closed loop `cl` (see the module docs).
+pub fn rightmost<O: Operator>(cl: &mut ClosedLoop<'_, O>, opts: &SpectrumOptions) -> Result<Spectrum> {
+    let t = Instant::now();
+    if opts.krylov < 2 || opts.max_shifts < 1 || !(opts.omega_max >= 0.0) {
+        return Err(Error::Input(format!(
+            "spectrum: Krylov dimension {} (>= 2), shifts {} (>= 1) and omega_max {} (>= 0) out of range",
+            opts.krylov, opts.max_shifts, opts.omega_max
+        )));
+    }
+    let mut found: Vec<Eigen> = Vec::new();
+    let mut runs = Vec::new();
+    let min_step = if opts.max_shifts > 1 {
+        opts.omega_max / (opts.max_shifts - 1) as f64
+    } else {
+        f64::INFINITY
+    };
+    let mut omega = 0.0f64;
+    for k in 0..opts.max_shifts {
+        let sigma = c64::new(0.0, omega);
+        let run = shift_invert(cl, sigma, opts, k as u64, &mut found)?;
+        let radius = run.radius;
+        runs.push(run);
+        let next = omega + (1.5 * radius).max(min_step);
+        if !(next <= opts.omega_max * (1.0 + 1e-12)) || !next.is_finite() {
+            break;
+        }
+        omega = next;
+    }
+    for (k, &s) in opts.extra_shifts.iter().enumerate() {
+        let s = if s.im < 0.0 { s.conj() } else { s };
+        runs.push(shift_invert(cl, s, opts, 1000 + k as u64, &mut found)?);
+    }
+    found.sort_by(|a, b| b.re.total_cmp(&a.re).then(b.im.total_cmp(&a.im)));
+    Ok(Spectrum {
+        eigenvalues: found,
+        shifts: runs,
+        seconds: t.elapsed().as_secs_f64(),
+    })
+}
+
+/// `(T - σ M)^-1 M x`, constrained (complex).
+fn apply_si<O: Operator>(cl: &mut ClosedLoop<'_, O>, sigma: c64, x: MatRef<'_, c64>) -> Result<Mat<c64>> {
+    let (re, im) = split(x);
+    let mx = join(cl.op.mul_m(re.as_ref()).as_ref(), cl.op.mul_m(im.as_ref()).as_ref());
+    cl.solve_complex(-sigma, mx.as_ref())
+}
+
+/// A deterministic complex start vector.
+fn start(n: usize, seed: u64) -> Mat<c64> {
+    let r = crate::riccati::shifts::start_vector(n, 0x2545F4914F6CDD1D ^ seed.wrapping_mul(0x9E37));
+    Mat::from_fn(n, 1, |i, _| c64::new(r[(i, 0)], 0.0))
+}
+
+/// One shift-invert Arnoldi run at `sigma`; accepted eigenpairs are merged
+/// into `found`.
+fn shift_invert<O: Operator>(
+    cl: &mut ClosedLoop<'_, O>,
+    sigma: c64,
+    opts: &SpectrumOptions,
+    seed: u64,
+    found: &mut Vec<Eigen>,
+) -> Result<ShiftRun> {
+    let n = cl.n();
+    let kmax = opts.krylov.min(n.saturating_sub(1)).max(1);
+    // one application puts the start vector on the manifold
+    let v0 = apply_si(cl, sigma, start(n, seed).as_ref())?;
+    let (v, h, k) = arnoldi(|x| apply_si(cl, sigma, x), v0, kmax)?;
+    let hk = h.as_ref().submatrix(0, 0, k, k).to_owned();
+    let beta = if k < h.nrows() { h[(k, k - 1)].norm() } else { 0.0 };
+    let eig = hk
+        .eigen()
+        .map_err(|e| Error::Numerical(format!("spectrum: Hessenberg eigenvalues failed: {e:?}")))?;
+    let (s, u) = (eig.S(), eig.U());
+    let mut accepted = 0;
+    let mut radius = f64::INFINITY;
+    let mut farthest: f64 = 0.0;
+    for i in 0..k {
+        let theta = s[i];
+        if theta.norm() < 1e-300 {
+            continue;
+        }
+        let lambda = sigma + c64::new(1.0, 0.0) / theta;
+        let y = u.col(i);
+        let ynorm = y.norm_l2();
+        let estimate = beta * y[k - 1].norm() / ynorm.max(1e-300) / theta.norm();
+        let dist = (lambda - sigma).norm();
+        let ok = estimate < 1e3 * opts.tol && {
+            let xc = v.as_ref().subcols(0, k) * y;
+            let x = Mat::from_fn(n, 1, |r, _| xc[r]);
+            match certify(cl, lambda, x, opts.tol)? {
+                Some((res, x)) => {
+                    merge(found, lambda, res, sigma, opts.keep_vectors.then_some(x));
+                    true
+                }
+                None => false,
+            }
+        };
+        if ok {
+            accepted += 1;
+            farthest = farthest.max(dist);
+        } else {
+            radius = radius.min(dist);
+        }
+    }
+    if !radius.is_finite() {
+        radius = farthest;
+    }
+    Ok(ShiftRun {
+        shift: [sigma.re, sigma.im],
+        krylov: k,
+        accepted,
+        radius,
+    })
+}
+
+/// The relative residual of `(λ, x)` in the original pencil and the
+/// M-normalized vector, when below `tol`.
+fn certify<O: Operator>(
+    cl: &mut ClosedLoop<'_, O>,
+    lambda: c64,
+    x: Mat<c64>,
+    tol: f64,
+) -> Result<Option<(f64, Mat<c64>)>> {
+    let (xr, xi) = split(x.as_ref());
+    let tx = crate::algebra::sparse::hcat(cl.mul_a(xr.as_ref()).as_ref(), cl.mul_a(xi.as_ref()).as_ref());
+    let ptx = cl.op.project(tx.as_ref())?;
+    let mx = crate::algebra::sparse::hcat(cl.op.mul_m(xr.as_ref()).as_ref(), cl.op.mul_m(xi.as_ref()).as_ref());
+    let n = x.nrows();
+    let (mut rr, mut pn, mut mn, mut xmx) = (0.0, 0.0, 0.0, 0.0);
+    for i in 0..n {
+        let p = c64::new(ptx[(i, 0)], ptx[(i, 1)]);
+        let m = c64::new(mx[(i, 0)], mx[(i, 1)]);
+        rr += (p - lambda * m).norm_sqr();
+        pn += p.norm_sqr();
+        mn += m.norm_sqr();
+        xmx += (x[(i, 0)].conj() * m).re;
+    }
+    let rel = rr.sqrt() / (pn.sqrt() + lambda.norm() * mn.sqrt()).max(1e-300);
+    if !(rel <= tol) || !(xmx > 0.0) {
+        return Ok(None);
+    }
+    // M-normalize, and make the largest entry real (a canonical phase)
+    let s = 1.0 / xmx.sqrt();
+    let imax = (0..n).max_by(|&a, &b| x[(a, 0)].norm().total_cmp(&x[(b, 0)].norm())).unwrap_or(0);
+    let ph = x[(imax, 0)].conj() / x[(imax, 0)].norm().max(1e-300);
+    Ok(Some((rel, Mat::from_fn(n, 1, |i, _| x[(i, 0)] * ph * s))))
+}
+
+/// Add `λ` (its upper member for a pair) to `found` unless it is there
+/// already; keep the smaller residual.
+fn merge(found: &mut Vec<Eigen>, lambda: c64, res: f64, sigma: c64, x: Option<Mat<c64>>) {
+    // a real pencil: λ and conj(λ) are one pair; a real eigenvalue has Im ~ 0
+    let real = lambda.im.abs() <= 1e-10 * lambda.norm().max(1e-300);
+    let (value, x) = if real {
+        (c64::new(lambda.re, 0.0), x)
+    } else if lambda.im < 0.0 {
+        (lambda.conj(), x.map(|x| Mat::from_fn(x.nrows(), 1, |i, _| x[(i, 0)].conj())))
+    } else {
+        (lambda, x)
+    };
+    let tol = 1e-7 * value.norm().max(1e-12);
+    if let Some(e) = found.iter_mut().find(|e| (e.value() - value).norm() <= tol) {
+        if res < e.residual {
+            e.re = value.re;
+            e.im = value.im;
+            e.residual = res;
+            e.shift = [sigma.re, sigma.im];
+            e.vector = x;
+        }
+        return;
+    }
+    found.push(Eigen {
+        re: value.re,
+        im: value.im,
+        residual: res,
+        shift: [sigma.re, sigma.im],
+        vector: x,
+    });
+}
+
+/// Complex Arnoldi with full reorthogonalization (classical Gram-Schmidt,
+/// twice): `(V (n x k+1), H (k+1 x k), k)`, stopped early on an invariant
+/// subspace.
+fn arnoldi<F>(mut apply: F, v0: Mat<c64>, kmax: usize) -> Result<(Mat<c64>, Mat<c64>, usize)>
+where
+    F: FnMut(MatRef<'_, c64>) -> Result<Mat<c64>>,
+{
+    let n = v0.nrows();
+    let mut v = Mat::<c64>::zeros(n, kmax + 1);
+    let mut h = Mat::<c64>::zeros(kmax + 1, kmax);
+    let nrm = v0.col(0).norm_l2();
+    if !(nrm > 0.0) || !nrm.is_finite() {
+        return Err(Error::Numerical("spectrum: the start vector vanished on the manifold".into()));
+    }
+    for i in 0..n {
+        v[(i, 0)] = v0[(i, 0)] / c64::new(nrm, 0.0);
+    }
+    for j in 0..kmax {
+        let mut w = apply(v.as_ref().subcols(j, 1))?;
+        for _ in 0..2 {
+            let coef = v.as_ref().subcols(0, j + 1).adjoint() * &w;
+            w -= v.as_ref().subcols(0, j + 1) * &coef;
+            for i in 0..=j {
+                h[(i, j)] += coef[(i, 0)];
+            }
+        }
+        let beta = w.col(0).norm_l2();
+        h[(j + 1, j)] = c64::new(beta, 0.0);
+        let hn = h.as_ref().submatrix(0, 0, j + 2, j + 1).norm_l2();
+        if !beta.is_finite() {
+            return Err(Error::Numerical("spectrum: Arnoldi vector not finite (singular shifted matrix?)".into()));
+        }
+        if !(beta > 1e-12 * hn) {
+            return Ok((v, h, j + 1));
+        }
+        for i in 0..n {
+            v[(i, j + 1)] = w[(i, 0)] / c64::new(beta, 0.0);
+        }
+    }
+    Ok((v, h, kmax))
+}
