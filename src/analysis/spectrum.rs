@@ -178,6 +178,14 @@ pub fn rightmost<O: Operator>(cl: &mut ClosedLoop<'_, O>, opts: &SpectrumOptions
         }
         omega = next;
     }
+    // the right half plane away from the axis: shifts at uncovered Ritz
+    // values of M^-1 T (at most two runs)
+    for (k, t) in uncovered_right(cl, opts.krylov, &runs)?.into_iter().take(2).enumerate() {
+        let covered = runs.iter().any(|s| (t - c64::new(s.shift[0], s.shift[1])).norm() < s.radius);
+        if !covered {
+            runs.push(shift_invert(cl, t, opts, 500 + k as u64, &mut found)?);
+        }
+    }
     for (k, &s) in opts.extra_shifts.iter().enumerate() {
         let s = if s.im < 0.0 { s.conj() } else { s };
         runs.push(shift_invert(cl, s, opts, 1000 + k as u64, &mut found)?);
@@ -190,11 +198,27 @@ pub fn rightmost<O: Operator>(cl: &mut ClosedLoop<'_, O>, opts: &SpectrumOptions
     })
 }
 
-/// `(T - σ M)^-1 M x`, constrained (complex).
+/// `(T - σ M)^-1 M x`, constrained (complex); a real `x` with a real shift
+/// costs one real solve.
 fn apply_si<O: Operator>(cl: &mut ClosedLoop<'_, O>, sigma: c64, x: MatRef<'_, c64>) -> Result<Mat<c64>> {
     let (re, im) = split(x);
+    if sigma.im == 0.0 && im.col_iter().all(|c| c.iter().all(|v| *v == 0.0)) {
+        let y = cl.solve_real(-sigma.re, cl.op.mul_m(re.as_ref()).as_ref())?;
+        return Ok(Mat::from_fn(y.nrows(), y.ncols(), |i, j| c64::new(y[(i, j)], 0.0)));
+    }
     let mx = join(cl.op.mul_m(re.as_ref()).as_ref(), cl.op.mul_m(im.as_ref()).as_ref());
     cl.solve_complex(-sigma, mx.as_ref())
+}
+
+/// `(T - σ M) x` for complex `x`.
+fn mul_shifted<O: Operator>(cl: &ClosedLoop<'_, O>, sigma: c64, x: MatRef<'_, c64>) -> (Mat<f64>, Mat<f64>) {
+    let (re, im) = split(x);
+    let (ar, ai) = (cl.mul_a(re.as_ref()), cl.mul_a(im.as_ref()));
+    let (mr, mi) = (cl.op.mul_m(re.as_ref()), cl.op.mul_m(im.as_ref()));
+    // (T - σ M)(xr + i xi) = (T xr - σr M xr + σi M xi) + i (T xi - σr M xi - σi M xr)
+    let r = &ar - sigma.re * &mr + sigma.im * &mi;
+    let i = &ai - sigma.re * &mi - sigma.im * &mr;
+    (r, i)
 }
 
 /// A deterministic complex start vector.
@@ -205,6 +229,12 @@ fn start(n: usize, seed: u64) -> Mat<c64> {
 
 /// One shift-invert Arnoldi run at `sigma`; accepted eigenpairs are merged
 /// into `found`.
+///
+/// Residuals come from the Arnoldi relation `S V_k = V_k H_k + β v_{k+1}
+/// e_k^T` with `S = (T - σ M)^-1 M`: for a Ritz pair `(θ, y)`, `x = V_k y`,
+/// `λ = σ + 1/θ`, the residual in the original pencil is
+/// `T x - λ M x = -(λ - σ) β y_k (T - σ M) v_{k+1}` (modulo `G~`), so one
+/// projection of `(T - σ M) v_{k+1}` per run prices every candidate.
 fn shift_invert<O: Operator>(
     cl: &mut ClosedLoop<'_, O>,
     sigma: c64,
@@ -218,7 +248,15 @@ fn shift_invert<O: Operator>(
     let v0 = apply_si(cl, sigma, start(n, seed).as_ref())?;
     let (v, h, k) = arnoldi(|x| apply_si(cl, sigma, x), v0, kmax)?;
     let hk = h.as_ref().submatrix(0, 0, k, k).to_owned();
-    let beta = if k < h.nrows() { h[(k, k - 1)].norm() } else { 0.0 };
+    let beta = h[(k, k - 1)].norm();
+    // ||Π~ (T - σ M) v_{k+1}||
+    let tail = if beta > 0.0 {
+        let (r, i) = mul_shifted(cl, sigma, v.as_ref().subcols(k, 1));
+        let p = cl.op.project(crate::algebra::sparse::hcat(r.as_ref(), i.as_ref()).as_ref())?;
+        p.norm_l2()
+    } else {
+        0.0
+    };
     let eig = hk
         .eigen()
         .map_err(|e| Error::Numerical(format!("spectrum: Hessenberg eigenvalues failed: {e:?}")))?;
@@ -226,28 +264,28 @@ fn shift_invert<O: Operator>(
     let mut accepted = 0;
     let mut radius = f64::INFINITY;
     let mut farthest: f64 = 0.0;
+    // |θ| tiny: eigenvalues at "infinity" (numerically: far beyond the
+    // spectrum of interest), never accepted
+    let tmax = (0..k).map(|i| s[i].norm()).fold(0.0, f64::max);
     for i in 0..k {
         let theta = s[i];
-        if theta.norm() < 1e-300 {
+        if !(theta.norm() > 1e-10 * tmax) {
             continue;
         }
         let lambda = sigma + c64::new(1.0, 0.0) / theta;
-        let y = u.col(i);
-        let ynorm = y.norm_l2();
-        let estimate = beta * y[k - 1].norm() / ynorm.max(1e-300) / theta.norm();
         let dist = (lambda - sigma).norm();
-        let ok = estimate < 1e3 * opts.tol && {
-            let xc = v.as_ref().subcols(0, k) * y;
-            let x = Mat::from_fn(n, 1, |r, _| xc[r]);
-            match certify(cl, lambda, x, opts.tol)? {
-                Some((res, x)) => {
-                    merge(found, lambda, res, sigma, opts.keep_vectors.then_some(x));
-                    true
-                }
-                None => false,
-            }
-        };
-        if ok {
+        let y = u.col(i);
+        let ynorm = y.norm_l2().max(1e-300);
+        let xc = v.as_ref().subcols(0, k) * y;
+        let x = Mat::from_fn(n, 1, |r, _| xc[r] / c64::new(ynorm, 0.0));
+        let (mxr, mxi) = (cl.op.mul_m(split(x.as_ref()).0.as_ref()), cl.op.mul_m(split(x.as_ref()).1.as_ref()));
+        let mnorm = (mxr.norm_l2().powi(2) + mxi.norm_l2().powi(2)).sqrt();
+        let res = dist * beta * (y[k - 1].norm() / ynorm) * tail;
+        let rel = res / (2.0 * lambda.norm() * mnorm).max(1e-300);
+        if rel <= opts.tol {
+            let xmx: f64 = (0..n).map(|r| (x[(r, 0)].conj() * c64::new(mxr[(r, 0)], mxi[(r, 0)])).re).sum();
+            let vec = opts.keep_vectors.then(|| normalize(&x, xmx));
+            merge(found, lambda, rel, sigma, vec);
             accepted += 1;
             farthest = farthest.max(dist);
         } else {
@@ -265,37 +303,39 @@ fn shift_invert<O: Operator>(
     })
 }
 
-/// The relative residual of `(λ, x)` in the original pencil and the
-/// M-normalized vector, when below `tol`.
-fn certify<O: Operator>(
-    cl: &mut ClosedLoop<'_, O>,
-    lambda: c64,
-    x: Mat<c64>,
-    tol: f64,
-) -> Result<Option<(f64, Mat<c64>)>> {
-    let (xr, xi) = split(x.as_ref());
-    let tx = crate::algebra::sparse::hcat(cl.mul_a(xr.as_ref()).as_ref(), cl.mul_a(xi.as_ref()).as_ref());
-    let ptx = cl.op.project(tx.as_ref())?;
-    let mx = crate::algebra::sparse::hcat(cl.op.mul_m(xr.as_ref()).as_ref(), cl.op.mul_m(xi.as_ref()).as_ref());
+/// `x / sqrt(x^H M x)` with the largest entry made real (a canonical phase).
+fn normalize(x: &Mat<c64>, xmx: f64) -> Mat<c64> {
     let n = x.nrows();
-    let (mut rr, mut pn, mut mn, mut xmx) = (0.0, 0.0, 0.0, 0.0);
-    for i in 0..n {
-        let p = c64::new(ptx[(i, 0)], ptx[(i, 1)]);
-        let m = c64::new(mx[(i, 0)], mx[(i, 1)]);
-        rr += (p - lambda * m).norm_sqr();
-        pn += p.norm_sqr();
-        mn += m.norm_sqr();
-        xmx += (x[(i, 0)].conj() * m).re;
-    }
-    let rel = rr.sqrt() / (pn.sqrt() + lambda.norm() * mn.sqrt()).max(1e-300);
-    if !(rel <= tol) || !(xmx > 0.0) {
-        return Ok(None);
-    }
-    // M-normalize, and make the largest entry real (a canonical phase)
-    let s = 1.0 / xmx.sqrt();
+    let s = 1.0 / xmx.max(1e-300).sqrt();
     let imax = (0..n).max_by(|&a, &b| x[(a, 0)].norm().total_cmp(&x[(b, 0)].norm())).unwrap_or(0);
     let ph = x[(imax, 0)].conj() / x[(imax, 0)].norm().max(1e-300);
-    Ok(Some((rel, Mat::from_fn(n, 1, |i, _| x[(i, 0)] * ph * s))))
+    Mat::from_fn(n, 1, |i, _| x[(i, 0)] * ph * s)
+}
+
+/// Ritz values of `M^-1 T` on the manifold (Arnoldi with mass solves only)
+/// in the right half plane that no certified disc contains: where the
+/// spectrum may reach out to the right, away from the imaginary axis.
+fn uncovered_right<O: Operator>(cl: &mut ClosedLoop<'_, O>, k: usize, runs: &[ShiftRun]) -> Result<Vec<c64>> {
+    let n = cl.n();
+    let r0 = crate::riccati::shifts::start_vector(n, 0x51A7);
+    let v0 = cl.op.solve_m(r0.as_ref())?;
+    let ar = crate::riccati::shifts::arnoldi(
+        |x| {
+            let ax = cl.mul_a(x);
+            cl.op.solve_m(ax.as_ref())
+        },
+        v0.as_ref(),
+        k,
+    )?;
+    let mut out: Vec<c64> = ar
+        .ritz
+        .iter()
+        .copied()
+        .filter(|t| t.re > 0.0 && t.im >= 0.0)
+        .filter(|t| !runs.iter().any(|s| (t - c64::new(s.shift[0], s.shift[1])).norm() < s.radius))
+        .collect();
+    out.sort_by(|a, b| b.re.total_cmp(&a.re));
+    Ok(out)
 }
 
 /// Add `λ` (its upper member for a pair) to `found` unless it is there
