@@ -194,6 +194,58 @@ pub fn solve_bundle(
     Ok(outs.remove(0))
 }
 
+/// The rightmost eigenvalues of a bundle's closed loop with the gain `k`
+/// (rows: K for control, `L^T` for the filter; `None`: the open loop), on the
+/// operator Newton would use. Returns the spectrum and the operator's counters.
+pub fn bundle_spectrum(
+    b: &Bundle,
+    k: Option<&Mat<f64>>,
+    equation: Equation,
+    opts: &SpectrumOptions,
+    budget: usize,
+) -> Result<(Spectrum, OpStats)> {
+    let (bq, trans) = match equation {
+        Equation::Control => (input_matrix(b), Trans::T),
+        Equation::Filter => (output_matrix_t(b), Trans::N),
+    };
+    fn run<O: Operator>(
+        op: &mut O,
+        trans: Trans,
+        k: Option<&Mat<f64>>,
+        bq: Mat<f64>,
+        opts: &SpectrumOptions,
+    ) -> Result<(Spectrum, OpStats)> {
+        let mut cl = ClosedLoop::new(op, trans, k.map(|k| k.transpose().to_owned()), bq);
+        let sp = spectrum::rightmost(&mut cl, opts)?;
+        Ok((sp, op.stats()))
+    }
+    match &b.g {
+        Some(g) => {
+            let mut op = SaddlePointOperator::new(
+                b.mz.clone(),
+                b.az.clone(),
+                g.clone(),
+                b.mc.clone(),
+                b.ac.clone(),
+                b.rw.clone(),
+                budget,
+            )?;
+            run(&mut op, trans, k, bq, opts)
+        }
+        None => {
+            let mut op = StateSpaceOperator::from_blocks(
+                &b.mz,
+                &b.az,
+                b.mc.as_ref(),
+                b.ac.as_ref(),
+                b.rw.as_ref(),
+                budget,
+            )?;
+            run(&mut op, trans, k, bq, opts)
+        }
+    }
+}
+
 /// The λ loop, generic over the operator.
 struct Run<'a> {
     bq: &'a Mat<f64>,
@@ -233,23 +285,25 @@ impl Run<'_> {
     }
 
     /// The initial gain: the given one (refused unless its closed loop is
-    /// stable), or from the open loop's spectrum: zero when stable, else the
-    /// Bernoulli gain (or, with `Initial::Zero`, a refusal naming the
-    /// unstable eigenvalues).
+    /// stable); with `Initial::Zero`, zero after the open loop's spectrum
+    /// shows it stable (else a refusal naming the unstable eigenvalues); with
+    /// `Initial::Bernoulli`, zero *optimistically* (the third value): the open
+    /// loop's spectrum is computed only when the run from zero fails or ends
+    /// unstable, so a stable flow pays only for the final closed-loop check.
     fn initial_gain<O: Operator>(
         &self,
         op: &mut O,
         spectra: &mut Spectra,
-    ) -> Result<(Option<Mat<f64>>, InitialInfo)> {
+    ) -> Result<(Option<Mat<f64>>, InitialInfo, bool)> {
         let t = Instant::now();
-        let info = |source: &str, moved: Vec<Moved>| InitialInfo {
+        let info = |source: &str| InitialInfo {
             source: source.into(),
-            moved,
+            moved: vec![],
             seconds: t.elapsed().as_secs_f64(),
         };
         if self.start.no_spectra {
             let source = if self.k0.is_some() { "given" } else { "zero" };
-            return Ok((self.k0.cloned(), info(source, vec![])));
+            return Ok((self.k0.cloned(), info(source), false));
         }
         if let Some(k0) = self.k0 {
             let sp = self.spectrum_of(op, Some(k0), false)?;
@@ -260,18 +314,34 @@ impl Run<'_> {
                 )));
             }
             spectra.initial = Some(sp);
-            return Ok((Some(k0.clone()), info("given", vec![])));
+            return Ok((Some(k0.clone()), info("given"), false));
         }
-        let open = self.spectrum_of(op, None, true)?;
-        if open.stable() {
-            spectra.open_loop = Some(open);
-            return Ok((None, info("zero", vec![])));
+        if self.start.initial == Initial::Bernoulli {
+            return Ok((None, info("zero"), true));
         }
-        if self.start.initial == Initial::Zero {
+        let open = self.spectrum_of(op, None, false)?;
+        if !open.stable() {
             return Err(Error::Input(format!(
                 "the open loop is unstable, eigenvalues {} in the right half plane, and --initial zero was asked for: give a stabilizing K0 (--k0) or use --initial bernoulli",
                 open.describe_unstable()
             )));
+        }
+        spectra.open_loop = Some(open);
+        Ok((None, info("zero"), false))
+    }
+
+    /// The open loop's spectrum and, when it is unstable, the Bernoulli gain
+    /// (checked by the spectrum of its closed loop).
+    fn bernoulli_start<O: Operator>(
+        &self,
+        op: &mut O,
+        spectra: &mut Spectra,
+    ) -> Result<Option<(Mat<f64>, InitialInfo)>> {
+        let t = Instant::now();
+        let open = self.spectrum_of(op, None, true)?;
+        if open.stable() {
+            spectra.open_loop = Some(strip(open));
+            return Ok(None);
         }
         let init = bernoulli::initial_feedback(&*op, &open.unstable(), self.bq)?;
         let sp = self.spectrum_of(op, Some(&init.k0), false)?;
@@ -284,7 +354,39 @@ impl Run<'_> {
         }
         spectra.open_loop = Some(strip(open));
         spectra.initial = Some(sp);
-        Ok((Some(init.k0), info("bernoulli", init.moved)))
+        let info = InitialInfo {
+            source: "bernoulli".into(),
+            moved: init.moved,
+            seconds: t.elapsed().as_secs_f64(),
+        };
+        Ok(Some((init.k0, info)))
+    }
+
+    /// Newton for one λ from `k0`, then the spectrum of the final closed loop.
+    fn newton_and_check<O: Operator>(
+        &self,
+        op: &mut O,
+        k0: Option<&Mat<f64>>,
+        lambda: f64,
+        spectra: &mut Spectra,
+        events: &mut dyn FnMut(Event<'_>),
+    ) -> Result<(NewtonResult, OpStats)> {
+        let opts = NewtonOptions {
+            lambda,
+            ..self.opts.clone()
+        };
+        let before = op.stats();
+        let result = newton::solve(op, self.bq, self.cq, k0, &opts, events)?;
+        let stats = op.stats().since(&before);
+        if !self.start.no_spectra {
+            let (t, before) = (Instant::now(), op.stats());
+            let sp = self.spectrum_of(op, Some(&result.k), false)?;
+            spectra.closed_loop_stable = Some(sp.stable());
+            spectra.final_ = Some(sp);
+            spectra.seconds += t.elapsed().as_secs_f64();
+            spectra.stats = add_stats(&spectra.stats, &op.stats().since(&before));
+        }
+        Ok((result, stats))
     }
 
     fn all<O: Operator>(
@@ -297,29 +399,39 @@ impl Run<'_> {
         let t = Instant::now();
         let before = op.stats();
         let mut start_spectra = Spectra::default();
-        let (k0, initial) = self.initial_gain(op, &mut start_spectra)?;
+        let (mut k0, mut initial, mut optimistic) = self.initial_gain(op, &mut start_spectra)?;
         start_spectra.seconds = t.elapsed().as_secs_f64();
         start_spectra.stats = op.stats().since(&before);
         let mut outs = Vec::with_capacity(self.lambdas.len());
         for &lambda in self.lambdas {
             on_lambda(lambda);
-            let opts = NewtonOptions {
-                lambda,
-                ..self.opts.clone()
-            };
-            let before = op.stats();
-            let result = newton::solve(op, self.bq, self.cq, k0.as_ref(), &opts, events)?;
-            let stats = op.stats().since(&before);
             let mut spectra = start_spectra.clone();
-            if !self.start.no_spectra {
-                let (t, before) = (Instant::now(), op.stats());
-                let sp = self.spectrum_of(op, Some(&result.k), false)?;
-                spectra.closed_loop_stable = Some(sp.stable());
-                spectra.final_ = Some(sp);
-                spectra.seconds += t.elapsed().as_secs_f64();
-                let s = op.stats().since(&before);
-                spectra.stats = add_stats(&spectra.stats, &s);
+            let mut run = self.newton_and_check(op, k0.as_ref(), lambda, &mut spectra, events);
+            if optimistic {
+                // from zero: an unstable open loop shows as a refusal of the
+                // shift computation, a diverged ADI, or an unstable end
+                let failed = match &run {
+                    Err(Error::Input(m)) => m.contains("the open loop is unstable"),
+                    Err(_) => false,
+                    Ok((r, _)) => !r.converged || spectra.closed_loop_stable == Some(false),
+                };
+                if failed {
+                    optimistic = false;
+                    let (t, before) = (Instant::now(), op.stats());
+                    let started = self.bernoulli_start(op, &mut start_spectra)?;
+                    start_spectra.seconds += t.elapsed().as_secs_f64();
+                    start_spectra.stats = add_stats(&start_spectra.stats, &op.stats().since(&before));
+                    if let Some((kb, info)) = started {
+                        k0 = Some(kb);
+                        initial = info;
+                        spectra = start_spectra.clone();
+                        run = self.newton_and_check(op, k0.as_ref(), lambda, &mut spectra, events);
+                    } else {
+                        spectra.open_loop = start_spectra.open_loop.clone();
+                    }
+                }
             }
+            let (result, stats) = run?;
             outs.push(SolveOutcome {
                 result,
                 stats,

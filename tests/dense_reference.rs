@@ -102,17 +102,27 @@ fn unstable_flow_from_stabilizing_k0_matches() {
         maxre > 0.1,
         "test problem must be unstable, max Re = {maxre}"
     );
-    // without K0 the solver refuses
-    let err = solve_bundle(
+    // without K0 and with --initial zero the solver refuses
+    let zero = flowlqr::system::StartOptions {
+        initial: flowlqr::system::Initial::Zero,
+        ..Default::default()
+    };
+    let err = flowlqr::system::solve_bundle_many(
         &b,
         None,
         &tight(Equation::Control, 10.0),
+        &zero,
+        &[10.0],
         1 << 30,
+        &mut |_| {},
         &mut |_| {},
     )
     .err()
     .expect("must refuse");
     assert!(err.to_string().contains("unstable"), "{err}");
+    // by default it starts from the Bernoulli feedback and reaches the same K
+    let e = check(&b, None, &tight(Equation::Control, 10.0));
+    assert!(e < 1e-8, "relative error {e:.2e} from the Bernoulli start");
     // a stabilizing K0: the LQR gain for another weight, computed densely
     let k0 = dense::reference_gain(&m, &a, &gt, &bm, &ct, 0.5).unwrap();
     let e = check(&b, Some(&k0), &tight(Equation::Control, 10.0));

@@ -17,10 +17,11 @@ use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::time::Instant;
 
+mod spectrum_cmd;
 mod study;
 
 #[derive(Clone, Copy, Debug, ValueEnum)]
-enum Eq {
+pub(crate) enum Eq {
     /// LQR feedback K (m x n): A^T X M + M X A - M X B B^T X M + λ C^T C = 0
     Control,
     /// Observer gain L (n x p) of the dual equation: A Y M + M Y A^T - M Y C^T C Y M + λ B B^T = 0
@@ -45,7 +46,7 @@ enum InitialArg {
 
 /// How the rightmost eigenvalues are searched (shared by `solve` and `solve spectrum`).
 #[derive(clap::Args, Debug, Clone)]
-struct SpectrumArgs {
+pub(crate) struct SpectrumArgs {
     /// Shift-invert shifts cover the imaginary axis from 0 to this frequency (time units of the bundle)
     #[arg(long, default_value_t = 30.0)]
     omega_max: f64,
@@ -64,7 +65,7 @@ struct SpectrumArgs {
 }
 
 impl SpectrumArgs {
-    fn options(&self) -> Result<SpectrumOptions> {
+    pub(crate) fn options(&self) -> Result<SpectrumOptions> {
         if !(self.omega_max >= 0.0 && self.omega_max.is_finite()) {
             return Err(Error::Input(format!("--omega-max must be >= 0, got {}", self.omega_max)));
         }
@@ -191,7 +192,7 @@ struct Cli {
     quiet: bool,
 }
 
-fn parse_bytes(s: &str) -> Result<usize> {
+pub(crate) fn parse_bytes(s: &str) -> Result<usize> {
     let t = s.trim().to_ascii_uppercase();
     let t = t.trim_end_matches('B').trim_end_matches('I');
     let (num, mult) = match t.chars().last() {
@@ -211,6 +212,29 @@ fn parse_bytes(s: &str) -> Result<usize> {
                 "--memory-budget: cannot read '{s}' (e.g. 8G, 512M)"
             ))
         })
+}
+
+/// A gain from a Matrix Market file as rows (`rows` x `n`: K, or `L^T` for
+/// the filter; an `n` x `rows` file is transposed).
+pub(crate) fn read_gain(f: &Path, name: &str, rows: usize, n: usize) -> Result<Mat<f64>> {
+    let k = mtx::read(f)?.into_dense();
+    let k = if k.nrows() == n && k.ncols() == rows && rows != n {
+        k.transpose().to_owned()
+    } else {
+        k
+    };
+    if k.nrows() != rows || k.ncols() != n {
+        return Err(Error::Matrix {
+            name: name.into(),
+            path: f.to_path_buf(),
+            msg: format!(
+                "is {} x {} but must be {rows} x {n} (rows: gains, columns: [z; c])",
+                k.nrows(),
+                k.ncols()
+            ),
+        });
+    }
+    Ok(k)
 }
 
 fn fmt_lambda(l: f64) -> String {
@@ -261,23 +285,7 @@ fn run(cli: &Cli) -> Result<i32> {
     let k0: Option<Mat<f64>> = if cli.no_k0 {
         None
     } else if let Some(f) = &cli.k0 {
-        let k = mtx::read(f)?.into_dense();
-        let k = if k.nrows() == n && k.ncols() == rows && rows != n {
-            k.transpose().to_owned()
-        } else {
-            k
-        };
-        if k.nrows() != rows || k.ncols() != n {
-            return Err(Error::Matrix {
-                name: "K0".into(),
-                path: f.clone(),
-                msg: format!(
-                    "is {} x {} but must be {rows} x {n} (rows: gains, columns: [z; c])",
-                    k.nrows(),
-                    k.ncols()
-                ),
-            });
-        }
+        let k = read_gain(f, "K0", rows, n)?;
         Some(k)
     } else if equation == Equation::Control {
         b.k0.clone()
@@ -591,6 +599,8 @@ fn main() -> ExitCode {
     let res = if args.get(1).is_some_and(|a| a == "study") {
         let s = StudyCli::parse_from(&args[1..]);
         study::run_study(&s.study, &s.out, s.page.as_deref(), s.quiet, s.render_only)
+    } else if args.get(1).is_some_and(|a| a == "spectrum") {
+        spectrum_cmd::run(&spectrum_cmd::SpectrumCli::parse_from(&args[1..]))
     } else {
         run(&Cli::parse())
     };

@@ -143,7 +143,7 @@ fn rank_deficient_g_is_refused() {
 }
 
 #[test]
-fn unstable_open_loop_without_k0_and_a_bad_k0_are_refused() {
+fn unstable_open_loop_bernoulli_start_initial_zero_and_a_bad_k0() {
     let d = tmp("k0");
     let b = Synthetic {
         sigma: 8.0,
@@ -152,29 +152,75 @@ fn unstable_open_loop_without_k0_and_a_bad_k0_are_refused() {
     .bundle();
     write(&b, &d.join("bundle"));
     let bundle = d.join("bundle");
+    // --initial zero: refused within seconds, the eigenvalues named, no K
+    let t = std::time::Instant::now();
     one_line_error(
         &[
             bundle.to_str().unwrap(),
             "--out",
-            d.join("o").to_str().unwrap(),
+            d.join("z").to_str().unwrap(),
             "--quiet",
+            "--initial",
+            "zero",
         ],
-        "open loop is unstable",
+        "the open loop is unstable, eigenvalues 4.038",
     );
-    // K0 = 0 given explicitly does not stabilize either
+    assert!(t.elapsed().as_secs_f64() < 10.0);
+    assert!(!d.join("z/K.mtx").exists() && !d.join("z/report.json").exists());
+    // by default: the Bernoulli start, a stabilizing K
+    let (code, err) = solve(&[
+        bundle.to_str().unwrap(),
+        "--out",
+        d.join("o").to_str().unwrap(),
+        "--quiet",
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let rep: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(d.join("o/report.json")).unwrap()).unwrap();
+    assert_eq!(rep["initial_feedback"]["source"], "bernoulli");
+    assert_eq!(rep["initial_feedback"]["moved"].as_array().unwrap().len(), 10);
+    assert_eq!(rep["closed_loop_stable"], true);
+    assert!(rep["spectra"]["open_loop"]["eigenvalues"][0]["re"].as_f64().unwrap() > 4.0);
+    assert!(rep["spectra"]["final"]["eigenvalues"][0]["re"].as_f64().unwrap() < 0.0);
+    // K0 = 0 given explicitly does not stabilize: the eigenvalues that stay
     let k0 = faer::Mat::<f64>::zeros(2, b.sizes().n());
     flowlqr::mtx::write_dense(&d.join("k0.mtx"), k0.as_ref(), "").unwrap();
     one_line_error(
         &[
             bundle.to_str().unwrap(),
             "--out",
-            d.join("o").to_str().unwrap(),
+            d.join("o2").to_str().unwrap(),
             "--quiet",
             "--k0",
             d.join("k0.mtx").to_str().unwrap(),
         ],
-        "closed loop with the initial feedback K0 is unstable",
+        "K0 does not stabilize: the closed loop keeps the eigenvalues 4.038",
     );
+}
+
+#[test]
+fn spectrum_subcommand_prints_a_table_and_writes_json_and_svg() {
+    let d = tmp("spec");
+    let b = Synthetic {
+        sigma: 8.0,
+        ..Default::default()
+    }
+    .bundle();
+    write(&b, &d.join("bundle"));
+    let out = Command::new(env!("CARGO_BIN_EXE_solve"))
+        .args(["spectrum", d.join("bundle").to_str().unwrap(), "--count", "5", "--out"])
+        .arg(d.join("s"))
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(0), "{}", String::from_utf8_lossy(&out.stderr));
+    let table = String::from_utf8_lossy(&out.stdout);
+    assert!(table.contains("verdict: UNSTABLE"), "{table}");
+    assert!(table.contains("4.038816e0"), "{table}");
+    let rep: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(d.join("s/spectrum.json")).unwrap()).unwrap();
+    assert_eq!(rep["closed_loop_stable"], false);
+    assert_eq!(rep["spectrum"]["eigenvalues"].as_array().unwrap().len(), 5);
+    assert!(std::fs::read_to_string(d.join("s/spectrum.svg")).unwrap().starts_with("<svg"));
 }
 
 #[test]

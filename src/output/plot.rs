@@ -472,6 +472,68 @@ pub fn log_plot(title: &str, xlabel: &str, ylabel: &str, series: &[Series]) -> S
     log_figure(title, xlabel, ylabel, series).svg()
 }
 
+/// "Nice" tick spacing for a range.
+fn tick_step(range: f64) -> f64 {
+    let raw = (range / 6.0).max(1e-300);
+    let p = 10f64.powf(raw.log10().floor());
+    [1.0, 2.0, 5.0, 10.0].iter().map(|m| m * p).find(|&v| v >= raw).unwrap_or(10.0 * p)
+}
+
+/// Points in the complex plane (eigenvalues) on linear axes, one marker
+/// colour per series, with the imaginary axis drawn: `Re λ` across, `Im λ` up.
+pub fn scatter_figure(title: &str, series: &[Series]) -> Figure {
+    let (w, h) = (720.0, 480.0);
+    let (l, r, t, b) = (70.0, 230.0, 40.0, 50.0);
+    let mut f = Figure::new(w, h);
+    let pts: Vec<(f64, f64)> = series
+        .iter()
+        .flat_map(|s| s.points.iter().copied())
+        .filter(|p| p.0.is_finite() && p.1.is_finite())
+        .collect();
+    let fold = |g: fn(&(f64, f64)) -> f64, init: f64, m: fn(f64, f64) -> f64| pts.iter().map(g).fold(init, m);
+    let (mut x0, mut x1) = (fold(|p| p.0, 0.0, f64::min), fold(|p| p.0, 0.0, f64::max));
+    let (mut y0, mut y1) = (fold(|p| p.1, 0.0, f64::min), fold(|p| p.1, 0.0, f64::max));
+    let padx = 0.08 * (x1 - x0).max(1e-3);
+    let pady = 0.08 * (y1 - y0).max(1e-3);
+    x0 -= padx;
+    x1 += padx;
+    y0 -= pady;
+    y1 += pady;
+    let sx = |x: f64| l + (x - x0) / (x1 - x0) * (w - l - r);
+    let sy = |y: f64| t + (y1 - y) / (y1 - y0) * (h - t - b);
+    f.text((l + w - r) / 2.0, 22.0, title, Anchor::Middle, 14.0);
+    let (dx, dy) = (tick_step(x1 - x0), tick_step(y1 - y0));
+    let mut x = (x0 / dx).ceil() * dx;
+    while x <= x1 {
+        f.line(sx(x), t, sx(x), h - b, "#eee", 1.0);
+        f.text(sx(x), h - b + 16.0, format!("{}", (x / dx).round() * dx), Anchor::Middle, 12.0);
+        x += dx;
+    }
+    let mut y = (y0 / dy).ceil() * dy;
+    while y <= y1 {
+        f.line(l, sy(y), w - r, sy(y), "#eee", 1.0);
+        f.text(l - 6.0, sy(y) + 4.0, format!("{}", (y / dy).round() * dy), Anchor::End, 12.0);
+        y += dy;
+    }
+    // the imaginary axis: stability boundary
+    f.line(sx(0.0), t, sx(0.0), h - b, "black", 1.5);
+    f.rect(l, t, w - l - r, h - t - b, None, Some("black"), 1.0);
+    f.text((l + w - r) / 2.0, h - 10.0, "Re λ", Anchor::Middle, 12.0);
+    f.vtext(16.0, (t + h - b) / 2.0, "Im λ");
+    for (i, ser) in series.iter().enumerate() {
+        let c = COLORS[i % COLORS.len()];
+        for &(x, y) in &ser.points {
+            if x.is_finite() && y.is_finite() {
+                f.shapes.push(Shape::Circle { x: sx(x), y: sy(y), r: 3.5, color: c });
+            }
+        }
+        let ly = t + 16.0 + 18.0 * i as f64;
+        f.shapes.push(Shape::Circle { x: w - r + 20.0, y: ly, r: 3.5, color: c });
+        f.text(w - r + 36.0, ly + 4.0, ser.label.clone(), Anchor::Start, 12.0);
+    }
+    f
+}
+
 /// Grouped bar chart (like the seed paper's Fig. 3b): one group per x
 /// category, one bar per series; with `averages` each series also gets a
 /// wide, light bar at its average behind its share of the chart.

@@ -217,6 +217,17 @@ pub fn lradi<O: Operator>(
                 format!("ADI diverged (relative residual {rel:.1e}): is the closed loop unstable?"),
             );
         }
+        // an unstable closed loop makes the residual grow geometrically after
+        // a first decrease: stop once it is 100 times its minimum and above 10
+        let least = res.iter().copied().fold(f64::INFINITY, f64::min);
+        if rel > 10.0 && rel > 100.0 * least {
+            break 'adi (
+                false,
+                format!(
+                    "ADI diverged (relative residual grew from {least:.1e} to {rel:.1e}): is the closed loop unstable?"
+                ),
+            );
+        }
     };
     Ok(AdiResult {
         kt,

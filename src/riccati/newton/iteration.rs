@@ -15,13 +15,14 @@ use crate::riccati::adi::{lradi, AdiOptions, AdiResult};
 use faer::Mat;
 use std::time::Instant;
 
-/// The gain and residual before the last accepted step, with its ADI
-/// tolerance: when the next ADI diverges after an inexact step, that step is
-/// redone exactly.
+/// The gain and residual before an accepted step, and whether that step was
+/// safe (solved to `adi_tol`, undamped). When an ADI diverges, the most recent
+/// unsafe step is redone safely: an exact Kleinman step from a stabilizing
+/// gain stabilizes, a damped or inexact one need not.
 struct Saved {
     kt: Option<Mat<f64>>,
     r_cur: Option<SymLowRank>,
-    tol: f64,
+    safe: bool,
 }
 
 /// Why the iteration stopped before its maximum of steps.
@@ -46,7 +47,8 @@ pub struct Iteration {
     pub plan: ShiftPlan,
     /// The plain step behind an extrapolated (`t > 1`) last step.
     fallback: Option<PlainStep>,
-    before_last: Option<Saved>,
+    /// One entry per accepted step: the state it started from.
+    history: Vec<Saved>,
     force_exact: bool,
     no_search_next: bool,
     /// ADI steps of attempts that diverged and were redone: counted with the
@@ -67,7 +69,7 @@ impl Iteration {
             steps: Vec::new(),
             plan,
             fallback: None,
-            before_last: None,
+            history: Vec::new(),
             force_exact: false,
             no_search_next: false,
             lost_steps: 0,
@@ -153,17 +155,19 @@ impl Iteration {
         Ok((adi, wasted))
     }
 
-    /// After an ADI run of step `m` that diverged: when the last step was an
-    /// extrapolated line-search step, go back to its plain Newton step; when
-    /// it was an inexact step, redo it to `adi_tol`. Returns whether step `m`
-    /// is to be attempted again.
+    /// After an ADI run of step `m` that diverged (the closed loop of
+    /// `K_{m-1}` is unstable): when the last step was an extrapolated
+    /// line-search step, go back to its plain Newton step; otherwise redo the
+    /// most recent step that was inexact or damped, to `adi_tol` and without
+    /// line search, discarding the steps after it. Returns whether to go on;
+    /// `false` when every step was exact and undamped (then the divergence is
+    /// not the line search's or the forcing's doing).
     pub fn redo_after_divergence(
         &mut self,
         adi: &AdiResult,
         wasted: usize,
         m: usize,
         problem: &Problem<'_>,
-        opts: &NewtonOptions,
     ) -> bool {
         if !diverged(adi) {
             return false;
@@ -183,22 +187,24 @@ impl Iteration {
             self.lost_steps += adi.used.len() + wasted;
             return true;
         }
-        if let Some(saved) = self.before_last.take() {
-            if saved.tol > opts.adi_tol {
-                self.adi_failures.push(format!(
-                    "Newton step {m}: ADI diverged after the inexact step {}; that step redone with tol_ADI",
-                    m - 1
-                ));
-                if let Some(popped) = self.steps.pop() {
-                    self.lost_steps += popped.adi_steps;
-                }
-                self.kt = saved.kt;
-                self.r_cur = saved.r_cur;
-                self.force_exact = true;
-                self.no_search_next = true;
-                self.lost_steps += adi.used.len() + wasted;
-                return true;
+        // the most recent unsafe step: every step after it is discarded, it
+        // is redone to adi_tol without line search
+        if let Some(j) = self.history.iter().rposition(|h| !h.safe) {
+            let redone = j + 1;
+            self.adi_failures.push(format!(
+                "Newton step {m}: ADI diverged; step {redone} (inexact or damped) redone with tol_ADI and without line search"
+            ));
+            for popped in self.steps.drain(j..) {
+                self.lost_steps += popped.adi_steps;
             }
+            let saved = self.history.drain(j..).next().expect("history entry j");
+            self.kt = saved.kt;
+            self.r_cur = saved.r_cur;
+            self.fallback = None;
+            self.force_exact = true;
+            self.no_search_next = true;
+            self.lost_steps += adi.used.len() + wasted;
+            return true;
         }
         false
     }
@@ -228,10 +234,10 @@ impl Iteration {
         let up = newton_update(n, self.kt.as_ref(), self.r_cur.as_ref(), &lres, dfull, search);
         self.fallback = up.plain;
         let residual = up.residual.norm2() / problem.cnorm;
-        self.before_last = Some(Saved {
+        self.history.push(Saved {
             kt: self.kt.clone(),
             r_cur: self.r_cur.take(),
-            tol: rhs.tol,
+            safe: rhs.tol <= opts.adi_tol && up.t == 1.0,
         });
         self.r_cur = Some(up.residual);
         let step = NewtonStep {

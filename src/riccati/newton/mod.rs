@@ -208,7 +208,7 @@ pub fn solve<O: Operator>(
         events(Event::NewtonStart(m));
         let rhs = it.right_hand_side(&problem, opts);
         let (adi, wasted) = it.run_adi(op, &problem, &rhs, opts, m, events)?;
-        if it.redo_after_divergence(&adi, wasted, m, &problem, opts) {
+        if it.redo_after_divergence(&adi, wasted, m, &problem) {
             continue;
         }
         stop = it.accept(&problem, opts, rhs, adi, wasted, m, started, events);

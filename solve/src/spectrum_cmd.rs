@@ -1,0 +1,158 @@
+//! `solve spectrum BUNDLE [--k FILE] [--equation control|filter] [--count N] [--out DIR]`:
+//! the rightmost eigenvalues of the open loop or of the closed loop with a
+//! given gain, as a table on stdout, `spectrum.json` and `spectrum.svg`.
+
+use crate::{parse_bytes, read_gain, Eq, SpectrumArgs};
+use clap::Parser;
+use faer::c64;
+use flowlqr::bundle::Bundle;
+use flowlqr::newton::Equation;
+use flowlqr::plot::{scatter_figure, Series};
+use flowlqr::spectrum::Spectrum;
+use flowlqr::system::bundle_spectrum;
+use flowlqr::{atomic, report, Error, Result};
+use serde_json::json;
+use std::path::PathBuf;
+
+#[derive(Parser, Debug)]
+#[command(
+    name = "solve spectrum",
+    about = "Rightmost finite eigenvalues of a bundle's pencil on the hidden manifold (open loop, or closed loop with --k)",
+    after_help = "Shift-invert Arnoldi through constrained saddle-point solves at shifts up the imaginary axis \
+from 0 to --omega-max (see docs/solve.md, \"Spectra\"). Every eigenvalue inside the discs listed under \
+'certified' was found; one outside them (far up the imaginary axis) may be missed: add --spectrum-shift RE,IM near it."
+)]
+pub(crate) struct SpectrumCli {
+    /// Bundle directory (or its problem.json)
+    bundle: PathBuf,
+    /// Feedback: K ((m+mc) x n) for control, L (n x p, or p x n) for the filter; without it the open loop
+    #[arg(long)]
+    k: Option<PathBuf>,
+    /// Which closed loop: A - B K (control) or A - L C (filter)
+    #[arg(long, value_enum, default_value_t = Eq::Control)]
+    equation: Eq,
+    /// How many eigenvalues to list (rightmost first; a complex pair counts once)
+    #[arg(long, default_value_t = 10)]
+    count: usize,
+    /// Also write spectrum.json and spectrum.svg here
+    #[arg(long)]
+    out: Option<PathBuf>,
+    #[command(flatten)]
+    spectrum: SpectrumArgs,
+    /// Memory for cached factorizations, e.g. 8G, 512M (default: half the machine's RAM)
+    #[arg(long)]
+    memory_budget: Option<String>,
+    /// Print only the table
+    #[arg(long, short)]
+    quiet: bool,
+}
+
+pub(crate) fn run(cli: &SpectrumCli) -> Result<i32> {
+    let mut opts = cli.spectrum.options()?;
+    if cli.count == 0 {
+        return Err(Error::Input("--count must be at least 1".into()));
+    }
+    let budget = match &cli.memory_budget {
+        Some(s) => parse_bytes(s)?,
+        None => report::total_memory_bytes().map(|b| (b / 2) as usize).unwrap_or(4 << 30),
+    };
+    opts.keep_vectors = false;
+    let b = Bundle::load(&cli.bundle)?;
+    let s = b.sizes();
+    let equation = match cli.equation {
+        Eq::Control => Equation::Control,
+        Eq::Filter => Equation::Filter,
+    };
+    let rows = match equation {
+        Equation::Control => s.inputs(),
+        Equation::Filter => s.p,
+    };
+    let k = match &cli.k {
+        Some(f) => Some(read_gain(f, if equation == Equation::Control { "K" } else { "L" }, rows, s.n())?),
+        None => None,
+    };
+    if !cli.quiet {
+        eprintln!("{}: n = {}, manifold dimension {}", b.dir.display(), s.n(), s.n() - s.np);
+    }
+    let (mut sp, stats) = bundle_spectrum(&b, k.as_ref(), equation, &opts, budget)?;
+    let stable = sp.stable();
+    let unstable = sp.describe_unstable();
+    sp.truncate(cli.count);
+    let what = match (&cli.k, equation) {
+        (None, _) => "open loop".to_string(),
+        (Some(f), Equation::Control) => format!("A - B K, K = {}", f.display()),
+        (Some(f), Equation::Filter) => format!("A - L C, L = {}", f.display()),
+    };
+    print!("{}", table(&sp, &what, stable, &unstable));
+    if let Some(dir) = &cli.out {
+        atomic::create_dir(dir)?;
+        let rep = json!({
+            "tool": "flowlqr solve spectrum",
+            "version": env!("CARGO_PKG_VERSION"),
+            "date": report::now_rfc3339(),
+            "command": std::env::args().collect::<Vec<_>>().join(" "),
+            "bundle": b.dir.display().to_string(),
+            "equation": equation,
+            "feedback": cli.k.as_ref().map(|f| f.display().to_string()),
+            "closed_loop_stable": stable,
+            "unstable": unstable,
+            "spectrum": sp,
+            "options": { "omega_max": opts.omega_max, "max_shifts": opts.max_shifts, "krylov": opts.krylov,
+                         "tol": opts.tol, "extra_shifts": opts.extra_shifts.iter().map(|q| [q.re, q.im]).collect::<Vec<_>>() },
+            "counts": stats,
+            "peak_memory_bytes": report::peak_rss_bytes(),
+        });
+        atomic::write_bytes(&dir.join("spectrum.json"), (serde_json::to_string_pretty(&rep).unwrap() + "\n").as_bytes())?;
+        let svg = figure(&sp, &format!("Rightmost eigenvalues: {what}")).svg();
+        atomic::write_bytes(&dir.join("spectrum.svg"), svg.as_bytes())?;
+        if !cli.quiet {
+            eprintln!("wrote {}", dir.display());
+        }
+    }
+    Ok(0)
+}
+
+/// The table printed on stdout.
+fn table(sp: &Spectrum, what: &str, stable: bool, unstable: &str) -> String {
+    let mut t = format!("# rightmost eigenvalues of the {what}\n");
+    t += &format!("{:>3}  {:>14}  {:>15}  {:>9}  {:>14}\n", "#", "Re", "Im", "residual", "shift");
+    for (i, e) in sp.eigenvalues.iter().enumerate() {
+        let im = if e.im != 0.0 { format!("±{:.6e}", e.im) } else { "0".into() };
+        t += &format!(
+            "{:>3}  {:>14.6e}  {:>15}  {:>9.1e}  {:>14}\n",
+            i + 1,
+            e.re,
+            im,
+            e.residual.max(1e-16),
+            format!("{:.3}{:+.3}i", e.shift[0], e.shift[1])
+        );
+    }
+    t += "# certified discs (every eigenvalue inside was found):";
+    for r in &sp.shifts {
+        t += &format!(" |λ - ({}{:+.3}i)| < {:.3};", r.shift[0], r.shift[1], r.radius);
+    }
+    t += "\n";
+    if stable {
+        t += "# verdict: stable (no eigenvalue found in the right half plane)\n";
+    } else {
+        t += &format!("# verdict: UNSTABLE: {unstable}\n");
+    }
+    t
+}
+
+/// The eigenvalues and their conjugates in the complex plane.
+fn figure(sp: &Spectrum, title: &str) -> flowlqr::plot::Figure {
+    let pts = |f: &dyn Fn(c64) -> bool| -> Vec<(f64, f64)> {
+        sp.eigenvalues
+            .iter()
+            .flat_map(|e| {
+                let v = vec![(e.re, e.im), (e.re, -e.im)];
+                v.into_iter().filter(|p| p.1 >= 0.0 || e.im != 0.0)
+            })
+            .filter(|&(re, im)| f(c64::new(re, im)))
+            .collect()
+    };
+    let stable = Series { label: "stable".into(), points: pts(&|l| l.re <= 0.0) };
+    let unstable = Series { label: "unstable".into(), points: pts(&|l| l.re > 0.0) };
+    scatter_figure(title, &[stable, unstable])
+}
