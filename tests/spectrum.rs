@@ -89,7 +89,7 @@ fn coupled_open_and_closed_loop_match_dense() {
     let b = Synthetic { nx: 12, ny: 8, kappa: 0.2, nu: 0.1, ..Default::default() }.bundle();
     assert!(b.sizes().nc > 0);
     let (covered, _) = compare(&b, None);
-    assert!(covered >= 5, "{covered}");
+    assert!(covered >= 4, "{covered}");
     // a closed loop: the LQR gain, computed densely
     let (m, a, gt) = dense::dense_system(&b);
     let k = dense::reference_gain(&m, &a, &gt, &input_matrix(&b), &output_matrix_t(&b), 1.0).unwrap();

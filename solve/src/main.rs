@@ -48,13 +48,13 @@ enum InitialArg {
 #[derive(clap::Args, Debug, Clone)]
 pub(crate) struct SpectrumArgs {
     /// Shift-invert shifts cover the imaginary axis from 0 to this frequency (time units of the bundle)
-    #[arg(long, default_value_t = 30.0)]
+    #[arg(long, default_value_t = 20.0)]
     omega_max: f64,
     /// At most this many shifts on the imaginary axis (each a factorization)
-    #[arg(long, default_value_t = 6)]
+    #[arg(long, default_value_t = 4)]
     spectrum_shifts: usize,
     /// Krylov dimension per shift
-    #[arg(long, default_value_t = 40)]
+    #[arg(long, default_value_t = 30)]
     spectrum_krylov: usize,
     /// Extra shift `re,im` (or `re`) near an eigenvalue the default shifts may miss; repeatable
     #[arg(long = "spectrum-shift", value_name = "RE,IM")]

@@ -132,6 +132,13 @@ fn table(sp: &Spectrum, what: &str, stable: bool, unstable: &str) -> String {
         t += &format!(" |λ - ({}{:+.3}i)| < {:.3};", r.shift[0], r.shift[1], r.radius);
     }
     t += "\n";
+    if !sp.gaps.is_empty() {
+        t += "# not covered (an eigenvalue near these parts of the imaginary axis may be missed):";
+        for g in &sp.gaps {
+            t += &format!(" i[{:.3}, {:.3}]", g[0], g[1]);
+        }
+        t += "\n";
+    }
     if stable {
         t += "# verdict: stable (no eigenvalue found in the right half plane)\n";
     } else {

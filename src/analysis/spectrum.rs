@@ -14,14 +14,16 @@
 //! converge first (`θ = 1 / (λ - σ)`). The shifts run up the imaginary axis
 //! from 0: each run certifies the eigenvalues inside a disc around its shift
 //! (radius: the distance to the nearest Ritz value that did not converge), and
-//! the next shift is placed at the edge of that disc, at least
-//! `omega_max / (max_shifts - 1)` further, until `omega_max`. Eigenvalues of a
+//! the next shift is placed one diameter further (so that discs of similar
+//! radii touch), at least `omega_max / (2 (max_shifts - 1))` further, until
+//! `omega_max` or `max_shifts`. Eigenvalues of a
 //! real pencil come in conjugate pairs, so the upper half plane is enough.
 //! Every eigenpair is accepted only with a small residual in the original
 //! pencil, `||Π~ (T x - λ M x)|| <= tol (||Π~ T x|| + |λ| ||M x||)`.
 //!
 //! What this guarantees: every eigenvalue inside the union of the discs
-//! reported in [`ShiftRun::radius`] has been found. An eigenvalue outside it
+//! reported in [`ShiftRun::radius`] has been found; the parts of the
+//! imaginary axis they leave out are listed in [`Spectrum::gaps`]. An eigenvalue outside it
 //! (far out along the imaginary axis, beyond `omega_max`, or in a gap between
 //! discs) can be missed: add a shift near it ([`SpectrumOptions::extra_shifts`]).
 //! Each distinct shift costs one factorization (complex for `Im σ != 0`),
@@ -54,9 +56,9 @@ pub struct SpectrumOptions {
 impl Default for SpectrumOptions {
     fn default() -> Self {
         SpectrumOptions {
-            krylov: 40,
-            omega_max: 30.0,
-            max_shifts: 6,
+            krylov: 30,
+            omega_max: 20.0,
+            max_shifts: 4,
             extra_shifts: Vec::new(),
             tol: 1e-8,
             keep_vectors: false,
@@ -102,6 +104,10 @@ pub struct ShiftRun {
 pub struct Spectrum {
     pub eigenvalues: Vec<Eigen>,
     pub shifts: Vec<ShiftRun>,
+    /// Intervals `[a, b]` of the imaginary axis between 0 and `omega_max`
+    /// that no certified disc covers: an eigenvalue near `i [a, b]` may have
+    /// been missed (add a shift there).
+    pub gaps: Vec<[f64; 2]>,
     pub seconds: f64,
 }
 
@@ -172,7 +178,8 @@ pub fn rightmost<O: Operator>(cl: &mut ClosedLoop<'_, O>, opts: &SpectrumOptions
         let run = shift_invert(cl, sigma, opts, k as u64, &mut found)?;
         let radius = run.radius;
         runs.push(run);
-        let next = omega + (1.5 * radius).max(min_step);
+        // discs of similar radii touch; never less than half the even spacing
+        let next = omega + (2.0 * radius).max(0.5 * min_step);
         if !(next <= opts.omega_max * (1.0 + 1e-12)) || !next.is_finite() {
             break;
         }
@@ -191,23 +198,52 @@ pub fn rightmost<O: Operator>(cl: &mut ClosedLoop<'_, O>, opts: &SpectrumOptions
         runs.push(shift_invert(cl, s, opts, 1000 + k as u64, &mut found)?);
     }
     found.sort_by(|a, b| b.re.total_cmp(&a.re).then(b.im.total_cmp(&a.im)));
+    let gaps = axis_gaps(&runs, opts.omega_max);
     Ok(Spectrum {
         eigenvalues: found,
         shifts: runs,
+        gaps,
         seconds: t.elapsed().as_secs_f64(),
     })
+}
+
+/// The parts of `i [0, omega_max]` outside every certified disc.
+pub fn axis_gaps(runs: &[ShiftRun], omega_max: f64) -> Vec<[f64; 2]> {
+    let mut iv: Vec<(f64, f64)> = runs
+        .iter()
+        .filter(|r| r.radius > r.shift[0].abs())
+        .map(|r| {
+            let h = (r.radius * r.radius - r.shift[0] * r.shift[0]).sqrt();
+            (r.shift[1].abs() - h, r.shift[1].abs() + h)
+        })
+        .collect();
+    iv.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let mut gaps = Vec::new();
+    let mut reach = 0.0f64;
+    for (a, b) in iv {
+        if a > reach && reach < omega_max {
+            gaps.push([reach, a.min(omega_max)]);
+        }
+        reach = reach.max(b);
+    }
+    if reach < omega_max {
+        gaps.push([reach, omega_max]);
+    }
+    gaps
 }
 
 /// `(T - σ M)^-1 M x`, constrained (complex); a real `x` with a real shift
 /// costs one real solve.
 fn apply_si<O: Operator>(cl: &mut ClosedLoop<'_, O>, sigma: c64, x: MatRef<'_, c64>) -> Result<Mat<c64>> {
     let (re, im) = split(x);
+    // (0.0 - σ: never -0.0, whose bits would miss the cached q = 0 factorization)
+    let q = c64::new(0.0 - sigma.re, 0.0 - sigma.im);
     if sigma.im == 0.0 && im.col_iter().all(|c| c.iter().all(|v| *v == 0.0)) {
-        let y = cl.solve_real(-sigma.re, cl.op.mul_m(re.as_ref()).as_ref())?;
+        let y = cl.solve_real(q.re, cl.op.mul_m(re.as_ref()).as_ref())?;
         return Ok(Mat::from_fn(y.nrows(), y.ncols(), |i, j| c64::new(y[(i, j)], 0.0)));
     }
     let mx = join(cl.op.mul_m(re.as_ref()).as_ref(), cl.op.mul_m(im.as_ref()).as_ref());
-    cl.solve_complex(-sigma, mx.as_ref())
+    cl.solve_complex(q, mx.as_ref())
 }
 
 /// `(T - σ M) x` for complex `x`.
@@ -246,7 +282,97 @@ fn shift_invert<O: Operator>(
     let kmax = opts.krylov.min(n.saturating_sub(1)).max(1);
     // one application puts the start vector on the manifold
     let v0 = apply_si(cl, sigma, start(n, seed).as_ref())?;
-    let (v, h, k) = arnoldi(|x| apply_si(cl, sigma, x), v0, kmax)?;
+    let nrm = v0.col(0).norm_l2();
+    if !(nrm > 0.0) || !nrm.is_finite() {
+        return Err(Error::Numerical("spectrum: the start vector vanished on the manifold".into()));
+    }
+    let mut v = Mat::<c64>::zeros(n, kmax + 1);
+    let mut h = Mat::<c64>::zeros(kmax + 1, kmax);
+    for i in 0..n {
+        v[(i, 0)] = v0[(i, 0)] / c64::new(nrm, 0.0);
+    }
+    // checkpoints every 10 steps from 20 on: stop once neither the accepted
+    // eigenvalues nor the certified radius change (an empty disc, or a
+    // converged picture), so shifts far from any eigenvalue stay cheap
+    let mut last: Option<(usize, f64)> = None;
+    let mut k = kmax;
+    for j in 0..kmax {
+        let w = apply_si(cl, sigma, v.as_ref().subcols(j, 1))?;
+        if arnoldi_step(&mut v, &mut h, j, w)? {
+            k = j + 1;
+            break;
+        }
+        if j + 1 >= 20 && (j + 1) % 10 == 0 && j + 1 < kmax {
+            let (pairs, radius) = ritz_pairs(cl, sigma, &v, &h, j + 1, opts.tol, false)?;
+            if let Some((count, r)) = last {
+                if count == pairs.len() && (radius - r).abs() <= 0.05 * r {
+                    k = j + 1;
+                    break;
+                }
+            }
+            last = Some((pairs.len(), radius));
+        }
+    }
+    let (pairs, radius) = ritz_pairs(cl, sigma, &v, &h, k, opts.tol, opts.keep_vectors)?;
+    let accepted = pairs.len();
+    for (lambda, rel, x) in pairs {
+        merge(found, lambda, rel, sigma, x);
+    }
+    Ok(ShiftRun {
+        shift: [sigma.re, sigma.im],
+        krylov: k,
+        accepted,
+        radius,
+    })
+}
+
+/// One Arnoldi step: orthogonalize `w = S v_j` against `v_0..v_j` (classical
+/// Gram-Schmidt, twice) into `h`, store `v_{j+1}`. Returns `true` on an
+/// invariant subspace.
+fn arnoldi_step(v: &mut Mat<c64>, h: &mut Mat<c64>, j: usize, mut w: Mat<c64>) -> Result<bool> {
+    for _ in 0..2 {
+        let coef = v.as_ref().subcols(0, j + 1).adjoint() * &w;
+        w -= v.as_ref().subcols(0, j + 1) * &coef;
+        for i in 0..=j {
+            h[(i, j)] += coef[(i, 0)];
+        }
+    }
+    let beta = w.col(0).norm_l2();
+    if !beta.is_finite() {
+        return Err(Error::Numerical("spectrum: Arnoldi vector not finite (singular shifted matrix?)".into()));
+    }
+    h[(j + 1, j)] = c64::new(beta, 0.0);
+    let hn = h.as_ref().submatrix(0, 0, j + 2, j + 1).norm_l2();
+    if !(beta > 1e-12 * hn) {
+        return Ok(true);
+    }
+    for i in 0..w.nrows() {
+        v[(i, j + 1)] = w[(i, 0)] / c64::new(beta, 0.0);
+    }
+    Ok(false)
+}
+
+/// A candidate eigenpair: value, relative residual, vector when kept.
+type Pair = (c64, f64, Option<Mat<c64>>);
+
+/// The accepted Ritz pairs of a `k`-step run and the certified radius.
+///
+/// Residuals come from the Arnoldi relation `S V_k = V_k H_k + β v_{k+1}
+/// e_k^T` with `S = (T - σ M)^-1 M`: for a Ritz pair `(θ, y)`, `x = V_k y`,
+/// `λ = σ + 1/θ`, the residual in the original pencil is
+/// `T x - λ M x = -(λ - σ) β y_k (T - σ M) v_{k+1}` (modulo `G~`), so one
+/// projection of `(T - σ M) v_{k+1}` prices every candidate.
+#[allow(clippy::too_many_arguments)]
+fn ritz_pairs<O: Operator>(
+    cl: &mut ClosedLoop<'_, O>,
+    sigma: c64,
+    v: &Mat<c64>,
+    h: &Mat<c64>,
+    k: usize,
+    tol: f64,
+    keep: bool,
+) -> Result<(Vec<Pair>, f64)> {
+    let n = v.nrows();
     let hk = h.as_ref().submatrix(0, 0, k, k).to_owned();
     let beta = h[(k, k - 1)].norm();
     // ||Π~ (T - σ M) v_{k+1}||
@@ -261,7 +387,7 @@ fn shift_invert<O: Operator>(
         .eigen()
         .map_err(|e| Error::Numerical(format!("spectrum: Hessenberg eigenvalues failed: {e:?}")))?;
     let (s, u) = (eig.S(), eig.U());
-    let mut accepted = 0;
+    let mut pairs = Vec::new();
     let mut radius = f64::INFINITY;
     let mut farthest: f64 = 0.0;
     // |θ| tiny: eigenvalues at "infinity" (numerically: far beyond the
@@ -278,15 +404,17 @@ fn shift_invert<O: Operator>(
         let ynorm = y.norm_l2().max(1e-300);
         let xc = v.as_ref().subcols(0, k) * y;
         let x = Mat::from_fn(n, 1, |r, _| xc[r] / c64::new(ynorm, 0.0));
-        let (mxr, mxi) = (cl.op.mul_m(split(x.as_ref()).0.as_ref()), cl.op.mul_m(split(x.as_ref()).1.as_ref()));
+        let (xr, xi) = split(x.as_ref());
+        let (mxr, mxi) = (cl.op.mul_m(xr.as_ref()), cl.op.mul_m(xi.as_ref()));
         let mnorm = (mxr.norm_l2().powi(2) + mxi.norm_l2().powi(2)).sqrt();
         let res = dist * beta * (y[k - 1].norm() / ynorm) * tail;
         let rel = res / (2.0 * lambda.norm() * mnorm).max(1e-300);
-        if rel <= opts.tol {
-            let xmx: f64 = (0..n).map(|r| (x[(r, 0)].conj() * c64::new(mxr[(r, 0)], mxi[(r, 0)])).re).sum();
-            let vec = opts.keep_vectors.then(|| normalize(&x, xmx));
-            merge(found, lambda, rel, sigma, vec);
-            accepted += 1;
+        if rel <= tol {
+            let vec = keep.then(|| {
+                let xmx: f64 = (0..n).map(|r| (x[(r, 0)].conj() * c64::new(mxr[(r, 0)], mxi[(r, 0)])).re).sum();
+                normalize(&x, xmx)
+            });
+            pairs.push((lambda, rel, vec));
             farthest = farthest.max(dist);
         } else {
             radius = radius.min(dist);
@@ -295,12 +423,7 @@ fn shift_invert<O: Operator>(
     if !radius.is_finite() {
         radius = farthest;
     }
-    Ok(ShiftRun {
-        shift: [sigma.re, sigma.im],
-        krylov: k,
-        accepted,
-        radius,
-    })
+    Ok((pairs, radius))
 }
 
 /// `x / sqrt(x^H M x)` with the largest entry made real (a canonical phase).
@@ -368,46 +491,4 @@ fn merge(found: &mut Vec<Eigen>, lambda: c64, res: f64, sigma: c64, x: Option<Ma
         shift: [sigma.re, sigma.im],
         vector: x,
     });
-}
-
-/// Complex Arnoldi with full reorthogonalization (classical Gram-Schmidt,
-/// twice): `(V (n x k+1), H (k+1 x k), k)`, stopped early on an invariant
-/// subspace.
-fn arnoldi<F>(mut apply: F, v0: Mat<c64>, kmax: usize) -> Result<(Mat<c64>, Mat<c64>, usize)>
-where
-    F: FnMut(MatRef<'_, c64>) -> Result<Mat<c64>>,
-{
-    let n = v0.nrows();
-    let mut v = Mat::<c64>::zeros(n, kmax + 1);
-    let mut h = Mat::<c64>::zeros(kmax + 1, kmax);
-    let nrm = v0.col(0).norm_l2();
-    if !(nrm > 0.0) || !nrm.is_finite() {
-        return Err(Error::Numerical("spectrum: the start vector vanished on the manifold".into()));
-    }
-    for i in 0..n {
-        v[(i, 0)] = v0[(i, 0)] / c64::new(nrm, 0.0);
-    }
-    for j in 0..kmax {
-        let mut w = apply(v.as_ref().subcols(j, 1))?;
-        for _ in 0..2 {
-            let coef = v.as_ref().subcols(0, j + 1).adjoint() * &w;
-            w -= v.as_ref().subcols(0, j + 1) * &coef;
-            for i in 0..=j {
-                h[(i, j)] += coef[(i, 0)];
-            }
-        }
-        let beta = w.col(0).norm_l2();
-        h[(j + 1, j)] = c64::new(beta, 0.0);
-        let hn = h.as_ref().submatrix(0, 0, j + 2, j + 1).norm_l2();
-        if !beta.is_finite() {
-            return Err(Error::Numerical("spectrum: Arnoldi vector not finite (singular shifted matrix?)".into()));
-        }
-        if !(beta > 1e-12 * hn) {
-            return Ok((v, h, j + 1));
-        }
-        for i in 0..n {
-            v[(i, j + 1)] = w[(i, 0)] / c64::new(beta, 0.0);
-        }
-    }
-    Ok((v, h, kmax))
 }

@@ -263,6 +263,13 @@ impl Iteration {
             if adi.why.contains("diverged") || adi.why.contains("not finite") {
                 return Some(Stop::Failed(failure));
             }
+            // a whole ADI run that did not even halve its residual: the
+            // closed loop is (nearly) unstable, more steps would only repeat it
+            if adi.res.last().is_some_and(|&r| r > 0.5) {
+                return Some(Stop::Failed(format!(
+                    "{failure}; ADI made no progress: the closed loop of step {m} is probably unstable (see solve spectrum)"
+                )));
+            }
         }
         stopping_test(opts, self.steps.last()?)
     }
