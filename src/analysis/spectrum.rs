@@ -291,7 +291,7 @@ fn shift_invert<O: Operator>(
     for i in 0..n {
         v[(i, 0)] = v0[(i, 0)] / c64::new(nrm, 0.0);
     }
-    // checkpoints every 10 steps from 20 on: stop once neither the accepted
+    // checkpoints every 5 steps from 20 on: stop once neither the accepted
     // eigenvalues nor the certified radius change (an empty disc, or a
     // converged picture), so shifts far from any eigenvalue stay cheap
     let mut last: Option<(usize, f64)> = None;
@@ -302,7 +302,7 @@ fn shift_invert<O: Operator>(
             k = j + 1;
             break;
         }
-        if j + 1 >= 20 && (j + 1) % 10 == 0 && j + 1 < kmax {
+        if j + 1 >= 20 && (j + 1) % 5 == 0 && j + 1 < kmax {
             let (pairs, radius) = ritz_pairs(cl, sigma, &v, &h, j + 1, opts.tol, false)?;
             if let Some((count, r)) = last {
                 if count == pairs.len() && (radius - r).abs() <= 0.05 * r {
