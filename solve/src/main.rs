@@ -108,7 +108,7 @@ impl SpectrumArgs {
     version,
     about = "Riccati feedback K (u = -K x) of a bundle by the index-2 low-rank Newton-ADI method",
     after_help = "Outputs in DIR: K.mtx (control) or L.mtx (filter), report.json, newton.svg; with several \
-λ one subdirectory lambda_<L> each.\n`solve study STUDY.json --out DIR` runs a batch study (see docs/study.md).\nExit codes: 0 converged, 1 a tolerance was not reached (results still written), 2 bad input."
+λ one subdirectory lambda_<L> each.\n`solve spectrum BUNDLE [--k K.mtx]` prints the rightmost eigenvalues (see docs/solve.md).\n`solve study STUDY.json --out DIR` runs a batch study (see docs/study.md).\nExit codes: 0 converged, 1 a tolerance was not reached (results still written), 2 bad input."
 )]
 struct Cli {
     /// Bundle directory (or its problem.json)
