@@ -255,6 +255,18 @@ fn run(cli: &Cli) -> Result<i32> {
             cli.forcing
         )));
     }
+    for (name, v) in [
+        ("--num-shifts", cli.num_shifts),
+        ("--arnoldi-plus", cli.arnoldi_plus),
+        ("--arnoldi-minus", cli.arnoldi_minus),
+        ("--threads", cli.threads),
+        ("--max-newton", cli.max_newton),
+        ("--max-adi", cli.max_adi),
+    ] {
+        if v == 0 {
+            return Err(Error::Input(format!("{name} must be at least 1, got 0")));
+        }
+    }
     for &l in &cli.lambda {
         if !(l > 0.0 && l.is_finite()) {
             return Err(Error::Input(format!("--lambda must be positive, got {l}")));

@@ -270,6 +270,13 @@ fn bad_solver_options_are_refused_before_the_bundle_is_read() {
         ("--forcing", "1.5", "--forcing must be in (0, 1)"),
         ("--adi-tol", "2", "--adi-tol must be in (0, 1)"),
         ("--newton-tol", "0", "--newton-tol must be in (0, 1)"),
+        ("--arnoldi-plus", "0", "--arnoldi-plus must be at least 1"),
+        ("--arnoldi-minus", "0", "--arnoldi-minus must be at least 1"),
+        ("--num-shifts", "0", "--num-shifts must be at least 1"),
+        ("--threads", "0", "--threads must be at least 1"),
+        ("--omega-max", "nan", "--omega-max must be >= 0"),
+        ("--spectrum-shifts", "0", "--spectrum-shifts must be at least 1"),
+        ("--spectrum-shift", "x", "--spectrum-shift: cannot read 'x'"),
     ] {
         one_line_error(
             &[
