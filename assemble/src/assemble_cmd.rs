@@ -50,7 +50,7 @@ pub fn run(a: &AssembleArgs) -> Result<()> {
     timing.insert("mesh".into(), serde_json::json!(t.elapsed().as_secs_f64()));
     if !a.quiet {
         bar.suspend(|| {
-            eprintln!(
+            flowlqr::say!(
                 "mesh {level_name}: {} vertices, {} triangles",
                 mesh.vertices.len(),
                 mesh.triangles.len()
@@ -71,7 +71,7 @@ pub fn run(a: &AssembleArgs) -> Result<()> {
             format!("Navier-Stokes Re = {}", s.re)
         };
         b2.suspend(|| {
-            eprintln!(
+            flowlqr::say!(
                 "  steady {what}: iteration {} residual {:.3e}",
                 s.iteration, s.residual
             )
@@ -128,7 +128,7 @@ pub fn run(a: &AssembleArgs) -> Result<()> {
     bar.inc(2);
     bar.finish_and_clear();
     if !a.quiet {
-        eprintln!(
+        flowlqr::say!(
             "wrote bundle {}: nv = {}, np = {}, nc = {}, m = {}; q = {:.6e}, drag = {:.6e}, lift = {:.6e}",
             out.display(),
             asm.mz.nrows,
@@ -140,7 +140,7 @@ pub fn run(a: &AssembleArgs) -> Result<()> {
             asm.lift
         );
         let f = |k: &str| timing.get(k).and_then(|v| v.as_f64()).unwrap_or(0.0);
-        eprintln!(
+        flowlqr::say!(
             "time: mesh {:.2} s, steady {:.2} s, linearization {:.2} s, writing {:.2} s; peak memory {:.0} MiB",
             f("mesh"),
             f("steady"),

@@ -193,7 +193,7 @@ fn main() -> ExitCode {
     match res {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {
-            eprintln!("error: {e}");
+            flowlqr::say!("error: {e}");
             ExitCode::from(e.exit_code() as u8)
         }
     }

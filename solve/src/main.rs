@@ -278,7 +278,7 @@ fn run(cli: &Cli) -> Result<i32> {
     let b = Bundle::load(&cli.bundle)?;
     let load_seconds = t_load.elapsed().as_secs_f64();
     if !cli.quiet || cli.check {
-        eprint!("{}", b.summary());
+        flowlqr::say_raw!("{}", b.summary());
     }
     if cli.check {
         return Ok(0);
@@ -357,7 +357,7 @@ fn run(cli: &Cli) -> Result<i32> {
         Event::Shifts(q) => {
             if !quiet {
                 let nc = q.iter().filter(|z| z.im != 0.0).count();
-                pb.suspend(|| eprintln!("shifts: {} ({} complex)", q.len(), nc));
+                pb.suspend(|| flowlqr::say!("shifts: {} ({} complex)", q.len(), nc));
             }
         }
         Event::NewtonStart(m) => {
@@ -372,7 +372,7 @@ fn run(cli: &Cli) -> Result<i32> {
             pb.set_position(st.step as u64);
             if !quiet {
                 pb.suspend(|| {
-                    eprintln!(
+                    flowlqr::say!(
                         "λ = {}  Newton {:>2}: ADI steps {:>4}  rel. change {:.3e}  residual {:.3e}  {:.2} s",
                         lam_now.get(),
                         st.step, st.adi_steps, st.rel_change, st.residual, st.seconds
@@ -424,20 +424,20 @@ fn run(cli: &Cli) -> Result<i32> {
         if !out.result.converged {
             code = 1;
             if !cli.quiet {
-                eprintln!("λ = {l}: not converged: {}", out.result.why);
+                flowlqr::say!("λ = {l}: not converged: {}", out.result.why);
             }
         } else if out.spectra.closed_loop_stable == Some(false) {
             code = 1;
             if !cli.quiet {
                 let sp = out.spectra.final_.as_ref().unwrap();
-                eprintln!(
+                flowlqr::say!(
                     "λ = {l}: converged, but the closed loop keeps the eigenvalues {} in the right half plane",
                     sp.describe_unstable()
                 );
             }
         } else if !cli.quiet {
             let st = out.result.steps.last().unwrap();
-            eprintln!(
+            flowlqr::say!(
                 "λ = {l}: converged in {} Newton steps ({} ADI steps), rel. change {:.2e}, normalized residual {:.2e}; wrote {}",
                 out.result.steps.len(),
                 out.result.steps.iter().map(|s| s.adi_steps).sum::<usize>(),
@@ -619,7 +619,7 @@ fn main() -> ExitCode {
     match res {
         Ok(code) => ExitCode::from(code as u8),
         Err(e) => {
-            eprintln!("error: {e}");
+            flowlqr::say!("error: {e}");
             ExitCode::from(e.exit_code() as u8)
         }
     }

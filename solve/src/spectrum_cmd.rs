@@ -72,7 +72,7 @@ pub(crate) fn run(cli: &SpectrumCli) -> Result<i32> {
         None => None,
     };
     if !cli.quiet {
-        eprintln!("{}: n = {}, manifold dimension {}", b.dir.display(), s.n(), s.n() - s.np);
+        flowlqr::say!("{}: n = {}, manifold dimension {}", b.dir.display(), s.n(), s.n() - s.np);
     }
     let (mut sp, stats) = bundle_spectrum(&b, k.as_ref(), equation, &opts, budget)?;
     let stable = sp.stable();
@@ -83,7 +83,7 @@ pub(crate) fn run(cli: &SpectrumCli) -> Result<i32> {
         (Some(f), Equation::Control) => format!("A - B K, K = {}", f.display()),
         (Some(f), Equation::Filter) => format!("A - L C, L = {}", f.display()),
     };
-    print!("{}", table(&sp, &what, stable, &unstable));
+    flowlqr::out_raw!("{}", table(&sp, &what, stable, &unstable));
     if let Some(dir) = &cli.out {
         atomic::create_dir(dir)?;
         let rep = json!({
@@ -106,7 +106,7 @@ pub(crate) fn run(cli: &SpectrumCli) -> Result<i32> {
         let svg = figure(&sp, &format!("Rightmost eigenvalues: {what}")).svg();
         atomic::write_bytes(&dir.join("spectrum.svg"), svg.as_bytes())?;
         if !cli.quiet {
-            eprintln!("wrote {}", dir.display());
+            flowlqr::say!("wrote {}", dir.display());
         }
     }
     Ok(0)

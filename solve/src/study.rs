@@ -164,7 +164,7 @@ fn sibling(name: &str) -> Result<PathBuf> {
 /// tolerance not reached) is a result, not a failure.
 fn run(prog: &Path, args: &[String], quiet: bool) -> Result<(i32, f64)> {
     if !quiet {
-        eprintln!(
+        flowlqr::say!(
             "$ {} {}",
             prog.file_name().unwrap().to_string_lossy(),
             args.join(" ")
@@ -723,7 +723,7 @@ pub fn run_study(
         (serde_json::to_string_pretty(&summary).unwrap() + "\n").as_bytes(),
     )?;
     if !quiet {
-        eprintln!(
+        flowlqr::say!(
             "wrote {} ({:.0} s)",
             page_path.display(),
             t_all.elapsed().as_secs_f64()

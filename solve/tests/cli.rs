@@ -292,3 +292,23 @@ fn bad_solver_options_are_refused_before_the_bundle_is_read() {
     }
     assert!(!out.exists(), "no output directory for refused options");
 }
+
+#[test]
+fn a_closed_stderr_pipe_does_not_kill_the_run() {
+    use std::io::{BufRead, BufReader};
+    let d = tmp("pipe");
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
+    let mut child = Command::new(env!("CARGO_BIN_EXE_solve"))
+        .arg(root.join("matrices/reactor-tiny"))
+        .arg("--out")
+        .arg(d.join("o"))
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    // read the first line, then close the pipe as `| head -1` does
+    let mut line = String::new();
+    BufReader::new(child.stderr.take().unwrap()).read_line(&mut line).unwrap();
+    let status = child.wait().unwrap();
+    assert_eq!(status.code(), Some(0), "first line: {line}");
+    assert!(d.join("o/K.mtx").is_file() && d.join("o/report.json").is_file());
+}
