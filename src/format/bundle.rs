@@ -312,21 +312,21 @@ impl Bundle {
     /// The checks of the bundle contract; `mpath` is the manifest if there is one.
     fn validate(&self, mpath: Option<&Path>) -> Result<()> {
         let nv = self.mz.nrows;
+        // names what is required: the rows, the columns, or both, and why
         let shape =
             |name: &str, got: (usize, usize), want: (usize, usize), why: &str| -> Result<()> {
-                if got != want {
-                    return Err(Error::Size {
-                        msg: format!(
-                            "{name} ({}) is {} x {} but {why} requires {} x {}",
-                            self.file(name).display(),
-                            got.0,
-                            got.1,
-                            want.0,
-                            want.1
-                        ),
-                    });
+                if got == want {
+                    return Ok(());
                 }
-                Ok(())
+                let f = self.file(name);
+                let what = match (got.0 == want.0, got.1 == want.1) {
+                    (false, true) => format!("has {} rows but must have {}", got.0, want.0),
+                    (true, false) => format!("has {} columns but must have {}", got.1, want.1),
+                    _ => format!("is {} x {} but must be {} x {}", got.0, got.1, want.0, want.1),
+                };
+                Err(Error::Size {
+                    msg: format!("{name} ({}) {what}: {why}", f.display()),
+                })
             };
         if self.mz.ncols != nv {
             return Err(Error::matrix(
@@ -335,9 +335,9 @@ impl Bundle {
                 format!("must be square, is {} x {}", nv, self.mz.ncols),
             ));
         }
-        shape("Az", (self.az.nrows, self.az.ncols), (nv, nv), "Mz")?;
+        shape("Az", (self.az.nrows, self.az.ncols), (nv, nv), &format!("square like Mz, nv = {nv}"))?;
         if let Some(g) = &self.g {
-            shape("G", (g.nrows, g.ncols), (nv, g.ncols), "Mz")?;
+            shape("G", (g.nrows, g.ncols), (nv, g.ncols), &format!("one row per velocity unknown, nv = {nv} (Mz)"))?;
             if g.ncols > nv {
                 return Err(Error::matrix(
                     "G",
@@ -385,7 +385,7 @@ impl Bundle {
             }
         }
         if let Some(ac) = &self.ac {
-            shape("Ac", (ac.nrows, ac.ncols), (nc, nc), "Mc")?;
+            shape("Ac", (ac.nrows, ac.ncols), (nc, nc), &format!("square like Mc, nc = {nc}"))?;
         }
         if let Some(rw) = &self.rw {
             if nc == 0 {
@@ -394,10 +394,10 @@ impl Bundle {
                     self.dir.display()
                 )));
             }
-            shape("Rw", (rw.nrows, rw.ncols), (nc, nv), "Mc and Mz")?;
+            shape("Rw", (rw.nrows, rw.ncols), (nc, nv), &format!("rows: the nc = {nc} concentration unknowns (Mc), columns: the nv = {nv} velocity unknowns (Mz)"))?;
         }
         let m = self.bz.ncols();
-        shape("Bz", (self.bz.nrows(), m), (nv, m), "Mz")?;
+        shape("Bz", (self.bz.nrows(), m), (nv, m), &format!("one row per velocity unknown, nv = {nv} (Mz)"))?;
         let mc = self.bc.as_ref().map_or(0, |b| b.ncols());
         if let Some(bc) = &self.bc {
             if nc == 0 {
@@ -406,11 +406,11 @@ impl Bundle {
                     self.dir.display()
                 )));
             }
-            shape("Bc", (bc.nrows(), mc), (nc, mc), "Mc")?;
+            shape("Bc", (bc.nrows(), mc), (nc, mc), &format!("one row per concentration unknown, nc = {nc} (Mc)"))?;
         }
         let p = self.sizes().p;
         if let Some(cz) = &self.cz {
-            shape("Cz", (cz.nrows(), cz.ncols()), (cz.nrows(), nv), "Mz")?;
+            shape("Cz", (cz.nrows(), cz.ncols()), (cz.nrows(), nv), &format!("one column per velocity unknown, nv = {nv} (Mz)"))?;
         }
         if let Some(cc) = &self.cc {
             if nc == 0 {
@@ -423,10 +423,10 @@ impl Bundle {
                 "Cc",
                 (cc.nrows(), cc.ncols()),
                 (p, nc),
-                if self.cz.is_some() {
-                    "Cz (rows) and Mc"
+                &if self.cz.is_some() {
+                    format!("rows: the p = {p} outputs of Cz, columns: the nc = {nc} concentration unknowns (Mc)")
                 } else {
-                    "Mc"
+                    format!("one column per concentration unknown, nc = {nc} (Mc)")
                 },
             )?;
         }
@@ -435,7 +435,7 @@ impl Bundle {
                 "K0",
                 (k0.nrows(), k0.ncols()),
                 (m + mc, nv + nc),
-                "Bz, Bc (rows) and Mz, Mc (columns)",
+                &format!("rows: the m + mc = {} inputs of Bz, Bc; columns: the nv + nc = {} unknowns of Mz, Mc", m + mc, nv + nc),
             )?;
         }
         // mass matrices: symmetric with positive diagonal
