@@ -125,6 +125,16 @@ impl Manifest {
                 ),
             });
         }
+        // a misspelled key would be kept as an extra key and its content
+        // silently missed: refuse keys a close edit away from a known one
+        for k in m.extra.keys() {
+            if let Some(known) = KEYS.iter().find(|known| edit_distance(k, known) <= 2) {
+                return Err(Error::Manifest {
+                    path: path.into(),
+                    msg: format!("unknown key '{k}': did you mean '{known}'?"),
+                });
+            }
+        }
         for k in m.matrices.keys() {
             if !NAMES.contains(&k.as_str()) {
                 return Err(Error::Manifest {
@@ -210,12 +220,39 @@ fn locate(dir: &Path, manifest: Option<&Manifest>, name: &str) -> Option<PathBuf
     None
 }
 
+/// The manifest's own keys long enough that a close misspelling is not a
+/// writer's result key (`q`, `drag`, ...).
+const KEYS: [&str; 6] = ["format", "version", "matrices", "parameters", "provenance", "description"];
+
+/// Levenshtein distance (small strings).
+fn edit_distance(a: &str, b: &str) -> usize {
+    let (a, b): (Vec<char>, Vec<char>) = (a.chars().collect(), b.chars().collect());
+    let mut prev: Vec<usize> = (0..=b.len()).collect();
+    for (i, ca) in a.iter().enumerate() {
+        let mut cur = vec![i + 1; b.len() + 1];
+        for (j, cb) in b.iter().enumerate() {
+            cur[j + 1] = (prev[j] + usize::from(ca != cb)).min(prev[j + 1] + 1).min(cur[j] + 1);
+        }
+        prev = cur;
+    }
+    prev[b.len()]
+}
+
 impl Bundle {
     /// Load a bundle from a directory, or from a `problem.json` path.
     pub fn load(path: &Path) -> Result<Bundle> {
         let (dir, mpath) = if path.is_dir() {
             (path.to_path_buf(), path.join(MANIFEST))
         } else if path.is_file() {
+            let looks_mtx = std::fs::read(path)
+                .map(|b| b.starts_with(b"%%MatrixMarket") || b.starts_with(&[0x1f, 0x8b]))
+                .unwrap_or(false);
+            if looks_mtx {
+                return Err(Error::Input(format!(
+                    "{} is a matrix file, not a bundle: a bundle is a directory of matrices (or its {MANIFEST})",
+                    path.display()
+                )));
+            }
             (
                 path.parent()
                     .map(Path::to_path_buf)

@@ -36,6 +36,7 @@ case("manifest_unknown_matrix", "unknown matrix name 'Q'", manifest={"matrices":
 case("manifest_bad_format", "format is 'other'", manifest={"format": "other"})
 case("manifest_bad_version", "version 7 is not supported", manifest={"version": 7})
 case("manifest_not_json", "invalid manifest", manifest="{ not json")
+case("manifest_misspelled_key", "unknown key 'matrics': did you mean 'matrices'?", manifest={"matrics": {"Mz": "Mz.mtx"}})
 case("k0_wrong_shape", "K0 (", files={"K0.mtx": dense([[1.0, 2.0]])})
 case("parse_error_in_bundle", "Az.mtx:4: matrix Az: row index 9 out of range", files={"Az.mtx": sp([(1, 1, -1.0), (9, 1, 1.0)], 3, 3)})
 case("rw_without_concentration", "bundle has Rw but no concentration", files={"Rw.mtx": sp([(1, 1, 1.0)], 1, 3)})
@@ -59,4 +60,6 @@ for name, (files, manifest, expect) in sorted(cases.items()):
             m.update(manifest)
             open(os.path.join(d, "problem.json"), "w").write(json.dumps(m, indent=2) + "\n")
     lines.append("%s | %s\n" % (name, expect))
+# a matrix file given where a bundle is expected
+lines.append("az_wrong_size/Az.mtx | is a matrix file, not a bundle\n")
 open(os.path.join(here, "expected.txt"), "w").write("".join(lines))
