@@ -9,8 +9,8 @@ pub fn external_available() -> Option<PathBuf> {
     if d.join("re300_A.mtx").is_file() {
         Some(root.to_path_buf())
     } else {
-        eprintln!(
-            "NOTICE: ../shared/data/nse-cylinder-lvl1 is absent: skipping the external-data test"
+        flowlqr::reference::skip_notice(
+            "../shared/data/nse-cylinder-lvl1 is absent: tests/external.rs skips loading the external bundles",
         );
         None
     }

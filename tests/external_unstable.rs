@@ -13,7 +13,7 @@ use std::path::Path;
 fn load(name: &str) -> Option<Bundle> {
     let root = Path::new(env!("CARGO_MANIFEST_DIR"));
     if !root.join("../shared/data/nse-cylinder-lvl1/re300_A.mtx").is_file() {
-        eprintln!("NOTICE: ../shared/data/nse-cylinder-lvl1 is absent: skipping {name}");
+        flowlqr::reference::skip_notice(&format!("../shared/data/nse-cylinder-lvl1 is absent: tests/external_unstable.rs skips {name}"));
         return None;
     }
     Some(Bundle::load(&root.join("matrices").join(name)).unwrap())
