@@ -83,7 +83,7 @@ pub struct MeshSource {
 pub struct MeshArgs {
     #[command(flatten)]
     pub source: MeshSource,
-    /// Output mesh (.msh)
+    /// Output mesh: .msh (Gmsh) or .vtu (ParaView), by the extension
     #[arg(long)]
     pub out: Option<PathBuf>,
     /// .msh version of the output
@@ -161,12 +161,28 @@ pub fn run(a: &MeshArgs) -> Result<()> {
         }
         return Ok(());
     }
+    // the format of --out follows its extension: .msh (Gmsh) or .vtu (ParaView)
+    let out_vtu = match &a.out {
+        Some(out) => match out.extension().and_then(|e| e.to_str()) {
+            Some(e) if e.eq_ignore_ascii_case("msh") => false,
+            Some(e) if e.eq_ignore_ascii_case("vtu") => true,
+            _ => {
+                return Err(flowlqr::Error::Input(format!(
+                    "--out {}: the format follows the extension, .msh (Gmsh) or .vtu (ParaView)",
+                    out.display()
+                )))
+            }
+        },
+        None => false,
+    };
     let t0 = Instant::now();
     let (m, name) = build(&a.source, !a.no_renumber)?;
     let t_build = t0.elapsed().as_secs_f64();
     let t1 = Instant::now();
-    if let Some(out) = &a.out {
-        gmsh::write(&m, out, a.format)?;
+    match &a.out {
+        Some(out) if out_vtu => assemble::vtu::write_mesh(&m, out)?,
+        Some(out) => gmsh::write(&m, out, a.format)?,
+        None => {}
     }
     if let Some(v) = &a.vtu {
         assemble::vtu::write_mesh(&m, v)?;

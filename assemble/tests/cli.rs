@@ -241,3 +241,22 @@ fn a_users_msh_assembles_like_the_level_it_came_from() {
         assert!((x - y).abs() <= 1e-9 * x.abs().max(1.0), "{k}: {x} vs {y}");
     }
 }
+
+#[test]
+fn mesh_out_format_follows_the_extension() {
+    let d = tmp("ext");
+    let vtu = d.join("m.vtu");
+    let (code, _, err) = run(&["mesh", "--level", "coarse", "--out", vtu.to_str().unwrap()]);
+    assert_eq!(code, 0, "{err}");
+    assert!(std::fs::read_to_string(&vtu).unwrap().starts_with("<?xml"));
+    let msh = d.join("m.msh");
+    let (code, _, err) = run(&["mesh", "--level", "coarse", "--out", msh.to_str().unwrap()]);
+    assert_eq!(code, 0, "{err}");
+    assert!(std::fs::read_to_string(&msh).unwrap().starts_with("$MeshFormat"));
+    let bad = d.join("m.txt");
+    let (code, _, err) = run(&["mesh", "--level", "coarse", "--out", bad.to_str().unwrap()]);
+    assert_eq!(code, 2);
+    assert_eq!(err.trim().lines().count(), 1, "{err}");
+    assert!(err.contains(".msh (Gmsh) or .vtu (ParaView)"), "{err}");
+    assert!(!bad.exists());
+}
