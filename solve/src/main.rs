@@ -113,9 +113,9 @@ impl SpectrumArgs {
 struct Cli {
     /// Bundle directory (or its problem.json)
     bundle: PathBuf,
-    /// Output directory
-    #[arg(long)]
-    out: PathBuf,
+    /// Output directory (not needed with --check)
+    #[arg(long, required_unless_present = "check")]
+    out: Option<PathBuf>,
     /// Output weight λ of the cost 1/2 ∫ λ|y|² + |u|² dt (eq. 2.18); a comma list solves for each, reusing factorizations
     #[arg(long, default_value = "1", value_delimiter = ',')]
     lambda: Vec<f64>,
@@ -184,7 +184,7 @@ struct Cli {
     no_spectra: bool,
     #[command(flatten)]
     spectrum: SpectrumArgs,
-    /// Only load, validate and summarize the bundle
+    /// Only load, validate and summarize the bundle (on stdout; no --out needed)
     #[arg(long)]
     check: bool,
     /// No progress output (for scripts)
@@ -277,12 +277,17 @@ fn run(cli: &Cli) -> Result<i32> {
     let t_load = Instant::now();
     let b = Bundle::load(&cli.bundle)?;
     let load_seconds = t_load.elapsed().as_secs_f64();
-    if !cli.quiet || cli.check {
-        flowlqr::say_raw!("{}", b.summary());
-    }
     if cli.check {
+        flowlqr::out_raw!("{}", b.summary());
         return Ok(0);
     }
+    if !cli.quiet {
+        flowlqr::say_raw!("{}", b.summary());
+    }
+    let out_dir = cli
+        .out
+        .clone()
+        .ok_or_else(|| Error::Input("--out DIR is required (except with --check)".into()))?;
     let s = b.sizes();
     let n = s.n();
     let equation = match cli.equation {
@@ -323,7 +328,7 @@ fn run(cli: &Cli) -> Result<i32> {
         Some(t) if t.get() > 1 => faer::Par::rayon(t.get()),
         _ => faer::Par::Seq,
     });
-    atomic::create_dir(&cli.out)?;
+    atomic::create_dir(&out_dir)?;
     let opts = NewtonOptions {
         equation,
         lambda: cli.lambda[0],
@@ -405,9 +410,9 @@ fn run(cli: &Cli) -> Result<i32> {
     let multi = cli.lambda.len() > 1;
     for (l, out) in cli.lambda.iter().zip(&outcomes) {
         let dir = if multi {
-            cli.out.join(format!("lambda_{}", fmt_lambda(*l)))
+            out_dir.join(format!("lambda_{}", fmt_lambda(*l)))
         } else {
-            cli.out.clone()
+            out_dir.clone()
         };
         atomic::create_dir(&dir)?;
         write_outputs(

@@ -312,3 +312,16 @@ fn a_closed_stderr_pipe_does_not_kill_the_run() {
     assert_eq!(status.code(), Some(0), "first line: {line}");
     assert!(d.join("o/K.mtx").is_file() && d.join("o/report.json").is_file());
 }
+
+#[test]
+fn check_needs_no_out_and_prints_the_summary_to_stdout() {
+    let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
+    let o = Command::new(env!("CARGO_BIN_EXE_solve"))
+        .arg(root.join("matrices/reactor-tiny"))
+        .arg("--check")
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(0), "{}", String::from_utf8_lossy(&o.stderr));
+    let out = String::from_utf8_lossy(&o.stdout);
+    assert!(out.contains("nv = 1852, np = 289, nc = 254"), "{out}");
+}
