@@ -102,17 +102,39 @@ impl SpectrumArgs {
     }
 }
 
+/// `solve [BUNDLE --out DIR ...] | solve <COMMAND>`: the plain solve takes the
+/// top-level arguments, `study` and `spectrum` are subcommands.
 #[derive(Parser, Debug)]
 #[command(
     name = "solve",
     version,
+    args_conflicts_with_subcommands = true,
+    subcommand_negates_reqs = true,
     about = "Riccati feedback K (u = -K x) of a bundle by the index-2 low-rank Newton-ADI method",
     after_help = "Outputs in DIR: K.mtx (control) or L.mtx (filter), report.json, newton.svg; with several \
 λ one subdirectory lambda_<L> each.\n`solve spectrum BUNDLE [--k K.mtx]` prints the rightmost eigenvalues (see docs/solve.md).\n`solve study STUDY.json --out DIR` runs a batch study (see docs/study.md).\nExit codes: 0 converged, 1 a tolerance was not reached (results still written), 2 bad input."
 )]
+struct Top {
+    #[command(subcommand)]
+    command: Option<Command>,
+    #[command(flatten)]
+    solve: Cli,
+}
+
+#[derive(clap::Subcommand, Debug)]
+enum Command {
+    /// Run a batch study (assemble each set once, solve for every λ, ADI-tolerance study) and write reports, figures and results.md
+    Study(StudyCli),
+    /// Rightmost finite eigenvalues of a bundle's pencil on the hidden manifold (open loop, or closed loop with --k)
+    Spectrum(spectrum_cmd::SpectrumCli),
+}
+
+/// The plain solve: `solve BUNDLE --out DIR [options]`.
+#[derive(clap::Args, Debug)]
 struct Cli {
     /// Bundle directory (or its problem.json)
-    bundle: PathBuf,
+    #[arg(required = true)]
+    bundle: Option<PathBuf>,
     /// Output directory (not needed with --check)
     #[arg(long, required_unless_present = "check")]
     out: Option<PathBuf>,
@@ -275,7 +297,11 @@ fn run(cli: &Cli) -> Result<i32> {
     let spectrum = cli.spectrum.options()?;
     let t_all = Instant::now();
     let t_load = Instant::now();
-    let b = Bundle::load(&cli.bundle)?;
+    let bundle = cli
+        .bundle
+        .as_ref()
+        .ok_or_else(|| Error::Input("a bundle is required: solve BUNDLE --out DIR".into()))?;
+    let b = Bundle::load(bundle)?;
     let load_seconds = t_load.elapsed().as_secs_f64();
     if cli.check {
         flowlqr::out_raw!("{}", b.summary());
@@ -589,11 +615,7 @@ fn write_outputs(
 }
 
 /// `solve study STUDY.json --out DIR`: the paper's study as one batch.
-#[derive(Parser, Debug)]
-#[command(
-    name = "solve study",
-    about = "Run a batch study (assemble each set once, solve for every λ, ADI-tolerance study) and write reports, figures and results.md"
-)]
+#[derive(clap::Args, Debug)]
 struct StudyCli {
     /// Study file (JSON; see studies/paper.json)
     study: PathBuf,
@@ -612,14 +634,13 @@ struct StudyCli {
 }
 
 fn main() -> ExitCode {
-    let args: Vec<std::ffi::OsString> = std::env::args_os().collect();
-    let res = if args.get(1).is_some_and(|a| a == "study") {
-        let s = StudyCli::parse_from(&args[1..]);
-        study::run_study(&s.study, &s.out, s.page.as_deref(), s.quiet, s.render_only)
-    } else if args.get(1).is_some_and(|a| a == "spectrum") {
-        spectrum_cmd::run(&spectrum_cmd::SpectrumCli::parse_from(&args[1..]))
-    } else {
-        run(&Cli::parse())
+    let top = Top::parse();
+    let res = match &top.command {
+        Some(Command::Study(s)) => {
+            study::run_study(&s.study, &s.out, s.page.as_deref(), s.quiet, s.render_only)
+        }
+        Some(Command::Spectrum(s)) => spectrum_cmd::run(s),
+        None => run(&top.solve),
     };
     match res {
         Ok(code) => ExitCode::from(code as u8),

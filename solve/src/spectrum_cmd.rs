@@ -3,7 +3,6 @@
 //! given gain, as a table on stdout, `spectrum.json` and `spectrum.svg`.
 
 use crate::{parse_bytes, read_gain, Eq, SpectrumArgs};
-use clap::Parser;
 use faer::c64;
 use flowlqr::bundle::Bundle;
 use flowlqr::newton::Equation;
@@ -14,10 +13,8 @@ use flowlqr::{atomic, report, Error, Result};
 use serde_json::json;
 use std::path::PathBuf;
 
-#[derive(Parser, Debug)]
+#[derive(clap::Args, Debug)]
 #[command(
-    name = "solve spectrum",
-    about = "Rightmost finite eigenvalues of a bundle's pencil on the hidden manifold (open loop, or closed loop with --k)",
     after_help = "Shift-invert Arnoldi through constrained saddle-point solves at shifts up the imaginary axis \
 from 0 to --omega-max (see docs/solve.md, \"Spectra\"). Every eigenvalue inside the discs listed under \
 'certified' was found; one outside them (far up the imaginary axis) may be missed: add --spectrum-shift RE,IM near it."

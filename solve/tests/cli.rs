@@ -325,3 +325,19 @@ fn check_needs_no_out_and_prints_the_summary_to_stdout() {
     let out = String::from_utf8_lossy(&o.stdout);
     assert!(out.contains("nv = 1852, np = 289, nc = 254"), "{out}");
 }
+
+#[test]
+fn help_lists_the_subcommands_and_help_study_works() {
+    let run = |args: &[&str]| {
+        let o = Command::new(env!("CARGO_BIN_EXE_solve")).args(args).output().unwrap();
+        (o.status.code(), String::from_utf8_lossy(&o.stdout).into_owned())
+    };
+    let (code, out) = run(&["--help"]);
+    assert_eq!(code, Some(0));
+    assert!(out.contains("Commands:") && out.contains("study") && out.contains("spectrum"), "{out}");
+    for sub in ["study", "spectrum"] {
+        let (code, out) = run(&["help", sub]);
+        assert_eq!(code, Some(0), "solve help {sub}");
+        assert!(out.contains(&format!("Usage: solve {sub}")), "{out}");
+    }
+}
