@@ -303,6 +303,9 @@ fn run(cli: &Cli) -> Result<i32> {
         .ok_or_else(|| Error::Input("a bundle is required: solve BUNDLE --out DIR".into()))?;
     let b = Bundle::load(bundle)?;
     let load_seconds = t_load.elapsed().as_secs_f64();
+    for w in b.warnings() {
+        flowlqr::say!("warning: {w}");
+    }
     if cli.check {
         flowlqr::out_raw!("{}", b.summary());
         return Ok(0);

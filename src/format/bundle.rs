@@ -534,6 +534,31 @@ impl Bundle {
     }
 
     /// A human-readable summary (sizes, nonzeros, symmetry, present blocks).
+    /// What a user should know of a bundle that loaded: default-named
+    /// matrix files in the directory that a `matrices` list leaves out (they
+    /// are not used).
+    pub fn warnings(&self) -> Vec<String> {
+        let mut w = Vec::new();
+        if self.manifest.matrices.is_empty() {
+            return w;
+        }
+        for name in NAMES {
+            if self.manifest.matrices.contains_key(name) {
+                continue;
+            }
+            for cand in [format!("{name}.mtx"), format!("{name}.mtx.gz")] {
+                let p = self.dir.join(&cand);
+                if p.is_file() {
+                    w.push(format!(
+                        "{} is in the bundle directory but not in the matrices list of {MANIFEST}: {name} is not used",
+                        p.display()
+                    ));
+                }
+            }
+        }
+        w
+    }
+
     pub fn summary(&self) -> String {
         let s = self.sizes();
         let mut out = String::new();
