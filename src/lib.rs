@@ -35,10 +35,10 @@ pub mod riccati;
 pub mod system;
 
 pub use algebra::{factor, lowrank, ordering, sparse};
+pub use analysis::spectrum;
 pub use error::{Error, Result};
 pub use format::{atomic, bundle, mtx};
 pub use operator::{closed_loop, saddle, statespace};
 pub use output::{plot, report};
 pub use reference::{dense, synthetic};
-pub use analysis::spectrum;
 pub use riccati::{adi, bernoulli, newton, shifts};

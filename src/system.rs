@@ -420,7 +420,8 @@ impl Run<'_> {
                     let (t, before) = (Instant::now(), op.stats());
                     let started = self.bernoulli_start(op, &mut start_spectra)?;
                     start_spectra.seconds += t.elapsed().as_secs_f64();
-                    start_spectra.stats = add_stats(&start_spectra.stats, &op.stats().since(&before));
+                    start_spectra.stats =
+                        add_stats(&start_spectra.stats, &op.stats().since(&before));
                     if let Some((kb, info)) = started {
                         k0 = Some(kb);
                         initial = info;

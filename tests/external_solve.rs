@@ -18,7 +18,9 @@ fn load(name: &str) -> Option<Bundle> {
         .join("../shared/data/nse-cylinder-lvl1/re300_A.mtx")
         .is_file()
     {
-        flowlqr::reference::skip_notice(&format!("../shared/data/nse-cylinder-lvl1 is absent: tests/external_solve.rs skips {name}"));
+        flowlqr::reference::skip_notice(&format!(
+            "../shared/data/nse-cylinder-lvl1 is absent: tests/external_solve.rs skips {name}"
+        ));
         return None;
     }
     Some(Bundle::load(&root.join("matrices").join(name)).unwrap())

@@ -12,22 +12,45 @@ use std::path::Path;
 
 fn load(name: &str) -> Option<Bundle> {
     let root = Path::new(env!("CARGO_MANIFEST_DIR"));
-    if !root.join("../shared/data/nse-cylinder-lvl1/re300_A.mtx").is_file() {
-        flowlqr::reference::skip_notice(&format!("../shared/data/nse-cylinder-lvl1 is absent: tests/external_unstable.rs skips {name}"));
+    if !root
+        .join("../shared/data/nse-cylinder-lvl1/re300_A.mtx")
+        .is_file()
+    {
+        flowlqr::reference::skip_notice(&format!(
+            "../shared/data/nse-cylinder-lvl1 is absent: tests/external_unstable.rs skips {name}"
+        ));
         return None;
     }
     Some(Bundle::load(&root.join("matrices").join(name)).unwrap())
 }
 
 fn run(b: &Bundle, k0: Option<&Mat<f64>>, opts: &NewtonOptions) -> SolveOutcome {
-    let out = solve_bundle_many(b, k0, opts, &StartOptions::default(), &[1.0], 1 << 30, &mut |_| {}, &mut |_| {})
-        .unwrap()
-        .remove(0);
+    let out = solve_bundle_many(
+        b,
+        k0,
+        opts,
+        &StartOptions::default(),
+        &[1.0],
+        1 << 30,
+        &mut |_| {},
+        &mut |_| {},
+    )
+    .unwrap()
+    .remove(0);
     let r = &out.result;
     assert!(r.converged, "{}", r.why);
     let last = r.steps.last().unwrap();
-    eprintln!("from {}: {} Newton steps, residual {:.2e}", out.initial.source, r.steps.len(), last.residual);
-    assert!(last.residual <= 1e-10, "normalized residual {:.2e}", last.residual);
+    eprintln!(
+        "from {}: {} Newton steps, residual {:.2e}",
+        out.initial.source,
+        r.steps.len(),
+        last.residual
+    );
+    assert!(
+        last.residual <= 1e-10,
+        "normalized residual {:.2e}",
+        last.residual
+    );
     assert_eq!(out.spectra.closed_loop_stable, Some(true));
     out
 }
@@ -39,28 +62,57 @@ fn rel(a: &Mat<f64>, b: &Mat<f64>) -> f64 {
 #[test]
 fn re300_open_loop_pair_is_found() {
     let Some(b) = load("nse-re300") else { return };
-    let (sp, _) = bundle_spectrum(&b, None, Equation::Control, &SpectrumOptions::default(), 1 << 30).unwrap();
+    let (sp, _) = bundle_spectrum(
+        &b,
+        None,
+        Equation::Control,
+        &SpectrumOptions::default(),
+        1 << 30,
+    )
+    .unwrap();
     let un = sp.unstable();
-    assert_eq!(un.len(), 1, "{:?}", sp.eigenvalues.iter().take(3).collect::<Vec<_>>());
+    assert_eq!(
+        un.len(),
+        1,
+        "{:?}",
+        sp.eigenvalues.iter().take(3).collect::<Vec<_>>()
+    );
     // the data's README: 0.145 ± 4.39i
-    assert!((un[0].value() - c64::new(0.145, 4.39)).norm() < 5e-3, "{:?}", un[0]);
+    assert!(
+        (un[0].value() - c64::new(0.145, 4.39)).norm() < 5e-3,
+        "{:?}",
+        un[0]
+    );
     assert!(un[0].residual < 1e-8);
     // with Feed0 the closed loop is stable
-    let (sp, _) = bundle_spectrum(&b, b.k0.as_ref(), Equation::Control, &SpectrumOptions::default(), 1 << 30).unwrap();
+    let (sp, _) = bundle_spectrum(
+        &b,
+        b.k0.as_ref(),
+        Equation::Control,
+        &SpectrumOptions::default(),
+        1 << 30,
+    )
+    .unwrap();
     assert!(sp.stable());
 }
 
 #[test]
 fn re300_from_no_k0_reaches_the_k_of_feed0() {
     let Some(b) = load("nse-re300") else { return };
-    let opts = NewtonOptions { newton_tol: 1e-10, ..Default::default() };
+    let opts = NewtonOptions {
+        newton_tol: 1e-10,
+        ..Default::default()
+    };
     let from_feed0 = run(&b, b.k0.as_ref(), &opts);
     assert_eq!(from_feed0.initial.source, "given");
     let from_bernoulli = run(&b, None, &opts);
     assert_eq!(from_bernoulli.initial.source, "bernoulli");
     let mv = &from_bernoulli.initial.moved;
     assert_eq!(mv.len(), 1);
-    assert!((mv[0].to[0] + mv[0].from[0]).abs() < 1e-8 && (mv[0].to[1] - mv[0].from[1]).abs() < 1e-8, "{mv:?}");
+    assert!(
+        (mv[0].to[0] + mv[0].from[0]).abs() < 1e-8 && (mv[0].to[1] - mv[0].from[1]).abs() < 1e-8,
+        "{mv:?}"
+    );
     let e = rel(&from_bernoulli.result.k, &from_feed0.result.k);
     eprintln!("K from Bernoulli vs from Feed0: {e:.2e}");
     assert!(e < 1e-8, "{e:.2e}");
@@ -74,7 +126,11 @@ fn re300_filter_from_feed1_and_from_no_initial_gain() {
         .unwrap()
         .into_dense();
     let l0 = feed1.transpose().to_owned(); // rows: L^T
-    let opts = NewtonOptions { equation: Equation::Filter, newton_tol: 1e-10, ..Default::default() };
+    let opts = NewtonOptions {
+        equation: Equation::Filter,
+        newton_tol: 1e-10,
+        ..Default::default()
+    };
     let a = run(&b, Some(&l0), &opts);
     let c = run(&b, None, &opts);
     assert_eq!(c.initial.source, "bernoulli");

@@ -47,58 +47,111 @@ fn dense_eigs(b: &Bundle, k: Option<&Mat<f64>>) -> Vec<c64> {
 fn compare(b: &Bundle, k: Option<&Mat<f64>>) -> (usize, c64) {
     let reference = dense_eigs(b, k);
     let mut o = op(b);
-    let mut cl = ClosedLoop::new(&mut o, Trans::T, k.map(|k| k.transpose().to_owned()), input_matrix(b));
-    let sp = rightmost(&mut cl, &SpectrumOptions { tol: 1e-10, ..Default::default() }).unwrap();
+    let mut cl = ClosedLoop::new(
+        &mut o,
+        Trans::T,
+        k.map(|k| k.transpose().to_owned()),
+        input_matrix(b),
+    );
+    let sp = rightmost(
+        &mut cl,
+        &SpectrumOptions {
+            tol: 1e-10,
+            ..Default::default()
+        },
+    )
+    .unwrap();
     assert!(!sp.eigenvalues.is_empty());
     // the rightmost ones to 1e-8, every one found to 1e-6
     // (a multiple eigenvalue is computed densely only to ~sqrt(eps): compare
     // with the mean of the dense cluster around it)
     let dist = |l: c64| {
-        let near: Vec<c64> = reference.iter().copied().filter(|r| (r - l).norm() <= 1e-6 * l.norm().max(1.0)).collect();
+        let near: Vec<c64> = reference
+            .iter()
+            .copied()
+            .filter(|r| (r - l).norm() <= 1e-6 * l.norm().max(1.0))
+            .collect();
         if near.is_empty() {
             return f64::INFINITY;
         }
-        let mean = near.iter().fold(c64::new(0.0, 0.0), |a, b| a + b) / c64::new(near.len() as f64, 0.0);
+        let mean =
+            near.iter().fold(c64::new(0.0, 0.0), |a, b| a + b) / c64::new(near.len() as f64, 0.0);
         (mean - l).norm()
     };
     for (i, e) in sp.eigenvalues.iter().enumerate() {
         let l = e.value();
         let d = dist(l);
         let tol = if i < 6 { 1e-8 } else { 1e-6 };
-        assert!(d <= tol * l.norm().max(1.0), "{l} (#{i}) is {d:.1e} from the dense spectrum");
+        assert!(
+            d <= tol * l.norm().max(1.0),
+            "{l} (#{i}) is {d:.1e} from the dense spectrum"
+        );
     }
     let mut covered = 0;
     for r in reference.iter().filter(|r| r.im >= 0.0) {
-        let inside = sp.shifts.iter().any(|s| (r - c64::new(s.shift[0], s.shift[1])).norm() < 0.999 * s.radius);
+        let inside = sp
+            .shifts
+            .iter()
+            .any(|s| (r - c64::new(s.shift[0], s.shift[1])).norm() < 0.999 * s.radius);
         if inside {
             covered += 1;
-            let d = sp.eigenvalues.iter().map(|e| (e.value() - r).norm()).fold(f64::INFINITY, f64::min);
-            assert!(d <= 1e-6 * r.norm().max(1.0), "dense eigenvalue {r} in a certified disc was missed");
+            let d = sp
+                .eigenvalues
+                .iter()
+                .map(|e| (e.value() - r).norm())
+                .fold(f64::INFINITY, f64::min);
+            assert!(
+                d <= 1e-6 * r.norm().max(1.0),
+                "dense eigenvalue {r} in a certified disc was missed"
+            );
         }
     }
     // the rightmost eigenvalue is found
     let top = reference[0];
     let got = sp.rightmost().unwrap().value();
-    assert!((got - c64::new(top.re, top.im.abs())).norm() <= 1e-8 * top.norm().max(1.0), "rightmost {got} vs dense {top}");
-    eprintln!("{} eigenvalues found, {covered} dense ones certified, rightmost {got}; runs {:?}", sp.eigenvalues.len(), sp.shifts);
+    assert!(
+        (got - c64::new(top.re, top.im.abs())).norm() <= 1e-8 * top.norm().max(1.0),
+        "rightmost {got} vs dense {top}"
+    );
+    eprintln!(
+        "{} eigenvalues found, {covered} dense ones certified, rightmost {got}; runs {:?}",
+        sp.eigenvalues.len(),
+        sp.shifts
+    );
     (covered, got)
 }
 
 #[test]
 fn coupled_open_and_closed_loop_match_dense() {
-    let b = Synthetic { nx: 12, ny: 8, kappa: 0.2, nu: 0.1, ..Default::default() }.bundle();
+    let b = Synthetic {
+        nx: 12,
+        ny: 8,
+        kappa: 0.2,
+        nu: 0.1,
+        ..Default::default()
+    }
+    .bundle();
     assert!(b.sizes().nc > 0);
     let (covered, _) = compare(&b, None);
     assert!(covered >= 4, "{covered}");
     // a closed loop: the LQR gain, computed densely
     let (m, a, gt) = dense::dense_system(&b);
-    let k = dense::reference_gain(&m, &a, &gt, &input_matrix(&b), &output_matrix_t(&b), 1.0).unwrap();
+    let k =
+        dense::reference_gain(&m, &a, &gt, &input_matrix(&b), &output_matrix_t(&b), 1.0).unwrap();
     compare(&b, Some(&k));
 }
 
 #[test]
 fn plain_navier_stokes_unstable_matches_dense() {
-    let b = Synthetic { nx: 12, ny: 8, sigma: 8.0, concentration: false, velocity_output: true, ..Default::default() }.bundle();
+    let b = Synthetic {
+        nx: 12,
+        ny: 8,
+        sigma: 8.0,
+        concentration: false,
+        velocity_output: true,
+        ..Default::default()
+    }
+    .bundle();
     let (_, top) = compare(&b, None);
     assert!(top.re > 0.0);
 }
@@ -106,35 +159,80 @@ fn plain_navier_stokes_unstable_matches_dense() {
 /// The synthetic unstable coupled bundle of the Bernoulli tests: several
 /// unstable eigenvalues, real ones and complex pairs.
 fn unstable_coupled() -> Bundle {
-    Synthetic { nx: 10, ny: 8, sigma: 4.5, wind: (0.3, 0.1), velocity_output: true, ..Default::default() }.bundle()
+    Synthetic {
+        nx: 10,
+        ny: 8,
+        sigma: 4.5,
+        wind: (0.3, 0.1),
+        velocity_output: true,
+        ..Default::default()
+    }
+    .bundle()
 }
 
 #[test]
 fn bernoulli_start_reaches_the_dense_gain() {
     let b = unstable_coupled();
-    let unstable: Vec<c64> = dense_eigs(&b, None).into_iter().filter(|l| l.re > 0.0).collect();
+    let unstable: Vec<c64> = dense_eigs(&b, None)
+        .into_iter()
+        .filter(|l| l.re > 0.0)
+        .collect();
     eprintln!("unstable: {unstable:?}");
-    assert!(unstable.iter().any(|l| l.im.abs() > 1e-8), "test bundle must have a complex unstable pair");
-    assert!(unstable.iter().any(|l| l.im == 0.0), "test bundle must have a real unstable eigenvalue");
+    assert!(
+        unstable.iter().any(|l| l.im.abs() > 1e-8),
+        "test bundle must have a complex unstable pair"
+    );
+    assert!(
+        unstable.iter().any(|l| l.im == 0.0),
+        "test bundle must have a real unstable eigenvalue"
+    );
     let (m, a, gt) = dense::dense_system(&b);
-    let kref = dense::reference_gain(&m, &a, &gt, &input_matrix(&b), &output_matrix_t(&b), 1.0).unwrap();
-    let opts = NewtonOptions { newton_tol: 1e-12, adi_tol: 1e-14, max_adi: 2000, max_newton: 40, ..Default::default() };
-    let out = solve_bundle_many(&b, None, &opts, &StartOptions::default(), &[1.0], 1 << 30, &mut |_| {}, &mut |_| {})
-        .unwrap()
-        .remove(0);
+    let kref =
+        dense::reference_gain(&m, &a, &gt, &input_matrix(&b), &output_matrix_t(&b), 1.0).unwrap();
+    let opts = NewtonOptions {
+        newton_tol: 1e-12,
+        adi_tol: 1e-14,
+        max_adi: 2000,
+        max_newton: 40,
+        ..Default::default()
+    };
+    let out = solve_bundle_many(
+        &b,
+        None,
+        &opts,
+        &StartOptions::default(),
+        &[1.0],
+        1 << 30,
+        &mut |_| {},
+        &mut |_| {},
+    )
+    .unwrap()
+    .remove(0);
     assert_eq!(out.initial.source, "bernoulli");
     // every unstable eigenvalue was mirrored
-    assert_eq!(out.initial.moved.len(), unstable.iter().filter(|l| l.im >= 0.0).count());
+    assert_eq!(
+        out.initial.moved.len(),
+        unstable.iter().filter(|l| l.im >= 0.0).count()
+    );
     for mv in &out.initial.moved {
-        assert!((mv.to[0] + mv.from[0]).abs() < 1e-8 * mv.from[0].abs().max(1.0), "{mv:?}");
-        assert!((mv.to[1] - mv.from[1]).abs() < 1e-8 * mv.from[1].abs().max(1.0), "{mv:?}");
+        assert!(
+            (mv.to[0] + mv.from[0]).abs() < 1e-8 * mv.from[0].abs().max(1.0),
+            "{mv:?}"
+        );
+        assert!(
+            (mv.to[1] - mv.from[1]).abs() < 1e-8 * mv.from[1].abs().max(1.0),
+            "{mv:?}"
+        );
     }
     // the closed loop with K0: unstable eigenvalues mirrored, the stable ones kept
     let k0_eigs = out.spectra.initial.as_ref().unwrap();
     assert!(k0_eigs.stable());
     assert!(out.result.converged, "{}", out.result.why);
     let e = (&out.result.k - &kref).norm_l2() / kref.norm_l2();
-    eprintln!("Bernoulli start: {} Newton steps, K error {e:.2e}", out.result.steps.len());
+    eprintln!(
+        "Bernoulli start: {} Newton steps, K error {e:.2e}",
+        out.result.steps.len()
+    );
     assert!(e < 1e-8, "relative error {e:.2e}");
     assert_eq!(out.spectra.closed_loop_stable, Some(true));
 }
@@ -142,29 +240,64 @@ fn bernoulli_start_reaches_the_dense_gain() {
 #[test]
 fn bernoulli_mirrors_only_the_unstable_eigenvalues() {
     let b = unstable_coupled();
-    let opts = NewtonOptions { max_newton: 1, ..Default::default() };
-    let out = solve_bundle_many(&b, None, &opts, &StartOptions::default(), &[1.0], 1 << 30, &mut |_| {}, &mut |_| {})
-        .unwrap()
-        .remove(0);
+    let opts = NewtonOptions {
+        max_newton: 1,
+        ..Default::default()
+    };
+    let out = solve_bundle_many(
+        &b,
+        None,
+        &opts,
+        &StartOptions::default(),
+        &[1.0],
+        1 << 30,
+        &mut |_| {},
+        &mut |_| {},
+    )
+    .unwrap()
+    .remove(0);
     // K0 itself, from the report's closed-loop spectrum: compare densely
     let open = dense_eigs(&b, None);
     let sp = out.spectra.initial.as_ref().unwrap();
     for e in &sp.eigenvalues {
         let l = e.value();
         // either an open-loop stable eigenvalue, or the mirror of an unstable one
-        let stay = open.iter().filter(|r| r.re < 0.0).map(|r| (r - l).norm()).fold(f64::INFINITY, f64::min);
-        let mirror = open.iter().filter(|r| r.re > 0.0).map(|r| (c64::new(-r.re, r.im) - l).norm()).fold(f64::INFINITY, f64::min);
-        assert!(stay.min(mirror) < 1e-7 * l.norm().max(1.0), "{l}: {stay:.1e} / {mirror:.1e}");
+        let stay = open
+            .iter()
+            .filter(|r| r.re < 0.0)
+            .map(|r| (r - l).norm())
+            .fold(f64::INFINITY, f64::min);
+        let mirror = open
+            .iter()
+            .filter(|r| r.re > 0.0)
+            .map(|r| (c64::new(-r.re, r.im) - l).norm())
+            .fold(f64::INFINITY, f64::min);
+        assert!(
+            stay.min(mirror) < 1e-7 * l.norm().max(1.0),
+            "{l}: {stay:.1e} / {mirror:.1e}"
+        );
     }
 }
 
 #[test]
 fn initial_zero_refuses_an_unstable_open_loop_naming_the_eigenvalues() {
     let b = unstable_coupled();
-    let start = StartOptions { initial: Initial::Zero, ..Default::default() };
-    let err = solve_bundle_many(&b, None, &NewtonOptions::default(), &start, &[1.0], 1 << 30, &mut |_| {}, &mut |_| {})
-        .err()
-        .expect("must refuse");
+    let start = StartOptions {
+        initial: Initial::Zero,
+        ..Default::default()
+    };
+    let err = solve_bundle_many(
+        &b,
+        None,
+        &NewtonOptions::default(),
+        &start,
+        &[1.0],
+        1 << 30,
+        &mut |_| {},
+        &mut |_| {},
+    )
+    .err()
+    .expect("must refuse");
     let msg = err.to_string();
     assert!(msg.contains("unstable") && msg.contains("e0"), "{msg}");
     assert_eq!(err.exit_code(), 2);
@@ -174,11 +307,35 @@ fn initial_zero_refuses_an_unstable_open_loop_naming_the_eigenvalues() {
 fn filter_equation_from_bernoulli_matches_dense_dual() {
     let b = unstable_coupled();
     let (m, a, gt) = dense::dense_system(&b);
-    let lref = dense::reference_gain(&m, &a.transpose().to_owned(), &gt, &output_matrix_t(&b), &input_matrix(&b), 1.0).unwrap();
-    let opts = NewtonOptions { equation: Equation::Filter, newton_tol: 1e-12, adi_tol: 1e-14, max_adi: 2000, max_newton: 40, ..Default::default() };
-    let out = solve_bundle_many(&b, None, &opts, &StartOptions::default(), &[1.0], 1 << 30, &mut |_| {}, &mut |_| {})
-        .unwrap()
-        .remove(0);
+    let lref = dense::reference_gain(
+        &m,
+        &a.transpose().to_owned(),
+        &gt,
+        &output_matrix_t(&b),
+        &input_matrix(&b),
+        1.0,
+    )
+    .unwrap();
+    let opts = NewtonOptions {
+        equation: Equation::Filter,
+        newton_tol: 1e-12,
+        adi_tol: 1e-14,
+        max_adi: 2000,
+        max_newton: 40,
+        ..Default::default()
+    };
+    let out = solve_bundle_many(
+        &b,
+        None,
+        &opts,
+        &StartOptions::default(),
+        &[1.0],
+        1 << 30,
+        &mut |_| {},
+        &mut |_| {},
+    )
+    .unwrap()
+    .remove(0);
     assert_eq!(out.initial.source, "bernoulli");
     assert!(out.result.converged, "{}", out.result.why);
     let e = (&out.result.k - &lref).norm_l2() / lref.norm_l2();

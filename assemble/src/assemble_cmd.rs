@@ -73,7 +73,8 @@ pub fn run(a: &AssembleArgs) -> Result<()> {
         b2.suspend(|| {
             flowlqr::say!(
                 "  steady {what}: iteration {} residual {:.3e}",
-                s.iteration, s.residual
+                s.iteration,
+                s.residual
             )
         });
         b2.set_message(format!(

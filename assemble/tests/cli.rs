@@ -252,7 +252,9 @@ fn mesh_out_format_follows_the_extension() {
     let msh = d.join("m.msh");
     let (code, _, err) = run(&["mesh", "--level", "coarse", "--out", msh.to_str().unwrap()]);
     assert_eq!(code, 0, "{err}");
-    assert!(std::fs::read_to_string(&msh).unwrap().starts_with("$MeshFormat"));
+    assert!(std::fs::read_to_string(&msh)
+        .unwrap()
+        .starts_with("$MeshFormat"));
     let bad = d.join("m.txt");
     let (code, _, err) = run(&["mesh", "--level", "coarse", "--out", bad.to_str().unwrap()]);
     assert_eq!(code, 2);

@@ -67,7 +67,10 @@ pub(crate) struct SpectrumArgs {
 impl SpectrumArgs {
     pub(crate) fn options(&self) -> Result<SpectrumOptions> {
         if !(self.omega_max >= 0.0 && self.omega_max.is_finite()) {
-            return Err(Error::Input(format!("--omega-max must be >= 0, got {}", self.omega_max)));
+            return Err(Error::Input(format!(
+                "--omega-max must be >= 0, got {}",
+                self.omega_max
+            )));
         }
         if self.spectrum_shifts == 0 {
             return Err(Error::Input("--spectrum-shifts must be at least 1".into()));
@@ -76,7 +79,10 @@ impl SpectrumArgs {
             return Err(Error::Input("--spectrum-krylov must be at least 2".into()));
         }
         if !(self.spectrum_tol > 0.0 && self.spectrum_tol < 1.0) {
-            return Err(Error::Input(format!("--spectrum-tol must be in (0, 1), got {}", self.spectrum_tol)));
+            return Err(Error::Input(format!(
+                "--spectrum-tol must be in (0, 1), got {}",
+                self.spectrum_tol
+            )));
         }
         let mut extra = Vec::new();
         for t in &self.spectrum_shift {

@@ -51,7 +51,9 @@ pub(crate) fn run(cli: &SpectrumCli) -> Result<i32> {
     }
     let budget = match &cli.memory_budget {
         Some(s) => parse_bytes(s)?,
-        None => report::total_memory_bytes().map(|b| (b / 2) as usize).unwrap_or(4 << 30),
+        None => report::total_memory_bytes()
+            .map(|b| (b / 2) as usize)
+            .unwrap_or(4 << 30),
     };
     opts.keep_vectors = false;
     let b = Bundle::load(&cli.bundle)?;
@@ -65,11 +67,25 @@ pub(crate) fn run(cli: &SpectrumCli) -> Result<i32> {
         Equation::Filter => s.p,
     };
     let k = match &cli.k {
-        Some(f) => Some(read_gain(f, if equation == Equation::Control { "K" } else { "L" }, rows, s.n())?),
+        Some(f) => Some(read_gain(
+            f,
+            if equation == Equation::Control {
+                "K"
+            } else {
+                "L"
+            },
+            rows,
+            s.n(),
+        )?),
         None => None,
     };
     if !cli.quiet {
-        flowlqr::say!("{}: n = {}, manifold dimension {}", b.dir.display(), s.n(), s.n() - s.np);
+        flowlqr::say!(
+            "{}: n = {}, manifold dimension {}",
+            b.dir.display(),
+            s.n(),
+            s.n() - s.np
+        );
     }
     let (mut sp, stats) = bundle_spectrum(&b, k.as_ref(), equation, &opts, budget)?;
     let stable = sp.stable();
@@ -99,7 +115,10 @@ pub(crate) fn run(cli: &SpectrumCli) -> Result<i32> {
             "counts": stats,
             "peak_memory_bytes": report::peak_rss_bytes(),
         });
-        atomic::write_bytes(&dir.join("spectrum.json"), (serde_json::to_string_pretty(&rep).unwrap() + "\n").as_bytes())?;
+        atomic::write_bytes(
+            &dir.join("spectrum.json"),
+            (serde_json::to_string_pretty(&rep).unwrap() + "\n").as_bytes(),
+        )?;
         let svg = figure(&sp, &format!("Rightmost eigenvalues: {what}")).svg();
         atomic::write_bytes(&dir.join("spectrum.svg"), svg.as_bytes())?;
         if !cli.quiet {
@@ -112,9 +131,16 @@ pub(crate) fn run(cli: &SpectrumCli) -> Result<i32> {
 /// The table printed on stdout.
 fn table(sp: &Spectrum, what: &str, stable: bool, unstable: &str) -> String {
     let mut t = format!("# rightmost eigenvalues of the {what}\n");
-    t += &format!("{:>3}  {:>14}  {:>15}  {:>9}  {:>14}\n", "#", "Re", "Im", "residual", "shift");
+    t += &format!(
+        "{:>3}  {:>14}  {:>15}  {:>9}  {:>14}\n",
+        "#", "Re", "Im", "residual", "shift"
+    );
     for (i, e) in sp.eigenvalues.iter().enumerate() {
-        let im = if e.im != 0.0 { format!("±{:.6e}", e.im) } else { "0".into() };
+        let im = if e.im != 0.0 {
+            format!("±{:.6e}", e.im)
+        } else {
+            "0".into()
+        };
         t += &format!(
             "{:>3}  {:>14.6e}  {:>15}  {:>9.1e}  {:>14}\n",
             i + 1,
@@ -126,7 +152,10 @@ fn table(sp: &Spectrum, what: &str, stable: bool, unstable: &str) -> String {
     }
     t += "# certified discs (every eigenvalue inside was found):";
     for r in &sp.shifts {
-        t += &format!(" |λ - ({}{:+.3}i)| < {:.3};", r.shift[0], r.shift[1], r.radius);
+        t += &format!(
+            " |λ - ({}{:+.3}i)| < {:.3};",
+            r.shift[0], r.shift[1], r.radius
+        );
     }
     t += "\n";
     if !sp.gaps.is_empty() {
@@ -156,7 +185,13 @@ fn figure(sp: &Spectrum, title: &str) -> flowlqr::plot::Figure {
             .filter(|&(re, im)| f(c64::new(re, im)))
             .collect()
     };
-    let stable = Series { label: "stable".into(), points: pts(&|l| l.re <= 0.0) };
-    let unstable = Series { label: "unstable".into(), points: pts(&|l| l.re > 0.0) };
+    let stable = Series {
+        label: "stable".into(),
+        points: pts(&|l| l.re <= 0.0),
+    };
+    let unstable = Series {
+        label: "unstable".into(),
+        points: pts(&|l| l.re > 0.0),
+    };
     scatter_figure(title, &[stable, unstable])
 }

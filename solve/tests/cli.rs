@@ -178,10 +178,23 @@ fn unstable_open_loop_bernoulli_start_initial_zero_and_a_bad_k0() {
     let rep: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(d.join("o/report.json")).unwrap()).unwrap();
     assert_eq!(rep["initial_feedback"]["source"], "bernoulli");
-    assert_eq!(rep["initial_feedback"]["moved"].as_array().unwrap().len(), 10);
+    assert_eq!(
+        rep["initial_feedback"]["moved"].as_array().unwrap().len(),
+        10
+    );
     assert_eq!(rep["closed_loop_stable"], true);
-    assert!(rep["spectra"]["open_loop"]["eigenvalues"][0]["re"].as_f64().unwrap() > 4.0);
-    assert!(rep["spectra"]["final"]["eigenvalues"][0]["re"].as_f64().unwrap() < 0.0);
+    assert!(
+        rep["spectra"]["open_loop"]["eigenvalues"][0]["re"]
+            .as_f64()
+            .unwrap()
+            > 4.0
+    );
+    assert!(
+        rep["spectra"]["final"]["eigenvalues"][0]["re"]
+            .as_f64()
+            .unwrap()
+            < 0.0
+    );
     // K0 = 0 given explicitly does not stabilize: the eigenvalues that stay
     let k0 = faer::Mat::<f64>::zeros(2, b.sizes().n());
     flowlqr::mtx::write_dense(&d.join("k0.mtx"), k0.as_ref(), "").unwrap();
@@ -208,11 +221,22 @@ fn spectrum_subcommand_prints_a_table_and_writes_json_and_svg() {
     .bundle();
     write(&b, &d.join("bundle"));
     let out = Command::new(env!("CARGO_BIN_EXE_solve"))
-        .args(["spectrum", d.join("bundle").to_str().unwrap(), "--count", "5", "--out"])
+        .args([
+            "spectrum",
+            d.join("bundle").to_str().unwrap(),
+            "--count",
+            "5",
+            "--out",
+        ])
         .arg(d.join("s"))
         .output()
         .unwrap();
-    assert_eq!(out.status.code(), Some(0), "{}", String::from_utf8_lossy(&out.stderr));
+    assert_eq!(
+        out.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let table = String::from_utf8_lossy(&out.stdout);
     assert!(table.contains("verdict: UNSTABLE"), "{table}");
     assert!(table.contains("4.038816e0"), "{table}");
@@ -220,7 +244,9 @@ fn spectrum_subcommand_prints_a_table_and_writes_json_and_svg() {
         serde_json::from_str(&std::fs::read_to_string(d.join("s/spectrum.json")).unwrap()).unwrap();
     assert_eq!(rep["closed_loop_stable"], false);
     assert_eq!(rep["spectrum"]["eigenvalues"].as_array().unwrap().len(), 5);
-    assert!(std::fs::read_to_string(d.join("s/spectrum.svg")).unwrap().starts_with("<svg"));
+    assert!(std::fs::read_to_string(d.join("s/spectrum.svg"))
+        .unwrap()
+        .starts_with("<svg"));
 }
 
 #[test]
@@ -275,7 +301,11 @@ fn bad_solver_options_are_refused_before_the_bundle_is_read() {
         ("--num-shifts", "0", "--num-shifts must be at least 1"),
         ("--threads", "0", "--threads must be at least 1"),
         ("--omega-max", "nan", "--omega-max must be >= 0"),
-        ("--spectrum-shifts", "0", "--spectrum-shifts must be at least 1"),
+        (
+            "--spectrum-shifts",
+            "0",
+            "--spectrum-shifts must be at least 1",
+        ),
         ("--spectrum-shift", "x", "--spectrum-shift: cannot read 'x'"),
     ] {
         one_line_error(
@@ -307,7 +337,9 @@ fn a_closed_stderr_pipe_does_not_kill_the_run() {
         .unwrap();
     // read the first line, then close the pipe as `| head -1` does
     let mut line = String::new();
-    BufReader::new(child.stderr.take().unwrap()).read_line(&mut line).unwrap();
+    BufReader::new(child.stderr.take().unwrap())
+        .read_line(&mut line)
+        .unwrap();
     let status = child.wait().unwrap();
     assert_eq!(status.code(), Some(0), "first line: {line}");
     assert!(d.join("o/K.mtx").is_file() && d.join("o/report.json").is_file());
@@ -321,7 +353,12 @@ fn check_needs_no_out_and_prints_the_summary_to_stdout() {
         .arg("--check")
         .output()
         .unwrap();
-    assert_eq!(o.status.code(), Some(0), "{}", String::from_utf8_lossy(&o.stderr));
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
     let out = String::from_utf8_lossy(&o.stdout);
     assert!(out.contains("nv = 1852, np = 289, nc = 254"), "{out}");
 }
@@ -329,12 +366,21 @@ fn check_needs_no_out_and_prints_the_summary_to_stdout() {
 #[test]
 fn help_lists_the_subcommands_and_help_study_works() {
     let run = |args: &[&str]| {
-        let o = Command::new(env!("CARGO_BIN_EXE_solve")).args(args).output().unwrap();
-        (o.status.code(), String::from_utf8_lossy(&o.stdout).into_owned())
+        let o = Command::new(env!("CARGO_BIN_EXE_solve"))
+            .args(args)
+            .output()
+            .unwrap();
+        (
+            o.status.code(),
+            String::from_utf8_lossy(&o.stdout).into_owned(),
+        )
     };
     let (code, out) = run(&["--help"]);
     assert_eq!(code, Some(0));
-    assert!(out.contains("Commands:") && out.contains("study") && out.contains("spectrum"), "{out}");
+    assert!(
+        out.contains("Commands:") && out.contains("study") && out.contains("spectrum"),
+        "{out}"
+    );
     for sub in ["study", "spectrum"] {
         let (code, out) = run(&["help", sub]);
         assert_eq!(code, Some(0), "solve help {sub}");

@@ -9,8 +9,8 @@
 //! factorizations where they cost the most. (A third engine, AMD of
 //! `A + A^T`, is there for comparison only.)
 
-use crate::error::{Error, Result};
 use crate::algebra::sparse::Csc;
+use crate::error::{Error, Result};
 use faer::c64;
 use faer::dyn_stack::{MemBuffer, MemStack, StackReq};
 use faer::linalg::lu::partial_pivoting::factor::PartialPivLuParams;

@@ -157,7 +157,10 @@ pub fn format_eigenvalue(l: c64) -> String {
 }
 
 /// The rightmost eigenvalues of the closed loop `cl` (see the module docs).
-pub fn rightmost<O: Operator>(cl: &mut ClosedLoop<'_, O>, opts: &SpectrumOptions) -> Result<Spectrum> {
+pub fn rightmost<O: Operator>(
+    cl: &mut ClosedLoop<'_, O>,
+    opts: &SpectrumOptions,
+) -> Result<Spectrum> {
     let t = Instant::now();
     if opts.krylov < 2 || opts.max_shifts < 1 || !(opts.omega_max >= 0.0) {
         return Err(Error::Input(format!(
@@ -187,8 +190,14 @@ pub fn rightmost<O: Operator>(cl: &mut ClosedLoop<'_, O>, opts: &SpectrumOptions
     }
     // the right half plane away from the axis: shifts at uncovered Ritz
     // values of M^-1 T (at most two runs)
-    for (k, t) in uncovered_right(cl, opts.krylov, &runs)?.into_iter().take(2).enumerate() {
-        let covered = runs.iter().any(|s| (t - c64::new(s.shift[0], s.shift[1])).norm() < s.radius);
+    for (k, t) in uncovered_right(cl, opts.krylov, &runs)?
+        .into_iter()
+        .take(2)
+        .enumerate()
+    {
+        let covered = runs
+            .iter()
+            .any(|s| (t - c64::new(s.shift[0], s.shift[1])).norm() < s.radius);
         if !covered {
             runs.push(shift_invert(cl, t, opts, 500 + k as u64, &mut found)?);
         }
@@ -234,20 +243,33 @@ pub fn axis_gaps(runs: &[ShiftRun], omega_max: f64) -> Vec<[f64; 2]> {
 
 /// `(T - σ M)^-1 M x`, constrained (complex); a real `x` with a real shift
 /// costs one real solve.
-fn apply_si<O: Operator>(cl: &mut ClosedLoop<'_, O>, sigma: c64, x: MatRef<'_, c64>) -> Result<Mat<c64>> {
+fn apply_si<O: Operator>(
+    cl: &mut ClosedLoop<'_, O>,
+    sigma: c64,
+    x: MatRef<'_, c64>,
+) -> Result<Mat<c64>> {
     let (re, im) = split(x);
     // (0.0 - σ: never -0.0, whose bits would miss the cached q = 0 factorization)
     let q = c64::new(0.0 - sigma.re, 0.0 - sigma.im);
     if sigma.im == 0.0 && im.col_iter().all(|c| c.iter().all(|v| *v == 0.0)) {
         let y = cl.solve_real(q.re, cl.op.mul_m(re.as_ref()).as_ref())?;
-        return Ok(Mat::from_fn(y.nrows(), y.ncols(), |i, j| c64::new(y[(i, j)], 0.0)));
+        return Ok(Mat::from_fn(y.nrows(), y.ncols(), |i, j| {
+            c64::new(y[(i, j)], 0.0)
+        }));
     }
-    let mx = join(cl.op.mul_m(re.as_ref()).as_ref(), cl.op.mul_m(im.as_ref()).as_ref());
+    let mx = join(
+        cl.op.mul_m(re.as_ref()).as_ref(),
+        cl.op.mul_m(im.as_ref()).as_ref(),
+    );
     cl.solve_complex(q, mx.as_ref())
 }
 
 /// `(T - σ M) x` for complex `x`.
-fn mul_shifted<O: Operator>(cl: &ClosedLoop<'_, O>, sigma: c64, x: MatRef<'_, c64>) -> (Mat<f64>, Mat<f64>) {
+fn mul_shifted<O: Operator>(
+    cl: &ClosedLoop<'_, O>,
+    sigma: c64,
+    x: MatRef<'_, c64>,
+) -> (Mat<f64>, Mat<f64>) {
     let (re, im) = split(x);
     let (ar, ai) = (cl.mul_a(re.as_ref()), cl.mul_a(im.as_ref()));
     let (mr, mi) = (cl.op.mul_m(re.as_ref()), cl.op.mul_m(im.as_ref()));
@@ -284,7 +306,9 @@ fn shift_invert<O: Operator>(
     let v0 = apply_si(cl, sigma, start(n, seed).as_ref())?;
     let nrm = v0.col(0).norm_l2();
     if !(nrm > 0.0) || !nrm.is_finite() {
-        return Err(Error::Numerical("spectrum: the start vector vanished on the manifold".into()));
+        return Err(Error::Numerical(
+            "spectrum: the start vector vanished on the manifold".into(),
+        ));
     }
     let mut v = Mat::<c64>::zeros(n, kmax + 1);
     let mut h = Mat::<c64>::zeros(kmax + 1, kmax);
@@ -339,7 +363,9 @@ fn arnoldi_step(v: &mut Mat<c64>, h: &mut Mat<c64>, j: usize, mut w: Mat<c64>) -
     }
     let beta = w.col(0).norm_l2();
     if !beta.is_finite() {
-        return Err(Error::Numerical("spectrum: Arnoldi vector not finite (singular shifted matrix?)".into()));
+        return Err(Error::Numerical(
+            "spectrum: Arnoldi vector not finite (singular shifted matrix?)".into(),
+        ));
     }
     h[(j + 1, j)] = c64::new(beta, 0.0);
     let hn = h.as_ref().submatrix(0, 0, j + 2, j + 1).norm_l2();
@@ -378,7 +404,9 @@ fn ritz_pairs<O: Operator>(
     // ||Π~ (T - σ M) v_{k+1}||
     let tail = if beta > 0.0 {
         let (r, i) = mul_shifted(cl, sigma, v.as_ref().subcols(k, 1));
-        let p = cl.op.project(crate::algebra::sparse::hcat(r.as_ref(), i.as_ref()).as_ref())?;
+        let p = cl
+            .op
+            .project(crate::algebra::sparse::hcat(r.as_ref(), i.as_ref()).as_ref())?;
         p.norm_l2()
     } else {
         0.0
@@ -411,7 +439,9 @@ fn ritz_pairs<O: Operator>(
         let rel = res / (2.0 * lambda.norm() * mnorm).max(1e-300);
         if rel <= tol {
             let vec = keep.then(|| {
-                let xmx: f64 = (0..n).map(|r| (x[(r, 0)].conj() * c64::new(mxr[(r, 0)], mxi[(r, 0)])).re).sum();
+                let xmx: f64 = (0..n)
+                    .map(|r| (x[(r, 0)].conj() * c64::new(mxr[(r, 0)], mxi[(r, 0)])).re)
+                    .sum();
                 normalize(&x, xmx)
             });
             pairs.push((lambda, rel, vec));
@@ -430,7 +460,9 @@ fn ritz_pairs<O: Operator>(
 fn normalize(x: &Mat<c64>, xmx: f64) -> Mat<c64> {
     let n = x.nrows();
     let s = 1.0 / xmx.max(1e-300).sqrt();
-    let imax = (0..n).max_by(|&a, &b| x[(a, 0)].norm().total_cmp(&x[(b, 0)].norm())).unwrap_or(0);
+    let imax = (0..n)
+        .max_by(|&a, &b| x[(a, 0)].norm().total_cmp(&x[(b, 0)].norm()))
+        .unwrap_or(0);
     let ph = x[(imax, 0)].conj() / x[(imax, 0)].norm().max(1e-300);
     Mat::from_fn(n, 1, |i, _| x[(i, 0)] * ph * s)
 }
@@ -438,7 +470,11 @@ fn normalize(x: &Mat<c64>, xmx: f64) -> Mat<c64> {
 /// Ritz values of `M^-1 T` on the manifold (Arnoldi with mass solves only)
 /// in the right half plane that no certified disc contains: where the
 /// spectrum may reach out to the right, away from the imaginary axis.
-fn uncovered_right<O: Operator>(cl: &mut ClosedLoop<'_, O>, k: usize, runs: &[ShiftRun]) -> Result<Vec<c64>> {
+fn uncovered_right<O: Operator>(
+    cl: &mut ClosedLoop<'_, O>,
+    k: usize,
+    runs: &[ShiftRun],
+) -> Result<Vec<c64>> {
     let n = cl.n();
     let r0 = crate::riccati::shifts::start_vector(n, 0x51A7);
     let v0 = cl.op.solve_m(r0.as_ref())?;
@@ -455,7 +491,11 @@ fn uncovered_right<O: Operator>(cl: &mut ClosedLoop<'_, O>, k: usize, runs: &[Sh
         .iter()
         .copied()
         .filter(|t| t.re > 0.0 && t.im >= 0.0)
-        .filter(|t| !runs.iter().any(|s| (t - c64::new(s.shift[0], s.shift[1])).norm() < s.radius))
+        .filter(|t| {
+            !runs
+                .iter()
+                .any(|s| (t - c64::new(s.shift[0], s.shift[1])).norm() < s.radius)
+        })
         .collect();
     out.sort_by(|a, b| b.re.total_cmp(&a.re));
     Ok(out)
@@ -469,7 +509,10 @@ fn merge(found: &mut Vec<Eigen>, lambda: c64, res: f64, sigma: c64, x: Option<Ma
     let (value, x) = if real {
         (c64::new(lambda.re, 0.0), x)
     } else if lambda.im < 0.0 {
-        (lambda.conj(), x.map(|x| Mat::from_fn(x.nrows(), 1, |i, _| x[(i, 0)].conj())))
+        (
+            lambda.conj(),
+            x.map(|x| Mat::from_fn(x.nrows(), 1, |i, _| x[(i, 0)].conj())),
+        )
     } else {
         (lambda, x)
     };

@@ -11,9 +11,9 @@
 //!
 //! See docs/bundle.md for the full contract.
 
+use crate::algebra::sparse::Csc;
 use crate::error::{Error, Result};
 use crate::format::mtx::{self, MtxData};
-use crate::algebra::sparse::Csc;
 use faer::Mat;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
@@ -222,7 +222,14 @@ fn locate(dir: &Path, manifest: Option<&Manifest>, name: &str) -> Option<PathBuf
 
 /// The manifest's own keys long enough that a close misspelling is not a
 /// writer's result key (`q`, `drag`, ...).
-const KEYS: [&str; 6] = ["format", "version", "matrices", "parameters", "provenance", "description"];
+const KEYS: [&str; 6] = [
+    "format",
+    "version",
+    "matrices",
+    "parameters",
+    "provenance",
+    "description",
+];
 
 /// Levenshtein distance (small strings).
 fn edit_distance(a: &str, b: &str) -> usize {
@@ -231,7 +238,9 @@ fn edit_distance(a: &str, b: &str) -> usize {
     for (i, ca) in a.iter().enumerate() {
         let mut cur = vec![i + 1; b.len() + 1];
         for (j, cb) in b.iter().enumerate() {
-            cur[j + 1] = (prev[j] + usize::from(ca != cb)).min(prev[j + 1] + 1).min(cur[j] + 1);
+            cur[j + 1] = (prev[j] + usize::from(ca != cb))
+                .min(prev[j + 1] + 1)
+                .min(cur[j] + 1);
         }
         prev = cur;
     }
@@ -359,7 +368,10 @@ impl Bundle {
                 let what = match (got.0 == want.0, got.1 == want.1) {
                     (false, true) => format!("has {} rows but must have {}", got.0, want.0),
                     (true, false) => format!("has {} columns but must have {}", got.1, want.1),
-                    _ => format!("is {} x {} but must be {} x {}", got.0, got.1, want.0, want.1),
+                    _ => format!(
+                        "is {} x {} but must be {} x {}",
+                        got.0, got.1, want.0, want.1
+                    ),
                 };
                 Err(Error::Size {
                     msg: format!("{name} ({}) {what}: {why}", f.display()),
@@ -372,9 +384,19 @@ impl Bundle {
                 format!("must be square, is {} x {}", nv, self.mz.ncols),
             ));
         }
-        shape("Az", (self.az.nrows, self.az.ncols), (nv, nv), &format!("square like Mz, nv = {nv}"))?;
+        shape(
+            "Az",
+            (self.az.nrows, self.az.ncols),
+            (nv, nv),
+            &format!("square like Mz, nv = {nv}"),
+        )?;
         if let Some(g) = &self.g {
-            shape("G", (g.nrows, g.ncols), (nv, g.ncols), &format!("one row per velocity unknown, nv = {nv} (Mz)"))?;
+            shape(
+                "G",
+                (g.nrows, g.ncols),
+                (nv, g.ncols),
+                &format!("one row per velocity unknown, nv = {nv} (Mz)"),
+            )?;
             if g.ncols > nv {
                 return Err(Error::matrix(
                     "G",
@@ -422,7 +444,12 @@ impl Bundle {
             }
         }
         if let Some(ac) = &self.ac {
-            shape("Ac", (ac.nrows, ac.ncols), (nc, nc), &format!("square like Mc, nc = {nc}"))?;
+            shape(
+                "Ac",
+                (ac.nrows, ac.ncols),
+                (nc, nc),
+                &format!("square like Mc, nc = {nc}"),
+            )?;
         }
         if let Some(rw) = &self.rw {
             if nc == 0 {
@@ -434,7 +461,12 @@ impl Bundle {
             shape("Rw", (rw.nrows, rw.ncols), (nc, nv), &format!("rows: the nc = {nc} concentration unknowns (Mc), columns: the nv = {nv} velocity unknowns (Mz)"))?;
         }
         let m = self.bz.ncols();
-        shape("Bz", (self.bz.nrows(), m), (nv, m), &format!("one row per velocity unknown, nv = {nv} (Mz)"))?;
+        shape(
+            "Bz",
+            (self.bz.nrows(), m),
+            (nv, m),
+            &format!("one row per velocity unknown, nv = {nv} (Mz)"),
+        )?;
         let mc = self.bc.as_ref().map_or(0, |b| b.ncols());
         if let Some(bc) = &self.bc {
             if nc == 0 {
@@ -443,11 +475,21 @@ impl Bundle {
                     self.dir.display()
                 )));
             }
-            shape("Bc", (bc.nrows(), mc), (nc, mc), &format!("one row per concentration unknown, nc = {nc} (Mc)"))?;
+            shape(
+                "Bc",
+                (bc.nrows(), mc),
+                (nc, mc),
+                &format!("one row per concentration unknown, nc = {nc} (Mc)"),
+            )?;
         }
         let p = self.sizes().p;
         if let Some(cz) = &self.cz {
-            shape("Cz", (cz.nrows(), cz.ncols()), (cz.nrows(), nv), &format!("one column per velocity unknown, nv = {nv} (Mz)"))?;
+            shape(
+                "Cz",
+                (cz.nrows(), cz.ncols()),
+                (cz.nrows(), nv),
+                &format!("one column per velocity unknown, nv = {nv} (Mz)"),
+            )?;
         }
         if let Some(cc) = &self.cc {
             if nc == 0 {
@@ -695,7 +737,10 @@ impl BundleWriter<'_> {
             )?;
             self.manifest.matrices.insert(name.to_string(), f);
         }
-        crate::format::atomic::write_bytes(&dir.join(MANIFEST), self.manifest.to_json().as_bytes())?;
+        crate::format::atomic::write_bytes(
+            &dir.join(MANIFEST),
+            self.manifest.to_json().as_bytes(),
+        )?;
         Ok(self.manifest)
     }
 }

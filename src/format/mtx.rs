@@ -17,9 +17,9 @@
 //! `array real general` for dense ones. Every value is printed with Rust's
 //! shortest round-trip formatting, so reading back gives the same bits.
 
-use crate::format::atomic;
-use crate::error::{Error, Result};
 use crate::algebra::sparse::Csc;
+use crate::error::{Error, Result};
+use crate::format::atomic;
 use faer::{Mat, MatRef};
 use std::io::Read;
 use std::path::Path;

@@ -13,10 +13,10 @@
 //! side `Yz + Rw^T Λc`; the full coupled matrix is never factored. The filter
 //! equation uses the transposed blocks, solved with the same factorizations.
 
-use crate::error::{Error, Result};
 use crate::algebra::factor::{FactorCache, Scalar, ShiftedPattern, SparseLu};
-use crate::operator::{OpStats, Operator, Trans};
 use crate::algebra::sparse::Csc;
+use crate::error::{Error, Result};
+use crate::operator::{OpStats, Operator, Trans};
 use faer::{c64, Mat, MatMut, MatRef};
 use std::time::Instant;
 

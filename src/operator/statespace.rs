@@ -1,10 +1,10 @@
 //! The ordinary (generalized) state-space case `M x' = A x + B u` with
 //! invertible `M` and no constraint: bundles without `G`, and tests.
 
-use crate::error::{Error, Result};
 use crate::algebra::factor::{FactorCache, ShiftedPattern, SparseLu};
-use crate::operator::{OpStats, Operator, Trans};
 use crate::algebra::sparse::Csc;
+use crate::error::{Error, Result};
+use crate::operator::{OpStats, Operator, Trans};
 use faer::{c64, Mat, MatRef};
 use std::time::Instant;
 

@@ -476,7 +476,11 @@ pub fn log_plot(title: &str, xlabel: &str, ylabel: &str, series: &[Series]) -> S
 fn tick_step(range: f64) -> f64 {
     let raw = (range / 6.0).max(1e-300);
     let p = 10f64.powf(raw.log10().floor());
-    [1.0, 2.0, 5.0, 10.0].iter().map(|m| m * p).find(|&v| v >= raw).unwrap_or(10.0 * p)
+    [1.0, 2.0, 5.0, 10.0]
+        .iter()
+        .map(|m| m * p)
+        .find(|&v| v >= raw)
+        .unwrap_or(10.0 * p)
 }
 
 /// Points in the complex plane (eigenvalues) on linear axes, one marker
@@ -490,7 +494,9 @@ pub fn scatter_figure(title: &str, series: &[Series]) -> Figure {
         .flat_map(|s| s.points.iter().copied())
         .filter(|p| p.0.is_finite() && p.1.is_finite())
         .collect();
-    let fold = |g: fn(&(f64, f64)) -> f64, init: f64, m: fn(f64, f64) -> f64| pts.iter().map(g).fold(init, m);
+    let fold = |g: fn(&(f64, f64)) -> f64, init: f64, m: fn(f64, f64) -> f64| {
+        pts.iter().map(g).fold(init, m)
+    };
     let (mut x0, mut x1) = (fold(|p| p.0, 0.0, f64::min), fold(|p| p.0, 0.0, f64::max));
     let (mut y0, mut y1) = (fold(|p| p.1, 0.0, f64::min), fold(|p| p.1, 0.0, f64::max));
     let padx = 0.08 * (x1 - x0).max(1e-3);
@@ -506,13 +512,25 @@ pub fn scatter_figure(title: &str, series: &[Series]) -> Figure {
     let mut x = (x0 / dx).ceil() * dx;
     while x <= x1 {
         f.line(sx(x), t, sx(x), h - b, "#eee", 1.0);
-        f.text(sx(x), h - b + 16.0, format!("{}", (x / dx).round() * dx), Anchor::Middle, 12.0);
+        f.text(
+            sx(x),
+            h - b + 16.0,
+            format!("{}", (x / dx).round() * dx),
+            Anchor::Middle,
+            12.0,
+        );
         x += dx;
     }
     let mut y = (y0 / dy).ceil() * dy;
     while y <= y1 {
         f.line(l, sy(y), w - r, sy(y), "#eee", 1.0);
-        f.text(l - 6.0, sy(y) + 4.0, format!("{}", (y / dy).round() * dy), Anchor::End, 12.0);
+        f.text(
+            l - 6.0,
+            sy(y) + 4.0,
+            format!("{}", (y / dy).round() * dy),
+            Anchor::End,
+            12.0,
+        );
         y += dy;
     }
     // the imaginary axis: stability boundary
@@ -524,12 +542,28 @@ pub fn scatter_figure(title: &str, series: &[Series]) -> Figure {
         let c = COLORS[i % COLORS.len()];
         for &(x, y) in &ser.points {
             if x.is_finite() && y.is_finite() {
-                f.shapes.push(Shape::Circle { x: sx(x), y: sy(y), r: 3.5, color: c });
+                f.shapes.push(Shape::Circle {
+                    x: sx(x),
+                    y: sy(y),
+                    r: 3.5,
+                    color: c,
+                });
             }
         }
         let ly = t + 16.0 + 18.0 * i as f64;
-        f.shapes.push(Shape::Circle { x: w - r + 20.0, y: ly, r: 3.5, color: c });
-        f.text(w - r + 36.0, ly + 4.0, ser.label.clone(), Anchor::Start, 12.0);
+        f.shapes.push(Shape::Circle {
+            x: w - r + 20.0,
+            y: ly,
+            r: 3.5,
+            color: c,
+        });
+        f.text(
+            w - r + 36.0,
+            ly + 4.0,
+            ser.label.clone(),
+            Anchor::Start,
+            12.0,
+        );
     }
     f
 }

@@ -17,8 +17,8 @@
 //! left wall, insulated elsewhere. Used by tests against the dense reference
 //! and as the `assemble synthetic` example generator.
 
-use crate::format::bundle::{Bundle, Manifest};
 use crate::algebra::sparse::Csc;
+use crate::format::bundle::{Bundle, Manifest};
 use faer::Mat;
 use std::collections::BTreeMap;
 use std::path::PathBuf;

@@ -20,12 +20,12 @@
 //! column keeps its sign, `X ≈ Σ Z_i D Z_i^T`, the residual is `W_i D W_i^T`
 //! and its norm a small QR.
 
-use crate::operator::closed_loop::ClosedLoop;
-use crate::error::Result;
 use crate::algebra::lowrank::SymLowRank;
+use crate::algebra::sparse::{hcat, norm2};
+use crate::error::Result;
+use crate::operator::closed_loop::ClosedLoop;
 use crate::operator::{split, to_complex, Operator};
 use crate::riccati::shifts;
-use crate::algebra::sparse::{hcat, norm2};
 use faer::{c64, Mat};
 
 /// How shifts evolve during ADI.

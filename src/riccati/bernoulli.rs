@@ -50,7 +50,11 @@ pub struct Moved {
 
 /// `K0` from the unstable eigenpairs of the open-loop pencil `(T, M)` (their
 /// eigenvectors kept by the spectrum), with `Bq` (n x r). `op` supplies `M`.
-pub fn initial_feedback<O: Operator>(op: &O, unstable: &[&Eigen], bq: &Mat<f64>) -> Result<InitialFeedback> {
+pub fn initial_feedback<O: Operator>(
+    op: &O,
+    unstable: &[&Eigen],
+    bq: &Mat<f64>,
+) -> Result<InitialFeedback> {
     let n = op.n();
     let (w, lw) = real_basis(n, unstable)?;
     // M-orthonormalize: W' = W L^-T with W^T M W = L L^T, Λ' = L^T Λ_w L^-T
@@ -58,11 +62,17 @@ pub fn initial_feedback<O: Operator>(op: &O, unstable: &[&Eigen], bq: &Mat<f64>)
     let s = w.transpose() * &mw;
     let l = s
         .llt(Side::Lower)
-        .map_err(|_| Error::Numerical("Bernoulli: the unstable eigenvectors are linearly dependent".into()))?
+        .map_err(|_| {
+            Error::Numerical("Bernoulli: the unstable eigenvectors are linearly dependent".into())
+        })?
         .L()
         .to_owned();
     let k = w.ncols();
-    let lt_inv = l.transpose().to_owned().partial_piv_lu().solve(Mat::<f64>::identity(k, k));
+    let lt_inv = l
+        .transpose()
+        .to_owned()
+        .partial_piv_lu()
+        .solve(Mat::<f64>::identity(k, k));
     let wq = &w * &lt_inv;
     let mwq = &mw * &lt_inv;
     let lam = l.transpose() * &lw * &lt_inv;
@@ -79,7 +89,10 @@ pub fn initial_feedback<O: Operator>(op: &O, unstable: &[&Eigen], bq: &Mat<f64>)
 
 /// The real basis `W` and `Λ_w` with `T W = M W Λ_w` (modulo `G~`).
 fn real_basis(n: usize, unstable: &[&Eigen]) -> Result<(Mat<f64>, Mat<f64>)> {
-    let k: usize = unstable.iter().map(|e| if e.im != 0.0 { 2 } else { 1 }).sum();
+    let k: usize = unstable
+        .iter()
+        .map(|e| if e.im != 0.0 { 2 } else { 1 })
+        .sum();
     let mut w = Mat::<f64>::zeros(n, k);
     let mut lw = Mat::<f64>::zeros(k, k);
     let mut c = 0;
@@ -127,9 +140,13 @@ fn lyapunov(f: &Mat<f64>, q: &Mat<f64>) -> Result<Mat<f64>> {
     }
     let rhs = Mat::from_fn(kk, 1, |r, _| q[(r % k, r / k)]);
     let sol = big.partial_piv_lu().solve(rhs);
-    let z = Mat::from_fn(k, k, |i, j| 0.5 * (sol[(i + j * k, 0)] + sol[(j + i * k, 0)]));
+    let z = Mat::from_fn(k, k, |i, j| {
+        0.5 * (sol[(i + j * k, 0)] + sol[(j + i * k, 0)])
+    });
     if z.col_iter().any(|c| c.iter().any(|v| !v.is_finite())) {
-        return Err(Error::Numerical("Bernoulli: the reduced Lyapunov equation is singular".into()));
+        return Err(Error::Numerical(
+            "Bernoulli: the reduced Lyapunov equation is singular".into(),
+        ));
     }
     Ok(z)
 }
@@ -143,7 +160,10 @@ fn check_controllable(z: &Mat<f64>, unstable: &[&Eigen]) -> Result<()> {
     let max = ev.iter().cloned().fold(0.0f64, f64::max);
     let min = ev.iter().cloned().fold(f64::INFINITY, f64::min);
     if !(max > 0.0 && min > 1e-13 * max) {
-        let list: Vec<String> = unstable.iter().map(|e| format_eigenvalue(e.value())).collect();
+        let list: Vec<String> = unstable
+            .iter()
+            .map(|e| format_eigenvalue(e.value()))
+            .collect();
         return Err(Error::Input(format!(
             "the unstable eigenvalues {} cannot be stabilized by the inputs (not controllable: the Gramian of the unstable part is singular, condition {:.1e}); give a stabilizing K0",
             list.join(", "),
@@ -156,9 +176,11 @@ fn check_controllable(z: &Mat<f64>, unstable: &[&Eigen]) -> Result<()> {
 /// Match each unstable eigenvalue with the nearest eigenvalue of the reduced
 /// closed loop to its mirror image `-conj(λ)`.
 fn pair_up(unstable: &[&Eigen], closed: &Mat<f64>) -> Result<Vec<Moved>> {
-    let eig = closed
-        .eigen()
-        .map_err(|e| Error::Numerical(format!("Bernoulli: reduced closed-loop eigenvalues failed: {e:?}")))?;
+    let eig = closed.eigen().map_err(|e| {
+        Error::Numerical(format!(
+            "Bernoulli: reduced closed-loop eigenvalues failed: {e:?}"
+        ))
+    })?;
     let s = eig.S();
     let vals: Vec<c64> = (0..s.dim()).map(|i| s[i]).collect();
     Ok(unstable

@@ -10,8 +10,8 @@
 //!   Saak 2014).
 //! * [`read_file`]: shifts given by the user.
 
-use crate::operator::closed_loop::ClosedLoop;
 use crate::error::{Error, Result};
+use crate::operator::closed_loop::ClosedLoop;
 use crate::operator::Operator;
 use faer::linalg::solvers::Solve;
 use faer::{c64, Mat, MatRef};

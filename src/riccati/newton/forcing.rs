@@ -168,7 +168,10 @@ mod tests {
         let t = adi_tolerance(1e-12, Some(0.1), Some(1e-3), 2.0, 4.0);
         assert!((t - 1e-3 * 1e-3 * 2.0 / 4.0).abs() < 1e-20, "{t}");
         // never looser than η_max^2, never tighter than adi_tol
-        assert_eq!(adi_tolerance(1e-12, Some(0.1), Some(0.5), 1e6, 1.0), 0.1 * 0.1);
+        assert_eq!(
+            adi_tolerance(1e-12, Some(0.1), Some(0.5), 1e6, 1.0),
+            0.1 * 0.1
+        );
         assert_eq!(adi_tolerance(1e-7, Some(0.1), Some(1e-6), 1.0, 1.0), 1e-7);
     }
 

@@ -231,7 +231,14 @@ impl Iteration {
         let far = self.steps.last().is_none_or(|s| s.residual > 1e-3);
         let search = opts.line_search && far && !self.no_search_next;
         self.no_search_next = false;
-        let up = newton_update(n, self.kt.as_ref(), self.r_cur.as_ref(), &lres, dfull, search);
+        let up = newton_update(
+            n,
+            self.kt.as_ref(),
+            self.r_cur.as_ref(),
+            &lres,
+            dfull,
+            search,
+        );
         self.fallback = up.plain;
         let residual = up.residual.norm2() / problem.cnorm;
         self.history.push(Saved {
@@ -276,7 +283,12 @@ impl Iteration {
 
     /// The result after the last step; `stop` is `None` when the maximum of
     /// Newton steps was reached.
-    pub fn finish(self, stop: Option<Stop>, opts: &NewtonOptions, problem: &Problem<'_>) -> NewtonResult {
+    pub fn finish(
+        self,
+        stop: Option<Stop>,
+        opts: &NewtonOptions,
+        problem: &Problem<'_>,
+    ) -> NewtonResult {
         let (converged, why) = match stop {
             Some(Stop::Converged) => (true, String::new()),
             Some(Stop::Failed(why)) => (false, why),

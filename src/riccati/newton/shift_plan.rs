@@ -56,7 +56,10 @@ impl ShiftPlan {
                     None => problem.pcq.clone(),
                 };
                 let v = cl.solve_real(0.0, w0.as_ref())?;
-                (shifts::projection(&cl, v.as_ref(), 10)?, ShiftMode::Projection)
+                (
+                    shifts::projection(&cl, v.as_ref(), 10)?,
+                    ShiftMode::Projection,
+                )
             }
         };
         if let Some(&(re, im)) = info.unstable.first() {
