@@ -28,8 +28,7 @@ print(f"{sys.argv[1]:<34} n={r['sizes']['n']:>7} newton={r['newton_steps']:>2} a
       f"#solves={c['solves']} peak={r['peak_memory_bytes']/2**20:.0f}MiB factors={c['peak_factor_bytes']/2**20:.0f}MiB")
 PY
 }
-total() { python3 -c "import json,sys; print(json.load(open(sys.argv[1]+'/report.json'))['seconds']['total_so_far'])" "$1"; }
-ratio() { python3 -c "import sys; print(f'  ratio {sys.argv[1]}: {float(sys.argv[2])/float(sys.argv[3]):.2f}')" "$1" "$(total "$2")" "$(total "$3")"; }
+. scripts/bench_lib.sh
 if [ -f ../shared/data/nse-cylinder-lvl1/re300_A.mtx ]; then
   b=matrices/nse-re300
   ./target/release/solve $b --out "$out/a" --quiet && show "re300 Feed0 default" "$out/a"

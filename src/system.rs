@@ -129,13 +129,7 @@ pub fn solve_bundle_many(
     on_lambda: &mut dyn FnMut(f64),
     events: &mut dyn FnMut(Event<'_>),
 ) -> Result<Vec<SolveOutcome>> {
-    let bmat = input_matrix(b);
-    let ct = output_matrix_t(b);
-    let (bq, cq) = match opts.equation {
-        Equation::Control => (bmat, ct),
-        Equation::Filter => (ct, bmat),
-    };
-    let t = std::time::Instant::now();
+    let (bq, cq) = gain_blocks(b, opts.equation);
     let run = Run {
         bq: &bq,
         cq: &cq,
@@ -144,6 +138,39 @@ pub fn solve_bundle_many(
         start,
         lambdas,
     };
+    with_operator(
+        b,
+        budget,
+        RunAll {
+            run,
+            on_lambda,
+            events,
+        },
+    )
+}
+
+/// `(Bq, Cq)` of an equation: `(B, C^T)` for control, `(C^T, B)` for the
+/// filter (eq. 2.12).
+pub fn gain_blocks(b: &Bundle, equation: Equation) -> (Mat<f64>, Mat<f64>) {
+    let (bmat, ct) = (input_matrix(b), output_matrix_t(b));
+    match equation {
+        Equation::Control => (bmat, ct),
+        Equation::Filter => (ct, bmat),
+    }
+}
+
+/// Work on the operator of a bundle, generic over its implementation.
+pub trait WithOperator {
+    type Output;
+    /// `setup_seconds`: the time it took to build `op`.
+    fn run<O: Operator>(self, op: &mut O, setup_seconds: f64) -> Result<Self::Output>;
+}
+
+/// Build the operator of `b`, the index-2 saddle point when it has `G` and
+/// the state-space one otherwise, with `budget` bytes for cached
+/// factorizations, and hand it to `work`.
+pub fn with_operator<W: WithOperator>(b: &Bundle, budget: usize, work: W) -> Result<W::Output> {
+    let t = Instant::now();
     match &b.g {
         Some(g) => {
             let mut op = SaddlePointOperator::new(
@@ -155,7 +182,7 @@ pub fn solve_bundle_many(
                 b.rw.clone(),
                 budget,
             )?;
-            run.all(&mut op, t.elapsed().as_secs_f64(), on_lambda, events)
+            work.run(&mut op, t.elapsed().as_secs_f64())
         }
         None => {
             let mut op = StateSpaceOperator::from_blocks(
@@ -166,8 +193,22 @@ pub fn solve_bundle_many(
                 b.rw.as_ref(),
                 budget,
             )?;
-            run.all(&mut op, t.elapsed().as_secs_f64(), on_lambda, events)
+            work.run(&mut op, t.elapsed().as_secs_f64())
         }
+    }
+}
+
+/// The λ loop with its progress callbacks.
+struct RunAll<'a, 'f> {
+    run: Run<'a>,
+    on_lambda: &'f mut dyn FnMut(f64),
+    events: &'f mut dyn FnMut(Event<'_>),
+}
+
+impl WithOperator for RunAll<'_, '_> {
+    type Output = Vec<SolveOutcome>;
+    fn run<O: Operator>(self, op: &mut O, setup_seconds: f64) -> Result<Vec<SolveOutcome>> {
+        self.run.all(op, setup_seconds, self.on_lambda, self.events)
     }
 }
 
@@ -204,46 +245,28 @@ pub fn bundle_spectrum(
     opts: &SpectrumOptions,
     budget: usize,
 ) -> Result<(Spectrum, OpStats)> {
-    let (bq, trans) = match equation {
-        Equation::Control => (input_matrix(b), Trans::T),
-        Equation::Filter => (output_matrix_t(b), Trans::N),
-    };
-    fn run<O: Operator>(
-        op: &mut O,
+    struct Work<'a> {
         trans: Trans,
-        k: Option<&Mat<f64>>,
+        k: Option<&'a Mat<f64>>,
         bq: Mat<f64>,
-        opts: &SpectrumOptions,
-    ) -> Result<(Spectrum, OpStats)> {
-        let mut cl = ClosedLoop::new(op, trans, k.map(|k| k.transpose().to_owned()), bq);
-        let sp = spectrum::rightmost(&mut cl, opts)?;
-        Ok((sp, op.stats()))
+        opts: &'a SpectrumOptions,
     }
-    match &b.g {
-        Some(g) => {
-            let mut op = SaddlePointOperator::new(
-                b.mz.clone(),
-                b.az.clone(),
-                g.clone(),
-                b.mc.clone(),
-                b.ac.clone(),
-                b.rw.clone(),
-                budget,
-            )?;
-            run(&mut op, trans, k, bq, opts)
-        }
-        None => {
-            let mut op = StateSpaceOperator::from_blocks(
-                &b.mz,
-                &b.az,
-                b.mc.as_ref(),
-                b.ac.as_ref(),
-                b.rw.as_ref(),
-                budget,
-            )?;
-            run(&mut op, trans, k, bq, opts)
+    impl WithOperator for Work<'_> {
+        type Output = (Spectrum, OpStats);
+        fn run<O: Operator>(self, op: &mut O, _setup: f64) -> Result<(Spectrum, OpStats)> {
+            let kt = self.k.map(|k| k.transpose().to_owned());
+            let mut cl = ClosedLoop::new(op, self.trans, kt, self.bq);
+            let sp = spectrum::rightmost(&mut cl, self.opts)?;
+            Ok((sp, op.stats()))
         }
     }
+    let work = Work {
+        trans: equation.trans(),
+        k,
+        bq: gain_blocks(b, equation).0,
+        opts,
+    };
+    with_operator(b, budget, work)
 }
 
 /// The λ loop, generic over the operator.
@@ -257,23 +280,16 @@ struct Run<'a> {
 }
 
 impl Run<'_> {
-    /// Newton's closed loop `T = (Â - Bq K)^T` for the gain `k` (rows).
-    fn trans(&self) -> Trans {
-        match self.opts.equation {
-            Equation::Control => Trans::T,
-            Equation::Filter => Trans::N,
-        }
-    }
-
     fn spectrum_of<O: Operator>(
         &self,
         op: &mut O,
         k: Option<&Mat<f64>>,
         keep_vectors: bool,
     ) -> Result<Spectrum> {
+        // Newton's closed loop `T = (Â - Bq K)^T` for the gain `k` (rows)
         let mut cl = ClosedLoop::new(
             op,
-            self.trans(),
+            self.opts.equation.trans(),
             k.map(|k| k.transpose().to_owned()),
             self.bq.clone(),
         );
@@ -384,7 +400,7 @@ impl Run<'_> {
             spectra.closed_loop_stable = Some(sp.stable());
             spectra.final_ = Some(sp);
             spectra.seconds += t.elapsed().as_secs_f64();
-            spectra.stats = add_stats(&spectra.stats, &op.stats().since(&before));
+            spectra.stats = spectra.stats.plus(&op.stats().since(&before));
         }
         Ok((result, stats))
     }
@@ -420,8 +436,7 @@ impl Run<'_> {
                     let (t, before) = (Instant::now(), op.stats());
                     let started = self.bernoulli_start(op, &mut start_spectra)?;
                     start_spectra.seconds += t.elapsed().as_secs_f64();
-                    start_spectra.stats =
-                        add_stats(&start_spectra.stats, &op.stats().since(&before));
+                    start_spectra.stats = start_spectra.stats.plus(&op.stats().since(&before));
                     if let Some((kb, info)) = started {
                         k0 = Some(kb);
                         initial = info;
@@ -453,17 +468,4 @@ fn strip(mut s: Spectrum) -> Spectrum {
         e.vector = None;
     }
     s
-}
-
-fn add_stats(a: &OpStats, b: &OpStats) -> OpStats {
-    OpStats {
-        factorizations_real: a.factorizations_real + b.factorizations_real,
-        factorizations_complex: a.factorizations_complex + b.factorizations_complex,
-        evictions: a.evictions + b.evictions,
-        solves: a.solves + b.solves,
-        mass_solves: a.mass_solves + b.mass_solves,
-        factor_seconds: a.factor_seconds + b.factor_seconds,
-        solve_seconds: a.solve_seconds + b.solve_seconds,
-        peak_factor_bytes: a.peak_factor_bytes.max(b.peak_factor_bytes),
-    }
 }

@@ -4,27 +4,13 @@
 use faer::linalg::solvers::Solve;
 use faer::{c64, Mat};
 use flowlqr::bundle::Bundle;
-use flowlqr::closed_loop::ClosedLoop;
 use flowlqr::dense;
 use flowlqr::newton::{Equation, NewtonOptions};
-use flowlqr::operator::Trans;
-use flowlqr::saddle::SaddlePointOperator;
-use flowlqr::spectrum::{rightmost, SpectrumOptions};
+use flowlqr::spectrum::SpectrumOptions;
 use flowlqr::synthetic::Synthetic;
-use flowlqr::system::{input_matrix, output_matrix_t, solve_bundle_many, Initial, StartOptions};
-
-fn op(b: &Bundle) -> SaddlePointOperator {
-    SaddlePointOperator::new(
-        b.mz.clone(),
-        b.az.clone(),
-        b.g.clone().unwrap(),
-        b.mc.clone(),
-        b.ac.clone(),
-        b.rw.clone(),
-        1 << 30,
-    )
-    .unwrap()
-}
+use flowlqr::system::{
+    bundle_spectrum, input_matrix, output_matrix_t, solve_bundle_many, Initial, StartOptions,
+};
 
 /// Eigenvalues of the projected pencil (Θ^T (A - B K) Θ, Θ^T M Θ).
 fn dense_eigs(b: &Bundle, k: Option<&Mat<f64>>) -> Vec<c64> {
@@ -46,21 +32,11 @@ fn dense_eigs(b: &Bundle, k: Option<&Mat<f64>>) -> Vec<c64> {
 /// dense eigenvalue of the upper half plane inside a certified disc is found.
 fn compare(b: &Bundle, k: Option<&Mat<f64>>) -> (usize, c64) {
     let reference = dense_eigs(b, k);
-    let mut o = op(b);
-    let mut cl = ClosedLoop::new(
-        &mut o,
-        Trans::T,
-        k.map(|k| k.transpose().to_owned()),
-        input_matrix(b),
-    );
-    let sp = rightmost(
-        &mut cl,
-        &SpectrumOptions {
-            tol: 1e-10,
-            ..Default::default()
-        },
-    )
-    .unwrap();
+    let opts = SpectrumOptions {
+        tol: 1e-10,
+        ..Default::default()
+    };
+    let (sp, _) = bundle_spectrum(b, k, Equation::Control, &opts, 1 << 30).unwrap();
     assert!(!sp.eigenvalues.is_empty());
     // the rightmost ones to 1e-8, every one found to 1e-6
     // (a multiple eigenvalue is computed densely only to ~sqrt(eps): compare

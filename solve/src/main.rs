@@ -270,8 +270,87 @@ fn fmt_lambda(l: f64) -> String {
     s.replace('+', "")
 }
 
+/// The run of `solve BUNDLE --out DIR`: options checked before the bundle
+/// is read, then load, Newton for each λ, outputs.
 fn run(cli: &Cli) -> Result<i32> {
-    // options first: a bad flag fails before the bundle is read
+    let spectrum = check_options(cli)?;
+    let t_all = Instant::now();
+    let bundle = cli
+        .bundle
+        .as_ref()
+        .ok_or_else(|| Error::Input("a bundle is required: solve BUNDLE --out DIR".into()))?;
+    let b = Bundle::load(bundle)?;
+    let load_seconds = t_all.elapsed().as_secs_f64();
+    for w in b.warnings() {
+        flowlqr::say!("warning: {w}");
+    }
+    if cli.check {
+        flowlqr::out_raw!("{}", b.summary());
+        return Ok(0);
+    }
+    if !cli.quiet {
+        flowlqr::say_raw!("{}", b.summary());
+    }
+    let out_dir = cli
+        .out
+        .clone()
+        .ok_or_else(|| Error::Input("--out DIR is required (except with --check)".into()))?;
+    let equation = equation_of(cli.equation);
+    let k0 = initial_gain(cli, &b, equation)?;
+    let opts = newton_options(cli, equation)?;
+    let budget = budget_bytes(cli.memory_budget.as_deref())?;
+    faer::set_global_parallelism(match std::num::NonZeroUsize::new(cli.threads) {
+        Some(t) if t.get() > 1 => faer::Par::rayon(t.get()),
+        _ => faer::Par::Seq,
+    });
+    atomic::create_dir(&out_dir)?;
+    let start = StartOptions {
+        initial: match cli.initial {
+            InitialArg::Bernoulli => Initial::Bernoulli,
+            InitialArg::Zero => Initial::Zero,
+        },
+        spectrum,
+        no_spectra: cli.no_spectra,
+    };
+    let progress = Progress::new(cli);
+    let outcomes = solve_bundle_many(
+        &b,
+        k0.as_ref(),
+        &opts,
+        &start,
+        &cli.lambda,
+        budget,
+        &mut |l| progress.lambda.set(l),
+        &mut |e| progress.event(e),
+    )?;
+    progress.pb.finish_and_clear();
+    let mut code = 0;
+    let multi = cli.lambda.len() > 1;
+    for (l, out) in cli.lambda.iter().zip(&outcomes) {
+        let dir = if multi {
+            out_dir.join(format!("lambda_{}", fmt_lambda(*l)))
+        } else {
+            out_dir.clone()
+        };
+        atomic::create_dir(&dir)?;
+        write_outputs(
+            cli,
+            &b,
+            &dir,
+            *l,
+            equation,
+            out,
+            load_seconds,
+            budget,
+            t_all,
+        )?;
+        code = code.max(summarize(cli, *l, out, &dir));
+    }
+    Ok(code)
+}
+
+/// Every option's range, before any work: returns the spectrum options.
+fn check_options(cli: &Cli) -> Result<SpectrumOptions> {
     for &(name, v) in &[("--newton-tol", cli.newton_tol), ("--adi-tol", cli.adi_tol)] {
         if !(v > 0.0 && v < 1.0) {
             return Err(Error::Input(format!("{name} must be in (0, 1), got {v}")));
@@ -300,50 +379,37 @@ fn run(cli: &Cli) -> Result<i32> {
             return Err(Error::Input(format!("--lambda must be positive, got {l}")));
         }
     }
-    let spectrum = cli.spectrum.options()?;
-    let t_all = Instant::now();
-    let t_load = Instant::now();
-    let bundle = cli
-        .bundle
-        .as_ref()
-        .ok_or_else(|| Error::Input("a bundle is required: solve BUNDLE --out DIR".into()))?;
-    let b = Bundle::load(bundle)?;
-    let load_seconds = t_load.elapsed().as_secs_f64();
-    for w in b.warnings() {
-        flowlqr::say!("warning: {w}");
-    }
-    if cli.check {
-        flowlqr::out_raw!("{}", b.summary());
-        return Ok(0);
-    }
-    if !cli.quiet {
-        flowlqr::say_raw!("{}", b.summary());
-    }
-    let out_dir = cli
-        .out
-        .clone()
-        .ok_or_else(|| Error::Input("--out DIR is required (except with --check)".into()))?;
-    let s = b.sizes();
-    let n = s.n();
-    let equation = match cli.equation {
+    cli.spectrum.options()
+}
+
+pub(crate) fn equation_of(e: Eq) -> Equation {
+    match e {
         Eq::Control => Equation::Control,
         Eq::Filter => Equation::Filter,
-    };
+    }
+}
+
+/// The initial gain as rows (K0, or L0^T for the filter): `--k0`, else the
+/// bundle's K0 (control only), none with `--no-k0`.
+fn initial_gain(cli: &Cli, b: &Bundle, equation: Equation) -> Result<Option<Mat<f64>>> {
+    let s = b.sizes();
     let rows = match equation {
         Equation::Control => s.inputs(),
         Equation::Filter => s.p,
     };
-    // initial gain as rows (K0, or L0^T for the filter)
-    let k0: Option<Mat<f64>> = if cli.no_k0 {
+    Ok(if cli.no_k0 {
         None
     } else if let Some(f) = &cli.k0 {
-        let k = read_gain(f, "K0", rows, n)?;
-        Some(k)
+        Some(read_gain(f, "K0", rows, s.n())?)
     } else if equation == Equation::Control {
         b.k0.clone()
     } else {
         None
-    };
+    })
+}
+
+/// Newton's options from the command line (λ: the first of the list).
+fn newton_options(cli: &Cli, equation: Equation) -> Result<NewtonOptions> {
     let shifts = match cli.shifts.as_str() {
         "penzl" => ShiftSource::Penzl {
             kp: cli.arnoldi_plus,
@@ -353,18 +419,7 @@ fn run(cli: &Cli) -> Result<i32> {
         "projection" => ShiftSource::Projection,
         f => ShiftSource::Given(flowlqr::shifts::read_file(Path::new(f))?),
     };
-    let budget = match &cli.memory_budget {
-        Some(s) => parse_bytes(s)?,
-        None => report::total_memory_bytes()
-            .map(|b| (b / 2) as usize)
-            .unwrap_or(4 << 30),
-    };
-    faer::set_global_parallelism(match std::num::NonZeroUsize::new(cli.threads) {
-        Some(t) if t.get() > 1 => faer::Par::rayon(t.get()),
-        _ => faer::Par::Seq,
-    });
-    atomic::create_dir(&out_dir)?;
-    let opts = NewtonOptions {
+    Ok(NewtonOptions {
         equation,
         lambda: cli.lambda[0],
         newton_tol: cli.newton_tol,
@@ -380,114 +435,106 @@ fn run(cli: &Cli) -> Result<i32> {
             Form::Residual => NewtonForm::Residual,
             Form::Kleinman => NewtonForm::Kleinman,
         },
-    };
+    })
+}
 
-    let pb = if cli.quiet {
-        ProgressBar::hidden()
-    } else {
-        ProgressBar::with_draw_target(Some(cli.max_newton as u64), ProgressDrawTarget::stderr())
-    };
-    pb.set_style(
-        ProgressStyle::with_template("{spinner} Newton {pos}/{len} {elapsed_precise} {msg}")
-            .unwrap(),
-    );
-    let quiet = cli.quiet;
-    let lam_now = std::cell::Cell::new(cli.lambda[0]);
-    let mut events = |e: Event<'_>| match e {
-        Event::Shifts(q) => {
-            if !quiet {
-                let nc = q.iter().filter(|z| z.im != 0.0).count();
-                pb.suspend(|| flowlqr::say!("shifts: {} ({} complex)", q.len(), nc));
-            }
-        }
-        Event::NewtonStart(m) => {
-            pb.set_position(m as u64 - 1);
-            pb.set_message(format!("λ = {}", lam_now.get()));
-        }
-        Event::Adi(i, r) => pb.set_message(format!(
-            "λ = {}  ADI step {i}  residual {r:.2e}",
-            lam_now.get()
-        )),
-        Event::NewtonDone(st) => {
-            pb.set_position(st.step as u64);
-            if !quiet {
-                pb.suspend(|| {
-                    flowlqr::say!(
-                        "λ = {}  Newton {:>2}: ADI steps {:>4}  rel. change {:.3e}  residual {:.3e}  {:.2} s",
-                        lam_now.get(),
-                        st.step, st.adi_steps, st.rel_change, st.residual, st.seconds
-                    )
-                });
-            }
-        }
-    };
-    let start = StartOptions {
-        initial: match cli.initial {
-            InitialArg::Bernoulli => Initial::Bernoulli,
-            InitialArg::Zero => Initial::Zero,
-        },
-        spectrum,
-        no_spectra: cli.no_spectra,
-    };
-    let outcomes = solve_bundle_many(
-        &b,
-        k0.as_ref(),
-        &opts,
-        &start,
-        &cli.lambda,
-        budget,
-        &mut |l| lam_now.set(l),
-        &mut events,
-    )?;
-    pb.finish_and_clear();
+/// `--memory-budget`, or half the machine's memory.
+pub(crate) fn budget_bytes(arg: Option<&str>) -> Result<usize> {
+    match arg {
+        Some(s) => parse_bytes(s),
+        None => Ok(report::total_memory_bytes()
+            .map(|b| (b / 2) as usize)
+            .unwrap_or(4 << 30)),
+    }
+}
 
-    let mut code = 0;
-    let multi = cli.lambda.len() > 1;
-    for (l, out) in cli.lambda.iter().zip(&outcomes) {
-        let dir = if multi {
-            out_dir.join(format!("lambda_{}", fmt_lambda(*l)))
+/// The progress bar and the one line per Newton step on stderr.
+struct Progress {
+    pb: ProgressBar,
+    quiet: bool,
+    lambda: std::cell::Cell<f64>,
+}
+
+impl Progress {
+    fn new(cli: &Cli) -> Progress {
+        let pb = if cli.quiet {
+            ProgressBar::hidden()
         } else {
-            out_dir.clone()
+            ProgressBar::with_draw_target(Some(cli.max_newton as u64), ProgressDrawTarget::stderr())
         };
-        atomic::create_dir(&dir)?;
-        write_outputs(
-            cli,
-            &b,
-            &dir,
-            *l,
-            equation,
-            out,
-            load_seconds,
-            budget,
-            t_all,
-        )?;
-        if !out.result.converged {
-            code = 1;
-            if !cli.quiet {
-                flowlqr::say!("λ = {l}: not converged: {}", out.result.why);
+        pb.set_style(
+            ProgressStyle::with_template("{spinner} Newton {pos}/{len} {elapsed_precise} {msg}")
+                .unwrap(),
+        );
+        Progress {
+            pb,
+            quiet: cli.quiet,
+            lambda: std::cell::Cell::new(cli.lambda[0]),
+        }
+    }
+
+    fn event(&self, e: Event<'_>) {
+        let (pb, l) = (&self.pb, self.lambda.get());
+        match e {
+            Event::Shifts(q) => {
+                if !self.quiet {
+                    let nc = q.iter().filter(|z| z.im != 0.0).count();
+                    pb.suspend(|| flowlqr::say!("shifts: {} ({} complex)", q.len(), nc));
+                }
             }
-        } else if out.spectra.closed_loop_stable == Some(false) {
-            code = 1;
-            if !cli.quiet {
-                let sp = out.spectra.final_.as_ref().unwrap();
-                flowlqr::say!(
-                    "λ = {l}: converged, but the closed loop keeps the eigenvalues {} in the right half plane",
-                    sp.describe_unstable()
-                );
+            Event::NewtonStart(m) => {
+                pb.set_position(m as u64 - 1);
+                pb.set_message(format!("λ = {l}"));
             }
-        } else if !cli.quiet {
-            let st = out.result.steps.last().unwrap();
+            Event::Adi(i, r) => pb.set_message(format!("λ = {l}  ADI step {i}  residual {r:.2e}")),
+            Event::NewtonDone(st) => {
+                pb.set_position(st.step as u64);
+                if !self.quiet {
+                    pb.suspend(|| {
+                        flowlqr::say!(
+                            "λ = {l}  Newton {:>2}: ADI steps {:>4}  rel. change {:.3e}  residual {:.3e}  {:.2} s",
+                            st.step, st.adi_steps, st.rel_change, st.residual, st.seconds
+                        )
+                    });
+                }
+            }
+        }
+    }
+}
+
+/// The closing line of one λ on stderr, and its exit code: 1 when Newton did
+/// not converge or the closed loop is not stable.
+fn summarize(cli: &Cli, l: f64, out: &SolveOutcome, dir: &Path) -> i32 {
+    let r = &out.result;
+    if !r.converged {
+        if !cli.quiet {
+            flowlqr::say!("λ = {l}: not converged: {}", r.why);
+        }
+        return 1;
+    }
+    if out.spectra.closed_loop_stable == Some(false) {
+        if !cli.quiet {
+            let unstable = out.spectra.final_.as_ref().map(|sp| sp.describe_unstable());
+            flowlqr::say!(
+                "λ = {l}: converged, but the closed loop keeps the eigenvalues {} in the right half plane",
+                unstable.unwrap_or_default()
+            );
+        }
+        return 1;
+    }
+    if !cli.quiet {
+        if let Some(st) = r.steps.last() {
             flowlqr::say!(
                 "λ = {l}: converged in {} Newton steps ({} ADI steps), rel. change {:.2e}, normalized residual {:.2e}; wrote {}",
-                out.result.steps.len(),
-                out.result.steps.iter().map(|s| s.adi_steps).sum::<usize>(),
+                r.steps.len(),
+                r.steps.iter().map(|s| s.adi_steps).sum::<usize>(),
                 st.rel_change,
                 st.residual,
                 dir.display()
             );
         }
     }
-    Ok(code)
+    0
 }
 
 #[allow(clippy::too_many_arguments)]

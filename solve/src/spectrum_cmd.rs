@@ -2,7 +2,7 @@
 //! the rightmost eigenvalues of the open loop or of the closed loop with a
 //! given gain, as a table on stdout, `spectrum.json` and `spectrum.svg`.
 
-use crate::{parse_bytes, read_gain, Eq, SpectrumArgs};
+use crate::{budget_bytes, equation_of, read_gain, Eq, SpectrumArgs};
 use faer::c64;
 use flowlqr::bundle::Bundle;
 use flowlqr::newton::Equation;
@@ -45,23 +45,14 @@ pub(crate) struct SpectrumCli {
 }
 
 pub(crate) fn run(cli: &SpectrumCli) -> Result<i32> {
-    let mut opts = cli.spectrum.options()?;
+    let opts = cli.spectrum.options()?;
     if cli.count == 0 {
         return Err(Error::Input("--count must be at least 1".into()));
     }
-    let budget = match &cli.memory_budget {
-        Some(s) => parse_bytes(s)?,
-        None => report::total_memory_bytes()
-            .map(|b| (b / 2) as usize)
-            .unwrap_or(4 << 30),
-    };
-    opts.keep_vectors = false;
+    let budget = budget_bytes(cli.memory_budget.as_deref())?;
     let b = Bundle::load(&cli.bundle)?;
     let s = b.sizes();
-    let equation = match cli.equation {
-        Eq::Control => Equation::Control,
-        Eq::Filter => Equation::Filter,
-    };
+    let equation = equation_of(cli.equation);
     let rows = match equation {
         Equation::Control => s.inputs(),
         Equation::Filter => s.p,

@@ -93,6 +93,30 @@ fn not_converged_exits_1_and_still_writes() {
     assert!(out.join("K.mtx").is_file());
 }
 
+/// The unstable eigenvalues (upper half plane) of a bundle's projected open
+/// loop, by a dense eigensolver: the independent reference of the messages.
+fn dense_unstable(b: &Bundle) -> Vec<faer::c64> {
+    use faer::linalg::solvers::Solve;
+    let (m, a, gt) = flowlqr::dense::dense_system(b);
+    let th = flowlqr::dense::null_basis(&gt).unwrap();
+    let f = (th.transpose() * &m * &th)
+        .partial_piv_lu()
+        .solve(th.transpose() * &a * &th);
+    let mut v: Vec<faer::c64> = f
+        .eigenvalues()
+        .unwrap()
+        .into_iter()
+        .filter(|l| l.re > 0.0 && l.im >= 0.0)
+        .collect();
+    v.sort_by(|x, y| y.re.total_cmp(&x.re));
+    v
+}
+
+/// The first digits of the real part as the messages print it (`{:.6e}`).
+fn leading(x: f64) -> String {
+    format!("{x:.6e}")[..5].to_string()
+}
+
 fn one_line_error(args: &[&str], want: &str) {
     let (code, err) = solve(args);
     assert_eq!(code, 2, "{err}");
@@ -152,6 +176,8 @@ fn unstable_open_loop_bernoulli_start_initial_zero_and_a_bad_k0() {
     .bundle();
     write(&b, &d.join("bundle"));
     let bundle = d.join("bundle");
+    let unstable = dense_unstable(&b);
+    let top = leading(unstable[0].re);
     // --initial zero: refused within seconds, the eigenvalues named, no K
     let t = std::time::Instant::now();
     one_line_error(
@@ -163,7 +189,7 @@ fn unstable_open_loop_bernoulli_start_initial_zero_and_a_bad_k0() {
             "--initial",
             "zero",
         ],
-        "the open loop is unstable, eigenvalues 4.038",
+        &format!("the open loop is unstable, eigenvalues {top}"),
     );
     assert!(t.elapsed().as_secs_f64() < 10.0);
     assert!(!d.join("z/K.mtx").exists() && !d.join("z/report.json").exists());
@@ -180,14 +206,15 @@ fn unstable_open_loop_bernoulli_start_initial_zero_and_a_bad_k0() {
     assert_eq!(rep["initial_feedback"]["source"], "bernoulli");
     assert_eq!(
         rep["initial_feedback"]["moved"].as_array().unwrap().len(),
-        10
+        unstable.len()
     );
     assert_eq!(rep["closed_loop_stable"], true);
+    let open_top = rep["spectra"]["open_loop"]["eigenvalues"][0]["re"]
+        .as_f64()
+        .unwrap();
     assert!(
-        rep["spectra"]["open_loop"]["eigenvalues"][0]["re"]
-            .as_f64()
-            .unwrap()
-            > 4.0
+        (open_top - unstable[0].re).abs() < 1e-8 * unstable[0].re,
+        "{open_top}"
     );
     assert!(
         rep["spectra"]["final"]["eigenvalues"][0]["re"]
@@ -207,7 +234,7 @@ fn unstable_open_loop_bernoulli_start_initial_zero_and_a_bad_k0() {
             "--k0",
             d.join("k0.mtx").to_str().unwrap(),
         ],
-        "K0 does not stabilize: the closed loop keeps the eigenvalues 4.038",
+        &format!("K0 does not stabilize: the closed loop keeps the eigenvalues {top}"),
     );
 }
 
@@ -239,7 +266,8 @@ fn spectrum_subcommand_prints_a_table_and_writes_json_and_svg() {
     );
     let table = String::from_utf8_lossy(&out.stdout);
     assert!(table.contains("verdict: UNSTABLE"), "{table}");
-    assert!(table.contains("4.038816e0"), "{table}");
+    let top = leading(dense_unstable(&b)[0].re);
+    assert!(table.contains(&format!("  {top}")), "{table}");
     let rep: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(d.join("s/spectrum.json")).unwrap()).unwrap();
     assert_eq!(rep["closed_loop_stable"], false);

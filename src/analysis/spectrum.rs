@@ -98,6 +98,13 @@ pub struct ShiftRun {
     pub radius: f64,
 }
 
+impl ShiftRun {
+    /// Whether `z` lies inside the certified disc of this run.
+    pub fn contains(&self, z: c64) -> bool {
+        (z - c64::new(self.shift[0], self.shift[1])).norm() < self.radius
+    }
+}
+
 /// The rightmost eigenvalues found, rightmost first; with a complex pair only
 /// the member with `Im λ > 0` is listed.
 #[derive(Clone, Debug, Serialize)]
@@ -195,10 +202,7 @@ pub fn rightmost<O: Operator>(
         .take(2)
         .enumerate()
     {
-        let covered = runs
-            .iter()
-            .any(|s| (t - c64::new(s.shift[0], s.shift[1])).norm() < s.radius);
-        if !covered {
+        if !runs.iter().any(|r| r.contains(t)) {
             runs.push(shift_invert(cl, t, opts, 500 + k as u64, &mut found)?);
         }
     }
@@ -285,14 +289,8 @@ fn start(n: usize, seed: u64) -> Mat<c64> {
     Mat::from_fn(n, 1, |i, _| c64::new(r[(i, 0)], 0.0))
 }
 
-/// One shift-invert Arnoldi run at `sigma`; accepted eigenpairs are merged
-/// into `found`.
-///
-/// Residuals come from the Arnoldi relation `S V_k = V_k H_k + β v_{k+1}
-/// e_k^T` with `S = (T - σ M)^-1 M`: for a Ritz pair `(θ, y)`, `x = V_k y`,
-/// `λ = σ + 1/θ`, the residual in the original pencil is
-/// `T x - λ M x = -(λ - σ) β y_k (T - σ M) v_{k+1}` (modulo `G~`), so one
-/// projection of `(T - σ M) v_{k+1}` per run prices every candidate.
+/// One shift-invert Arnoldi run at `sigma`; accepted eigenpairs (see
+/// [`ritz_pairs`]) are merged into `found`.
 fn shift_invert<O: Operator>(
     cl: &mut ClosedLoop<'_, O>,
     sigma: c64,
@@ -491,11 +489,7 @@ fn uncovered_right<O: Operator>(
         .iter()
         .copied()
         .filter(|t| t.re > 0.0 && t.im >= 0.0)
-        .filter(|t| {
-            !runs
-                .iter()
-                .any(|s| (t - c64::new(s.shift[0], s.shift[1])).norm() < s.radius)
-        })
+        .filter(|t| !runs.iter().any(|r| r.contains(*t)))
         .collect();
     out.sort_by(|a, b| b.re.total_cmp(&a.re));
     Ok(out)

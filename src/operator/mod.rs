@@ -49,6 +49,20 @@ pub struct OpStats {
 }
 
 impl OpStats {
+    /// Counters of two phases together (peak memory: the larger).
+    pub fn plus(&self, other: &OpStats) -> OpStats {
+        OpStats {
+            factorizations_real: self.factorizations_real + other.factorizations_real,
+            factorizations_complex: self.factorizations_complex + other.factorizations_complex,
+            evictions: self.evictions + other.evictions,
+            solves: self.solves + other.solves,
+            mass_solves: self.mass_solves + other.mass_solves,
+            factor_seconds: self.factor_seconds + other.factor_seconds,
+            solve_seconds: self.solve_seconds + other.solve_seconds,
+            peak_factor_bytes: self.peak_factor_bytes.max(other.peak_factor_bytes),
+        }
+    }
+
     /// Counters accumulated since `before` (peak memory stays absolute).
     pub fn since(&self, before: &OpStats) -> OpStats {
         OpStats {

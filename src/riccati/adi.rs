@@ -112,6 +112,8 @@ pub fn lradi<O: Operator>(
         });
     }
     let mut sweep_vs: Mat<f64> = Mat::zeros(n, 0);
+    // smallest relative residual so far
+    let mut least = f64::INFINITY;
     let mut k = 0usize; // position in the shift list
     let mut step = 0usize;
     // K^T += (M Z_i) D (Z_i^T Bq), with M Z_i known from the residual update
@@ -219,7 +221,7 @@ pub fn lradi<O: Operator>(
         }
         // an unstable closed loop makes the residual grow geometrically after
         // a first decrease: stop once it is 100 times its minimum and above 10
-        let least = res.iter().copied().fold(f64::INFINITY, f64::min);
+        least = least.min(rel);
         if rel > 10.0 && rel > 100.0 * least {
             break 'adi (
                 false,

@@ -47,6 +47,17 @@ pub enum Equation {
     Filter,
 }
 
+impl Equation {
+    /// Which shifted operator Newton's closed loop uses: `A^T + q M` for
+    /// control (eq. 2.20), `A + q M` for the filter.
+    pub fn trans(self) -> crate::operator::Trans {
+        match self {
+            Equation::Control => crate::operator::Trans::T,
+            Equation::Filter => crate::operator::Trans::N,
+        }
+    }
+}
+
 /// Where shifts come from.
 #[derive(Clone, Debug)]
 pub enum ShiftSource {

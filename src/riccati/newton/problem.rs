@@ -30,10 +30,7 @@ impl<'a> Problem<'a> {
         cq: &Mat<f64>,
         opts: &NewtonOptions,
     ) -> Result<Problem<'a>> {
-        let trans = match opts.equation {
-            Equation::Control => Trans::T,
-            Equation::Filter => Trans::N,
-        };
+        let trans = opts.equation.trans();
         if cq.ncols() == 0 || fro(cq.as_ref()) == 0.0 {
             return Err(Error::Input(match opts.equation {
                 Equation::Control => "the bundle has no output matrix (Cz or Cc): the control Riccati equation has no constant term".into(),
