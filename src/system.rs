@@ -112,6 +112,11 @@ pub struct SolveOutcome {
     pub setup_seconds: f64,
     pub initial: InitialInfo,
     pub spectra: Spectra,
+    /// Wall time of this λ alone: its Newton run and spectra, a Bernoulli
+    /// restart where it needed one (the operator's setup and the start's
+    /// spectra, shared by every λ, are in `setup_seconds` and
+    /// `spectra.seconds`).
+    pub seconds: f64,
 }
 
 /// Run Newton-ADI on a bundle for each `λ` in `lambdas`, with one operator:
@@ -420,6 +425,7 @@ impl Run<'_> {
         start_spectra.stats = op.stats().since(&before);
         let mut outs = Vec::with_capacity(self.lambdas.len());
         for &lambda in self.lambdas {
+            let t_lambda = Instant::now();
             on_lambda(lambda);
             let mut spectra = start_spectra.clone();
             let mut run = self.newton_and_check(op, k0.as_ref(), lambda, &mut spectra, events);
@@ -455,6 +461,7 @@ impl Run<'_> {
                 setup_seconds,
                 initial: initial.clone(),
                 spectra,
+                seconds: t_lambda.elapsed().as_secs_f64(),
             });
             setup_seconds = 0.0;
         }

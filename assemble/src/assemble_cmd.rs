@@ -44,6 +44,7 @@ pub fn run(a: &AssembleArgs) -> Result<()> {
         b
     };
     let mut timing = serde_json::Map::new();
+    let t_all = Instant::now();
     let t = Instant::now();
     bar.set_prefix("mesh");
     let (mesh, level_name) = crate::mesh_cmd::build(&a.source, !a.no_renumber)?;
@@ -112,6 +113,13 @@ pub fn run(a: &AssembleArgs) -> Result<()> {
         .insert("mesh".into(), serde_json::json!(level_name));
     let c = asm.space.mesh.counts();
     man.extra.insert("mesh_counts".into(), serde_json::json!(c));
+    if asm.bz.ncols() == 0 {
+        // still a useful bundle (steady state, forces, simulation), but no
+        // feedback can be computed for it: say so where it is made
+        let w = "the mesh has no control segments (physical groups control1, control2, ... on the inflow boundary), so the bundle has no inputs (m = 0): `solve` cannot compute a feedback for it";
+        flowlqr::say!("warning: {w}");
+        man.extra.insert("warnings".into(), serde_json::json!([w]));
+    }
     // the manifest is written last, so timing of the writing phase is measured up to it
     let written = write_bundle(&asm, out, man.clone())?;
     timing.insert(
@@ -123,6 +131,19 @@ pub fn run(a: &AssembleArgs) -> Result<()> {
         .insert("timing_s".into(), serde_json::Value::Object(timing.clone()));
     man.extra.insert(
         "peak_rss_bytes".into(),
+        serde_json::json!(flowlqr::report::peak_rss_bytes()),
+    );
+    // the vocabulary of solve's reports (the two keys above stay for scripts
+    // that read them)
+    let mut seconds = timing.clone();
+    seconds.insert(
+        "total".into(),
+        serde_json::json!(t_all.elapsed().as_secs_f64()),
+    );
+    man.extra
+        .insert("seconds".into(), serde_json::Value::Object(seconds));
+    man.extra.insert(
+        "peak_memory_bytes".into(),
         serde_json::json!(flowlqr::report::peak_rss_bytes()),
     );
     flowlqr::atomic::write_bytes(&out.join("problem.json"), man.to_json().as_bytes())?;

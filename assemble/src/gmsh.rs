@@ -6,8 +6,13 @@
 //! group (we write `domain`). Nodes must lie in the plane z = 0. Quadrilaterals,
 //! 3-D and second-order elements are refused with a one-line error naming the
 //! file and line. The generation of each triangle (its number of bisections)
-//! travels in an `$ElementData` view named `generation`, which Gmsh shows as a
-//! post-processing field; files without it read as generation 0.
+//! travels, in 4.1, in an `$ElementData` view named `generation` over every
+//! element (a line carries its triangle's), which Gmsh shows as a
+//! post-processing field and meshio as cell data; in 2.2 as the elementary
+//! tag of each triangle (1 + generation) and in a `$FlowlqrGeneration`
+//! section that Gmsh and meshio skip (meshio 5.3 cannot read `$ElementData`
+//! from 2.2 files with several element types). Files without either read as
+//! generation 0.
 //!
 //! Triangles are read in their stored vertex order (flipped to
 //! counter-clockwise when needed, keeping the first vertex), so our own files
@@ -64,14 +69,28 @@ fn physical_names(mesh: &Mesh, s: &mut String) {
     let _ = writeln!(s, "2 {DOMAIN_TAG} \"domain\"\n$EndPhysicalNames");
 }
 
-fn element_data(mesh: &Mesh, first_tag: usize, s: &mut String) {
+/// The `generation` view over every element, lines and triangles alike
+/// (meshio, and ParaView through it, want cell data for every cell block): a
+/// boundary line carries the generation of its triangle. `lines` are the
+/// line elements in the order written, ids `1..`; triangles follow.
+fn element_data(mesh: &Mesh, lines: &[[usize; 2]], s: &mut String) {
+    let mut of_edge = std::collections::HashMap::with_capacity(3 * mesh.triangles.len());
+    for (t, tri) in mesh.triangles.iter().enumerate() {
+        for k in 0..3 {
+            of_edge.insert(key(tri[k], tri[(k + 1) % 3]), mesh.generation[t]);
+        }
+    }
     let _ = writeln!(
         s,
         "$ElementData\n1\n\"generation\"\n1\n0\n3\n0\n1\n{}",
-        mesh.triangles.len()
+        lines.len() + mesh.triangles.len()
     );
+    for (i, e) in lines.iter().enumerate() {
+        let g = of_edge.get(&key(e[0], e[1])).copied().unwrap_or_default();
+        let _ = writeln!(s, "{} {g}", i + 1);
+    }
     for (t, g) in mesh.generation.iter().enumerate() {
-        let _ = writeln!(s, "{} {g}", first_tag + t);
+        let _ = writeln!(s, "{} {g}", lines.len() + 1 + t);
     }
     let _ = writeln!(s, "$EndElementData");
 }
@@ -108,11 +127,18 @@ pub fn to_string(mesh: &Mesh, version: Version) -> String {
                     }
                 }
             }
+            // the elementary tag of a triangle is 1 + its generation, which
+            // meshio (gmsh:geometrical) and Gmsh show; meshio 5.3 cannot read
+            // $ElementData from a 2.2 file with several element types (it
+            // splits the values by the length of its (type, cells) tuples,
+            // also in files it writes itself), so the generation travels in
+            // a section of our own that Gmsh and meshio skip
             let first = id;
-            for t in &mesh.triangles {
+            for (t, g) in mesh.triangles.iter().zip(&mesh.generation) {
                 let _ = writeln!(
                     s,
-                    "{id} 2 2 {DOMAIN_TAG} 1 {} {} {}",
+                    "{id} 2 2 {DOMAIN_TAG} {} {} {} {}",
+                    1 + g,
                     t[0] + 1,
                     t[1] + 1,
                     t[2] + 1
@@ -120,7 +146,11 @@ pub fn to_string(mesh: &Mesh, version: Version) -> String {
                 id += 1;
             }
             s.push_str("$EndElements\n");
-            element_data(mesh, first, &mut s);
+            let _ = writeln!(s, "$FlowlqrGeneration\n{}", mesh.triangles.len());
+            for (t, g) in mesh.generation.iter().enumerate() {
+                let _ = writeln!(s, "{} {g}", first + t);
+            }
+            s.push_str("$EndFlowlqrGeneration\n");
         }
         Version::V41 => {
             s.push_str("$MeshFormat\n4.1 0 8\n$EndMeshFormat\n");
@@ -180,21 +210,22 @@ pub fn to_string(mesh: &Mesh, version: Version) -> String {
             let ne = mesh.boundary.len() + mesh.triangles.len();
             let _ = writeln!(s, "$Elements\n{} {ne} 1 {ne}", by_tag.len() + 1);
             let mut id = 1;
+            let mut written = Vec::with_capacity(mesh.boundary.len());
             for (c, (_, edges)) in by_tag.iter().enumerate() {
                 let _ = writeln!(s, "1 {} 1 {}", c + 1, edges.len());
                 for e in edges {
                     let _ = writeln!(s, "{id} {} {}", e[0] + 1, e[1] + 1);
+                    written.push(*e);
                     id += 1;
                 }
             }
-            let first = id;
             let _ = writeln!(s, "2 1 2 {}", mesh.triangles.len());
             for t in &mesh.triangles {
                 let _ = writeln!(s, "{id} {} {} {}", t[0] + 1, t[1] + 1, t[2] + 1);
                 id += 1;
             }
             s.push_str("$EndElements\n");
-            element_data(mesh, first, &mut s);
+            element_data(mesh, &written, &mut s);
         }
     }
     s
@@ -470,6 +501,20 @@ fn read_v4(
     }
 }
 
+/// Our 2.2 files' generations: a count, then `elementTag generation` lines.
+fn read_generation(l: &mut Lines, raw: &mut Raw) -> Result<()> {
+    let n: Vec<usize> = l.nums("$FlowlqrGeneration")?;
+    let count = *n.first().ok_or_else(|| l.err("missing count"))?;
+    for _ in 0..count {
+        let v: Vec<f64> = l.nums("$FlowlqrGeneration")?;
+        if v.len() < 2 || !(v[1] >= 0.0 && v[1] <= 1e6 && v[1].fract() == 0.0) || !(v[0] >= 0.0) {
+            return Err(l.err("generation line: elementTag generation (a non-negative integer)"));
+        }
+        raw.generation.insert(v[0] as u64, v[1] as u32);
+    }
+    l.expect_end("FlowlqrGeneration")
+}
+
 fn read_element_data(l: &mut Lines, raw: &mut Raw) -> Result<()> {
     let ns: Vec<usize> = l.nums("$ElementData")?;
     let mut name = String::new();
@@ -577,6 +622,7 @@ fn parse_file(path: &Path, text: &str) -> Result<MshFile> {
                 read_v4(&mut l, &mut raw, sec, &mut entities)?
             }
             "$ElementData" => read_element_data(&mut l, &mut raw)?,
+            "$FlowlqrGeneration" => read_generation(&mut l, &mut raw)?,
             s if s.starts_with('$') && !s.starts_with("$End") => {
                 // skip unknown sections
                 let end = format!("$End{}", &s[1..]);

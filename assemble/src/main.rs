@@ -50,7 +50,7 @@ pub struct AssembleArgs {
     #[arg(long, default_value_t = 1.0)]
     pub sc: f64,
     /// Robin penalty ε of the boundary control on the control segments
-    #[arg(long, default_value_t = 1e-3)]
+    #[arg(long, default_value = "1e-3")]
     pub penalty: f64,
     /// Peak velocity of the parabolic inflow
     #[arg(long, default_value_t = 1.0)]
@@ -59,7 +59,7 @@ pub struct AssembleArgs {
     #[arg(long, default_value_t = 1.0)]
     pub h_in: f64,
     /// Relative tolerance of the steady Newton iteration
-    #[arg(long, default_value_t = 1e-11)]
+    #[arg(long, default_value = "1e-11")]
     pub steady_tol: f64,
     /// Output bundle directory
     #[arg(long)]
@@ -78,8 +78,10 @@ enum Cmd {
     Mesh(MeshArgs),
     /// Write a small synthetic bundle (MAC finite differences, Oseen + transport in a box) for tests and examples
     Synthetic {
+        /// Cells in x
         #[arg(long, default_value_t = 12)]
         nx: usize,
+        /// Cells in y
         #[arg(long, default_value_t = 8)]
         ny: usize,
         /// Destabilizing reaction σ of the flow (σ > ~5 makes the open loop unstable)
@@ -88,6 +90,7 @@ enum Cmd {
         /// Without the concentration (plain Oseen)
         #[arg(long)]
         no_concentration: bool,
+        /// Output bundle directory
         #[arg(long)]
         out: PathBuf,
     },

@@ -15,34 +15,34 @@ use std::time::Instant;
 #[derive(Args, Debug, Clone)]
 pub struct GeometryArgs {
     /// Length of the inflow and outflow channels
-    #[arg(long, default_value_t = 3.0)]
+    #[arg(long, conflicts_with = "mesh", default_value_t = 3.0)]
     pub channel_length: f64,
     /// Width of both channels
-    #[arg(long, default_value_t = 1.0)]
+    #[arg(long, conflicts_with = "mesh", default_value_t = 1.0)]
     pub channel_width: f64,
     /// Length of the chamber in the flow direction (x)
-    #[arg(long, default_value_t = 7.0)]
+    #[arg(long, conflicts_with = "mesh", default_value_t = 7.0)]
     pub chamber_length: f64,
     /// Height of the chamber (y)
-    #[arg(long, default_value_t = 5.0)]
+    #[arg(long, conflicts_with = "mesh", default_value_t = 5.0)]
     pub chamber_height: f64,
     /// Lower edge of the channels above the chamber's bottom wall
-    #[arg(long, default_value_t = 2.0)]
+    #[arg(long, conflicts_with = "mesh", default_value_t = 2.0)]
     pub channel_y: f64,
     /// Side of the square obstacle
-    #[arg(long, default_value_t = 1.5)]
+    #[arg(long, conflicts_with = "mesh", default_value_t = 1.5)]
     pub obstacle_size: f64,
     /// Obstacle's lower-left corner from the chamber's lower-left corner, x
-    #[arg(long, default_value_t = 2.75)]
+    #[arg(long, conflicts_with = "mesh", default_value_t = 2.75)]
     pub obstacle_x: f64,
     /// Obstacle's lower-left corner from the chamber's lower-left corner, y
-    #[arg(long, default_value_t = 2.5)]
+    #[arg(long, conflicts_with = "mesh", default_value_t = 2.5)]
     pub obstacle_y: f64,
     /// Number of control segments on the inflow boundary
-    #[arg(long, default_value_t = 2)]
+    #[arg(long, conflicts_with = "mesh", default_value_t = 2)]
     pub controls: usize,
     /// Longest edge of a coarse cell
-    #[arg(long, default_value_t = 1.0)]
+    #[arg(long, conflicts_with = "mesh", default_value_t = 1.0)]
     pub hmax: f64,
 }
 
@@ -73,7 +73,7 @@ pub struct MeshSource {
     #[arg(long, conflicts_with = "level")]
     pub mesh: Option<PathBuf>,
     /// With --mesh: bisect every triangle this many times (newest-vertex bisection; files not written by us get the longest-edge labelling first)
-    #[arg(long, default_value_t = 0)]
+    #[arg(long, conflicts_with = "level", default_value_t = 0)]
     pub refine: u32,
     #[command(flatten)]
     pub geometry: GeometryArgs,
@@ -87,7 +87,10 @@ pub struct MeshArgs {
     #[arg(long)]
     pub out: Option<PathBuf>,
     /// .msh version of the output
-    #[arg(long, default_value = "4.1")]
+    #[arg(long, default_value = "4.1",
+          value_parser = clap::builder::TypedValueParser::map(
+              clap::builder::PossibleValuesParser::new(["4.1", "2.2"]),
+              |s| s.parse::<Version>().expect("a listed version")))]
     pub format: Version,
     /// Also write the mesh for ParaView (.vtu, with boundary tags and refinement level)
     #[arg(long)]
@@ -101,6 +104,9 @@ pub struct MeshArgs {
     /// List the level names
     #[arg(long)]
     pub list: bool,
+    /// Print nothing (the statistics are also in --json)
+    #[arg(long, short, conflicts_with = "json")]
+    pub quiet: bool,
 }
 
 /// Build the mesh the arguments describe; returns it with its level name.
@@ -198,9 +204,11 @@ pub fn run(a: &MeshArgs) -> Result<()> {
             "max_generation": max_gen, "bandwidth": bw, "area": m.area(),
             "time_build_s": t_build, "time_write_s": t_write,
             "peak_rss_bytes": flowlqr::report::peak_rss_bytes(),
+            "seconds": { "build": t_build, "write": t_write, "total": t0.elapsed().as_secs_f64() },
+            "peak_memory_bytes": flowlqr::report::peak_rss_bytes(),
         });
         out!("{}", serde_json::to_string_pretty(&j).unwrap());
-    } else {
+    } else if !a.quiet {
         out!("level          {name}");
         out!("vertices       {}", c.vertices);
         out!("triangles      {}", c.triangles);

@@ -262,3 +262,115 @@ fn mesh_out_format_follows_the_extension() {
     assert!(err.contains(".msh (Gmsh) or .vtu (ParaView)"), "{err}");
     assert!(!bad.exists());
 }
+
+#[test]
+fn options_that_cannot_apply_are_errors() {
+    let d = tmp("noapply");
+    let msh = d.join("c.msh");
+    let (code, _, err) = run(&["mesh", "--level", "coarse", "--out", msh.to_str().unwrap()]);
+    assert_eq!(code, 0, "{err}");
+    let m = msh.to_str().unwrap();
+    let out = d.join("b");
+    let o = out.to_str().unwrap();
+    for (args, named) in [
+        (
+            vec!["--mesh", m, "--controls", "3", "--out", o],
+            "--controls",
+        ),
+        (
+            vec!["--mesh", m, "--chamber-length", "5", "--out", o],
+            "--chamber-length",
+        ),
+        (
+            vec!["mesh", "--mesh", m, "--obstacle-size", "1", "--out", o],
+            "--obstacle-size",
+        ),
+        (
+            vec!["--level", "coarse", "--refine", "2", "--out", o],
+            "--refine",
+        ),
+    ] {
+        let (code, _, err) = run(&args);
+        assert_eq!(code, 2, "{args:?} was accepted: {err}");
+        assert!(
+            err.contains(named) && err.contains("cannot be used with"),
+            "{args:?}: {err}"
+        );
+        assert!(!out.exists(), "{args:?} wrote output");
+    }
+}
+
+/// A Gmsh 2.2 mesh of ours with the control groups and their lines removed.
+fn without_controls(text: &str) -> String {
+    let mut out = Vec::new();
+    let mut lines = text.lines();
+    while let Some(l) = lines.next() {
+        match l {
+            "$PhysicalNames" => {
+                let n: usize = lines.next().unwrap().trim().parse().unwrap();
+                let kept: Vec<&str> = (0..n)
+                    .map(|_| lines.next().unwrap())
+                    .filter(|l| !l.contains("control"))
+                    .collect();
+                out.push(l.to_string());
+                out.push(kept.len().to_string());
+                out.extend(kept.iter().map(|s| s.to_string()));
+            }
+            "$Elements" => {
+                let n: usize = lines.next().unwrap().trim().parse().unwrap();
+                // 2.2 element line: id type ntags physical ...; control tags are 11, 12, ...
+                let kept: Vec<&str> = (0..n)
+                    .map(|_| lines.next().unwrap())
+                    .filter(|l| {
+                        let t: Vec<&str> = l.split_whitespace().collect();
+                        t[3].parse::<u32>().unwrap() < 11 || t[3].parse::<u32>().unwrap() >= 100
+                    })
+                    .collect();
+                out.push(l.to_string());
+                out.push(kept.len().to_string());
+                out.extend(kept.iter().map(|s| s.to_string()));
+            }
+            _ => out.push(l.to_string()),
+        }
+    }
+    out.join("\n") + "\n"
+}
+
+#[test]
+fn a_mesh_without_control_groups_gives_a_bundle_that_says_it_has_no_inputs() {
+    let d = tmp("noctl");
+    let msh = d.join("c.msh");
+    let (code, _, err) = run(&[
+        "mesh",
+        "--level",
+        "coarse",
+        "--format",
+        "2.2",
+        "--out",
+        msh.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let stripped = d.join("noctl.msh");
+    let text = without_controls(&std::fs::read_to_string(&msh).unwrap());
+    assert!(!text.contains("control"));
+    std::fs::write(&stripped, text).unwrap();
+    let out = d.join("b");
+    let (code, _, err) = run(&[
+        "--mesh",
+        stripped.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--quiet",
+    ]);
+    assert_eq!(code, 0, "{err}");
+    // said where the bundle is made, even with --quiet, and kept in problem.json
+    assert!(
+        err.contains("warning:") && err.contains("control1") && err.contains("m = 0"),
+        "{err}"
+    );
+    let man: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("problem.json")).unwrap()).unwrap();
+    assert!(man["warnings"][0].as_str().unwrap().contains("no inputs"));
+    let b = flowlqr::bundle::Bundle::load(&out).unwrap();
+    assert_eq!(b.sizes().m, 0);
+}

@@ -60,7 +60,7 @@ pub(crate) struct SpectrumArgs {
     #[arg(long = "spectrum-shift", value_name = "RE,IM")]
     spectrum_shift: Vec<String>,
     /// Accept an eigenpair when its relative residual in the pencil is below this
-    #[arg(long, default_value_t = 1e-8)]
+    #[arg(long, default_value = "1e-8")]
     spectrum_tol: f64,
 }
 
@@ -148,16 +148,18 @@ struct Cli {
     #[arg(long, default_value = "1", value_delimiter = ',')]
     lambda: Vec<f64>,
     /// Newton stops when ||K_m - K_{m-1}||_F / ||K_m||_F < T (the paper's criterion)
-    #[arg(long, default_value_t = 1e-8)]
+    #[arg(long, default_value = "1e-8")]
     newton_tol: f64,
     /// Newton also stops when the normalized Riccati residual is below T
     #[arg(long)]
     residual_tol: Option<f64>,
     /// ADI stops when its residual norm, relative to the initial one, is below T
-    #[arg(long, default_value_t = 1e-7)]
+    #[arg(long, default_value = "1e-7")]
     adi_tol: f64,
+    /// At most this many Newton steps per λ
     #[arg(long, default_value_t = 30)]
     max_newton: usize,
+    /// At most this many ADI steps per Newton step
     #[arg(long, default_value_t = 1000)]
     max_adi: usize,
     /// Initial feedback K0 (Matrix Market, (m+mc) x n; for the filter p x n or n x p); overrides the bundle's K0
@@ -245,7 +247,19 @@ pub(crate) fn parse_bytes(s: &str) -> Result<usize> {
 /// A gain from a Matrix Market file as rows (`rows` x `n`: K, or `L^T` for
 /// the filter; an `n` x `rows` file is transposed).
 pub(crate) fn read_gain(f: &Path, name: &str, rows: usize, n: usize) -> Result<Mat<f64>> {
-    let k = mtx::read(f)?.into_dense();
+    let limits = mtx::Limits {
+        max_rows: n,
+        max_cols: n,
+        reason: "",
+    };
+    let k = mtx::read_within(f, limits, &format!("the bundle has n = {n} states"))
+        .map_err(|e| e.for_matrix(name))?
+        .try_into_dense()
+        .map_err(|msg| Error::Matrix {
+            name: name.into(),
+            path: f.to_path_buf(),
+            msg,
+        })?;
     let k = if k.nrows() == n && k.ncols() == rows && rows != n {
         k.transpose().to_owned()
     } else {
@@ -304,6 +318,7 @@ fn run(cli: &Cli) -> Result<i32> {
         _ => faer::Par::Seq,
     });
     atomic::create_dir(&out_dir)?;
+    clear_earlier_results(&out_dir, &cli.lambda, cli.quiet)?;
     let start = StartOptions {
         initial: match cli.initial {
             InitialArg::Bernoulli => Initial::Bernoulli,
@@ -346,7 +361,107 @@ fn run(cli: &Cli) -> Result<i32> {
         )?;
         code = code.max(summarize(cli, *l, out, &dir));
     }
+    if multi {
+        write_summary(&out_dir, &cli.lambda, &outcomes, load_seconds, t_all)?;
+    }
     Ok(code)
+}
+
+/// The files a run writes into its directory.
+const RESULT_FILES: [&str; 6] = [
+    "K.mtx",
+    "L.mtx",
+    "Z.mtx",
+    "report.json",
+    "newton.svg",
+    "summary.json",
+];
+
+/// Results of an earlier run in `dir` (another λ list, another equation)
+/// are removed before this run writes, with a notice, so that no stale
+/// `K.mtx` or `report.json` ever sits beside new results. Only the files a
+/// run writes are touched (and `lambda_<L>` folders left empty by that).
+fn clear_earlier_results(dir: &Path, lambdas: &[f64], quiet: bool) -> Result<()> {
+    let mut removed = Vec::new();
+    let remove_in = |d: &Path, removed: &mut Vec<String>| -> Result<()> {
+        for f in RESULT_FILES {
+            let p = d.join(f);
+            if p.is_file() {
+                std::fs::remove_file(&p)
+                    .map_err(|e| Error::io(&p, "cannot remove an earlier result", e))?;
+                removed.push(p.strip_prefix(dir).unwrap_or(&p).display().to_string());
+            }
+        }
+        Ok(())
+    };
+    remove_in(dir, &mut removed)?;
+    let entries = std::fs::read_dir(dir).map_err(|e| Error::io(dir, "cannot list", e))?;
+    for e in entries.flatten() {
+        let p = e.path();
+        let name = e.file_name().to_string_lossy().to_string();
+        if p.is_dir() && name.starts_with("lambda_") {
+            remove_in(&p, &mut removed)?;
+            let _ = std::fs::remove_dir(&p); // only if now empty
+        }
+    }
+    if !removed.is_empty() && !quiet {
+        flowlqr::say!(
+            "note: {} held results of an earlier run, removed before writing the new ones (λ = {}): {}",
+            dir.display(),
+            lambdas.iter().map(|l| l.to_string()).collect::<Vec<_>>().join(","),
+            removed.join(", ")
+        );
+    }
+    Ok(())
+}
+
+/// `summary.json` of a run over several λ: one row per λ (its folder, status,
+/// steps, residual, stability, its own time) and the totals.
+fn write_summary(
+    dir: &Path,
+    lambdas: &[f64],
+    outcomes: &[SolveOutcome],
+    load_seconds: f64,
+    t_all: Instant,
+) -> Result<()> {
+    let rows: Vec<_> = lambdas
+        .iter()
+        .zip(outcomes)
+        .map(|(l, o)| {
+            let r = &o.result;
+            json!({
+                "lambda": l,
+                "dir": format!("lambda_{}", fmt_lambda(*l)),
+                "converged": r.converged,
+                "newton_steps": r.steps.len(),
+                "adi_steps_total": r.steps.iter().map(|st| st.adi_steps).sum::<usize>(),
+                "final_residual": r.steps.last().map(|st| st.residual),
+                "final_rel_change": r.steps.last().map(|st| st.rel_change),
+                "closed_loop_stable": o.spectra.closed_loop_stable,
+                "seconds": o.seconds,
+            })
+        })
+        .collect();
+    let setup: f64 = outcomes.iter().map(|o| o.setup_seconds).sum();
+    let sum = json!({
+        "tool": "flowlqr solve",
+        "version": env!("CARGO_PKG_VERSION"),
+        "date": report::now_rfc3339(),
+        "command": std::env::args().collect::<Vec<_>>().join(" "),
+        "lambdas": rows,
+        "all_converged": outcomes.iter().all(|o| o.result.converged),
+        "seconds": {
+            "load": load_seconds,
+            "setup_factorizations": setup,
+            "lambdas": outcomes.iter().map(|o| o.seconds).sum::<f64>(),
+            "total": t_all.elapsed().as_secs_f64(),
+        },
+        "peak_memory_bytes": report::peak_rss_bytes(),
+    });
+    atomic::write_bytes(
+        &dir.join("summary.json"),
+        (serde_json::to_string_pretty(&sum).unwrap() + "\n").as_bytes(),
+    )
 }
 
 /// Every option's range, before any work: returns the spectrum options.
@@ -581,9 +696,15 @@ fn write_outputs(
         )?;
         files.push("Z.mtx".into());
     }
-    let series = vec![
+    let g = if equation == Equation::Control {
+        "K"
+    } else {
+        "L"
+    };
+    let steps = r.steps.len().max(1) as f64;
+    let mut series = vec![
         Series {
-            label: "rel. change of K".into(),
+            label: format!("rel. change ||{g}_m - {g}_(m-1)||_F / ||{g}_m||_F"),
             points: r
                 .steps
                 .iter()
@@ -599,10 +720,28 @@ fn write_outputs(
                 .collect(),
         },
     ];
+    // the stopping tolerance as a line across the steps
+    series.push(Series {
+        label: format!("tolerance --newton-tol {:e}", cli.newton_tol),
+        points: vec![(1.0, cli.newton_tol), (steps, cli.newton_tol)],
+    });
+    let bundle_name = b
+        .dir
+        .file_name()
+        .map(|n| n.to_string_lossy().to_string())
+        .unwrap_or_else(|| b.dir.display().to_string());
     let svg = log_plot(
-        &format!("Newton-ADI convergence, λ = {lambda}"),
+        &format!(
+            "Newton-ADI, {} equation, {bundle_name}, λ = {lambda}{}",
+            if equation == Equation::Control {
+                "control"
+            } else {
+                "filter"
+            },
+            if r.converged { "" } else { " (NOT CONVERGED)" }
+        ),
         "Newton step m",
-        "||K_m - K_(m-1)||_F / ||K_m||_F",
+        "relative change, normalized residual",
         &series,
     );
     atomic::write_bytes(&dir.join("newton.svg"), svg.as_bytes())?;
@@ -658,7 +797,9 @@ fn write_outputs(
             "factorizations": out.stats.factor_seconds,
             "solves": out.stats.solve_seconds,
             "write": write_seconds,
+            "lambda": out.seconds + write_seconds,
             "total_so_far": t_all.elapsed().as_secs_f64(),
+            "total": t_all.elapsed().as_secs_f64(),
         },
         "peak_memory_bytes": report::peak_rss_bytes(),
         "files": files,

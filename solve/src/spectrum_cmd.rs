@@ -50,6 +50,9 @@ pub(crate) fn run(cli: &SpectrumCli) -> Result<i32> {
         return Err(Error::Input("--count must be at least 1".into()));
     }
     let budget = budget_bytes(cli.memory_budget.as_deref())?;
+    // sequential as `solve` runs by default (faer's default pool would spin a
+    // second thread for no gain on memory-bound solves)
+    faer::set_global_parallelism(faer::Par::Seq);
     let b = Bundle::load(&cli.bundle)?;
     let s = b.sizes();
     let equation = equation_of(cli.equation);

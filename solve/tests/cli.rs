@@ -67,6 +67,49 @@ fn converged_run_writes_k_report_and_plot() {
         0,
         "{c}"
     );
+    // summary.json: one row per λ with its own time, and the total
+    let sum: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    let rows = sum["lambdas"].as_array().unwrap();
+    assert_eq!(rows.len(), 2);
+    assert_eq!(rows[1]["dir"], "lambda_10");
+    assert_eq!(rows[0]["converged"], true);
+    let total = sum["seconds"]["total"].as_f64().unwrap();
+    let own: Vec<f64> = rows
+        .iter()
+        .map(|r| r["seconds"].as_f64().unwrap())
+        .collect();
+    assert!(
+        own.iter().all(|&t| t > 0.0) && own.iter().sum::<f64>() < total,
+        "{own:?} vs {total}"
+    );
+    let rep10 = rep["seconds"]["lambda"].as_f64().unwrap();
+    assert!(rep10 < rep["seconds"]["total_so_far"].as_f64().unwrap());
+    // a second run with one λ into the same DIR: the earlier results go, with a note
+    let (code, err) = solve(&[
+        d.join("bundle").to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--lambda",
+        "1",
+    ]);
+    assert_eq!(code, 0, "{err}");
+    assert!(err.contains("held results of an earlier run"), "{err}");
+    assert!(out.join("K.mtx").is_file() && out.join("report.json").is_file());
+    assert!(!out.join("lambda_1").exists() && !out.join("lambda_10").exists());
+    assert!(!out.join("summary.json").exists());
+    // and back: no K.mtx or report.json left at the top beside lambda_<L>/
+    let (code, err) = solve(&[
+        d.join("bundle").to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--quiet",
+        "--lambda",
+        "1,10",
+    ]);
+    assert_eq!(code, 0, "{err}");
+    assert!(!out.join("K.mtx").exists() && !out.join("report.json").exists());
+    assert!(out.join("summary.json").is_file() && out.join("lambda_10/K.mtx").is_file());
 }
 
 #[test]
@@ -294,6 +337,35 @@ fn bundle_without_output_is_refused() {
         ],
         "no output matrix",
     );
+}
+
+#[test]
+fn bundle_without_inputs_is_refused_naming_the_control_groups() {
+    let d = tmp("noin");
+    let mut b = Synthetic::default().bundle();
+    b.bz = faer::Mat::zeros(b.bz.nrows(), 0);
+    b.bc = None;
+    b.manifest.m = None;
+    write(&b, &d.join("bundle"));
+    one_line_error(
+        &[
+            d.join("bundle").to_str().unwrap(),
+            "--out",
+            d.join("o").to_str().unwrap(),
+            "--quiet",
+        ],
+        "no inputs (Bz has 0 columns)",
+    );
+    one_line_error(
+        &[
+            d.join("bundle").to_str().unwrap(),
+            "--out",
+            d.join("o").to_str().unwrap(),
+            "--quiet",
+        ],
+        "control1, control2",
+    );
+    assert!(!d.join("o").join("K.mtx").exists());
 }
 
 #[test]

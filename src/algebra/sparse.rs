@@ -182,6 +182,22 @@ impl Csc {
             .collect()
     }
 
+    /// `sqrt(||A||_1 ||A||_inf) >= ||A||_2`.
+    pub fn norm2_bound(&self) -> f64 {
+        let mut rows = vec![0.0f64; self.nrows];
+        let mut col_max = 0.0f64;
+        for j in 0..self.ncols {
+            let (ri, v) = self.col(j);
+            let mut c = 0.0;
+            for (&i, &x) in ri.iter().zip(v) {
+                c += x.abs();
+                rows[i] += x.abs();
+            }
+            col_max = col_max.max(c);
+        }
+        (col_max * rows.iter().fold(0.0f64, |a, &b| a.max(b))).sqrt()
+    }
+
     pub fn max_abs(&self) -> f64 {
         self.vals.iter().fold(0.0f64, |m, x| m.max(x.abs()))
     }

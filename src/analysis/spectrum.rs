@@ -99,6 +99,16 @@ pub struct ShiftRun {
 }
 
 impl ShiftRun {
+    /// The part `i (a, b)` of the imaginary axis (upper half) inside the
+    /// certified disc, if any.
+    pub fn axis_interval(&self) -> Option<(f64, f64)> {
+        let [re, im] = self.shift;
+        (self.radius > re.abs()).then(|| {
+            let h = (self.radius * self.radius - re * re).sqrt();
+            (im.abs() - h, im.abs() + h)
+        })
+    }
+
     /// Whether `z` lies inside the certified disc of this run.
     pub fn contains(&self, z: c64) -> bool {
         (z - c64::new(self.shift[0], self.shift[1])).norm() < self.radius
@@ -185,7 +195,11 @@ pub fn rightmost<O: Operator>(
     let mut omega = 0.0f64;
     for k in 0..opts.max_shifts {
         let sigma = c64::new(0.0, omega);
-        let run = shift_invert(cl, sigma, opts, k as u64, &mut found)?;
+        // what is left of the axis above the discs so far: a disc that
+        // covers it needs to grow no further
+        let top = axis_top(&runs);
+        let left = (top < opts.omega_max).then_some([top, opts.omega_max]);
+        let run = shift_invert(cl, sigma, opts, left, k as u64, &mut found)?;
         let radius = run.radius;
         runs.push(run);
         // discs of similar radii touch; never less than half the even spacing
@@ -203,12 +217,19 @@ pub fn rightmost<O: Operator>(
         .enumerate()
     {
         if !runs.iter().any(|r| r.contains(t)) {
-            runs.push(shift_invert(cl, t, opts, 500 + k as u64, &mut found)?);
+            runs.push(shift_invert(cl, t, opts, None, 500 + k as u64, &mut found)?);
         }
     }
     for (k, &s) in opts.extra_shifts.iter().enumerate() {
         let s = if s.im < 0.0 { s.conj() } else { s };
-        runs.push(shift_invert(cl, s, opts, 1000 + k as u64, &mut found)?);
+        runs.push(shift_invert(
+            cl,
+            s,
+            opts,
+            None,
+            1000 + k as u64,
+            &mut found,
+        )?);
     }
     found.sort_by(|a, b| b.re.total_cmp(&a.re).then(b.im.total_cmp(&a.im)));
     let gaps = axis_gaps(&runs, opts.omega_max);
@@ -220,16 +241,17 @@ pub fn rightmost<O: Operator>(
     })
 }
 
+/// The highest point of the imaginary axis that a disc of `runs` covers.
+fn axis_top(runs: &[ShiftRun]) -> f64 {
+    runs.iter()
+        .filter_map(|r| r.axis_interval())
+        .map(|(_, b)| b)
+        .fold(0.0, f64::max)
+}
+
 /// The parts of `i [0, omega_max]` outside every certified disc.
 pub fn axis_gaps(runs: &[ShiftRun], omega_max: f64) -> Vec<[f64; 2]> {
-    let mut iv: Vec<(f64, f64)> = runs
-        .iter()
-        .filter(|r| r.radius > r.shift[0].abs())
-        .map(|r| {
-            let h = (r.radius * r.radius - r.shift[0] * r.shift[0]).sqrt();
-            (r.shift[1].abs() - h, r.shift[1].abs() + h)
-        })
-        .collect();
+    let mut iv: Vec<(f64, f64)> = runs.iter().filter_map(|r| r.axis_interval()).collect();
     iv.sort_by(|a, b| a.0.total_cmp(&b.0));
     let mut gaps = Vec::new();
     let mut reach = 0.0f64;
@@ -295,6 +317,7 @@ fn shift_invert<O: Operator>(
     cl: &mut ClosedLoop<'_, O>,
     sigma: c64,
     opts: &SpectrumOptions,
+    left: Option<[f64; 2]>,
     seed: u64,
     found: &mut Vec<Eigen>,
 ) -> Result<ShiftRun> {
@@ -313,10 +336,13 @@ fn shift_invert<O: Operator>(
     for i in 0..n {
         v[(i, 0)] = v0[(i, 0)] / c64::new(nrm, 0.0);
     }
-    // checkpoints every 5 steps from 20 on: stop once neither the accepted
-    // eigenvalues nor the certified radius change (an empty disc, or a
-    // converged picture), so shifts far from any eigenvalue stay cheap
-    let mut last: Option<(usize, f64)> = None;
+    // checkpoints every 5 steps from 20 on (earlier stops miss eigenvalues
+    // inside the disc that no Ritz value approaches yet): stop once the
+    // picture has settled (see `Picture::settled`), so shifts far from any
+    // eigenvalue stay cheap, or once the disc covers what is `left` of the
+    // imaginary axis with the eigenvalues it had before (a larger disc
+    // would certify nothing more there)
+    let mut last: Option<Picture> = None;
     let mut k = kmax;
     for j in 0..kmax {
         let w = apply_si(cl, sigma, v.as_ref().subcols(j, 1))?;
@@ -325,17 +351,30 @@ fn shift_invert<O: Operator>(
             break;
         }
         if j + 1 >= 20 && (j + 1) % 5 == 0 && j + 1 < kmax {
-            let (pairs, radius) = ritz_pairs(cl, sigma, &v, &h, j + 1, opts.tol, false)?;
-            if let Some((count, r)) = last {
-                if count == pairs.len() && (radius - r).abs() <= 0.05 * r {
-                    k = j + 1;
-                    break;
-                }
+            let (_, now) = ritz_pairs(cl, sigma, &v, &h, j + 1, opts.tol, false)?;
+            let covers = |p: &Picture| {
+                left.is_some_and(|[a, b]| {
+                    let run = ShiftRun {
+                        shift: [sigma.re, sigma.im],
+                        krylov: j + 1,
+                        accepted: p.accepted,
+                        radius: p.radius,
+                    };
+                    run.axis_interval()
+                        .is_some_and(|(lo, hi)| lo <= a && hi >= b)
+                })
+            };
+            if last.is_some_and(|before| {
+                now.settled(&before) || (now.accepted == before.accepted && covers(&now))
+            }) {
+                k = j + 1;
+                break;
             }
-            last = Some((pairs.len(), radius));
+            last = Some(now);
         }
     }
-    let (pairs, radius) = ritz_pairs(cl, sigma, &v, &h, k, opts.tol, opts.keep_vectors)?;
+    let (pairs, picture) = ritz_pairs(cl, sigma, &v, &h, k, opts.tol, opts.keep_vectors)?;
+    let radius = picture.radius;
     let accepted = pairs.len();
     for (lambda, rel, x) in pairs {
         merge(found, lambda, rel, sigma, x);
@@ -379,6 +418,23 @@ fn arnoldi_step(v: &mut Mat<c64>, h: &mut Mat<c64>, j: usize, mut w: Mat<c64>) -
 /// A candidate eigenpair: value, relative residual, vector when kept.
 type Pair = (c64, f64, Option<Mat<c64>>);
 
+/// What a run shows at a checkpoint.
+#[derive(Clone, Copy, Debug)]
+struct Picture {
+    accepted: usize,
+    /// Distance from the shift to the nearest Ritz value not accepted.
+    radius: f64,
+}
+
+impl Picture {
+    /// Settled since `before`: the same eigenvalues accepted and the radius
+    /// within 5 % (an empty disc, or a converged picture).
+    fn settled(&self, before: &Picture) -> bool {
+        self.accepted == before.accepted
+            && (self.radius - before.radius).abs() <= 0.05 * before.radius
+    }
+}
+
 /// The accepted Ritz pairs of a `k`-step run and the certified radius.
 ///
 /// Residuals come from the Arnoldi relation `S V_k = V_k H_k + β v_{k+1}
@@ -395,7 +451,7 @@ fn ritz_pairs<O: Operator>(
     k: usize,
     tol: f64,
     keep: bool,
-) -> Result<(Vec<Pair>, f64)> {
+) -> Result<(Vec<Pair>, Picture)> {
     let n = v.nrows();
     let hk = h.as_ref().submatrix(0, 0, k, k).to_owned();
     let beta = h[(k, k - 1)].norm();
@@ -416,6 +472,9 @@ fn ritz_pairs<O: Operator>(
     let mut pairs = Vec::new();
     let mut radius = f64::INFINITY;
     let mut farthest: f64 = 0.0;
+    // ||M x|| <= m_bound for ||x|| = 1: a candidate whose residual cannot
+    // pass even with it is priced without forming its vector
+    let m_bound = cl.op.mass_norm_bound();
     // |θ| tiny: eigenvalues at "infinity" (numerically: far beyond the
     // spectrum of interest), never accepted
     let tmax = (0..k).map(|i| s[i].norm()).fold(0.0, f64::max);
@@ -428,12 +487,17 @@ fn ritz_pairs<O: Operator>(
         let dist = (lambda - sigma).norm();
         let y = u.col(i);
         let ynorm = y.norm_l2().max(1e-300);
+        let res = dist * beta * (y[k - 1].norm() / ynorm) * tail;
+        let rel_best = res / (2.0 * lambda.norm() * m_bound).max(1e-300);
+        if rel_best > tol {
+            radius = radius.min(dist);
+            continue;
+        }
         let xc = v.as_ref().subcols(0, k) * y;
         let x = Mat::from_fn(n, 1, |r, _| xc[r] / c64::new(ynorm, 0.0));
         let (xr, xi) = split(x.as_ref());
         let (mxr, mxi) = (cl.op.mul_m(xr.as_ref()), cl.op.mul_m(xi.as_ref()));
         let mnorm = (mxr.norm_l2().powi(2) + mxi.norm_l2().powi(2)).sqrt();
-        let res = dist * beta * (y[k - 1].norm() / ynorm) * tail;
         let rel = res / (2.0 * lambda.norm() * mnorm).max(1e-300);
         if rel <= tol {
             let vec = keep.then(|| {
@@ -451,7 +515,11 @@ fn ritz_pairs<O: Operator>(
     if !radius.is_finite() {
         radius = farthest;
     }
-    Ok((pairs, radius))
+    let picture = Picture {
+        accepted: pairs.len(),
+        radius,
+    };
+    Ok((pairs, picture))
 }
 
 /// `x / sqrt(x^H M x)` with the largest entry made real (a canonical phase).

@@ -282,7 +282,13 @@ impl Bundle {
             None
         };
         let mut files = BTreeMap::new();
-        let mut read = |name: &str, required: bool| -> Result<Option<MtxData>> {
+        // every size line is checked against the matrices read before it,
+        // so that no absurd size reaches an allocation
+        let mut read = |name: &str,
+                        required: bool,
+                        (max_rows, max_cols): (usize, usize),
+                        why: String|
+         -> Result<Option<MtxData>> {
             match locate(&dir, manifest.as_ref(), name) {
                 None if required => Err(Error::Input(format!(
                     "{}: bundle has no matrix {name} (expected {name}.mtx or an entry in {MANIFEST})",
@@ -293,23 +299,53 @@ impl Bundle {
                     if !p.is_file() {
                         return Err(Error::matrix(name, &p, "file not found"));
                     }
-                    let d = mtx::read(&p).map_err(|e| e.for_matrix(name))?;
+                    let limits = mtx::Limits {
+                        max_rows,
+                        max_cols,
+                        reason: "",
+                    };
+                    let d = mtx::read_within(&p, limits, &why).map_err(|e| e.for_matrix(name))?;
                     files.insert(name.to_string(), (p, d.nnz()));
                     Ok(Some(d))
                 }
             }
         };
-        let mz = read("Mz", true)?.unwrap();
-        let az = read("Az", true)?.unwrap();
-        let g = read("G", false)?;
-        let mc = read("Mc", false)?;
-        let ac = read("Ac", false)?;
-        let rw = read("Rw", false)?;
-        let bz = read("Bz", true)?.unwrap();
-        let bc = read("Bc", false)?;
-        let cz = read("Cz", false)?;
-        let cc = read("Cc", false)?;
-        let k0 = read("K0", false)?;
+        let any = (usize::MAX, usize::MAX);
+        let mz = read("Mz", true, any, String::new())?.unwrap();
+        let nv = mz.shape().0;
+        let by_mz = format!("Mz is {nv} x {nv}");
+        let az = read("Az", true, (nv, nv), by_mz.clone())?.unwrap();
+        // (a few more columns than rows pass here, for the rank message below)
+        let g = read(
+            "G",
+            false,
+            (nv, nv.saturating_mul(4).saturating_add(16)),
+            by_mz.clone(),
+        )?;
+        let mc = read("Mc", false, any, String::new())?;
+        let nc = mc.as_ref().map_or(0, |m| m.shape().0);
+        let n = nv.saturating_add(nc);
+        let by_mc = format!("Mc is {nc} x {nc}");
+        let by_n =
+            format!("n = {n} states (Mz and Mc); at most one input, output or row per state");
+        let ac = read("Ac", false, (nc, nc), by_mc.clone())?;
+        let rw = read("Rw", false, (n, n), by_n.clone())?;
+        let bz = read("Bz", true, (nv, n), by_n.clone())?.unwrap();
+        let bc = read("Bc", false, (nc, n), by_n.clone())?;
+        let cz = read("Cz", false, (n, nv), by_n.clone())?;
+        let cc = read("Cc", false, (n, nc), by_n.clone())?;
+        let k0 = read("K0", false, (n, n), by_n)?;
+        let dense = |name: &str, d: MtxData| -> Result<Mat<f64>> {
+            d.try_into_dense().map_err(|msg| {
+                let p = files.get(name).map(|f| f.0.clone()).unwrap_or_default();
+                Error::matrix(name, &p, msg)
+            })
+        };
+        let bz = dense("Bz", bz)?;
+        let bc = bc.map(|d| dense("Bc", d)).transpose()?;
+        let cz = cz.map(|d| dense("Cz", d)).transpose()?;
+        let cc = cc.map(|d| dense("Cc", d)).transpose()?;
+        let k0 = k0.map(|d| dense("K0", d)).transpose()?;
         let b = Bundle {
             manifest: manifest.clone().unwrap_or_default(),
             mz: mz.into_sparse(),
@@ -318,11 +354,11 @@ impl Bundle {
             mc: mc.map(MtxData::into_sparse),
             ac: ac.map(MtxData::into_sparse),
             rw: rw.map(MtxData::into_sparse),
-            bz: bz.into_dense(),
-            bc: bc.map(MtxData::into_dense),
-            cz: cz.map(MtxData::into_dense),
-            cc: cc.map(MtxData::into_dense),
-            k0: k0.map(MtxData::into_dense),
+            bz,
+            bc,
+            cz,
+            cc,
+            k0,
             files,
             dir,
         };

@@ -52,6 +52,23 @@ impl MtxData {
             MtxData::Dense(a) => a,
         }
     }
+    /// [`MtxData::into_dense`], refusing a sparse matrix whose dense form
+    /// would be far larger than its file (more than 2^28 entries and 16 per
+    /// stored entry).
+    pub fn try_into_dense(self) -> std::result::Result<Mat<f64>, String> {
+        if let MtxData::Sparse(a) = &self {
+            let entries = a.nrows.checked_mul(a.ncols);
+            if entries.is_none_or(|e| e > FREE_DENSE.max(a.nnz().saturating_mul(16))) {
+                return Err(format!(
+                    "{} x {} with {} stored entries is too large to hold densely (a dense input, output or gain matrix has few columns or rows)",
+                    a.nrows,
+                    a.ncols,
+                    a.nnz()
+                ));
+            }
+        }
+        Ok(self.into_dense())
+    }
     /// Stored entries (nonzeros of a sparse file, all entries of a dense one).
     pub fn nnz(&self) -> usize {
         match self {
@@ -82,8 +99,41 @@ enum Symmetry {
 /// Largest dimension we accept, to refuse absurd size lines before allocating.
 const MAX_DIM: usize = 1 << 40;
 
+/// Dimensions a coordinate file may declare whatever its size: its
+/// compressed-column form allocates one word per column (and a transpose one
+/// per row), so beyond this a dimension must be backed by the file's length.
+const FREE_DIM: usize = 1 << 24;
+
+/// Entries a sparse matrix may have when made dense, beyond 16 per stored
+/// entry (2 GiB of doubles).
+const FREE_DENSE: usize = 1 << 28;
+
+/// Bounds on a file's size line, checked before anything is allocated: what
+/// the other matrices of a bundle allow (`usize::MAX`: no bound).
+#[derive(Clone, Copy, Debug)]
+pub struct Limits {
+    pub max_rows: usize,
+    pub max_cols: usize,
+    /// Why the bounds hold, for the message (e.g. "Mz is 1852 x 1852").
+    pub reason: &'static str,
+}
+
+impl Limits {
+    pub const NONE: Limits = Limits {
+        max_rows: usize::MAX,
+        max_cols: usize::MAX,
+        reason: "",
+    };
+}
+
 /// Read a Matrix Market file (plain or gzip).
 pub fn read(path: &Path) -> Result<MtxData> {
+    read_within(path, Limits::NONE, "")
+}
+
+/// Read a Matrix Market file whose size line must keep within `limits`
+/// (`context` says where they come from, e.g. "Mz is 1852 x 1852").
+pub fn read_within(path: &Path, limits: Limits, context: &str) -> Result<MtxData> {
     let raw = std::fs::read(path).map_err(|e| Error::io(path, "cannot read", e))?;
     let bytes = if raw.len() >= 2 && raw[0] == 0x1f && raw[1] == 0x8b {
         let mut out = Vec::with_capacity(raw.len() * 4);
@@ -94,12 +144,17 @@ pub fn read(path: &Path) -> Result<MtxData> {
     } else {
         raw
     };
-    parse(path, &bytes)
+    parse_within(path, &bytes, limits, context)
 }
 
 /// Parse the bytes of a Matrix Market file; `path` is used in messages only.
 /// Never panics, whatever the input (this is the fuzzing entry point).
 pub fn parse(path: &Path, bytes: &[u8]) -> Result<MtxData> {
+    parse_within(path, bytes, Limits::NONE, "")
+}
+
+/// [`parse`] with bounds on the size line (see [`read_within`]).
+pub fn parse_within(path: &Path, bytes: &[u8], limits: Limits, context: &str) -> Result<MtxData> {
     let mut lines = Lines {
         buf: bytes,
         pos: 0,
@@ -143,6 +198,29 @@ pub fn parse(path: &Path, bytes: &[u8]) -> Result<MtxData> {
             format!("dimensions {nrows} x {ncols} are too large"),
         ));
     }
+    if nrows > limits.max_rows || ncols > limits.max_cols {
+        let bound = |b: usize| {
+            if b == usize::MAX {
+                "any".to_string()
+            } else {
+                b.to_string()
+            }
+        };
+        return Err(Error::parse(
+            path,
+            size_no,
+            format!(
+                "size line declares {nrows} x {ncols}, but at most {} rows and {} columns fit ({})",
+                bound(limits.max_rows),
+                bound(limits.max_cols),
+                if context.is_empty() {
+                    limits.reason
+                } else {
+                    context
+                }
+            ),
+        ));
+    }
     if symmetry != Symmetry::General && nrows != ncols {
         return Err(Error::parse(
             path,
@@ -160,6 +238,18 @@ pub fn parse(path: &Path, bytes: &[u8]) -> Result<MtxData> {
                     path,
                     size_no,
                     format!("{nnz} entries is too many"),
+                ));
+            }
+            let backed = FREE_DIM.max(bytes.len().saturating_mul(64));
+            if nrows.max(ncols) > backed {
+                return Err(Error::parse(
+                    path,
+                    size_no,
+                    format!(
+                        "size line declares {nrows} x {ncols}: a coordinate file of {} bytes \
+                         cannot describe more than {backed} rows or columns",
+                        bytes.len()
+                    ),
                 ));
             }
             read_coordinate(path, &mut lines, nrows, ncols, nnz, field, symmetry)
@@ -710,6 +800,15 @@ pub fn write_dense(path: &Path, a: MatRef<'_, f64>, comment: &str) -> Result<()>
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_sparse_matrix_too_large_to_hold_densely_is_refused() {
+        let big = MtxData::Sparse(Csc::zeros(40_000, 40_000));
+        let err = big.try_into_dense().unwrap_err();
+        assert!(err.contains("40000 x 40000"), "{err}");
+        let small = MtxData::Sparse(Csc::zeros(1000, 3));
+        assert_eq!(small.try_into_dense().unwrap().nrows(), 1000);
+    }
 
     fn p(s: &str) -> Result<MtxData> {
         parse(Path::new("t.mtx"), s.as_bytes())

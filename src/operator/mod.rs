@@ -92,6 +92,11 @@ pub trait Operator {
     /// `M x` (M is symmetric).
     fn mul_m(&self, x: MatRef<'_, f64>) -> Mat<f64>;
 
+    /// An upper bound of `||M||_2` (default: none known, `inf`).
+    fn mass_norm_bound(&self) -> f64 {
+        f64::INFINITY
+    }
+
     /// `y` with `[[M, G~], [G~^T, 0]] [y; *] = [x; 0]`: `y = M^-1 x` in the
     /// state-space case; in the index-2 case `y = Θ (Θ^T M Θ)^-1 Θ^T x`.
     fn solve_m(&mut self, x: MatRef<'_, f64>) -> Result<Mat<f64>>;

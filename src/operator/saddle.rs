@@ -328,6 +328,11 @@ impl Operator for SaddlePointOperator {
         y
     }
 
+    fn mass_norm_bound(&self) -> f64 {
+        let mc = self.mc.as_ref().map_or(0.0, |m| m.norm2_bound());
+        self.mz.norm2_bound().max(mc)
+    }
+
     fn mul_m(&self, x: MatRef<'_, f64>) -> Mat<f64> {
         let (nv, nc) = (self.nv, self.nc);
         let mut y = Mat::zeros(nv + nc, x.ncols());

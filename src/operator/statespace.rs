@@ -121,6 +121,9 @@ impl Operator for StateSpaceOperator {
     fn mul_a(&self, trans: Trans, x: MatRef<'_, f64>) -> Mat<f64> {
         self.a.mul(trans == Trans::T, x)
     }
+    fn mass_norm_bound(&self) -> f64 {
+        self.m.norm2_bound()
+    }
     fn mul_m(&self, x: MatRef<'_, f64>) -> Mat<f64> {
         self.m.mul(false, x)
     }

@@ -43,6 +43,14 @@ case("rw_without_concentration", "bundle has Rw but no concentration", files={"R
 case("mc_without_ac", "bundle has Mc but no Ac", files={"Mc.mtx": sp([(1, 1, 1.0)], 1, 1)})
 case("cz_wrong_columns", "Cz (", files={"Cz.mtx": dense([[1.0, 1.0]])})
 case("g_too_many_columns", "cannot have full column rank", files={"G.mtx": sp([(1, 1, 1.0), (2, 2, 1.0), (3, 3, 1.0), (1, 4, 1.0)], 3, 4)})
+# size lines no file can back: refused before anything is allocated
+HUGE = "%%MatrixMarket matrix coordinate real general\n1000000000000 1000000000000 1\n1 1 1.0\n"
+case("bz_huge_size", "matrix Bz: size line declares 1000000000000 x 1000000000000, but at most 3 rows", files={"Bz.mtx": HUGE})
+case("k0_huge_size", "matrix K0: size line declares 1000000000000 x 1000000000000", files={"K0.mtx": HUGE})
+case("g_huge_columns", "matrix G: size line declares 3 x 100000000000, but at most 3 rows and 28 columns", files={"G.mtx": "%%MatrixMarket matrix coordinate real general\n3 100000000000 1\n1 1 1.0\n"})
+case("az_huge_array", "matrix Az: size line declares 100000 x 100000, but at most 3 rows", files={"Az.mtx": "%%MatrixMarket matrix array real general\n100000 100000\n1.0\n"})
+case("mz_huge_size", "matrix Mz: size line declares 1000000000000 x 1000000000000: a coordinate file of", files={"Mz.mtx": HUGE})
+case("cz_huge_dense", "matrix Cz: size line declares 3000000 x 3", files={"Cz.mtx": "%%MatrixMarket matrix coordinate real general\n3000000 3 1\n1 1 1.0\n"})
 
 for d in os.listdir(here):
     if os.path.isdir(os.path.join(here, d)):

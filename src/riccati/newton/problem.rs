@@ -37,6 +37,11 @@ impl<'a> Problem<'a> {
                 Equation::Filter => "the bundle has no input matrix: the filter Riccati equation has no constant term".into(),
             }));
         }
+        if bq.ncols() == 0 && opts.equation == Equation::Control {
+            return Err(Error::Input(
+                "the bundle has no inputs (Bz has 0 columns): nothing to feed back; a bundle assembled from a mesh without physical groups control1, control2, ... on the inflow boundary has none (add such groups to the mesh and assemble again)".into(),
+            ));
+        }
         if bq.ncols() == 0 || fro(bq.as_ref()) == 0.0 {
             return Err(Error::Input(match opts.equation {
                 Equation::Control => {

@@ -1,0 +1,48 @@
+//! Experiment: cost of a triangular solve pair with 1, 2, 4, 8 right-hand
+//! sides, real and complex, on a bundle's saddle point (paper level: the
+//! supernodal LU). Usage: cargo run --release --example solve_columns -- BUNDLE
+use faer::{c64, Mat};
+use flowlqr::bundle::Bundle;
+use flowlqr::factor::{Ordering, ShiftedPattern};
+use std::time::Instant;
+
+fn main() {
+    faer::set_global_parallelism(faer::Par::Seq);
+    let path = std::env::args().nth(1).expect("bundle");
+    let b = Bundle::load(std::path::Path::new(&path)).unwrap();
+    let g = b.g.clone().expect("a bundle with G");
+    let (nv, np) = (b.mz.nrows, g.ncols);
+    let n = nv + np;
+    let (azt, gt) = (b.az.transpose(), g.transpose());
+    let base = [(0, 0, &azt), (0, nv, &g), (nv, 0, &gt)];
+    let mass = [(0, 0, &b.mz)];
+    let pat = ShiftedPattern::with_ordering("s", n, &base, &mass, Ordering::AmdAta).unwrap();
+    let t = Instant::now();
+    let lr = pat.factor(-1.0f64).unwrap();
+    println!("n = {n}; real factor {:.2} s", t.elapsed().as_secs_f64());
+    let t = Instant::now();
+    let lc = pat.factor(c64::new(0.0, -3.0)).unwrap();
+    println!("complex factor {:.2} s", t.elapsed().as_secs_f64());
+    for k in [1usize, 2, 4, 8, 16] {
+        let reps = 6;
+        let mut x = Mat::<f64>::from_fn(n, k, |i, j| ((i + j) % 7) as f64 - 3.0);
+        let t = Instant::now();
+        for _ in 0..reps {
+            lr.solve_in_place(false, x.as_mut());
+        }
+        let tr = t.elapsed().as_secs_f64() / reps as f64;
+        let mut z = Mat::<c64>::from_fn(n, k, |i, j| c64::new(((i + j) % 7) as f64 - 3.0, 1.0));
+        let t = Instant::now();
+        for _ in 0..reps {
+            lc.solve_in_place(false, z.as_mut());
+        }
+        let tc = t.elapsed().as_secs_f64() / reps as f64;
+        println!(
+            "{k:>2} columns: real {:.1} ms ({:.1} per column), complex {:.1} ms ({:.1} per column)",
+            tr * 1e3,
+            tr * 1e3 / k as f64,
+            tc * 1e3,
+            tc * 1e3 / k as f64
+        );
+    }
+}
