@@ -280,6 +280,9 @@ impl Run {
 pub struct Finding {
     pub claim: String,
     pub holds: bool,
+    /// False when the study has too few points to test the claim (one λ,
+    /// one group): the page says "n/a" rather than a verdict.
+    pub applicable: bool,
     pub evidence: String,
 }
 
@@ -320,6 +323,7 @@ pub fn findings(study: &Study, runs: &[Run], adi: &[Run]) -> Vec<Finding> {
     out.push(Finding {
         claim: "More Newton steps for larger Re·Sc (mean over the sets of a product)".into(),
         holds: ok,
+        applicable: groups.len() >= 2,
         evidence: ev.trim_end_matches("; ").into(),
     });
     // more Newton steps for larger λ
@@ -337,6 +341,7 @@ pub fn findings(study: &Study, runs: &[Run], adi: &[Run]) -> Vec<Finding> {
     out.push(Finding {
         claim: format!("More Newton steps for larger λ (λ = {:?})", study.lambdas),
         holds: ok,
+        applicable: study.lambdas.len() >= 2,
         evidence: ev.trim_end_matches("; ").into(),
     });
     // within a group of equal Re·Sc, the larger Re converges slightly slower
@@ -394,6 +399,7 @@ pub fn findings(study: &Study, runs: &[Run], adi: &[Run]) -> Vec<Finding> {
         out.push(Finding {
             claim: "Within a group, the set with the larger Re converges slightly slower".into(),
             holds: 2 * slower >= pairs && faster == 0,
+            applicable: true,
             evidence: format!(
                 "slower in {slower}, faster in {faster}, equal in {} of {pairs} comparisons: {}",
                 pairs - slower - faster,
@@ -409,6 +415,7 @@ pub fn findings(study: &Study, runs: &[Run], adi: &[Run]) -> Vec<Finding> {
             out.push(Finding {
                 claim: format!("Set {} stagnates at tol_ADI = {:e}", a.set, tols[0]),
                 holds: f.stagnates(),
+                applicable: true,
                 evidence: format!(
                     "{} Newton steps, final rel. change {:.2e}, residuals of the last steps {:?}",
                     f.newton_steps(),
@@ -429,6 +436,7 @@ pub fn findings(study: &Study, runs: &[Run], adi: &[Run]) -> Vec<Finding> {
                     tols.last().unwrap()
                 ),
                 holds: l.quadratic(),
+                applicable: l.newton_steps() >= 3,
                 evidence: format!(
                     "rel. changes {:?}",
                     l.rel_change
@@ -439,6 +447,7 @@ pub fn findings(study: &Study, runs: &[Run], adi: &[Run]) -> Vec<Finding> {
             });
             out.push(Finding {
                 claim: "A tighter tol_ADI costs more ADI steps per Newton step".into(),
+                applicable: adi.len() >= 2,
                 holds: adi.windows(2).all(|w| {
                     w[1].adi_total() as f64 / w[1].newton_steps().max(1) as f64
                         >= w[0].adi_total() as f64 / w[0].newton_steps().max(1) as f64
@@ -710,7 +719,7 @@ pub fn run_study(
     atomic::write_bytes(&page_path, page.as_bytes())?;
     let summary = serde_json::json!({
         "study": path.display().to_string(),
-        "findings": found.iter().map(|f| serde_json::json!({"claim": f.claim, "holds": f.holds, "evidence": f.evidence})).collect::<Vec<_>>(),
+        "findings": found.iter().map(|f| serde_json::json!({"claim": f.claim, "holds": f.applicable.then_some(f.holds), "applicable": f.applicable, "evidence": f.evidence})).collect::<Vec<_>>(),
         "runs": runs.iter().chain(&adi).map(|r| serde_json::json!({
             "set": r.set, "lambda": r.lambda, "adi_tol": r.adi_tol, "newton_steps": r.newton_steps(),
             "adi_steps": r.adi_steps, "rel_change": r.rel_change, "residual": r.residual, "converged": r.converged,
@@ -784,12 +793,17 @@ fn render(
     for (l, f) in figs2 {
         let _ = writeln!(s, "![Fig. 2, λ = {}](figures/{f})\n", fmt_l(*l));
     }
-    let _ = writeln!(s, "## Runs\n\n| set | λ | tol_ADI | status | Newton | ADI total | ADI avg | final rel. change | final residual | shifts s | factor s | solves s | total s | peak MiB |\n| --- | ---: | ---: | --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |");
-    for r in runs.iter().chain(adi) {
+    let _ = writeln!(s, "## Runs\n\n| run | set | λ | tol_ADI | status | Newton | ADI total | ADI avg | final rel. change | final residual | shifts s | factor s | solves s | total s | peak MiB |\n| --- | --- | ---: | ---: | --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |");
+    let kinds = runs.iter().map(|r| (r, "λ list")).chain(adi.iter().map(|r| (r, "tol_ADI study")));
+    for (r, kind) in kinds {
         let rep = &r.report;
+        // this λ's own time (older reports: the process's so far)
+        let own = rep["seconds"]["lambda"]
+            .as_f64()
+            .unwrap_or_else(|| sec(rep, "total_so_far"));
         let _ = writeln!(
             s,
-            "| {} | {} | {:e} | {} | {} | {} | {:.1} | {:.2e} | {:.2e} | {:.1} | {:.1} | {:.1} | {:.1} | {:.0} |",
+            "| {kind} | {} | {} | {:e} | {} | {} | {} | {:.1} | {:.2e} | {:.2e} | {:.1} | {:.1} | {:.1} | {:.1} | {:.0} |",
             r.set,
             fmt_l(r.lambda),
             r.adi_tol,
@@ -802,7 +816,7 @@ fn render(
             sec(rep, "shifts"),
             sec(rep, "factorizations"),
             sec(rep, "solves"),
-            sec(rep, "total_so_far"),
+            own,
             rep["peak_memory_bytes"].as_f64().unwrap_or(0.0) / 1048576.0
         );
     }
@@ -846,7 +860,7 @@ fn render(
             s,
             "| {} | {} | {} |",
             f.claim,
-            if f.holds { "yes" } else { "**no**" },
+            if !f.applicable { "n/a" } else if f.holds { "yes" } else { "**no**" },
             f.evidence
         );
     }
