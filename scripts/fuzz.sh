@@ -26,13 +26,18 @@ cd fuzz
 for target in mtx_parse bundle_load; do
   [ -n "$ONLY" ] && [ "$ONLY" != "$target" ] && continue
   log=$(mktemp)
+  status=0
   RUSTC_BOOTSTRAP=1 cargo fuzz run "$target" -- -max_total_time="$SECONDS_TO_RUN" \
-    -max_len=4096 -malloc_limit_mb=2048 -rss_limit_mb=4096 2>&1 | tee "$log" | grep -E "^#[0-9]+.*(DONE|pulse)" | tail -1 || true
-  status=${PIPESTATUS[0]}
-  stats=$(grep -E "^#[0-9]+" "$log" | tail -1)
-  runs=$(echo "$stats" | sed -E 's/^#([0-9]+).*/\1/')
+    -max_len=4096 -malloc_limit_mb=2048 -rss_limit_mb=4096 > "$log" 2>&1 || status=$?
+  stats=$(grep -E "^#[0-9]+" "$log" | tail -1 || true)
+  runs=$(echo "$stats" | sed -nE 's/^#([0-9]+).*/\1/p')
   eps=$(echo "$stats" | sed -nE 's/.*exec\/s: ([0-9]+).*/\1/p')
-  echo "$target: $runs inputs in ${SECONDS_TO_RUN} s (${eps:-?} exec/s), corpus $(ls corpus/$target | wc -l) files"
+  echo "$target: ${runs:-?} inputs in ${SECONDS_TO_RUN} s (${eps:-?} exec/s), corpus $(ls corpus/$target | wc -l) files"
+  if [ "$status" -ne 0 ]; then
+    tail -30 "$log"
+    echo "$target: finding (exit $status), see fuzz/artifacts/$target"
+    rm -f "$log"
+    exit 1
+  fi
   rm -f "$log"
-  [ "$status" -eq 0 ] || { echo "$target: finding, see fuzz/artifacts/$target"; exit 1; }
 done

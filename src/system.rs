@@ -172,10 +172,15 @@ pub trait WithOperator {
 }
 
 /// Build the operator of `b`, the index-2 saddle point when it has `G` and
-/// the state-space one otherwise, with `budget` bytes for cached
-/// factorizations, and hand it to `work`.
+/// the state-space one otherwise, and hand it to `work`. `budget` bounds the
+/// cached shift factorizations at every moment: room is made before a
+/// factorization (from the sizes seen so far), and a budget smaller than one
+/// factorization is refused with the sizes. The rest of the process (the
+/// working set: bundle, patterns, mass factorization, low-rank factors) is
+/// reported beside it.
 pub fn with_operator<W: WithOperator>(b: &Bundle, budget: usize, work: W) -> Result<W::Output> {
     let t = Instant::now();
+
     match &b.g {
         Some(g) => {
             let mut op = SaddlePointOperator::new(

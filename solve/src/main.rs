@@ -183,7 +183,7 @@ struct Cli {
     /// Arnoldi steps with A^-1 M (Penzl)
     #[arg(long, default_value_t = 25)]
     arnoldi_minus: usize,
-    /// Memory for cached factorizations, e.g. 8G, 512M (default: half the machine's RAM)
+    /// Memory for cached factorizations, never exceeded, e.g. 8G, 512M (default: half the machine's RAM); the working set comes on top and is reported
     #[arg(long)]
     memory_budget: Option<String>,
     /// Also write the low-rank factor Z of the last Newton step (Z.mtx, X = Z Z^T); implies --newton-form kleinman
@@ -802,6 +802,13 @@ fn write_outputs(
             "total": t_all.elapsed().as_secs_f64(),
         },
         "peak_memory_bytes": report::peak_rss_bytes(),
+        // the budget bounds the cached factorizations at every moment; the
+        // rest of the process is the working set
+        "memory": {
+            "budget_bytes": budget,
+            "peak_factor_bytes": out.stats.peak_factor_bytes,
+            "working_set_bytes": report::peak_rss_bytes().map(|p| (p as usize).saturating_sub(out.stats.peak_factor_bytes)),
+        },
         "files": files,
     });
     atomic::write_bytes(

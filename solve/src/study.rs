@@ -688,7 +688,7 @@ pub fn run_study(
             .collect();
         let f = bar_figure(
             &format!(
-                "Set {}, λ = {}: ADI steps per Newton step (wide: average)",
+                "Set {}, λ = {}: ADI steps per Newton step (lines: means)",
                 a.set,
                 fmt_l(a.lambda)
             ),
@@ -794,7 +794,10 @@ fn render(
         let _ = writeln!(s, "![Fig. 2, λ = {}](figures/{f})\n", fmt_l(*l));
     }
     let _ = writeln!(s, "## Runs\n\n| run | set | λ | tol_ADI | status | Newton | ADI total | ADI avg | final rel. change | final residual | shifts s | factor s | solves s | total s | peak MiB |\n| --- | --- | ---: | ---: | --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |");
-    let kinds = runs.iter().map(|r| (r, "λ list")).chain(adi.iter().map(|r| (r, "tol_ADI study")));
+    let kinds = runs
+        .iter()
+        .map(|r| (r, "λ list"))
+        .chain(adi.iter().map(|r| (r, "tol_ADI study")));
     for (r, kind) in kinds {
         let rep = &r.report;
         // this λ's own time (older reports: the process's so far)
@@ -860,7 +863,13 @@ fn render(
             s,
             "| {} | {} | {} |",
             f.claim,
-            if !f.applicable { "n/a" } else if f.holds { "yes" } else { "**no**" },
+            if !f.applicable {
+                "n/a"
+            } else if f.holds {
+                "yes"
+            } else {
+                "**no**"
+            },
             f.evidence
         );
     }

@@ -487,3 +487,51 @@ fn help_lists_the_subcommands_and_help_study_works() {
         assert!(out.contains(&format!("Usage: solve {sub}")), "{out}");
     }
 }
+
+#[test]
+fn the_memory_budget_bounds_the_factorizations_and_a_too_small_one_is_refused() {
+    let d = tmp("budget");
+    let bundle = Path::new(env!("CARGO_MANIFEST_DIR")).join("../matrices/reactor-tiny");
+    let b = bundle.to_str().unwrap();
+    let run = |out: &Path, extra: &[&str]| {
+        let mut args = vec![b, "--out", out.to_str().unwrap(), "--quiet", "--no-spectra"];
+        args.extend_from_slice(extra);
+        solve(&args)
+    };
+    let report = |out: &Path| -> serde_json::Value {
+        serde_json::from_str(&std::fs::read_to_string(out.join("report.json")).unwrap()).unwrap()
+    };
+    let (code, err) = run(&d.join("free"), &[]);
+    assert_eq!(code, 0, "{err}");
+    let free = report(&d.join("free"));
+    let peak = free["memory"]["peak_factor_bytes"].as_u64().unwrap();
+    assert_eq!(free["counts"]["evictions"], 0);
+    // a third of what the free run held: factorizations are evicted before
+    // new ones are made, the held bytes never exceed the budget, same K
+    let budget = (peak / 3).to_string();
+    let (code, err) = run(&d.join("tight"), &["--memory-budget", &budget]);
+    assert_eq!(code, 0, "{err}");
+    let tight = report(&d.join("tight"));
+    assert!(
+        tight["counts"]["evictions"].as_u64().unwrap() > 0,
+        "{}",
+        tight["counts"]
+    );
+    let held = tight["memory"]["peak_factor_bytes"].as_u64().unwrap();
+    assert!(held <= peak / 3, "held {held} > budget {}", peak / 3);
+    assert!(tight["memory"]["working_set_bytes"].as_u64().is_some());
+    let k = |o: &str| {
+        flowlqr::mtx::read(&d.join(o).join("K.mtx"))
+            .unwrap()
+            .into_dense()
+    };
+    let (k1, k2) = (k("free"), k("tight"));
+    let rel = (&k1 - &k2).norm_l2() / k1.norm_l2();
+    assert!(rel < 1e-8, "K differs by {rel:.1e} under the budget");
+    // smaller than one factorization: refused, nothing written
+    let (code, err) = run(&d.join("none"), &["--memory-budget", "4K"]);
+    assert_eq!(code, 2, "{err}");
+    assert_eq!(err.trim_end().lines().count(), 1, "{err}");
+    assert!(err.contains("smaller than one factorization"), "{err}");
+    assert!(!d.join("none").join("K.mtx").exists());
+}

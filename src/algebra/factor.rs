@@ -444,18 +444,49 @@ impl<F> FactorCache<F> {
     }
 
     /// Insert, evicting old entries while over budget (the new entry always stays).
+    /// The bytes the cache may hold.
+    pub fn budget(&self) -> usize {
+        self.budget
+    }
+
+    /// Evict the least recently used entries until `bytes` more fit: called
+    /// before a factorization, so that the old ones are gone before the new
+    /// one is allocated.
+    pub fn make_room(&mut self, bytes: usize) {
+        while self.held + bytes > self.budget && !self.entries.is_empty() {
+            self.evict_oldest();
+        }
+    }
+
+    fn evict_oldest(&mut self) {
+        let oldest = self
+            .entries
+            .iter()
+            .min_by_key(|(_, e)| e.2)
+            .map(|(k, _)| *k);
+        if let Some((_, b, _)) = oldest.and_then(|k| self.entries.remove(&k)) {
+            self.held -= b;
+            self.evictions += 1;
+        }
+    }
+
+    /// The budget error for a factorization of `bytes` that cannot fit even
+    /// in an empty cache.
+    pub fn too_small(&self, bytes: usize) -> Option<String> {
+        (bytes > self.budget).then(|| {
+            let mib = |b: usize| b as f64 / 1048576.0;
+            format!(
+                "--memory-budget {:.0} MiB is smaller than one factorization of this system ({:.0} MiB): give at least {:.0} MiB (a few times that to keep the shifts' factorizations)",
+                mib(self.budget),
+                mib(bytes),
+                mib(bytes)
+            )
+        })
+    }
+
     pub fn insert(&mut self, key: (u64, u64), f: F, bytes: usize) {
         while self.held + bytes > self.budget && !self.entries.is_empty() {
-            let oldest = *self
-                .entries
-                .iter()
-                .min_by_key(|(_, e)| e.2)
-                .map(|(k, _)| k)
-                .unwrap();
-            if let Some((_, b, _)) = self.entries.remove(&oldest) {
-                self.held -= b;
-                self.evictions += 1;
-            }
+            self.evict_oldest();
         }
         self.clock += 1;
         self.held += bytes;

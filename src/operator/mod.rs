@@ -46,6 +46,8 @@ pub struct OpStats {
     pub solve_seconds: f64,
     /// Largest memory held by cached factorizations at once (bytes, estimated).
     pub peak_factor_bytes: usize,
+    /// Bytes the cached factorizations may hold (the memory budget).
+    pub factor_budget_bytes: usize,
 }
 
 impl OpStats {
@@ -60,6 +62,7 @@ impl OpStats {
             factor_seconds: self.factor_seconds + other.factor_seconds,
             solve_seconds: self.solve_seconds + other.solve_seconds,
             peak_factor_bytes: self.peak_factor_bytes.max(other.peak_factor_bytes),
+            factor_budget_bytes: self.factor_budget_bytes.max(other.factor_budget_bytes),
         }
     }
 
@@ -74,6 +77,7 @@ impl OpStats {
             factor_seconds: self.factor_seconds - before.factor_seconds,
             solve_seconds: self.solve_seconds - before.solve_seconds,
             peak_factor_bytes: self.peak_factor_bytes,
+            factor_budget_bytes: self.factor_budget_bytes,
         }
     }
 }

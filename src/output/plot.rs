@@ -247,12 +247,9 @@ impl Figure {
                     y,
                     text,
                     anchor,
+                    size,
                     vertical,
-                    ..
-                } => {
-                    // the 8x8 font at twice its size matches ~12 px SVG text
-                    c.text(x * sc, y * sc, text, *anchor, 2, *vertical);
-                }
+                } => c.text(x * sc, y * sc, text, *anchor, size * sc, *vertical),
             }
         }
         let mut out = Vec::new();
@@ -331,48 +328,58 @@ impl Canvas {
             self.disc(x1 + t * (x2 - x1), y1 + t * (y2 - y1), width / 2.0, c, 1.0);
         }
     }
-    fn text(&mut self, x: f64, y: f64, s: &str, anchor: Anchor, scale: i64, vertical: bool) {
-        use font8x8::UnicodeFonts;
-        let glyph = |ch: char| -> [u8; 8] {
-            font8x8::BASIC_FONTS
-                .get(ch)
-                .or_else(|| font8x8::GREEK_FONTS.get(ch))
-                .or_else(|| font8x8::LATIN_FONTS.get(ch))
-                .or_else(|| font8x8::MISC_FONTS.get(ch))
-                .or_else(|| font8x8::BASIC_FONTS.get(if ch == '·' { '*' } else { '?' }))
-                .unwrap_or([0; 8])
+    /// Text in DejaVu Sans (embedded, so the PNG looks like the SVG's
+    /// sans-serif on any machine), `px` pixels high, baseline at `y`;
+    /// `vertical` reads bottom to top.
+    fn text(&mut self, x: f64, y: f64, s: &str, anchor: Anchor, px: f64, vertical: bool) {
+        use ab_glyph::{Font, FontRef, ScaleFont};
+        let Ok(font) = FontRef::try_from_slice(FONT) else {
+            return;
         };
-        let adv = 8 * scale;
-        let total = adv * s.chars().count() as i64;
-        let start = match anchor {
-            Anchor::Start => 0,
-            Anchor::Middle => -total / 2,
-            Anchor::End => -total,
-        };
-        for (i, ch) in s.chars().enumerate() {
-            let g = glyph(ch);
-            let off = start + i as i64 * adv;
-            for (row, bits) in g.iter().enumerate() {
-                for col in 0..8 {
-                    if bits >> col & 1 == 1 {
-                        for dy in 0..scale {
-                            for dx in 0..scale {
-                                // baseline at y: glyph rows 0..8 sit above it
-                                let (u, v) =
-                                    (off + col * scale + dx, row as i64 * scale + dy - 7 * scale);
-                                if vertical {
-                                    self.put(x as i64 + v, y as i64 - u, [0; 3], 1.0);
-                                } else {
-                                    self.put(x as i64 + u, y as i64 + v, [0; 3], 1.0);
-                                }
-                            }
-                        }
-                    }
-                }
+        let sf = font.as_scaled(px as f32);
+        // advance widths with kerning: the text's length for the anchor
+        let ids: Vec<_> = s.chars().map(|c| font.glyph_id(c)).collect();
+        let mut pos = Vec::with_capacity(ids.len());
+        let mut pen = 0.0f32;
+        for (k, &id) in ids.iter().enumerate() {
+            if k > 0 {
+                pen += sf.kern(ids[k - 1], id);
             }
+            pos.push(pen);
+            pen += sf.h_advance(id);
+        }
+        let start = match anchor {
+            Anchor::Start => 0.0,
+            Anchor::Middle => -pen / 2.0,
+            Anchor::End => -pen,
+        };
+        for (&id, &p) in ids.iter().zip(&pos) {
+            let g = id.with_scale_and_position(sf.scale(), ab_glyph::point(start + p, 0.0));
+            let Some(outline) = font.outline_glyph(g) else {
+                continue;
+            };
+            let bb = outline.px_bounds();
+            outline.draw(|gx, gy, cov| {
+                // (u, v): along the text and down from the baseline
+                let (u, v) = (bb.min.x as f64 + gx as f64, bb.min.y as f64 + gy as f64);
+                let (px_, py_) = if vertical {
+                    (x + v, y - u)
+                } else {
+                    (x + u, y + v)
+                };
+                self.put(
+                    px_.round() as i64,
+                    py_.round() as i64,
+                    [0; 3],
+                    cov.clamp(0.0, 1.0) as f64,
+                );
+            });
         }
     }
 }
+
+/// DejaVu Sans (Bitstream Vera license, `fonts/DejaVuSans-LICENSE.txt`).
+const FONT: &[u8] = include_bytes!("fonts/DejaVuSans.ttf");
 
 /// Line plot with a log10 y axis.
 pub fn log_figure(title: &str, xlabel: &str, ylabel: &str, series: &[Series]) -> Figure {
@@ -431,6 +438,10 @@ pub fn log_figure(title: &str, xlabel: &str, ylabel: &str, series: &[Series]) ->
     }
     f.text((l + w - r) / 2.0, h - 10.0, xlabel, Anchor::Middle, 12.0);
     f.vtext(16.0, (t + h - b) / 2.0, ylabel);
+    // earlier series are drawn wider, so curves that coincide show as
+    // nested stripes instead of hiding each other
+    let ns = series.len().max(2) as f64;
+    let width = |i: usize| 1.5 + 3.5 * (ns - 1.0 - i as f64) / (ns - 1.0);
     for (i, ser) in series.iter().enumerate() {
         let c = COLORS[i % COLORS.len()];
         let p: Vec<(f64, f64)> = ser
@@ -444,18 +455,18 @@ pub fn log_figure(title: &str, xlabel: &str, ylabel: &str, series: &[Series]) ->
                 f.shapes.push(Shape::Circle {
                     x,
                     y,
-                    r: 3.0,
+                    r: 1.0 + width(i),
                     color: c,
                 });
             }
             f.shapes.push(Shape::Poly {
                 points: p,
                 color: c,
-                width: 2.0,
+                width: width(i),
             });
         }
         let ly = t + 16.0 + 18.0 * i as f64;
-        f.line(w - r + 10.0, ly, w - r + 30.0, ly, c, 2.0);
+        f.line(w - r + 10.0, ly, w - r + 30.0, ly, c, width(i));
         f.text(
             w - r + 36.0,
             ly + 4.0,
@@ -606,25 +617,6 @@ pub fn bar_figure(
             12.0,
         );
     }
-    if averages {
-        for (i, (_, v)) in series.iter().enumerate() {
-            if v.is_empty() {
-                continue;
-            }
-            let avg = v.iter().sum::<f64>() / v.len() as f64;
-            let x0 = l + (w - l - r) * i as f64 / series.len() as f64;
-            let ww = (w - l - r) / series.len() as f64;
-            f.rect(
-                x0,
-                sy(avg),
-                ww,
-                sy(0.0) - sy(avg),
-                Some(COLORS[i % COLORS.len()]),
-                None,
-                0.18,
-            );
-        }
-    }
     for (i, (_, v)) in series.iter().enumerate() {
         for (k, &y) in v.iter().enumerate() {
             let x = l + gw * k as f64 + gw * 0.1 + bw * i as f64;
@@ -637,6 +629,17 @@ pub fn bar_figure(
                 None,
                 1.0,
             );
+        }
+    }
+    // each series' average as a line across the whole axis, drawn over the
+    // bars (a dark edge keeps it visible over bars of its own colour)
+    let avg = |v: &[f64]| (!v.is_empty()).then(|| v.iter().sum::<f64>() / v.len() as f64);
+    if averages {
+        for (i, (_, v)) in series.iter().enumerate() {
+            if let Some(a) = avg(v) {
+                f.line(l, sy(a), w - r, sy(a), "black", 4.0);
+                f.line(l, sy(a), w - r, sy(a), COLORS[i % COLORS.len()], 2.0);
+            }
         }
     }
     let step = (categories.len() / 15).max(1);
@@ -663,7 +666,11 @@ pub fn bar_figure(
             None,
             1.0,
         );
-        f.text(w - r + 36.0, ly + 4.0, label.clone(), Anchor::Start, 12.0);
+        let label = match (averages, avg(&series[i].1)) {
+            (true, Some(a)) => format!("{label} (line: mean {a:.1})"),
+            _ => label.clone(),
+        };
+        f.text(w - r + 36.0, ly + 4.0, label, Anchor::Start, 12.0);
     }
     f
 }
