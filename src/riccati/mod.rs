@@ -1,8 +1,10 @@
 //! The algorithms, written once against [`crate::operator::Operator`]:
 //! Newton's method for the Riccati equations ([`newton`]), low-rank ADI for
-//! its Lyapunov equations ([`adi`]) and the ADI shifts ([`shifts`]).
+//! its Lyapunov equations ([`adi`]), the ADI shifts ([`shifts`]), RADI
+//! ([`radi`]) and the Bernoulli initial feedback ([`bernoulli`]).
 
 pub mod adi;
 pub mod bernoulli;
 pub mod newton;
+pub mod radi;
 pub mod shifts;

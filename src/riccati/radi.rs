@@ -1,0 +1,288 @@
+//! RADI: the Riccati equation in one sweep of low-rank updates (Benner,
+//! Bujanović, Kürschner, Saak, "RADI: a low-rank ADI-type algorithm for large
+//! scale algebraic Riccati equations", Numer. Math. 138, 2018), written
+//! against [`Operator`] like Newton-ADI, so the index-2 saddle point, the
+//! plain and the coupled case all run it.
+//!
+//! For the control equation `A^T X M + M X A - M X B B^T X M + C^T C = 0`
+//! on the hidden manifold (`op(A) = A^T`, `Bq = B`; the filter equation is the
+//! same with `op(A) = A`, `Bq = C^T`, `R_0 = Π~ B`), with `K^T = M X Bq` and the
+//! residual kept as `R R^T`, one step with a shift `σ` (`Re σ < 0`,
+//! `α = -2 Re σ`) is
+//!
+//! ```text
+//!   V   = √α (op(A) - K^T Bq^T + σ M)^-1 R        (constrained solve, Woodbury)
+//!   Ỹ   = I + (V^H Bq)(V^H Bq)^H / α
+//!   R  <- R + √α M V Ỹ^-1
+//!   K^T <- K^T + M V Ỹ^-1 (V^H Bq)
+//! ```
+//!
+//! and `X <- X + V Ỹ^-1 V^H`; the new residual is exactly `R R^H` (expand
+//! `R(X + Δ) = R(X) + A_K^T Δ M + M Δ A_K - M Δ Bq Bq^T Δ M` with
+//! `A_K^T V = √α R - σ M V`), so its norm `||R||_2^2` costs nothing. A complex
+//! shift is followed by its conjugate; after the pair `R` and `K` are real
+//! again (the imaginary parts left by rounding are dropped and reported).
+//!
+//! Starting from a feedback `K0` needs the `X0` behind it, `K0^T = M X0 Bq`,
+//! and the residual of `X0` as `R_0 R_0^T`: the Bernoulli feedback of
+//! [`crate::riccati::bernoulli`] is such a `K0` with residual `C^T C` (its
+//! `X0` solves the equation without `C^T C` exactly on the unstable
+//! subspace), so RADI starts from it with `R_0 = Π~ C^T` unchanged.
+
+use crate::algebra::sparse::{hcat, norm2};
+use crate::error::{Error, Result};
+use crate::operator::{join, split, to_complex, Operator, Trans};
+use faer::linalg::solvers::{DenseSolveCore, Solve};
+use faer::{c64, Mat, MatRef};
+
+/// Options of a RADI run.
+#[derive(Clone, Debug)]
+pub struct RadiOptions {
+    /// Stop at this normalized residual `||R||_2^2 / ||R_0||_2^2`.
+    pub tol: f64,
+    /// At most this many steps (a complex pair counts two).
+    pub max_steps: usize,
+}
+
+/// One RADI step as reported.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct RadiStep {
+    pub step: usize,
+    pub shift: [f64; 2],
+    /// Normalized residual after the step.
+    pub residual: f64,
+    /// Rank of the solution factor so far.
+    pub rank: usize,
+}
+
+/// Outcome of a RADI run.
+pub struct RadiResult {
+    /// `K^T = M X Bq` (n x r).
+    pub kt: Mat<f64>,
+    pub steps: Vec<RadiStep>,
+    pub converged: bool,
+    pub why: String,
+    /// Largest imaginary part dropped after a complex pair, relative.
+    pub dropped_imag: f64,
+}
+
+/// Run RADI from `kt0` (zero when `None`; see the module docs for what it
+/// must be) with the projected residual factor `r0` and the shifts `shifts`
+/// (cycled; a complex shift is used with its conjugate).
+#[allow(clippy::too_many_arguments)]
+pub fn radi<O: Operator>(
+    op: &mut O,
+    trans: Trans,
+    bq: &Mat<f64>,
+    r0: Mat<f64>,
+    kt0: Option<Mat<f64>>,
+    shifts: &[c64],
+    opts: &RadiOptions,
+    progress: &mut dyn FnMut(&RadiStep),
+) -> Result<RadiResult> {
+    let n = op.n();
+    let m = bq.ncols();
+    let mut kt = kt0.unwrap_or_else(|| Mat::zeros(n, m));
+    let mut r = r0;
+    let res0 = norm2(r.as_ref()).powi(2);
+    let mut steps = Vec::new();
+    let mut dropped_imag: f64 = 0.0;
+    if res0 == 0.0 {
+        return Ok(RadiResult {
+            kt,
+            steps,
+            converged: true,
+            why: String::new(),
+            dropped_imag,
+        });
+    }
+    let pairs: Vec<c64> = shifts
+        .iter()
+        .copied()
+        .filter(|q| q.im >= 0.0 && q.re < 0.0)
+        .collect();
+    if pairs.is_empty() {
+        return Err(Error::Input(
+            "RADI needs shifts with negative real part".into(),
+        ));
+    }
+    let (mut rank, mut step, mut k) = (0usize, 0usize, 0usize);
+    let mut least = f64::INFINITY;
+    loop {
+        if step >= opts.max_steps {
+            let last = steps.last().map_or(1.0, |s: &RadiStep| s.residual);
+            return Ok(RadiResult {
+                kt,
+                steps,
+                converged: false,
+                why: format!(
+                    "RADI reached the maximum of {} steps at normalized residual {last:.2e}",
+                    opts.max_steps
+                ),
+                dropped_imag,
+            });
+        }
+        let q = pairs[k % pairs.len()];
+        k += 1;
+        if q.im == 0.0 {
+            real_step(op, trans, bq, q.re, &mut r, &mut kt)?;
+            rank += r.ncols();
+            step += 1;
+        } else {
+            let (mut rc, mut ktc) = (to_complex(r.as_ref()), to_complex(kt.as_ref()));
+            for s in [q, q.conj()] {
+                complex_step(op, trans, bq, s, &mut rc, &mut ktc)?;
+            }
+            let (rr, ri) = split(rc.as_ref());
+            let (kr, ki) = split(ktc.as_ref());
+            let scale = |re: &Mat<f64>, im: &Mat<f64>| im.norm_l2() / re.norm_l2().max(1e-300);
+            dropped_imag = dropped_imag.max(scale(&rr, &ri)).max(scale(&kr, &ki));
+            r = rr;
+            kt = kr;
+            rank += 2 * r.ncols();
+            step += 2;
+        }
+        let res = norm2(r.as_ref()).powi(2) / res0;
+        let st = RadiStep {
+            step,
+            shift: [q.re, q.im],
+            residual: res,
+            rank,
+        };
+        progress(&st);
+        steps.push(st);
+        if !res.is_finite() {
+            return Err(Error::Numerical("RADI residual is not finite".into()));
+        }
+        least = least.min(res);
+        let stop = |converged: bool, why: String, kt: Mat<f64>, steps: Vec<RadiStep>| RadiResult {
+            kt,
+            steps,
+            converged,
+            why,
+            dropped_imag,
+        };
+        if res <= opts.tol {
+            return Ok(stop(true, String::new(), kt, steps));
+        }
+        if res > 10.0 && res > 100.0 * least {
+            return Ok(stop(
+                false,
+                format!("RADI diverged (normalized residual grew from {least:.1e} to {res:.1e}): is the closed loop unstable?"),
+                kt,
+                steps,
+            ));
+        }
+    }
+}
+
+/// `(op(A) - K^T Bq^T + q M)^-1 X` by one block solve with `[X, K^T]` and
+/// Woodbury (real shift).
+fn closed_loop_solve_real<O: Operator>(
+    op: &mut O,
+    trans: Trans,
+    bq: &Mat<f64>,
+    kt: &Mat<f64>,
+    q: f64,
+    x: MatRef<'_, f64>,
+) -> Result<Mat<f64>> {
+    let p = x.ncols();
+    let y = op.solve_real(q, trans, hcat(x, kt.as_ref()).as_ref())?;
+    let (yx, yu) = (y.as_ref().subcols(0, p), y.as_ref().subcols(p, kt.ncols()));
+    let m = kt.ncols();
+    let cap = Mat::<f64>::identity(m, m) - bq.transpose() * yu;
+    let c = cap.partial_piv_lu().solve(bq.transpose() * yx);
+    if c.col_iter().any(|col| col.iter().any(|v| !v.is_finite())) {
+        return Err(singular(c64::new(q, 0.0)));
+    }
+    Ok(yx.to_owned() + yu * &c)
+}
+
+/// The same with complex `X`, `K^T` and shift.
+fn closed_loop_solve_complex<O: Operator>(
+    op: &mut O,
+    trans: Trans,
+    bq: &Mat<f64>,
+    kt: &Mat<c64>,
+    q: c64,
+    x: MatRef<'_, c64>,
+) -> Result<Mat<c64>> {
+    let p = x.ncols();
+    let m = kt.ncols();
+    let both = Mat::from_fn(x.nrows(), p + m, |i, j| {
+        if j < p {
+            x[(i, j)]
+        } else {
+            kt[(i, j - p)]
+        }
+    });
+    let y = op.solve_complex(q, trans, both.as_ref())?;
+    let (yx, yu) = (y.as_ref().subcols(0, p), y.as_ref().subcols(p, m));
+    let bqc = to_complex(bq.as_ref());
+    let cap = Mat::<c64>::identity(m, m) - bqc.transpose() * yu;
+    let c = cap.partial_piv_lu().solve(bqc.transpose() * yx);
+    if c.col_iter()
+        .any(|col| col.iter().any(|v| !(v.re.is_finite() && v.im.is_finite())))
+    {
+        return Err(singular(q));
+    }
+    Ok(yx.to_owned() + yu * &c)
+}
+
+fn singular(q: c64) -> Error {
+    Error::Numerical(format!(
+        "RADI: the closed-loop matrix is singular at shift {}{:+}i",
+        q.re, q.im
+    ))
+}
+
+/// One step with a real shift (module docs).
+fn real_step<O: Operator>(
+    op: &mut O,
+    trans: Trans,
+    bq: &Mat<f64>,
+    q: f64,
+    r: &mut Mat<f64>,
+    kt: &mut Mat<f64>,
+) -> Result<()> {
+    let alpha = -2.0 * q;
+    let v = alpha.sqrt() * closed_loop_solve_real(op, trans, bq, kt, q, r.as_ref())?;
+    let vb = v.transpose() * bq;
+    let p = v.ncols();
+    let y = Mat::<f64>::identity(p, p) + (1.0 / alpha) * (&vb * vb.transpose());
+    let yinv = y.partial_piv_lu().inverse();
+    let mv = op.mul_m(v.as_ref());
+    let mvy = &mv * &yinv;
+    *r += alpha.sqrt() * &mvy;
+    *kt += &mvy * &vb;
+    Ok(())
+}
+
+/// One step with a complex shift, in complex arithmetic (module docs).
+fn complex_step<O: Operator>(
+    op: &mut O,
+    trans: Trans,
+    bq: &Mat<f64>,
+    q: c64,
+    r: &mut Mat<c64>,
+    kt: &mut Mat<c64>,
+) -> Result<()> {
+    let alpha = -2.0 * q.re;
+    let sa = c64::new(alpha.sqrt(), 0.0);
+    let v = closed_loop_solve_complex(op, trans, bq, kt, q, r.as_ref())? * faer::Scale(sa);
+    let bqc = to_complex(bq.as_ref());
+    let vb = v.adjoint() * &bqc;
+    let p = v.ncols();
+    let y =
+        Mat::<c64>::identity(p, p) + (&vb * vb.adjoint()) * faer::Scale(c64::new(1.0 / alpha, 0.0));
+    let yinv = y.partial_piv_lu().inverse();
+    let (vr, vi) = split(v.as_ref());
+    let mv = join(
+        op.mul_m(vr.as_ref()).as_ref(),
+        op.mul_m(vi.as_ref()).as_ref(),
+    );
+    let mvy = &mv * &yinv;
+    *r += &mvy * faer::Scale(sa);
+    *kt += &mvy * &vb;
+    Ok(())
+}
