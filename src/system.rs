@@ -57,10 +57,23 @@ pub enum Initial {
     Zero,
 }
 
-/// How a run starts and what it checks besides Newton.
+/// Which algorithm solves the Riccati equation.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Method {
+    /// Newton-ADI (seed paper, Algorithm 1).
+    #[default]
+    Newton,
+    /// RADI ([`crate::riccati::radi`]): from zero or the Bernoulli feedback
+    /// only (it needs the `X0` behind a `K0`).
+    Radi,
+}
+
+/// How a run starts, which algorithm it uses and what it checks besides.
 #[derive(Clone, Debug)]
 pub struct StartOptions {
     pub initial: Initial,
+    pub method: Method,
     /// The spectra of the open loop (when no K0 is given), of the closed loop
     /// with K0 and with the final K.
     pub spectrum: SpectrumOptions,
@@ -72,6 +85,7 @@ impl Default for StartOptions {
     fn default() -> Self {
         StartOptions {
             initial: Initial::Bernoulli,
+            method: Method::Newton,
             spectrum: SpectrumOptions::default(),
             no_spectra: false,
         }
@@ -402,7 +416,10 @@ impl Run<'_> {
             ..self.opts.clone()
         };
         let before = op.stats();
-        let result = newton::solve(op, self.bq, self.cq, k0, &opts, events)?;
+        let result = match self.start.method {
+            Method::Newton => newton::solve(op, self.bq, self.cq, k0, &opts, events)?,
+            Method::Radi => crate::riccati::radi::solve(op, self.bq, self.cq, k0, &opts, events)?,
+        };
         let stats = op.stats().since(&before);
         if !self.start.no_spectra {
             let (t, before) = (Instant::now(), op.stats());

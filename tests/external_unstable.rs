@@ -147,3 +147,56 @@ fn re100_is_stable_and_starts_from_zero() {
     assert_eq!(out.initial.source, "zero");
     assert!(out.initial.moved.is_empty());
 }
+
+/// RADI from zero on the shared data, both equations for Re 300 (unstable:
+/// RADI builds its feedback as it goes and needs no stabilizing start) and
+/// control for Re 100: the gains of Newton-ADI (the stabilizing solution is
+/// unique), stable closed loops.
+#[test]
+fn radi_from_zero_reaches_newtons_gains() {
+    let Some(b300) = load("nse-re300") else {
+        return;
+    };
+    let b100 = load("nse-re100").unwrap();
+    let radi = StartOptions {
+        method: flowlqr::system::Method::Radi,
+        ..Default::default()
+    };
+    for (b, equation, k0) in [
+        (&b300, Equation::Control, b300.k0.clone()),
+        (&b300, Equation::Filter, None),
+        (&b100, Equation::Control, None),
+    ] {
+        let opts = NewtonOptions {
+            equation,
+            residual_tol: Some(1e-11),
+            max_adi: 3000,
+            ..Default::default()
+        };
+        let newton = run(b, k0.as_ref(), &opts);
+        let out = solve_bundle_many(
+            b,
+            None,
+            &opts,
+            &radi,
+            &[1.0],
+            1 << 30,
+            &mut |_| {},
+            &mut |_| {},
+        )
+        .unwrap()
+        .remove(0);
+        let r = &out.result;
+        assert!(r.converged, "{}", r.why);
+        let last = r.radi.last().unwrap();
+        assert!(last.residual <= 1e-11, "{}", last.residual);
+        assert_eq!(out.spectra.closed_loop_stable, Some(true));
+        let e = rel(&r.k, &newton.result.k);
+        eprintln!(
+            "RADI {equation:?}: {} steps, rank {}, residual {:.1e}, K vs Newton {e:.1e}",
+            last.step, last.rank, last.residual
+        );
+        // both at residuals ~1e-11: the gains agree to what that allows
+        assert!(e < 1e-6, "RADI's gain differs from Newton's by {e:.1e}");
+    }
+}

@@ -9,7 +9,7 @@ use flowlqr::newton::{Equation, Event, NewtonForm, NewtonOptions, ShiftSource};
 use flowlqr::plot::{log_plot, Series};
 use flowlqr::report;
 use flowlqr::spectrum::SpectrumOptions;
-use flowlqr::system::{solve_bundle_many, Initial, SolveOutcome, StartOptions};
+use flowlqr::system::{solve_bundle_many, Initial, Method, SolveOutcome, StartOptions};
 use flowlqr::{atomic, mtx, Error, Result};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use serde_json::json;
@@ -34,6 +34,14 @@ enum Form {
     Residual,
     /// Solve for X_m (the paper's Algorithm 1)
     Kleinman,
+}
+
+#[derive(Clone, Copy, Debug, ValueEnum)]
+enum MethodArg {
+    /// Newton-ADI: a Lyapunov equation by low-rank ADI per Newton step
+    Newton,
+    /// RADI: the Riccati equation in one sweep of low-rank updates (from zero or the Bernoulli feedback)
+    Radi,
 }
 
 #[derive(Clone, Copy, Debug, ValueEnum)]
@@ -209,6 +217,9 @@ struct Cli {
     /// How K0 is found when neither --k0 nor the bundle gives one
     #[arg(long, value_enum, default_value_t = InitialArg::Bernoulli)]
     initial: InitialArg,
+    /// The algorithm: Newton-ADI, or RADI (which ignores a bundle's K0 and refuses --k0: it needs the X0 behind a K0; it stops at --residual-tol, default 1e-10)
+    #[arg(long, value_enum, default_value_t = MethodArg::Newton, conflicts_with = "k0")]
+    method: MethodArg,
     /// Compute no spectra (no Bernoulli start, no closed-loop check)
     #[arg(long)]
     no_spectra: bool,
@@ -324,6 +335,10 @@ fn run(cli: &Cli) -> Result<i32> {
             InitialArg::Bernoulli => Initial::Bernoulli,
             InitialArg::Zero => Initial::Zero,
         },
+        method: match cli.method {
+            MethodArg::Newton => Method::Newton,
+            MethodArg::Radi => Method::Radi,
+        },
         spectrum,
         no_spectra: cli.no_spectra,
     };
@@ -435,7 +450,7 @@ fn write_summary(
                 "converged": r.converged,
                 "newton_steps": r.steps.len(),
                 "adi_steps_total": r.steps.iter().map(|st| st.adi_steps).sum::<usize>(),
-                "final_residual": r.steps.last().map(|st| st.residual),
+                "final_residual": r.steps.last().map(|st| st.residual).or(r.radi.last().map(|st| st.residual)),
                 "final_rel_change": r.steps.last().map(|st| st.rel_change),
                 "closed_loop_stable": o.spectra.closed_loop_stable,
                 "seconds": o.seconds,
@@ -512,7 +527,13 @@ fn initial_gain(cli: &Cli, b: &Bundle, equation: Equation) -> Result<Option<Mat<
         Equation::Control => s.inputs(),
         Equation::Filter => s.p,
     };
-    Ok(if cli.no_k0 {
+    let radi = matches!(cli.method, MethodArg::Radi);
+    if radi && b.k0.is_some() && !cli.no_k0 && !cli.quiet && equation == Equation::Control {
+        flowlqr::say!(
+            "note: RADI starts from zero or the Bernoulli feedback, not from the bundle's K0 (it needs the X0 behind a K0)"
+        );
+    }
+    Ok(if cli.no_k0 || radi {
         None
     } else if let Some(f) = &cli.k0 {
         Some(read_gain(f, "K0", rows, s.n())?)
@@ -638,6 +659,15 @@ fn summarize(cli: &Cli, l: f64, out: &SolveOutcome, dir: &Path) -> i32 {
         return 1;
     }
     if !cli.quiet {
+        if let Some(st) = r.radi.last() {
+            flowlqr::say!(
+                "λ = {l}: RADI converged in {} steps (rank {}), normalized residual {:.2e}; wrote {}",
+                st.step,
+                st.rank,
+                st.residual,
+                dir.display()
+            );
+        }
         if let Some(st) = r.steps.last() {
             flowlqr::say!(
                 "λ = {l}: converged in {} Newton steps ({} ADI steps), rel. change {:.2e}, normalized residual {:.2e}; wrote {}",
@@ -720,10 +750,29 @@ fn write_outputs(
                 .collect(),
         },
     ];
+    if !r.radi.is_empty() {
+        series = vec![Series {
+            label: "normalized residual (RADI)".into(),
+            points: r
+                .radi
+                .iter()
+                .map(|st| (st.step as f64, st.residual))
+                .collect(),
+        }];
+    }
     // the stopping tolerance as a line across the steps
+    let (tol_name, tol, last) = if r.radi.is_empty() {
+        ("--newton-tol", cli.newton_tol, steps)
+    } else {
+        (
+            "--residual-tol",
+            cli.residual_tol.unwrap_or(1e-10),
+            r.radi.last().map_or(1.0, |st| st.step as f64),
+        )
+    };
     series.push(Series {
-        label: format!("tolerance --newton-tol {:e}", cli.newton_tol),
-        points: vec![(1.0, cli.newton_tol), (steps, cli.newton_tol)],
+        label: format!("tolerance {tol_name} {tol:e}"),
+        points: vec![(1.0, tol), (last, tol)],
     });
     let bundle_name = b
         .dir
@@ -732,7 +781,12 @@ fn write_outputs(
         .unwrap_or_else(|| b.dir.display().to_string());
     let svg = log_plot(
         &format!(
-            "Newton-ADI, {} equation, {bundle_name}, λ = {lambda}{}",
+            "{}, {} equation, {bundle_name}, λ = {lambda}{}",
+            if r.radi.is_empty() {
+                "Newton-ADI"
+            } else {
+                "RADI"
+            },
             if equation == Equation::Control {
                 "control"
             } else {
@@ -740,7 +794,11 @@ fn write_outputs(
             },
             if r.converged { "" } else { " (NOT CONVERGED)" }
         ),
-        "Newton step m",
+        if r.radi.is_empty() {
+            "Newton step m"
+        } else {
+            "RADI step"
+        },
         "relative change, normalized residual",
         &series,
     );
@@ -776,7 +834,9 @@ fn write_outputs(
         "adi_steps_total": adi_total,
         "adi_steps_average": if r.steps.is_empty() { 0.0 } else { adi_total as f64 / r.steps.len() as f64 },
         "final_rel_change": last.map(|st| st.rel_change),
-        "final_residual": last.map(|st| st.residual),
+        "final_residual": last.map(|st| st.residual).or(r.radi.last().map(|st| st.residual)),
+        "method": if r.radi.is_empty() && !matches!(cli.method, MethodArg::Radi) { "newton" } else { "radi" },
+        "radi_steps": r.radi,
         "residual_definition": "||Π~ R(X) Π~^T||_2 / ||λ Π~ C^T C Π~^T||_2 (control; B B^T for the filter), from low-rank factors",
         "steps": r.steps,
         "initial_feedback": out.initial,

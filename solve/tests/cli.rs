@@ -535,3 +535,53 @@ fn the_memory_budget_bounds_the_factorizations_and_a_too_small_one_is_refused() 
     assert!(err.contains("smaller than one factorization"), "{err}");
     assert!(!d.join("none").join("K.mtx").exists());
 }
+
+#[test]
+fn method_radi_reaches_newtons_gain_and_refuses_a_k0() {
+    let d = tmp("radi");
+    let b = Synthetic::default().bundle();
+    write(&b, &d.join("bundle"));
+    let bundle = d.join("bundle");
+    let run = |out: &str, extra: &[&str]| {
+        let o = d.join(out);
+        let mut args = vec![
+            bundle.to_str().unwrap(),
+            "--out",
+            o.to_str().unwrap(),
+            "--quiet",
+            "--residual-tol",
+            "1e-12",
+        ];
+        args.extend_from_slice(extra);
+        solve(&args)
+    };
+    let (code, err) = run("newton", &[]);
+    assert_eq!(code, 0, "{err}");
+    let (code, err) = run("radi", &["--method", "radi"]);
+    assert_eq!(code, 0, "{err}");
+    let rep: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(d.join("radi/report.json")).unwrap())
+            .unwrap();
+    assert_eq!(rep["method"], "radi");
+    let steps = rep["radi_steps"].as_array().unwrap();
+    assert!(steps.len() > 3);
+    // the residual after every step, the rank growing, the shift used
+    assert!(steps
+        .windows(2)
+        .all(|w| w[1]["rank"].as_u64() > w[0]["rank"].as_u64()));
+    assert!(rep["final_residual"].as_f64().unwrap() <= 1e-12);
+    assert_eq!(rep["closed_loop_stable"], true);
+    let k = |o: &str| {
+        flowlqr::mtx::read(&d.join(o).join("K.mtx"))
+            .unwrap()
+            .into_dense()
+    };
+    let (kn, kr) = (k("newton"), k("radi"));
+    let rel = (&kn - &kr).norm_l2() / kn.norm_l2();
+    assert!(rel < 1e-8, "RADI and Newton-ADI gains differ by {rel:.1e}");
+    // a K0 without the X0 behind it cannot start RADI
+    let k0 = d.join("newton/K.mtx");
+    let (code, err) = run("bad", &["--method", "radi", "--k0", k0.to_str().unwrap()]);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("--k0") && err.contains("--method"), "{err}");
+}

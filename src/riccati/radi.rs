@@ -286,3 +286,62 @@ fn complex_step<O: Operator>(
     *kt += &mvy * &vb;
     Ok(())
 }
+
+/// The Riccati equation of `opts` by RADI, as [`crate::newton::solve`] takes
+/// it (the same checks, projected constant term and initial gain; `k0` must
+/// come with an `X0`, see the module docs), stopping at the normalized
+/// residual `opts.residual_tol` (default 1e-10; the same definition as
+/// Newton's) or after `opts.max_adi` steps. Shifts: Penzl's of the closed loop
+/// of `k0` (`ShiftSource::Penzl`), or the given list, cycled.
+pub fn solve<O: Operator>(
+    op: &mut O,
+    bq: &Mat<f64>,
+    cq: &Mat<f64>,
+    k0: Option<&Mat<f64>>,
+    opts: &crate::newton::NewtonOptions,
+    events: &mut dyn FnMut(crate::newton::Event<'_>),
+) -> Result<crate::newton::NewtonResult> {
+    use crate::newton::{Event, Problem, ShiftPlan, ShiftSource};
+    let problem = Problem::new(op, bq, cq, opts)?;
+    let kt0 = problem.initial_gain(op, k0)?;
+    let sopts = match &opts.shifts {
+        ShiftSource::Projection => crate::newton::NewtonOptions {
+            shifts: ShiftSource::Penzl {
+                kp: 50,
+                km: 25,
+                l0: 20,
+            },
+            ..opts.clone()
+        },
+        _ => opts.clone(),
+    };
+    let plan = ShiftPlan::initial(op, &problem, kt0.as_ref(), &sopts, k0.is_some())?;
+    events(Event::Shifts(&plan.shifts));
+    let ropts = RadiOptions {
+        tol: opts.residual_tol.unwrap_or(1e-10),
+        max_steps: opts.max_adi,
+    };
+    let r = radi(
+        op,
+        problem.trans,
+        bq,
+        problem.pcq.clone(),
+        kt0,
+        &plan.shifts,
+        &ropts,
+        &mut |st| events(Event::Adi(st.step, st.residual)),
+    )?;
+    Ok(crate::newton::NewtonResult {
+        k: r.kt.transpose().to_owned(),
+        steps: Vec::new(),
+        converged: r.converged,
+        why: r.why,
+        shifts: plan.shifts,
+        shift_info: plan.info,
+        z: None,
+        shift_seconds: plan.seconds,
+        shifts_refreshed: Vec::new(),
+        shift_sets: plan.sets,
+        radi: r.steps,
+    })
+}

@@ -309,6 +309,7 @@ impl Iteration {
             shift_seconds: plan.seconds,
             shifts_refreshed: plan.refreshed,
             shift_sets: plan.sets,
+            radi: Vec::new(),
         }
     }
 

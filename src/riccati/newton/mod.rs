@@ -177,6 +177,9 @@ pub struct NewtonResult {
     /// Every shift list used, the initial one first (projection mode: the
     /// initial one only).
     pub shift_sets: Vec<Vec<c64>>,
+    /// The steps of RADI when it solved the equation instead (`--method
+    /// radi`; `steps` is then empty).
+    pub radi: Vec<crate::riccati::radi::RadiStep>,
 }
 
 /// Progress events for a user interface.
