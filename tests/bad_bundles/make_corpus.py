@@ -50,6 +50,7 @@ case("k0_huge_size", "matrix K0: size line declares 1000000000000 x 100000000000
 case("g_huge_columns", "matrix G: size line declares 3 x 100000000000, but at most 3 rows and 28 columns", files={"G.mtx": "%%MatrixMarket matrix coordinate real general\n3 100000000000 1\n1 1 1.0\n"})
 case("az_huge_array", "matrix Az: size line declares 100000 x 100000, but at most 3 rows", files={"Az.mtx": "%%MatrixMarket matrix array real general\n100000 100000\n1.0\n"})
 case("mz_huge_size", "matrix Mz: size line declares 1000000000000 x 1000000000000: a coordinate file of", files={"Mz.mtx": HUGE})
+case("manifest_huge_sizes", "declares nv = 1000000000000 but Mz gives nv = 3", manifest={"nv": 1000000000000, "np": 1000000000000, "m": 1000000000000})
 case("cz_huge_dense", "matrix Cz: size line declares 3000000 x 3", files={"Cz.mtx": "%%MatrixMarket matrix coordinate real general\n3000000 3 1\n1 1 1.0\n"})
 
 for d in os.listdir(here):
