@@ -130,9 +130,7 @@ pub fn radi<O: Operator>(
             step += 1;
         } else {
             let (mut rc, mut ktc) = (to_complex(r.as_ref()), to_complex(kt.as_ref()));
-            for s in [q, q.conj()] {
-                complex_step(op, trans, bq, s, &mut rc, &mut ktc)?;
-            }
+            complex_pair(op, trans, bq, q, &mut rc, &mut ktc)?;
             let (rr, ri) = split(rc.as_ref());
             let (kr, ki) = split(ktc.as_ref());
             let scale = |re: &Mat<f64>, im: &Mat<f64>| im.norm_l2() / re.norm_l2().max(1e-300);
@@ -258,8 +256,15 @@ fn real_step<O: Operator>(
     Ok(())
 }
 
-/// One step with a complex shift, in complex arithmetic (module docs).
-fn complex_step<O: Operator>(
+/// The two steps of a pair `σ`, `conj(σ)` with one complex solve. With
+/// `V_1` from the solve at `σ` (from real `R`, `K`), the second step's
+/// `V_2 = (op(A_1) + conj(σ) M)^-1 √α R_1` is `conj(V_1) (I - E) + V_1 E` with
+/// `E = (H - G - 2i Im(σ) Ỹ_1)^-1 (α I + H)`, `G = (V_1^H Bq)(V_1^H Bq)^H`,
+/// `H = (V_1^H Bq)(V_1^H Bq)^T`: insert it into the closed loop of `K_1` and
+/// use `(op(A_0) + conj(σ) M) conj(V_1) = √α R_0` (`R_0` real) and
+/// `(op(A_0) + conj(σ) M) V_1 = √α R_0 - 2i Im(σ) M V_1`; both sides then
+/// agree term by term. `M V_2` follows from `M V_1` the same way.
+fn complex_pair<O: Operator>(
     op: &mut O,
     trans: Trans,
     bq: &Mat<f64>,
@@ -268,23 +273,49 @@ fn complex_step<O: Operator>(
     kt: &mut Mat<c64>,
 ) -> Result<()> {
     let alpha = -2.0 * q.re;
-    let sa = c64::new(alpha.sqrt(), 0.0);
-    let v = closed_loop_solve_complex(op, trans, bq, kt, q, r.as_ref())? * faer::Scale(sa);
+    let sa = faer::Scale(c64::new(alpha.sqrt(), 0.0));
     let bqc = to_complex(bq.as_ref());
-    let vb = v.adjoint() * &bqc;
-    let p = v.ncols();
-    let y =
-        Mat::<c64>::identity(p, p) + (&vb * vb.adjoint()) * faer::Scale(c64::new(1.0 / alpha, 0.0));
-    let yinv = y.partial_piv_lu().inverse();
-    let (vr, vi) = split(v.as_ref());
-    let mv = join(
+    let p = r.ncols();
+    let eye = Mat::<c64>::identity(p, p);
+    // the step at σ
+    let v1 = closed_loop_solve_complex(op, trans, bq, kt, q, r.as_ref())? * sa;
+    let vb1 = v1.adjoint() * &bqc;
+    let g = &vb1 * vb1.adjoint();
+    let y1 = &eye + &g * faer::Scale(c64::new(1.0 / alpha, 0.0));
+    let (vr, vi) = split(v1.as_ref());
+    let mv1 = join(
         op.mul_m(vr.as_ref()).as_ref(),
         op.mul_m(vi.as_ref()).as_ref(),
     );
-    let mvy = &mv * &yinv;
-    *r += &mvy * faer::Scale(sa);
-    *kt += &mvy * &vb;
+    update(r, kt, &mv1, &vb1, &y1, sa);
+    // the step at conj(σ), without a solve
+    let h = &vb1 * vb1.transpose();
+    let lhs = &h - &g - &y1 * faer::Scale(c64::new(0.0, 2.0 * q.im));
+    let e = lhs
+        .partial_piv_lu()
+        .solve(&eye * faer::Scale(c64::new(alpha, 0.0)) + &h);
+    let f = &eye - &e;
+    let conj = |x: &Mat<c64>| Mat::from_fn(x.nrows(), x.ncols(), |i, j| x[(i, j)].conj());
+    let v2 = conj(&v1) * &f + &v1 * &e;
+    let mv2 = conj(&mv1) * &f + &mv1 * &e;
+    let vb2 = v2.adjoint() * &bqc;
+    let y2 = &eye + (&vb2 * vb2.adjoint()) * faer::Scale(c64::new(1.0 / alpha, 0.0));
+    update(r, kt, &mv2, &vb2, &y2, sa);
     Ok(())
+}
+
+/// `R <- R + √α M V Ỹ^-1`, `K^T <- K^T + M V Ỹ^-1 (V^H Bq)`.
+fn update(
+    r: &mut Mat<c64>,
+    kt: &mut Mat<c64>,
+    mv: &Mat<c64>,
+    vb: &Mat<c64>,
+    y: &Mat<c64>,
+    sa: faer::Scale<c64>,
+) {
+    let mvy = mv * y.partial_piv_lu().inverse();
+    *r += &mvy * sa;
+    *kt += &mvy * vb;
 }
 
 /// The Riccati equation of `opts` by RADI, as [`crate::newton::solve`] takes
