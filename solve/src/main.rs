@@ -261,7 +261,6 @@ pub(crate) fn read_gain(f: &Path, name: &str, rows: usize, n: usize) -> Result<M
     let limits = mtx::Limits {
         max_rows: n,
         max_cols: n,
-        reason: "",
     };
     let k = mtx::read_within(f, limits, &format!("the bundle has n = {n} states"))
         .map_err(|e| e.for_matrix(name))?

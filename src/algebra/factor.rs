@@ -411,6 +411,9 @@ pub struct FactorCache<F> {
     pub peak: usize,
     /// Factorizations evicted for the budget.
     pub evictions: usize,
+    /// Largest entry seen, real and complex (bytes): what the next one of
+    /// its kind is expected to take.
+    seen: [usize; 2],
 }
 
 impl<F> FactorCache<F> {
@@ -422,6 +425,7 @@ impl<F> FactorCache<F> {
             held: 0,
             peak: 0,
             evictions: 0,
+            seen: [0; 2],
         }
     }
 
@@ -443,19 +447,22 @@ impl<F> FactorCache<F> {
         self.entries.contains_key(&key)
     }
 
-    /// Insert, evicting old entries while over budget (the new entry always stays).
-    /// The bytes the cache may hold.
-    pub fn budget(&self) -> usize {
-        self.budget
-    }
-
-    /// Evict the least recently used entries until `bytes` more fit: called
-    /// before a factorization, so that the old ones are gone before the new
-    /// one is allocated.
-    pub fn make_room(&mut self, bytes: usize) {
-        while self.held + bytes > self.budget && !self.entries.is_empty() {
+    /// Before a factorization (`complex` or real): evict the least recently
+    /// used entries until the size it is expected to take fits (the largest
+    /// of its kind seen so far; a complex one takes about twice a real one),
+    /// so the old ones are gone before the new one is allocated and the
+    /// cache never holds more than its budget. A budget smaller than that
+    /// size is refused.
+    pub fn make_room(&mut self, complex: bool) -> std::result::Result<(), String> {
+        let expected = match self.seen {
+            [_, c] if complex && c > 0 => c,
+            [r, _] => r * (1 + usize::from(complex)),
+        };
+        self.fits(expected)?;
+        while self.held + expected > self.budget && !self.entries.is_empty() {
             self.evict_oldest();
         }
+        Ok(())
     }
 
     fn evict_oldest(&mut self) {
@@ -472,19 +479,31 @@ impl<F> FactorCache<F> {
 
     /// The budget error for a factorization of `bytes` that cannot fit even
     /// in an empty cache.
-    pub fn too_small(&self, bytes: usize) -> Option<String> {
-        (bytes > self.budget).then(|| {
-            let mib = |b: usize| b as f64 / 1048576.0;
-            format!(
-                "--memory-budget {:.0} MiB is smaller than one factorization of this system ({:.0} MiB): give at least {:.0} MiB (a few times that to keep the shifts' factorizations)",
-                mib(self.budget),
-                mib(bytes),
-                mib(bytes)
-            )
-        })
+    fn fits(&self, bytes: usize) -> std::result::Result<(), String> {
+        if bytes <= self.budget {
+            return Ok(());
+        }
+        let mib = |b: usize| b as f64 / 1048576.0;
+        Err(format!(
+            "--memory-budget {:.0} MiB is smaller than one factorization of this system ({:.0} MiB): give at least {:.0} MiB (a few times that to keep the shifts' factorizations)",
+            mib(self.budget),
+            mib(bytes),
+            mib(bytes)
+        ))
     }
 
-    pub fn insert(&mut self, key: (u64, u64), f: F, bytes: usize) {
+    /// Insert a factorization of `bytes` (`complex` or real), evicting old
+    /// entries while over budget; refused when it alone exceeds the budget.
+    pub fn insert(
+        &mut self,
+        key: (u64, u64),
+        f: F,
+        bytes: usize,
+        complex: bool,
+    ) -> std::result::Result<(), String> {
+        let k = usize::from(complex);
+        self.seen[k] = self.seen[k].max(bytes);
+        self.fits(bytes)?;
         while self.held + bytes > self.budget && !self.entries.is_empty() {
             self.evict_oldest();
         }
@@ -492,6 +511,7 @@ impl<F> FactorCache<F> {
         self.held += bytes;
         self.peak = self.peak.max(self.held);
         self.entries.insert(key, (f, bytes, self.clock));
+        Ok(())
     }
 
     pub fn clear(&mut self) {

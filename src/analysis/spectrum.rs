@@ -342,6 +342,9 @@ fn shift_invert<O: Operator>(
     // eigenvalue stay cheap, or once the disc covers what is `left` of the
     // imaginary axis with the eigenvalues it had before (a larger disc
     // would certify nothing more there)
+    // ||M x|| <= m_bound for ||x|| = 1 (once per run): a candidate whose
+    // residual cannot pass even with it is priced without forming its vector
+    let m_bound = cl.op.mass_norm_bound();
     let mut last: Option<Picture> = None;
     let mut k = kmax;
     for j in 0..kmax {
@@ -351,7 +354,7 @@ fn shift_invert<O: Operator>(
             break;
         }
         if j + 1 >= 20 && (j + 1) % 5 == 0 && j + 1 < kmax {
-            let (_, now) = ritz_pairs(cl, sigma, &v, &h, j + 1, opts.tol, false)?;
+            let (_, now) = ritz_pairs(cl, sigma, &v, &h, j + 1, opts.tol, m_bound, false)?;
             let covers = |p: &Picture| {
                 left.is_some_and(|[a, b]| {
                     let run = ShiftRun {
@@ -373,7 +376,7 @@ fn shift_invert<O: Operator>(
             last = Some(now);
         }
     }
-    let (pairs, picture) = ritz_pairs(cl, sigma, &v, &h, k, opts.tol, opts.keep_vectors)?;
+    let (pairs, picture) = ritz_pairs(cl, sigma, &v, &h, k, opts.tol, m_bound, opts.keep_vectors)?;
     let radius = picture.radius;
     let accepted = pairs.len();
     for (lambda, rel, x) in pairs {
@@ -450,6 +453,7 @@ fn ritz_pairs<O: Operator>(
     h: &Mat<c64>,
     k: usize,
     tol: f64,
+    m_bound: f64,
     keep: bool,
 ) -> Result<(Vec<Pair>, Picture)> {
     let n = v.nrows();
@@ -472,9 +476,6 @@ fn ritz_pairs<O: Operator>(
     let mut pairs = Vec::new();
     let mut radius = f64::INFINITY;
     let mut farthest: f64 = 0.0;
-    // ||M x|| <= m_bound for ||x|| = 1: a candidate whose residual cannot
-    // pass even with it is priced without forming its vector
-    let m_bound = cl.op.mass_norm_bound();
     // |θ| tiny: eigenvalues at "infinity" (numerically: far beyond the
     // spectrum of interest), never accepted
     let tmax = (0..k).map(|i| s[i].norm()).fold(0.0, f64::max);

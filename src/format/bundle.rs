@@ -302,7 +302,6 @@ impl Bundle {
                     let limits = mtx::Limits {
                         max_rows,
                         max_cols,
-                        reason: "",
                     };
                     let d = mtx::read_within(&p, limits, &why).map_err(|e| e.for_matrix(name))?;
                     files.insert(name.to_string(), (p, d.nnz()));

@@ -114,15 +114,12 @@ const FREE_DENSE: usize = 1 << 28;
 pub struct Limits {
     pub max_rows: usize,
     pub max_cols: usize,
-    /// Why the bounds hold, for the message (e.g. "Mz is 1852 x 1852").
-    pub reason: &'static str,
 }
 
 impl Limits {
     pub const NONE: Limits = Limits {
         max_rows: usize::MAX,
         max_cols: usize::MAX,
-        reason: "",
     };
 }
 
@@ -213,11 +210,7 @@ pub fn parse_within(path: &Path, bytes: &[u8], limits: Limits, context: &str) ->
                 "size line declares {nrows} x {ncols}, but at most {} rows and {} columns fit ({})",
                 bound(limits.max_rows),
                 bound(limits.max_cols),
-                if context.is_empty() {
-                    limits.reason
-                } else {
-                    context
-                }
+                context
             ),
         ));
     }

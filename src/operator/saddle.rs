@@ -84,8 +84,6 @@ pub struct SaddlePointOperator {
     mass_ns: SparseLu<f64>,
     mass_c: Option<SparseLu<f64>>,
     cache: FactorCache<ShiftFactor>,
-    /// Largest factorization seen, real and complex (bytes).
-    seen_bytes: [usize; 2],
     stats: OpStats,
 }
 
@@ -149,7 +147,6 @@ impl SaddlePointOperator {
             mass_ns,
             mass_c,
             cache: FactorCache::new(budget),
-            seen_bytes: [0; 2],
             stats: OpStats {
                 factorizations_real: 1,
                 factor_budget_bytes: budget,
@@ -264,17 +261,7 @@ impl SaddlePointOperator {
     fn ensure(&mut self, q: c64) -> Result<(u64, u64)> {
         let key = FactorCache::<ShiftFactor>::key(q);
         if !self.cache.contains(key) {
-            // room first (from the sizes seen so far: a complex factor takes
-            // about twice a real one), then the factorization
-            let k = usize::from(q.im != 0.0);
-            let expected = match self.seen_bytes {
-                [_, c] if k == 1 && c > 0 => c,
-                [r, _] => r * (1 + k),
-            };
-            if let Some(msg) = self.cache.too_small(expected) {
-                return Err(Error::Input(msg));
-            }
-            self.cache.make_room(expected);
+            self.cache.make_room(q.im != 0.0).map_err(Error::Input)?;
             let f = if q.im == 0.0 {
                 self.stats.factorizations_real += 1;
                 ShiftFactor::Real(self.factor(q.re)?)
@@ -286,11 +273,9 @@ impl SaddlePointOperator {
                 ShiftFactor::Real(b) => b.bytes(),
                 ShiftFactor::Complex(b) => b.bytes(),
             };
-            self.seen_bytes[k] = self.seen_bytes[k].max(bytes);
-            if let Some(msg) = self.cache.too_small(bytes) {
-                return Err(Error::Input(msg));
-            }
-            self.cache.insert(key, f, bytes);
+            self.cache
+                .insert(key, f, bytes, q.im != 0.0)
+                .map_err(Error::Input)?;
             self.stats.evictions = self.cache.evictions;
             self.stats.peak_factor_bytes = self.cache.peak;
         }

@@ -21,8 +21,6 @@ pub struct StateSpaceOperator {
     pat: ShiftedPattern,
     m_lu: SparseLu<f64>,
     cache: FactorCache<Factor>,
-    /// Largest factorization seen, real and complex (bytes).
-    seen_bytes: [usize; 2],
     stats: OpStats,
 }
 
@@ -37,7 +35,6 @@ impl StateSpaceOperator {
             pat,
             m_lu,
             cache: FactorCache::new(budget),
-            seen_bytes: [0; 2],
             stats: OpStats {
                 factorizations_real: 1,
                 factor_budget_bytes: budget,
@@ -80,15 +77,7 @@ impl StateSpaceOperator {
     fn ensure(&mut self, q: c64) -> Result<(u64, u64)> {
         let key = FactorCache::<Factor>::key(q);
         if !self.cache.contains(key) {
-            let k = usize::from(q.im != 0.0);
-            let expected = match self.seen_bytes {
-                [_, c] if k == 1 && c > 0 => c,
-                [r, _] => r * (1 + k),
-            };
-            if let Some(msg) = self.cache.too_small(expected) {
-                return Err(Error::Input(msg));
-            }
-            self.cache.make_room(expected);
+            self.cache.make_room(q.im != 0.0).map_err(Error::Input)?;
             let t = Instant::now();
             let (f, bytes) = if q.im == 0.0 {
                 self.stats.factorizations_real += 1;
@@ -102,11 +91,9 @@ impl StateSpaceOperator {
                 (Factor::Complex(f), b)
             };
             self.stats.factor_seconds += t.elapsed().as_secs_f64();
-            self.seen_bytes[k] = self.seen_bytes[k].max(bytes);
-            if let Some(msg) = self.cache.too_small(bytes) {
-                return Err(Error::Input(msg));
-            }
-            self.cache.insert(key, f, bytes);
+            self.cache
+                .insert(key, f, bytes, q.im != 0.0)
+                .map_err(Error::Input)?;
             self.stats.evictions = self.cache.evictions;
             self.stats.peak_factor_bytes = self.cache.peak;
         }
