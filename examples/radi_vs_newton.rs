@@ -25,6 +25,7 @@ impl WithOperator for Run {
         let opts = RadiOptions {
             tol: self.2,
             max_steps: 3000,
+            shifts: Default::default(),
         };
         let r = radi(
             op,

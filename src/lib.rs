@@ -41,4 +41,4 @@ pub use format::{atomic, bundle, mtx};
 pub use operator::{closed_loop, saddle, statespace};
 pub use output::{plot, report};
 pub use reference::{dense, synthetic};
-pub use riccati::{adi, bernoulli, newton, radi, shifts};
+pub use riccati::{adi, bernoulli, newton, radi, radi_shifts, shifts};

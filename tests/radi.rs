@@ -8,6 +8,7 @@ use flowlqr::dense;
 use flowlqr::newton::Equation;
 use flowlqr::operator::Operator;
 use flowlqr::radi::{radi, RadiOptions, RadiResult};
+use flowlqr::radi_shifts::RadiShiftRule;
 use flowlqr::shifts::penzl;
 use flowlqr::synthetic::Synthetic;
 use flowlqr::system::{gain_blocks, input_matrix, output_matrix_t, with_operator, WithOperator};
@@ -17,6 +18,7 @@ struct Radi {
     lambda: f64,
     bq: Mat<f64>,
     cq: Mat<f64>,
+    rule: RadiShiftRule,
 }
 
 impl WithOperator for Radi {
@@ -31,12 +33,30 @@ impl WithOperator for Radi {
         let opts = RadiOptions {
             tol: 1e-13,
             max_steps: 4000,
+            shifts: self.rule,
         };
         radi(op, trans, &self.bq, r0, None, &shifts, &opts, &mut |_| {})
     }
 }
 
+/// The relative error of K against the dense reference, the largest over
+/// Penzl's shifts cycled, residual Hamiltonian shifts with the default
+/// reuse of factorized shifts and without reuse.
 fn check(b: &Bundle, equation: Equation, lambda: f64) -> f64 {
+    [
+        RadiShiftRule::Cycle,
+        RadiShiftRule::default(),
+        RadiShiftRule::Hamiltonian {
+            history: 0,
+            reuse: 0.0,
+        },
+    ]
+    .into_iter()
+    .map(|rule| check_rule(b, equation, lambda, rule))
+    .fold(0.0, f64::max)
+}
+
+fn check_rule(b: &Bundle, equation: Equation, lambda: f64, rule: RadiShiftRule) -> f64 {
     let (m, a, gt) = dense::dense_system(b);
     let (bm, ct) = (input_matrix(b), output_matrix_t(b));
     let kref = match equation {
@@ -54,6 +74,7 @@ fn check(b: &Bundle, equation: Equation, lambda: f64) -> f64 {
             lambda,
             bq,
             cq,
+            rule: rule.clone(),
         },
     )
     .unwrap();
@@ -62,8 +83,8 @@ fn check(b: &Bundle, equation: Equation, lambda: f64) -> f64 {
     let e = (&k - &kref).norm_l2() / kref.norm_l2();
     let last = r.steps.last().unwrap();
     eprintln!(
-        "RADI: {} steps, rank {}, residual {:.1e}, dropped imaginary parts {:.1e}, rel. error of K {e:.2e}",
-        last.step, last.rank, last.residual, r.dropped_imag
+        "RADI ({rule:?}): {} steps, {} shifts, rank {}, residual {:.1e}, dropped imaginary parts {:.1e}, rel. error of K {e:.2e}",
+        last.step, r.distinct_shifts, last.rank, last.residual, r.dropped_imag
     );
     // the residual is monotone in exact arithmetic for RADI: no step may
     // raise it by more than rounding

@@ -4,6 +4,7 @@
 
 use clap::{Parser, ValueEnum};
 use faer::{c64, Mat};
+use flowlqr::radi_shifts::RadiShiftRule;
 use flowlqr::bundle::Bundle;
 use flowlqr::newton::{Equation, Event, NewtonForm, NewtonOptions, ShiftSource};
 use flowlqr::plot::{log_plot, Series};
@@ -42,6 +43,14 @@ enum MethodArg {
     Newton,
     /// RADI: the Riccati equation in one sweep of low-rank updates (from zero or the Bernoulli feedback)
     Radi,
+}
+
+#[derive(Clone, Copy, Debug, ValueEnum)]
+enum RadiShiftsArg {
+    /// Residual Hamiltonian shifts (Benner, Bujanović, Kürschner, Saak 2018, Sec. 4.3)
+    Hamiltonian,
+    /// Penzl's shifts (--num-shifts, --arnoldi-plus/-minus), cycled
+    Penzl,
 }
 
 #[derive(Clone, Copy, Debug, ValueEnum)]
@@ -220,6 +229,15 @@ struct Cli {
     /// The algorithm: Newton-ADI, or RADI (which ignores a bundle's K0 and refuses --k0: it needs the X0 behind a K0; it stops at --residual-tol, default 1e-10)
     #[arg(long, value_enum, default_value_t = MethodArg::Newton, conflicts_with = "k0")]
     method: MethodArg,
+    /// RADI's shifts: residual Hamiltonian shifts, one per step (a shift already factorized is reused when within --radi-shift-reuse), or Penzl's shifts cycled
+    #[arg(long, value_enum, default_value_t = RadiShiftsArg::Hamiltonian)]
+    radi_shifts: RadiShiftsArg,
+    /// Use Penzl's or an earlier shift (already factorized) instead of a residual Hamiltonian shift within this distance |ln c - ln q| (0: a factorization per new shift, as M-M.E.S.S.; inf: only Penzl's shifts)
+    #[arg(long, default_value_t = 1.2)]
+    radi_shift_reuse: f64,
+    /// Columns of the solution factor the residual Hamiltonian is projected onto (0: six times the residual's)
+    #[arg(long, default_value_t = 0)]
+    radi_history: usize,
     /// Compute no spectra (no Bernoulli start, no closed-loop check)
     #[arg(long)]
     no_spectra: bool,
@@ -503,6 +521,12 @@ fn check_options(cli: &Cli) -> Result<SpectrumOptions> {
             return Err(Error::Input(format!("{name} must be at least 1, got 0")));
         }
     }
+    if !(cli.radi_shift_reuse >= 0.0) {
+        return Err(Error::Input(format!(
+            "--radi-shift-reuse must be at least 0 (inf: only Penzl's shifts), got {}",
+            cli.radi_shift_reuse
+        )));
+    }
     for &l in &cli.lambda {
         if !(l > 0.0 && l.is_finite()) {
             return Err(Error::Input(format!("--lambda must be positive, got {l}")));
@@ -569,6 +593,13 @@ fn newton_options(cli: &Cli, equation: Equation) -> Result<NewtonOptions> {
         form: match cli.newton_form {
             Form::Residual => NewtonForm::Residual,
             Form::Kleinman => NewtonForm::Kleinman,
+        },
+        radi_shifts: match cli.radi_shifts {
+            RadiShiftsArg::Hamiltonian => RadiShiftRule::Hamiltonian {
+                history: cli.radi_history,
+                reuse: cli.radi_shift_reuse,
+            },
+            RadiShiftsArg::Penzl => RadiShiftRule::Cycle,
         },
     })
 }

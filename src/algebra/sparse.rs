@@ -405,6 +405,20 @@ pub fn hcat(a: MatRef<'_, f64>, b: MatRef<'_, f64>) -> Mat<f64> {
     c
 }
 
+/// Horizontal concatenation of several blocks of equal height.
+pub fn hcat_all<'a>(blocks: impl Iterator<Item = MatRef<'a, f64>> + Clone) -> Mat<f64> {
+    let n = blocks.clone().next().map_or(0, |b| b.nrows());
+    let k: usize = blocks.clone().map(|b| b.ncols()).sum();
+    let mut c = Mat::zeros(n, k);
+    let mut at = 0;
+    for b in blocks {
+        assert_eq!(b.nrows(), n);
+        c.as_mut().subcols_mut(at, b.ncols()).copy_from(b);
+        at += b.ncols();
+    }
+    c
+}
+
 /// Vertical concatenation `[a; b]`.
 pub fn vcat(a: MatRef<'_, f64>, b: MatRef<'_, f64>) -> Mat<f64> {
     assert_eq!(a.ncols(), b.ncols());

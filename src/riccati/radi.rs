@@ -33,6 +33,7 @@ use crate::algebra::sparse::{hcat, norm2};
 use crate::error::{Error, Result};
 use crate::operator::{join, split, to_complex, Operator, Trans};
 use faer::linalg::solvers::{DenseSolveCore, Solve};
+use crate::riccati::radi_shifts::{RadiShiftRule, ShiftChooser};
 use faer::{c64, Mat, MatRef};
 
 /// Options of a RADI run.
@@ -42,6 +43,8 @@ pub struct RadiOptions {
     pub tol: f64,
     /// At most this many steps (a complex pair counts two).
     pub max_steps: usize,
+    /// How the shifts are chosen.
+    pub shifts: RadiShiftRule,
 }
 
 /// One RADI step as reported.
@@ -64,11 +67,15 @@ pub struct RadiResult {
     pub why: String,
     /// Largest imaginary part dropped after a complex pair, relative.
     pub dropped_imag: f64,
+    /// Distinct shifts used (each one factorization).
+    pub distinct_shifts: usize,
 }
 
 /// Run RADI from `kt0` (zero when `None`; see the module docs for what it
-/// must be) with the projected residual factor `r0` and the shifts `shifts`
-/// (cycled; a complex shift is used with its conjugate).
+/// must be) with the projected residual factor `r0`; `shifts` are Penzl's,
+/// cycled or the fallback of residual Hamiltonian shifts (`opts.shifts`, see
+/// [`crate::riccati::radi_shifts`]); a complex shift is used with its
+/// conjugate.
 #[allow(clippy::too_many_arguments)]
 pub fn radi<O: Operator>(
     op: &mut O,
@@ -94,6 +101,7 @@ pub fn radi<O: Operator>(
             converged: true,
             why: String::new(),
             dropped_imag,
+            distinct_shifts: 0,
         });
     }
     let pairs: Vec<c64> = shifts
@@ -106,7 +114,8 @@ pub fn radi<O: Operator>(
             "RADI needs shifts with negative real part".into(),
         ));
     }
-    let (mut rank, mut step, mut k) = (0usize, 0usize, 0usize);
+    let mut chooser = ShiftChooser::new(opts.shifts.clone(), pairs);
+    let (mut rank, mut step) = (0usize, 0usize);
     let mut least = f64::INFINITY;
     loop {
         if step >= opts.max_steps {
@@ -120,17 +129,21 @@ pub fn radi<O: Operator>(
                     opts.max_steps
                 ),
                 dropped_imag,
+                distinct_shifts: chooser.distinct(),
             });
         }
-        let q = pairs[k % pairs.len()];
-        k += 1;
+        let q = chooser.next(op, trans, bq, &kt, &r)?;
+        let p = r.ncols();
         if q.im == 0.0 {
-            real_step(op, trans, bq, q.re, &mut r, &mut kt)?;
+            let v = real_step(op, trans, bq, q.re, &mut r, &mut kt)?;
+            chooser.record(op, trans, v, p);
             rank += r.ncols();
             step += 1;
         } else {
             let (mut rc, mut ktc) = (to_complex(r.as_ref()), to_complex(kt.as_ref()));
-            complex_pair(op, trans, bq, q, &mut rc, &mut ktc)?;
+            let v1 = complex_pair(op, trans, bq, q, &mut rc, &mut ktc)?;
+            let (v1r, v1i) = split(v1.as_ref());
+            chooser.record(op, trans, hcat(v1r.as_ref(), v1i.as_ref()), p);
             let (rr, ri) = split(rc.as_ref());
             let (kr, ki) = split(ktc.as_ref());
             let scale = |re: &Mat<f64>, im: &Mat<f64>| im.norm_l2() / re.norm_l2().max(1e-300);
@@ -153,12 +166,14 @@ pub fn radi<O: Operator>(
             return Err(Error::Numerical("RADI residual is not finite".into()));
         }
         least = least.min(res);
+        let distinct_shifts = chooser.distinct();
         let stop = |converged: bool, why: String, kt: Mat<f64>, steps: Vec<RadiStep>| RadiResult {
             kt,
             steps,
             converged,
             why,
             dropped_imag,
+            distinct_shifts,
         };
         if res <= opts.tol {
             return Ok(stop(true, String::new(), kt, steps));
@@ -242,7 +257,7 @@ fn real_step<O: Operator>(
     q: f64,
     r: &mut Mat<f64>,
     kt: &mut Mat<f64>,
-) -> Result<()> {
+) -> Result<Mat<f64>> {
     let alpha = -2.0 * q;
     let v = alpha.sqrt() * closed_loop_solve_real(op, trans, bq, kt, q, r.as_ref())?;
     let vb = v.transpose() * bq;
@@ -253,7 +268,7 @@ fn real_step<O: Operator>(
     let mvy = &mv * &yinv;
     *r += alpha.sqrt() * &mvy;
     *kt += &mvy * &vb;
-    Ok(())
+    Ok(v)
 }
 
 /// The two steps of a pair `σ`, `conj(σ)` with one complex solve. With
@@ -271,7 +286,7 @@ fn complex_pair<O: Operator>(
     q: c64,
     r: &mut Mat<c64>,
     kt: &mut Mat<c64>,
-) -> Result<()> {
+) -> Result<Mat<c64>> {
     let alpha = -2.0 * q.re;
     let sa = faer::Scale(c64::new(alpha.sqrt(), 0.0));
     let bqc = to_complex(bq.as_ref());
@@ -301,7 +316,7 @@ fn complex_pair<O: Operator>(
     let vb2 = v2.adjoint() * &bqc;
     let y2 = &eye + (&vb2 * vb2.adjoint()) * faer::Scale(c64::new(1.0 / alpha, 0.0));
     update(r, kt, &mv2, &vb2, &y2, sa);
-    Ok(())
+    Ok(v1)
 }
 
 /// `R <- R + √α M V Ỹ^-1`, `K^T <- K^T + M V Ỹ^-1 (V^H Bq)`.
@@ -351,6 +366,7 @@ pub fn solve<O: Operator>(
     let ropts = RadiOptions {
         tol: opts.residual_tol.unwrap_or(1e-10),
         max_steps: opts.max_adi,
+        shifts: opts.radi_shifts.clone(),
     };
     let r = radi(
         op,

@@ -110,6 +110,8 @@ pub struct NewtonOptions {
     /// [`adi_tolerance`]; `None`: every step to `adi_tol` (Algorithm 1).
     pub inexact: Option<f64>,
     pub form: NewtonForm,
+    /// How `--method radi` chooses its shifts.
+    pub radi_shifts: crate::riccati::radi_shifts::RadiShiftRule,
 }
 
 impl Default for NewtonOptions {
@@ -131,6 +133,7 @@ impl Default for NewtonOptions {
             line_search: true,
             inexact: Some(0.1),
             form: NewtonForm::Residual,
+            radi_shifts: Default::default(),
         }
     }
 }

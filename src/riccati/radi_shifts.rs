@@ -1,0 +1,254 @@
+//! How RADI picks its shifts: Penzl's shifts cycled, or residual Hamiltonian
+//! shifts (Benner, Bujanović, Kürschner, Saak, Numer. Math. 2018, Sec. 4.3),
+//! one per step, reusing a shift already factorized when it is close enough.
+//!
+//! RADI's step at `σ` solves with the closed loop `F = op(A) - K^T Bq^T`; the
+//! rest of the equation after it is the Riccati equation for the increment,
+//!
+//! ```text
+//!   F Δ M + M Δ F^T - M Δ Bq Bq^T Δ M + R R^T = 0,
+//! ```
+//!
+//! whose Hamiltonian pencil is `([[F^T, Bq Bq^T], [R R^T, -F]], diag(M, M))`.
+//! Projected onto the span `U` (orthonormal) of the newest columns of the
+//! solution factor (`history` of them; at the start, of `R_0`) it is a small
+//! dense pencil. Its stable eigenvalues are those of the projected next closed
+//! loop; of their eigenvectors `[x; y]` (`y = -Δ x`), the one with the largest
+//! `||y||^2 / |x^H M̃ y|` marks the direction where the increment is largest,
+//! and its eigenvalue is the next shift.
+//!
+//! Every distinct shift costs a factorization, which on a large saddle point
+//! costs tens of the block solves a step needs. So a proposed shift within
+//! `reuse` (relative) of a shift already used is replaced by it: the
+//! factorization is cached, and a shift near the ideal one does nearly as
+//! well. `reuse = 0` takes every proposal as it is (what M-M.E.S.S. does).
+
+use crate::error::Result;
+use crate::operator::{Operator, Trans};
+use faer::{c64, Mat};
+use std::collections::VecDeque;
+
+/// Which shifts RADI uses.
+#[derive(Clone, Debug, PartialEq)]
+pub enum RadiShiftRule {
+    /// The given shifts (Penzl's), cycled; a complex one with its conjugate.
+    Cycle,
+    /// Residual Hamiltonian shifts, projected onto the newest `history`
+    /// columns of the solution factor (`history = 0`: six times the columns
+    /// of the residual factor), with reuse of a cached shift within `reuse`.
+    Hamiltonian { history: usize, reuse: f64 },
+}
+
+impl Default for RadiShiftRule {
+    fn default() -> Self {
+        RadiShiftRule::Hamiltonian {
+            history: 0,
+            reuse: 1.2,
+        }
+    }
+}
+
+/// A block of new solution-factor columns with its products by `op(A)` and
+/// `M` (computed once, when the block is recorded).
+struct Block {
+    v: Mat<f64>,
+    av: Mat<f64>,
+    mv: Mat<f64>,
+}
+
+/// The shift of each RADI step.
+pub struct ShiftChooser {
+    rule: RadiShiftRule,
+    cycle: Vec<c64>,
+    next_in_cycle: usize,
+    /// Newest columns of the solution factor, oldest block first.
+    blocks: VecDeque<Block>,
+    /// Shifts used so far (upper member of a pair), each a factorization.
+    used: Vec<c64>,
+}
+
+impl ShiftChooser {
+    /// `cycle`: Penzl's shifts (upper members of pairs, `Re < 0`): the rule
+    /// `Cycle` uses them, `Hamiltonian` falls back to them when the projected
+    /// pencil offers no stable eigenvalue.
+    pub fn new(rule: RadiShiftRule, cycle: Vec<c64>) -> Self {
+        ShiftChooser {
+            rule,
+            cycle,
+            next_in_cycle: 0,
+            blocks: VecDeque::new(),
+            used: Vec::new(),
+        }
+    }
+
+    /// How many distinct shifts were used.
+    pub fn distinct(&self) -> usize {
+        self.used.len()
+    }
+
+    /// The next shift (`Re < 0`, `Im >= 0`) for the closed loop of `kt` and
+    /// the residual factor `r`.
+    pub fn next<O: Operator>(
+        &mut self,
+        op: &mut O,
+        trans: Trans,
+        bq: &Mat<f64>,
+        kt: &Mat<f64>,
+        r: &Mat<f64>,
+    ) -> Result<c64> {
+        let proposal = match self.rule {
+            RadiShiftRule::Cycle => None,
+            RadiShiftRule::Hamiltonian { .. } => {
+                let space = if self.blocks.is_empty() {
+                    Block {
+                        v: r.clone(),
+                        av: op.mul_a(trans, r.as_ref()),
+                        mv: op.mul_m(r.as_ref()),
+                    }
+                } else {
+                    let cat = |f: fn(&Block) -> &Mat<f64>| {
+                        crate::algebra::sparse::hcat_all(self.blocks.iter().map(|b| f(b).as_ref()))
+                    };
+                    Block {
+                        v: cat(|b| &b.v),
+                        av: cat(|b| &b.av),
+                        mv: cat(|b| &b.mv),
+                    }
+                };
+                hamiltonian_shift(&space, bq, kt, r)
+            }
+        };
+        let q = match proposal {
+            Some(q) => self.reuse(q),
+            None => {
+                let q = self.cycle[self.next_in_cycle % self.cycle.len()];
+                self.next_in_cycle += 1;
+                q
+            }
+        };
+        if !self.used.contains(&q) {
+            self.used.push(q);
+        }
+        Ok(q)
+    }
+
+    /// Record the real basis `v` of a step's new solution-factor columns.
+    pub fn record<O: Operator>(&mut self, op: &O, trans: Trans, v: Mat<f64>, residual_columns: usize) {
+        let RadiShiftRule::Hamiltonian { history, .. } = self.rule else {
+            return;
+        };
+        let keep = if history == 0 {
+            6 * residual_columns
+        } else {
+            history
+        };
+        let (av, mv) = (op.mul_a(trans, v.as_ref()), op.mul_m(v.as_ref()));
+        self.blocks.push_back(Block { v, av, mv });
+        while self.blocks.len() > 1
+            && self.blocks.iter().map(|b| b.v.ncols()).sum::<usize>() > keep
+        {
+            self.blocks.pop_front();
+        }
+    }
+
+    /// The candidate nearest to `q` (Penzl's shifts and those used so far)
+    /// when within `reuse` of it, else `q` (distance: `|ln c - ln q|`, so
+    /// relative in modulus and angle alike).
+    fn reuse(&self, q: c64) -> c64 {
+        let RadiShiftRule::Hamiltonian { reuse, .. } = self.rule else {
+            return q;
+        };
+        let d = |c: c64| (c.ln() - q.ln()).norm();
+        self.cycle
+            .iter()
+            .chain(self.used.iter())
+            .copied()
+            .map(|c| (c, d(c)))
+            .filter(|&(_, d)| d <= reuse)
+            .min_by(|a, b| a.1.total_cmp(&b.1))
+            .map_or(q, |(c, _)| c)
+    }
+}
+
+/// The residual Hamiltonian shift (module docs) on the span of `space.v`,
+/// or `None` when the projected pencil has no stable eigenvalue.
+///
+/// The orthonormal basis is `U = X W` with `W = V Λ^{-1/2}` from the Gram
+/// matrix `X^T X = V Λ V^T` (directions below `1e-12` of the largest
+/// dropped), so every projection is a small product with `X^T` and `W`:
+/// `F̃ = W^T X^T (op(A) X - K^T Bq^T X) W`, `M̃ = W^T X^T M X W`.
+fn hamiltonian_shift(space: &Block, bq: &Mat<f64>, kt: &Mat<f64>, r: &Mat<f64>) -> Option<c64> {
+    let x = &space.v;
+    let w = gram_basis(x)?;
+    let l = w.ncols();
+    let xt = x.transpose();
+    let xtk = xt * kt;
+    let btx = bq.transpose() * x;
+    let ft = w.transpose() * ((xt * &space.av - &xtk * &btx) * &w);
+    let mt = w.transpose() * ((xt * &space.mv) * &w);
+    let bt = w.transpose() * (xt * bq);
+    let rt = w.transpose() * (xt * r);
+    let bb = &bt * bt.transpose();
+    let rr = &rt * rt.transpose();
+    // diag(M̃, M̃)^-1 [[F̃^T, B̃ B̃^T], [R̃ R̃^T, -F̃]]
+    let h = Mat::from_fn(2 * l, 2 * l, |i, j| match (i < l, j < l) {
+        (true, true) => ft[(j, i)],
+        (true, false) => bb[(i, j - l)],
+        (false, true) => rr[(i - l, j)],
+        (false, false) => -ft[(i - l, j - l)],
+    });
+    let mlu = mt.partial_piv_lu();
+    let top = faer::linalg::solvers::Solve::solve(&mlu, h.as_ref().subrows(0, l));
+    let bottom = faer::linalg::solvers::Solve::solve(&mlu, h.as_ref().subrows(l, l));
+    let g = Mat::from_fn(2 * l, 2 * l, |i, j| {
+        if i < l {
+            top[(i, j)]
+        } else {
+            bottom[(i - l, j)]
+        }
+    });
+    let eig = g.eigen().ok()?;
+    let (s, vecs) = (eig.S(), eig.U());
+    let mtc = crate::operator::to_complex(mt.as_ref());
+    let mut best: Option<(c64, f64)> = None;
+    for i in 0..2 * l {
+        let lam = s[i];
+        if !(lam.re < 0.0) || !lam.re.is_finite() || !lam.im.is_finite() {
+            continue;
+        }
+        let x = vecs.col(i).subrows(0, l);
+        let y = vecs.col(i).subrows(l, l);
+        let my = &mtc * y;
+        let xmy: c64 = x.adjoint() * &my;
+        let xmy = xmy.norm();
+        let yy = y.squared_norm_l2();
+        let tau = if xmy > 0.0 { yy / xmy } else { f64::INFINITY };
+        if best.map_or(true, |(_, t)| tau > t) {
+            best = Some((lam, tau));
+        }
+    }
+    best.map(|(lam, _)| {
+        if lam.im.abs() <= 1e-8 * lam.norm() {
+            c64::new(lam.re, 0.0)
+        } else {
+            c64::new(lam.re, lam.im.abs())
+        }
+    })
+}
+
+/// `W` with `X W` orthonormal (Gram matrix eigen-decomposition, directions
+/// below `1e-12` of the largest dropped); `None` for an empty `X`.
+fn gram_basis(x: &Mat<f64>) -> Option<Mat<f64>> {
+    let g = x.transpose() * x;
+    let e = g.as_ref().self_adjoint_eigen(faer::Side::Lower).ok()?;
+    let (s, v) = (e.S(), e.U());
+    let k = g.nrows();
+    let top = (0..k).map(|i| s[i]).fold(0.0, f64::max);
+    if !(top > 0.0) || !top.is_finite() {
+        return None;
+    }
+    let keep: Vec<usize> = (0..k).filter(|&i| s[i] > 1e-12 * top).collect();
+    Some(Mat::from_fn(k, keep.len(), |i, j| {
+        v[(i, keep[j])] / s[keep[j]].sqrt()
+    }))
+}
