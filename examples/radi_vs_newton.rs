@@ -26,6 +26,7 @@ impl WithOperator for Run {
             tol: self.2,
             max_steps: 3000,
             shifts: Default::default(),
+            prior: Vec::new(),
         };
         let r = radi(
             op,

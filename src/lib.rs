@@ -35,7 +35,7 @@ pub mod riccati;
 pub mod system;
 
 pub use algebra::{factor, lowrank, ordering, sparse};
-pub use analysis::spectrum;
+pub use analysis::{simulation, spectrum};
 pub use error::{Error, Result};
 pub use format::{atomic, bundle, mtx};
 pub use operator::{closed_loop, saddle, statespace};

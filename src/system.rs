@@ -409,6 +409,7 @@ impl Run<'_> {
         k0: Option<&Mat<f64>>,
         lambda: f64,
         spectra: &mut Spectra,
+        radi_shifts: &mut Vec<faer::c64>,
         events: &mut dyn FnMut(Event<'_>),
     ) -> Result<(NewtonResult, OpStats)> {
         let opts = NewtonOptions {
@@ -418,7 +419,15 @@ impl Run<'_> {
         let before = op.stats();
         let result = match self.start.method {
             Method::Newton => newton::solve(op, self.bq, self.cq, k0, &opts, events)?,
-            Method::Radi => crate::riccati::radi::solve(op, self.bq, self.cq, k0, &opts, events)?,
+            Method::Radi => {
+                let r = crate::riccati::radi::solve(op, self.bq, self.cq, k0, radi_shifts, &opts, events)?;
+                for q in &r.radi_shifts_used {
+                    if !radi_shifts.contains(q) {
+                        radi_shifts.push(*q);
+                    }
+                }
+                r
+            }
         };
         let stats = op.stats().since(&before);
         if !self.start.no_spectra {
@@ -446,11 +455,13 @@ impl Run<'_> {
         start_spectra.seconds = t.elapsed().as_secs_f64();
         start_spectra.stats = op.stats().since(&before);
         let mut outs = Vec::with_capacity(self.lambdas.len());
+        // RADI's shifts of earlier λ are factorized: candidates for reuse
+        let mut radi_shifts = Vec::new();
         for &lambda in self.lambdas {
             let t_lambda = Instant::now();
             on_lambda(lambda);
             let mut spectra = start_spectra.clone();
-            let mut run = self.newton_and_check(op, k0.as_ref(), lambda, &mut spectra, events);
+            let mut run = self.newton_and_check(op, k0.as_ref(), lambda, &mut spectra, &mut radi_shifts, events);
             if optimistic {
                 // from zero: an unstable open loop shows as a refusal of the
                 // shift computation, a diverged ADI, or an unstable end
@@ -469,7 +480,7 @@ impl Run<'_> {
                         k0 = Some(kb);
                         initial = info;
                         spectra = start_spectra.clone();
-                        run = self.newton_and_check(op, k0.as_ref(), lambda, &mut spectra, events);
+                        run = self.newton_and_check(op, k0.as_ref(), lambda, &mut spectra, &mut radi_shifts, events);
                     } else {
                         spectra.open_loop = start_spectra.open_loop.clone();
                     }

@@ -34,6 +34,7 @@ impl WithOperator for Radi {
             tol: 1e-13,
             max_steps: 4000,
             shifts: self.rule,
+            prior: Vec::new(),
         };
         radi(op, trans, &self.bq, r0, None, &shifts, &opts, &mut |_| {})
     }

@@ -109,6 +109,26 @@ pub fn flow_residual(
     p: &[f64],
     jacobian: bool,
 ) -> FlowResidual {
+    residual_parts(space, data, u, p, jacobian, true)
+}
+
+/// The volume terms of [`flow_residual`] alone (no Robin or outflow traction
+/// terms): tested with a function supported on a boundary part, minus it is
+/// the force of the fluid on that part, whatever condition holds there
+/// (Green's formula; on a Robin segment the traction is the penalty term
+/// that the full residual balances).
+pub fn volume_residual(space: &Space, data: &FlowData, u: &[f64], p: &[f64]) -> FlowResidual {
+    residual_parts(space, data, u, p, false, false)
+}
+
+fn residual_parts(
+    space: &Space,
+    data: &FlowData,
+    u: &[f64],
+    p: &[f64],
+    jacobian: bool,
+    boundary: bool,
+) -> FlowResidual {
     let rule = radon7();
     let nt = space.mesh.triangles.len();
     let mut ru = vec![0.0; 2 * space.nnodes()];
@@ -183,6 +203,9 @@ pub fn flow_residual(
     // boundary terms
     let (et, ew) = edge_rule(4);
     for (a, b, e, tag) in space.boundary_edges.iter().copied() {
+        if !boundary {
+            break;
+        }
         let robin = tag.velocity_robin();
         let traction = tag.kind == Boundary::Outflow && data.traction.is_some();
         if !robin && !traction {

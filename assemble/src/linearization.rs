@@ -36,11 +36,14 @@
 //! residual: `F_d = -R_u(w, p)[φ_x]`, `F_l = -R_u(w, p)[φ_y]` with φ_x, φ_y the
 //! P2 functions that are e_x, e_y at the Γ_r nodes and zero elsewhere (the
 //! volume-integral formula, exact for discrete solutions and second-order
-//! accurate, unlike integrating element stresses over Γ_r).
+//! accurate, unlike integrating element stresses over Γ_r). `R_u` is the
+//! volume part of the residual: on control segments that lie on the body the
+//! traction is the Robin penalty term, which the full residual balances to
+//! zero, so it must not enter (it did before: drag lost the force on them).
 
 use crate::assembly::{
     concentration_operators, control_loads, coupling, flow_residual, gradient, velocity_mass,
-    FlowData,
+    volume_residual, FlowData,
 };
 use crate::dofs::{chains, Space};
 use crate::mesh::{Boundary, Mesh, Tag};
@@ -235,9 +238,12 @@ fn dense_cols(rows: &[usize], cols: &[Vec<f64>], n: usize) -> Mat<f64> {
     Mat::from_fn(n, cols.len(), |i, k| cols[k][rows[i]])
 }
 
-/// Drag and lift from the full momentum residual at the steady state.
+/// Drag and lift from the momentum residual's volume terms at the steady
+/// state, tested with the body's nodes: the no-slip parts and the control
+/// segments on it alike (on those the traction is the Robin penalty term,
+/// which the full residual would cancel).
 pub fn forces(space: &Space, data: &FlowData, flow: &SteadyFlow) -> (f64, f64) {
-    let r = flow_residual(space, data, &flow.u, &flow.p, false);
+    let r = volume_residual(space, data, &flow.u, &flow.p);
     let (_, nodes) = obstacle_nodes(space);
     let (mut fx, mut fy) = (0.0, 0.0);
     for n in nodes {

@@ -182,3 +182,66 @@ fn schaefer_turek_2d1_drag_and_lift() {
     assert!((cl - 0.010618948146).abs() < 0.02 * 0.010619, "c_L = {cl}");
     assert!((dp - 0.11752016697).abs() < 0.005 * 0.1175, "Δp = {dp}");
 }
+
+/// The same mesh with two control segments on the cylinder (arcs of 36°
+/// around the top and the bottom, 20 % of its surface, symmetric about the
+/// horizontal axis, as in the NSE cylinder data), still in `obstacle`.
+fn with_controls_on_the_cylinder(m: &Mesh) -> Mesh {
+    let boundary = m
+        .boundary
+        .iter()
+        .map(|&([a, b], tag)| {
+            let (pa, pb) = (m.vertices[a], m.vertices[b]);
+            let th = (0.5 * (pa[1] + pb[1]) - CY).atan2(0.5 * (pa[0] + pb[0]) - CX);
+            let control = if tag.kind != Boundary::Obstacle {
+                None
+            } else if (th - PI / 2.0).abs() < PI / 10.0 {
+                Some(1)
+            } else if (th + PI / 2.0).abs() < PI / 10.0 {
+                Some(2)
+            } else {
+                None
+            };
+            ([a, b], Tag { kind: tag.kind, control })
+        })
+        .collect();
+    Mesh::new(m.vertices.clone(), m.triangles.clone(), m.generation.clone(), boundary).unwrap()
+}
+
+/// Drag and lift must count the force on control segments that lie on the
+/// body: with zero control the Robin segments are penalized no-slip, so the
+/// forces agree with the mesh without them to the order of the penalty, and
+/// c_D stays at the benchmark's value (before the fix the control segments'
+/// traction was lost: c_D 4.5 instead of 5.6).
+#[test]
+fn control_segments_on_the_cylinder_keep_the_forces() {
+    let plain = cylinder_mesh(16, 8, 5, 6, 5, 40);
+    let ctrl = with_controls_on_the_cylinder(&plain);
+    let n_ctrl = ctrl.boundary.iter().filter(|(_, t)| t.control.is_some()).count();
+    let n_body = ctrl.boundary.iter().filter(|(_, t)| t.kind == Boundary::Obstacle).count();
+    assert!(n_ctrl * 10 >= n_body && n_ctrl * 10 <= 3 * n_body, "{n_ctrl} of {n_body}");
+    let scale = 2.0 / (0.2 * 0.2 * 0.1);
+    let run = |m: &Mesh, penalty: f64| {
+        let p = Params {
+            re: 1000.0,
+            sc: 1.0,
+            inflow_peak: 0.3,
+            penalty,
+            ..Default::default()
+        };
+        let a = assemble(m.clone(), &p, &mut |_| {}).unwrap();
+        (a.drag * scale, a.lift * scale)
+    };
+    let (cd0, cl0) = run(&plain, 1e-3);
+    let mut diffs = Vec::new();
+    for eps in [1e-3, 1e-4] {
+        let (cd, cl) = run(&ctrl, eps);
+        eprintln!("penalty {eps:e}: c_D = {cd:.5} (without controls {cd0:.5}), c_L = {cl:.5} ({cl0:.5})");
+        assert!((cd - 5.5795).abs() < 0.01 * 5.5795, "c_D = {cd} with control segments");
+        diffs.push(((cd - cd0).abs(), (cl - cl0).abs()));
+    }
+    // the difference is the penalty's: it shrinks with ε
+    eprintln!("|Δc_D|, |Δc_L| at ε = 1e-3, 1e-4: {diffs:?}");
+    assert!(diffs[0].0 < 0.01 * cd0, "{diffs:?}");
+    assert!(diffs[1].0 < 0.3 * diffs[0].0 + 1e-4, "{diffs:?}");
+}

@@ -18,6 +18,7 @@ use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::time::Instant;
 
+mod simulate_cmd;
 mod spectrum_cmd;
 mod study;
 
@@ -37,8 +38,10 @@ enum Form {
     Kleinman,
 }
 
-#[derive(Clone, Copy, Debug, ValueEnum)]
+#[derive(Clone, Copy, Debug, PartialEq, ValueEnum)]
 enum MethodArg {
+    /// RADI unless --k0 or an option only Newton-ADI has is given (or --no-spectra with a bundle's K0)
+    Auto,
     /// Newton-ADI: a Lyapunov equation by low-rank ADI per Newton step
     Newton,
     /// RADI: the Riccati equation in one sweep of low-rank updates (from zero or the Bernoulli feedback)
@@ -150,6 +153,8 @@ enum Command {
     Study(StudyCli),
     /// Rightmost finite eigenvalues of a bundle's pencil on the hidden manifold (open loop, or closed loop with --k)
     Spectrum(spectrum_cmd::SpectrumCli),
+    /// The linearized system in time (Crank-Nicolson on the index-2 DAE), open loop and with --k closed loop: open.csv, closed.csv, simulation.json, simulation.svg
+    Simulate(simulate_cmd::SimulateCli),
 }
 
 /// The plain solve: `solve BUNDLE --out DIR [options]`.
@@ -226,9 +231,12 @@ struct Cli {
     /// How K0 is found when neither --k0 nor the bundle gives one
     #[arg(long, value_enum, default_value_t = InitialArg::Bernoulli)]
     initial: InitialArg,
-    /// The algorithm: Newton-ADI, or RADI (which ignores a bundle's K0 and refuses --k0: it needs the X0 behind a K0; it stops at --residual-tol, default 1e-10)
-    #[arg(long, value_enum, default_value_t = MethodArg::Newton, conflicts_with = "k0")]
+    /// The algorithm: RADI (which ignores a bundle's K0 and refuses --k0: it needs the X0 behind a K0; it stops at --residual-tol, default 1e-10), Newton-ADI, or auto: RADI unless --k0 or an option only Newton has is given, or --no-spectra leaves a bundle's K0 the only start (see docs/solve.md)
+    #[arg(long, value_enum, default_value_t = MethodArg::Auto)]
     method: MethodArg,
+    /// Options given on the command line that only Newton-ADI uses (filled after parsing)
+    #[arg(skip)]
+    newton_only: Vec<&'static str>,
     /// RADI's shifts: residual Hamiltonian shifts, one per step (a shift already factorized is reused when within --radi-shift-reuse), or Penzl's shifts cycled
     #[arg(long, value_enum, default_value_t = RadiShiftsArg::Hamiltonian)]
     radi_shifts: RadiShiftsArg,
@@ -352,10 +360,7 @@ fn run(cli: &Cli) -> Result<i32> {
             InitialArg::Bernoulli => Initial::Bernoulli,
             InitialArg::Zero => Initial::Zero,
         },
-        method: match cli.method {
-            MethodArg::Newton => Method::Newton,
-            MethodArg::Radi => Method::Radi,
-        },
+        method: method_of(cli, &b),
         spectrum,
         no_spectra: cli.no_spectra,
     };
@@ -468,7 +473,7 @@ fn write_summary(
                 "newton_steps": r.steps.len(),
                 "adi_steps_total": r.steps.iter().map(|st| st.adi_steps).sum::<usize>(),
                 "final_residual": r.steps.last().map(|st| st.residual).or(r.radi.last().map(|st| st.residual)),
-                "final_rel_change": r.steps.last().map(|st| st.rel_change),
+                "final_rel_change": r.steps.last().map(|st| st.rel_change).or(r.radi.last().map(|st| st.rel_change)),
                 "closed_loop_stable": o.spectra.closed_loop_stable,
                 "seconds": o.seconds,
             })
@@ -550,7 +555,7 @@ fn initial_gain(cli: &Cli, b: &Bundle, equation: Equation) -> Result<Option<Mat<
         Equation::Control => s.inputs(),
         Equation::Filter => s.p,
     };
-    let radi = matches!(cli.method, MethodArg::Radi);
+    let radi = method_of(cli, b) == Method::Radi;
     if radi && b.k0.is_some() && !cli.no_k0 && !cli.quiet && equation == Equation::Control {
         flowlqr::say!(
             "note: RADI starts from zero or the Bernoulli feedback, not from the bundle's K0 (it needs the X0 behind a K0)"
@@ -863,9 +868,9 @@ fn write_outputs(
         "newton_steps": r.steps.len(),
         "adi_steps_total": adi_total,
         "adi_steps_average": if r.steps.is_empty() { 0.0 } else { adi_total as f64 / r.steps.len() as f64 },
-        "final_rel_change": last.map(|st| st.rel_change),
+        "final_rel_change": last.map(|st| st.rel_change).or(r.radi.last().map(|st| st.rel_change)),
         "final_residual": last.map(|st| st.residual).or(r.radi.last().map(|st| st.residual)),
-        "method": if r.radi.is_empty() && !matches!(cli.method, MethodArg::Radi) { "newton" } else { "radi" },
+        "method": if r.radi.is_empty() && method_of(cli, b) == Method::Newton { "newton" } else { "radi" },
         "radi_steps": r.radi,
         "residual_definition": "||Π~ R(X) Π~^T||_2 / ||λ Π~ C^T C Π~^T||_2 (control; B B^T for the filter), from low-rank factors",
         "steps": r.steps,
@@ -927,13 +932,69 @@ struct StudyCli {
     quiet: bool,
 }
 
+/// The options only Newton-ADI uses (their clap ids): given on the command
+/// line, they make `--method auto` choose Newton.
+const NEWTON_ONLY: [&str; 9] = [
+    "k0",
+    "newton_form",
+    "newton_tol",
+    "adi_tol",
+    "max_newton",
+    "no_inexact",
+    "forcing",
+    "no_line_search",
+    "write_z",
+];
+
+/// The method of a run: `--method`, with `auto` resolved (RADI by the
+/// benchmark of docs/benchmarks.md, unless the run asks for Newton's
+/// options, or its only start is the bundle's K0 because spectra are off).
+fn method_of(cli: &Cli, b: &Bundle) -> Method {
+    match cli.method {
+        MethodArg::Newton => Method::Newton,
+        MethodArg::Radi => Method::Radi,
+        MethodArg::Auto => {
+            let k0_only_start = cli.no_spectra && b.k0.is_some() && !cli.no_k0;
+            if !cli.newton_only.is_empty() || k0_only_start {
+                Method::Newton
+            } else {
+                Method::Radi
+            }
+        }
+    }
+}
+
 fn main() -> ExitCode {
-    let top = Top::parse();
+    use clap::{CommandFactory, FromArgMatches};
+    let matches = Top::command().get_matches();
+    let mut top = match Top::from_arg_matches(&matches) {
+        Ok(t) => t,
+        Err(e) => e.exit(),
+    };
+    top.solve.newton_only = NEWTON_ONLY
+        .iter()
+        .copied()
+        .filter(|id| {
+            matches.try_contains_id(id).unwrap_or(false)
+                && matches.value_source(id) == Some(clap::parser::ValueSource::CommandLine)
+        })
+        .collect();
+    if top.solve.method == MethodArg::Radi {
+        if let Some(o) = top.solve.newton_only.first() {
+            let e = Error::Input(format!(
+                "--{} is an option of Newton-ADI, not of --method radi",
+                o.replace('_', "-")
+            ));
+            flowlqr::say!("error: {e}");
+            return ExitCode::from(e.exit_code() as u8);
+        }
+    }
     let res = match &top.command {
         Some(Command::Study(s)) => {
             study::run_study(&s.study, &s.out, s.page.as_deref(), s.quiet, s.render_only)
         }
         Some(Command::Spectrum(s)) => spectrum_cmd::run(s),
+        Some(Command::Simulate(s)) => simulate_cmd::run(s),
         None => run(&top.solve),
     };
     match res {

@@ -38,6 +38,8 @@ fn converged_run_writes_k_report_and_plot() {
         "--quiet",
         "--lambda",
         "1,10",
+        "--method",
+        "newton",
     ]);
     assert_eq!(code, 0, "{err}");
     assert!(err.is_empty(), "--quiet must be quiet: {err}");
@@ -555,7 +557,7 @@ fn method_radi_reaches_newtons_gain_and_refuses_a_k0() {
         args.extend_from_slice(extra);
         solve(&args)
     };
-    let (code, err) = run("newton", &[]);
+    let (code, err) = run("newton", &["--method", "newton"]);
     assert_eq!(code, 0, "{err}");
     let (code, err) = run("radi", &["--method", "radi"]);
     assert_eq!(code, 0, "{err}");
@@ -584,4 +586,111 @@ fn method_radi_reaches_newtons_gain_and_refuses_a_k0() {
     let (code, err) = run("bad", &["--method", "radi", "--k0", k0.to_str().unwrap()]);
     assert_eq!(code, 2, "{err}");
     assert!(err.contains("--k0") && err.contains("--method"), "{err}");
+    let (code, err) = run("bad2", &["--method", "radi", "--newton-form", "kleinman"]);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("--newton-form"), "{err}");
+    // the default, auto: RADI, but Newton-ADI with a K0 or Newton's options
+    let method = |out: &str, extra: &[&str]| {
+        let (code, err) = run(out, extra);
+        assert_eq!(code, 0, "{err}");
+        let rep: serde_json::Value = serde_json::from_str(
+            &std::fs::read_to_string(d.join(out).join("report.json")).unwrap(),
+        )
+        .unwrap();
+        rep["method"].as_str().unwrap().to_string()
+    };
+    assert_eq!(method("auto", &[]), "radi");
+    assert_eq!(method("auto_k0", &["--k0", k0.to_str().unwrap()]), "newton");
+    assert_eq!(method("auto_kleinman", &["--newton-form", "kleinman"]), "newton");
+    let rel = (&kn - &k("auto")).norm_l2() / kn.norm_l2();
+    assert!(rel < 1e-8, "the default run's gain differs from Newton-ADI's by {rel:.1e}");
+}
+
+#[test]
+fn simulate_writes_open_and_closed_loop_and_refuses_bad_input() {
+    let d = tmp("simulate");
+    let b = Synthetic {
+        sigma: 0.4,
+        ..Default::default()
+    }
+    .bundle();
+    write(&b, &d.join("bundle"));
+    let bundle = d.join("bundle");
+    let out = d.join("out");
+    let (code, err) = solve(&[
+        bundle.to_str().unwrap(),
+        "--out",
+        d.join("k").to_str().unwrap(),
+        "--quiet",
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let k = d.join("k/K.mtx");
+    let sim = |extra: &[&str]| {
+        let mut args = vec![
+            "simulate",
+            bundle.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+            "--quiet",
+            "--t-end",
+            "4",
+            "--dt",
+            "0.05",
+        ];
+        args.extend_from_slice(extra);
+        solve(&args)
+    };
+    let (code, err) = sim(&["--k", k.to_str().unwrap(), "--every", "4"]);
+    assert_eq!(code, 0, "{err}");
+    assert!(err.is_empty(), "--quiet must be quiet: {err}");
+    let p = b.sizes().p;
+    for f in ["open.csv", "closed.csv"] {
+        let text = std::fs::read_to_string(out.join(f)).unwrap();
+        let mut lines = text.lines();
+        let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+        let mut want = vec!["t".to_string(), "energy".into(), "u_norm".into()];
+        want.extend((1..=p).map(|i| format!("y{i}")));
+        assert_eq!(header, want);
+        let rows: Vec<Vec<f64>> = lines
+            .map(|l| l.split(',').map(|v| v.parse().unwrap()).collect())
+            .collect();
+        // 80 steps, every 4th kept: t = 0, 0.2, ..., 4
+        assert_eq!(rows.len(), 21, "{f}");
+        assert!((rows[0][1] - 1.0).abs() < 1e-12, "x0 is M-normalized: {}", rows[0][1]);
+        assert!((rows[20][0] - 4.0).abs() < 1e-12);
+        if f == "open.csv" {
+            assert!(rows.iter().all(|r| r[2] == 0.0), "no control in the open loop");
+        } else {
+            assert!(rows[0][2] > 0.0, "u = -K x0 is not zero");
+        }
+    }
+    let rep: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("simulation.json")).unwrap()).unwrap();
+    let (open, closed) = (
+        rep["open"]["growth_rate"].as_f64().unwrap(),
+        rep["closed"]["growth_rate"].as_f64().unwrap(),
+    );
+    assert!(closed < open, "the feedback must damp: {closed} vs {open}");
+    assert_eq!(rep["x0"]["source"], "rightmost");
+    assert!(std::fs::read_to_string(out.join("simulation.svg")).unwrap().starts_with("<svg"));
+    // without --k: no closed.csv left from the run before
+    let (code, err) = sim(&["--x0", "random"]);
+    assert_eq!(code, 0, "{err}");
+    assert!(!out.join("closed.csv").exists());
+    // bad input: one line, exit 2, nothing written
+    let bad = d.join("bad");
+    for (extra, needle) in [
+        (vec!["--dt", "0"], "--dt"),
+        (vec!["--every", "0"], "--every"),
+        (vec!["--x0", d.join("k/K.mtx").to_str().unwrap()], "initial state"),
+        (vec!["--k", bundle.join("Bz.mtx").to_str().unwrap()], "Bz.mtx"),
+    ] {
+        let mut args = vec!["simulate", bundle.to_str().unwrap(), "--out", bad.to_str().unwrap(), "--quiet"];
+        args.extend(extra.iter().copied());
+        let (code, err) = solve(&args);
+        assert_eq!(code, 2, "{args:?}: {err}");
+        assert_eq!(err.trim().lines().count(), 1, "{err}");
+        assert!(err.contains(needle), "{needle}: {err}");
+        assert!(!bad.join("open.csv").exists());
+    }
 }

@@ -494,6 +494,104 @@ fn tick_step(range: f64) -> f64 {
         .unwrap_or(10.0 * p)
 }
 
+/// Curves over time (simulations): linear `x`, linear or log10 `y` (then
+/// non-positive values are skipped), nice ticks, no markers.
+pub fn time_figure(title: &str, xlabel: &str, ylabel: &str, series: &[Series], log_y: bool) -> Figure {
+    let (w, h) = (720.0, 360.0);
+    let (l, r, t, b) = (80.0, 230.0, 40.0, 50.0);
+    let mut f = Figure::new(w, h);
+    let ty = |y: f64| if log_y { y.log10() } else { y };
+    let pts: Vec<(f64, f64)> = series
+        .iter()
+        .flat_map(|s| s.points.iter().copied())
+        .filter(|p| p.0.is_finite() && p.1.is_finite() && (!log_y || p.1 > 0.0))
+        .map(|p| (p.0, ty(p.1)))
+        .collect();
+    let fold = |g: fn(&(f64, f64)) -> f64, init: f64, m: fn(f64, f64) -> f64| {
+        pts.iter().map(g).fold(init, m)
+    };
+    let (x0, x1) = (fold(|p| p.0, f64::INFINITY, f64::min), fold(|p| p.0, f64::NEG_INFINITY, f64::max));
+    let (x0, x1) = if x0 < x1 { (x0, x1) } else { (0.0, 1.0) };
+    let (mut y0, mut y1) = (fold(|p| p.1, f64::INFINITY, f64::min), fold(|p| p.1, f64::NEG_INFINITY, f64::max));
+    if !(y0 < y1) {
+        let c = if y0.is_finite() { y0 } else { 0.0 };
+        (y0, y1) = (c - 1.0, c + 1.0);
+    } else if log_y {
+        (y0, y1) = (y0.floor(), y1.ceil());
+    } else {
+        let pad = 0.05 * (y1 - y0);
+        (y0, y1) = (y0 - pad, y1 + pad);
+    }
+    let sx = |x: f64| l + (x - x0) / (x1 - x0) * (w - l - r);
+    let sy = |y: f64| t + (y1 - y) / (y1 - y0) * (h - t - b);
+    f.text((l + w - r) / 2.0, 22.0, title, Anchor::Middle, 14.0);
+    let dx = tick_step(x1 - x0);
+    let mut x = (x0 / dx).ceil() * dx;
+    while x <= x1 + 1e-9 * dx {
+        f.line(sx(x), t, sx(x), h - b, "#eee", 1.0);
+        f.text(sx(x), h - b + 16.0, format!("{}", (x / dx).round() * dx), Anchor::Middle, 12.0);
+        x += dx;
+    }
+    let dy = if log_y { ((y1 - y0) / 8.0).ceil().max(1.0) } else { tick_step(y1 - y0) };
+    let mut y = (y0 / dy).ceil() * dy;
+    while y <= y1 + 1e-9 * dy {
+        f.line(l, sy(y), w - r, sy(y), "#eee", 1.0);
+        let label = if log_y {
+            format!("1e{}", y.round() as i64)
+        } else {
+            let digits = (-dy.log10().floor()).max(0.0) as usize;
+            format!("{:.*}", digits, (y / dy).round() * dy)
+        };
+        f.text(l - 6.0, sy(y) + 4.0, label, Anchor::End, 12.0);
+        y += dy;
+    }
+    f.rect(l, t, w - l - r, h - t - b, None, Some("black"), 1.0);
+    f.text((l + w - r) / 2.0, h - 10.0, xlabel, Anchor::Middle, 12.0);
+    f.vtext(16.0, (t + h - b) / 2.0, ylabel);
+    for (i, ser) in series.iter().enumerate() {
+        let c = COLORS[i % COLORS.len()];
+        let p: Vec<(f64, f64)> = ser
+            .points
+            .iter()
+            .filter(|p| p.0.is_finite() && p.1.is_finite() && (!log_y || p.1 > 0.0))
+            .map(|p| (sx(p.0), sy(ty(p.1)).clamp(t, h - b)))
+            .collect();
+        if p.len() > 1 {
+            f.shapes.push(Shape::Poly { points: p, color: c, width: 1.5 });
+        }
+        let ly = t + 16.0 + 18.0 * i as f64;
+        f.line(w - r + 10.0, ly, w - r + 30.0, ly, c, 2.0);
+        f.text(w - r + 36.0, ly + 4.0, ser.label.clone(), Anchor::Start, 12.0);
+    }
+    f
+}
+
+/// Figures one above the other, as one figure.
+pub fn stack(figures: Vec<Figure>) -> Figure {
+    let width = figures.iter().map(|f| f.width).fold(0.0, f64::max);
+    let mut out = Figure::new(width, 0.0);
+    out.shapes.clear();
+    let mut dy = 0.0;
+    for f in figures {
+        for s in f.shapes {
+            out.shapes.push(match s {
+                Shape::Line { x1, y1, x2, y2, color, width } => Shape::Line { x1, y1: y1 + dy, x2, y2: y2 + dy, color, width },
+                Shape::Poly { points, color, width } => Shape::Poly {
+                    points: points.into_iter().map(|(x, y)| (x, y + dy)).collect(),
+                    color,
+                    width,
+                },
+                Shape::Circle { x, y, r, color } => Shape::Circle { x, y: y + dy, r, color },
+                Shape::Rect { x, y, w, h, fill, stroke, opacity } => Shape::Rect { x, y: y + dy, w, h, fill, stroke, opacity },
+                Shape::Text { x, y, text, anchor, size, vertical } => Shape::Text { x, y: y + dy, text, anchor, size, vertical },
+            });
+        }
+        dy += f.height;
+    }
+    out.height = dy;
+    out
+}
+
 /// Points in the complex plane (eigenvalues) on linear axes, one marker
 /// colour per series, with the imaginary axis drawn: `Re λ` across, `Im λ` up.
 pub fn scatter_figure(title: &str, series: &[Series]) -> Figure {

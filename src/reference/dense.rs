@@ -156,9 +156,53 @@ pub fn reference_gain(
     Ok(bq.transpose() * &x * m)
 }
 
+/// `exp(a)` by scaling and squaring with a Taylor polynomial of degree 20
+/// (`||a / 2^s||_F <= 1/2`: truncation below `1e-16` relative), for the
+/// reference solutions of linear simulations on small cases.
+pub fn expm(a: &Mat<f64>) -> Mat<f64> {
+    let n = a.nrows();
+    let nrm = a.norm_l2();
+    let s = if nrm > 0.5 { (nrm / 0.5).log2().ceil() as i32 } else { 0 };
+    let a = a * faer::Scale(0.5f64.powi(s));
+    let mut term = Mat::<f64>::identity(n, n);
+    let mut e = term.clone();
+    for k in 1..=20 {
+        term = (&term * &a) * faer::Scale(1.0 / k as f64);
+        e += &term;
+    }
+    for _ in 0..s {
+        e = &e * &e;
+    }
+    e
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn expm_of_a_rotation_and_a_diagonal() {
+        // exp(t [[0, -1], [1, 0]]) = [[cos t, -sin t], [sin t, cos t]]
+        let t = 7.3;
+        let a = Mat::from_fn(2, 2, |i, j| match (i, j) {
+            (0, 1) => -t,
+            (1, 0) => t,
+            _ => 0.0,
+        });
+        let e = expm(&a);
+        let r = Mat::from_fn(2, 2, |i, j| match (i, j) {
+            (0, 0) | (1, 1) => t.cos(),
+            (0, 1) => -t.sin(),
+            _ => t.sin(),
+        });
+        assert!((&e - &r).norm_l2() < 1e-13, "{:?}", e);
+        let d = Mat::from_fn(3, 3, |i, j| if i == j { -(i as f64) * 3.0 } else { 0.0 });
+        let e = expm(&d);
+        for i in 0..3 {
+            let x = (-(i as f64) * 3.0).exp();
+            assert!((e[(i, i)] - x).abs() < 1e-14 * x.max(1e-300) + 1e-300, "{}", e[(i, i)]);
+        }
+    }
 
     #[test]
     fn scalar_care_matches_closed_form() {

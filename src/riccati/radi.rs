@@ -45,6 +45,8 @@ pub struct RadiOptions {
     pub max_steps: usize,
     /// How the shifts are chosen.
     pub shifts: RadiShiftRule,
+    /// Shifts factorized before (an earlier λ), reused when near a proposal.
+    pub prior: Vec<c64>,
 }
 
 /// One RADI step as reported.
@@ -56,6 +58,8 @@ pub struct RadiStep {
     pub residual: f64,
     /// Rank of the solution factor so far.
     pub rank: usize,
+    /// `||K_new - K_old||_F / ||K_new||_F` of the step (a pair: of both).
+    pub rel_change: f64,
 }
 
 /// Outcome of a RADI run.
@@ -69,6 +73,8 @@ pub struct RadiResult {
     pub dropped_imag: f64,
     /// Distinct shifts used (each one factorization).
     pub distinct_shifts: usize,
+    /// Those shifts (upper members of pairs), in order of first use.
+    pub used_shifts: Vec<c64>,
 }
 
 /// Run RADI from `kt0` (zero when `None`; see the module docs for what it
@@ -102,6 +108,7 @@ pub fn radi<O: Operator>(
             why: String::new(),
             dropped_imag,
             distinct_shifts: 0,
+            used_shifts: Vec::new(),
         });
     }
     let pairs: Vec<c64> = shifts
@@ -114,7 +121,7 @@ pub fn radi<O: Operator>(
             "RADI needs shifts with negative real part".into(),
         ));
     }
-    let mut chooser = ShiftChooser::new(opts.shifts.clone(), pairs);
+    let mut chooser = ShiftChooser::new(opts.shifts.clone(), pairs, opts.prior.clone());
     let (mut rank, mut step) = (0usize, 0usize);
     let mut least = f64::INFINITY;
     loop {
@@ -130,10 +137,12 @@ pub fn radi<O: Operator>(
                 ),
                 dropped_imag,
                 distinct_shifts: chooser.distinct(),
+                used_shifts: chooser.used().to_vec(),
             });
         }
         let q = chooser.next(op, trans, bq, &kt, &r)?;
         let p = r.ncols();
+        let kt_old = kt.clone();
         if q.im == 0.0 {
             let v = real_step(op, trans, bq, q.re, &mut r, &mut kt)?;
             chooser.record(op, trans, v, p);
@@ -159,6 +168,7 @@ pub fn radi<O: Operator>(
             shift: [q.re, q.im],
             residual: res,
             rank,
+            rel_change: (&kt - &kt_old).norm_l2() / kt.norm_l2().max(1e-300),
         };
         progress(&st);
         steps.push(st);
@@ -167,6 +177,7 @@ pub fn radi<O: Operator>(
         }
         least = least.min(res);
         let distinct_shifts = chooser.distinct();
+        let used_shifts = chooser.used().to_vec();
         let stop = |converged: bool, why: String, kt: Mat<f64>, steps: Vec<RadiStep>| RadiResult {
             kt,
             steps,
@@ -174,6 +185,7 @@ pub fn radi<O: Operator>(
             why,
             dropped_imag,
             distinct_shifts,
+            used_shifts,
         };
         if res <= opts.tol {
             return Ok(stop(true, String::new(), kt, steps));
@@ -333,17 +345,20 @@ fn update(
     *kt += &mvy * vb;
 }
 
-/// The Riccati equation of `opts` by RADI, as [`crate::newton::solve`] takes
+/// The Riccati equation of `opts` by RADI (`prior`: shifts factorized for an
+/// earlier λ, candidates for reuse), as [`crate::newton::solve`] takes
 /// it (the same checks, projected constant term and initial gain; `k0` must
 /// come with an `X0`, see the module docs), stopping at the normalized
 /// residual `opts.residual_tol` (default 1e-10; the same definition as
 /// Newton's) or after `opts.max_adi` steps. Shifts: Penzl's of the closed loop
 /// of `k0` (`ShiftSource::Penzl`), or the given list, cycled.
+#[allow(clippy::too_many_arguments)]
 pub fn solve<O: Operator>(
     op: &mut O,
     bq: &Mat<f64>,
     cq: &Mat<f64>,
     k0: Option<&Mat<f64>>,
+    prior: &[c64],
     opts: &crate::newton::NewtonOptions,
     events: &mut dyn FnMut(crate::newton::Event<'_>),
 ) -> Result<crate::newton::NewtonResult> {
@@ -367,6 +382,7 @@ pub fn solve<O: Operator>(
         tol: opts.residual_tol.unwrap_or(1e-10),
         max_steps: opts.max_adi,
         shifts: opts.radi_shifts.clone(),
+        prior: prior.to_vec(),
     };
     let r = radi(
         op,
@@ -390,5 +406,6 @@ pub fn solve<O: Operator>(
         shifts_refreshed: Vec::new(),
         shift_sets: plan.sets,
         radi: r.steps,
+        radi_shifts_used: r.used_shifts,
     })
 }

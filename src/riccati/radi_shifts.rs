@@ -65,20 +65,30 @@ pub struct ShiftChooser {
     blocks: VecDeque<Block>,
     /// Shifts used so far (upper member of a pair), each a factorization.
     used: Vec<c64>,
+    /// Shifts factorized before this run (an earlier λ): candidates for reuse.
+    prior: Vec<c64>,
 }
 
 impl ShiftChooser {
     /// `cycle`: Penzl's shifts (upper members of pairs, `Re < 0`): the rule
     /// `Cycle` uses them, `Hamiltonian` falls back to them when the projected
     /// pencil offers no stable eigenvalue.
-    pub fn new(rule: RadiShiftRule, cycle: Vec<c64>) -> Self {
+    /// `prior`: shifts factorized before (for an earlier λ), reused like
+    /// Penzl's.
+    pub fn new(rule: RadiShiftRule, cycle: Vec<c64>, prior: Vec<c64>) -> Self {
         ShiftChooser {
             rule,
             cycle,
             next_in_cycle: 0,
             blocks: VecDeque::new(),
             used: Vec::new(),
+            prior,
         }
+    }
+
+    /// The distinct shifts used, in order of first use.
+    pub fn used(&self) -> &[c64] {
+        &self.used
     }
 
     /// How many distinct shifts were used.
@@ -151,7 +161,8 @@ impl ShiftChooser {
         }
     }
 
-    /// The candidate nearest to `q` (Penzl's shifts and those used so far)
+    /// The candidate nearest to `q` (Penzl's shifts, those of earlier runs
+    /// and those used so far)
     /// when within `reuse` of it, else `q` (distance: `|ln c - ln q|`, so
     /// relative in modulus and angle alike).
     fn reuse(&self, q: c64) -> c64 {
@@ -161,6 +172,7 @@ impl ShiftChooser {
         let d = |c: c64| (c.ln() - q.ln()).norm();
         self.cycle
             .iter()
+            .chain(self.prior.iter())
             .chain(self.used.iter())
             .copied()
             .map(|c| (c, d(c)))

@@ -310,6 +310,7 @@ impl Iteration {
             shifts_refreshed: plan.refreshed,
             shift_sets: plan.sets,
             radi: Vec::new(),
+            radi_shifts_used: Vec::new(),
         }
     }
 

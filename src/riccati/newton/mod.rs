@@ -183,6 +183,8 @@ pub struct NewtonResult {
     /// The steps of RADI when it solved the equation instead (`--method
     /// radi`; `steps` is then empty).
     pub radi: Vec<crate::riccati::radi::RadiStep>,
+    /// RADI: the distinct shifts it used (upper members of pairs).
+    pub radi_shifts_used: Vec<faer::c64>,
 }
 
 /// Progress events for a user interface.
