@@ -1,6 +1,8 @@
 //! `assemble --level NAME --re RE --sc SC --out DIR`: the whole NAVIER side.
 
 use crate::AssembleArgs;
+use crate::mesh_cmd::GeometryKind;
+use assemble::cylinder;
 use assemble::linearization::{assemble, Params};
 use assemble::output::write_bundle;
 use assemble::steady::SteadyOptions;
@@ -20,11 +22,22 @@ pub fn run(a: &AssembleArgs) -> Result<()> {
             "assemble: give --level NAME (see `assemble mesh --list`) or --mesh FILE.msh".into(),
         ));
     }
+    let cylinder = a.source.geometry == GeometryKind::Cylinder && a.source.mesh.is_none();
+    if cylinder && a.inflow_peak != 1.0 {
+        return Err(Error::Input(
+            "--inflow-peak: on the cylinder --re sets it (U_peak = 1.5 Re ν / D, ν = 1e-3, D = 0.1)".into(),
+        ));
+    }
+    if cylinder && !(a.re > 0.0 && a.re.is_finite()) {
+        return Err(Error::Input(format!("--re must be positive, got {}", a.re)));
+    }
+    // the cylinder's Re is the benchmark's U_mean D / ν at ν = 1e-3; Params
+    // take 1/ν with the peak inflow velocity
     let params = Params {
-        re: a.re,
+        re: if cylinder { 1.0 / cylinder::NU } else { a.re },
         sc: a.sc,
         penalty: a.penalty,
-        inflow_peak: a.inflow_peak,
+        inflow_peak: if cylinder { cylinder::inflow_peak(a.re) } else { a.inflow_peak },
         h_in: a.h_in,
         steady: SteadyOptions {
             tol: a.steady_tol,
@@ -84,7 +97,12 @@ pub fn run(a: &AssembleArgs) -> Result<()> {
         ));
     };
     let t = Instant::now();
-    let asm = assemble(mesh, &params, &mut log)?;
+    let mut asm = assemble(mesh, &params, &mut log)?;
+    if cylinder {
+        // outputs: the vertical velocity at the wake probes
+        asm.cz = cylinder::probe_rows(&asm.space)?;
+        asm.cc = faer::Mat::zeros(cylinder::PROBES.len(), asm.mc.nrows);
+    }
     let total = t.elapsed().as_secs_f64();
     timing.insert("steady".into(), serde_json::json!(asm.time_steady));
     timing.insert(
@@ -105,10 +123,17 @@ pub fn run(a: &AssembleArgs) -> Result<()> {
         command: std::env::args().collect::<Vec<_>>().join(" "),
         date: flowlqr::report::now_rfc3339(),
     });
-    man.description = format!(
-        "Linearized Navier-Stokes + diffusion-convection in the reactor (seed paper, Sect. 3): P2-P1 / P1, mesh {level_name}, Re = {}, Sc = {}",
-        a.re, a.sc
-    );
+    man.description = if cylinder {
+        format!(
+            "Linearized Navier-Stokes + diffusion-convection in the Schäfer-Turek channel with a cylinder: P2-P1 / P1, mesh {level_name}, Re = U_mean D / ν = {}, Sc = {}; outputs: vertical velocity at the wake probes {:?}",
+            a.re, a.sc, cylinder::PROBES
+        )
+    } else {
+        format!(
+            "Linearized Navier-Stokes + diffusion-convection in the reactor (seed paper, Sect. 3): P2-P1 / P1, mesh {level_name}, Re = {}, Sc = {}",
+            a.re, a.sc
+        )
+    };
     man.parameters
         .insert("mesh".into(), serde_json::json!(level_name));
     let c = asm.space.mesh.counts();
@@ -127,6 +152,14 @@ pub fn run(a: &AssembleArgs) -> Result<()> {
         serde_json::json!(t.elapsed().as_secs_f64()),
     );
     let mut man = written;
+    if cylinder {
+        let p = &mut man.parameters;
+        p.insert("geometry".into(), serde_json::json!("cylinder"));
+        p.insert("Re".into(), serde_json::json!(a.re));
+        p.insert("Re_definition".into(), serde_json::json!("U_mean D / nu, U_mean = 2/3 inflow_peak, D = 0.1"));
+        p.insert("nu".into(), serde_json::json!(cylinder::NU));
+        p.insert("probes".into(), serde_json::json!(cylinder::PROBES));
+    }
     man.extra
         .insert("timing_s".into(), serde_json::Value::Object(timing.clone()));
     man.extra.insert(

@@ -1,5 +1,5 @@
 //! The `assemble` side of the pipeline (the part NAVIER played in the seed
-//! paper): reactor geometry -> coarse mesh -> newest-vertex bisection ->
+//! paper): reactor geometry (or the [`cylinder`] channel) -> coarse mesh -> newest-vertex bisection ->
 //! numbering -> finite elements -> steady state -> linearization -> bundle.
 //!
 //! Data flows one way: [`geometry`] -> [`mesh`] -> [`refinement`] ([`levels`])
@@ -8,6 +8,7 @@
 //! [`output`].
 
 pub mod assembly;
+pub mod cylinder;
 pub mod dofs;
 pub mod elements;
 pub mod geometry;

@@ -1,11 +1,12 @@
 //! `assemble mesh`: build, refine, describe and write meshes.
 
+use assemble::cylinder::{self, Cylinder};
 use assemble::geometry::Reactor;
 use assemble::gmsh::{self, Version};
 use assemble::levels::{self, LEVELS};
 use assemble::mesh::Mesh;
 use assemble::numbering;
-use assemble::refinement::{refine_by_rules, refine_uniform};
+use assemble::refinement::{refine_by_rules, refine_by_rules_with, refine_uniform};
 use clap::Args;
 use flowlqr::{Error, Result};
 use std::path::PathBuf;
@@ -63,9 +64,21 @@ impl GeometryArgs {
     }
 }
 
-/// Where a mesh comes from: a level of the reactor or a user's file.
+/// The built-in geometries.
+#[derive(Clone, Copy, Debug, PartialEq, clap::ValueEnum)]
+pub enum GeometryKind {
+    /// The reactor of the seed paper (channels, chamber, square obstacle)
+    Reactor,
+    /// The Schäfer-Turek channel with a cylinder (DFG benchmark; --re is U_mean D / ν with ν = 1e-3)
+    Cylinder,
+}
+
+/// Where a mesh comes from: a level of a built-in geometry or a user's file.
 #[derive(Args, Debug, Clone)]
 pub struct MeshSource {
+    /// Built-in geometry of --level (`assemble mesh --list --geometry G` lists its levels)
+    #[arg(long, value_enum, default_value_t = GeometryKind::Reactor, conflicts_with = "mesh")]
+    pub geometry: GeometryKind,
     /// Refinement level of the reactor (`assemble mesh --list`; `paper` is 3 / 9 / 11; G/O/R for custom counts)
     #[arg(long)]
     pub level: Option<String>,
@@ -76,7 +89,7 @@ pub struct MeshSource {
     #[arg(long, conflicts_with = "level", default_value_t = 0)]
     pub refine: u32,
     #[command(flatten)]
-    pub geometry: GeometryArgs,
+    pub shape: GeometryArgs,
 }
 
 #[derive(Args, Debug)]
@@ -111,7 +124,7 @@ pub struct MeshArgs {
 
 /// Build the mesh the arguments describe; returns it with its level name.
 pub fn build(src: &MeshSource, renumber: bool) -> Result<(Mesh, String)> {
-    let (refine, geometry) = (src.refine, &src.geometry);
+    let (refine, geometry) = (src.refine, &src.shape);
     let (mut m, name) = match (src.level.as_deref(), src.mesh.as_deref()) {
         (_, Some(path)) => {
             let f = gmsh::read_file(path)?;
@@ -123,6 +136,19 @@ pub fn build(src: &MeshSource, renumber: bool) -> Result<(Mesh, String)> {
                 refine_uniform(&mut m, refine);
             }
             (m, format!("{} refined {refine}x", path.display()))
+        }
+        (Some(l), None) if src.geometry == GeometryKind::Cylinder => {
+            let lv = cylinder::level(l)?;
+            let c = Cylinder {
+                controls: geometry.controls,
+                ..Default::default()
+            };
+            let mut m = c.coarse_mesh()?;
+            refine_by_rules_with(&mut m, &cylinder::rules(&lv), &mut cylinder::snap_to_circle);
+            (
+                m,
+                format!("cylinder {} ({}/{}/{})", lv.name, lv.global, lv.outflow, lv.obstacle),
+            )
         }
         (Some(l), None) => {
             let lv = levels::level(l)?;
@@ -155,7 +181,11 @@ pub fn run(a: &MeshArgs) -> Result<()> {
             "outflow",
             "obstacle"
         );
-        for l in LEVELS {
+        let levels: &[levels::Level] = match a.source.geometry {
+            GeometryKind::Reactor => &LEVELS,
+            GeometryKind::Cylinder => &cylinder::LEVELS,
+        };
+        for l in levels {
             out!(
                 "{:<8} {:>6} {:>7} {:>8}  {}",
                 l.name,

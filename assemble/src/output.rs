@@ -89,7 +89,7 @@ pub fn write_bundle(a: &Assembled, dir: &Path, mut manifest: Manifest) -> Result
     manifest.nc = Some(a.mc.nrows);
     manifest.m = Some(a.bz.ncols());
     manifest.mc = Some(0);
-    manifest.p = Some(1);
+    manifest.p = Some(a.cz.nrows());
     let p = &a.params;
     for (k, v) in [
         ("Re", p.re),

@@ -133,6 +133,16 @@ impl Rule {
 /// Refine until every triangle has reached the generation the rules ask for.
 /// Returns the number of refinement rounds.
 pub fn refine_by_rules(mesh: &mut Mesh, rules: &[Rule]) -> usize {
+    refine_by_rules_with(mesh, rules, &mut |_| {})
+}
+
+/// [`refine_by_rules`] with `after` called on the mesh after every round (to
+/// move new boundary vertices onto a curved boundary).
+pub fn refine_by_rules_with(
+    mesh: &mut Mesh,
+    rules: &[Rule],
+    after: &mut dyn FnMut(&mut Mesh),
+) -> usize {
     let mut rounds = 0;
     loop {
         let mut touch: Vec<Option<Vec<bool>>> = vec![None; rules.len()];
@@ -151,6 +161,7 @@ pub fn refine_by_rules(mesh: &mut Mesh, rules: &[Rule]) -> usize {
             return rounds;
         }
         refine(mesh, &marked);
+        after(mesh);
         rounds += 1;
     }
 }

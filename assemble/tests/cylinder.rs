@@ -1,0 +1,163 @@
+//! The built-in cylinder geometry (Schäfer-Turek channel): its mesh (the
+//! cylinder's boundary on the circle at every level, two symmetric control
+//! arcs), the DFG 2D-1 forces through the command line, and the whole story
+//! of an unstable flow at Re 100: the steady wake is unstable, the feedback
+//! from no K0 stabilizes it, the linear simulation shows the open loop
+//! growing at the rate of its eigenvalue and the closed loop decaying.
+
+use assemble::cylinder::{self, Cylinder, CX, CY, R};
+use assemble::mesh::Boundary;
+use assemble::refinement::refine_by_rules_with;
+use faer::Mat;
+use flowlqr::atomic::ScratchDir;
+use flowlqr::bundle::Bundle;
+use flowlqr::operator::Operator;
+use flowlqr::simulation::{rightmost_state, simulate, SimOptions};
+use flowlqr::system::{input_matrix, output_matrix_t, solve_bundle_many, with_operator, Method, StartOptions, WithOperator};
+use std::process::Command;
+
+fn assemble_cli(args: &[&str]) -> (i32, String) {
+    let o = Command::new(env!("CARGO_BIN_EXE_assemble"))
+        .args(args)
+        .output()
+        .unwrap();
+    (
+        o.status.code().unwrap_or(-1),
+        String::from_utf8_lossy(&o.stderr).into_owned(),
+    )
+}
+
+#[test]
+fn cylinder_boundary_stays_on_the_circle_with_symmetric_control_arcs() {
+    let lv = cylinder::level("small").unwrap();
+    let mut m = Cylinder::default().coarse_mesh().unwrap();
+    refine_by_rules_with(&mut m, &cylinder::rules(&lv), &mut cylinder::snap_to_circle);
+    let (mut body, mut ctrl) = (0.0, [0.0f64; 2]);
+    let mut mid = [Vec::new(), Vec::new()];
+    for ([a, b], t) in &m.boundary {
+        if t.kind != Boundary::Obstacle {
+            continue;
+        }
+        let (pa, pb) = (m.vertices[*a], m.vertices[*b]);
+        for p in [pa, pb] {
+            let d = ((p[0] - CX).powi(2) + (p[1] - CY).powi(2)).sqrt();
+            assert!((d - R).abs() < 1e-12, "vertex {p:?} off the circle by {:.1e}", d - R);
+        }
+        let len = ((pa[0] - pb[0]).powi(2) + (pa[1] - pb[1]).powi(2)).sqrt();
+        body += len;
+        if let Some(k) = t.control {
+            ctrl[k as usize - 1] += len;
+            mid[k as usize - 1].push([0.5 * (pa[0] + pb[0]), 0.5 * (pa[1] + pb[1])]);
+        }
+    }
+    // the polygon's perimeter converges to the circle's
+    assert!((body - 2.0 * std::f64::consts::PI * R).abs() < 1e-3 * body, "{body}");
+    for c in ctrl {
+        assert!((c / body - 0.125).abs() < 0.002, "control arc {:.4} of the surface", c / body);
+    }
+    // control2 mirrors control1 about y = CY
+    for p in &mid[0] {
+        let q = [p[0], 2.0 * CY - p[1]];
+        assert!(
+            mid[1].iter().any(|r| (r[0] - q[0]).abs() < 1e-9 && (r[1] - q[1]).abs() < 1e-9),
+            "no mirror of {p:?}"
+        );
+    }
+    assert!(m.quality().min_angle > 14.0, "{}", m.quality().min_angle);
+    assert!(m.triangles.iter().all(|t| {
+        let [a, b, c] = t.map(|i| m.vertices[i]);
+        (b[0] - a[0]) * (c[1] - a[1]) - (b[1] - a[1]) * (c[0] - a[0]) > 0.0
+    }));
+}
+
+/// `assemble --geometry cylinder --re 20` is the DFG case 2D-1: c_D 5.5795,
+/// c_L 0.010619 (measured on `small`: 5.5818, 0.01073; `medium`: 5.5797,
+/// 0.01060); forces include the control arcs on the body.
+#[test]
+fn dfg_2d1_through_the_command_line() {
+    let d = ScratchDir::new("assemble-cyl-2d1");
+    let out = d.join("b");
+    let (code, err) = assemble_cli(&[
+        "--geometry", "cylinder", "--level", "small", "--re", "20", "--sc", "1", "--out",
+        out.to_str().unwrap(), "--quiet",
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let man: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("problem.json")).unwrap()).unwrap();
+    // c = 2 F / (U_mean^2 D), U_mean = 0.2, D = 0.1
+    let scale = 2.0 / (0.2 * 0.2 * 0.1);
+    let cd = man["drag"].as_f64().unwrap() * scale;
+    let cl = man["lift"].as_f64().unwrap() * scale;
+    assert!((cd - 5.5795).abs() < 0.005 * 5.5795, "c_D = {cd}");
+    assert!((cl - 0.010619).abs() < 0.05 * 0.010619, "c_L = {cl}");
+    assert_eq!(man["parameters"]["Re"], 20.0);
+    assert_eq!(man["parameters"]["geometry"], "cylinder");
+    assert!((man["parameters"]["inflow_peak"].as_f64().unwrap() - 0.3).abs() < 1e-12);
+    assert_eq!(man["p"], cylinder::PROBES.len());
+    assert_eq!(man["m"], 2);
+    // a reactor level name is refused for the cylinder, --inflow-peak too
+    let (code, err) = assemble_cli(&["--geometry", "cylinder", "--level", "paper", "--out", out.to_str().unwrap()]);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("reactor"), "{err}");
+    let (code, err) = assemble_cli(&[
+        "--geometry", "cylinder", "--level", "tiny", "--inflow-peak", "2", "--out", out.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("--inflow-peak"), "{err}");
+}
+
+struct Sim<'a>(&'a Bundle, Mat<f64>);
+
+impl WithOperator for Sim<'_> {
+    type Output = (faer::c64, f64, f64, f64);
+    fn run<O: Operator>(self, op: &mut O, _s: f64) -> flowlqr::Result<Self::Output> {
+        let Sim(b, k) = self;
+        let (x0, lambda) = rightmost_state(op)?;
+        let (bm, ct) = (input_matrix(b), output_matrix_t(b));
+        let opts = SimOptions {
+            t_end: 4.0,
+            dt: 0.005,
+            every: 20,
+        };
+        let open = simulate(op, &bm, None, &ct, &x0, &opts, &mut |_| {})?;
+        let closed = simulate(op, &bm, Some(&k), &ct, &x0, &opts, &mut |_| {})?;
+        let fall = closed.energy.last().unwrap() / closed.energy[0];
+        Ok((lambda, open.growth_rate, closed.growth_rate, fall))
+    }
+}
+
+/// The scripted example of the README on the tiny level: the steady wake at
+/// Re 100 is unstable (a pair near 2.55 ± 17.3i: the shedding frequency,
+/// St = 0.275), RADI from no K0 gives a stabilizing feedback, and the
+/// perturbation along the unstable mode grows at its rate in the open loop
+/// and decays in the closed loop.
+#[test]
+fn re100_wake_is_unstable_and_the_feedback_stabilizes_it() {
+    let d = ScratchDir::new("assemble-cyl-100");
+    let out = d.join("b");
+    let (code, err) = assemble_cli(&[
+        "--geometry", "cylinder", "--level", "tiny", "--re", "100", "--sc", "1", "--out",
+        out.to_str().unwrap(), "--quiet",
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let b = Bundle::load(&out).unwrap();
+    let opts = flowlqr::newton::NewtonOptions {
+        residual_tol: Some(1e-10),
+        ..Default::default()
+    };
+    let start = StartOptions {
+        method: Method::Radi,
+        ..Default::default()
+    };
+    let r = solve_bundle_many(&b, None, &opts, &start, &[1.0], 1 << 30, &mut |_| {}, &mut |_| {})
+        .unwrap()
+        .remove(0);
+    assert!(r.result.converged, "{}", r.result.why);
+    assert_eq!(r.spectra.closed_loop_stable, Some(true));
+    let (lambda, open, closed, fall) = with_operator(&b, 1 << 30, Sim(&b, r.result.k)).unwrap();
+    eprintln!("cylinder Re 100 tiny: rightmost {lambda}, open-loop growth {open:.4}, closed loop {closed:.4}, energy falls by {fall:.1e}");
+    assert!(lambda.re > 1.0 && (lambda.im.abs() - 17.3).abs() < 1.0, "{lambda}");
+    assert!((open - lambda.re).abs() < 0.02 * lambda.re, "{open} vs {}", lambda.re);
+    assert!(closed < -0.1, "{closed}");
+    assert!(fall < 1e-3, "{fall:.1e}");
+}
