@@ -21,4 +21,5 @@ pub mod output;
 pub mod quadrature;
 pub mod refinement;
 pub mod steady;
+pub mod transient;
 pub mod vtu;

@@ -27,6 +27,7 @@ use std::process::ExitCode;
 
 mod assemble_cmd;
 mod mesh_cmd;
+mod simulate_cmd;
 use mesh_cmd::MeshArgs;
 
 #[derive(Parser, Debug)]
@@ -76,6 +77,8 @@ pub struct AssembleArgs {
 enum Cmd {
     /// Build the reactor mesh of a refinement level (or refine a user's mesh) and write it as Gmsh .msh
     Mesh(MeshArgs),
+    /// The nonlinear flow of a bundle in time (BDF2), from its steady state plus a perturbation, open loop and with --k through the boundary control: open.csv, closed.csv, .pvd/.vtu, simulation.json, simulation.svg
+    Simulate(simulate_cmd::SimulateArgs),
     /// Write a small synthetic bundle (MAC finite differences, Oseen + transport in a box) for tests and examples
     Synthetic {
         /// Cells in x
@@ -191,6 +194,7 @@ fn main() -> ExitCode {
             out,
         }) => synthetic(nx, ny, sigma, !no_concentration, &out),
         Some(Cmd::Mesh(args)) => mesh_cmd::run(&args),
+        Some(Cmd::Simulate(args)) => simulate_cmd::run(&args),
         None => assemble_cmd::run(&cli.asm),
     };
     match res {

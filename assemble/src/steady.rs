@@ -62,7 +62,7 @@ pub struct SteadyFlow {
     pub relative_residual: f64,
 }
 
-fn free_norm(space: &Space, ru: &[f64], rp: &[f64]) -> f64 {
+pub(crate) fn free_norm(space: &Space, ru: &[f64], rp: &[f64]) -> f64 {
     let s: f64 = space
         .vel_free_list
         .iter()
@@ -73,7 +73,7 @@ fn free_norm(space: &Space, ru: &[f64], rp: &[f64]) -> f64 {
 }
 
 /// The saddle-point matrix `[[J_ff, -G_f], [-G_f^T, 0]]` on the free unknowns.
-fn newton_matrix(space: &Space, jac: &Triplets, g: &Triplets) -> Csc {
+pub(crate) fn newton_matrix(space: &Space, jac: &Triplets, g: &Triplets) -> Csc {
     let nf = space.vel_free_list.len();
     let np = space.nvert();
     let mut t = Triplets::with_capacity(jac.vals.len() + 2 * g.vals.len());

@@ -154,10 +154,42 @@ fn re100_wake_is_unstable_and_the_feedback_stabilizes_it() {
         .remove(0);
     assert!(r.result.converged, "{}", r.result.why);
     assert_eq!(r.spectra.closed_loop_stable, Some(true));
+    let kfile = d.join("K.mtx");
+    flowlqr::mtx::write_dense(&kfile, r.result.k.as_ref(), "test").unwrap();
     let (lambda, open, closed, fall) = with_operator(&b, 1 << 30, Sim(&b, r.result.k)).unwrap();
     eprintln!("cylinder Re 100 tiny: rightmost {lambda}, open-loop growth {open:.4}, closed loop {closed:.4}, energy falls by {fall:.1e}");
     assert!(lambda.re > 1.0 && (lambda.im.abs() - 17.3).abs() < 1.0, "{lambda}");
     assert!((open - lambda.re).abs() < 0.02 * lambda.re, "{open} vs {}", lambda.re);
     assert!(closed < -0.1, "{closed}");
     assert!(fall < 1e-3, "{fall:.1e}");
+    nonlinear(&out, &kfile, d.join("nl").as_path());
+}
+
+/// `assemble simulate`: the steady state stays put without a perturbation;
+/// from 1 % along the unstable mode the open loop grows by orders of
+/// magnitude towards shedding, and the feedback through the boundary control
+/// brings the nonlinear flow back to the steady state.
+fn nonlinear(bundle: &std::path::Path, k: &std::path::Path, out: &std::path::Path) {
+    let run = |extra: &[&str]| -> serde_json::Value {
+        let mut args = vec!["simulate", bundle.to_str().unwrap(), "--out", out.to_str().unwrap(), "--quiet"];
+        args.extend_from_slice(extra);
+        let (code, err) = assemble_cli(&args);
+        assert_eq!(code, 0, "{err}");
+        serde_json::from_str(&std::fs::read_to_string(out.join("simulation.json")).unwrap()).unwrap()
+    };
+    let rep = run(&["--perturb", "0", "--t-end", "0.1", "--dt", "0.01"]);
+    let e = rep["runs"]["open"]["energy_final"].as_f64().unwrap();
+    assert!(e < 1e-20, "the steady state drifts: energy {e:.1e}");
+    let rep = run(&["--k", k.to_str().unwrap(), "--t-end", "3", "--dt", "0.02", "--perturb", "0.01", "--vtu-every", "50"]);
+    let (o, c) = (&rep["runs"]["open"], &rep["runs"]["closed"]);
+    let e0 = o["energy_initial"].as_f64().unwrap();
+    let (eo, ec) = (o["energy_final"].as_f64().unwrap(), c["energy_final"].as_f64().unwrap());
+    eprintln!("nonlinear Re 100: energy {e0:.2e} -> open {eo:.2e}, closed {ec:.2e}; {} s per step", o["seconds_per_step"]);
+    assert!(eo > 100.0 * e0, "the open loop does not grow: {e0:.2e} -> {eo:.2e}");
+    assert!(ec < 1e-3 * e0, "the closed loop does not return: {e0:.2e} -> {ec:.2e}");
+    // the files of the issue
+    let head = std::fs::read_to_string(out.join("closed.csv")).unwrap();
+    assert!(head.starts_with("t,energy,drag,lift,q,u1,u2\n"), "{}", &head[..60]);
+    let pvd = std::fs::read_to_string(out.join("open.pvd")).unwrap();
+    assert!(pvd.contains("open_00050.vtu") && out.join("closed_00150.vtu").is_file());
 }

@@ -179,6 +179,22 @@ impl ShiftedPattern {
         self.pat.nrows
     }
 
+    /// Replace the values of `base` by those of `a`, which must have the
+    /// pattern this was built on (a time stepper's Jacobian, step after
+    /// step): the symbolic LU is kept. `false` (nothing changed) when the
+    /// pattern differs.
+    pub fn set_base(&mut self, a: &Csc) -> bool {
+        if a.nrows != self.pat.nrows
+            || a.colptr != self.pat.colptr
+            || a.rowidx != self.pat.rowidx
+            || !self.mass.iter().all(|&m| m == 0.0)
+        {
+            return false;
+        }
+        self.base.copy_from_slice(&a.vals);
+        true
+    }
+
     pub fn nnz(&self) -> usize {
         self.pat.nnz()
     }

@@ -1,0 +1,312 @@
+//! `assemble simulate BUNDLE --out DIR [--k K.mtx] [--t-end T] [--dt DT]
+//! [--perturb A] [--vtu-every N] [--quiet]`: the nonlinear flow of a bundle
+//! written by `assemble`, from its steady state plus a perturbation, open
+//! loop and with the feedback through the boundary control (see
+//! `assemble::transient`). Writes `open.csv`, `closed.csv`
+//! (`t,energy,drag,lift,q,u1,...,um`), `open.pvd`/`closed.pvd` with `.vtu`
+//! snapshots, `simulation.json` and `simulation.svg`.
+
+use assemble::linearization::Assembled;
+use assemble::transient::{reassemble, Sample, State, Transient, TransientOptions};
+use assemble::vtu::{Data, Grid, VTK_QUADRATIC_TRIANGLE};
+use clap::Args;
+use faer::Mat;
+use flowlqr::bundle::Bundle;
+use flowlqr::operator::Operator;
+use flowlqr::system::{with_operator, WithOperator};
+use flowlqr::{atomic, Error, Result};
+use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+use serde_json::json;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+#[derive(Args, Debug)]
+pub struct SimulateArgs {
+    /// Bundle written by `assemble` (it has the mesh, the parameters and the steady state)
+    bundle: PathBuf,
+    /// Output directory
+    #[arg(long)]
+    out: PathBuf,
+    /// Feedback K ((m) x n, as `solve` writes it): also the closed loop u(t) = -K (x(t) - x_w)
+    #[arg(long)]
+    k: Option<PathBuf>,
+    /// End time (time units of the bundle)
+    #[arg(long, default_value_t = 5.0)]
+    t_end: f64,
+    /// Time step
+    #[arg(long, default_value_t = 0.01)]
+    dt: f64,
+    /// Relative size of the initial perturbation along the rightmost eigenvector of the linearization (||x0 - x_w||_M = A ||x_w||_M; 0: the steady state itself)
+    #[arg(long, default_value_t = 0.01)]
+    perturb: f64,
+    /// Write a .vtu snapshot every N steps (0: none)
+    #[arg(long, default_value_t = 0)]
+    vtu_every: usize,
+    /// Newton iterations per time step at most
+    #[arg(long, default_value_t = 4)]
+    max_newton: usize,
+    /// No progress output
+    #[arg(long, short)]
+    quiet: bool,
+}
+
+/// The rightmost eigenvector of the bundle's linearization (on the manifold,
+/// M-normalized) and its eigenvalue.
+struct Rightmost;
+
+impl WithOperator for Rightmost {
+    type Output = (Mat<f64>, faer::c64);
+    fn run<O: Operator>(self, op: &mut O, _s: f64) -> Result<Self::Output> {
+        flowlqr::simulation::rightmost_state(op)
+    }
+}
+
+pub fn run(a: &SimulateArgs) -> Result<()> {
+    let t_all = Instant::now();
+    if !(a.dt > 0.0 && a.dt.is_finite() && a.t_end > 0.0 && a.t_end.is_finite()) {
+        return Err(Error::Input(format!(
+            "--dt and --t-end must be positive, got {} and {}",
+            a.dt, a.t_end
+        )));
+    }
+    if !(a.perturb >= 0.0 && a.perturb.is_finite()) || a.max_newton == 0 {
+        return Err(Error::Input(format!(
+            "--perturb must be >= 0 and --max-newton >= 1, got {} and {}",
+            a.perturb, a.max_newton
+        )));
+    }
+    faer::set_global_parallelism(faer::Par::Seq);
+    let b = Bundle::load(&a.bundle)?;
+    let s = b.sizes();
+    let k = match &a.k {
+        Some(f) => Some(read_k(f, s.inputs(), s.n())?),
+        None => None,
+    };
+    atomic::create_dir(&a.out)?;
+    let say = |m: String| {
+        if !a.quiet {
+            flowlqr::say!("{m}");
+        }
+    };
+    say(format!("{}: steady state again from mesh.msh and problem.json", b.dir.display()));
+    let asm = reassemble(&b, &mut |_| {})?;
+    let tr = Transient::new(&asm);
+    // the perturbation: along the rightmost eigenvector, ||x0 - x_w||_M = A ||x_w||_M
+    let xw = tr.deviation(&State { u: vec![0.0; asm.flow.u.len()], p: vec![0.0; asm.flow.p.len()], c: vec![0.0; asm.cw.len()] });
+    let xw_norm = tr.energy(&xw).sqrt();
+    let (x0, eigenvalue) = if a.perturb > 0.0 {
+        let (v, l) = with_operator(&b, 1 << 34, Rightmost)?;
+        let scale = a.perturb * xw_norm;
+        (tr.perturbed(&(0..v.nrows()).map(|i| scale * v[(i, 0)]).collect::<Vec<_>>()), Some([l.re, l.im]))
+    } else {
+        (tr.steady(), None)
+    };
+    if let Some(l) = eigenvalue {
+        say(format!("perturbation {:.1e} along the rightmost eigenvector (λ = {:.4} ± {:.4}i)", a.perturb, l[0], l[1].abs()));
+    }
+    let opts = TransientOptions {
+        t_end: a.t_end,
+        dt: a.dt,
+        max_newton: a.max_newton,
+        newton_tol: 1e-10 * free_scale(&asm),
+    };
+    let mut runs = vec![("open", None)];
+    if let Some(k) = &k {
+        runs.push(("closed", Some(k)));
+    }
+    let steps = (a.t_end / a.dt).round().max(1.0) as u64;
+    let pb = if a.quiet {
+        ProgressBar::hidden()
+    } else {
+        let pb = ProgressBar::with_draw_target(Some(steps * runs.len() as u64), ProgressDrawTarget::stderr());
+        pb.set_style(
+            ProgressStyle::with_template("{msg:12} [{bar:40}] {pos}/{len} steps, {eta} left")
+                .unwrap_or_else(|_| ProgressStyle::default_bar()),
+        );
+        pb
+    };
+    let mut results = Vec::new();
+    for (r, (name, kr)) in runs.iter().enumerate() {
+        pb.set_message(format!("{name} loop"));
+        let t = Instant::now();
+        let mut samples: Vec<Sample> = Vec::new();
+        let mut snaps: Vec<(f64, String)> = Vec::new();
+        let mut i = 0usize;
+        tr.run(&x0, *kr, &opts, &mut |smp, st| {
+            if a.vtu_every > 0 && i % a.vtu_every == 0 {
+                let f = format!("{name}_{:05}.vtu", i);
+                write_vtu(&asm, st, &a.out.join(&f))?;
+                snaps.push((smp.t, f));
+            }
+            samples.push(smp.clone());
+            pb.set_position(r as u64 * steps + i as u64);
+            i += 1;
+            Ok(())
+        })?;
+        atomic::write_bytes(&a.out.join(format!("{name}.csv")), csv(&samples, s.inputs()).as_bytes())?;
+        if !snaps.is_empty() {
+            atomic::write_bytes(&a.out.join(format!("{name}.pvd")), pvd(&snaps).as_bytes())?;
+        }
+        results.push((name.to_string(), samples, t.elapsed().as_secs_f64()));
+    }
+    pb.finish_and_clear();
+    if k.is_none() && a.out.join("closed.csv").exists() {
+        let _ = std::fs::remove_file(a.out.join("closed.csv"));
+    }
+    write_report(a, &b, &results, eigenvalue, xw_norm, t_all.elapsed().as_secs_f64())?;
+    for (name, smp, _) in &results {
+        let (e0, e1) = (smp[0].energy, smp.last().map_or(0.0, |s| s.energy));
+        say(format!("{name} loop: energy of the deviation {e0:.3e} -> {e1:.3e}"));
+    }
+    say(format!("wrote {}", a.out.display()));
+    Ok(())
+}
+
+/// A size of the steady residual's free rows, for the Newton tolerance.
+fn free_scale(a: &Assembled) -> f64 {
+    let u2: f64 = a.flow.u.iter().map(|v| v * v).sum();
+    u2.sqrt().max(1.0)
+}
+
+fn read_k(f: &Path, rows: usize, n: usize) -> Result<Mat<f64>> {
+    let k = flowlqr::mtx::read(f)?.into_dense();
+    if k.nrows() != rows || k.ncols() != n {
+        return Err(Error::Input(format!(
+            "{}: the feedback must be {rows} x {n} (inputs x states of the bundle), got {} x {}",
+            f.display(),
+            k.nrows(),
+            k.ncols()
+        )));
+    }
+    Ok(k)
+}
+
+fn csv(samples: &[Sample], m: usize) -> String {
+    let mut s = String::from("t,energy,drag,lift,q");
+    for i in 1..=m {
+        s += &format!(",u{i}");
+    }
+    s.push('\n');
+    for p in samples {
+        s += &format!("{:.10e},{:.10e},{:.10e},{:.10e},{:.10e}", p.t, p.energy, p.drag, p.lift, p.q);
+        for u in &p.u {
+            s += &format!(",{u:.10e}");
+        }
+        s.push('\n');
+    }
+    s
+}
+
+fn pvd(snaps: &[(f64, String)]) -> String {
+    let mut s = String::from("<?xml version=\"1.0\"?>\n<VTKFile type=\"Collection\" version=\"0.1\">\n  <Collection>\n");
+    for (t, f) in snaps {
+        s += &format!("    <DataSet timestep=\"{t}\" group=\"\" part=\"0\" file=\"{f}\"/>\n");
+    }
+    s += "  </Collection>\n</VTKFile>\n";
+    s
+}
+
+/// Velocity, pressure, concentration and the velocity deviation on the P2 nodes.
+fn write_vtu(a: &Assembled, st: &State, path: &Path) -> Result<()> {
+    let s = &a.space;
+    let vec2 = |u: &[f64]| -> Vec<[f64; 2]> { (0..s.nnodes()).map(|n| [u[2 * n], u[2 * n + 1]]).collect() };
+    let w = vec2(&st.u);
+    let dev: Vec<f64> = st.u.iter().zip(&a.flow.u).map(|(x, y)| x - y).collect();
+    let dw = vec2(&dev);
+    let p1 = |f: &[f64]| -> Vec<f64> {
+        let mut out = f.to_vec();
+        for [x, y] in &s.topo.edges {
+            out.push(0.5 * (f[*x] + f[*y]));
+        }
+        out
+    };
+    let (p, c) = (p1(&st.p), p1(&st.c));
+    let cells = (0..s.mesh.triangles.len())
+        .map(|t| {
+            let n = s.p2_nodes(t);
+            (VTK_QUADRATIC_TRIANGLE, vec![n[0], n[1], n[2], n[5], n[3], n[4]])
+        })
+        .collect();
+    Grid {
+        points: &s.nodes,
+        cells,
+        point_data: vec![
+            ("velocity", Data::Vector(&w)),
+            ("pressure", Data::Scalar(&p)),
+            ("concentration", Data::Scalar(&c)),
+            ("deviation", Data::Vector(&dw)),
+        ],
+        cell_data: vec![],
+    }
+    .write(path)
+}
+
+fn write_report(
+    a: &SimulateArgs,
+    b: &Bundle,
+    results: &[(String, Vec<Sample>, f64)],
+    eigenvalue: Option<[f64; 2]>,
+    xw_norm: f64,
+    total: f64,
+) -> Result<()> {
+    let mut runs = serde_json::Map::new();
+    for (name, smp, secs) in results {
+        let e: Vec<(f64, f64)> = smp.iter().map(|s| (s.t, s.energy)).collect();
+        runs.insert(
+            name.clone(),
+            json!({
+                "growth_rate": flowlqr::simulation::growth_rate(&e),
+                "energy_initial": smp.first().map(|s| s.energy),
+                "energy_final": smp.last().map(|s| s.energy),
+                "steps": smp.len().saturating_sub(1),
+                "newton_iterations": smp.iter().map(|s| s.newton).sum::<usize>(),
+                "seconds": secs,
+                "seconds_per_step": secs / smp.len().max(1) as f64,
+            }),
+        );
+    }
+    let rep = json!({
+        "tool": "flowlqr assemble simulate",
+        "version": env!("CARGO_PKG_VERSION"),
+        "date": flowlqr::report::now_rfc3339(),
+        "command": std::env::args().collect::<Vec<_>>().join(" "),
+        "bundle": b.dir.display().to_string(),
+        "feedback": a.k.as_ref().map(|f| f.display().to_string()),
+        "scheme": "BDF2 (BDF1 first step), Newton per step from the extrapolated state; feedback of the extrapolated state through the Robin control",
+        "options": { "t_end": a.t_end, "dt": a.dt, "perturb": a.perturb, "vtu_every": a.vtu_every, "max_newton": a.max_newton },
+        "perturbation": { "direction": if a.perturb > 0.0 { "rightmost eigenvector" } else { "none" }, "eigenvalue": eigenvalue,
+                          "steady_norm_M": xw_norm },
+        "runs": runs,
+        "seconds": { "total": total },
+        "peak_memory_bytes": flowlqr::report::peak_rss_bytes(),
+    });
+    atomic::write_bytes(
+        &a.out.join("simulation.json"),
+        (serde_json::to_string_pretty(&rep).unwrap() + "\n").as_bytes(),
+    )?;
+    atomic::write_bytes(&a.out.join("simulation.svg"), figure(b, results).svg().as_bytes())
+}
+
+fn figure(b: &Bundle, results: &[(String, Vec<Sample>, f64)]) -> flowlqr::plot::Figure {
+    use flowlqr::plot::{stack, time_figure, Series};
+    let ser = |name: &str, smp: &[Sample], f: &dyn Fn(&Sample) -> f64| Series {
+        label: name.to_string(),
+        points: smp.iter().map(|s| (s.t, f(s))).collect(),
+    };
+    let energy: Vec<Series> = results.iter().map(|(n, s, _)| ser(&format!("{n} loop"), s, &|x| x.energy)).collect();
+    let lift: Vec<Series> = results.iter().map(|(n, s, _)| ser(&format!("{n} loop"), s, &|x| x.lift)).collect();
+    let mut control = Vec::new();
+    for (n, s, _) in results {
+        for j in 0..s.first().map_or(0, |x| x.u.len()) {
+            control.push(ser(&format!("u{} {n}", j + 1), s, &|x| x.u[j]));
+        }
+    }
+    let mut figs = vec![
+        time_figure(&format!("Energy of the deviation from the steady state: {}", b.dir.display()), "t", "energy", &energy, true),
+        time_figure("Lift", "t", "lift", &lift, false),
+    ];
+    if !control.is_empty() {
+        figs.push(time_figure("Control", "t", "u", &control, false));
+    }
+    stack(figs)
+}

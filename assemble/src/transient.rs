@@ -1,0 +1,463 @@
+//! The full time-dependent problem, nonlinear: the Navier-Stokes equations
+//! and the transport of the species with the discretization of the bundle
+//! (P2-P1 / P1 on its mesh, the same boundary conditions), started from the
+//! steady state plus a perturbation, with the boundary control
+//! `u(t) = -K (x(t) - x_w)` acting through the Robin condition that defines
+//! `Bz` (seed paper, Sect. 2: the feedback of the linearization applied to
+//! the nonlinear flow).
+//!
+//! Scheme: BDF2 (BDF1 for the first step), fully implicit in the flow:
+//!
+//! ```text
+//!   M (3 u^{k+1} - 4 u^k + u^{k-1}) / (2h) + R(u^{k+1}, p^{k+1}; g^{k+1}) = 0,
+//! ```
+//!
+//! `R` the steady residual (viscous, convective, pressure, Robin terms), by
+//! Newton's method from the extrapolation `2 u^k - u^{k-1}` (one or two
+//! iterations: one factorization of the Navier-Stokes Jacobian each); then
+//! the concentration by BDF2 with the new velocity (one small linear solve).
+//! The control of step `k+1` is the feedback of the extrapolated state (second
+//! order, no coupling of the feedback into Newton). A-stable, second order,
+//! stable for long runs.
+
+use crate::assembly::{concentration_operators, flow_residual, gradient, velocity_mass, volume_residual, FlowData, Triplets};
+use crate::linearization::{flux, Assembled, ReactorData};
+use crate::mesh::{Boundary, Tag};
+use crate::steady::{free_norm, mul, newton_matrix};
+use faer::Mat;
+use flowlqr::{Error, Result};
+
+/// Time grid and what to record.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct TransientOptions {
+    pub t_end: f64,
+    pub dt: f64,
+    /// Newton iterations per step at most (each a factorization).
+    pub max_newton: usize,
+    /// Stop Newton when the residual of the step is below this (absolute,
+    /// free velocity and pressure rows).
+    pub newton_tol: f64,
+}
+
+/// One recorded time.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct Sample {
+    pub t: f64,
+    /// `(x - x_w)^T M (x - x_w)`, velocity and concentration.
+    pub energy: f64,
+    pub drag: f64,
+    pub lift: f64,
+    /// The output functional (flux of the species through Γ_r).
+    pub q: f64,
+    /// The controls applied.
+    pub u: Vec<f64>,
+    /// Newton iterations of the step.
+    pub newton: usize,
+}
+
+/// The state of the flow at one time (full vectors: fixed values included).
+#[derive(Clone, Debug)]
+pub struct State {
+    pub u: Vec<f64>,
+    pub p: Vec<f64>,
+    pub c: Vec<f64>,
+}
+
+/// The time-dependent problem of an assembled bundle.
+pub struct Transient<'a> {
+    pub a: &'a Assembled,
+    rd: ReactorData,
+    m_full: Triplets,
+    m_csc: flowlqr::sparse::Csc,
+    g: Triplets,
+    kappa: f64,
+    /// Symbolic LUs of the step matrices (the pattern stays, the values change).
+    flow_lu: SymbolicCache,
+    conc_lu: SymbolicCache,
+}
+
+/// A sparse LU whose symbolic part is computed once for a fixed pattern.
+#[derive(Default)]
+struct SymbolicCache(std::cell::RefCell<Option<flowlqr::factor::ShiftedPattern>>);
+
+impl SymbolicCache {
+    /// Solve `a x = b`, reusing the symbolic LU when `a` has the pattern of
+    /// the previous call.
+    fn solve(&self, name: &str, a: &flowlqr::sparse::Csc, b: &[f64]) -> Result<Vec<f64>> {
+        let mut cell = self.0.borrow_mut();
+        let reuse = cell.as_mut().is_some_and(|p| p.set_base(a));
+        if !reuse {
+            *cell = Some(flowlqr::factor::ShiftedPattern::new(name, a.nrows, &[(0, 0, a)], &[])?);
+        }
+        let lu = cell.as_ref().expect("just set").factor(0.0f64)?;
+        let mut x = faer::Mat::<f64>::from_fn(b.len(), 1, |i, _| b[i]);
+        lu.solve_in_place(false, x.as_mut());
+        let out: Vec<f64> = (0..b.len()).map(|i| x[(i, 0)]).collect();
+        if out.iter().any(|v| !v.is_finite()) {
+            return Err(Error::Numerical(format!(
+                "{name}: the solve produced non-finite values (singular matrix?)"
+            )));
+        }
+        Ok(out)
+    }
+}
+
+impl<'a> Transient<'a> {
+    pub fn new(a: &'a Assembled) -> Self {
+        let s = &a.space;
+        let m_full = velocity_mass(s);
+        let n2 = 2 * s.nnodes();
+        let m_csc = m_full.csc(n2, n2);
+        Transient {
+            rd: ReactorData::new(s, &a.params),
+            m_full,
+            m_csc,
+            g: gradient(s),
+            kappa: a.params.kappa(),
+            flow_lu: SymbolicCache::default(),
+            conc_lu: SymbolicCache::default(),
+            a,
+        }
+    }
+
+    /// The steady state.
+    pub fn steady(&self) -> State {
+        State {
+            u: self.a.flow.u.clone(),
+            p: self.a.flow.p.clone(),
+            c: self.a.cw.clone(),
+        }
+    }
+
+    /// The steady state plus `x` (bundle ordering: free velocity, then free
+    /// concentration unknowns).
+    pub fn perturbed(&self, x: &[f64]) -> State {
+        let s = &self.a.space;
+        let mut st = self.steady();
+        for (k, &i) in s.vel_free_list.iter().enumerate() {
+            st.u[i] += x[k];
+        }
+        let nvf = s.vel_free_list.len();
+        for (k, &v) in s.conc_free_list.iter().enumerate() {
+            st.c[v] += x[nvf + k];
+        }
+        st
+    }
+
+    /// `x - x_w` in the bundle's ordering.
+    pub fn deviation(&self, st: &State) -> Vec<f64> {
+        let s = &self.a.space;
+        let mut x: Vec<f64> = s
+            .vel_free_list
+            .iter()
+            .map(|&i| st.u[i] - self.a.flow.u[i])
+            .collect();
+        x.extend(s.conc_free_list.iter().map(|&v| st.c[v] - self.a.cw[v]));
+        x
+    }
+
+    /// `(x - x_w)^T M (x - x_w)`.
+    pub fn energy(&self, x: &[f64]) -> f64 {
+        let nvf = self.a.mz.nrows;
+        let xz = Mat::from_fn(nvf, 1, |i, _| x[i]);
+        let xc = Mat::from_fn(x.len() - nvf, 1, |i, _| x[nvf + i]);
+        let ez = (xz.transpose() * self.a.mz.mul(false, xz.as_ref()))[(0, 0)];
+        let ec = if xc.nrows() > 0 {
+            (xc.transpose() * self.a.mc.mul(false, xc.as_ref()))[(0, 0)]
+        } else {
+            0.0
+        };
+        ez + ec
+    }
+
+    /// The flow data with the controls `ctrl` on the control segments.
+    fn with_controls<'b>(
+        &'b self,
+        robin: &'b dyn Fn(&Tag, usize, usize, f64, [f64; 2]) -> [f64; 2],
+    ) -> FlowData<'b> {
+        FlowData {
+            nu: self.a.params.nu(),
+            eps: self.a.params.penalty,
+            convection: true,
+            robin,
+            force: None,
+            traction: None,
+        }
+    }
+
+    /// Drag, lift (with the inertia `M u_t` of the fluid) and the flux.
+    fn outputs(&self, data: &FlowData, st: &State, ut: &[f64]) -> (f64, f64, f64) {
+        let s = &self.a.space;
+        let mut r = volume_residual(s, data, &st.u, &st.p).ru;
+        let mut mut_ = vec![0.0; r.len()];
+        for k in 0..self.m_full.vals.len() {
+            mut_[self.m_full.rows[k]] += self.m_full.vals[k] * ut[self.m_full.cols[k]];
+        }
+        for (ri, mi) in r.iter_mut().zip(&mut_) {
+            *ri += mi;
+        }
+        let mut on = vec![false; s.nnodes()];
+        for (a, b, e, tag) in s.boundary_edges.iter().copied() {
+            if tag.kind == Boundary::Obstacle {
+                on[a] = true;
+                on[b] = true;
+                on[e] = true;
+            }
+        }
+        let (mut fx, mut fy) = (0.0, 0.0);
+        for (n, &o) in on.iter().enumerate() {
+            if o {
+                fx -= r[2 * n];
+                fy -= r[2 * n + 1];
+            }
+        }
+        (fx, fy, flux(s, self.kappa, &st.u, &st.c))
+    }
+
+    /// Integrate from `x0` with the feedback `k` (rows: the bundle's inputs;
+    /// `None`: open loop, zero control). `record(sample, state)` sees every
+    /// step, the initial state first.
+    pub fn run(
+        &self,
+        x0: &State,
+        k: Option<&Mat<f64>>,
+        opts: &TransientOptions,
+        record: &mut dyn FnMut(&Sample, &State) -> Result<()>,
+    ) -> Result<()> {
+        if !(opts.dt > 0.0 && opts.t_end > 0.0 && opts.dt.is_finite() && opts.t_end.is_finite()) {
+            return Err(Error::Input(format!(
+                "--dt and --t-end must be positive, got {} and {}",
+                opts.dt, opts.t_end
+            )));
+        }
+        let steps = (opts.t_end / opts.dt).round().max(1.0) as usize;
+        let h = opts.t_end / steps as f64;
+        let m = self.a.bz.ncols();
+        let control = |st: &State| -> Vec<f64> {
+            match k {
+                Some(k) => {
+                    let x = self.deviation(st);
+                    (0..m)
+                        .map(|i| -(0..x.len()).map(|j| k[(i, j)] * x[j]).sum::<f64>())
+                        .collect()
+                }
+                None => vec![0.0; m],
+            }
+        };
+        let (mut prev, mut cur) = (x0.clone(), x0.clone());
+        let mut ctrl = control(&cur);
+        let zero_ut = vec![0.0; cur.u.len()];
+        {
+            let robin = self.robin_with(&ctrl);
+            let data = self.with_controls(&robin);
+            let (drag, lift, q) = self.outputs(&data, &cur, &zero_ut);
+            let x = self.deviation(&cur);
+            record(
+                &Sample { t: 0.0, energy: self.energy(&x), drag, lift, q, u: ctrl.clone(), newton: 0 },
+                &cur,
+            )?;
+        }
+        for step in 1..=steps {
+            let bdf2 = step > 1;
+            // extrapolated state: the start of Newton and the feedback's input
+            let guess = if bdf2 { extrapolate(&cur, &prev) } else { cur.clone() };
+            if k.is_some() {
+                ctrl = control(&guess);
+            }
+            let robin = self.robin_with(&ctrl);
+            let data = self.with_controls(&robin);
+            let (next, newton) = self.flow_step(&data, &cur, &prev, guess, h, bdf2, opts)?;
+            let mut next = next;
+            next.c = self.concentration_step(&next.u, &cur.c, &prev.c, h, bdf2)?;
+            let ut: Vec<f64> = (0..next.u.len())
+                .map(|i| {
+                    if bdf2 {
+                        (3.0 * next.u[i] - 4.0 * cur.u[i] + prev.u[i]) / (2.0 * h)
+                    } else {
+                        (next.u[i] - cur.u[i]) / h
+                    }
+                })
+                .collect();
+            let (drag, lift, q) = self.outputs(&data, &next, &ut);
+            let x = self.deviation(&next);
+            let e = self.energy(&x);
+            if !e.is_finite() {
+                return Err(Error::Numerical(format!(
+                    "the nonlinear simulation blew up at t = {:.4}",
+                    step as f64 * h
+                )));
+            }
+            record(
+                &Sample { t: step as f64 * h, energy: e, drag, lift, q, u: ctrl.clone(), newton },
+                &next,
+            )?;
+            prev = std::mem::replace(&mut cur, next);
+        }
+        Ok(())
+    }
+
+    /// Robin data: the steady boundary values plus `Σ ctrl_k g_k` on the
+    /// control segments (the profiles of `Bz`).
+    fn robin_with<'b>(&'b self, ctrl: &'b [f64]) -> impl Fn(&Tag, usize, usize, f64, [f64; 2]) -> [f64; 2] + 'b {
+        let m = &self.a.space.mesh;
+        move |t: &Tag, a: usize, b: usize, s: f64, _x: [f64; 2]| {
+            let mut g = self.rd.robin(m, t, a, b, s);
+            if let Some(k) = t.control {
+                let p = self.rd.controls[k as usize - 1].at(m, a, b, s);
+                let v = ctrl.get(k as usize - 1).copied().unwrap_or(0.0);
+                g[0] += v * p[0];
+                g[1] += v * p[1];
+            }
+            g
+        }
+    }
+
+    /// Newton for the flow of one step from `guess`.
+    #[allow(clippy::too_many_arguments)]
+    fn flow_step(
+        &self,
+        data: &FlowData,
+        cur: &State,
+        prev: &State,
+        guess: State,
+        h: f64,
+        bdf2: bool,
+        opts: &TransientOptions,
+    ) -> Result<(State, usize)> {
+        let s = &self.a.space;
+        let (alpha, hist): (f64, Vec<f64>) = if bdf2 {
+            (1.5, (0..cur.u.len()).map(|i| 2.0 * cur.u[i] - 0.5 * prev.u[i]).collect())
+        } else {
+            (1.0, cur.u.clone())
+        };
+        let nf = s.vel_free_list.len();
+        let mut st = guess;
+        let mut it = 0;
+        loop {
+            let r = flow_residual(s, data, &st.u, &st.p, true);
+            // + M (α u - hist) / h
+            let du: Vec<f64> = (0..st.u.len()).map(|i| (alpha * st.u[i] - hist[i]) / h).collect();
+            let mdu = mul(&self.m_csc, &du);
+            let ru: Vec<f64> = r.ru.iter().zip(&mdu).map(|(a, b)| a + b).collect();
+            let norm = free_norm(s, &ru, &r.rp);
+            if norm <= opts.newton_tol || it >= opts.max_newton {
+                if it >= opts.max_newton && norm > 1e3 * opts.newton_tol.max(1e-12) {
+                    return Err(Error::Numerical(format!(
+                        "time step Newton did not converge (residual {norm:.2e} after {it} iterations): reduce --dt"
+                    )));
+                }
+                return Ok((st, it));
+            }
+            let mut jac = r.jac.expect("asked for the Jacobian");
+            for k in 0..self.m_full.vals.len() {
+                jac.push(self.m_full.rows[k], self.m_full.cols[k], alpha / h * self.m_full.vals[k]);
+            }
+            let a = newton_matrix(s, &jac, &self.g);
+            let mut rhs = vec![0.0; nf + s.nvert()];
+            for (k, &i) in s.vel_free_list.iter().enumerate() {
+                rhs[k] = -ru[i];
+            }
+            for (k, v) in r.rp.iter().enumerate() {
+                rhs[nf + k] = -v;
+            }
+            let dx = self.flow_lu.solve("time step Navier-Stokes Jacobian", &a, &rhs)?;
+            for (k, &i) in s.vel_free_list.iter().enumerate() {
+                st.u[i] += dx[k];
+            }
+            for k in 0..s.nvert() {
+                st.p[k] += dx[nf + k];
+            }
+            it += 1;
+        }
+    }
+
+    /// The concentration of one step: `Mc (α c - hist) / h + A_c(u) c = 0`
+    /// on the free vertices, the fixed values kept.
+    fn concentration_step(&self, u: &[f64], c: &[f64], c_prev: &[f64], h: f64, bdf2: bool) -> Result<Vec<f64>> {
+        let s = &self.a.space;
+        let nf = s.conc_free_list.len();
+        if nf == 0 {
+            return Ok(c.to_vec());
+        }
+        let (alpha, hist): (f64, Vec<f64>) = if bdf2 {
+            (1.5, (0..c.len()).map(|i| 2.0 * c[i] - 0.5 * c_prev[i]).collect())
+        } else {
+            (1.0, c.to_vec())
+        };
+        let (mass, op) = concentration_operators(s, self.kappa, u);
+        let nv = s.nvert();
+        let (mc, ac) = (mass.csc(nv, nv), op.csc(nv, nv));
+        // residual at c (fixed values already right): r = Mc (α c - hist)/h + A c
+        let d: Vec<f64> = (0..nv).map(|i| (alpha * c[i] - hist[i]) / h).collect();
+        let (md, acv) = (mul(&mc, &d), mul(&ac, c));
+        let rhs: Vec<f64> = s.conc_free_list.iter().map(|&v| -(md[v] + acv[v])).collect();
+        let mut t = Triplets::with_capacity(mass.vals.len() + op.vals.len());
+        for k in 0..mass.vals.len() {
+            t.push(mass.rows[k], mass.cols[k], alpha / h * mass.vals[k]);
+        }
+        for k in 0..op.vals.len() {
+            t.push(op.rows[k], op.cols[k], op.vals[k]);
+        }
+        let a = t.restrict(&s.conc_free, &s.conc_free, nf, nf);
+        let dc = self.conc_lu.solve("time step concentration matrix", &a, &rhs)?;
+        let mut out = c.to_vec();
+        for (k, &v) in s.conc_free_list.iter().enumerate() {
+            out[v] += dc[k];
+        }
+        Ok(out)
+    }
+}
+
+fn extrapolate(cur: &State, prev: &State) -> State {
+    let f = |a: &[f64], b: &[f64]| a.iter().zip(b).map(|(x, y)| 2.0 * x - y).collect();
+    State {
+        u: f(&cur.u, &prev.u),
+        p: f(&cur.p, &prev.p),
+        c: f(&cur.c, &prev.c),
+    }
+}
+
+/// The assembled problem behind a bundle written by `assemble`: its mesh
+/// (`mesh.msh`) and parameters (`problem.json`), the steady state computed
+/// again, and a check that the matrices are the bundle's (so `K` and the
+/// perturbation act on the same unknowns).
+pub fn reassemble(b: &flowlqr::bundle::Bundle, log: &mut dyn FnMut(&crate::steady::NewtonStep)) -> Result<Assembled> {
+    let mesh_file = b.dir.join("mesh.msh");
+    if !mesh_file.is_file() {
+        return Err(Error::Input(format!(
+            "{}: no mesh.msh: `assemble simulate` needs a bundle written by `assemble` (its mesh, parameters and steady state)",
+            b.dir.display()
+        )));
+    }
+    let mesh = crate::gmsh::read_file(&mesh_file)?.mesh;
+    let par = &b.manifest.parameters;
+    let get = |k: &str| -> Result<f64> {
+        par.get(k).and_then(|v| v.as_f64()).ok_or_else(|| {
+            Error::Input(format!(
+                "{}: parameters.{k} missing in problem.json: `assemble simulate` needs a bundle written by `assemble`",
+                b.dir.display()
+            ))
+        })
+    };
+    let cylinder = par.get("geometry").and_then(|v| v.as_str()) == Some("cylinder");
+    let params = crate::linearization::Params {
+        re: if cylinder { 1.0 / get("nu")? } else { get("Re")? },
+        sc: get("Sc")?,
+        penalty: get("penalty")?,
+        inflow_peak: get("inflow_peak")?,
+        h_in: get("h_in")?,
+        steady: Default::default(),
+    };
+    let a = crate::linearization::assemble(mesh, &params, log)?;
+    let same = a.mz.nrows == b.mz.nrows
+        && a.mz.nnz() == b.mz.nnz()
+        && a.mz.add_scaled(1.0, &b.mz, -1.0).max_abs() <= 1e-12 * b.mz.max_abs().max(1e-300)
+        && a.bz.ncols() == b.bz.ncols();
+    if !same {
+        return Err(Error::Input(format!(
+            "{}: the mesh and parameters in the bundle do not give back its Mz and Bz (was it edited, or written by another tool?)",
+            b.dir.display()
+        )));
+    }
+    Ok(a)
+}
