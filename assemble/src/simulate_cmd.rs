@@ -284,7 +284,9 @@ fn write_report(
         &a.out.join("simulation.json"),
         (serde_json::to_string_pretty(&rep).unwrap() + "\n").as_bytes(),
     )?;
-    atomic::write_bytes(&a.out.join("simulation.svg"), figure(b, results).svg().as_bytes())
+    let fig = figure(b, results);
+    atomic::write_bytes(&a.out.join("simulation.svg"), fig.svg().as_bytes())?;
+    atomic::write_bytes(&a.out.join("simulation.png"), &fig.png())
 }
 
 fn figure(b: &Bundle, results: &[(String, Vec<Sample>, f64)]) -> flowlqr::plot::Figure {
