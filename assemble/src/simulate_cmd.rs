@@ -250,8 +250,18 @@ fn write_report(
     total: f64,
 ) -> Result<()> {
     let mut runs = serde_json::Map::new();
+    let par = &b.manifest.parameters;
+    let cylinder = par.get("geometry").and_then(|v| v.as_str()) == Some("cylinder");
+    let u_mean = par.get("inflow_peak").and_then(|v| v.as_f64()).unwrap_or(1.0) * 2.0 / 3.0;
     for (name, smp, secs) in results {
         let e: Vec<(f64, f64)> = smp.iter().map(|s| (s.t, s.energy)).collect();
+        let per = assemble::transient::periodic(smp, 1.0 / 3.0);
+        // the benchmark's coefficients on the cylinder: c = 2 F / (U_mean^2 D), St = D / (U_mean T)
+        let dfg = cylinder.then(|| {
+            let c = 2.0 / (u_mean * u_mean * 2.0 * assemble::cylinder::R);
+            json!({ "c_d_max": c * per.drag_max, "c_l_max": c * per.lift_max, "c_l_min": c * per.lift_min,
+                    "strouhal": per.lift_period.map(|t| 2.0 * assemble::cylinder::R / (u_mean * t)) })
+        });
         runs.insert(
             name.clone(),
             json!({
@@ -262,6 +272,8 @@ fn write_report(
                 "newton_iterations": smp.iter().map(|s| s.newton).sum::<usize>(),
                 "seconds": secs,
                 "seconds_per_step": secs / smp.len().max(1) as f64,
+                "last_third": per,
+                "dfg": dfg,
             }),
         );
     }

@@ -461,3 +461,57 @@ pub fn reassemble(b: &flowlqr::bundle::Bundle, log: &mut dyn FnMut(&crate::stead
     }
     Ok(a)
 }
+
+/// Periodic behaviour of a run's forces over its last `fraction` of time:
+/// extremes of drag and lift, and the lift's period from its upward
+/// crossings of the mean (linear interpolation between samples).
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct Periodic {
+    pub drag_max: f64,
+    pub drag_min: f64,
+    pub lift_max: f64,
+    pub lift_min: f64,
+    /// Mean period of the lift over the window (`None`: fewer than two
+    /// crossings).
+    pub lift_period: Option<f64>,
+}
+
+pub fn periodic(samples: &[Sample], fraction: f64) -> Periodic {
+    let t_end = samples.last().map_or(0.0, |s| s.t);
+    let w: Vec<&Sample> = samples.iter().filter(|s| s.t >= (1.0 - fraction) * t_end).collect();
+    let fold = |f: fn(&Sample) -> f64, init: f64, m: fn(f64, f64) -> f64| w.iter().map(|s| f(s)).fold(init, m);
+    let mean = w.iter().map(|s| s.lift).sum::<f64>() / w.len().max(1) as f64;
+    let mut ups = Vec::new();
+    for p in w.windows(2) {
+        let (a, b) = (p[0].lift - mean, p[1].lift - mean);
+        if a < 0.0 && b >= 0.0 {
+            ups.push(p[0].t + (p[1].t - p[0].t) * (-a) / (b - a));
+        }
+    }
+    Periodic {
+        drag_max: fold(|s| s.drag, f64::NEG_INFINITY, f64::max),
+        drag_min: fold(|s| s.drag, f64::INFINITY, f64::min),
+        lift_max: fold(|s| s.lift, f64::NEG_INFINITY, f64::max),
+        lift_min: fold(|s| s.lift, f64::INFINITY, f64::min),
+        lift_period: (ups.len() >= 2).then(|| (ups[ups.len() - 1] - ups[0]) / (ups.len() - 1) as f64),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::{periodic, Sample};
+
+    #[test]
+    fn period_and_extremes_of_a_sine() {
+        let s: Vec<Sample> = (0..=3000)
+            .map(|i| {
+                let t = i as f64 * 0.001;
+                Sample { t, energy: 0.0, drag: 3.0 + 0.1 * (4.0 * t).cos(), lift: 0.7 * (2.0 * std::f64::consts::PI * t / 0.3).sin(), q: 0.0, u: vec![], newton: 0 }
+            })
+            .collect();
+        let p = periodic(&s, 0.5);
+        assert!((p.lift_period.unwrap() - 0.3).abs() < 1e-5, "{p:?}");
+        assert!((p.lift_max - 0.7).abs() < 1e-4 && (p.lift_min + 0.7).abs() < 1e-4, "{p:?}");
+        assert!(p.drag_max <= 3.1 + 1e-12 && p.drag_min >= 2.9 - 1e-12);
+    }
+}
