@@ -193,3 +193,35 @@ fn nonlinear(bundle: &std::path::Path, k: &std::path::Path, out: &std::path::Pat
     let pvd = std::fs::read_to_string(out.join("open.pvd")).unwrap();
     assert!(pvd.contains("open_00050.vtu") && out.join("closed_00150.vtu").is_file());
 }
+
+/// BDF2 is second order in time for the nonlinear flow: the lift after
+/// about one shedding period (t = 0.32) from the same perturbed state,
+/// at dt = 0.02, 0.01, 0.005 against dt = 0.00125 (ω dt = 0.34 .. 0.09 for
+/// the shedding frequency ω = 17); the error falls about 4x per halving
+/// once ω dt is small.
+#[test]
+fn nonlinear_lift_converges_at_second_order_in_dt() {
+    let d = ScratchDir::new("assemble-cyl-dt");
+    let b = d.join("b");
+    let (code, err) = assemble_cli(&[
+        "--geometry", "cylinder", "--level", "tiny", "--re", "100", "--sc", "1", "--out", b.to_str().unwrap(), "--quiet",
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let lift = |dt: &str| -> f64 {
+        let out = d.join(format!("dt{dt}"));
+        let (code, err) = assemble_cli(&[
+            "simulate", b.to_str().unwrap(), "--out", out.to_str().unwrap(), "--t-end", "0.32", "--dt", dt, "--perturb", "0.05",
+            "--quiet",
+        ]);
+        assert_eq!(code, 0, "{err}");
+        let text = std::fs::read_to_string(out.join("open.csv")).unwrap();
+        let last: Vec<f64> = text.lines().last().unwrap().split(',').map(|v| v.parse().unwrap()).collect();
+        assert!((last[0] - 0.32).abs() < 1e-12);
+        last[3]
+    };
+    let reference = lift("0.00125");
+    let errs: Vec<f64> = ["0.02", "0.01", "0.005"].iter().map(|dt| (lift(dt) - reference).abs()).collect();
+    eprintln!("lift at t = 0.32: reference {reference:.6e}, errors at dt = 0.02, 0.01, 0.005: {errs:?}");
+    let rates: Vec<f64> = errs.windows(2).map(|w| (w[0] / w[1]).log2()).collect();
+    assert!(rates[0] > 1.4 && (1.7..2.5).contains(&rates[1]), "observed orders {rates:?}: {errs:?}");
+}
