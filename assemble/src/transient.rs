@@ -170,8 +170,8 @@ impl<'a> Transient<'a> {
         ez + ec
     }
 
-    /// The flow data with the controls `ctrl` on the control segments.
-    fn with_controls<'b>(
+    /// The flow data with the Robin data `robin` (controls included).
+    fn flow_data<'b>(
         &'b self,
         robin: &'b dyn Fn(&Tag, usize, usize, f64, [f64; 2]) -> [f64; 2],
     ) -> FlowData<'b> {
@@ -249,7 +249,7 @@ impl<'a> Transient<'a> {
         let zero_ut = vec![0.0; cur.u.len()];
         {
             let robin = self.robin_with(&ctrl);
-            let data = self.with_controls(&robin);
+            let data = self.flow_data(&robin);
             let (drag, lift, q) = self.outputs(&data, &cur, &zero_ut);
             let x = self.deviation(&cur);
             record(
@@ -265,7 +265,7 @@ impl<'a> Transient<'a> {
                 ctrl = control(&guess);
             }
             let robin = self.robin_with(&ctrl);
-            let data = self.with_controls(&robin);
+            let data = self.flow_data(&robin);
             let (next, newton) = self.flow_step(&data, &cur, &prev, guess, h, bdf2, opts)?;
             let mut next = next;
             next.c = self.concentration_step(&next.u, &cur.c, &prev.c, h, bdf2)?;
