@@ -83,6 +83,7 @@ pub fn run(a: &SimulateArgs) -> Result<()> {
         None => None,
     };
     atomic::create_dir(&a.out)?;
+    remove_old_snapshots(&a.out)?;
     let say = |m: String| {
         if !a.quiet {
             flowlqr::say!("{m}");
@@ -159,6 +160,30 @@ pub fn run(a: &SimulateArgs) -> Result<()> {
         say(format!("{name} loop: energy of the deviation {e0:.3e} -> {e1:.3e}"));
     }
     say(format!("wrote {}", a.out.display()));
+    Ok(())
+}
+
+/// Snapshots of an earlier run in `dir` (`open_NNNNN.vtu`, `closed_NNNNN.vtu`,
+/// the `.pvd` files) would mix with this run's: remove them.
+fn remove_old_snapshots(dir: &Path) -> Result<()> {
+    let Ok(entries) = std::fs::read_dir(dir) else {
+        return Ok(());
+    };
+    for e in entries.flatten() {
+        let name = e.file_name().to_string_lossy().into_owned();
+        let snap = ["open_", "closed_"].iter().any(|p| {
+            name.strip_prefix(p)
+                .and_then(|r| r.strip_suffix(".vtu"))
+                .is_some_and(|n| !n.is_empty() && n.bytes().all(|c| c.is_ascii_digit()))
+        });
+        if snap || name == "open.pvd" || name == "closed.pvd" {
+            std::fs::remove_file(e.path()).map_err(|source| Error::Io {
+                path: e.path(),
+                what: "remove a snapshot of an earlier run".into(),
+                source,
+            })?;
+        }
+    }
     Ok(())
 }
 

@@ -374,3 +374,46 @@ fn a_mesh_without_control_groups_gives_a_bundle_that_says_it_has_no_inputs() {
     let b = flowlqr::bundle::Bundle::load(&out).unwrap();
     assert_eq!(b.sizes().m, 0);
 }
+
+/// `assemble simulate` refuses what it cannot run with one line and exit 2,
+/// writing nothing: a bundle not written by `assemble`, a feedback of the
+/// wrong size, a non-positive step; and a second run leaves no snapshot of
+/// the first behind.
+#[test]
+fn simulate_refuses_bad_input_and_replaces_old_snapshots() {
+    let d = tmp("simulate");
+    let syn = d.join("syn");
+    let (code, _, err) = run(&["synthetic", "--out", syn.to_str().unwrap()]);
+    assert_eq!(code, 0, "{err}");
+    let out = d.join("out");
+    let (code, _, err) = run(&["simulate", syn.to_str().unwrap(), "--out", out.to_str().unwrap(), "--quiet"]);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("mesh.msh") && err.trim().lines().count() == 1, "{err}");
+    let b = d.join("b");
+    let (code, _, err) = run(&["--level", "coarse", "--re", "1", "--sc", "1", "--out", b.to_str().unwrap(), "--quiet"]);
+    assert_eq!(code, 0, "{err}");
+    for (extra, needle) in [
+        (vec!["--k".to_string(), b.join("Bz.mtx").to_str().unwrap().to_string()], "Bz.mtx"),
+        (vec!["--dt".into(), "0".into()], "--dt"),
+    ] {
+        let mut args = vec!["simulate".to_string(), b.to_str().unwrap().into(), "--out".into(), out.to_str().unwrap().into(), "--quiet".into()];
+        args.extend(extra);
+        let (code, _, err) = run(&args.iter().map(|s| s.as_str()).collect::<Vec<_>>());
+        assert_eq!(code, 2, "{args:?}: {err}");
+        assert!(err.contains(needle) && err.trim().lines().count() == 1, "{err}");
+        assert!(!out.join("open.csv").exists());
+    }
+    let sim = |t: &str| {
+        let (code, _, err) = run(&[
+            "simulate", b.to_str().unwrap(), "--out", out.to_str().unwrap(), "--quiet", "--t-end", t, "--dt", "0.1",
+            "--vtu-every", "1",
+        ]);
+        assert_eq!(code, 0, "{err}");
+    };
+    sim("0.4");
+    assert!(out.join("open_00004.vtu").is_file());
+    sim("0.2");
+    assert!(out.join("open_00002.vtu").is_file() && !out.join("open_00004.vtu").exists());
+    let csv = std::fs::read_to_string(out.join("open.csv")).unwrap();
+    assert!(csv.starts_with("t,energy,drag,lift,q,u1,u2\n"), "{csv}");
+}
