@@ -22,10 +22,27 @@ use std::path::Path;
 /// The steady fields on the P2 nodes: velocity, and P1 pressure and
 /// concentration interpolated linearly at the edge nodes.
 pub fn write_steady_vtu(a: &Assembled, path: &Path) -> Result<()> {
-    let s = &a.space;
-    let w: Vec<[f64; 2]> = (0..s.nnodes())
-        .map(|n| [a.flow.u[2 * n], a.flow.u[2 * n + 1]])
-        .collect();
+    let gen: Vec<i32> = a.space.mesh.generation.iter().map(|&g| g as i32).collect();
+    write_fields(&a.space, &a.flow.u, &a.flow.p, &a.cw, None, &[("generation", Data::Int(&gen))], path)
+}
+
+/// Flow fields on the quadratic triangles of `space` (VTK type 22): the
+/// velocity `u` (full vector), the P1 pressure `p` and concentration `c`
+/// interpolated linearly at the edge nodes, optionally a second velocity-like
+/// field (`extra`: name and full vector), and cell data.
+pub fn write_fields(
+    space: &crate::dofs::Space,
+    u: &[f64],
+    p: &[f64],
+    c: &[f64],
+    extra: Option<(&str, &[f64])>,
+    cell_data: &[(&str, Data<'_>)],
+    path: &Path,
+) -> Result<()> {
+    let s = space;
+    let vec2 = |u: &[f64]| -> Vec<[f64; 2]> { (0..s.nnodes()).map(|n| [u[2 * n], u[2 * n + 1]]).collect() };
+    let w = vec2(u);
+    let x = extra.map(|(_, v)| vec2(v));
     let p1 = |f: &[f64]| -> Vec<f64> {
         let mut out = f.to_vec();
         for [x, y] in &s.topo.edges {
@@ -33,26 +50,26 @@ pub fn write_steady_vtu(a: &Assembled, path: &Path) -> Result<()> {
         }
         out
     };
-    let (p, c) = (p1(&a.flow.p), p1(&a.cw));
+    let (p, c) = (p1(p), p1(c));
     let cells = (0..s.mesh.triangles.len())
         .map(|t| {
             let n = s.p2_nodes(t);
-            (
-                VTK_QUADRATIC_TRIANGLE,
-                vec![n[0], n[1], n[2], n[5], n[3], n[4]],
-            )
+            (VTK_QUADRATIC_TRIANGLE, vec![n[0], n[1], n[2], n[5], n[3], n[4]])
         })
         .collect();
-    let gen: Vec<i32> = s.mesh.generation.iter().map(|&g| g as i32).collect();
+    let mut point_data = vec![
+        ("velocity", Data::Vector(&w)),
+        ("pressure", Data::Scalar(&p)),
+        ("concentration", Data::Scalar(&c)),
+    ];
+    if let (Some((name, _)), Some(x)) = (extra, x.as_ref()) {
+        point_data.push((name, Data::Vector(x)));
+    }
     Grid {
         points: &s.nodes,
         cells,
-        point_data: vec![
-            ("velocity", Data::Vector(&w)),
-            ("pressure", Data::Scalar(&p)),
-            ("concentration", Data::Scalar(&c)),
-        ],
-        cell_data: vec![("generation", Data::Int(&gen))],
+        point_data,
+        cell_data: cell_data.to_vec(),
     }
     .write(path)
 }

@@ -8,7 +8,6 @@
 
 use assemble::linearization::Assembled;
 use assemble::transient::{reassemble, Sample, State, Transient, TransientOptions};
-use assemble::vtu::{Data, Grid, VTK_QUADRATIC_TRIANGLE};
 use clap::Args;
 use faer::Mat;
 use flowlqr::bundle::Bundle;
@@ -233,37 +232,8 @@ fn pvd(snaps: &[(f64, String)]) -> String {
 
 /// Velocity, pressure, concentration and the velocity deviation on the P2 nodes.
 fn write_vtu(a: &Assembled, st: &State, path: &Path) -> Result<()> {
-    let s = &a.space;
-    let vec2 = |u: &[f64]| -> Vec<[f64; 2]> { (0..s.nnodes()).map(|n| [u[2 * n], u[2 * n + 1]]).collect() };
-    let w = vec2(&st.u);
     let dev: Vec<f64> = st.u.iter().zip(&a.flow.u).map(|(x, y)| x - y).collect();
-    let dw = vec2(&dev);
-    let p1 = |f: &[f64]| -> Vec<f64> {
-        let mut out = f.to_vec();
-        for [x, y] in &s.topo.edges {
-            out.push(0.5 * (f[*x] + f[*y]));
-        }
-        out
-    };
-    let (p, c) = (p1(&st.p), p1(&st.c));
-    let cells = (0..s.mesh.triangles.len())
-        .map(|t| {
-            let n = s.p2_nodes(t);
-            (VTK_QUADRATIC_TRIANGLE, vec![n[0], n[1], n[2], n[5], n[3], n[4]])
-        })
-        .collect();
-    Grid {
-        points: &s.nodes,
-        cells,
-        point_data: vec![
-            ("velocity", Data::Vector(&w)),
-            ("pressure", Data::Scalar(&p)),
-            ("concentration", Data::Scalar(&c)),
-            ("deviation", Data::Vector(&dw)),
-        ],
-        cell_data: vec![],
-    }
-    .write(path)
+    assemble::output::write_fields(&a.space, &st.u, &st.p, &st.c, Some(("deviation", &dev)), &[], path)
 }
 
 fn write_report(

@@ -10,6 +10,13 @@ use flowlqr::{Error, Result};
 /// Solve `a x = b` by sparse LU (faer).
 pub fn lu_solve(name: &str, a: &Csc, b: &[f64]) -> Result<Vec<f64>> {
     let pat = flowlqr::factor::ShiftedPattern::new(name, a.nrows, &[(0, 0, a)], &[])?;
+    solve_with(&pat, b)
+}
+
+/// Factor `pat` (its base values) and solve with `b`, refusing a non-finite
+/// solution (a singular matrix) with the pattern's name.
+pub(crate) fn solve_with(pat: &flowlqr::factor::ShiftedPattern, b: &[f64]) -> Result<Vec<f64>> {
+    let name = &pat.name;
     let lu = pat.factor(0.0f64)?;
     let mut x = faer::Mat::<f64>::from_fn(b.len(), 1, |i, _| b[i]);
     lu.solve_in_place(false, x.as_mut());

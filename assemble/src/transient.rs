@@ -89,16 +89,7 @@ impl SymbolicCache {
         if !reuse {
             *cell = Some(flowlqr::factor::ShiftedPattern::new(name, a.nrows, &[(0, 0, a)], &[])?);
         }
-        let lu = cell.as_ref().expect("just set").factor(0.0f64)?;
-        let mut x = faer::Mat::<f64>::from_fn(b.len(), 1, |i, _| b[i]);
-        lu.solve_in_place(false, x.as_mut());
-        let out: Vec<f64> = (0..b.len()).map(|i| x[(i, 0)]).collect();
-        if out.iter().any(|v| !v.is_finite()) {
-            return Err(Error::Numerical(format!(
-                "{name}: the solve produced non-finite values (singular matrix?)"
-            )));
-        }
-        Ok(out)
+        crate::steady::solve_with(cell.as_ref().expect("just set"), b)
     }
 }
 

@@ -11,6 +11,7 @@ pub const VTK_TRIANGLE: u8 = 5;
 pub const VTK_QUADRATIC_TRIANGLE: u8 = 22;
 
 /// A data array on points or cells.
+#[derive(Clone, Copy)]
 pub enum Data<'a> {
     Scalar(&'a [f64]),
     Vector(&'a [[f64; 2]]),
