@@ -420,7 +420,15 @@ impl Run<'_> {
         let result = match self.start.method {
             Method::Newton => newton::solve(op, self.bq, self.cq, k0, &opts, events)?,
             Method::Radi => {
-                let r = crate::riccati::radi::solve(op, self.bq, self.cq, k0, radi_shifts, &opts, events)?;
+                let r = crate::riccati::radi::solve(
+                    op,
+                    self.bq,
+                    self.cq,
+                    k0,
+                    radi_shifts,
+                    &opts,
+                    events,
+                )?;
                 for q in &r.radi_shifts_used {
                     if !radi_shifts.contains(q) {
                         radi_shifts.push(*q);
@@ -461,7 +469,14 @@ impl Run<'_> {
             let t_lambda = Instant::now();
             on_lambda(lambda);
             let mut spectra = start_spectra.clone();
-            let mut run = self.newton_and_check(op, k0.as_ref(), lambda, &mut spectra, &mut radi_shifts, events);
+            let mut run = self.newton_and_check(
+                op,
+                k0.as_ref(),
+                lambda,
+                &mut spectra,
+                &mut radi_shifts,
+                events,
+            );
             if optimistic {
                 // from zero: an unstable open loop shows as a refusal of the
                 // shift computation, a diverged ADI, or an unstable end
@@ -480,7 +495,14 @@ impl Run<'_> {
                         k0 = Some(kb);
                         initial = info;
                         spectra = start_spectra.clone();
-                        run = self.newton_and_check(op, k0.as_ref(), lambda, &mut spectra, &mut radi_shifts, events);
+                        run = self.newton_and_check(
+                            op,
+                            k0.as_ref(),
+                            lambda,
+                            &mut spectra,
+                            &mut radi_shifts,
+                            events,
+                        );
                     } else {
                         spectra.open_loop = start_spectra.open_loop.clone();
                     }

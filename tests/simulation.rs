@@ -123,7 +123,10 @@ fn assert_second_order(errs: &[(f64, f64)], what: &str) {
             );
         }
     }
-    assert!(errs.last().unwrap().0 < 1e-3 && errs.last().unwrap().1 < 1e-3, "{what}: {errs:?}");
+    assert!(
+        errs.last().unwrap().0 < 1e-3 && errs.last().unwrap().1 < 1e-3,
+        "{what}: {errs:?}"
+    );
 }
 
 #[test]
@@ -202,16 +205,32 @@ fn re300_open_loop_grows_at_the_unstable_rate_and_the_feedback_damps_it() {
     }
     let (lambda, open, closed, fall) = with_operator(&b, 1 << 30, Growth(&b, k)).unwrap();
     // the data's README: one unstable pair 0.145 ± 4.39i
-    assert!((lambda.re - 0.145).abs() < 1e-3 && (lambda.im.abs() - 4.39).abs() < 1e-2, "{lambda}");
+    assert!(
+        (lambda.re - 0.145).abs() < 1e-3 && (lambda.im.abs() - 4.39).abs() < 1e-2,
+        "{lambda}"
+    );
     let rel = (open - lambda.re).abs() / lambda.re;
     eprintln!("Re 300: rightmost {lambda}, open-loop growth rate {open:.5} ({:.2} % off), closed loop {closed:.4}, energy falls by {fall:.1e}", 100.0 * rel);
-    assert!(rel < 0.02, "open-loop growth rate {open} vs Re λ = {}", lambda.re);
-    assert!((open - 0.145).abs() / 0.145 < 0.02, "{open} vs the README's 0.145");
+    assert!(
+        rel < 0.02,
+        "open-loop growth rate {open} vs Re λ = {}",
+        lambda.re
+    );
+    assert!(
+        (open - 0.145).abs() / 0.145 < 0.02,
+        "{open} vs the README's 0.145"
+    );
     // at this step implicit Euler would be visibly wrong: its growth factor
     // per step for λ is 1 / |1 - h λ|, a rate of the wrong sign here
     let h = 0.04;
-    let euler = -(faer::c64::new(1.0, 0.0) - lambda * faer::c64::new(h, 0.0)).norm().ln() / h;
-    assert!((euler - lambda.re).abs() / lambda.re > 0.5, "implicit Euler rate {euler}");
+    let euler = -(faer::c64::new(1.0, 0.0) - lambda * faer::c64::new(h, 0.0))
+        .norm()
+        .ln()
+        / h;
+    assert!(
+        (euler - lambda.re).abs() / lambda.re > 0.5,
+        "implicit Euler rate {euler}"
+    );
     // the feedback damps the perturbation
     assert!(closed < -0.05, "closed-loop growth rate {closed}");
     assert!(fall < 1e-3, "closed-loop energy falls only by {fall:.1e}");

@@ -1,7 +1,7 @@
 //! `assemble --level NAME --re RE --sc SC --out DIR`: the whole NAVIER side.
 
-use crate::AssembleArgs;
 use crate::mesh_cmd::GeometryKind;
+use crate::AssembleArgs;
 use assemble::cylinder;
 use assemble::linearization::{assemble, Params};
 use assemble::output::write_bundle;
@@ -37,7 +37,11 @@ pub fn run(a: &AssembleArgs) -> Result<()> {
         re: if cylinder { 1.0 / cylinder::NU } else { a.re },
         sc: a.sc,
         penalty: a.penalty,
-        inflow_peak: if cylinder { cylinder::inflow_peak(a.re) } else { a.inflow_peak },
+        inflow_peak: if cylinder {
+            cylinder::inflow_peak(a.re)
+        } else {
+            a.inflow_peak
+        },
         h_in: a.h_in,
         steady: SteadyOptions {
             tol: a.steady_tol,
@@ -156,7 +160,10 @@ pub fn run(a: &AssembleArgs) -> Result<()> {
         let p = &mut man.parameters;
         p.insert("geometry".into(), serde_json::json!("cylinder"));
         p.insert("Re".into(), serde_json::json!(a.re));
-        p.insert("Re_definition".into(), serde_json::json!("U_mean D / nu, U_mean = 2/3 inflow_peak, D = 0.1"));
+        p.insert(
+            "Re_definition".into(),
+            serde_json::json!("U_mean D / nu, U_mean = 2/3 inflow_peak, D = 0.1"),
+        );
         p.insert("nu".into(), serde_json::json!(cylinder::NU));
         p.insert("probes".into(), serde_json::json!(cylinder::PROBES));
     }

@@ -221,7 +221,11 @@ impl Cylinder {
         };
         b.block(&rect(0.1, 0.3, 0.0, 0.1, 1.0), self.na, self.ny_lo);
         b.block(&rect(0.1, 0.3, 0.3, H, 1.0), self.na, self.ny_hi);
-        for (y0, y1, ny) in [(0.0, 0.1, self.ny_lo), (0.1, 0.3, self.na), (0.3, H, self.ny_hi)] {
+        for (y0, y1, ny) in [
+            (0.0, 0.1, self.ny_lo),
+            (0.1, 0.3, self.na),
+            (0.3, H, self.ny_hi),
+        ] {
             b.block(&rect(0.0, 0.1, y0, y1, 1.0), self.nx_left, ny);
             b.block(&rect(0.3, L, y0, y1, 1.6), self.nx_right, ny);
         }
@@ -295,7 +299,8 @@ impl Blocks {
                 for t in [[b, c, a], [d, a, c]] {
                     let (p, q, r) = (self.verts[t[0]], self.verts[t[1]], self.verts[t[2]]);
                     let ar = (q[0] - p[0]) * (r[1] - p[1]) - (q[1] - p[1]) * (r[0] - p[0]);
-                    self.tris.push(if ar > 0.0 { t } else { [t[0], t[2], t[1]] });
+                    self.tris
+                        .push(if ar > 0.0 { t } else { [t[0], t[2], t[1]] });
                 }
             }
         }
@@ -339,7 +344,10 @@ pub fn probe_rows(space: &crate::dofs::Space) -> Result<faer::Mat<f64>> {
             l.iter().all(|&li| li >= -1e-12).then_some((t, l))
         });
         let (t, l) = found.ok_or_else(|| {
-            Error::Input(format!("wake probe ({}, {}) lies outside the mesh", x[0], x[1]))
+            Error::Input(format!(
+                "wake probe ({}, {}) lies outside the mesh",
+                x[0], x[1]
+            ))
         })?;
         let phi = crate::elements::p2_values(l);
         for (i, node) in space.p2_nodes(t).into_iter().enumerate() {

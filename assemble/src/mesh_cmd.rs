@@ -147,7 +147,10 @@ pub fn build(src: &MeshSource, renumber: bool) -> Result<(Mesh, String)> {
             refine_by_rules_with(&mut m, &cylinder::rules(&lv), &mut cylinder::snap_to_circle);
             (
                 m,
-                format!("cylinder {} ({}/{}/{})", lv.name, lv.global, lv.outflow, lv.obstacle),
+                format!(
+                    "cylinder {} ({}/{}/{})",
+                    lv.name, lv.global, lv.outflow, lv.obstacle
+                ),
             )
         }
         (Some(l), None) => {

@@ -23,7 +23,15 @@ use std::path::Path;
 /// concentration interpolated linearly at the edge nodes.
 pub fn write_steady_vtu(a: &Assembled, path: &Path) -> Result<()> {
     let gen: Vec<i32> = a.space.mesh.generation.iter().map(|&g| g as i32).collect();
-    write_fields(&a.space, &a.flow.u, &a.flow.p, &a.cw, None, &[("generation", Data::Int(&gen))], path)
+    write_fields(
+        &a.space,
+        &a.flow.u,
+        &a.flow.p,
+        &a.cw,
+        None,
+        &[("generation", Data::Int(&gen))],
+        path,
+    )
 }
 
 /// Flow fields on the quadratic triangles of `space` (VTK type 22): the
@@ -40,7 +48,9 @@ pub fn write_fields(
     path: &Path,
 ) -> Result<()> {
     let s = space;
-    let vec2 = |u: &[f64]| -> Vec<[f64; 2]> { (0..s.nnodes()).map(|n| [u[2 * n], u[2 * n + 1]]).collect() };
+    let vec2 = |u: &[f64]| -> Vec<[f64; 2]> {
+        (0..s.nnodes()).map(|n| [u[2 * n], u[2 * n + 1]]).collect()
+    };
     let w = vec2(u);
     let x = extra.map(|(_, v)| vec2(v));
     let p1 = |f: &[f64]| -> Vec<f64> {
@@ -54,7 +64,10 @@ pub fn write_fields(
     let cells = (0..s.mesh.triangles.len())
         .map(|t| {
             let n = s.p2_nodes(t);
-            (VTK_QUADRATIC_TRIANGLE, vec![n[0], n[1], n[2], n[5], n[3], n[4]])
+            (
+                VTK_QUADRATIC_TRIANGLE,
+                vec![n[0], n[1], n[2], n[5], n[3], n[4]],
+            )
         })
         .collect();
     let mut point_data = vec![

@@ -88,21 +88,40 @@ pub fn run(a: &SimulateArgs) -> Result<()> {
             flowlqr::say!("{m}");
         }
     };
-    say(format!("{}: steady state again from mesh.msh and problem.json", b.dir.display()));
+    say(format!(
+        "{}: steady state again from mesh.msh and problem.json",
+        b.dir.display()
+    ));
     let asm = reassemble(&b, &mut |_| {})?;
     let tr = Transient::new(&asm);
     // the perturbation: along the rightmost eigenvector, ||x0 - x_w||_M = A ||x_w||_M
-    let xw = tr.deviation(&State { u: vec![0.0; asm.flow.u.len()], p: vec![0.0; asm.flow.p.len()], c: vec![0.0; asm.cw.len()] });
+    let xw = tr.deviation(&State {
+        u: vec![0.0; asm.flow.u.len()],
+        p: vec![0.0; asm.flow.p.len()],
+        c: vec![0.0; asm.cw.len()],
+    });
     let xw_norm = tr.energy(&xw).sqrt();
     let (x0, eigenvalue) = if a.perturb > 0.0 {
         let (v, l) = with_operator(&b, 1 << 34, Rightmost)?;
         let scale = a.perturb * xw_norm;
-        (tr.perturbed(&(0..v.nrows()).map(|i| scale * v[(i, 0)]).collect::<Vec<_>>()), Some([l.re, l.im]))
+        (
+            tr.perturbed(
+                &(0..v.nrows())
+                    .map(|i| scale * v[(i, 0)])
+                    .collect::<Vec<_>>(),
+            ),
+            Some([l.re, l.im]),
+        )
     } else {
         (tr.steady(), None)
     };
     if let Some(l) = eigenvalue {
-        say(format!("perturbation {:.1e} along the rightmost eigenvector (λ = {:.4} ± {:.4}i)", a.perturb, l[0], l[1].abs()));
+        say(format!(
+            "perturbation {:.1e} along the rightmost eigenvector (λ = {:.4} ± {:.4}i)",
+            a.perturb,
+            l[0],
+            l[1].abs()
+        ));
     }
     let opts = TransientOptions {
         t_end: a.t_end,
@@ -118,7 +137,10 @@ pub fn run(a: &SimulateArgs) -> Result<()> {
     let pb = if a.quiet {
         ProgressBar::hidden()
     } else {
-        let pb = ProgressBar::with_draw_target(Some(steps * runs.len() as u64), ProgressDrawTarget::stderr());
+        let pb = ProgressBar::with_draw_target(
+            Some(steps * runs.len() as u64),
+            ProgressDrawTarget::stderr(),
+        );
         pb.set_style(
             ProgressStyle::with_template("{msg:12} [{bar:40}] {pos}/{len} steps, {eta} left")
                 .unwrap_or_else(|_| ProgressStyle::default_bar()),
@@ -143,7 +165,10 @@ pub fn run(a: &SimulateArgs) -> Result<()> {
             i += 1;
             Ok(())
         })?;
-        atomic::write_bytes(&a.out.join(format!("{name}.csv")), csv(&samples, s.inputs()).as_bytes())?;
+        atomic::write_bytes(
+            &a.out.join(format!("{name}.csv")),
+            csv(&samples, s.inputs()).as_bytes(),
+        )?;
         if !snaps.is_empty() {
             atomic::write_bytes(&a.out.join(format!("{name}.pvd")), pvd(&snaps).as_bytes())?;
         }
@@ -153,10 +178,19 @@ pub fn run(a: &SimulateArgs) -> Result<()> {
     if k.is_none() && a.out.join("closed.csv").exists() {
         let _ = std::fs::remove_file(a.out.join("closed.csv"));
     }
-    write_report(a, &b, &results, eigenvalue, xw_norm, t_all.elapsed().as_secs_f64())?;
+    write_report(
+        a,
+        &b,
+        &results,
+        eigenvalue,
+        xw_norm,
+        t_all.elapsed().as_secs_f64(),
+    )?;
     for (name, smp, _) in &results {
         let (e0, e1) = (smp[0].energy, smp.last().map_or(0.0, |s| s.energy));
-        say(format!("{name} loop: energy of the deviation {e0:.3e} -> {e1:.3e}"));
+        say(format!(
+            "{name} loop: energy of the deviation {e0:.3e} -> {e1:.3e}"
+        ));
     }
     say(format!("wrote {}", a.out.display()));
     Ok(())
@@ -212,7 +246,10 @@ fn csv(samples: &[Sample], m: usize) -> String {
     }
     s.push('\n');
     for p in samples {
-        s += &format!("{:.10e},{:.10e},{:.10e},{:.10e},{:.10e}", p.t, p.energy, p.drag, p.lift, p.q);
+        s += &format!(
+            "{:.10e},{:.10e},{:.10e},{:.10e},{:.10e}",
+            p.t, p.energy, p.drag, p.lift, p.q
+        );
         for u in &p.u {
             s += &format!(",{u:.10e}");
         }
@@ -222,7 +259,9 @@ fn csv(samples: &[Sample], m: usize) -> String {
 }
 
 fn pvd(snaps: &[(f64, String)]) -> String {
-    let mut s = String::from("<?xml version=\"1.0\"?>\n<VTKFile type=\"Collection\" version=\"0.1\">\n  <Collection>\n");
+    let mut s = String::from(
+        "<?xml version=\"1.0\"?>\n<VTKFile type=\"Collection\" version=\"0.1\">\n  <Collection>\n",
+    );
     for (t, f) in snaps {
         s += &format!("    <DataSet timestep=\"{t}\" group=\"\" part=\"0\" file=\"{f}\"/>\n");
     }
@@ -233,7 +272,15 @@ fn pvd(snaps: &[(f64, String)]) -> String {
 /// Velocity, pressure, concentration and the velocity deviation on the P2 nodes.
 fn write_vtu(a: &Assembled, st: &State, path: &Path) -> Result<()> {
     let dev: Vec<f64> = st.u.iter().zip(&a.flow.u).map(|(x, y)| x - y).collect();
-    assemble::output::write_fields(&a.space, &st.u, &st.p, &st.c, Some(("deviation", &dev)), &[], path)
+    assemble::output::write_fields(
+        &a.space,
+        &st.u,
+        &st.p,
+        &st.c,
+        Some(("deviation", &dev)),
+        &[],
+        path,
+    )
 }
 
 fn write_report(
@@ -247,7 +294,12 @@ fn write_report(
     let mut runs = serde_json::Map::new();
     let par = &b.manifest.parameters;
     let cylinder = par.get("geometry").and_then(|v| v.as_str()) == Some("cylinder");
-    let u_mean = par.get("inflow_peak").and_then(|v| v.as_f64()).unwrap_or(1.0) * 2.0 / 3.0;
+    let u_mean = par
+        .get("inflow_peak")
+        .and_then(|v| v.as_f64())
+        .unwrap_or(1.0)
+        * 2.0
+        / 3.0;
     for (name, smp, secs) in results {
         let e: Vec<(f64, f64)> = smp.iter().map(|s| (s.t, s.energy)).collect();
         let per = assemble::transient::periodic(smp, 1.0 / 3.0);
@@ -302,8 +354,14 @@ fn figure(b: &Bundle, results: &[(String, Vec<Sample>, f64)]) -> flowlqr::plot::
         label: name.to_string(),
         points: smp.iter().map(|s| (s.t, f(s))).collect(),
     };
-    let energy: Vec<Series> = results.iter().map(|(n, s, _)| ser(&format!("{n} loop"), s, &|x| x.energy)).collect();
-    let lift: Vec<Series> = results.iter().map(|(n, s, _)| ser(&format!("{n} loop"), s, &|x| x.lift)).collect();
+    let energy: Vec<Series> = results
+        .iter()
+        .map(|(n, s, _)| ser(&format!("{n} loop"), s, &|x| x.energy))
+        .collect();
+    let lift: Vec<Series> = results
+        .iter()
+        .map(|(n, s, _)| ser(&format!("{n} loop"), s, &|x| x.lift))
+        .collect();
     let mut control = Vec::new();
     for (n, s, _) in results {
         for j in 0..s.first().map_or(0, |x| x.u.len()) {
@@ -311,7 +369,16 @@ fn figure(b: &Bundle, results: &[(String, Vec<Sample>, f64)]) -> flowlqr::plot::
         }
     }
     let mut figs = vec![
-        time_figure(&format!("Energy of the deviation from the steady state: {}", b.dir.display()), "t", "energy", &energy, true),
+        time_figure(
+            &format!(
+                "Energy of the deviation from the steady state: {}",
+                b.dir.display()
+            ),
+            "t",
+            "energy",
+            &energy,
+            true,
+        ),
         time_figure("Lift", "t", "lift", &lift, false),
     ];
     if !control.is_empty() {

@@ -20,7 +20,10 @@
 //! order, no coupling of the feedback into Newton). A-stable, second order,
 //! stable for long runs.
 
-use crate::assembly::{concentration_operators, flow_residual, gradient, velocity_mass, volume_residual, FlowData, Triplets};
+use crate::assembly::{
+    concentration_operators, flow_residual, gradient, velocity_mass, volume_residual, FlowData,
+    Triplets,
+};
 use crate::linearization::{flux, Assembled, ReactorData};
 use crate::mesh::{Boundary, Tag};
 use crate::steady::{free_norm, mul, newton_matrix};
@@ -87,7 +90,12 @@ impl SymbolicCache {
         let mut cell = self.0.borrow_mut();
         let reuse = cell.as_mut().is_some_and(|p| p.set_base(a));
         if !reuse {
-            *cell = Some(flowlqr::factor::ShiftedPattern::new(name, a.nrows, &[(0, 0, a)], &[])?);
+            *cell = Some(flowlqr::factor::ShiftedPattern::new(
+                name,
+                a.nrows,
+                &[(0, 0, a)],
+                &[],
+            )?);
         }
         crate::steady::solve_with(cell.as_ref().expect("just set"), b)
     }
@@ -244,14 +252,26 @@ impl<'a> Transient<'a> {
             let (drag, lift, q) = self.outputs(&data, &cur, &zero_ut);
             let x = self.deviation(&cur);
             record(
-                &Sample { t: 0.0, energy: self.energy(&x), drag, lift, q, u: ctrl.clone(), newton: 0 },
+                &Sample {
+                    t: 0.0,
+                    energy: self.energy(&x),
+                    drag,
+                    lift,
+                    q,
+                    u: ctrl.clone(),
+                    newton: 0,
+                },
                 &cur,
             )?;
         }
         for step in 1..=steps {
             let bdf2 = step > 1;
             // extrapolated state: the start of Newton and the feedback's input
-            let guess = if bdf2 { extrapolate(&cur, &prev) } else { cur.clone() };
+            let guess = if bdf2 {
+                extrapolate(&cur, &prev)
+            } else {
+                cur.clone()
+            };
             if k.is_some() {
                 ctrl = control(&guess);
             }
@@ -279,7 +299,15 @@ impl<'a> Transient<'a> {
                 )));
             }
             record(
-                &Sample { t: step as f64 * h, energy: e, drag, lift, q, u: ctrl.clone(), newton },
+                &Sample {
+                    t: step as f64 * h,
+                    energy: e,
+                    drag,
+                    lift,
+                    q,
+                    u: ctrl.clone(),
+                    newton,
+                },
                 &next,
             )?;
             prev = std::mem::replace(&mut cur, next);
@@ -289,7 +317,10 @@ impl<'a> Transient<'a> {
 
     /// Robin data: the steady boundary values plus `Σ ctrl_k g_k` on the
     /// control segments (the profiles of `Bz`).
-    fn robin_with<'b>(&'b self, ctrl: &'b [f64]) -> impl Fn(&Tag, usize, usize, f64, [f64; 2]) -> [f64; 2] + 'b {
+    fn robin_with<'b>(
+        &'b self,
+        ctrl: &'b [f64],
+    ) -> impl Fn(&Tag, usize, usize, f64, [f64; 2]) -> [f64; 2] + 'b {
         let m = &self.a.space.mesh;
         move |t: &Tag, a: usize, b: usize, s: f64, _x: [f64; 2]| {
             let mut g = self.rd.robin(m, t, a, b, s);
@@ -317,7 +348,12 @@ impl<'a> Transient<'a> {
     ) -> Result<(State, usize)> {
         let s = &self.a.space;
         let (alpha, hist): (f64, Vec<f64>) = if bdf2 {
-            (1.5, (0..cur.u.len()).map(|i| 2.0 * cur.u[i] - 0.5 * prev.u[i]).collect())
+            (
+                1.5,
+                (0..cur.u.len())
+                    .map(|i| 2.0 * cur.u[i] - 0.5 * prev.u[i])
+                    .collect(),
+            )
         } else {
             (1.0, cur.u.clone())
         };
@@ -327,7 +363,9 @@ impl<'a> Transient<'a> {
         loop {
             let r = flow_residual(s, data, &st.u, &st.p, true);
             // + M (α u - hist) / h
-            let du: Vec<f64> = (0..st.u.len()).map(|i| (alpha * st.u[i] - hist[i]) / h).collect();
+            let du: Vec<f64> = (0..st.u.len())
+                .map(|i| (alpha * st.u[i] - hist[i]) / h)
+                .collect();
             let mdu = mul(&self.m_csc, &du);
             let ru: Vec<f64> = r.ru.iter().zip(&mdu).map(|(a, b)| a + b).collect();
             let norm = free_norm(s, &ru, &r.rp);
@@ -341,7 +379,11 @@ impl<'a> Transient<'a> {
             }
             let mut jac = r.jac.expect("asked for the Jacobian");
             for k in 0..self.m_full.vals.len() {
-                jac.push(self.m_full.rows[k], self.m_full.cols[k], alpha / h * self.m_full.vals[k]);
+                jac.push(
+                    self.m_full.rows[k],
+                    self.m_full.cols[k],
+                    alpha / h * self.m_full.vals[k],
+                );
             }
             let a = newton_matrix(s, &jac, &self.g);
             let mut rhs = vec![0.0; nf + s.nvert()];
@@ -351,7 +393,9 @@ impl<'a> Transient<'a> {
             for (k, v) in r.rp.iter().enumerate() {
                 rhs[nf + k] = -v;
             }
-            let dx = self.flow_lu.solve("time step Navier-Stokes Jacobian", &a, &rhs)?;
+            let dx = self
+                .flow_lu
+                .solve("time step Navier-Stokes Jacobian", &a, &rhs)?;
             for (k, &i) in s.vel_free_list.iter().enumerate() {
                 st.u[i] += dx[k];
             }
@@ -364,14 +408,24 @@ impl<'a> Transient<'a> {
 
     /// The concentration of one step: `Mc (α c - hist) / h + A_c(u) c = 0`
     /// on the free vertices, the fixed values kept.
-    fn concentration_step(&self, u: &[f64], c: &[f64], c_prev: &[f64], h: f64, bdf2: bool) -> Result<Vec<f64>> {
+    fn concentration_step(
+        &self,
+        u: &[f64],
+        c: &[f64],
+        c_prev: &[f64],
+        h: f64,
+        bdf2: bool,
+    ) -> Result<Vec<f64>> {
         let s = &self.a.space;
         let nf = s.conc_free_list.len();
         if nf == 0 {
             return Ok(c.to_vec());
         }
         let (alpha, hist): (f64, Vec<f64>) = if bdf2 {
-            (1.5, (0..c.len()).map(|i| 2.0 * c[i] - 0.5 * c_prev[i]).collect())
+            (
+                1.5,
+                (0..c.len()).map(|i| 2.0 * c[i] - 0.5 * c_prev[i]).collect(),
+            )
         } else {
             (1.0, c.to_vec())
         };
@@ -381,7 +435,11 @@ impl<'a> Transient<'a> {
         // residual at c (fixed values already right): r = Mc (α c - hist)/h + A c
         let d: Vec<f64> = (0..nv).map(|i| (alpha * c[i] - hist[i]) / h).collect();
         let (md, acv) = (mul(&mc, &d), mul(&ac, c));
-        let rhs: Vec<f64> = s.conc_free_list.iter().map(|&v| -(md[v] + acv[v])).collect();
+        let rhs: Vec<f64> = s
+            .conc_free_list
+            .iter()
+            .map(|&v| -(md[v] + acv[v]))
+            .collect();
         let mut t = Triplets::with_capacity(mass.vals.len() + op.vals.len());
         for k in 0..mass.vals.len() {
             t.push(mass.rows[k], mass.cols[k], alpha / h * mass.vals[k]);
@@ -390,7 +448,9 @@ impl<'a> Transient<'a> {
             t.push(op.rows[k], op.cols[k], op.vals[k]);
         }
         let a = t.restrict(&s.conc_free, &s.conc_free, nf, nf);
-        let dc = self.conc_lu.solve("time step concentration matrix", &a, &rhs)?;
+        let dc = self
+            .conc_lu
+            .solve("time step concentration matrix", &a, &rhs)?;
         let mut out = c.to_vec();
         for (k, &v) in s.conc_free_list.iter().enumerate() {
             out[v] += dc[k];
@@ -412,7 +472,10 @@ fn extrapolate(cur: &State, prev: &State) -> State {
 /// (`mesh.msh`) and parameters (`problem.json`), the steady state computed
 /// again, and a check that the matrices are the bundle's (so `K` and the
 /// perturbation act on the same unknowns).
-pub fn reassemble(b: &flowlqr::bundle::Bundle, log: &mut dyn FnMut(&crate::steady::NewtonStep)) -> Result<Assembled> {
+pub fn reassemble(
+    b: &flowlqr::bundle::Bundle,
+    log: &mut dyn FnMut(&crate::steady::NewtonStep),
+) -> Result<Assembled> {
     let mesh_file = b.dir.join("mesh.msh");
     if !mesh_file.is_file() {
         return Err(Error::Input(format!(
@@ -432,7 +495,11 @@ pub fn reassemble(b: &flowlqr::bundle::Bundle, log: &mut dyn FnMut(&crate::stead
     };
     let cylinder = par.get("geometry").and_then(|v| v.as_str()) == Some("cylinder");
     let params = crate::linearization::Params {
-        re: if cylinder { 1.0 / get("nu")? } else { get("Re")? },
+        re: if cylinder {
+            1.0 / get("nu")?
+        } else {
+            get("Re")?
+        },
         sc: get("Sc")?,
         penalty: get("penalty")?,
         inflow_peak: get("inflow_peak")?,
@@ -469,8 +536,13 @@ pub struct Periodic {
 
 pub fn periodic(samples: &[Sample], fraction: f64) -> Periodic {
     let t_end = samples.last().map_or(0.0, |s| s.t);
-    let w: Vec<&Sample> = samples.iter().filter(|s| s.t >= (1.0 - fraction) * t_end).collect();
-    let fold = |f: fn(&Sample) -> f64, init: f64, m: fn(f64, f64) -> f64| w.iter().map(|s| f(s)).fold(init, m);
+    let w: Vec<&Sample> = samples
+        .iter()
+        .filter(|s| s.t >= (1.0 - fraction) * t_end)
+        .collect();
+    let fold = |f: fn(&Sample) -> f64, init: f64, m: fn(f64, f64) -> f64| {
+        w.iter().map(|s| f(s)).fold(init, m)
+    };
     let mean = w.iter().map(|s| s.lift).sum::<f64>() / w.len().max(1) as f64;
     let mut ups = Vec::new();
     for p in w.windows(2) {
@@ -484,7 +556,8 @@ pub fn periodic(samples: &[Sample], fraction: f64) -> Periodic {
         drag_min: fold(|s| s.drag, f64::INFINITY, f64::min),
         lift_max: fold(|s| s.lift, f64::NEG_INFINITY, f64::max),
         lift_min: fold(|s| s.lift, f64::INFINITY, f64::min),
-        lift_period: (ups.len() >= 2).then(|| (ups[ups.len() - 1] - ups[0]) / (ups.len() - 1) as f64),
+        lift_period: (ups.len() >= 2)
+            .then(|| (ups[ups.len() - 1] - ups[0]) / (ups.len() - 1) as f64),
     }
 }
 
@@ -497,12 +570,23 @@ mod tests {
         let s: Vec<Sample> = (0..=3000)
             .map(|i| {
                 let t = i as f64 * 0.001;
-                Sample { t, energy: 0.0, drag: 3.0 + 0.1 * (4.0 * t).cos(), lift: 0.7 * (2.0 * std::f64::consts::PI * t / 0.3).sin(), q: 0.0, u: vec![], newton: 0 }
+                Sample {
+                    t,
+                    energy: 0.0,
+                    drag: 3.0 + 0.1 * (4.0 * t).cos(),
+                    lift: 0.7 * (2.0 * std::f64::consts::PI * t / 0.3).sin(),
+                    q: 0.0,
+                    u: vec![],
+                    newton: 0,
+                }
             })
             .collect();
         let p = periodic(&s, 0.5);
         assert!((p.lift_period.unwrap() - 0.3).abs() < 1e-5, "{p:?}");
-        assert!((p.lift_max - 0.7).abs() < 1e-4 && (p.lift_min + 0.7).abs() < 1e-4, "{p:?}");
+        assert!(
+            (p.lift_max - 0.7).abs() < 1e-4 && (p.lift_min + 0.7).abs() < 1e-4,
+            "{p:?}"
+        );
         assert!(p.drag_max <= 3.1 + 1e-12 && p.drag_min >= 2.9 - 1e-12);
     }
 }

@@ -5,13 +5,20 @@
 //! Reference values (John & Matthies, accurate to all digits shown):
 //! c_D = 5.57953523384, c_L = 0.010618948146, Δp = 0.11752016697.
 
-use assemble::linearization::{assemble, Params};
 use assemble::cylinder::Cylinder;
+use assemble::linearization::{assemble, Params};
 use assemble::mesh::{Boundary, Mesh};
 
 /// The structured DFG mesh of the built-in cylinder geometry
 /// (`assemble::cylinder`) with the given cell counts and no control.
-fn cylinder_mesh(na: usize, nr: usize, ny_lo: usize, ny_hi: usize, nx_left: usize, nx_right: usize) -> Mesh {
+fn cylinder_mesh(
+    na: usize,
+    nr: usize,
+    ny_lo: usize,
+    ny_hi: usize,
+    nx_left: usize,
+    nx_right: usize,
+) -> Mesh {
     Cylinder {
         controls: 0,
         na,
@@ -88,9 +95,20 @@ fn control_segments_on_the_cylinder_keep_the_forces() {
     .coarse_mesh()
     .unwrap();
     assert_eq!(ctrl.vertices, plain.vertices);
-    let n_ctrl = ctrl.boundary.iter().filter(|(_, t)| t.control.is_some()).count();
-    let n_body = ctrl.boundary.iter().filter(|(_, t)| t.kind == Boundary::Obstacle).count();
-    assert!(n_ctrl * 10 >= n_body && n_ctrl * 10 <= 3 * n_body, "{n_ctrl} of {n_body}");
+    let n_ctrl = ctrl
+        .boundary
+        .iter()
+        .filter(|(_, t)| t.control.is_some())
+        .count();
+    let n_body = ctrl
+        .boundary
+        .iter()
+        .filter(|(_, t)| t.kind == Boundary::Obstacle)
+        .count();
+    assert!(
+        n_ctrl * 10 >= n_body && n_ctrl * 10 <= 3 * n_body,
+        "{n_ctrl} of {n_body}"
+    );
     let scale = 2.0 / (0.2 * 0.2 * 0.1);
     let run = |m: &Mesh, penalty: f64| {
         let p = Params {
@@ -107,8 +125,13 @@ fn control_segments_on_the_cylinder_keep_the_forces() {
     let mut diffs = Vec::new();
     for eps in [1e-3, 1e-4] {
         let (cd, cl) = run(&ctrl, eps);
-        eprintln!("penalty {eps:e}: c_D = {cd:.5} (without controls {cd0:.5}), c_L = {cl:.5} ({cl0:.5})");
-        assert!((cd - 5.5795).abs() < 0.01 * 5.5795, "c_D = {cd} with control segments");
+        eprintln!(
+            "penalty {eps:e}: c_D = {cd:.5} (without controls {cd0:.5}), c_L = {cl:.5} ({cl0:.5})"
+        );
+        assert!(
+            (cd - 5.5795).abs() < 0.01 * 5.5795,
+            "c_D = {cd} with control segments"
+        );
         diffs.push(((cd - cd0).abs(), (cl - cl0).abs()));
     }
     // the difference is the penalty's: it shrinks with ε

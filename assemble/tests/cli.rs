@@ -386,27 +386,70 @@ fn simulate_refuses_bad_input_and_replaces_old_snapshots() {
     let (code, _, err) = run(&["synthetic", "--out", syn.to_str().unwrap()]);
     assert_eq!(code, 0, "{err}");
     let out = d.join("out");
-    let (code, _, err) = run(&["simulate", syn.to_str().unwrap(), "--out", out.to_str().unwrap(), "--quiet"]);
+    let (code, _, err) = run(&[
+        "simulate",
+        syn.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--quiet",
+    ]);
     assert_eq!(code, 2, "{err}");
-    assert!(err.contains("mesh.msh") && err.trim().lines().count() == 1, "{err}");
+    assert!(
+        err.contains("mesh.msh") && err.trim().lines().count() == 1,
+        "{err}"
+    );
     let b = d.join("b");
-    let (code, _, err) = run(&["--level", "coarse", "--re", "1", "--sc", "1", "--out", b.to_str().unwrap(), "--quiet"]);
+    let (code, _, err) = run(&[
+        "--level",
+        "coarse",
+        "--re",
+        "1",
+        "--sc",
+        "1",
+        "--out",
+        b.to_str().unwrap(),
+        "--quiet",
+    ]);
     assert_eq!(code, 0, "{err}");
     for (extra, needle) in [
-        (vec!["--k".to_string(), b.join("Bz.mtx").to_str().unwrap().to_string()], "Bz.mtx"),
+        (
+            vec![
+                "--k".to_string(),
+                b.join("Bz.mtx").to_str().unwrap().to_string(),
+            ],
+            "Bz.mtx",
+        ),
         (vec!["--dt".into(), "0".into()], "--dt"),
     ] {
-        let mut args = vec!["simulate".to_string(), b.to_str().unwrap().into(), "--out".into(), out.to_str().unwrap().into(), "--quiet".into()];
+        let mut args = vec![
+            "simulate".to_string(),
+            b.to_str().unwrap().into(),
+            "--out".into(),
+            out.to_str().unwrap().into(),
+            "--quiet".into(),
+        ];
         args.extend(extra);
         let (code, _, err) = run(&args.iter().map(|s| s.as_str()).collect::<Vec<_>>());
         assert_eq!(code, 2, "{args:?}: {err}");
-        assert!(err.contains(needle) && err.trim().lines().count() == 1, "{err}");
+        assert!(
+            err.contains(needle) && err.trim().lines().count() == 1,
+            "{err}"
+        );
         assert!(!out.join("open.csv").exists());
     }
     let sim = |t: &str| {
         let (code, _, err) = run(&[
-            "simulate", b.to_str().unwrap(), "--out", out.to_str().unwrap(), "--quiet", "--t-end", t, "--dt", "0.1",
-            "--vtu-every", "1",
+            "simulate",
+            b.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+            "--quiet",
+            "--t-end",
+            t,
+            "--dt",
+            "0.1",
+            "--vtu-every",
+            "1",
         ]);
         assert_eq!(code, 0, "{err}");
     };

@@ -13,7 +13,10 @@ use flowlqr::atomic::ScratchDir;
 use flowlqr::bundle::Bundle;
 use flowlqr::operator::Operator;
 use flowlqr::simulation::{rightmost_state, simulate, SimOptions};
-use flowlqr::system::{input_matrix, output_matrix_t, solve_bundle_many, with_operator, Method, StartOptions, WithOperator};
+use flowlqr::system::{
+    input_matrix, output_matrix_t, solve_bundle_many, with_operator, Method, StartOptions,
+    WithOperator,
+};
 use std::process::Command;
 
 fn assemble_cli(args: &[&str]) -> (i32, String) {
@@ -41,7 +44,11 @@ fn cylinder_boundary_stays_on_the_circle_with_symmetric_control_arcs() {
         let (pa, pb) = (m.vertices[*a], m.vertices[*b]);
         for p in [pa, pb] {
             let d = ((p[0] - CX).powi(2) + (p[1] - CY).powi(2)).sqrt();
-            assert!((d - R).abs() < 1e-12, "vertex {p:?} off the circle by {:.1e}", d - R);
+            assert!(
+                (d - R).abs() < 1e-12,
+                "vertex {p:?} off the circle by {:.1e}",
+                d - R
+            );
         }
         let len = ((pa[0] - pb[0]).powi(2) + (pa[1] - pb[1]).powi(2)).sqrt();
         body += len;
@@ -51,15 +58,24 @@ fn cylinder_boundary_stays_on_the_circle_with_symmetric_control_arcs() {
         }
     }
     // the polygon's perimeter converges to the circle's
-    assert!((body - 2.0 * std::f64::consts::PI * R).abs() < 1e-3 * body, "{body}");
+    assert!(
+        (body - 2.0 * std::f64::consts::PI * R).abs() < 1e-3 * body,
+        "{body}"
+    );
     for c in ctrl {
-        assert!((c / body - 0.125).abs() < 0.002, "control arc {:.4} of the surface", c / body);
+        assert!(
+            (c / body - 0.125).abs() < 0.002,
+            "control arc {:.4} of the surface",
+            c / body
+        );
     }
     // control2 mirrors control1 about y = CY
     for p in &mid[0] {
         let q = [p[0], 2.0 * CY - p[1]];
         assert!(
-            mid[1].iter().any(|r| (r[0] - q[0]).abs() < 1e-9 && (r[1] - q[1]).abs() < 1e-9),
+            mid[1]
+                .iter()
+                .any(|r| (r[0] - q[0]).abs() < 1e-9 && (r[1] - q[1]).abs() < 1e-9),
             "no mirror of {p:?}"
         );
     }
@@ -78,8 +94,17 @@ fn dfg_2d1_through_the_command_line() {
     let d = ScratchDir::new("assemble-cyl-2d1");
     let out = d.join("b");
     let (code, err) = assemble_cli(&[
-        "--geometry", "cylinder", "--level", "small", "--re", "20", "--sc", "1", "--out",
-        out.to_str().unwrap(), "--quiet",
+        "--geometry",
+        "cylinder",
+        "--level",
+        "small",
+        "--re",
+        "20",
+        "--sc",
+        "1",
+        "--out",
+        out.to_str().unwrap(),
+        "--quiet",
     ]);
     assert_eq!(code, 0, "{err}");
     let man: serde_json::Value =
@@ -96,11 +121,25 @@ fn dfg_2d1_through_the_command_line() {
     assert_eq!(man["p"], cylinder::PROBES.len());
     assert_eq!(man["m"], 2);
     // a reactor level name is refused for the cylinder, --inflow-peak too
-    let (code, err) = assemble_cli(&["--geometry", "cylinder", "--level", "paper", "--out", out.to_str().unwrap()]);
+    let (code, err) = assemble_cli(&[
+        "--geometry",
+        "cylinder",
+        "--level",
+        "paper",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
     assert_eq!(code, 2, "{err}");
     assert!(err.contains("reactor"), "{err}");
     let (code, err) = assemble_cli(&[
-        "--geometry", "cylinder", "--level", "tiny", "--inflow-peak", "2", "--out", out.to_str().unwrap(),
+        "--geometry",
+        "cylinder",
+        "--level",
+        "tiny",
+        "--inflow-peak",
+        "2",
+        "--out",
+        out.to_str().unwrap(),
     ]);
     assert_eq!(code, 2, "{err}");
     assert!(err.contains("--inflow-peak"), "{err}");
@@ -136,8 +175,17 @@ fn re100_wake_is_unstable_and_the_feedback_stabilizes_it() {
     let d = ScratchDir::new("assemble-cyl-100");
     let out = d.join("b");
     let (code, err) = assemble_cli(&[
-        "--geometry", "cylinder", "--level", "tiny", "--re", "100", "--sc", "1", "--out",
-        out.to_str().unwrap(), "--quiet",
+        "--geometry",
+        "cylinder",
+        "--level",
+        "tiny",
+        "--re",
+        "100",
+        "--sc",
+        "1",
+        "--out",
+        out.to_str().unwrap(),
+        "--quiet",
     ]);
     assert_eq!(code, 0, "{err}");
     let b = Bundle::load(&out).unwrap();
@@ -149,17 +197,33 @@ fn re100_wake_is_unstable_and_the_feedback_stabilizes_it() {
         method: Method::Radi,
         ..Default::default()
     };
-    let r = solve_bundle_many(&b, None, &opts, &start, &[1.0], 1 << 30, &mut |_| {}, &mut |_| {})
-        .unwrap()
-        .remove(0);
+    let r = solve_bundle_many(
+        &b,
+        None,
+        &opts,
+        &start,
+        &[1.0],
+        1 << 30,
+        &mut |_| {},
+        &mut |_| {},
+    )
+    .unwrap()
+    .remove(0);
     assert!(r.result.converged, "{}", r.result.why);
     assert_eq!(r.spectra.closed_loop_stable, Some(true));
     let kfile = d.join("K.mtx");
     flowlqr::mtx::write_dense(&kfile, r.result.k.as_ref(), "test").unwrap();
     let (lambda, open, closed, fall) = with_operator(&b, 1 << 30, Sim(&b, r.result.k)).unwrap();
     eprintln!("cylinder Re 100 tiny: rightmost {lambda}, open-loop growth {open:.4}, closed loop {closed:.4}, energy falls by {fall:.1e}");
-    assert!(lambda.re > 1.0 && (lambda.im.abs() - 17.3).abs() < 1.0, "{lambda}");
-    assert!((open - lambda.re).abs() < 0.02 * lambda.re, "{open} vs {}", lambda.re);
+    assert!(
+        lambda.re > 1.0 && (lambda.im.abs() - 17.3).abs() < 1.0,
+        "{lambda}"
+    );
+    assert!(
+        (open - lambda.re).abs() < 0.02 * lambda.re,
+        "{open} vs {}",
+        lambda.re
+    );
     assert!(closed < -0.1, "{closed}");
     assert!(fall < 1e-3, "{fall:.1e}");
     nonlinear(&out, &kfile, d.join("nl").as_path());
@@ -171,25 +235,59 @@ fn re100_wake_is_unstable_and_the_feedback_stabilizes_it() {
 /// brings the nonlinear flow back to the steady state.
 fn nonlinear(bundle: &std::path::Path, k: &std::path::Path, out: &std::path::Path) {
     let run = |extra: &[&str]| -> serde_json::Value {
-        let mut args = vec!["simulate", bundle.to_str().unwrap(), "--out", out.to_str().unwrap(), "--quiet"];
+        let mut args = vec![
+            "simulate",
+            bundle.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+            "--quiet",
+        ];
         args.extend_from_slice(extra);
         let (code, err) = assemble_cli(&args);
         assert_eq!(code, 0, "{err}");
-        serde_json::from_str(&std::fs::read_to_string(out.join("simulation.json")).unwrap()).unwrap()
+        serde_json::from_str(&std::fs::read_to_string(out.join("simulation.json")).unwrap())
+            .unwrap()
     };
     let rep = run(&["--perturb", "0", "--t-end", "0.1", "--dt", "0.01"]);
     let e = rep["runs"]["open"]["energy_final"].as_f64().unwrap();
     assert!(e < 1e-20, "the steady state drifts: energy {e:.1e}");
-    let rep = run(&["--k", k.to_str().unwrap(), "--t-end", "3", "--dt", "0.02", "--perturb", "0.01", "--vtu-every", "50"]);
+    let rep = run(&[
+        "--k",
+        k.to_str().unwrap(),
+        "--t-end",
+        "3",
+        "--dt",
+        "0.02",
+        "--perturb",
+        "0.01",
+        "--vtu-every",
+        "50",
+    ]);
     let (o, c) = (&rep["runs"]["open"], &rep["runs"]["closed"]);
     let e0 = o["energy_initial"].as_f64().unwrap();
-    let (eo, ec) = (o["energy_final"].as_f64().unwrap(), c["energy_final"].as_f64().unwrap());
-    eprintln!("nonlinear Re 100: energy {e0:.2e} -> open {eo:.2e}, closed {ec:.2e}; {} s per step", o["seconds_per_step"]);
-    assert!(eo > 100.0 * e0, "the open loop does not grow: {e0:.2e} -> {eo:.2e}");
-    assert!(ec < 1e-3 * e0, "the closed loop does not return: {e0:.2e} -> {ec:.2e}");
+    let (eo, ec) = (
+        o["energy_final"].as_f64().unwrap(),
+        c["energy_final"].as_f64().unwrap(),
+    );
+    eprintln!(
+        "nonlinear Re 100: energy {e0:.2e} -> open {eo:.2e}, closed {ec:.2e}; {} s per step",
+        o["seconds_per_step"]
+    );
+    assert!(
+        eo > 100.0 * e0,
+        "the open loop does not grow: {e0:.2e} -> {eo:.2e}"
+    );
+    assert!(
+        ec < 1e-3 * e0,
+        "the closed loop does not return: {e0:.2e} -> {ec:.2e}"
+    );
     // the files of the issue
     let head = std::fs::read_to_string(out.join("closed.csv")).unwrap();
-    assert!(head.starts_with("t,energy,drag,lift,q,u1,u2\n"), "{}", &head[..60]);
+    assert!(
+        head.starts_with("t,energy,drag,lift,q,u1,u2\n"),
+        "{}",
+        &head[..60]
+    );
     let pvd = std::fs::read_to_string(out.join("open.pvd")).unwrap();
     assert!(pvd.contains("open_00050.vtu") && out.join("closed_00150.vtu").is_file());
 }
@@ -204,24 +302,57 @@ fn nonlinear_lift_converges_at_second_order_in_dt() {
     let d = ScratchDir::new("assemble-cyl-dt");
     let b = d.join("b");
     let (code, err) = assemble_cli(&[
-        "--geometry", "cylinder", "--level", "tiny", "--re", "100", "--sc", "1", "--out", b.to_str().unwrap(), "--quiet",
+        "--geometry",
+        "cylinder",
+        "--level",
+        "tiny",
+        "--re",
+        "100",
+        "--sc",
+        "1",
+        "--out",
+        b.to_str().unwrap(),
+        "--quiet",
     ]);
     assert_eq!(code, 0, "{err}");
     let lift = |dt: &str| -> f64 {
         let out = d.join(format!("dt{dt}"));
         let (code, err) = assemble_cli(&[
-            "simulate", b.to_str().unwrap(), "--out", out.to_str().unwrap(), "--t-end", "0.32", "--dt", dt, "--perturb", "0.05",
+            "simulate",
+            b.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+            "--t-end",
+            "0.32",
+            "--dt",
+            dt,
+            "--perturb",
+            "0.05",
             "--quiet",
         ]);
         assert_eq!(code, 0, "{err}");
         let text = std::fs::read_to_string(out.join("open.csv")).unwrap();
-        let last: Vec<f64> = text.lines().last().unwrap().split(',').map(|v| v.parse().unwrap()).collect();
+        let last: Vec<f64> = text
+            .lines()
+            .last()
+            .unwrap()
+            .split(',')
+            .map(|v| v.parse().unwrap())
+            .collect();
         assert!((last[0] - 0.32).abs() < 1e-12);
         last[3]
     };
     let reference = lift("0.00125");
-    let errs: Vec<f64> = ["0.02", "0.01", "0.005"].iter().map(|dt| (lift(dt) - reference).abs()).collect();
-    eprintln!("lift at t = 0.32: reference {reference:.6e}, errors at dt = 0.02, 0.01, 0.005: {errs:?}");
+    let errs: Vec<f64> = ["0.02", "0.01", "0.005"]
+        .iter()
+        .map(|dt| (lift(dt) - reference).abs())
+        .collect();
+    eprintln!(
+        "lift at t = 0.32: reference {reference:.6e}, errors at dt = 0.02, 0.01, 0.005: {errs:?}"
+    );
     let rates: Vec<f64> = errs.windows(2).map(|w| (w[0] / w[1]).log2()).collect();
-    assert!(rates[0] > 1.4 && (1.7..2.5).contains(&rates[1]), "observed orders {rates:?}: {errs:?}");
+    assert!(
+        rates[0] > 1.4 && (1.7..2.5).contains(&rates[1]),
+        "observed orders {rates:?}: {errs:?}"
+    );
 }

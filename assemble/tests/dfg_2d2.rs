@@ -11,7 +11,10 @@ use flowlqr::atomic::ScratchDir;
 use std::process::Command;
 
 fn assemble(args: &[&str]) {
-    let o = Command::new(env!("CARGO_BIN_EXE_assemble")).args(args).output().unwrap();
+    let o = Command::new(env!("CARGO_BIN_EXE_assemble"))
+        .args(args)
+        .output()
+        .unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
 }
 
@@ -19,13 +22,35 @@ fn assemble(args: &[&str]) {
 fn schaefer_turek_2d2_strouhal_drag_and_lift() {
     let d = ScratchDir::new("assemble-dfg-2d2");
     let (b, out) = (d.join("b"), d.join("sim"));
-    assemble(&["--geometry", "cylinder", "--level", "small", "--re", "100", "--sc", "1", "--out", b.to_str().unwrap(), "--quiet"]);
     assemble(&[
-        "simulate", b.to_str().unwrap(), "--out", out.to_str().unwrap(), "--t-end", "5", "--dt", "0.01", "--perturb", "0.1",
+        "--geometry",
+        "cylinder",
+        "--level",
+        "small",
+        "--re",
+        "100",
+        "--sc",
+        "1",
+        "--out",
+        b.to_str().unwrap(),
+        "--quiet",
+    ]);
+    assemble(&[
+        "simulate",
+        b.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--t-end",
+        "5",
+        "--dt",
+        "0.01",
+        "--perturb",
+        "0.1",
         "--quiet",
     ]);
     let rep: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(out.join("simulation.json")).unwrap()).unwrap();
+        serde_json::from_str(&std::fs::read_to_string(out.join("simulation.json")).unwrap())
+            .unwrap();
     let dfg = &rep["runs"]["open"]["dfg"];
     let (st, cd, cl) = (
         dfg["strouhal"].as_f64().unwrap(),

@@ -4,10 +4,10 @@
 
 use clap::{Parser, ValueEnum};
 use faer::{c64, Mat};
-use flowlqr::radi_shifts::RadiShiftRule;
 use flowlqr::bundle::Bundle;
 use flowlqr::newton::{Equation, Event, NewtonForm, NewtonOptions, ShiftSource};
 use flowlqr::plot::{log_plot, Series};
+use flowlqr::radi_shifts::RadiShiftRule;
 use flowlqr::report;
 use flowlqr::spectrum::SpectrumOptions;
 use flowlqr::system::{solve_bundle_many, Initial, Method, SolveOutcome, StartOptions};

@@ -117,7 +117,11 @@ pub(crate) fn run(cli: &SimulateCli) -> Result<i32> {
 /// An n x 1 (or 1 x n) state from a Matrix Market file.
 fn read_state(f: &Path, n: usize) -> Result<Mat<f64>> {
     let x = mtx::read(f)?.into_dense();
-    let x = if x.ncols() == 1 { x } else { x.transpose().to_owned() };
+    let x = if x.ncols() == 1 {
+        x
+    } else {
+        x.transpose().to_owned()
+    };
     if x.nrows() != n || x.ncols() != 1 {
         return Err(Error::Input(format!(
             "{}: the initial state must be {n} x 1 (the bundle's n), got {} x {}",
@@ -127,7 +131,10 @@ fn read_state(f: &Path, n: usize) -> Result<Mat<f64>> {
         )));
     }
     if x.col_iter().any(|c| c.iter().any(|v| !v.is_finite())) {
-        return Err(Error::Input(format!("{}: the initial state is not finite", f.display())));
+        return Err(Error::Input(format!(
+            "{}: the initial state is not finite",
+            f.display()
+        )));
     }
     Ok(x)
 }
@@ -164,7 +171,8 @@ impl WithOperator for Simulate {
         let pb = if self.quiet {
             ProgressBar::hidden()
         } else {
-            let pb = ProgressBar::with_draw_target(Some(runs * steps), ProgressDrawTarget::stderr());
+            let pb =
+                ProgressBar::with_draw_target(Some(runs * steps), ProgressDrawTarget::stderr());
             pb.set_style(
                 ProgressStyle::with_template("{msg:12} [{bar:40}] {pos}/{len} steps, {eta} left")
                     .unwrap_or_else(|_| ProgressStyle::default_bar()),
@@ -178,9 +186,15 @@ impl WithOperator for Simulate {
         let closed = match &self.k {
             Some(k) => {
                 pb.set_message("closed loop");
-                Some(simulation::simulate(op, &self.b, Some(k), &self.ct, &x0, &self.opts, &mut |f| {
-                    pb.set_position(steps + (f * steps as f64) as u64)
-                })?)
+                Some(simulation::simulate(
+                    op,
+                    &self.b,
+                    Some(k),
+                    &self.ct,
+                    &x0,
+                    &self.opts,
+                    &mut |f| pb.set_position(steps + (f * steps as f64) as u64),
+                )?)
             }
             None => None,
         };
@@ -228,7 +242,10 @@ fn csv(tr: &Trajectory, p: usize) -> String {
     }
     s.push('\n');
     for i in 0..tr.t.len() {
-        s += &format!("{:.10e},{:.10e},{:.10e}", tr.t[i], tr.energy[i], tr.u_norm[i]);
+        s += &format!(
+            "{:.10e},{:.10e},{:.10e}",
+            tr.t[i], tr.energy[i], tr.u_norm[i]
+        );
         for y in &tr.y[i] {
             s += &format!(",{y:.10e}");
         }
@@ -237,7 +254,13 @@ fn csv(tr: &Trajectory, p: usize) -> String {
     s
 }
 
-fn write_outputs(cli: &SimulateCli, b: &Bundle, opts: &SimOptions, out: &Outcome, total: f64) -> Result<()> {
+fn write_outputs(
+    cli: &SimulateCli,
+    b: &Bundle,
+    opts: &SimOptions,
+    out: &Outcome,
+    total: f64,
+) -> Result<()> {
     let p = b.sizes().p;
     let dir = &cli.out;
     // a closed.csv of an earlier run with --k would not match this one
@@ -299,7 +322,9 @@ fn figure(b: &Bundle, out: &Outcome) -> flowlqr::plot::Figure {
     if p > 0 {
         let mut ys = Vec::new();
         for j in 0..p {
-            ys.push(series(&out.open, &format!("y{} open", j + 1), &|i| out.open.y[i][j]));
+            ys.push(series(&out.open, &format!("y{} open", j + 1), &|i| {
+                out.open.y[i][j]
+            }));
             if let Some(c) = &out.closed {
                 ys.push(series(c, &format!("y{} closed", j + 1), &|i| c.y[i][j]));
             }

@@ -601,9 +601,15 @@ fn method_radi_reaches_newtons_gain_and_refuses_a_k0() {
     };
     assert_eq!(method("auto", &[]), "radi");
     assert_eq!(method("auto_k0", &["--k0", k0.to_str().unwrap()]), "newton");
-    assert_eq!(method("auto_kleinman", &["--newton-form", "kleinman"]), "newton");
+    assert_eq!(
+        method("auto_kleinman", &["--newton-form", "kleinman"]),
+        "newton"
+    );
     let rel = (&kn - &k("auto")).norm_l2() / kn.norm_l2();
-    assert!(rel < 1e-8, "the default run's gain differs from Newton-ADI's by {rel:.1e}");
+    assert!(
+        rel < 1e-8,
+        "the default run's gain differs from Newton-ADI's by {rel:.1e}"
+    );
 }
 
 #[test]
@@ -656,23 +662,33 @@ fn simulate_writes_open_and_closed_loop_and_refuses_bad_input() {
             .collect();
         // 80 steps, every 4th kept: t = 0, 0.2, ..., 4
         assert_eq!(rows.len(), 21, "{f}");
-        assert!((rows[0][1] - 1.0).abs() < 1e-12, "x0 is M-normalized: {}", rows[0][1]);
+        assert!(
+            (rows[0][1] - 1.0).abs() < 1e-12,
+            "x0 is M-normalized: {}",
+            rows[0][1]
+        );
         assert!((rows[20][0] - 4.0).abs() < 1e-12);
         if f == "open.csv" {
-            assert!(rows.iter().all(|r| r[2] == 0.0), "no control in the open loop");
+            assert!(
+                rows.iter().all(|r| r[2] == 0.0),
+                "no control in the open loop"
+            );
         } else {
             assert!(rows[0][2] > 0.0, "u = -K x0 is not zero");
         }
     }
     let rep: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(out.join("simulation.json")).unwrap()).unwrap();
+        serde_json::from_str(&std::fs::read_to_string(out.join("simulation.json")).unwrap())
+            .unwrap();
     let (open, closed) = (
         rep["open"]["growth_rate"].as_f64().unwrap(),
         rep["closed"]["growth_rate"].as_f64().unwrap(),
     );
     assert!(closed < open, "the feedback must damp: {closed} vs {open}");
     assert_eq!(rep["x0"]["source"], "rightmost");
-    assert!(std::fs::read_to_string(out.join("simulation.svg")).unwrap().starts_with("<svg"));
+    assert!(std::fs::read_to_string(out.join("simulation.svg"))
+        .unwrap()
+        .starts_with("<svg"));
     // without --k: no closed.csv left from the run before
     let (code, err) = sim(&["--x0", "random"]);
     assert_eq!(code, 0, "{err}");
@@ -682,10 +698,22 @@ fn simulate_writes_open_and_closed_loop_and_refuses_bad_input() {
     for (extra, needle) in [
         (vec!["--dt", "0"], "--dt"),
         (vec!["--every", "0"], "--every"),
-        (vec!["--x0", d.join("k/K.mtx").to_str().unwrap()], "initial state"),
-        (vec!["--k", bundle.join("Bz.mtx").to_str().unwrap()], "Bz.mtx"),
+        (
+            vec!["--x0", d.join("k/K.mtx").to_str().unwrap()],
+            "initial state",
+        ),
+        (
+            vec!["--k", bundle.join("Bz.mtx").to_str().unwrap()],
+            "Bz.mtx",
+        ),
     ] {
-        let mut args = vec!["simulate", bundle.to_str().unwrap(), "--out", bad.to_str().unwrap(), "--quiet"];
+        let mut args = vec![
+            "simulate",
+            bundle.to_str().unwrap(),
+            "--out",
+            bad.to_str().unwrap(),
+            "--quiet",
+        ];
         args.extend(extra.iter().copied());
         let (code, err) = solve(&args);
         assert_eq!(code, 2, "{args:?}: {err}");

@@ -56,10 +56,16 @@ pub struct Trajectory {
 /// Check the options before any work.
 pub fn check(opts: &SimOptions) -> Result<()> {
     if !(opts.dt > 0.0 && opts.dt.is_finite()) {
-        return Err(Error::Input(format!("--dt must be positive, got {}", opts.dt)));
+        return Err(Error::Input(format!(
+            "--dt must be positive, got {}",
+            opts.dt
+        )));
     }
     if !(opts.t_end > 0.0 && opts.t_end.is_finite()) {
-        return Err(Error::Input(format!("--t-end must be positive, got {}", opts.t_end)));
+        return Err(Error::Input(format!(
+            "--t-end must be positive, got {}",
+            opts.t_end
+        )));
     }
     if opts.every == 0 {
         return Err(Error::Input("--every must be at least 1, got 0".into()));
@@ -125,7 +131,9 @@ pub fn rightmost_state<O: Operator>(op: &mut O) -> Result<(Mat<f64>, faer::c64)>
         sp = crate::spectrum::rightmost(&mut cl, &opts)?;
     }
     let e = sp.rightmost().ok_or_else(|| {
-        Error::Numerical("no eigenvalue of the open loop found for the rightmost initial state".into())
+        Error::Numerical(
+            "no eigenvalue of the open loop found for the rightmost initial state".into(),
+        )
     })?;
     let v = e
         .vector
@@ -156,10 +164,15 @@ pub fn simulate<O: Operator>(
     let h = opts.t_end / steps as f64;
     let q = -2.0 / h;
     // A - B K as op(A) - U V^T with U = B, V = K^T
-    let mut cl = ClosedLoop::new(op, Trans::N, k.map(|_| b.clone()), match k {
-        Some(k) => k.transpose().to_owned(),
-        None => Mat::zeros(b.nrows(), b.ncols()),
-    });
+    let mut cl = ClosedLoop::new(
+        op,
+        Trans::N,
+        k.map(|_| b.clone()),
+        match k {
+            Some(k) => k.transpose().to_owned(),
+            None => Mat::zeros(b.nrows(), b.ncols()),
+        },
+    );
     let mut x = x0.clone();
     let mut traj = Trajectory {
         t: Vec::new(),

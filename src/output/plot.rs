@@ -496,7 +496,13 @@ fn tick_step(range: f64) -> f64 {
 
 /// Curves over time (simulations): linear `x`, linear or log10 `y` (then
 /// non-positive values are skipped), nice ticks, no markers.
-pub fn time_figure(title: &str, xlabel: &str, ylabel: &str, series: &[Series], log_y: bool) -> Figure {
+pub fn time_figure(
+    title: &str,
+    xlabel: &str,
+    ylabel: &str,
+    series: &[Series],
+    log_y: bool,
+) -> Figure {
     let (w, h) = (720.0, 360.0);
     let (l, r, t, b) = (80.0, 230.0, 40.0, 50.0);
     let mut f = Figure::new(w, h);
@@ -510,9 +516,15 @@ pub fn time_figure(title: &str, xlabel: &str, ylabel: &str, series: &[Series], l
     let fold = |g: fn(&(f64, f64)) -> f64, init: f64, m: fn(f64, f64) -> f64| {
         pts.iter().map(g).fold(init, m)
     };
-    let (x0, x1) = (fold(|p| p.0, f64::INFINITY, f64::min), fold(|p| p.0, f64::NEG_INFINITY, f64::max));
+    let (x0, x1) = (
+        fold(|p| p.0, f64::INFINITY, f64::min),
+        fold(|p| p.0, f64::NEG_INFINITY, f64::max),
+    );
     let (x0, x1) = if x0 < x1 { (x0, x1) } else { (0.0, 1.0) };
-    let (mut y0, mut y1) = (fold(|p| p.1, f64::INFINITY, f64::min), fold(|p| p.1, f64::NEG_INFINITY, f64::max));
+    let (mut y0, mut y1) = (
+        fold(|p| p.1, f64::INFINITY, f64::min),
+        fold(|p| p.1, f64::NEG_INFINITY, f64::max),
+    );
     if !(y0 < y1) {
         let c = if y0.is_finite() { y0 } else { 0.0 };
         (y0, y1) = (c - 1.0, c + 1.0);
@@ -529,10 +541,20 @@ pub fn time_figure(title: &str, xlabel: &str, ylabel: &str, series: &[Series], l
     let mut x = (x0 / dx).ceil() * dx;
     while x <= x1 + 1e-9 * dx {
         f.line(sx(x), t, sx(x), h - b, "#eee", 1.0);
-        f.text(sx(x), h - b + 16.0, format!("{}", (x / dx).round() * dx), Anchor::Middle, 12.0);
+        f.text(
+            sx(x),
+            h - b + 16.0,
+            format!("{}", (x / dx).round() * dx),
+            Anchor::Middle,
+            12.0,
+        );
         x += dx;
     }
-    let dy = if log_y { ((y1 - y0) / 8.0).ceil().max(1.0) } else { tick_step(y1 - y0) };
+    let dy = if log_y {
+        ((y1 - y0) / 8.0).ceil().max(1.0)
+    } else {
+        tick_step(y1 - y0)
+    };
     let mut y = (y0 / dy).ceil() * dy;
     while y <= y1 + 1e-9 * dy {
         f.line(l, sy(y), w - r, sy(y), "#eee", 1.0);
@@ -557,11 +579,21 @@ pub fn time_figure(title: &str, xlabel: &str, ylabel: &str, series: &[Series], l
             .map(|p| (sx(p.0), sy(ty(p.1)).clamp(t, h - b)))
             .collect();
         if p.len() > 1 {
-            f.shapes.push(Shape::Poly { points: p, color: c, width: 1.5 });
+            f.shapes.push(Shape::Poly {
+                points: p,
+                color: c,
+                width: 1.5,
+            });
         }
         let ly = t + 16.0 + 18.0 * i as f64;
         f.line(w - r + 10.0, ly, w - r + 30.0, ly, c, 2.0);
-        f.text(w - r + 36.0, ly + 4.0, ser.label.clone(), Anchor::Start, 12.0);
+        f.text(
+            w - r + 36.0,
+            ly + 4.0,
+            ser.label.clone(),
+            Anchor::Start,
+            12.0,
+        );
     }
     f
 }
@@ -575,15 +607,68 @@ pub fn stack(figures: Vec<Figure>) -> Figure {
     for f in figures {
         for s in f.shapes {
             out.shapes.push(match s {
-                Shape::Line { x1, y1, x2, y2, color, width } => Shape::Line { x1, y1: y1 + dy, x2, y2: y2 + dy, color, width },
-                Shape::Poly { points, color, width } => Shape::Poly {
+                Shape::Line {
+                    x1,
+                    y1,
+                    x2,
+                    y2,
+                    color,
+                    width,
+                } => Shape::Line {
+                    x1,
+                    y1: y1 + dy,
+                    x2,
+                    y2: y2 + dy,
+                    color,
+                    width,
+                },
+                Shape::Poly {
+                    points,
+                    color,
+                    width,
+                } => Shape::Poly {
                     points: points.into_iter().map(|(x, y)| (x, y + dy)).collect(),
                     color,
                     width,
                 },
-                Shape::Circle { x, y, r, color } => Shape::Circle { x, y: y + dy, r, color },
-                Shape::Rect { x, y, w, h, fill, stroke, opacity } => Shape::Rect { x, y: y + dy, w, h, fill, stroke, opacity },
-                Shape::Text { x, y, text, anchor, size, vertical } => Shape::Text { x, y: y + dy, text, anchor, size, vertical },
+                Shape::Circle { x, y, r, color } => Shape::Circle {
+                    x,
+                    y: y + dy,
+                    r,
+                    color,
+                },
+                Shape::Rect {
+                    x,
+                    y,
+                    w,
+                    h,
+                    fill,
+                    stroke,
+                    opacity,
+                } => Shape::Rect {
+                    x,
+                    y: y + dy,
+                    w,
+                    h,
+                    fill,
+                    stroke,
+                    opacity,
+                },
+                Shape::Text {
+                    x,
+                    y,
+                    text,
+                    anchor,
+                    size,
+                    vertical,
+                } => Shape::Text {
+                    x,
+                    y: y + dy,
+                    text,
+                    anchor,
+                    size,
+                    vertical,
+                },
             });
         }
         dy += f.height;

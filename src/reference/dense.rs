@@ -162,7 +162,11 @@ pub fn reference_gain(
 pub fn expm(a: &Mat<f64>) -> Mat<f64> {
     let n = a.nrows();
     let nrm = a.norm_l2();
-    let s = if nrm > 0.5 { (nrm / 0.5).log2().ceil() as i32 } else { 0 };
+    let s = if nrm > 0.5 {
+        (nrm / 0.5).log2().ceil() as i32
+    } else {
+        0
+    };
     let a = a * faer::Scale(0.5f64.powi(s));
     let mut term = Mat::<f64>::identity(n, n);
     let mut e = term.clone();
@@ -200,7 +204,11 @@ mod tests {
         let e = expm(&d);
         for i in 0..3 {
             let x = (-(i as f64) * 3.0).exp();
-            assert!((e[(i, i)] - x).abs() < 1e-14 * x.max(1e-300) + 1e-300, "{}", e[(i, i)]);
+            assert!(
+                (e[(i, i)] - x).abs() < 1e-14 * x.max(1e-300) + 1e-300,
+                "{}",
+                e[(i, i)]
+            );
         }
     }
 

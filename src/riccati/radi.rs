@@ -32,8 +32,8 @@
 use crate::algebra::sparse::{hcat, norm2};
 use crate::error::{Error, Result};
 use crate::operator::{join, split, to_complex, Operator, Trans};
-use faer::linalg::solvers::{DenseSolveCore, Solve};
 use crate::riccati::radi_shifts::{RadiShiftRule, ShiftChooser};
+use faer::linalg::solvers::{DenseSolveCore, Solve};
 use faer::{c64, Mat, MatRef};
 
 /// Options of a RADI run.

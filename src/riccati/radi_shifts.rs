@@ -143,7 +143,13 @@ impl ShiftChooser {
     }
 
     /// Record the real basis `v` of a step's new solution-factor columns.
-    pub fn record<O: Operator>(&mut self, op: &O, trans: Trans, v: Mat<f64>, residual_columns: usize) {
+    pub fn record<O: Operator>(
+        &mut self,
+        op: &O,
+        trans: Trans,
+        v: Mat<f64>,
+        residual_columns: usize,
+    ) {
         let RadiShiftRule::Hamiltonian { history, .. } = self.rule else {
             return;
         };
@@ -154,8 +160,7 @@ impl ShiftChooser {
         };
         let (av, mv) = (op.mul_a(trans, v.as_ref()), op.mul_m(v.as_ref()));
         self.blocks.push_back(Block { v, av, mv });
-        while self.blocks.len() > 1
-            && self.blocks.iter().map(|b| b.v.ncols()).sum::<usize>() > keep
+        while self.blocks.len() > 1 && self.blocks.iter().map(|b| b.v.ncols()).sum::<usize>() > keep
         {
             self.blocks.pop_front();
         }
