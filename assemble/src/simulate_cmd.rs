@@ -95,12 +95,7 @@ pub fn run(a: &SimulateArgs) -> Result<()> {
     let asm = reassemble(&b, &mut |_| {})?;
     let tr = Transient::new(&asm);
     // the perturbation: along the rightmost eigenvector, ||x0 - x_w||_M = A ||x_w||_M
-    let xw = tr.deviation(&State {
-        u: vec![0.0; asm.flow.u.len()],
-        p: vec![0.0; asm.flow.p.len()],
-        c: vec![0.0; asm.cw.len()],
-    });
-    let xw_norm = tr.energy(&xw).sqrt();
+    let xw_norm = tr.steady_norm();
     let (x0, eigenvalue) = if a.perturb > 0.0 {
         let (v, l) = with_operator(&b, 1 << 34, Rightmost)?;
         let scale = a.perturb * xw_norm;

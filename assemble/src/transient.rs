@@ -74,6 +74,8 @@ pub struct Transient<'a> {
     m_csc: flowlqr::sparse::Csc,
     g: Triplets,
     kappa: f64,
+    /// The P2 nodes of the body (Γ_r), where drag and lift are tested.
+    body: Vec<usize>,
     /// Symbolic LUs of the step matrices (the pattern stays, the values change).
     flow_lu: SymbolicCache,
     conc_lu: SymbolicCache,
@@ -113,6 +115,7 @@ impl<'a> Transient<'a> {
             m_csc,
             g: gradient(s),
             kappa: a.params.kappa(),
+            body: body_nodes(s),
             flow_lu: SymbolicCache::default(),
             conc_lu: SymbolicCache::default(),
             a,
@@ -155,6 +158,16 @@ impl<'a> Transient<'a> {
         x
     }
 
+    /// `||x_w||_M`, the size of the steady state (free unknowns).
+    pub fn steady_norm(&self) -> f64 {
+        let zero = State {
+            u: vec![0.0; self.a.flow.u.len()],
+            p: vec![0.0; self.a.flow.p.len()],
+            c: vec![0.0; self.a.cw.len()],
+        };
+        self.energy(&self.deviation(&zero)).sqrt()
+    }
+
     /// `(x - x_w)^T M (x - x_w)`.
     pub fn energy(&self, x: &[f64]) -> f64 {
         let nvf = self.a.mz.nrows;
@@ -187,28 +200,12 @@ impl<'a> Transient<'a> {
     /// Drag, lift (with the inertia `M u_t` of the fluid) and the flux.
     fn outputs(&self, data: &FlowData, st: &State, ut: &[f64]) -> (f64, f64, f64) {
         let s = &self.a.space;
-        let mut r = volume_residual(s, data, &st.u, &st.p).ru;
-        let mut mut_ = vec![0.0; r.len()];
-        for k in 0..self.m_full.vals.len() {
-            mut_[self.m_full.rows[k]] += self.m_full.vals[k] * ut[self.m_full.cols[k]];
-        }
-        for (ri, mi) in r.iter_mut().zip(&mut_) {
-            *ri += mi;
-        }
-        let mut on = vec![false; s.nnodes()];
-        for (a, b, e, tag) in s.boundary_edges.iter().copied() {
-            if tag.kind == Boundary::Obstacle {
-                on[a] = true;
-                on[b] = true;
-                on[e] = true;
-            }
-        }
+        let r = volume_residual(s, data, &st.u, &st.p).ru;
+        let mut_ = mul(&self.m_csc, ut);
         let (mut fx, mut fy) = (0.0, 0.0);
-        for (n, &o) in on.iter().enumerate() {
-            if o {
-                fx -= r[2 * n];
-                fy -= r[2 * n + 1];
-            }
+        for &n in &self.body {
+            fx -= r[2 * n] + mut_[2 * n];
+            fy -= r[2 * n + 1] + mut_[2 * n + 1];
         }
         (fx, fy, flux(s, self.kappa, &st.u, &st.c))
     }
@@ -361,7 +358,7 @@ impl<'a> Transient<'a> {
         let mut st = guess;
         let mut it = 0;
         loop {
-            let r = flow_residual(s, data, &st.u, &st.p, true);
+            let r = flow_residual(s, data, &st.u, &st.p, false);
             // + M (α u - hist) / h
             let du: Vec<f64> = (0..st.u.len())
                 .map(|i| (alpha * st.u[i] - hist[i]) / h)
@@ -377,7 +374,10 @@ impl<'a> Transient<'a> {
                 }
                 return Ok((st, it));
             }
-            let mut jac = r.jac.expect("asked for the Jacobian");
+            // the Jacobian only when Newton iterates (the residual alone decides)
+            let mut jac = flow_residual(s, data, &st.u, &st.p, true)
+                .jac
+                .expect("asked for the Jacobian");
             for k in 0..self.m_full.vals.len() {
                 jac.push(
                     self.m_full.rows[k],
@@ -457,6 +457,19 @@ impl<'a> Transient<'a> {
         }
         Ok(out)
     }
+}
+
+/// The P2 nodes on the body's boundary edges (Γ_r, control arcs on it included).
+fn body_nodes(s: &crate::dofs::Space) -> Vec<usize> {
+    let mut on = vec![false; s.nnodes()];
+    for (a, b, e, tag) in s.boundary_edges.iter().copied() {
+        if tag.kind == Boundary::Obstacle {
+            on[a] = true;
+            on[b] = true;
+            on[e] = true;
+        }
+    }
+    (0..on.len()).filter(|&n| on[n]).collect()
 }
 
 fn extrapolate(cur: &State, prev: &State) -> State {
