@@ -8,7 +8,8 @@
 #   1. the external Re 300 data: from Feed0, from no K0 (Bernoulli), the filter
 #      equation from no initial gain;
 #   2. the reactor at level LEVEL (default `paper`, Set V; stable: only the
-#      final closed-loop check is paid).
+#      final closed-loop check is paid), also with --lanes 1 (everything on
+#      one thread) for the ratio of the two lanes.
 # Usage: scripts/bench_spectra.sh [LEVEL]
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -46,3 +47,10 @@ fi
 $S "$out/reactor" --out "$out/e" --quiet && show "reactor $LEVEL Set V" "$out/e"
 $S "$out/reactor" --out "$out/e0" --quiet --no-spectra && show "reactor $LEVEL Set V, --no-spectra" "$out/e0"
 ratio "with / without spectra" "$out/e" "$out/e0"
+$S "$out/reactor" --out "$out/e1" --quiet --lanes 1 && show "reactor $LEVEL Set V, --lanes 1" "$out/e1"
+ratio "one lane / two lanes" "$out/e1" "$out/e"
+python3 - "$out/e" "$out/e1" <<'PY'
+import json, sys
+two, one = (json.load(open(d + "/report.json"))["seconds"]["spectra"] for d in sys.argv[1:])
+print(f"  ratio spectra, one lane / two lanes: {one / two:.2f}")
+PY

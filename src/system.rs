@@ -306,7 +306,7 @@ struct Run<'a> {
 impl Run<'_> {
     fn spectrum_of<O: Operator>(
         &self,
-        op: &mut O,
+        op: &O,
         k: Option<&Mat<f64>>,
         keep_vectors: bool,
     ) -> Result<Spectrum> {
@@ -332,7 +332,7 @@ impl Run<'_> {
     /// unstable, so a stable flow pays only for the final closed-loop check.
     fn initial_gain<O: Operator>(
         &self,
-        op: &mut O,
+        op: &O,
         spectra: &mut Spectra,
     ) -> Result<(Option<Mat<f64>>, InitialInfo, bool)> {
         let t = Instant::now();
@@ -374,7 +374,7 @@ impl Run<'_> {
     /// (checked by the spectrum of its closed loop).
     fn bernoulli_start<O: Operator>(
         &self,
-        op: &mut O,
+        op: &O,
         spectra: &mut Spectra,
     ) -> Result<Option<(Mat<f64>, InitialInfo)>> {
         let t = Instant::now();
@@ -402,10 +402,41 @@ impl Run<'_> {
         Ok(Some((init.k0, info)))
     }
 
+    /// The Riccati equation for one λ by the chosen method.
+    fn solve_one<O: Operator>(
+        &self,
+        op: &O,
+        k0: Option<&Mat<f64>>,
+        opts: &NewtonOptions,
+        radi_shifts: &mut Vec<faer::c64>,
+        events: &mut dyn FnMut(Event<'_>),
+    ) -> Result<NewtonResult> {
+        Ok(match self.start.method {
+            Method::Newton => newton::solve(op, self.bq, self.cq, k0, opts, events)?,
+            Method::Radi => {
+                let r = crate::riccati::radi::solve(
+                    op,
+                    self.bq,
+                    self.cq,
+                    k0,
+                    radi_shifts,
+                    opts,
+                    events,
+                )?;
+                for q in &r.radi_shifts_used {
+                    if !radi_shifts.contains(q) {
+                        radi_shifts.push(*q);
+                    }
+                }
+                r
+            }
+        })
+    }
+
     /// Newton for one λ from `k0`, then the spectrum of the final closed loop.
     fn newton_and_check<O: Operator>(
         &self,
-        op: &mut O,
+        op: &O,
         k0: Option<&Mat<f64>>,
         lambda: f64,
         spectra: &mut Spectra,
@@ -417,41 +448,32 @@ impl Run<'_> {
             ..self.opts.clone()
         };
         let before = op.stats();
-        let result = match self.start.method {
-            Method::Newton => newton::solve(op, self.bq, self.cq, k0, &opts, events)?,
-            Method::Radi => {
-                let r = crate::riccati::radi::solve(
-                    op,
-                    self.bq,
-                    self.cq,
-                    k0,
-                    radi_shifts,
-                    &opts,
-                    events,
-                )?;
-                for q in &r.radi_shifts_used {
-                    if !radi_shifts.contains(q) {
-                        radi_shifts.push(*q);
-                    }
-                }
-                r
-            }
-        };
-        let stats = op.stats().since(&before);
+        // the final check's first shifts, factored on the second core while
+        // the first one solves (the factorizations do not depend on K)
+        let prefetch = !self.start.no_spectra && self.start.spectrum.lanes > 1;
+        let (result, ahead) = std::thread::scope(|s| {
+            let h = prefetch.then(|| s.spawn(|| spectrum::prefetch(op, &self.start.spectrum)));
+            let result = self.solve_one(op, k0, &opts, radi_shifts, events);
+            let ahead = h.and_then(|h| h.join().ok()).unwrap_or_default();
+            (result, ahead)
+        });
+        let result = result?;
+        // the factorizations made ahead belong to the final check
+        let stats = op.stats().since(&before).without(&ahead);
         if !self.start.no_spectra {
             let (t, before) = (Instant::now(), op.stats());
             let sp = self.spectrum_of(op, Some(&result.k), false)?;
             spectra.closed_loop_stable = Some(sp.stable());
             spectra.final_ = Some(sp);
             spectra.seconds += t.elapsed().as_secs_f64();
-            spectra.stats = spectra.stats.plus(&op.stats().since(&before));
+            spectra.stats = spectra.stats.plus(&op.stats().since(&before)).plus(&ahead);
         }
         Ok((result, stats))
     }
 
     fn all<O: Operator>(
         &self,
-        op: &mut O,
+        op: &O,
         mut setup_seconds: f64,
         on_lambda: &mut dyn FnMut(f64),
         events: &mut dyn FnMut(Event<'_>),

@@ -28,12 +28,25 @@ fn dense_eigs(b: &Bundle, k: Option<&Mat<f64>>) -> Vec<c64> {
     v
 }
 
+/// [`compare_lanes`] on one thread and on two (runs ahead beside the
+/// runs, shared factorizations): both right, the same rightmost eigenvalue.
+fn compare(b: &Bundle, k: Option<&Mat<f64>>) -> (usize, c64) {
+    let (_, one) = compare_lanes(b, k, 1);
+    let (covered, two) = compare_lanes(b, k, 2);
+    assert!(
+        (one - two).norm() <= 1e-9 * one.norm().max(1.0),
+        "{one} vs {two}"
+    );
+    (covered, two)
+}
+
 /// Every eigenvalue found is a dense eigenvalue (to 1e-8 relative), and every
 /// dense eigenvalue of the upper half plane inside a certified disc is found.
-fn compare(b: &Bundle, k: Option<&Mat<f64>>) -> (usize, c64) {
+fn compare_lanes(b: &Bundle, k: Option<&Mat<f64>>, lanes: usize) -> (usize, c64) {
     let reference = dense_eigs(b, k);
     let opts = SpectrumOptions {
         tol: 1e-10,
+        lanes,
         ..Default::default()
     };
     let (sp, _) = bundle_spectrum(b, k, Equation::Control, &opts, 1 << 30).unwrap();
@@ -90,7 +103,7 @@ fn compare(b: &Bundle, k: Option<&Mat<f64>>) -> (usize, c64) {
         "rightmost {got} vs dense {top}"
     );
     eprintln!(
-        "{} eigenvalues found, {covered} dense ones certified, rightmost {got}; runs {:?}",
+        "{lanes} lane(s): {} eigenvalues found, {covered} dense ones certified, rightmost {got}; runs {:?}",
         sp.eigenvalues.len(),
         sp.shifts
     );

@@ -82,6 +82,9 @@ pub(crate) struct SpectrumArgs {
     /// Accept an eigenpair when its relative residual in the pencil is below this
     #[arg(long, default_value = "1e-8")]
     spectrum_tol: f64,
+    /// Independent computations at once, one thread each (1 or 2): two shift-invert runs of a spectrum, Penzl's two Arnoldi processes [default: 2 when the machine has two cores]
+    #[arg(long)]
+    lanes: Option<usize>,
 }
 
 impl SpectrumArgs {
@@ -124,7 +127,17 @@ impl SpectrumArgs {
             extra_shifts: extra,
             tol: self.spectrum_tol,
             keep_vectors: false,
+            lanes: self.lanes()?,
         })
+    }
+
+    /// `--lanes`, checked, or its default.
+    pub(crate) fn lanes(&self) -> Result<usize> {
+        match self.lanes {
+            None => Ok(SpectrumOptions::default().lanes),
+            Some(n @ 1..=2) => Ok(n),
+            Some(n) => Err(Error::Input(format!("--lanes must be 1 or 2, got {n}"))),
+        }
     }
 }
 
@@ -606,6 +619,7 @@ fn newton_options(cli: &Cli, equation: Equation) -> Result<NewtonOptions> {
             },
             RadiShiftsArg::Penzl => RadiShiftRule::Cycle,
         },
+        lanes: cli.spectrum.lanes()?,
     })
 }
 
@@ -857,7 +871,7 @@ fn write_outputs(
             "adi_tol": cli.adi_tol, "max_newton": cli.max_newton, "max_adi": cli.max_adi,
             "shifts": cli.shifts, "num_shifts": cli.num_shifts, "arnoldi_plus": cli.arnoldi_plus,
             "arnoldi_minus": cli.arnoldi_minus, "memory_budget_bytes": budget, "line_search": !cli.no_line_search,
-            "threads": cli.threads, "newton_form": format!("{:?}", cli.newton_form).to_lowercase(), "inexact_forcing": if cli.no_inexact { None } else { Some(cli.forcing) },
+            "threads": cli.threads, "lanes": cli.spectrum.lanes().unwrap_or(1), "newton_form": format!("{:?}", cli.newton_form).to_lowercase(), "inexact_forcing": if cli.no_inexact { None } else { Some(cli.forcing) },
             "initial": format!("{:?}", cli.initial).to_lowercase(),
             "k0": if cli.no_k0 { "none".to_string() } else if let Some(f) = &cli.k0 { f.display().to_string() } else if b.k0.is_some() && equation == Equation::Control { "bundle K0".into() } else { "none (K0 = 0)".into() },
         },

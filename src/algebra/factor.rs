@@ -104,8 +104,9 @@ pub struct ShiftedPattern {
     base: Vec<f64>,
     mass: Vec<f64>,
     symbolic: Symbolic,
-    /// Largest factor size measured so far, real and complex (bytes).
-    measured: std::cell::Cell<[usize; 2]>,
+    /// Largest factor size measured so far, real and complex (bytes; RSS
+    /// growth, so with factorizations running at once an overestimate).
+    measured: std::sync::Mutex<[usize; 2]>,
 }
 
 impl ShiftedPattern {
@@ -262,12 +263,13 @@ impl ShiftedPattern {
         // allocator may place in freed memory, take the largest size seen, since
         // every shift of a pattern has about the same fill.
         let k = usize::from(T::BYTES == 16);
-        let mut seen = self.measured.get();
-        seen[k] = seen[k]
-            .max(after.saturating_sub(before) as usize)
-            .max(self.nnz() * (T::BYTES + 8) * 2);
-        self.measured.set(seen);
-        let bytes = seen[k];
+        let bytes = {
+            let mut seen = self.measured.lock().unwrap_or_else(|e| e.into_inner());
+            seen[k] = seen[k]
+                .max(after.saturating_sub(before) as usize)
+                .max(self.nnz() * (T::BYTES + 8) * 2);
+            seen[k]
+        };
         Ok(SparseLu {
             lu,
             n: self.n(),
@@ -430,6 +432,8 @@ pub struct FactorCache<F> {
     /// Largest entry seen, real and complex (bytes): what the next one of
     /// its kind is expected to take.
     seen: [usize; 2],
+    /// Bytes set aside for factorizations under way (on other threads).
+    reserved: usize,
 }
 
 impl<F> FactorCache<F> {
@@ -442,6 +446,7 @@ impl<F> FactorCache<F> {
             peak: 0,
             evictions: 0,
             seen: [0; 2],
+            reserved: 0,
         }
     }
 
@@ -465,20 +470,47 @@ impl<F> FactorCache<F> {
 
     /// Before a factorization (`complex` or real): evict the least recently
     /// used entries until the size it is expected to take fits (the largest
-    /// of its kind seen so far; a complex one takes about twice a real one),
-    /// so the old ones are gone before the new one is allocated and the
-    /// cache never holds more than its budget. A budget smaller than that
-    /// size is refused.
-    pub fn make_room(&mut self, complex: bool) -> std::result::Result<(), String> {
+    /// of its kind seen so far; a complex one takes about twice a real one)
+    /// beside the factorizations under way, so the old ones are gone before
+    /// the new one is allocated and the cache never holds more than its
+    /// budget. Returns the bytes set aside (give them back to
+    /// [`FactorCache::insert`] or [`FactorCache::release`]), or `None` when
+    /// only the end of a factorization under way can make room. A budget
+    /// smaller than that size is refused.
+    pub fn make_room(&mut self, complex: bool) -> std::result::Result<Option<usize>, String> {
         let expected = match self.seen {
             [_, c] if complex && c > 0 => c,
             [r, _] => r * (1 + usize::from(complex)),
         };
         self.fits(expected)?;
-        while self.held + expected > self.budget && !self.entries.is_empty() {
+        while self.held + self.reserved + expected > self.budget && !self.entries.is_empty() {
             self.evict_oldest();
         }
-        Ok(())
+        if self.reserved > 0 && self.held + self.reserved + expected > self.budget {
+            return Ok(None);
+        }
+        self.reserved += expected;
+        Ok(Some(expected))
+    }
+
+    /// Whether a factorization (`complex` or real) and one more of its
+    /// kind fit beside the cached ones and those under way, evicting none
+    /// (before any size is known: whether nothing is cached or under way).
+    pub fn has_spare_room(&self, complex: bool) -> bool {
+        let expected = match self.seen {
+            [_, c] if complex && c > 0 => c,
+            [r, _] => r * (1 + usize::from(complex)),
+        };
+        if expected == 0 {
+            return self.held + self.reserved == 0;
+        }
+        self.held + self.reserved + 2 * expected <= self.budget
+    }
+
+    /// Give back bytes set aside by [`FactorCache::make_room`] for a
+    /// factorization that failed.
+    pub fn release(&mut self, reservation: usize) {
+        self.reserved = self.reserved.saturating_sub(reservation);
     }
 
     fn evict_oldest(&mut self) {
@@ -508,19 +540,22 @@ impl<F> FactorCache<F> {
         ))
     }
 
-    /// Insert a factorization of `bytes` (`complex` or real), evicting old
-    /// entries while over budget; refused when it alone exceeds the budget.
+    /// Insert a factorization of `bytes` (`complex` or real) made in the
+    /// room `reservation` set aside for it, evicting old entries while over
+    /// budget; refused when it alone exceeds the budget.
     pub fn insert(
         &mut self,
         key: (u64, u64),
         f: F,
         bytes: usize,
         complex: bool,
+        reservation: usize,
     ) -> std::result::Result<(), String> {
+        self.release(reservation);
         let k = usize::from(complex);
         self.seen[k] = self.seen[k].max(bytes);
         self.fits(bytes)?;
-        while self.held + bytes > self.budget && !self.entries.is_empty() {
+        while self.held + self.reserved + bytes > self.budget && !self.entries.is_empty() {
             self.evict_oldest();
         }
         self.clock += 1;

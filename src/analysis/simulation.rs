@@ -81,7 +81,7 @@ pub fn check(opts: &SimOptions) -> Result<()> {
 
 /// `x` projected M-orthogonally onto the hidden manifold and M-normalized
 /// (`x^T M x = 1`), with the relative size of the part removed.
-pub fn on_manifold<O: Operator>(op: &mut O, x: &Mat<f64>) -> Result<(Mat<f64>, f64)> {
+pub fn on_manifold<O: Operator>(op: &O, x: &Mat<f64>) -> Result<(Mat<f64>, f64)> {
     let mx = op.mul_m(x.as_ref());
     let y = op.solve_m(mx.as_ref())?;
     let energy = |v: &Mat<f64>, mv: &Mat<f64>| (v.transpose() * mv)[(0, 0)];
@@ -105,7 +105,7 @@ pub fn on_manifold<O: Operator>(op: &mut O, x: &Mat<f64>) -> Result<(Mat<f64>, f
 /// found by [`crate::spectrum::rightmost`]; when its discs along the
 /// imaginary axis hold none (a strongly damped system), shifts further left
 /// on the real axis.
-pub fn rightmost_state<O: Operator>(op: &mut O) -> Result<(Mat<f64>, faer::c64)> {
+pub fn rightmost_state<O: Operator>(op: &O) -> Result<(Mat<f64>, faer::c64)> {
     let n = op.n();
     let sopts = crate::spectrum::SpectrumOptions {
         keep_vectors: true,
@@ -150,7 +150,7 @@ pub fn rightmost_state<O: Operator>(op: &mut O) -> Result<(Mat<f64>, faer::c64)>
 /// `None`: open loop); `b` is the input matrix (n x inputs), `ct` the output
 /// matrix transposed (n x p). `progress` gets the fraction done.
 pub fn simulate<O: Operator>(
-    op: &mut O,
+    op: &O,
     b: &Mat<f64>,
     k: Option<&Mat<f64>>,
     ct: &Mat<f64>,
@@ -164,7 +164,7 @@ pub fn simulate<O: Operator>(
     let h = opts.t_end / steps as f64;
     let q = -2.0 / h;
     // A - B K as op(A) - U V^T with U = B, V = K^T
-    let mut cl = ClosedLoop::new(
+    let cl = ClosedLoop::new(
         op,
         Trans::N,
         k.map(|_| b.clone()),

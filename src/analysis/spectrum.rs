@@ -18,6 +18,13 @@
 //! radii touch), at least `omega_max / (2 (max_shifts - 1))` further, until
 //! `omega_max` or `max_shifts`. Eigenvalues of a
 //! real pencil come in conjugate pairs, so the upper half plane is enough.
+//!
+//! With two lanes ([`SpectrumOptions::lanes`]) a second run goes beside each
+//! one, at where the rule is expected to put the next shift; it becomes the
+//! next run when the rule agrees (up to 20 % below), and stays an extra disc
+//! otherwise, so the axis is covered at least as far as with one lane.
+//! [`prefetch`] factors the first shifts ahead, on the second core while the
+//! first one solves the Riccati equation.
 //! Every eigenpair is accepted only with a small residual in the original
 //! pencil, `||Π~ (T x - λ M x)|| <= tol (||Π~ T x|| + |λ| ||M x||)`.
 //!
@@ -31,7 +38,7 @@
 
 use crate::error::{Error, Result};
 use crate::operator::closed_loop::ClosedLoop;
-use crate::operator::{join, split, Operator};
+use crate::operator::{join, split, OpStats, Operator, Prepared};
 use faer::{c64, Mat, MatRef};
 use serde::Serialize;
 use std::time::Instant;
@@ -51,6 +58,9 @@ pub struct SpectrumOptions {
     pub tol: f64,
     /// Keep the eigenvectors (for the Bernoulli feedback, for simulations).
     pub keep_vectors: bool,
+    /// Shift-invert runs at once on this many threads (1 or 2): the next
+    /// shift along the axis runs beside the current one.
+    pub lanes: usize,
 }
 
 impl Default for SpectrumOptions {
@@ -62,6 +72,7 @@ impl Default for SpectrumOptions {
             extra_shifts: Vec::new(),
             tol: 1e-8,
             keep_vectors: false,
+            lanes: std::thread::available_parallelism().map_or(1, |n| n.get().min(2)),
         }
     }
 }
@@ -174,10 +185,7 @@ pub fn format_eigenvalue(l: c64) -> String {
 }
 
 /// The rightmost eigenvalues of the closed loop `cl` (see the module docs).
-pub fn rightmost<O: Operator>(
-    cl: &mut ClosedLoop<'_, O>,
-    opts: &SpectrumOptions,
-) -> Result<Spectrum> {
+pub fn rightmost<O: Operator>(cl: &ClosedLoop<'_, O>, opts: &SpectrumOptions) -> Result<Spectrum> {
     let t = Instant::now();
     if opts.krylov < 2 || opts.max_shifts < 1 || !(opts.omega_max >= 0.0) {
         return Err(Error::Input(format!(
@@ -186,50 +194,97 @@ pub fn rightmost<O: Operator>(
         )));
     }
     let mut found: Vec<Eigen> = Vec::new();
-    let mut runs = Vec::new();
+    let mut runs: Vec<ShiftRun> = Vec::new();
     let min_step = if opts.max_shifts > 1 {
         opts.omega_max / (opts.max_shifts - 1) as f64
     } else {
         f64::INFINITY
     };
-    let mut omega = 0.0f64;
-    for k in 0..opts.max_shifts {
-        let sigma = c64::new(0.0, omega);
+    let lanes = opts.lanes.clamp(1, 2);
+    let mut right = None;
+    // runs that count against `max_shifts`: those where the rule puts them
+    let mut counted = 0;
+    // shifts factored ahead (see `prefetch`): the rule takes one of them
+    // where it lies a little below the rule's own
+    let ready = prefetch_points(opts);
+    let mut omega = Some(0.0f64);
+    while let Some(w) = omega.filter(|_| counted < opts.max_shifts) {
+        let sigma = c64::new(0.0, w);
         // what is left of the axis above the discs so far: a disc that
         // covers it needs to grow no further
         let top = axis_top(&runs);
         let left = (top < opts.omega_max).then_some([top, opts.omega_max]);
-        let run = shift_invert(cl, sigma, opts, left, k as u64, &mut found)?;
-        let radius = run.radius;
-        runs.push(run);
-        // discs of similar radii touch; never less than half the even spacing
-        let next = omega + (2.0 * radius).max(0.5 * min_step);
-        if !(next <= opts.omega_max * (1.0 + 1e-12)) || !next.is_finite() {
-            break;
+        let seed = runs.len() as u64;
+        let run = |_: ()| shift_invert(cl, sigma, opts, left, seed);
+        // the second lane: the Ritz values of M^-1 T (once), and a run at
+        // where the rule is expected to put the next shift
+        let guess = (lanes > 1 && counted + 1 < opts.max_shifts)
+            .then(|| w + next_step(expected_radius(&runs, w), min_step))
+            .filter(|&g| g <= opts.omega_max);
+        let ((run, pairs), ahead) = if lanes > 1 {
+            // the Ritz values after the run at 0, whose real solves are the
+            // cheapest, so that the two lanes take about as long
+            let need_right = right.is_none();
+            let ((done, r), ahead) = both(
+                |_: ()| {
+                    let done = run(());
+                    (done, need_right.then(|| right_ritz(cl, opts.krylov)))
+                },
+                |_: ()| guess.map(|g| shift_invert(cl, c64::new(0.0, g), opts, left, seed + 1)),
+            );
+            if let Some(r) = r {
+                right = Some(r?);
+            }
+            (done?, ahead.transpose()?)
+        } else {
+            (run(())?, None)
+        };
+        for (lambda, rel, x) in pairs {
+            merge(&mut found, lambda, rel, sigma, x);
         }
-        omega = next;
+        // discs of similar radii touch; never less than half the even
+        // spacing; the run ahead serves as the next one when it lies a
+        // little below that (its disc overlaps this one more), and is kept
+        // as an extra disc otherwise
+        let step = next_step(run.radius, min_step);
+        runs.push(run);
+        counted += 1;
+        let mut next = snap(w, step, &ready);
+        if let (Some(g), Some((extra, pairs))) = (guess, ahead) {
+            for (lambda, rel, x) in pairs {
+                merge(&mut found, lambda, rel, c64::new(0.0, g), x);
+            }
+            if g >= w + 0.8 * step && g <= w + step {
+                counted += 1;
+                next = snap(g, next_step(extra.radius, min_step), &ready);
+            }
+            runs.push(extra);
+        }
+        omega = (next <= opts.omega_max * (1.0 + 1e-12) && next.is_finite()).then_some(next);
     }
     // the right half plane away from the axis: shifts at uncovered Ritz
     // values of M^-1 T (at most two runs)
-    for (k, t) in uncovered_right(cl, opts.krylov, &runs)?
-        .into_iter()
-        .take(2)
-        .enumerate()
-    {
+    let right = match right {
+        Some(r) => r,
+        None => right_ritz(cl, opts.krylov)?,
+    };
+    let targets: Vec<c64> = uncovered(&right, &runs).into_iter().take(2).collect();
+    for (k, t) in targets.into_iter().enumerate() {
         if !runs.iter().any(|r| r.contains(t)) {
-            runs.push(shift_invert(cl, t, opts, None, 500 + k as u64, &mut found)?);
+            let (run, pairs) = shift_invert(cl, t, opts, None, 500 + k as u64)?;
+            for (lambda, rel, x) in pairs {
+                merge(&mut found, lambda, rel, t, x);
+            }
+            runs.push(run);
         }
     }
     for (k, &s) in opts.extra_shifts.iter().enumerate() {
         let s = if s.im < 0.0 { s.conj() } else { s };
-        runs.push(shift_invert(
-            cl,
-            s,
-            opts,
-            None,
-            1000 + k as u64,
-            &mut found,
-        )?);
+        let (run, pairs) = shift_invert(cl, s, opts, None, 1000 + k as u64)?;
+        for (lambda, rel, x) in pairs {
+            merge(&mut found, lambda, rel, s, x);
+        }
+        runs.push(run);
     }
     found.sort_by(|a, b| b.re.total_cmp(&a.re).then(b.im.total_cmp(&a.im)));
     let gaps = axis_gaps(&runs, opts.omega_max);
@@ -247,6 +302,70 @@ fn axis_top(runs: &[ShiftRun]) -> f64 {
         .filter_map(|r| r.axis_interval())
         .map(|(_, b)| b)
         .fold(0.0, f64::max)
+}
+
+/// From a shift on the axis to the next: one diameter (discs of similar
+/// radii touch), at least half the even spacing `min_step`.
+fn next_step(radius: f64, min_step: f64) -> f64 {
+    (2.0 * radius).max(0.5 * min_step)
+}
+
+/// The next shift after `omega`: `omega + step`, or the highest of `ready`
+/// in `[omega + 0.8 step, omega + step]` (factored already; its disc
+/// overlaps the one at `omega` a little more).
+fn snap(omega: f64, step: f64, ready: &[f64]) -> f64 {
+    ready
+        .iter()
+        .copied()
+        .filter(|&w| w >= omega + 0.8 * step && w <= omega + step)
+        .reduce(f64::max)
+        .unwrap_or(omega + step)
+}
+
+/// The shifts on the axis that [`prefetch`] factors: one and two times half
+/// the even spacing (where the rule puts the first shifts after 0 when the
+/// discs near 0 are small; the solve itself factors 0), bit for bit as
+/// [`rightmost`] computes them.
+fn prefetch_points(opts: &SpectrumOptions) -> Vec<f64> {
+    if opts.max_shifts < 2 {
+        return vec![];
+    }
+    let min_step = opts.omega_max / (opts.max_shifts - 1) as f64;
+    let g = 0.5 * min_step;
+    [g, g + g]
+        .into_iter()
+        .take(opts.max_shifts - 1)
+        .filter(|&w| w <= opts.omega_max * (1.0 + 1e-12))
+        .collect()
+}
+
+/// The radius a run at `i omega` is expected to certify, before it ran:
+/// 0.9 times the ratio radius / omega of the last run on the axis above 0
+/// (radii grow about in proportion to the distance from the eigenvalues
+/// near 0; a little less, so that a run placed by it falls where the rule
+/// accepts it as the next one), or 0 when none ran.
+fn expected_radius(runs: &[ShiftRun], omega: f64) -> f64 {
+    runs.iter()
+        .rev()
+        .find(|r| r.shift[0] == 0.0 && r.shift[1] > 0.0)
+        .map_or(0.0, |r| 0.9 * r.radius / r.shift[1] * omega)
+}
+
+/// Run `a` and `b` at once on two threads (they share the closed loop and
+/// its operator, whose solves take `&self`).
+fn both<A: Send, B: Send>(
+    a: impl FnOnce(()) -> A + Send,
+    b: impl FnOnce(()) -> B + Send,
+) -> (A, B) {
+    std::thread::scope(|s| {
+        let hb = s.spawn(|| b(()));
+        let ra = a(());
+        let rb = match hb.join() {
+            Ok(rb) => rb,
+            Err(panic) => std::panic::resume_unwind(panic),
+        };
+        (ra, rb)
+    })
 }
 
 /// The parts of `i [0, omega_max]` outside every certified disc.
@@ -267,16 +386,42 @@ pub fn axis_gaps(runs: &[ShiftRun], omega_max: f64) -> Vec<[f64; 2]> {
     gaps
 }
 
+/// The operator's shift `q = -σ` of the shift-invert point `σ` (`0.0 - σ`:
+/// never `-0.0`, whose bits would miss the cached `q = 0` factorization).
+fn shift_of(sigma: c64) -> c64 {
+    c64::new(0.0 - sigma.re, 0.0 - sigma.im)
+}
+
+/// Factor ahead of time, where the budget has room, the first shifts that
+/// [`rightmost`] takes along the axis ([`prefetch_points`]): run on a second
+/// thread while the first one solves the Riccati equation, so that the
+/// final check finds them made (the factorizations do not depend on the
+/// feedback). Returns the counters of the factorizations it made.
+pub fn prefetch<O: Operator>(op: &O, opts: &SpectrumOptions) -> OpStats {
+    let mut made = OpStats::default();
+    for w in prefetch_points(opts) {
+        // an error (a singular shift, say) shows again where it matters
+        match op.prepare(shift_of(c64::new(0.0, w))) {
+            Ok(Prepared::Made { seconds }) => {
+                made.factorizations_complex += 1;
+                made.factor_seconds += seconds;
+            }
+            Ok(Prepared::Cached) => {}
+            _ => break,
+        }
+    }
+    made
+}
+
 /// `(T - σ M)^-1 M x`, constrained (complex); a real `x` with a real shift
 /// costs one real solve.
 fn apply_si<O: Operator>(
-    cl: &mut ClosedLoop<'_, O>,
+    cl: &ClosedLoop<'_, O>,
     sigma: c64,
     x: MatRef<'_, c64>,
 ) -> Result<Mat<c64>> {
     let (re, im) = split(x);
-    // (0.0 - σ: never -0.0, whose bits would miss the cached q = 0 factorization)
-    let q = c64::new(0.0 - sigma.re, 0.0 - sigma.im);
+    let q = shift_of(sigma);
     if sigma.im == 0.0 && im.col_iter().all(|c| c.iter().all(|v| *v == 0.0)) {
         let y = cl.solve_real(q.re, cl.op.mul_m(re.as_ref()).as_ref())?;
         return Ok(Mat::from_fn(y.nrows(), y.ncols(), |i, j| {
@@ -311,16 +456,15 @@ fn start(n: usize, seed: u64) -> Mat<c64> {
     Mat::from_fn(n, 1, |i, _| c64::new(r[(i, 0)], 0.0))
 }
 
-/// One shift-invert Arnoldi run at `sigma`; accepted eigenpairs (see
-/// [`ritz_pairs`]) are merged into `found`.
+/// One shift-invert Arnoldi run at `sigma` and its accepted eigenpairs (see
+/// [`ritz_pairs`]).
 fn shift_invert<O: Operator>(
-    cl: &mut ClosedLoop<'_, O>,
+    cl: &ClosedLoop<'_, O>,
     sigma: c64,
     opts: &SpectrumOptions,
     left: Option<[f64; 2]>,
     seed: u64,
-    found: &mut Vec<Eigen>,
-) -> Result<ShiftRun> {
+) -> Result<(ShiftRun, Vec<Pair>)> {
     let n = cl.n();
     let kmax = opts.krylov.min(n.saturating_sub(1)).max(1);
     // one application puts the start vector on the manifold
@@ -377,17 +521,13 @@ fn shift_invert<O: Operator>(
         }
     }
     let (pairs, picture) = ritz_pairs(cl, sigma, &v, &h, k, opts.tol, m_bound, opts.keep_vectors)?;
-    let radius = picture.radius;
-    let accepted = pairs.len();
-    for (lambda, rel, x) in pairs {
-        merge(found, lambda, rel, sigma, x);
-    }
-    Ok(ShiftRun {
+    let run = ShiftRun {
         shift: [sigma.re, sigma.im],
         krylov: k,
-        accepted,
-        radius,
-    })
+        accepted: pairs.len(),
+        radius: picture.radius,
+    };
+    Ok((run, pairs))
 }
 
 /// One Arnoldi step: orthogonalize `w = S v_j` against `v_0..v_j` (classical
@@ -447,7 +587,7 @@ impl Picture {
 /// projection of `(T - σ M) v_{k+1}` prices every candidate.
 #[allow(clippy::too_many_arguments)]
 fn ritz_pairs<O: Operator>(
-    cl: &mut ClosedLoop<'_, O>,
+    cl: &ClosedLoop<'_, O>,
     sigma: c64,
     v: &Mat<c64>,
     h: &Mat<c64>,
@@ -534,14 +674,10 @@ fn normalize(x: &Mat<c64>, xmx: f64) -> Mat<c64> {
     Mat::from_fn(n, 1, |i, _| x[(i, 0)] * ph * s)
 }
 
-/// Ritz values of `M^-1 T` on the manifold (Arnoldi with mass solves only)
-/// in the right half plane that no certified disc contains: where the
-/// spectrum may reach out to the right, away from the imaginary axis.
-fn uncovered_right<O: Operator>(
-    cl: &mut ClosedLoop<'_, O>,
-    k: usize,
-    runs: &[ShiftRun],
-) -> Result<Vec<c64>> {
+/// Ritz values of `M^-1 T` on the manifold (Arnoldi with mass solves only):
+/// where the spectrum may reach out to the right, away from the imaginary
+/// axis.
+fn right_ritz<O: Operator>(cl: &ClosedLoop<'_, O>, k: usize) -> Result<Vec<c64>> {
     let n = cl.n();
     let r0 = crate::riccati::shifts::start_vector(n, 0x51A7);
     let v0 = cl.op.solve_m(r0.as_ref())?;
@@ -553,15 +689,20 @@ fn uncovered_right<O: Operator>(
         v0.as_ref(),
         k,
     )?;
-    let mut out: Vec<c64> = ar
-        .ritz
+    Ok(ar.ritz)
+}
+
+/// The Ritz values `ritz` in the right half plane that no certified disc
+/// contains, rightmost first.
+fn uncovered(ritz: &[c64], runs: &[ShiftRun]) -> Vec<c64> {
+    let mut out: Vec<c64> = ritz
         .iter()
         .copied()
         .filter(|t| t.re > 0.0 && t.im >= 0.0)
         .filter(|t| !runs.iter().any(|r| r.contains(*t)))
         .collect();
     out.sort_by(|a, b| b.re.total_cmp(&a.re));
-    Ok(out)
+    out
 }
 
 /// Add `λ` (its upper member for a pair) to `found` unless it is there

@@ -18,22 +18,28 @@ use crate::operator::{to_complex, Operator, Trans};
 use faer::linalg::solvers::{PartialPivLu, Solve};
 use faer::{c64, Mat, MatRef};
 use std::collections::HashMap;
+use std::sync::{Arc, Mutex};
 
-/// `op(A) - K^T Bq^T` with cached Woodbury corrections per shift.
+/// The Woodbury correction of one shift: `F^-1 U` and the LU of the
+/// capacitance matrix `I - V^T F^-1 U`.
+type Woodbury<T> = Arc<(Mat<T>, PartialPivLu<T>)>;
+
+/// `op(A) - K^T Bq^T` with cached Woodbury corrections per shift; solves take
+/// `&self`, so threads may share it (as they share the operator).
 pub struct ClosedLoop<'a, O: Operator> {
-    pub op: &'a mut O,
+    pub op: &'a O,
     pub trans: Trans,
     /// `K^T` (n x r); `None` is the open loop.
     kt: Option<Mat<f64>>,
     /// `Bq` (n x r).
     bq: Mat<f64>,
     bq_c: Mat<c64>,
-    real: HashMap<u64, (Mat<f64>, PartialPivLu<f64>)>,
-    complex: HashMap<(u64, u64), (Mat<c64>, PartialPivLu<c64>)>,
+    real: Mutex<HashMap<u64, Woodbury<f64>>>,
+    complex: Mutex<HashMap<(u64, u64), Woodbury<c64>>>,
 }
 
 impl<'a, O: Operator> ClosedLoop<'a, O> {
-    pub fn new(op: &'a mut O, trans: Trans, kt: Option<Mat<f64>>, bq: Mat<f64>) -> Self {
+    pub fn new(op: &'a O, trans: Trans, kt: Option<Mat<f64>>, bq: Mat<f64>) -> Self {
         let bq_c = to_complex(bq.as_ref());
         ClosedLoop {
             op,
@@ -41,8 +47,8 @@ impl<'a, O: Operator> ClosedLoop<'a, O> {
             kt,
             bq,
             bq_c,
-            real: HashMap::new(),
-            complex: HashMap::new(),
+            real: Mutex::new(HashMap::new()),
+            complex: Mutex::new(HashMap::new()),
         }
     }
 
@@ -72,18 +78,24 @@ impl<'a, O: Operator> ClosedLoop<'a, O> {
     }
 
     /// Solve `[[op(A - Bq K) + q M, G~], [G~^T, 0]] [y; *] = [x; 0]`, real shift.
-    pub fn solve_real(&mut self, q: f64, x: MatRef<'_, f64>) -> Result<Mat<f64>> {
+    pub fn solve_real(&self, q: f64, x: MatRef<'_, f64>) -> Result<Mat<f64>> {
         let v0 = self.op.solve_real(q, self.trans, x)?;
         let Some(kt) = &self.kt else { return Ok(v0) };
         let key = q.to_bits();
-        if !self.real.contains_key(&key) {
-            let vu = self.op.solve_real(q, self.trans, kt.as_ref())?;
-            let r = vu.ncols();
-            let cap = Mat::<f64>::identity(r, r) - self.bq.transpose() * &vu;
-            let lu = cap.partial_piv_lu();
-            self.real.insert(key, (vu, lu));
-        }
-        let (vu, lu) = &self.real[&key];
+        let cached = lock(&self.real).get(&key).cloned();
+        let w = match cached {
+            Some(w) => w,
+            None => {
+                let vu = self.op.solve_real(q, self.trans, kt.as_ref())?;
+                let r = vu.ncols();
+                let cap = Mat::<f64>::identity(r, r) - self.bq.transpose() * &vu;
+                let lu = cap.partial_piv_lu();
+                let w = Arc::new((vu, lu));
+                lock(&self.real).insert(key, w.clone());
+                w
+            }
+        };
+        let (vu, lu) = &*w;
         let c = lu.solve(self.bq.transpose() * &v0);
         if c.col_iter().any(|col| col.iter().any(|v| !v.is_finite())) {
             return Err(Self::singular(c64::new(q, 0.0)));
@@ -92,20 +104,26 @@ impl<'a, O: Operator> ClosedLoop<'a, O> {
     }
 
     /// The same for a complex shift.
-    pub fn solve_complex(&mut self, q: c64, x: MatRef<'_, c64>) -> Result<Mat<c64>> {
+    pub fn solve_complex(&self, q: c64, x: MatRef<'_, c64>) -> Result<Mat<c64>> {
         let v0 = self.op.solve_complex(q, self.trans, x)?;
         let Some(kt) = &self.kt else { return Ok(v0) };
         let key = (q.re.to_bits(), q.im.to_bits());
-        if !self.complex.contains_key(&key) {
-            let vu = self
-                .op
-                .solve_complex(q, self.trans, to_complex(kt.as_ref()).as_ref())?;
-            let r = vu.ncols();
-            let cap = Mat::<c64>::identity(r, r) - self.bq_c.transpose() * &vu;
-            let lu = cap.partial_piv_lu();
-            self.complex.insert(key, (vu, lu));
-        }
-        let (vu, lu) = &self.complex[&key];
+        let cached = lock(&self.complex).get(&key).cloned();
+        let w = match cached {
+            Some(w) => w,
+            None => {
+                let vu = self
+                    .op
+                    .solve_complex(q, self.trans, to_complex(kt.as_ref()).as_ref())?;
+                let r = vu.ncols();
+                let cap = Mat::<c64>::identity(r, r) - self.bq_c.transpose() * &vu;
+                let lu = cap.partial_piv_lu();
+                let w = Arc::new((vu, lu));
+                lock(&self.complex).insert(key, w.clone());
+                w
+            }
+        };
+        let (vu, lu) = &*w;
         let c = lu.solve(self.bq_c.transpose() * &v0);
         if c.col_iter()
             .any(|col| col.iter().any(|v| !(v.re.is_finite() && v.im.is_finite())))
@@ -114,4 +132,9 @@ impl<'a, O: Operator> ClosedLoop<'a, O> {
         }
         Ok(v0 + vu * &c)
     }
+}
+
+/// A lock on a cache that a panicking thread left behind is still a cache.
+fn lock<T>(m: &Mutex<T>) -> std::sync::MutexGuard<'_, T> {
+    m.lock().unwrap_or_else(|e| e.into_inner())
 }

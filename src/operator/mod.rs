@@ -11,6 +11,7 @@
 //! `G~^T y = 0` and the projector `Π~` is never formed (seed paper, eq. 2.20).
 
 pub mod closed_loop;
+pub(crate) mod factors;
 pub mod saddle;
 pub mod statespace;
 
@@ -25,6 +26,24 @@ pub enum Trans {
     N,
     /// `A^T + q M`: the control equation (eq. 2.20).
     T,
+}
+
+/// What [`Operator::prepare`] did.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Prepared {
+    /// The factorization was there (or being made by another thread).
+    Cached,
+    /// Made now, in `seconds`.
+    Made { seconds: f64 },
+    /// Not made: the budget has no spare room for it.
+    NoRoom,
+}
+
+impl Prepared {
+    /// Whether the shift is (being) factored.
+    pub fn ready(self) -> bool {
+        self != Prepared::NoRoom
+    }
 }
 
 /// Counters an operator keeps for the report.
@@ -66,6 +85,21 @@ impl OpStats {
         }
     }
 
+    /// These counters without the factorizations of `part` (made on
+    /// another thread for another phase; peak memory stays).
+    pub fn without(&self, part: &OpStats) -> OpStats {
+        OpStats {
+            factorizations_real: self
+                .factorizations_real
+                .saturating_sub(part.factorizations_real),
+            factorizations_complex: self
+                .factorizations_complex
+                .saturating_sub(part.factorizations_complex),
+            factor_seconds: (self.factor_seconds - part.factor_seconds).max(0.0),
+            ..self.clone()
+        }
+    }
+
     /// Counters accumulated since `before` (peak memory stays absolute).
     pub fn since(&self, before: &OpStats) -> OpStats {
         OpStats {
@@ -83,7 +117,9 @@ impl OpStats {
 }
 
 /// The system `M x' = A x + G~ p + B u, 0 = G~^T x` as the algorithms see it.
-pub trait Operator {
+/// Solves take `&self`, so several threads may solve at once (the operator
+/// is `Sync`; its cache of factorizations is shared, see `factors`).
+pub trait Operator: Sync {
     /// State dimension `n = nv + nc`.
     fn n(&self) -> usize;
 
@@ -103,22 +139,22 @@ pub trait Operator {
 
     /// `y` with `[[M, G~], [G~^T, 0]] [y; *] = [x; 0]`: `y = M^-1 x` in the
     /// state-space case; in the index-2 case `y = Θ (Θ^T M Θ)^-1 Θ^T x`.
-    fn solve_m(&mut self, x: MatRef<'_, f64>) -> Result<Mat<f64>>;
+    fn solve_m(&self, x: MatRef<'_, f64>) -> Result<Mat<f64>>;
 
     /// `Π~ x = M solve_m(x)`: the projection of a right-hand-side factor onto
     /// the range in which the projected residuals live (seed paper, Sect. 2.3).
-    fn project(&mut self, x: MatRef<'_, f64>) -> Result<Mat<f64>> {
+    fn project(&self, x: MatRef<'_, f64>) -> Result<Mat<f64>> {
         let y = self.solve_m(x)?;
         Ok(self.mul_m(y.as_ref()))
     }
 
     /// `y` with `[[op(A) + q M, G~], [G~^T, 0]] [y; *] = [x; 0]` for a real shift.
-    fn solve_real(&mut self, q: f64, trans: Trans, x: MatRef<'_, f64>) -> Result<Mat<f64>>;
+    fn solve_real(&self, q: f64, trans: Trans, x: MatRef<'_, f64>) -> Result<Mat<f64>>;
 
     /// The same for a complex shift. A real `q` goes to [`Operator::solve_real`]
     /// with the real and imaginary parts stacked; `conj(q)` is served by the
     /// factorization for `q` through `(F + conj(q) M)^-1 x = conj((F + q M)^-1 conj(x))`.
-    fn solve_complex(&mut self, q: c64, trans: Trans, x: MatRef<'_, c64>) -> Result<Mat<c64>> {
+    fn solve_complex(&self, q: c64, trans: Trans, x: MatRef<'_, c64>) -> Result<Mat<c64>> {
         if q.im == 0.0 {
             let (re, im) = split(x);
             let both = crate::algebra::sparse::hcat(re.as_ref(), im.as_ref());
@@ -134,8 +170,16 @@ pub trait Operator {
     }
 
     /// Constrained solve for a shift with `Im q > 0`.
-    fn solve_complex_upper(&mut self, q: c64, trans: Trans, x: MatRef<'_, c64>)
-        -> Result<Mat<c64>>;
+    fn solve_complex_upper(&self, q: c64, trans: Trans, x: MatRef<'_, c64>) -> Result<Mat<c64>>;
+
+    /// Factor the shift `q` (`op(A) + q M`, either `trans`) ahead of its
+    /// solves, e.g. on a second thread while the first one solves with
+    /// other shifts; only when the memory budget has room for it and one
+    /// more beside the cached factorizations (it never evicts one).
+    /// Default: nothing is cached, nothing to do.
+    fn prepare(&self, _q: c64) -> Result<Prepared> {
+        Ok(Prepared::NoRoom)
+    }
 
     /// Counters so far.
     fn stats(&self) -> OpStats;
@@ -145,7 +189,7 @@ pub trait Operator {
 
     /// Drop the cached shifted factorizations (the shifts were renewed, the
     /// old ones will not be asked for again). Default: nothing cached.
-    fn forget_shifted_factorizations(&mut self) {}
+    fn forget_shifted_factorizations(&self) {}
 }
 
 /// Split a complex matrix into real and imaginary parts.

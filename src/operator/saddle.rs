@@ -13,11 +13,13 @@
 //! side `Yz + Rw^T Λc`; the full coupled matrix is never factored. The filter
 //! equation uses the transposed blocks, solved with the same factorizations.
 
-use crate::algebra::factor::{FactorCache, Scalar, ShiftedPattern, SparseLu};
+use crate::algebra::factor::{Scalar, ShiftedPattern, SparseLu};
 use crate::algebra::sparse::Csc;
 use crate::error::{Error, Result};
-use crate::operator::{OpStats, Operator, Trans};
+use crate::operator::factors::Factors;
+use crate::operator::{OpStats, Operator, Prepared, Trans};
 use faer::{c64, Mat, MatMut, MatRef};
+use std::sync::Arc;
 use std::time::Instant;
 
 /// `y += alpha * op(a) * x` for real sparse `a` and real or complex `x`.
@@ -83,8 +85,7 @@ pub struct SaddlePointOperator {
     /// `[[Mz, G], [G^T, 0]]` and `Mc`, factored once.
     mass_ns: SparseLu<f64>,
     mass_c: Option<SparseLu<f64>>,
-    cache: FactorCache<ShiftFactor>,
-    stats: OpStats,
+    factors: Factors<ShiftFactor>,
 }
 
 impl SaddlePointOperator {
@@ -132,7 +133,12 @@ impl SaddlePointOperator {
             Some(mc) => Some(ShiftedPattern::new("Mc", nc, &[(0, 0, mc)], &[])?.factor(0.0f64)?),
             None => None,
         };
-        let mut op = SaddlePointOperator {
+        let built = OpStats {
+            factorizations_real: 1,
+            factor_seconds: t.elapsed().as_secs_f64(),
+            ..Default::default()
+        };
+        let op = SaddlePointOperator {
             nv,
             np,
             nc,
@@ -146,14 +152,8 @@ impl SaddlePointOperator {
             conc,
             mass_ns,
             mass_c,
-            cache: FactorCache::new(budget),
-            stats: OpStats {
-                factorizations_real: 1,
-                factor_budget_bytes: budget,
-                ..Default::default()
-            },
+            factors: Factors::new(budget, built),
         };
-        op.stats.factor_seconds += t.elapsed().as_secs_f64();
         op.check_rank()?;
         Ok(op)
     }
@@ -197,14 +197,12 @@ impl SaddlePointOperator {
         Ok(())
     }
 
-    fn factor<T: Scalar>(&mut self, q: T) -> Result<BlockLu<T>> {
-        let t = Instant::now();
+    fn factor<T: Scalar>(&self, q: T) -> Result<BlockLu<T>> {
         let ns = self.ns.factor(q)?;
         let c = match &self.conc {
             Some(p) => Some(p.factor(q)?),
             None => None,
         };
-        self.stats.factor_seconds += t.elapsed().as_secs_f64();
         Ok(BlockLu { ns, c })
     }
 
@@ -258,28 +256,23 @@ impl SaddlePointOperator {
         y
     }
 
-    fn ensure(&mut self, q: c64) -> Result<(u64, u64)> {
-        let key = FactorCache::<ShiftFactor>::key(q);
-        if !self.cache.contains(key) {
-            self.cache.make_room(q.im != 0.0).map_err(Error::Input)?;
-            let f = if q.im == 0.0 {
-                self.stats.factorizations_real += 1;
-                ShiftFactor::Real(self.factor(q.re)?)
-            } else {
-                self.stats.factorizations_complex += 1;
-                ShiftFactor::Complex(self.factor(c64::new(q.re, q.im.abs()))?)
-            };
-            let bytes = match &f {
-                ShiftFactor::Real(b) => b.bytes(),
-                ShiftFactor::Complex(b) => b.bytes(),
-            };
-            self.cache
-                .insert(key, f, bytes, q.im != 0.0)
-                .map_err(Error::Input)?;
-            self.stats.evictions = self.cache.evictions;
-            self.stats.peak_factor_bytes = self.cache.peak;
-        }
-        Ok(key)
+    /// The factorizations for `q`, made when not cached.
+    fn ensure(&self, q: c64) -> Result<Arc<ShiftFactor>> {
+        self.factors.get_or_factor(q, || self.factor_shift(q))
+    }
+
+    /// The factorizations for `q` (the upper one of a pair) and their size.
+    fn factor_shift(&self, q: c64) -> Result<(ShiftFactor, usize)> {
+        let f = if q.im == 0.0 {
+            ShiftFactor::Real(self.factor(q.re)?)
+        } else {
+            ShiftFactor::Complex(self.factor(c64::new(q.re, q.im.abs()))?)
+        };
+        let bytes = match &f {
+            ShiftFactor::Real(b) => b.bytes(),
+            ShiftFactor::Complex(b) => b.bytes(),
+        };
+        Ok((f, bytes))
     }
 
     fn check_finite<T: Scalar>(&self, y: &Mat<T>, q: c64) -> Result<()> {
@@ -295,8 +288,8 @@ impl SaddlePointOperator {
 }
 
 impl Operator for SaddlePointOperator {
-    fn forget_shifted_factorizations(&mut self) {
-        self.cache.clear();
+    fn forget_shifted_factorizations(&self) {
+        self.factors.clear();
     }
 
     fn n(&self) -> usize {
@@ -353,7 +346,7 @@ impl Operator for SaddlePointOperator {
         y
     }
 
-    fn solve_m(&mut self, x: MatRef<'_, f64>) -> Result<Mat<f64>> {
+    fn solve_m(&self, x: MatRef<'_, f64>) -> Result<Mat<f64>> {
         let t = Instant::now();
         let (nv, np, nc) = (self.nv, self.np, self.nc);
         let mut big = Mat::zeros(nv + np, x.ncols());
@@ -368,46 +361,45 @@ impl Operator for SaddlePointOperator {
             mcf.solve_in_place(false, yc.as_mut());
             y.as_mut().subrows_mut(nv, nc).copy_from(&yc);
         }
-        self.stats.mass_solves += x.ncols();
-        self.stats.solve_seconds += t.elapsed().as_secs_f64();
+        self.factors
+            .count_mass_solves(x.ncols(), t.elapsed().as_secs_f64());
         Ok(y)
     }
 
-    fn solve_real(&mut self, q: f64, trans: Trans, x: MatRef<'_, f64>) -> Result<Mat<f64>> {
-        let key = self.ensure(c64::new(q, 0.0))?;
+    fn solve_real(&self, q: f64, trans: Trans, x: MatRef<'_, f64>) -> Result<Mat<f64>> {
+        let f = self.ensure(c64::new(q, 0.0))?;
         let t = Instant::now();
         let (nv, np, nc) = (self.nv, self.np, self.nc);
-        let y = match self.cache.get(key) {
-            Some(ShiftFactor::Real(f)) => Self::apply(nv, np, nc, self.rw.as_ref(), f, trans, x),
+        let y = match &*f {
+            ShiftFactor::Real(f) => Self::apply(nv, np, nc, self.rw.as_ref(), f, trans, x),
             _ => unreachable!("real shift has a real factorization"),
         };
-        self.stats.solves += x.ncols();
-        self.stats.solve_seconds += t.elapsed().as_secs_f64();
+        self.factors
+            .count_solves(x.ncols(), t.elapsed().as_secs_f64());
         self.check_finite(&y, c64::new(q, 0.0))?;
         Ok(y)
     }
 
-    fn solve_complex_upper(
-        &mut self,
-        q: c64,
-        trans: Trans,
-        x: MatRef<'_, c64>,
-    ) -> Result<Mat<c64>> {
-        let key = self.ensure(q)?;
+    fn solve_complex_upper(&self, q: c64, trans: Trans, x: MatRef<'_, c64>) -> Result<Mat<c64>> {
+        let f = self.ensure(q)?;
         let t = Instant::now();
         let (nv, np, nc) = (self.nv, self.np, self.nc);
-        let y = match self.cache.get(key) {
-            Some(ShiftFactor::Complex(f)) => Self::apply(nv, np, nc, self.rw.as_ref(), f, trans, x),
+        let y = match &*f {
+            ShiftFactor::Complex(f) => Self::apply(nv, np, nc, self.rw.as_ref(), f, trans, x),
             _ => unreachable!("complex shift has a complex factorization"),
         };
-        self.stats.solves += x.ncols();
-        self.stats.solve_seconds += t.elapsed().as_secs_f64();
+        self.factors
+            .count_solves(x.ncols(), t.elapsed().as_secs_f64());
         self.check_finite(&y, q)?;
         Ok(y)
     }
 
+    fn prepare(&self, q: c64) -> Result<Prepared> {
+        self.factors.prepare(q, || self.factor_shift(q))
+    }
+
     fn stats(&self) -> OpStats {
-        self.stats.clone()
+        self.factors.stats()
     }
 
     fn describe(&self) -> String {

@@ -1,11 +1,13 @@
 //! The ordinary (generalized) state-space case `M x' = A x + B u` with
 //! invertible `M` and no constraint: bundles without `G`, and tests.
 
-use crate::algebra::factor::{FactorCache, ShiftedPattern, SparseLu};
+use crate::algebra::factor::{ShiftedPattern, SparseLu};
 use crate::algebra::sparse::Csc;
 use crate::error::{Error, Result};
-use crate::operator::{OpStats, Operator, Trans};
+use crate::operator::factors::Factors;
+use crate::operator::{OpStats, Operator, Prepared, Trans};
 use faer::{c64, Mat, MatRef};
+use std::sync::Arc;
 use std::time::Instant;
 
 enum Factor {
@@ -20,8 +22,7 @@ pub struct StateSpaceOperator {
     /// `A^T + q M`
     pat: ShiftedPattern,
     m_lu: SparseLu<f64>,
-    cache: FactorCache<Factor>,
-    stats: OpStats,
+    factors: Factors<Factor>,
 }
 
 impl StateSpaceOperator {
@@ -34,12 +35,13 @@ impl StateSpaceOperator {
             a,
             pat,
             m_lu,
-            cache: FactorCache::new(budget),
-            stats: OpStats {
-                factorizations_real: 1,
-                factor_budget_bytes: budget,
-                ..Default::default()
-            },
+            factors: Factors::new(
+                budget,
+                OpStats {
+                    factorizations_real: 1,
+                    ..Default::default()
+                },
+            ),
         })
     }
 
@@ -74,30 +76,22 @@ impl StateSpaceOperator {
         )
     }
 
-    fn ensure(&mut self, q: c64) -> Result<(u64, u64)> {
-        let key = FactorCache::<Factor>::key(q);
-        if !self.cache.contains(key) {
-            self.cache.make_room(q.im != 0.0).map_err(Error::Input)?;
-            let t = Instant::now();
-            let (f, bytes) = if q.im == 0.0 {
-                self.stats.factorizations_real += 1;
-                let f = self.pat.factor(q.re)?;
-                let b = f.bytes;
-                (Factor::Real(f), b)
-            } else {
-                self.stats.factorizations_complex += 1;
-                let f = self.pat.factor(c64::new(q.re, q.im.abs()))?;
-                let b = f.bytes;
-                (Factor::Complex(f), b)
-            };
-            self.stats.factor_seconds += t.elapsed().as_secs_f64();
-            self.cache
-                .insert(key, f, bytes, q.im != 0.0)
-                .map_err(Error::Input)?;
-            self.stats.evictions = self.cache.evictions;
-            self.stats.peak_factor_bytes = self.cache.peak;
-        }
-        Ok(key)
+    /// The factorization for `q`, made when not cached.
+    fn ensure(&self, q: c64) -> Result<Arc<Factor>> {
+        self.factors.get_or_factor(q, || self.factor_shift(q))
+    }
+
+    /// The factorization for `q` (the upper one of a pair) and its size.
+    fn factor_shift(&self, q: c64) -> Result<(Factor, usize)> {
+        Ok(if q.im == 0.0 {
+            let f = self.pat.factor(q.re)?;
+            let b = f.bytes;
+            (Factor::Real(f), b)
+        } else {
+            let f = self.pat.factor(c64::new(q.re, q.im.abs()))?;
+            let b = f.bytes;
+            (Factor::Complex(f), b)
+        })
     }
 }
 
@@ -112,8 +106,8 @@ fn finite<T: crate::algebra::factor::Scalar>(y: &Mat<T>, what: &str) -> Result<(
 }
 
 impl Operator for StateSpaceOperator {
-    fn forget_shifted_factorizations(&mut self) {
-        self.cache.clear();
+    fn forget_shifted_factorizations(&self) {
+        self.factors.clear();
     }
 
     fn n(&self) -> usize {
@@ -131,51 +125,50 @@ impl Operator for StateSpaceOperator {
     fn mul_m(&self, x: MatRef<'_, f64>) -> Mat<f64> {
         self.m.mul(false, x)
     }
-    fn solve_m(&mut self, x: MatRef<'_, f64>) -> Result<Mat<f64>> {
+    fn solve_m(&self, x: MatRef<'_, f64>) -> Result<Mat<f64>> {
         let t = Instant::now();
         let mut y = x.to_owned();
         self.m_lu.solve_in_place(false, y.as_mut());
-        self.stats.mass_solves += x.ncols();
-        self.stats.solve_seconds += t.elapsed().as_secs_f64();
+        self.factors
+            .count_mass_solves(x.ncols(), t.elapsed().as_secs_f64());
         finite(&y, "M")?;
         Ok(y)
     }
-    fn project(&mut self, x: MatRef<'_, f64>) -> Result<Mat<f64>> {
+    fn project(&self, x: MatRef<'_, f64>) -> Result<Mat<f64>> {
         Ok(x.to_owned())
     }
-    fn solve_real(&mut self, q: f64, trans: Trans, x: MatRef<'_, f64>) -> Result<Mat<f64>> {
-        let key = self.ensure(c64::new(q, 0.0))?;
+    fn solve_real(&self, q: f64, trans: Trans, x: MatRef<'_, f64>) -> Result<Mat<f64>> {
+        let f = self.ensure(c64::new(q, 0.0))?;
         let t = Instant::now();
         let mut y = x.to_owned();
-        match self.cache.get(key) {
-            Some(Factor::Real(f)) => f.solve_in_place(trans == Trans::N, y.as_mut()),
+        match &*f {
+            Factor::Real(f) => f.solve_in_place(trans == Trans::N, y.as_mut()),
             _ => unreachable!(),
         }
-        self.stats.solves += x.ncols();
-        self.stats.solve_seconds += t.elapsed().as_secs_f64();
+        self.factors
+            .count_solves(x.ncols(), t.elapsed().as_secs_f64());
         finite(&y, "A^T + q M")?;
         Ok(y)
     }
-    fn solve_complex_upper(
-        &mut self,
-        q: c64,
-        trans: Trans,
-        x: MatRef<'_, c64>,
-    ) -> Result<Mat<c64>> {
-        let key = self.ensure(q)?;
+    fn solve_complex_upper(&self, q: c64, trans: Trans, x: MatRef<'_, c64>) -> Result<Mat<c64>> {
+        let f = self.ensure(q)?;
         let t = Instant::now();
         let mut y = x.to_owned();
-        match self.cache.get(key) {
-            Some(Factor::Complex(f)) => f.solve_in_place(trans == Trans::N, y.as_mut()),
+        match &*f {
+            Factor::Complex(f) => f.solve_in_place(trans == Trans::N, y.as_mut()),
             _ => unreachable!("complex shift has a complex factorization"),
         }
-        self.stats.solves += x.ncols();
-        self.stats.solve_seconds += t.elapsed().as_secs_f64();
+        self.factors
+            .count_solves(x.ncols(), t.elapsed().as_secs_f64());
         finite(&y, "A^T + q M")?;
         Ok(y)
     }
+    fn prepare(&self, q: c64) -> Result<Prepared> {
+        self.factors.prepare(q, || self.factor_shift(q))
+    }
+
     fn stats(&self) -> OpStats {
-        self.stats.clone()
+        self.factors.stats()
     }
     fn describe(&self) -> String {
         format!(

@@ -84,7 +84,7 @@ pub struct RadiResult {
 /// conjugate.
 #[allow(clippy::too_many_arguments)]
 pub fn radi<O: Operator>(
-    op: &mut O,
+    op: &O,
     trans: Trans,
     bq: &Mat<f64>,
     r0: Mat<f64>,
@@ -204,7 +204,7 @@ pub fn radi<O: Operator>(
 /// `(op(A) - K^T Bq^T + q M)^-1 X` by one block solve with `[X, K^T]` and
 /// Woodbury (real shift).
 fn closed_loop_solve_real<O: Operator>(
-    op: &mut O,
+    op: &O,
     trans: Trans,
     bq: &Mat<f64>,
     kt: &Mat<f64>,
@@ -225,7 +225,7 @@ fn closed_loop_solve_real<O: Operator>(
 
 /// The same with complex `X`, `K^T` and shift.
 fn closed_loop_solve_complex<O: Operator>(
-    op: &mut O,
+    op: &O,
     trans: Trans,
     bq: &Mat<f64>,
     kt: &Mat<c64>,
@@ -263,7 +263,7 @@ fn singular(q: c64) -> Error {
 
 /// One step with a real shift (module docs).
 fn real_step<O: Operator>(
-    op: &mut O,
+    op: &O,
     trans: Trans,
     bq: &Mat<f64>,
     q: f64,
@@ -292,7 +292,7 @@ fn real_step<O: Operator>(
 /// `(op(A_0) + conj(σ) M) V_1 = √α R_0 - 2i Im(σ) M V_1`; both sides then
 /// agree term by term. `M V_2` follows from `M V_1` the same way.
 fn complex_pair<O: Operator>(
-    op: &mut O,
+    op: &O,
     trans: Trans,
     bq: &Mat<f64>,
     q: c64,
@@ -354,7 +354,7 @@ fn update(
 /// of `k0` (`ShiftSource::Penzl`), or the given list, cycled.
 #[allow(clippy::too_many_arguments)]
 pub fn solve<O: Operator>(
-    op: &mut O,
+    op: &O,
     bq: &Mat<f64>,
     cq: &Mat<f64>,
     k0: Option<&Mat<f64>>,

@@ -100,7 +100,7 @@ impl ShiftChooser {
     /// the residual factor `r`.
     pub fn next<O: Operator>(
         &mut self,
-        op: &mut O,
+        op: &O,
         trans: Trans,
         bq: &Mat<f64>,
         kt: &Mat<f64>,

@@ -181,30 +181,57 @@ pub fn normalize_pairs(ps: Vec<c64>) -> Vec<c64> {
 /// Penzl's heuristic for the closed loop `cl`: `kp` Arnoldi steps with
 /// `M^-1 op(A - BK)`, `km` with its inverse, `l0` shifts.
 pub fn penzl<O: Operator>(
-    cl: &mut ClosedLoop<'_, O>,
+    cl: &ClosedLoop<'_, O>,
     kp: usize,
     km: usize,
     l0: usize,
 ) -> Result<(Vec<c64>, ShiftInfo)> {
+    penzl_lanes(cl, kp, km, l0, 1)
+}
+
+/// [`penzl`] with its two Arnoldi processes on two threads at once when
+/// `lanes > 1` (the same result: they are independent).
+pub fn penzl_lanes<O: Operator>(
+    cl: &ClosedLoop<'_, O>,
+    kp: usize,
+    km: usize,
+    l0: usize,
+    lanes: usize,
+) -> Result<(Vec<c64>, ShiftInfo)> {
     let n = cl.n();
     let r0 = start_vector(n, 0x9E3779B97F4A7C15);
     let v0 = cl.op.solve_m(r0.as_ref())?; // on the manifold
-    let large = arnoldi(
-        |x| {
-            let ax = cl.mul_a(x);
-            cl.op.solve_m(ax.as_ref())
-        },
-        v0.as_ref(),
-        kp,
-    )?;
-    let small = arnoldi(
-        |x| {
-            let mx = cl.op.mul_m(x);
-            cl.solve_real(0.0, mx.as_ref())
-        },
-        v0.as_ref(),
-        km,
-    )?;
+    let large = || {
+        arnoldi(
+            |x| {
+                let ax = cl.mul_a(x);
+                cl.op.solve_m(ax.as_ref())
+            },
+            v0.as_ref(),
+            kp,
+        )
+    };
+    let small = || {
+        arnoldi(
+            |x| {
+                let mx = cl.op.mul_m(x);
+                cl.solve_real(0.0, mx.as_ref())
+            },
+            v0.as_ref(),
+            km,
+        )
+    };
+    let (large, small) = if lanes > 1 {
+        std::thread::scope(|s| {
+            let h = s.spawn(small);
+            let l = large();
+            let sm = h.join().unwrap_or_else(|p| std::panic::resume_unwind(p));
+            (l, sm)
+        })
+    } else {
+        (large(), small())
+    };
+    let (large, small) = (large?, small?);
     let mut info = ShiftInfo::default();
     let mut rv = Vec::new();
     let conv_tol = 1e-6;

@@ -105,7 +105,7 @@ impl Iteration {
     /// shifts. Returns the run and the ADI steps thrown away.
     pub fn run_adi<O: Operator>(
         &mut self,
-        op: &mut O,
+        op: &O,
         problem: &Problem<'_>,
         rhs: &StepRhs,
         opts: &NewtonOptions,

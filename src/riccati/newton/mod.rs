@@ -112,6 +112,9 @@ pub struct NewtonOptions {
     pub form: NewtonForm,
     /// How `--method radi` chooses its shifts.
     pub radi_shifts: crate::riccati::radi_shifts::RadiShiftRule,
+    /// Independent computations at once (1 or 2 threads): Penzl's two
+    /// Arnoldi processes.
+    pub lanes: usize,
 }
 
 impl Default for NewtonOptions {
@@ -134,6 +137,7 @@ impl Default for NewtonOptions {
             inexact: Some(0.1),
             form: NewtonForm::Residual,
             radi_shifts: Default::default(),
+            lanes: crate::analysis::spectrum::SpectrumOptions::default().lanes,
         }
     }
 }
@@ -207,7 +211,7 @@ pub enum Event<'a> {
 /// ([`Iteration::redo_after_divergence`]), the update with the line search
 /// ([`newton_update`]) and the stopping test ([`stopping_test`]).
 pub fn solve<O: Operator>(
-    op: &mut O,
+    op: &O,
     bq: &Mat<f64>,
     cq: &Mat<f64>,
     k0: Option<&Mat<f64>>,

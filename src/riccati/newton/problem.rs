@@ -25,7 +25,7 @@ pub struct Problem<'a> {
 impl<'a> Problem<'a> {
     /// Check `bq`, `cq` and `λ` and project the constant term.
     pub fn new<O: Operator>(
-        op: &mut O,
+        op: &O,
         bq: &'a Mat<f64>,
         cq: &Mat<f64>,
         opts: &NewtonOptions,
@@ -77,7 +77,7 @@ impl<'a> Problem<'a> {
     /// The projected initial gain `Π~ K0^T` (n x r), checked for its size.
     pub fn initial_gain<O: Operator>(
         &self,
-        op: &mut O,
+        op: &O,
         k0: Option<&Mat<f64>>,
     ) -> Result<Option<Mat<f64>>> {
         let Some(k0) = k0 else { return Ok(None) };

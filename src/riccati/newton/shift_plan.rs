@@ -34,7 +34,7 @@ impl ShiftPlan {
     /// pencil whose Arnoldi runs show a converged Ritz value in the right half
     /// plane.
     pub fn initial<O: Operator>(
-        op: &mut O,
+        op: &O,
         problem: &Problem<'_>,
         kt: Option<&Mat<f64>>,
         opts: &NewtonOptions,
@@ -42,10 +42,10 @@ impl ShiftPlan {
     ) -> Result<ShiftPlan> {
         let t = Instant::now();
         let mut info = ShiftInfo::default();
-        let mut cl = ClosedLoop::new(op, problem.trans, kt.cloned(), problem.bq.clone());
+        let cl = ClosedLoop::new(op, problem.trans, kt.cloned(), problem.bq.clone());
         let (shifts, mode) = match &opts.shifts {
             ShiftSource::Penzl { kp, km, l0 } => {
-                let (s, i) = shifts::penzl(&mut cl, *kp, *km, *l0)?;
+                let (s, i) = shifts::penzl_lanes(&cl, *kp, *km, *l0, opts.lanes)?;
                 info = i;
                 (s, ShiftMode::Fixed)
             }
@@ -155,7 +155,7 @@ impl ShiftPlan {
             return Ok(false);
         };
         let t = Instant::now();
-        let (s, info) = shifts::penzl(cl, *kp, *km, *l0)?;
+        let (s, info) = shifts::penzl_lanes(cl, *kp, *km, *l0, opts.lanes)?;
         self.seconds += t.elapsed().as_secs_f64();
         if s.is_empty() || !info.unstable.is_empty() {
             return Ok(false);

@@ -1,0 +1,227 @@
+//! The shifted factorizations of an operator and its counters, shared by
+//! the threads that solve with it.
+//!
+//! Solves only read a factorization, so several threads may solve at once
+//! (two shift-invert runs of the spectrum, the two Arnoldi processes of
+//! Penzl's shifts): the cache hands out `Arc`s, a shift is factored once even
+//! when two threads ask for it together (the second waits for the first), and
+//! the memory budget counts the factorizations under way, so it holds also
+//! with several of them running at once.
+
+use crate::algebra::factor::FactorCache;
+use crate::error::{Error, Result};
+use crate::operator::{OpStats, Prepared};
+use faer::c64;
+use std::collections::HashSet;
+use std::sync::{Arc, Condvar, Mutex, MutexGuard};
+use std::time::Instant;
+
+struct State<F> {
+    cache: FactorCache<Arc<F>>,
+    /// Shifts being factored by some thread.
+    pending: HashSet<(u64, u64)>,
+    stats: OpStats,
+}
+
+/// Cached factorizations `F` keyed by shift, with the operator's counters.
+pub(crate) struct Factors<F> {
+    state: Mutex<State<F>>,
+    changed: Condvar,
+}
+
+impl<F> Factors<F> {
+    /// An empty cache of `budget` bytes; `stats` are the counters so far
+    /// (the factorizations made when the operator was built).
+    pub fn new(budget: usize, mut stats: OpStats) -> Self {
+        stats.factor_budget_bytes = budget;
+        Factors {
+            state: Mutex::new(State {
+                cache: FactorCache::new(budget),
+                pending: HashSet::new(),
+                stats,
+            }),
+            changed: Condvar::new(),
+        }
+    }
+
+    fn lock(&self) -> MutexGuard<'_, State<F>> {
+        // a panic elsewhere leaves counters that are still usable
+        self.state.lock().unwrap_or_else(|e| e.into_inner())
+    }
+
+    fn wait<'a>(&self, g: MutexGuard<'a, State<F>>) -> MutexGuard<'a, State<F>> {
+        self.changed.wait(g).unwrap_or_else(|e| e.into_inner())
+    }
+
+    /// The factorization for `q` (`conj(q)` shares it), made by `factor`
+    /// (which returns it and its size in bytes) when not cached.
+    pub fn get_or_factor(
+        &self,
+        q: c64,
+        factor: impl FnOnce() -> Result<(F, usize)>,
+    ) -> Result<Arc<F>> {
+        self.obtain(q, factor, false)
+            .map(|f| f.expect("a factorization made when asked for"))
+    }
+
+    /// Make the factorization for `q` ahead of its solves, only when the
+    /// budget has room for it and one more beside the cached ones (it never
+    /// evicts).
+    pub fn prepare(&self, q: c64, factor: impl FnOnce() -> Result<(F, usize)>) -> Result<Prepared> {
+        let t = Instant::now();
+        let mut made = false;
+        let f = self.obtain(
+            q,
+            || {
+                made = true;
+                factor()
+            },
+            true,
+        )?;
+        Ok(match f {
+            None if self.is_pending(q) => Prepared::Cached,
+            None => Prepared::NoRoom,
+            Some(_) if made => Prepared::Made {
+                seconds: t.elapsed().as_secs_f64(),
+            },
+            Some(_) => Prepared::Cached,
+        })
+    }
+
+    fn is_pending(&self, q: c64) -> bool {
+        self.lock().pending.contains(&FactorCache::<Arc<F>>::key(q))
+    }
+
+    fn obtain(
+        &self,
+        q: c64,
+        factor: impl FnOnce() -> Result<(F, usize)>,
+        spare_only: bool,
+    ) -> Result<Option<Arc<F>>> {
+        let key = FactorCache::<Arc<F>>::key(q);
+        let complex = q.im != 0.0;
+        let mut st = self.lock();
+        let reservation = loop {
+            if let Some(f) = st.cache.get(key) {
+                return Ok(Some(f.clone()));
+            }
+            if spare_only && (st.pending.contains(&key) || !st.cache.has_spare_room(complex)) {
+                return Ok(None);
+            }
+            if st.pending.contains(&key) {
+                st = self.wait(st);
+                continue;
+            }
+            match st.cache.make_room(complex).map_err(Error::Input)? {
+                Some(r) => break r,
+                None => st = self.wait(st),
+            }
+        };
+        st.pending.insert(key);
+        drop(st);
+        let t = Instant::now();
+        let made = factor();
+        let seconds = t.elapsed().as_secs_f64();
+        let mut st = self.lock();
+        st.pending.remove(&key);
+        st.stats.factor_seconds += seconds;
+        let out = match made {
+            Ok((f, bytes)) => {
+                if complex {
+                    st.stats.factorizations_complex += 1;
+                } else {
+                    st.stats.factorizations_real += 1;
+                }
+                let f = Arc::new(f);
+                st.cache
+                    .insert(key, f.clone(), bytes, complex, reservation)
+                    .map(|()| Some(f))
+                    .map_err(Error::Input)
+            }
+            Err(e) => {
+                st.cache.release(reservation);
+                Err(e)
+            }
+        };
+        st.stats.evictions = st.cache.evictions;
+        st.stats.peak_factor_bytes = st.cache.peak;
+        drop(st);
+        self.changed.notify_all();
+        out
+    }
+
+    /// Count `cols` shifted solves that took `seconds` (summed over threads).
+    pub fn count_solves(&self, cols: usize, seconds: f64) {
+        let mut st = self.lock();
+        st.stats.solves += cols;
+        st.stats.solve_seconds += seconds;
+    }
+
+    /// Count `cols` solves with the mass matrix.
+    pub fn count_mass_solves(&self, cols: usize, seconds: f64) {
+        let mut st = self.lock();
+        st.stats.mass_solves += cols;
+        st.stats.solve_seconds += seconds;
+    }
+
+    /// The counters so far.
+    pub fn stats(&self) -> OpStats {
+        self.lock().stats.clone()
+    }
+
+    /// Drop every cached factorization.
+    pub fn clear(&self) {
+        self.lock().cache.clear();
+        self.changed.notify_all();
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Two threads asking for one shift get one factorization; a budget of
+    /// one factorization makes the second shift wait for room and evict.
+    #[test]
+    fn one_factorization_per_shift_and_the_budget_holds_across_threads() {
+        let f: Factors<Vec<u8>> = Factors::new(100, OpStats::default());
+        let made = std::sync::atomic::AtomicUsize::new(0);
+        std::thread::scope(|s| {
+            for _ in 0..2 {
+                s.spawn(|| {
+                    f.get_or_factor(c64::new(-1.0, 0.0), || {
+                        made.fetch_add(1, std::sync::atomic::Ordering::SeqCst);
+                        std::thread::sleep(std::time::Duration::from_millis(50));
+                        Ok((vec![0u8; 60], 60))
+                    })
+                    .unwrap();
+                });
+            }
+        });
+        assert_eq!(made.load(std::sync::atomic::Ordering::SeqCst), 1);
+        let g = f
+            .get_or_factor(c64::new(-2.0, 0.0), || Ok((vec![0u8; 60], 60)))
+            .unwrap();
+        assert_eq!(g.len(), 60);
+        let st = f.stats();
+        assert_eq!((st.factorizations_real, st.evictions), (2, 1));
+        assert!(st.peak_factor_bytes <= 100, "{}", st.peak_factor_bytes);
+        // ahead of time only with room for it and one more: not here
+        let ahead = f.prepare(c64::new(-3.0, 0.0), || Ok((vec![0u8; 60], 60)));
+        assert_eq!(ahead.unwrap(), Prepared::NoRoom);
+        assert_eq!(f.stats().factorizations_real, 2);
+        // a complex shift: expected twice a real one, more than the budget
+        let e = f.get_or_factor(c64::new(-1.0, 1.0), || Ok((vec![0u8; 60], 60)));
+        assert!(e.is_err());
+        // a roomy cache makes it ahead, and serves it afterwards
+        let roomy: Factors<Vec<u8>> = Factors::new(1000, OpStats::default());
+        let made = roomy.prepare(c64::new(0.0, 2.0), || Ok((vec![1u8; 60], 60)));
+        assert!(matches!(made.unwrap(), Prepared::Made { .. }));
+        let again = roomy.prepare(c64::new(0.0, 2.0), || panic!("factored twice"));
+        assert_eq!(again.unwrap(), Prepared::Cached);
+        let again = roomy
+            .get_or_factor(c64::new(0.0, -2.0), || panic!("factored twice"))
+            .unwrap();
+        assert_eq!(again[0], 1);
+    }
+}
