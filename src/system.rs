@@ -448,25 +448,15 @@ impl Run<'_> {
             ..self.opts.clone()
         };
         let before = op.stats();
-        // the final check's first shifts, factored on the second core while
-        // the first one solves (the factorizations do not depend on K)
-        let prefetch = !self.start.no_spectra && self.start.spectrum.lanes > 1;
-        let (result, ahead) = std::thread::scope(|s| {
-            let h = prefetch.then(|| s.spawn(|| spectrum::prefetch(op, &self.start.spectrum)));
-            let result = self.solve_one(op, k0, &opts, radi_shifts, events);
-            let ahead = h.and_then(|h| h.join().ok()).unwrap_or_default();
-            (result, ahead)
-        });
-        let result = result?;
-        // the factorizations made ahead belong to the final check
-        let stats = op.stats().since(&before).without(&ahead);
+        let result = self.solve_one(op, k0, &opts, radi_shifts, events)?;
+        let stats = op.stats().since(&before);
         if !self.start.no_spectra {
             let (t, before) = (Instant::now(), op.stats());
             let sp = self.spectrum_of(op, Some(&result.k), false)?;
             spectra.closed_loop_stable = Some(sp.stable());
             spectra.final_ = Some(sp);
             spectra.seconds += t.elapsed().as_secs_f64();
-            spectra.stats = spectra.stats.plus(&op.stats().since(&before)).plus(&ahead);
+            spectra.stats = spectra.stats.plus(&op.stats().since(&before));
         }
         Ok((result, stats))
     }

@@ -493,20 +493,6 @@ impl<F> FactorCache<F> {
         Ok(Some(expected))
     }
 
-    /// Whether a factorization (`complex` or real) and one more of its
-    /// kind fit beside the cached ones and those under way, evicting none
-    /// (before any size is known: whether nothing is cached or under way).
-    pub fn has_spare_room(&self, complex: bool) -> bool {
-        let expected = match self.seen {
-            [_, c] if complex && c > 0 => c,
-            [r, _] => r * (1 + usize::from(complex)),
-        };
-        if expected == 0 {
-            return self.held + self.reserved == 0;
-        }
-        self.held + self.reserved + 2 * expected <= self.budget
-    }
-
     /// Give back bytes set aside by [`FactorCache::make_room`] for a
     /// factorization that failed.
     pub fn release(&mut self, reservation: usize) {

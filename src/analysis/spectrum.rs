@@ -23,8 +23,6 @@
 //! one, at where the rule is expected to put the next shift; it becomes the
 //! next run when the rule agrees (up to 20 % below), and stays an extra disc
 //! otherwise, so the axis is covered at least as far as with one lane.
-//! [`prefetch`] factors the first shifts ahead, on the second core while the
-//! first one solves the Riccati equation.
 //! Every eigenpair is accepted only with a small residual in the original
 //! pencil, `||Π~ (T x - λ M x)|| <= tol (||Π~ T x|| + |λ| ||M x||)`.
 //!
@@ -38,7 +36,7 @@
 
 use crate::error::{Error, Result};
 use crate::operator::closed_loop::ClosedLoop;
-use crate::operator::{join, split, OpStats, Operator, Prepared};
+use crate::operator::{join, split, Operator};
 use faer::{c64, Mat, MatRef};
 use serde::Serialize;
 use std::time::Instant;
@@ -204,9 +202,6 @@ pub fn rightmost<O: Operator>(cl: &ClosedLoop<'_, O>, opts: &SpectrumOptions) ->
     let mut right = None;
     // runs that count against `max_shifts`: those where the rule puts them
     let mut counted = 0;
-    // shifts factored ahead (see `prefetch`): the rule takes one of them
-    // where it lies a little below the rule's own
-    let ready = prefetch_points(opts);
     let mut omega = Some(0.0f64);
     while let Some(w) = omega.filter(|_| counted < opts.max_shifts) {
         let sigma = c64::new(0.0, w);
@@ -249,14 +244,14 @@ pub fn rightmost<O: Operator>(cl: &ClosedLoop<'_, O>, opts: &SpectrumOptions) ->
         let step = next_step(run.radius, min_step);
         runs.push(run);
         counted += 1;
-        let mut next = snap(w, step, &ready);
+        let mut next = w + step;
         if let (Some(g), Some((extra, pairs))) = (guess, ahead) {
             for (lambda, rel, x) in pairs {
                 merge(&mut found, lambda, rel, c64::new(0.0, g), x);
             }
             if g >= w + 0.8 * step && g <= w + step {
                 counted += 1;
-                next = snap(g, next_step(extra.radius, min_step), &ready);
+                next = g + next_step(extra.radius, min_step);
             }
             runs.push(extra);
         }
@@ -310,35 +305,6 @@ fn next_step(radius: f64, min_step: f64) -> f64 {
     (2.0 * radius).max(0.5 * min_step)
 }
 
-/// The next shift after `omega`: `omega + step`, or the highest of `ready`
-/// in `[omega + 0.8 step, omega + step]` (factored already; its disc
-/// overlaps the one at `omega` a little more).
-fn snap(omega: f64, step: f64, ready: &[f64]) -> f64 {
-    ready
-        .iter()
-        .copied()
-        .filter(|&w| w >= omega + 0.8 * step && w <= omega + step)
-        .reduce(f64::max)
-        .unwrap_or(omega + step)
-}
-
-/// The shifts on the axis that [`prefetch`] factors: one and two times half
-/// the even spacing (where the rule puts the first shifts after 0 when the
-/// discs near 0 are small; the solve itself factors 0), bit for bit as
-/// [`rightmost`] computes them.
-fn prefetch_points(opts: &SpectrumOptions) -> Vec<f64> {
-    if opts.max_shifts < 2 {
-        return vec![];
-    }
-    let min_step = opts.omega_max / (opts.max_shifts - 1) as f64;
-    let g = 0.5 * min_step;
-    [g, g + g]
-        .into_iter()
-        .take(opts.max_shifts - 1)
-        .filter(|&w| w <= opts.omega_max * (1.0 + 1e-12))
-        .collect()
-}
-
 /// The radius a run at `i omega` is expected to certify, before it ran:
 /// 0.9 times the ratio radius / omega of the last run on the axis above 0
 /// (radii grow about in proportion to the distance from the eigenvalues
@@ -390,27 +356,6 @@ pub fn axis_gaps(runs: &[ShiftRun], omega_max: f64) -> Vec<[f64; 2]> {
 /// never `-0.0`, whose bits would miss the cached `q = 0` factorization).
 fn shift_of(sigma: c64) -> c64 {
     c64::new(0.0 - sigma.re, 0.0 - sigma.im)
-}
-
-/// Factor ahead of time, where the budget has room, the first shifts that
-/// [`rightmost`] takes along the axis ([`prefetch_points`]): run on a second
-/// thread while the first one solves the Riccati equation, so that the
-/// final check finds them made (the factorizations do not depend on the
-/// feedback). Returns the counters of the factorizations it made.
-pub fn prefetch<O: Operator>(op: &O, opts: &SpectrumOptions) -> OpStats {
-    let mut made = OpStats::default();
-    for w in prefetch_points(opts) {
-        // an error (a singular shift, say) shows again where it matters
-        match op.prepare(shift_of(c64::new(0.0, w))) {
-            Ok(Prepared::Made { seconds }) => {
-                made.factorizations_complex += 1;
-                made.factor_seconds += seconds;
-            }
-            Ok(Prepared::Cached) => {}
-            _ => break,
-        }
-    }
-    made
 }
 
 /// `(T - σ M)^-1 M x`, constrained (complex); a real `x` with a real shift

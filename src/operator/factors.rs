@@ -10,7 +10,7 @@
 
 use crate::algebra::factor::FactorCache;
 use crate::error::{Error, Result};
-use crate::operator::{OpStats, Prepared};
+use crate::operator::OpStats;
 use faer::c64;
 use std::collections::HashSet;
 use std::sync::{Arc, Condvar, Mutex, MutexGuard};
@@ -60,53 +60,12 @@ impl<F> Factors<F> {
         q: c64,
         factor: impl FnOnce() -> Result<(F, usize)>,
     ) -> Result<Arc<F>> {
-        self.obtain(q, factor, false)
-            .map(|f| f.expect("a factorization made when asked for"))
-    }
-
-    /// Make the factorization for `q` ahead of its solves, only when the
-    /// budget has room for it and one more beside the cached ones (it never
-    /// evicts).
-    pub fn prepare(&self, q: c64, factor: impl FnOnce() -> Result<(F, usize)>) -> Result<Prepared> {
-        let t = Instant::now();
-        let mut made = false;
-        let f = self.obtain(
-            q,
-            || {
-                made = true;
-                factor()
-            },
-            true,
-        )?;
-        Ok(match f {
-            None if self.is_pending(q) => Prepared::Cached,
-            None => Prepared::NoRoom,
-            Some(_) if made => Prepared::Made {
-                seconds: t.elapsed().as_secs_f64(),
-            },
-            Some(_) => Prepared::Cached,
-        })
-    }
-
-    fn is_pending(&self, q: c64) -> bool {
-        self.lock().pending.contains(&FactorCache::<Arc<F>>::key(q))
-    }
-
-    fn obtain(
-        &self,
-        q: c64,
-        factor: impl FnOnce() -> Result<(F, usize)>,
-        spare_only: bool,
-    ) -> Result<Option<Arc<F>>> {
         let key = FactorCache::<Arc<F>>::key(q);
         let complex = q.im != 0.0;
         let mut st = self.lock();
         let reservation = loop {
             if let Some(f) = st.cache.get(key) {
-                return Ok(Some(f.clone()));
-            }
-            if spare_only && (st.pending.contains(&key) || !st.cache.has_spare_room(complex)) {
-                return Ok(None);
+                return Ok(f.clone());
             }
             if st.pending.contains(&key) {
                 st = self.wait(st);
@@ -135,7 +94,7 @@ impl<F> Factors<F> {
                 let f = Arc::new(f);
                 st.cache
                     .insert(key, f.clone(), bytes, complex, reservation)
-                    .map(|()| Some(f))
+                    .map(|()| f)
                     .map_err(Error::Input)
             }
             Err(e) => {
@@ -206,22 +165,8 @@ mod tests {
         let st = f.stats();
         assert_eq!((st.factorizations_real, st.evictions), (2, 1));
         assert!(st.peak_factor_bytes <= 100, "{}", st.peak_factor_bytes);
-        // ahead of time only with room for it and one more: not here
-        let ahead = f.prepare(c64::new(-3.0, 0.0), || Ok((vec![0u8; 60], 60)));
-        assert_eq!(ahead.unwrap(), Prepared::NoRoom);
-        assert_eq!(f.stats().factorizations_real, 2);
         // a complex shift: expected twice a real one, more than the budget
         let e = f.get_or_factor(c64::new(-1.0, 1.0), || Ok((vec![0u8; 60], 60)));
         assert!(e.is_err());
-        // a roomy cache makes it ahead, and serves it afterwards
-        let roomy: Factors<Vec<u8>> = Factors::new(1000, OpStats::default());
-        let made = roomy.prepare(c64::new(0.0, 2.0), || Ok((vec![1u8; 60], 60)));
-        assert!(matches!(made.unwrap(), Prepared::Made { .. }));
-        let again = roomy.prepare(c64::new(0.0, 2.0), || panic!("factored twice"));
-        assert_eq!(again.unwrap(), Prepared::Cached);
-        let again = roomy
-            .get_or_factor(c64::new(0.0, -2.0), || panic!("factored twice"))
-            .unwrap();
-        assert_eq!(again[0], 1);
     }
 }

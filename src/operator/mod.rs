@@ -28,24 +28,6 @@ pub enum Trans {
     T,
 }
 
-/// What [`Operator::prepare`] did.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub enum Prepared {
-    /// The factorization was there (or being made by another thread).
-    Cached,
-    /// Made now, in `seconds`.
-    Made { seconds: f64 },
-    /// Not made: the budget has no spare room for it.
-    NoRoom,
-}
-
-impl Prepared {
-    /// Whether the shift is (being) factored.
-    pub fn ready(self) -> bool {
-        self != Prepared::NoRoom
-    }
-}
-
 /// Counters an operator keeps for the report.
 #[derive(Clone, Debug, Default, Serialize)]
 pub struct OpStats {
@@ -82,21 +64,6 @@ impl OpStats {
             solve_seconds: self.solve_seconds + other.solve_seconds,
             peak_factor_bytes: self.peak_factor_bytes.max(other.peak_factor_bytes),
             factor_budget_bytes: self.factor_budget_bytes.max(other.factor_budget_bytes),
-        }
-    }
-
-    /// These counters without the factorizations of `part` (made on
-    /// another thread for another phase; peak memory stays).
-    pub fn without(&self, part: &OpStats) -> OpStats {
-        OpStats {
-            factorizations_real: self
-                .factorizations_real
-                .saturating_sub(part.factorizations_real),
-            factorizations_complex: self
-                .factorizations_complex
-                .saturating_sub(part.factorizations_complex),
-            factor_seconds: (self.factor_seconds - part.factor_seconds).max(0.0),
-            ..self.clone()
         }
     }
 
@@ -171,15 +138,6 @@ pub trait Operator: Sync {
 
     /// Constrained solve for a shift with `Im q > 0`.
     fn solve_complex_upper(&self, q: c64, trans: Trans, x: MatRef<'_, c64>) -> Result<Mat<c64>>;
-
-    /// Factor the shift `q` (`op(A) + q M`, either `trans`) ahead of its
-    /// solves, e.g. on a second thread while the first one solves with
-    /// other shifts; only when the memory budget has room for it and one
-    /// more beside the cached factorizations (it never evicts one).
-    /// Default: nothing is cached, nothing to do.
-    fn prepare(&self, _q: c64) -> Result<Prepared> {
-        Ok(Prepared::NoRoom)
-    }
 
     /// Counters so far.
     fn stats(&self) -> OpStats;

@@ -17,7 +17,7 @@ use crate::algebra::factor::{Scalar, ShiftedPattern, SparseLu};
 use crate::algebra::sparse::Csc;
 use crate::error::{Error, Result};
 use crate::operator::factors::Factors;
-use crate::operator::{OpStats, Operator, Prepared, Trans};
+use crate::operator::{OpStats, Operator, Trans};
 use faer::{c64, Mat, MatMut, MatRef};
 use std::sync::Arc;
 use std::time::Instant;
@@ -392,10 +392,6 @@ impl Operator for SaddlePointOperator {
             .count_solves(x.ncols(), t.elapsed().as_secs_f64());
         self.check_finite(&y, q)?;
         Ok(y)
-    }
-
-    fn prepare(&self, q: c64) -> Result<Prepared> {
-        self.factors.prepare(q, || self.factor_shift(q))
     }
 
     fn stats(&self) -> OpStats {

@@ -5,7 +5,7 @@ use crate::algebra::factor::{ShiftedPattern, SparseLu};
 use crate::algebra::sparse::Csc;
 use crate::error::{Error, Result};
 use crate::operator::factors::Factors;
-use crate::operator::{OpStats, Operator, Prepared, Trans};
+use crate::operator::{OpStats, Operator, Trans};
 use faer::{c64, Mat, MatRef};
 use std::sync::Arc;
 use std::time::Instant;
@@ -163,10 +163,6 @@ impl Operator for StateSpaceOperator {
         finite(&y, "A^T + q M")?;
         Ok(y)
     }
-    fn prepare(&self, q: c64) -> Result<Prepared> {
-        self.factors.prepare(q, || self.factor_shift(q))
-    }
-
     fn stats(&self) -> OpStats {
         self.factors.stats()
     }
