@@ -81,20 +81,9 @@ impl<'a, O: Operator> ClosedLoop<'a, O> {
     pub fn solve_real(&self, q: f64, x: MatRef<'_, f64>) -> Result<Mat<f64>> {
         let v0 = self.op.solve_real(q, self.trans, x)?;
         let Some(kt) = &self.kt else { return Ok(v0) };
-        let key = q.to_bits();
-        let cached = lock(&self.real).get(&key).cloned();
-        let w = match cached {
-            Some(w) => w,
-            None => {
-                let vu = self.op.solve_real(q, self.trans, kt.as_ref())?;
-                let r = vu.ncols();
-                let cap = Mat::<f64>::identity(r, r) - self.bq.transpose() * &vu;
-                let lu = cap.partial_piv_lu();
-                let w = Arc::new((vu, lu));
-                lock(&self.real).insert(key, w.clone());
-                w
-            }
-        };
+        let w = woodbury(&self.real, q.to_bits(), self.bq.as_ref(), || {
+            self.op.solve_real(q, self.trans, kt.as_ref())
+        })?;
         let (vu, lu) = &*w;
         let c = lu.solve(self.bq.transpose() * &v0);
         if c.col_iter().any(|col| col.iter().any(|v| !v.is_finite())) {
@@ -108,21 +97,10 @@ impl<'a, O: Operator> ClosedLoop<'a, O> {
         let v0 = self.op.solve_complex(q, self.trans, x)?;
         let Some(kt) = &self.kt else { return Ok(v0) };
         let key = (q.re.to_bits(), q.im.to_bits());
-        let cached = lock(&self.complex).get(&key).cloned();
-        let w = match cached {
-            Some(w) => w,
-            None => {
-                let vu = self
-                    .op
-                    .solve_complex(q, self.trans, to_complex(kt.as_ref()).as_ref())?;
-                let r = vu.ncols();
-                let cap = Mat::<c64>::identity(r, r) - self.bq_c.transpose() * &vu;
-                let lu = cap.partial_piv_lu();
-                let w = Arc::new((vu, lu));
-                lock(&self.complex).insert(key, w.clone());
-                w
-            }
-        };
+        let w = woodbury(&self.complex, key, self.bq_c.as_ref(), || {
+            self.op
+                .solve_complex(q, self.trans, to_complex(kt.as_ref()).as_ref())
+        })?;
         let (vu, lu) = &*w;
         let c = lu.solve(self.bq_c.transpose() * &v0);
         if c.col_iter()
@@ -132,6 +110,27 @@ impl<'a, O: Operator> ClosedLoop<'a, O> {
         }
         Ok(v0 + vu * &c)
     }
+}
+
+/// The Woodbury correction of a shift from `cache`, or made from `F^-1 U`
+/// (`solve_u`) and `V = bq` and cached: `(F^-1 U, lu(I - V^T F^-1 U))`.
+/// Two threads may make it at once; both get a correct one.
+fn woodbury<K: std::hash::Hash + Eq, T: faer::traits::ComplexField>(
+    cache: &Mutex<HashMap<K, Woodbury<T>>>,
+    key: K,
+    bq: MatRef<'_, T>,
+    solve_u: impl FnOnce() -> Result<Mat<T>>,
+) -> Result<Woodbury<T>> {
+    if let Some(w) = lock(cache).get(&key) {
+        return Ok(w.clone());
+    }
+    let vu = solve_u()?;
+    let r = vu.ncols();
+    let cap = Mat::<T>::identity(r, r) - bq.transpose() * &vu;
+    let lu = cap.partial_piv_lu();
+    let w = Arc::new((vu, lu));
+    lock(cache).insert(key, w.clone());
+    Ok(w)
 }
 
 /// A lock on a cache that a panicking thread left behind is still a cache.
