@@ -409,6 +409,8 @@ fn bad_solver_options_are_refused_before_the_bundle_is_read() {
             "--spectrum-shifts must be at least 1",
         ),
         ("--spectrum-shift", "x", "--spectrum-shift: cannot read 'x'"),
+        ("--lanes", "3", "--lanes must be 1 or 2, got 3"),
+        ("--lanes", "0", "--lanes must be 1 or 2, got 0"),
     ] {
         one_line_error(
             &[

@@ -191,8 +191,64 @@ pub fn rightmost<O: Operator>(cl: &ClosedLoop<'_, O>, opts: &SpectrumOptions) ->
             opts.krylov, opts.max_shifts, opts.omega_max
         )));
     }
-    let mut found: Vec<Eigen> = Vec::new();
-    let mut runs: Vec<ShiftRun> = Vec::new();
+    let mut found = Found::default();
+    let right = walk_axis(cl, opts, &mut found)?;
+    // the right half plane away from the axis: shifts at uncovered Ritz
+    // values of M^-1 T (at most two runs)
+    let right = match right {
+        Some(r) => r,
+        None => right_ritz(cl, opts.krylov)?,
+    };
+    let targets: Vec<c64> = uncovered(&right, &found.runs).into_iter().take(2).collect();
+    for (k, t) in targets.into_iter().enumerate() {
+        if !found.runs.iter().any(|r| r.contains(t)) {
+            found.add(shift_invert(cl, t, opts, None, 500 + k as u64)?);
+        }
+    }
+    for (k, &s) in opts.extra_shifts.iter().enumerate() {
+        let s = if s.im < 0.0 { s.conj() } else { s };
+        found.add(shift_invert(cl, s, opts, None, 1000 + k as u64)?);
+    }
+    let Found {
+        mut eigenvalues,
+        runs,
+    } = found;
+    eigenvalues.sort_by(|a, b| b.re.total_cmp(&a.re).then(b.im.total_cmp(&a.im)));
+    let gaps = axis_gaps(&runs, opts.omega_max);
+    Ok(Spectrum {
+        eigenvalues,
+        shifts: runs,
+        gaps,
+        seconds: t.elapsed().as_secs_f64(),
+    })
+}
+
+/// The eigenpairs accepted so far and the runs that certify them.
+#[derive(Default)]
+struct Found {
+    eigenvalues: Vec<Eigen>,
+    runs: Vec<ShiftRun>,
+}
+
+impl Found {
+    /// Merge the accepted pairs of a run and record the run.
+    fn add(&mut self, (run, pairs): (ShiftRun, Vec<Pair>)) {
+        let sigma = c64::new(run.shift[0], run.shift[1]);
+        for (lambda, rel, x) in pairs {
+            merge(&mut self.eigenvalues, lambda, rel, sigma, x);
+        }
+        self.runs.push(run);
+    }
+}
+
+/// The runs up the imaginary axis (see the module docs), with a run ahead
+/// on the second lane; returns the Ritz values of `M^-1 T` when the second
+/// lane computed them beside the first run.
+fn walk_axis<O: Operator>(
+    cl: &ClosedLoop<'_, O>,
+    opts: &SpectrumOptions,
+    found: &mut Found,
+) -> Result<Option<Vec<c64>>> {
     let min_step = if opts.max_shifts > 1 {
         opts.omega_max / (opts.max_shifts - 1) as f64
     } else {
@@ -204,27 +260,24 @@ pub fn rightmost<O: Operator>(cl: &ClosedLoop<'_, O>, opts: &SpectrumOptions) ->
     let mut counted = 0;
     let mut omega = Some(0.0f64);
     while let Some(w) = omega.filter(|_| counted < opts.max_shifts) {
-        let sigma = c64::new(0.0, w);
         // what is left of the axis above the discs so far: a disc that
         // covers it needs to grow no further
-        let top = axis_top(&runs);
+        let top = axis_top(&found.runs);
         let left = (top < opts.omega_max).then_some([top, opts.omega_max]);
-        let seed = runs.len() as u64;
-        let run = |_: ()| shift_invert(cl, sigma, opts, left, seed);
-        // the second lane: the Ritz values of M^-1 T (once), and a run at
-        // where the rule is expected to put the next shift
+        let seed = found.runs.len() as u64;
+        let run = |_: ()| shift_invert(cl, c64::new(0.0, w), opts, left, seed);
+        // the second lane: a run at where the rule is expected to put the
+        // next shift
         let guess = (lanes > 1 && counted + 1 < opts.max_shifts)
-            .then(|| w + next_step(expected_radius(&runs, w), min_step))
+            .then(|| w + next_step(expected_radius(&found.runs, w), min_step))
             .filter(|&g| g <= opts.omega_max);
-        let ((run, pairs), ahead) = if lanes > 1 {
-            // the Ritz values after the run at 0, whose real solves are the
-            // cheapest, so that the two lanes take about as long
+        let (done, ahead) = if lanes > 1 {
+            // the Ritz values of M^-1 T (once) after the run at 0, whose
+            // real solves are the cheapest, so that the two lanes take
+            // about as long
             let need_right = right.is_none();
             let ((done, r), ahead) = both(
-                |_: ()| {
-                    let done = run(());
-                    (done, need_right.then(|| right_ritz(cl, opts.krylov)))
-                },
+                |_: ()| (run(()), need_right.then(|| right_ritz(cl, opts.krylov))),
                 |_: ()| guess.map(|g| shift_invert(cl, c64::new(0.0, g), opts, left, seed + 1)),
             );
             if let Some(r) = r {
@@ -234,61 +287,24 @@ pub fn rightmost<O: Operator>(cl: &ClosedLoop<'_, O>, opts: &SpectrumOptions) ->
         } else {
             (run(())?, None)
         };
-        for (lambda, rel, x) in pairs {
-            merge(&mut found, lambda, rel, sigma, x);
-        }
         // discs of similar radii touch; never less than half the even
         // spacing; the run ahead serves as the next one when it lies a
         // little below that (its disc overlaps this one more), and is kept
         // as an extra disc otherwise
-        let step = next_step(run.radius, min_step);
-        runs.push(run);
+        let step = next_step(done.0.radius, min_step);
+        found.add(done);
         counted += 1;
         let mut next = w + step;
-        if let (Some(g), Some((extra, pairs))) = (guess, ahead) {
-            for (lambda, rel, x) in pairs {
-                merge(&mut found, lambda, rel, c64::new(0.0, g), x);
-            }
+        if let (Some(g), Some(extra)) = (guess, ahead) {
             if g >= w + 0.8 * step && g <= w + step {
                 counted += 1;
-                next = g + next_step(extra.radius, min_step);
+                next = g + next_step(extra.0.radius, min_step);
             }
-            runs.push(extra);
+            found.add(extra);
         }
         omega = (next <= opts.omega_max * (1.0 + 1e-12) && next.is_finite()).then_some(next);
     }
-    // the right half plane away from the axis: shifts at uncovered Ritz
-    // values of M^-1 T (at most two runs)
-    let right = match right {
-        Some(r) => r,
-        None => right_ritz(cl, opts.krylov)?,
-    };
-    let targets: Vec<c64> = uncovered(&right, &runs).into_iter().take(2).collect();
-    for (k, t) in targets.into_iter().enumerate() {
-        if !runs.iter().any(|r| r.contains(t)) {
-            let (run, pairs) = shift_invert(cl, t, opts, None, 500 + k as u64)?;
-            for (lambda, rel, x) in pairs {
-                merge(&mut found, lambda, rel, t, x);
-            }
-            runs.push(run);
-        }
-    }
-    for (k, &s) in opts.extra_shifts.iter().enumerate() {
-        let s = if s.im < 0.0 { s.conj() } else { s };
-        let (run, pairs) = shift_invert(cl, s, opts, None, 1000 + k as u64)?;
-        for (lambda, rel, x) in pairs {
-            merge(&mut found, lambda, rel, s, x);
-        }
-        runs.push(run);
-    }
-    found.sort_by(|a, b| b.re.total_cmp(&a.re).then(b.im.total_cmp(&a.im)));
-    let gaps = axis_gaps(&runs, opts.omega_max);
-    Ok(Spectrum {
-        eigenvalues: found,
-        shifts: runs,
-        gaps,
-        seconds: t.elapsed().as_secs_f64(),
-    })
+    Ok(right)
 }
 
 /// The highest point of the imaginary axis that a disc of `runs` covers.
