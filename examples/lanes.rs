@@ -110,5 +110,5 @@ pub fn through_operator(b: &Bundle) {
             Ok(())
         }
     }
-    flowlqr::system::with_operator(b, usize::MAX / 4, W).unwrap();
+    flowlqr::system::with_operator(b, flowlqr::MemoryBudget::Bytes(usize::MAX / 4), W).unwrap();
 }

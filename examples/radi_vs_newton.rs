@@ -50,7 +50,8 @@ fn main() {
         .map_or(1e-10, |s| s.parse().unwrap());
     let b = Bundle::load(std::path::Path::new(&path)).unwrap();
     let (bq, cq) = gain_blocks(&b, Equation::Control);
-    let (r, t_radi) = with_operator(&b, 8 << 30, Run(bq, cq, tol)).unwrap();
+    let (r, t_radi) =
+        with_operator(&b, flowlqr::MemoryBudget::Bytes(8 << 30), Run(bq, cq, tol)).unwrap();
     let last = r.steps.last().unwrap();
     println!(
         "RADI: {} ({}), {} steps, rank {}, normalized residual {:.2e}, {t_radi:.2} s",
@@ -69,7 +70,14 @@ fn main() {
         residual_tol: Some(tol),
         ..Default::default()
     };
-    let out = solve_bundle(&b, None, &opts, 8 << 30, &mut |_| {}).unwrap();
+    let out = solve_bundle(
+        &b,
+        None,
+        &opts,
+        flowlqr::MemoryBudget::Bytes(8 << 30),
+        &mut |_| {},
+    )
+    .unwrap();
     let t_newton = t.elapsed().as_secs_f64();
     let k = r.kt.transpose().to_owned();
     let diff = (&k - &out.result.k).norm_l2() / out.result.k.norm_l2();

@@ -34,11 +34,11 @@ pub mod reference;
 pub mod riccati;
 pub mod system;
 
-pub use algebra::{factor, lowrank, ordering, sparse};
+pub use algebra::{allocated, factor, lowrank, ordering, sparse};
 pub use analysis::{simulation, spectrum};
 pub use error::{Error, Result};
 pub use format::{atomic, bundle, mtx};
-pub use operator::{closed_loop, saddle, statespace};
+pub use operator::{closed_loop, saddle, statespace, MemoryBudget};
 pub use output::{plot, report};
 pub use reference::{dense, synthetic};
 pub use riccati::{adi, bernoulli, newton, radi, radi_shifts, shifts};

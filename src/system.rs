@@ -9,7 +9,7 @@ use crate::format::bundle::Bundle;
 use crate::operator::closed_loop::ClosedLoop;
 use crate::operator::saddle::SaddlePointOperator;
 use crate::operator::statespace::StateSpaceOperator;
-use crate::operator::{OpStats, Operator, Trans};
+use crate::operator::{MemoryBudget, OpStats, Operator, Trans};
 use crate::riccati::bernoulli::{self, Moved};
 use crate::riccati::newton::{self, Equation, Event, NewtonOptions, NewtonResult};
 use faer::Mat;
@@ -144,7 +144,7 @@ pub fn solve_bundle_many(
     opts: &NewtonOptions,
     start: &StartOptions,
     lambdas: &[f64],
-    budget: usize,
+    budget: MemoryBudget,
     on_lambda: &mut dyn FnMut(f64),
     events: &mut dyn FnMut(Event<'_>),
 ) -> Result<Vec<SolveOutcome>> {
@@ -192,7 +192,11 @@ pub trait WithOperator {
 /// factorization is refused with the sizes. The rest of the process (the
 /// working set: bundle, patterns, mass factorization, low-rank factors) is
 /// reported beside it.
-pub fn with_operator<W: WithOperator>(b: &Bundle, budget: usize, work: W) -> Result<W::Output> {
+pub fn with_operator<W: WithOperator>(
+    b: &Bundle,
+    budget: MemoryBudget,
+    work: W,
+) -> Result<W::Output> {
     let t = Instant::now();
 
     match &b.g {
@@ -243,7 +247,7 @@ pub fn solve_bundle(
     b: &Bundle,
     k0: Option<&Mat<f64>>,
     opts: &NewtonOptions,
-    budget: usize,
+    budget: MemoryBudget,
     events: &mut dyn FnMut(Event<'_>),
 ) -> Result<SolveOutcome> {
     let mut outs = solve_bundle_many(
@@ -267,7 +271,7 @@ pub fn bundle_spectrum(
     k: Option<&Mat<f64>>,
     equation: Equation,
     opts: &SpectrumOptions,
-    budget: usize,
+    budget: MemoryBudget,
 ) -> Result<(Spectrum, OpStats)> {
     struct Work<'a> {
         trans: Trans,

@@ -33,7 +33,14 @@ fn check(b: &Bundle, k0: Option<&Mat<f64>>, opts: &NewtonOptions) -> f64 {
                 .unwrap()
         }
     };
-    let out = solve_bundle(b, k0, opts, 1 << 30, &mut |_| {}).unwrap();
+    let out = solve_bundle(
+        b,
+        k0,
+        opts,
+        flowlqr::MemoryBudget::Bytes(1 << 30),
+        &mut |_| {},
+    )
+    .unwrap();
     assert!(out.result.converged, "{}", out.result.why);
     let e = rel_err(&out.result.k, &kref);
     eprintln!(
@@ -113,7 +120,7 @@ fn unstable_flow_from_stabilizing_k0_matches() {
         &tight(Equation::Control, 10.0),
         &zero,
         &[10.0],
-        1 << 30,
+        flowlqr::MemoryBudget::Bytes(1 << 30),
         &mut |_| {},
         &mut |_| {},
     )
@@ -184,7 +191,14 @@ fn complex_shifts_are_used_and_keep_k_real() {
     }
     .bundle();
     let opts = tight(Equation::Control, 1.0);
-    let out = solve_bundle(&b, None, &opts, 1 << 30, &mut |_| {}).unwrap();
+    let out = solve_bundle(
+        &b,
+        None,
+        &opts,
+        flowlqr::MemoryBudget::Bytes(1 << 30),
+        &mut |_| {},
+    )
+    .unwrap();
     assert!(
         out.result.shifts.iter().any(|q| q.im != 0.0),
         "expected complex shifts: {:?}",
@@ -211,7 +225,7 @@ fn newton_converges_quadratically_once_close() {
         &b,
         Some(&k0),
         &tight(Equation::Control, 100.0),
-        1 << 30,
+        flowlqr::MemoryBudget::Bytes(1 << 30),
         &mut |_| {},
     )
     .unwrap();
@@ -247,7 +261,7 @@ fn output_that_vanishes_on_the_manifold_is_refused() {
         &b,
         None,
         &tight(Equation::Control, 1.0),
-        1 << 30,
+        flowlqr::MemoryBudget::Bytes(1 << 30),
         &mut |_| {},
     )
     .err()
@@ -277,7 +291,14 @@ fn residual_and_kleinman_forms_at_default_tolerances() {
             ..Default::default()
         };
         let e = check(&b, None, &opts);
-        let out = solve_bundle(&b, None, &opts, 1 << 30, &mut |_| {}).unwrap();
+        let out = solve_bundle(
+            &b,
+            None,
+            &opts,
+            flowlqr::MemoryBudget::Bytes(1 << 30),
+            &mut |_| {},
+        )
+        .unwrap();
         let tols: Vec<f64> = out.result.steps.iter().map(|s| s.adi_tol).collect();
         eprintln!("{form:?}: ADI tolerances {tols:?}");
         errs.push((e, out.result.steps.last().unwrap().residual, tols));

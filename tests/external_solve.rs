@@ -34,7 +34,7 @@ fn op(b: &Bundle) -> SaddlePointOperator {
         None,
         None,
         None,
-        1 << 30,
+        flowlqr::MemoryBudget::Bytes(1 << 30),
     )
     .unwrap()
 }
@@ -64,7 +64,14 @@ fn solve_to_1e10(b: &Bundle, form: NewtonForm) -> faer::Mat<f64> {
             ..Default::default()
         },
     };
-    let out = solve_bundle(b, b.k0.as_ref(), &opts, 1 << 30, &mut |_| {}).unwrap();
+    let out = solve_bundle(
+        b,
+        b.k0.as_ref(),
+        &opts,
+        flowlqr::MemoryBudget::Bytes(1 << 30),
+        &mut |_| {},
+    )
+    .unwrap();
     let r = &out.result;
     assert!(r.converged, "{}", r.why);
     let last = r.steps.last().unwrap();

@@ -31,7 +31,7 @@ fn run(b: &Bundle, k0: Option<&Mat<f64>>, opts: &NewtonOptions) -> SolveOutcome 
         opts,
         &StartOptions::default(),
         &[1.0],
-        1 << 30,
+        flowlqr::MemoryBudget::Bytes(1 << 30),
         &mut |_| {},
         &mut |_| {},
     )
@@ -67,7 +67,7 @@ fn re300_open_loop_pair_is_found() {
         None,
         Equation::Control,
         &SpectrumOptions::default(),
-        1 << 30,
+        flowlqr::MemoryBudget::Bytes(1 << 30),
     )
     .unwrap();
     let un = sp.unstable();
@@ -90,7 +90,7 @@ fn re300_open_loop_pair_is_found() {
         b.k0.as_ref(),
         Equation::Control,
         &SpectrumOptions::default(),
-        1 << 30,
+        flowlqr::MemoryBudget::Bytes(1 << 30),
     )
     .unwrap();
     assert!(sp.stable());
@@ -180,7 +180,7 @@ fn radi_from_zero_reaches_newtons_gains() {
             &opts,
             &radi,
             &[1.0],
-            1 << 30,
+            flowlqr::MemoryBudget::Bytes(1 << 30),
             &mut |_| {},
             &mut |_| {},
         )

@@ -77,7 +77,7 @@ fn errors(b: &Bundle, k: Option<Mat<f64>>) -> (Vec<(f64, f64)>, Mat<f64>) {
     let dts = vec![0.1, 0.05, 0.025, 0.0125];
     let runs = with_operator(
         b,
-        1 << 30,
+        flowlqr::MemoryBudget::Bytes(1 << 30),
         Run {
             b,
             k: k.clone(),
@@ -177,7 +177,7 @@ fn re300_open_loop_grows_at_the_unstable_rate_and_the_feedback_damps_it() {
         &opts,
         &flowlqr::system::StartOptions::default(),
         &[1.0],
-        1 << 30,
+        flowlqr::MemoryBudget::Bytes(1 << 30),
         &mut |_| {},
         &mut |_| {},
     )
@@ -203,7 +203,8 @@ fn re300_open_loop_grows_at_the_unstable_rate_and_the_feedback_damps_it() {
             Ok((lambda, open.growth_rate, closed.growth_rate, fall))
         }
     }
-    let (lambda, open, closed, fall) = with_operator(&b, 1 << 30, Growth(&b, k)).unwrap();
+    let (lambda, open, closed, fall) =
+        with_operator(&b, flowlqr::MemoryBudget::Bytes(1 << 30), Growth(&b, k)).unwrap();
     // the data's README: one unstable pair 0.145 ± 4.39i
     assert!(
         (lambda.re - 0.145).abs() < 1e-3 && (lambda.im.abs() - 4.39).abs() < 1e-2,

@@ -49,7 +49,14 @@ fn compare_lanes(b: &Bundle, k: Option<&Mat<f64>>, lanes: usize) -> (usize, c64)
         lanes,
         ..Default::default()
     };
-    let (sp, _) = bundle_spectrum(b, k, Equation::Control, &opts, 1 << 30).unwrap();
+    let (sp, _) = bundle_spectrum(
+        b,
+        k,
+        Equation::Control,
+        &opts,
+        flowlqr::MemoryBudget::Bytes(1 << 30),
+    )
+    .unwrap();
     assert!(!sp.eigenvalues.is_empty());
     // the rightmost ones to 1e-8, every one found to 1e-6
     // (a multiple eigenvalue is computed densely only to ~sqrt(eps): compare
@@ -191,7 +198,7 @@ fn bernoulli_start_reaches_the_dense_gain() {
         &opts,
         &StartOptions::default(),
         &[1.0],
-        1 << 30,
+        flowlqr::MemoryBudget::Bytes(1 << 30),
         &mut |_| {},
         &mut |_| {},
     )
@@ -239,7 +246,7 @@ fn bernoulli_mirrors_only_the_unstable_eigenvalues() {
         &opts,
         &StartOptions::default(),
         &[1.0],
-        1 << 30,
+        flowlqr::MemoryBudget::Bytes(1 << 30),
         &mut |_| {},
         &mut |_| {},
     )
@@ -281,7 +288,7 @@ fn initial_zero_refuses_an_unstable_open_loop_naming_the_eigenvalues() {
         &NewtonOptions::default(),
         &start,
         &[1.0],
-        1 << 30,
+        flowlqr::MemoryBudget::Bytes(1 << 30),
         &mut |_| {},
         &mut |_| {},
     )
@@ -319,7 +326,7 @@ fn filter_equation_from_bernoulli_matches_dense_dual() {
         &opts,
         &StartOptions::default(),
         &[1.0],
-        1 << 30,
+        flowlqr::MemoryBudget::Bytes(1 << 30),
         &mut |_| {},
         &mut |_| {},
     )

@@ -182,7 +182,13 @@ fn synthetic(
     Ok(())
 }
 
+/// Counts the bytes each thread holds, so that factorizations are sized
+/// exactly (the memory budget's plan).
+#[global_allocator]
+static ALLOC: flowlqr::allocated::CountingAllocator = flowlqr::allocated::CountingAllocator;
+
 fn main() -> ExitCode {
+    ALLOC.activate();
     let cli = Cli::parse();
     let res = match cli.cmd {
         Some(Cmd::Import { bundle, out }) => import(&bundle, &out),

@@ -97,7 +97,7 @@ pub fn run(a: &SimulateArgs) -> Result<()> {
     // the perturbation: along the rightmost eigenvector, ||x0 - x_w||_M = A ||x_w||_M
     let xw_norm = tr.steady_norm();
     let (x0, eigenvalue) = if a.perturb > 0.0 {
-        let (v, l) = with_operator(&b, 1 << 34, Rightmost)?;
+        let (v, l) = with_operator(&b, flowlqr::MemoryBudget::planned(), Rightmost)?;
         let scale = a.perturb * xw_norm;
         (
             tr.perturbed(

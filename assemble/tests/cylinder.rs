@@ -203,7 +203,7 @@ fn re100_wake_is_unstable_and_the_feedback_stabilizes_it() {
         &opts,
         &start,
         &[1.0],
-        1 << 30,
+        flowlqr::MemoryBudget::Bytes(1 << 30),
         &mut |_| {},
         &mut |_| {},
     )
@@ -213,7 +213,12 @@ fn re100_wake_is_unstable_and_the_feedback_stabilizes_it() {
     assert_eq!(r.spectra.closed_loop_stable, Some(true));
     let kfile = d.join("K.mtx");
     flowlqr::mtx::write_dense(&kfile, r.result.k.as_ref(), "test").unwrap();
-    let (lambda, open, closed, fall) = with_operator(&b, 1 << 30, Sim(&b, r.result.k)).unwrap();
+    let (lambda, open, closed, fall) = with_operator(
+        &b,
+        flowlqr::MemoryBudget::Bytes(1 << 30),
+        Sim(&b, r.result.k),
+    )
+    .unwrap();
     eprintln!("cylinder Re 100 tiny: rightmost {lambda}, open-loop growth {open:.4}, closed loop {closed:.4}, energy falls by {fall:.1e}");
     assert!(
         lambda.re > 1.0 && (lambda.im.abs() - 17.3).abs() < 1.0,

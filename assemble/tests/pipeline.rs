@@ -64,7 +64,14 @@ fn coarse_reactor_matches_the_dense_reference() {
             max_adi: 3000,
             ..Default::default()
         };
-        let out = solve_bundle(&b, None, &opts, 1 << 30, &mut |_| {}).unwrap();
+        let out = solve_bundle(
+            &b,
+            None,
+            &opts,
+            flowlqr::MemoryBudget::Bytes(1 << 30),
+            &mut |_| {},
+        )
+        .unwrap();
         assert!(out.result.converged, "{}", out.result.why);
         let e = (&out.result.k - &kref).norm_l2() / kref.norm_l2();
         eprintln!(
@@ -83,7 +90,14 @@ fn tiny_set_v_solves_to_a_stabilizing_feedback() {
         adi_tol: 1e-10,
         ..Default::default()
     };
-    let out = solve_bundle(&b, None, &opts, 1 << 30, &mut |_| {}).unwrap();
+    let out = solve_bundle(
+        &b,
+        None,
+        &opts,
+        flowlqr::MemoryBudget::Bytes(1 << 30),
+        &mut |_| {},
+    )
+    .unwrap();
     let r = &out.result;
     assert!(r.converged, "{}", r.why);
     assert!(r.steps.last().unwrap().residual < 1e-8);
@@ -98,7 +112,7 @@ fn tiny_set_v_solves_to_a_stabilizing_feedback() {
         b.mc.clone(),
         b.ac.clone(),
         b.rw.clone(),
-        1 << 30,
+        flowlqr::MemoryBudget::Bytes(1 << 30),
     )
     .unwrap();
     let mut cl = ClosedLoop::new(

@@ -11,6 +11,7 @@ use flowlqr::radi_shifts::RadiShiftRule;
 use flowlqr::report;
 use flowlqr::spectrum::SpectrumOptions;
 use flowlqr::system::{solve_bundle_many, Initial, Method, SolveOutcome, StartOptions};
+use flowlqr::MemoryBudget;
 use flowlqr::{atomic, mtx, Error, Result};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use serde_json::json;
@@ -218,7 +219,7 @@ struct Cli {
     /// Arnoldi steps with A^-1 M (Penzl)
     #[arg(long, default_value_t = 25)]
     arnoldi_minus: usize,
-    /// Memory for cached factorizations, never exceeded, e.g. 8G, 512M (default: half the machine's RAM); the working set comes on top and is reported
+    /// Memory for cached factorizations, never exceeded, e.g. 8G, 512M, or as a count of factorizations, e.g. 6x (default: 5x, room for 5 real factorizations of this system, a complex one counting its size, about 2.5, within half the machine's RAM); the algorithms plan with it (RADI never factors an evicted shift again, Newton-ADI keeps the leading Penzl shifts that fit, the spectrum runs two lanes only when two complex factorizations fit); the working set comes on top and is reported
     #[arg(long)]
     memory_budget: Option<String>,
     /// Also write the low-rank factor Z of the last Newton step (Z.mtx, X = Z Z^T); implies --newton-form kleinman
@@ -623,13 +624,19 @@ fn newton_options(cli: &Cli, equation: Equation) -> Result<NewtonOptions> {
     })
 }
 
-/// `--memory-budget`, or half the machine's memory.
-pub(crate) fn budget_bytes(arg: Option<&str>) -> Result<usize> {
+/// `--memory-budget`, or the default plan ([`MemoryBudget::planned`]).
+pub(crate) fn budget_bytes(arg: Option<&str>) -> Result<MemoryBudget> {
     match arg {
-        Some(s) => parse_bytes(s),
-        None => Ok(report::total_memory_bytes()
-            .map(|b| (b / 2) as usize)
-            .unwrap_or(4 << 30)),
+        Some(s) if s.ends_with('x') => match s[..s.len() - 1].parse::<f64>() {
+            Ok(count) if count >= 1.0 && count.is_finite() => {
+                Ok(MemoryBudget::factorizations(count))
+            }
+            _ => Err(Error::Input(format!(
+                "--memory-budget: cannot read '{s}' (a count of factorizations is a number >= 1 before 'x', e.g. 6x)"
+            ))),
+        },
+        Some(s) => parse_bytes(s).map(MemoryBudget::Bytes),
+        None => Ok(MemoryBudget::planned()),
     }
 }
 
@@ -740,7 +747,7 @@ fn write_outputs(
     equation: Equation,
     out: &SolveOutcome,
     load_seconds: f64,
-    budget: usize,
+    budget: MemoryBudget,
     t_all: Instant,
 ) -> Result<()> {
     let t = Instant::now();
@@ -870,7 +877,7 @@ fn write_outputs(
             "equation": equation, "lambda": lambda, "newton_tol": cli.newton_tol, "residual_tol": cli.residual_tol,
             "adi_tol": cli.adi_tol, "max_newton": cli.max_newton, "max_adi": cli.max_adi,
             "shifts": cli.shifts, "num_shifts": cli.num_shifts, "arnoldi_plus": cli.arnoldi_plus,
-            "arnoldi_minus": cli.arnoldi_minus, "memory_budget_bytes": budget, "line_search": !cli.no_line_search,
+            "arnoldi_minus": cli.arnoldi_minus, "memory_budget_bytes": out.stats.factor_budget_bytes, "memory_budget": budget.describe(), "line_search": !cli.no_line_search,
             "threads": cli.threads, "lanes": cli.spectrum.lanes().unwrap_or(1), "newton_form": format!("{:?}", cli.newton_form).to_lowercase(), "inexact_forcing": if cli.no_inexact { None } else { Some(cli.forcing) },
             "initial": format!("{:?}", cli.initial).to_lowercase(),
             "k0": if cli.no_k0 { "none".to_string() } else if let Some(f) = &cli.k0 { f.display().to_string() } else if b.k0.is_some() && equation == Equation::Control { "bundle K0".into() } else { "none (K0 = 0)".into() },
@@ -914,7 +921,7 @@ fn write_outputs(
         // the budget bounds the cached factorizations at every moment; the
         // rest of the process is the working set
         "memory": {
-            "budget_bytes": budget,
+            "budget_bytes": out.stats.factor_budget_bytes,
             "peak_factor_bytes": out.stats.peak_factor_bytes,
             "working_set_bytes": report::peak_rss_bytes().map(|p| (p as usize).saturating_sub(out.stats.peak_factor_bytes)),
         },
@@ -978,7 +985,13 @@ fn method_of(cli: &Cli, b: &Bundle) -> Method {
     }
 }
 
+/// Counts the bytes each thread holds, so that factorizations are sized
+/// exactly (the memory budget's plan).
+#[global_allocator]
+static ALLOC: flowlqr::allocated::CountingAllocator = flowlqr::allocated::CountingAllocator;
+
 fn main() -> ExitCode {
+    ALLOC.activate();
     use clap::{CommandFactory, FromArgMatches};
     let matches = Top::command().get_matches();
     let mut top = match Top::from_arg_matches(&matches) {

@@ -47,7 +47,7 @@ pub(crate) struct SimulateCli {
     /// Write every N-th step to the CSV files
     #[arg(long, default_value_t = 1)]
     every: usize,
-    /// Memory for cached factorizations, e.g. 8G, 512M (default: half the machine's RAM)
+    /// Memory for cached factorizations, e.g. 8G, 512M, or a count of factorizations, e.g. 6x (default: 5x, within half the machine's RAM)
     #[arg(long)]
     memory_budget: Option<String>,
     /// No progress output

@@ -36,7 +36,7 @@ pub(crate) struct SpectrumCli {
     out: Option<PathBuf>,
     #[command(flatten)]
     spectrum: SpectrumArgs,
-    /// Memory for cached factorizations, e.g. 8G, 512M (default: half the machine's RAM)
+    /// Memory for cached factorizations, e.g. 8G, 512M, or a count of factorizations, e.g. 6x (default: 5x, within half the machine's RAM)
     #[arg(long)]
     memory_budget: Option<String>,
     /// Print only the table

@@ -538,6 +538,28 @@ fn the_memory_budget_bounds_the_factorizations_and_a_too_small_one_is_refused() 
     assert_eq!(err.trim_end().lines().count(), 1, "{err}");
     assert!(err.contains("smaller than one factorization"), "{err}");
     assert!(!d.join("none").join("K.mtx").exists());
+    // a count of factorizations: the plan as given and what it came to in
+    // bytes; the same K
+    let (code, err) = run(&d.join("count"), &["--memory-budget", "3x"]);
+    assert_eq!(code, 0, "{err}");
+    let count = report(&d.join("count"));
+    let plan = count["options"]["memory_budget"].as_str().unwrap();
+    assert!(plan.contains("room for 3 real factorizations"), "{plan}");
+    let bytes = count["options"]["memory_budget_bytes"].as_u64().unwrap();
+    let held = count["memory"]["peak_factor_bytes"].as_u64().unwrap();
+    assert!(
+        held <= bytes && bytes < 1 << 30,
+        "held {held}, budget {bytes}"
+    );
+    let rel = (&k1 - &k("count")).norm_l2() / k1.norm_l2();
+    assert!(rel < 1e-8, "K differs by {rel:.1e} with room for 3");
+    // a count that cannot be: one line, exit 2
+    for bad in ["0x", "x", "ax", "infx"] {
+        let (code, err) = run(&d.join("bad"), &["--memory-budget", bad]);
+        assert_eq!(code, 2, "{bad}: {err}");
+        assert_eq!(err.trim_end().lines().count(), 1, "{err}");
+        assert!(err.contains("--memory-budget"), "{err}");
+    }
 }
 
 #[test]

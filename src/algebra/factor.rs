@@ -209,6 +209,8 @@ impl ShiftedPattern {
             .map(|(&b, &m)| T::from_f64(b) + q * T::from_f64(m))
             .collect();
         let before = crate::output::report::rss_bytes().unwrap_or(0);
+        crate::algebra::allocated::warm_thread();
+        let held_before = crate::algebra::allocated::thread_net();
         let failed = |e: String| {
             Error::Numerical(format!(
                 "{}: LU factorization failed (singular matrix?): {e}",
@@ -258,17 +260,28 @@ impl ShiftedPattern {
             }
         };
         let after = crate::output::report::rss_bytes().unwrap_or(0);
-        // RSS growth measures the factor's size while the allocator has nothing
-        // to reuse (the first factorization of a pattern); later ones, which the
-        // allocator may place in freed memory, take the largest size seen, since
-        // every shift of a pattern has about the same fill.
+        // the bytes this thread kept (the factors, not the scratch) where the
+        // binary counts them; else the RSS growth, which measures the factor
+        // while the allocator has nothing to reuse (the first factorization
+        // of a pattern), so later ones take the largest size seen (every
+        // shift of a pattern has about the same fill)
+        let kept = held_before
+            .zip(crate::algebra::allocated::thread_net())
+            .map(|(b, a)| (a - b).max(0) as usize);
         let k = usize::from(T::BYTES == 16);
-        let bytes = {
-            let mut seen = self.measured.lock().unwrap_or_else(|e| e.into_inner());
-            seen[k] = seen[k]
-                .max(after.saturating_sub(before) as usize)
-                .max(self.nnz() * (T::BYTES + 8) * 2);
-            seen[k]
+        // (at least the values and indices of the matrix itself: with
+        // several threads factoring, part of the factor is allocated on
+        // threads that are not counted here)
+        let floor = self.nnz() * (T::BYTES + 8) * 2;
+        let bytes = match kept {
+            Some(b) => b.max(floor),
+            None => {
+                let mut seen = self.measured.lock().unwrap_or_else(|e| e.into_inner());
+                seen[k] = seen[k]
+                    .max(after.saturating_sub(before) as usize)
+                    .max(floor);
+                seen[k]
+            }
         };
         Ok(SparseLu {
             lu,
@@ -421,6 +434,10 @@ impl<T: Scalar> SparseLu<T> {
 /// entries once the sum of their sizes exceeds the budget.
 pub struct FactorCache<F> {
     budget: usize,
+    /// The budget as a plan: room for this many real factorizations (a
+    /// complex one counts as its size), at least `floor` and at most `cap`
+    /// bytes; `budget` follows the sizes seen.
+    plan: Option<(f64, usize, usize)>,
     entries: HashMap<(u64, u64), (F, usize, u64)>,
     clock: u64,
     /// Bytes currently held.
@@ -432,21 +449,120 @@ pub struct FactorCache<F> {
     /// Largest entry seen, real and complex (bytes): what the next one of
     /// its kind is expected to take.
     seen: [usize; 2],
+    /// Expected size of a real factorization before one was made (from a
+    /// factorization of the same pattern, e.g. the mass saddle point).
+    estimate: usize,
     /// Bytes set aside for factorizations under way (on other threads).
     reserved: usize,
+}
+
+/// A complex factorization takes about this many times a real one of the
+/// same pattern (values twice as large, and more fill from the complex
+/// pivoting: 2.5 measured on the reactor's saddle point).
+pub const COMPLEX_TO_REAL: f64 = 2.5;
+
+/// How many more factorizations fit: real and complex (each counted alone).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Room {
+    pub real: usize,
+    pub complex: usize,
+}
+
+impl Room {
+    /// No limit known.
+    pub const UNBOUNDED: Room = Room {
+        real: usize::MAX,
+        complex: usize::MAX,
+    };
+
+    /// Room for `n` of the kind of `complex`.
+    pub fn of(&self, complex: bool) -> usize {
+        if complex {
+            self.complex
+        } else {
+            self.real
+        }
+    }
 }
 
 impl<F> FactorCache<F> {
     pub fn new(budget: usize) -> Self {
         FactorCache {
             budget,
+            plan: None,
             entries: HashMap::new(),
             clock: 0,
             held: 0,
             peak: 0,
             evictions: 0,
             seen: [0; 2],
+            estimate: 0,
             reserved: 0,
+        }
+    }
+
+    /// A cache whose budget is room for `count` real factorizations of
+    /// `estimate` bytes each (until one is measured), at least `floor` and
+    /// at most `cap` bytes.
+    pub fn planned(count: f64, floor: usize, cap: usize, estimate: usize) -> Self {
+        let mut c = FactorCache::new(cap);
+        c.plan = Some((count, floor, cap));
+        c.estimate = estimate;
+        c.replan();
+        c
+    }
+
+    /// The budget in bytes (for a plan: from the sizes seen so far).
+    pub fn budget(&self) -> usize {
+        self.budget
+    }
+
+    /// Expected size of the next factorization of each kind.
+    fn expected(&self) -> [usize; 2] {
+        let real = match self.seen {
+            [r, _] if r > 0 => r,
+            [_, c] if c > 0 => (c as f64 / COMPLEX_TO_REAL) as usize,
+            _ => self.estimate,
+        };
+        let complex = match self.seen[1] {
+            c if c > 0 => c,
+            _ => (real as f64 * COMPLEX_TO_REAL) as usize,
+        };
+        [real, complex]
+    }
+
+    /// A plan's budget from the real size expected now.
+    fn replan(&mut self) {
+        if let Some((count, floor, cap)) = self.plan {
+            let [real, complex] = self.expected();
+            if real > 0 {
+                // never less than a complex factorization beside a real one
+                let want = ((count * real as f64) as usize)
+                    .max(complex + real)
+                    .max(floor);
+                self.budget = want.min(cap);
+            }
+        }
+    }
+
+    /// How many more factorizations of each kind fit beside those held and
+    /// under way, without evicting.
+    pub fn room(&self) -> Room {
+        let free = self.budget.saturating_sub(self.held + self.reserved);
+        self.count_in(free)
+    }
+
+    /// How many factorizations of each kind fit in the whole budget.
+    pub fn capacity(&self) -> Room {
+        self.count_in(self.budget)
+    }
+
+    fn count_in(&self, bytes: usize) -> Room {
+        let [r, c] = self.expected();
+        let n = |e: usize| bytes.checked_div(e).unwrap_or(usize::MAX);
+        Room {
+            real: n(r),
+            complex: n(c),
         }
     }
 
@@ -470,7 +586,8 @@ impl<F> FactorCache<F> {
 
     /// Before a factorization (`complex` or real): evict the least recently
     /// used entries until the size it is expected to take fits (the largest
-    /// of its kind seen so far; a complex one takes about twice a real one)
+    /// of its kind seen so far; a complex one about [`COMPLEX_TO_REAL`] times a
+    /// real one)
     /// beside the factorizations under way, so the old ones are gone before
     /// the new one is allocated and the cache never holds more than its
     /// budget. Returns the bytes set aside (give them back to
@@ -478,10 +595,7 @@ impl<F> FactorCache<F> {
     /// only the end of a factorization under way can make room. A budget
     /// smaller than that size is refused.
     pub fn make_room(&mut self, complex: bool) -> std::result::Result<Option<usize>, String> {
-        let expected = match self.seen {
-            [_, c] if complex && c > 0 => c,
-            [r, _] => r * (1 + usize::from(complex)),
-        };
+        let expected = self.expected()[usize::from(complex)];
         self.fits(expected)?;
         while self.held + self.reserved + expected > self.budget && !self.entries.is_empty() {
             self.evict_oldest();
@@ -540,6 +654,7 @@ impl<F> FactorCache<F> {
         self.release(reservation);
         let k = usize::from(complex);
         self.seen[k] = self.seen[k].max(bytes);
+        self.replan();
         self.fits(bytes)?;
         while self.held + self.reserved + bytes > self.budget && !self.entries.is_empty() {
             self.evict_oldest();
@@ -645,5 +760,52 @@ mod tests {
             "real residual {:.1e}",
             r.norm_l2()
         );
+    }
+
+    /// A planned budget follows the sizes seen: room for `count` real
+    /// factorizations, a complex one counting its size, within the cap.
+    #[test]
+    fn planned_budget_follows_the_sizes_seen() {
+        let mut c: FactorCache<()> = FactorCache::planned(4.0, 0, 1000, 50);
+        assert_eq!(c.budget(), 200);
+        assert_eq!(
+            c.capacity(),
+            Room {
+                real: 4,
+                complex: 1
+            }
+        );
+        let r = c.make_room(false).unwrap().unwrap();
+        c.insert((1, 0), (), 100, false, r).unwrap();
+        // measured 100 bytes: the budget is 4 of them
+        assert_eq!(c.budget(), 400);
+        assert_eq!(
+            c.room(),
+            Room {
+                real: 3,
+                complex: 1
+            }
+        );
+        let r = c.make_room(true).unwrap().unwrap();
+        assert_eq!(r, 250);
+        c.insert((2, 0), (), 250, true, r).unwrap();
+        assert_eq!(
+            c.room(),
+            Room {
+                real: 0,
+                complex: 0
+            }
+        );
+        // a third one evicts the oldest and stays within the budget
+        let r = c.make_room(false).unwrap().unwrap();
+        c.insert((3, 0), (), 100, false, r).unwrap();
+        assert_eq!(c.evictions, 1);
+        assert!(c.held <= c.budget());
+        // the cap holds
+        let c: FactorCache<()> = FactorCache::planned(100.0, 0, 1000, 50);
+        assert_eq!(c.budget(), 1000);
+        // and the floor
+        let c: FactorCache<()> = FactorCache::planned(2.0, 600, 1000, 50);
+        assert_eq!(c.budget(), 600);
     }
 }

@@ -2,6 +2,7 @@
 //! shifted matrices with the factorization cache and its orderings, and
 //! symmetric low-rank matrices (Riccati residuals).
 
+pub mod allocated;
 pub mod factor;
 pub mod lowrank;
 pub mod ordering;

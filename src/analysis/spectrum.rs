@@ -254,7 +254,13 @@ fn walk_axis<O: Operator>(
     } else {
         f64::INFINITY
     };
-    let lanes = opts.lanes.clamp(1, 2);
+    // two runs at once need two complex factorizations in the budget at
+    // once (otherwise each run would evict the other's, step after step)
+    let lanes = if cl.op.capacity().complex >= 2 {
+        opts.lanes.clamp(1, 2)
+    } else {
+        1
+    };
     let mut right = None;
     // runs that count against `max_shifts`: those where the rule puts them
     let mut counted = 0;

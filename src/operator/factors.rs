@@ -8,9 +8,9 @@
 //! the memory budget counts the factorizations under way, so it holds also
 //! with several of them running at once.
 
-use crate::algebra::factor::FactorCache;
+use crate::algebra::factor::{FactorCache, Room};
 use crate::error::{Error, Result};
-use crate::operator::OpStats;
+use crate::operator::{MemoryBudget, OpStats};
 use faer::c64;
 use std::collections::HashSet;
 use std::sync::{Arc, Condvar, Mutex, MutexGuard};
@@ -30,13 +30,15 @@ pub(crate) struct Factors<F> {
 }
 
 impl<F> Factors<F> {
-    /// An empty cache of `budget` bytes; `stats` are the counters so far
-    /// (the factorizations made when the operator was built).
-    pub fn new(budget: usize, mut stats: OpStats) -> Self {
-        stats.factor_budget_bytes = budget;
+    /// An empty cache within `budget`; `stats` are the counters so far
+    /// (the factorizations made when the operator was built); `estimate`:
+    /// the expected size of a real shifted factorization.
+    pub fn new(budget: MemoryBudget, mut stats: OpStats, estimate: usize) -> Self {
+        let cache = budget.cache(estimate);
+        stats.factor_budget_bytes = cache.budget();
         Factors {
             state: Mutex::new(State {
-                cache: FactorCache::new(budget),
+                cache,
                 pending: HashSet::new(),
                 stats,
             }),
@@ -104,6 +106,7 @@ impl<F> Factors<F> {
         };
         st.stats.evictions = st.cache.evictions;
         st.stats.peak_factor_bytes = st.cache.peak;
+        st.stats.factor_budget_bytes = st.cache.budget();
         drop(st);
         self.changed.notify_all();
         out
@@ -128,6 +131,21 @@ impl<F> Factors<F> {
         self.lock().stats.clone()
     }
 
+    /// Room left in the budget (see [`FactorCache::room`]).
+    pub fn room(&self) -> Room {
+        self.lock().cache.room()
+    }
+
+    /// What the whole budget holds (see [`FactorCache::capacity`]).
+    pub fn capacity(&self) -> Room {
+        self.lock().cache.capacity()
+    }
+
+    /// Whether `q` (or its conjugate) is cached.
+    pub fn is_cached(&self, q: c64) -> bool {
+        self.lock().cache.contains(FactorCache::<Arc<F>>::key(q))
+    }
+
     /// Drop every cached factorization.
     pub fn clear(&self) {
         self.lock().cache.clear();
@@ -143,7 +161,7 @@ mod tests {
     /// one factorization makes the second shift wait for room and evict.
     #[test]
     fn one_factorization_per_shift_and_the_budget_holds_across_threads() {
-        let f: Factors<Vec<u8>> = Factors::new(100, OpStats::default());
+        let f: Factors<Vec<u8>> = Factors::new(MemoryBudget::Bytes(100), OpStats::default(), 0);
         let made = std::sync::atomic::AtomicUsize::new(0);
         std::thread::scope(|s| {
             for _ in 0..2 {

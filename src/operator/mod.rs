@@ -15,6 +15,8 @@ pub(crate) mod factors;
 pub mod saddle;
 pub mod statespace;
 
+use crate::algebra::factor::FactorCache;
+pub use crate::algebra::factor::{Room, COMPLEX_TO_REAL};
 use crate::error::Result;
 use faer::{c64, Mat, MatRef};
 use serde::Serialize;
@@ -26,6 +28,92 @@ pub enum Trans {
     N,
     /// `A^T + q M`: the control equation (eq. 2.20).
     T,
+}
+
+/// How much memory the cached shift factorizations may take. Every distinct
+/// shift is a factorization; the budget is what decides how many are kept,
+/// and the algorithms plan with it ([`Operator::room`]): RADI reuses a cached
+/// shift instead of factoring a new one when no room is left, Newton-ADI
+/// keeps the leading Penzl shifts that fit, the spectrum runs its second
+/// lane only when two complex factorizations fit.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum MemoryBudget {
+    /// At most this many bytes.
+    Bytes(usize),
+    /// Room for `count` real factorizations (a complex one counts as its
+    /// size, about [`COMPLEX_TO_REAL`] real ones), sized by the first
+    /// factorizations, never less than `floor` bytes (where memory is no
+    /// concern, everything stays cached) and at most `cap` bytes.
+    Factorizations {
+        count: f64,
+        floor: usize,
+        cap: usize,
+    },
+}
+
+impl MemoryBudget {
+    /// The default plan: room for this many real factorizations.
+    pub const DEFAULT_FACTORIZATIONS: f64 = 5.0;
+
+    /// The default plan never holds less than this (small systems keep all
+    /// their shifts, e.g. across the λ of a list).
+    pub const DEFAULT_FLOOR: usize = 512 << 20;
+
+    /// The default: [`MemoryBudget::DEFAULT_FACTORIZATIONS`], at least
+    /// [`MemoryBudget::DEFAULT_FLOOR`].
+    pub fn planned() -> MemoryBudget {
+        match Self::factorizations(Self::DEFAULT_FACTORIZATIONS) {
+            MemoryBudget::Factorizations { count, cap, .. } => MemoryBudget::Factorizations {
+                count,
+                floor: Self::DEFAULT_FLOOR.min(cap),
+                cap,
+            },
+            b => b,
+        }
+    }
+
+    /// Room for `count` real factorizations within half the machine's
+    /// memory (4 GiB where the OS does not tell).
+    pub fn factorizations(count: f64) -> MemoryBudget {
+        let cap = crate::output::report::total_memory_bytes()
+            .map(|b| (b / 2) as usize)
+            .unwrap_or(4 << 30);
+        MemoryBudget::Factorizations {
+            count,
+            floor: 0,
+            cap,
+        }
+    }
+
+    /// As the report shows it: `"8.0 GiB"` given, or the plan.
+    pub fn describe(&self) -> String {
+        let gib = |b: usize| b as f64 / (1u64 << 30) as f64;
+        match *self {
+            MemoryBudget::Bytes(b) => format!("{:.2} GiB (given)", gib(b)),
+            MemoryBudget::Factorizations { count, floor, cap } => format!(
+                "room for {count} real factorizations (a complex one counts its size, about {COMPLEX_TO_REAL}), at least {:.2} GiB, at most {:.2} GiB",
+                gib(floor),
+                gib(cap)
+            ),
+        }
+    }
+
+    /// The cache this budget gives; `estimate`: the expected size of a real
+    /// shifted factorization (a factorization of the same pattern).
+    pub(crate) fn cache<F>(&self, estimate: usize) -> FactorCache<F> {
+        match *self {
+            MemoryBudget::Bytes(b) => FactorCache::new(b),
+            MemoryBudget::Factorizations { count, floor, cap } => {
+                FactorCache::planned(count, floor, cap, estimate)
+            }
+        }
+    }
+}
+
+impl From<usize> for MemoryBudget {
+    fn from(bytes: usize) -> Self {
+        MemoryBudget::Bytes(bytes)
+    }
 }
 
 /// Counters an operator keeps for the report.
@@ -148,6 +236,24 @@ pub trait Operator: Sync {
     /// Drop the cached shifted factorizations (the shifts were renewed, the
     /// old ones will not be asked for again). Default: nothing cached.
     fn forget_shifted_factorizations(&self) {}
+
+    /// How many more shifted factorizations fit in the memory budget beside
+    /// the cached ones, without evicting (default: no limit).
+    fn room(&self) -> Room {
+        Room::UNBOUNDED
+    }
+
+    /// How many shifted factorizations of each kind the whole budget holds
+    /// (default: no limit).
+    fn capacity(&self) -> Room {
+        Room::UNBOUNDED
+    }
+
+    /// Whether the factorization for `q` (or `conj(q)`) is cached (default:
+    /// nothing is).
+    fn is_cached(&self, _q: c64) -> bool {
+        false
+    }
 }
 
 /// Split a complex matrix into real and imaginary parts.

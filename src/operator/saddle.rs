@@ -17,7 +17,7 @@ use crate::algebra::factor::{Scalar, ShiftedPattern, SparseLu};
 use crate::algebra::sparse::Csc;
 use crate::error::{Error, Result};
 use crate::operator::factors::Factors;
-use crate::operator::{OpStats, Operator, Trans};
+use crate::operator::{MemoryBudget, OpStats, Operator, Trans};
 use faer::{c64, Mat, MatMut, MatRef};
 use std::sync::Arc;
 use std::time::Instant;
@@ -100,7 +100,7 @@ impl SaddlePointOperator {
         mc: Option<Csc>,
         ac: Option<Csc>,
         rw: Option<Csc>,
-        budget: usize,
+        budget: MemoryBudget,
     ) -> Result<Self> {
         let (nv, np) = (g.nrows, g.ncols);
         let nc = mc.as_ref().map_or(0, |m| m.nrows);
@@ -133,6 +133,9 @@ impl SaddlePointOperator {
             Some(mc) => Some(ShiftedPattern::new("Mc", nc, &[(0, 0, mc)], &[])?.factor(0.0f64)?),
             None => None,
         };
+        // a shifted factorization has about the fill of the mass saddle
+        // point (the same blocks but Mz for Az^T)
+        let estimate = mass_ns.bytes + mass_c.as_ref().map_or(0, |c| c.bytes);
         let built = OpStats {
             factorizations_real: 1,
             factor_seconds: t.elapsed().as_secs_f64(),
@@ -152,7 +155,7 @@ impl SaddlePointOperator {
             conc,
             mass_ns,
             mass_c,
-            factors: Factors::new(budget, built),
+            factors: Factors::new(budget, built, estimate),
         };
         op.check_rank()?;
         Ok(op)
@@ -290,6 +293,18 @@ impl SaddlePointOperator {
 impl Operator for SaddlePointOperator {
     fn forget_shifted_factorizations(&self) {
         self.factors.clear();
+    }
+
+    fn room(&self) -> crate::operator::Room {
+        self.factors.room()
+    }
+
+    fn capacity(&self) -> crate::operator::Room {
+        self.factors.capacity()
+    }
+
+    fn is_cached(&self, q: c64) -> bool {
+        self.factors.is_cached(q)
     }
 
     fn n(&self) -> usize {

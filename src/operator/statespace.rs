@@ -5,7 +5,7 @@ use crate::algebra::factor::{ShiftedPattern, SparseLu};
 use crate::algebra::sparse::Csc;
 use crate::error::{Error, Result};
 use crate::operator::factors::Factors;
-use crate::operator::{OpStats, Operator, Trans};
+use crate::operator::{MemoryBudget, OpStats, Operator, Trans};
 use faer::{c64, Mat, MatRef};
 use std::sync::Arc;
 use std::time::Instant;
@@ -26,10 +26,12 @@ pub struct StateSpaceOperator {
 }
 
 impl StateSpaceOperator {
-    pub fn new(m: Csc, a: Csc, budget: usize) -> Result<Self> {
+    pub fn new(m: Csc, a: Csc, budget: MemoryBudget) -> Result<Self> {
         let n = m.nrows;
         let pat = ShiftedPattern::new("A^T + q M", n, &[(0, 0, &a.transpose())], &[(0, 0, &m)])?;
         let m_lu = ShiftedPattern::new("M", n, &[(0, 0, &m)], &[])?.factor(0.0f64)?;
+        // A^T + q M has at least the fill of M
+        let estimate = m_lu.bytes;
         Ok(StateSpaceOperator {
             m,
             a,
@@ -41,6 +43,7 @@ impl StateSpaceOperator {
                     factorizations_real: 1,
                     ..Default::default()
                 },
+                estimate,
             ),
         })
     }
@@ -53,7 +56,7 @@ impl StateSpaceOperator {
         mc: Option<&Csc>,
         ac: Option<&Csc>,
         rw: Option<&Csc>,
-        budget: usize,
+        budget: MemoryBudget,
     ) -> Result<Self> {
         let nv = mz.nrows;
         let nc = mc.map_or(0, |m| m.nrows);
@@ -108,6 +111,18 @@ fn finite<T: crate::algebra::factor::Scalar>(y: &Mat<T>, what: &str) -> Result<(
 impl Operator for StateSpaceOperator {
     fn forget_shifted_factorizations(&self) {
         self.factors.clear();
+    }
+
+    fn room(&self) -> crate::operator::Room {
+        self.factors.room()
+    }
+
+    fn capacity(&self) -> crate::operator::Room {
+        self.factors.capacity()
+    }
+
+    fn is_cached(&self, q: c64) -> bool {
+        self.factors.is_cached(q)
     }
 
     fn n(&self) -> usize {

@@ -111,11 +111,17 @@ pub fn radi<O: Operator>(
             used_shifts: Vec::new(),
         });
     }
-    let pairs: Vec<c64> = shifts
-        .iter()
-        .copied()
-        .filter(|q| q.im >= 0.0 && q.re < 0.0)
-        .collect();
+    // cycled, they must fit in the memory budget together (see
+    // `fit_capacity`); as candidates for reuse, only those that fit are
+    // factored
+    let stable: Vec<c64> = shifts.iter().copied().filter(|q| q.re < 0.0).collect();
+    let pairs: Vec<c64> = match opts.shifts {
+        RadiShiftRule::Cycle => crate::riccati::shifts::fit_capacity(&stable, op.capacity()),
+        RadiShiftRule::Hamiltonian { .. } => stable,
+    }
+    .into_iter()
+    .filter(|q| q.im >= 0.0)
+    .collect();
     if pairs.is_empty() {
         return Err(Error::Input(
             "RADI needs shifts with negative real part".into(),

@@ -22,6 +22,10 @@
 //! `reuse` (relative) of a shift already used is replaced by it: the
 //! factorization is cached, and a shift near the ideal one does nearly as
 //! well. `reuse = 0` takes every proposal as it is (what M-M.E.S.S. does).
+//! The memory budget bounds how many factorizations are kept: a new shift
+//! takes the place of the least recently used one, and a shift evicted is
+//! never factored again (its proposals go to the nearest cached shift), so
+//! the budget never causes refactorizations.
 
 use crate::error::Result;
 use crate::operator::{Operator, Trans};
@@ -129,7 +133,7 @@ impl ShiftChooser {
             }
         };
         let q = match proposal {
-            Some(q) => self.reuse(q),
+            Some(q) => self.reuse(q, op),
             None => {
                 let q = self.cycle[self.next_in_cycle % self.cycle.len()];
                 self.next_in_cycle += 1;
@@ -166,24 +170,44 @@ impl ShiftChooser {
         }
     }
 
-    /// The candidate nearest to `q` (Penzl's shifts, those of earlier runs
-    /// and those used so far)
-    /// when within `reuse` of it, else `q` (distance: `|ln c - ln q|`, so
-    /// relative in modulus and angle alike).
-    fn reuse(&self, q: c64) -> c64 {
+    /// The shift to use for the proposal `q`: the candidate nearest to it
+    /// (Penzl's shifts, those of earlier runs and those used so far) when
+    /// within `reuse` (distance `|ln c - ln q|`, so relative in modulus and
+    /// angle alike), else `q` itself. With the memory budget full
+    /// ([`Operator::room`]), a new shift still gets its factorization (the
+    /// least recently used one gives way), but a shift factored before and
+    /// evicted since is never factored again: its proposals go to the
+    /// nearest cached shift. So the budget bounds the memory, and the
+    /// factorizations are those of the distinct shifts, as without a budget.
+    fn reuse<O: Operator>(&self, q: c64, op: &O) -> c64 {
         let RadiShiftRule::Hamiltonian { reuse, .. } = self.rule else {
             return q;
         };
         let d = |c: c64| (c.ln() - q.ln()).norm();
-        self.cycle
-            .iter()
-            .chain(self.prior.iter())
-            .chain(self.used.iter())
-            .copied()
-            .map(|c| (c, d(c)))
-            .filter(|&(_, d)| d <= reuse)
-            .min_by(|a, b| a.1.total_cmp(&b.1))
-            .map_or(q, |(c, _)| c)
+        let nearest = |keep: &dyn Fn(c64) -> bool| {
+            self.cycle
+                .iter()
+                .chain(self.prior.iter())
+                .chain(self.used.iter())
+                .copied()
+                .filter(|&c| keep(c))
+                .map(|c| (c, d(c)))
+                .min_by(|a, b| a.1.total_cmp(&b.1))
+        };
+        let cached = nearest(&|c| op.is_cached(c));
+        if let Some((c, dist)) = cached {
+            if dist <= reuse {
+                return c;
+            }
+        }
+        let pick = nearest(&|_| true)
+            .filter(|&(_, dist)| dist <= reuse)
+            .map_or(q, |(c, _)| c);
+        let evicted = self.used.contains(&pick) && !op.is_cached(pick);
+        if evicted && op.room().of(pick.im != 0.0) == 0 {
+            return cached.map_or(pick, |(c, _)| c);
+        }
+        pick
     }
 }
 

@@ -13,6 +13,7 @@
 use crate::error::{Error, Result};
 use crate::operator::closed_loop::ClosedLoop;
 use crate::operator::Operator;
+use crate::operator::Room;
 use faer::linalg::solvers::Solve;
 use faer::{c64, Mat, MatRef};
 use std::path::Path;
@@ -176,6 +177,30 @@ pub fn normalize_pairs(ps: Vec<c64>) -> Vec<c64> {
         }
     }
     out
+}
+
+/// The leading shifts of `shifts` (pairs adjacent, as from [`normalize_pairs`])
+/// whose factorizations fit together in `capacity` (a pair is one complex
+/// factorization): the memory budget as a plan, so that cycling through them
+/// never refactors. Penzl's shifts come in the greedy order of `lp_mnmx`, so
+/// a prefix keeps the ones that matter most; a later real shift still takes
+/// room a complex one left. At least the first shift is kept.
+pub fn fit_capacity(shifts: &[c64], capacity: Room) -> Vec<c64> {
+    let mut used = 0.0;
+    let mut out = Vec::new();
+    for &p in shifts.iter().filter(|p| p.im >= 0.0) {
+        let fits = capacity.of(p.im != 0.0);
+        let cost = if fits == 0 {
+            f64::INFINITY
+        } else {
+            1.0 / fits as f64
+        };
+        if out.is_empty() || used + cost <= 1.0 + 1e-12 {
+            used += cost;
+            out.push(p);
+        }
+    }
+    normalize_pairs(out)
 }
 
 /// Penzl's heuristic for the closed loop `cl`: `kp` Arnoldi steps with
@@ -410,5 +435,34 @@ mod tests {
         for (k, x) in r.iter().enumerate() {
             assert!((x - (-(40.0 - k as f64))).abs() < 1e-8, "{r:?}");
         }
+    }
+
+    #[test]
+    fn fit_capacity_keeps_the_leading_shifts_that_fit() {
+        let c = |re: f64, im: f64| c64::new(re, im);
+        let ps = normalize_pairs(vec![c(-1.0, 0.0), c(-2.0, 3.0), c(-4.0, 0.0), c(-8.0, 0.0)]);
+        // room for 4 real or 1 complex: -1 (1/4) then the pair (1) does not
+        // fit, -4 and -8 do (3/4)
+        let cap = Room {
+            real: 4,
+            complex: 1,
+        };
+        assert_eq!(
+            fit_capacity(&ps, cap),
+            vec![c(-1.0, 0.0), c(-4.0, 0.0), c(-8.0, 0.0)]
+        );
+        // room for 8 real or 3 complex: everything (1/8 + 1/3 + 1/8 + 1/8)
+        let cap = Room {
+            real: 8,
+            complex: 3,
+        };
+        assert_eq!(fit_capacity(&ps, cap), ps);
+        // no limit; and the first shift is kept even when nothing fits
+        assert_eq!(fit_capacity(&ps, Room::UNBOUNDED), ps);
+        let none = Room {
+            real: 0,
+            complex: 0,
+        };
+        assert_eq!(fit_capacity(&ps, none), vec![c(-1.0, 0.0)]);
     }
 }

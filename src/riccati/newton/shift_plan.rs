@@ -47,7 +47,7 @@ impl ShiftPlan {
             ShiftSource::Penzl { kp, km, l0 } => {
                 let (s, i) = shifts::penzl_lanes(&cl, *kp, *km, *l0, opts.lanes)?;
                 info = i;
-                (s, ShiftMode::Fixed)
+                (shifts::fit_capacity(&s, op.capacity()), ShiftMode::Fixed)
             }
             ShiftSource::Given(s) => (s.clone(), ShiftMode::Fixed),
             ShiftSource::Projection => {
@@ -161,7 +161,7 @@ impl ShiftPlan {
             return Ok(false);
         }
         cl.op.forget_shifted_factorizations();
-        self.shifts = s;
+        self.shifts = shifts::fit_capacity(&s, cl.op.capacity());
         self.sets.push(self.shifts.clone());
         self.info = info;
         self.refreshed.push(m);
