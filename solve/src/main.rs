@@ -6,6 +6,7 @@ use clap::{Parser, ValueEnum};
 use faer::{c64, Mat};
 use flowlqr::bundle::Bundle;
 use flowlqr::newton::{Equation, Event, NewtonForm, NewtonOptions, ShiftSource};
+use flowlqr::operator::COMPLEX_TO_REAL;
 use flowlqr::plot::{log_plot, Series};
 use flowlqr::radi_shifts::RadiShiftRule;
 use flowlqr::report;
@@ -219,7 +220,7 @@ struct Cli {
     /// Arnoldi steps with A^-1 M (Penzl)
     #[arg(long, default_value_t = 25)]
     arnoldi_minus: usize,
-    /// Memory for cached factorizations, never exceeded, e.g. 8G, 512M, or as a count of factorizations, e.g. 6x (default: 5x, room for 5 real factorizations of this system, a complex one counting its size, about 2.5, within half the machine's RAM); the algorithms plan with it (RADI never factors an evicted shift again, Newton-ADI keeps the leading Penzl shifts that fit, the spectrum runs two lanes only when two complex factorizations fit); the working set comes on top and is reported
+    /// Memory for cached factorizations, never exceeded, e.g. 8G, 512M, or as a count of factorizations, e.g. 6x (default: 5x, room for 5 real factorizations of this system, a complex one counting its size, about 2.5, at least 512M, within half the machine's RAM; with Newton-ADI room for all its --num-shifts Penzl shifts and the final check's); the algorithms plan with it (RADI never factors an evicted shift again, Newton-ADI keeps the leading Penzl shifts that fit, the spectrum runs two lanes only when two complex factorizations fit); the working set comes on top and is reported
     #[arg(long)]
     memory_budget: Option<String>,
     /// Also write the low-rank factor Z of the last Newton step (Z.mtx, X = Z Z^T); implies --newton-form kleinman
@@ -362,7 +363,19 @@ fn run(cli: &Cli) -> Result<i32> {
     let equation = equation_of(cli.equation);
     let k0 = initial_gain(cli, &b, equation)?;
     let opts = newton_options(cli, equation)?;
-    let budget = budget_bytes(cli.memory_budget.as_deref())?;
+    let budget = match (&cli.memory_budget, method_of(cli, &b)) {
+        // Newton-ADI cycles a fixed list of Penzl shifts: room for all of
+        // them (a pair counting about 2.5), for q = 0 and for the complex
+        // shifts of the final check, so that the default never changes its
+        // shifts and a λ list never refactors them
+        (None, Method::Newton) => MemoryBudget::planned().with_count(
+            (1.25 * cli.num_shifts as f64
+                + 1.0
+                + COMPLEX_TO_REAL * (cli.spectrum.spectrum_shifts + 1) as f64)
+                .max(MemoryBudget::DEFAULT_FACTORIZATIONS),
+        ),
+        (given, _) => budget_bytes(given.as_deref())?,
+    };
     faer::set_global_parallelism(match std::num::NonZeroUsize::new(cli.threads) {
         Some(t) if t.get() > 1 => faer::Par::rayon(t.get()),
         _ => faer::Par::Seq,

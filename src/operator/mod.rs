@@ -72,6 +72,17 @@ impl MemoryBudget {
         }
     }
 
+    /// The same plan with room for `count` real factorizations (a budget in
+    /// bytes stays as it is).
+    pub fn with_count(self, count: f64) -> MemoryBudget {
+        match self {
+            MemoryBudget::Factorizations { floor, cap, .. } => {
+                MemoryBudget::Factorizations { count, floor, cap }
+            }
+            b => b,
+        }
+    }
+
     /// Room for `count` real factorizations within half the machine's
     /// memory (4 GiB where the OS does not tell).
     pub fn factorizations(count: f64) -> MemoryBudget {
