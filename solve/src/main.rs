@@ -374,7 +374,7 @@ fn run(cli: &Cli) -> Result<i32> {
                 + COMPLEX_TO_REAL * (cli.spectrum.spectrum_shifts + 1) as f64)
                 .max(MemoryBudget::DEFAULT_FACTORIZATIONS),
         ),
-        (given, _) => budget_bytes(given.as_deref())?,
+        (given, _) => memory_budget(given.as_deref())?,
     };
     faer::set_global_parallelism(match std::num::NonZeroUsize::new(cli.threads) {
         Some(t) if t.get() > 1 => faer::Par::rayon(t.get()),
@@ -638,7 +638,7 @@ fn newton_options(cli: &Cli, equation: Equation) -> Result<NewtonOptions> {
 }
 
 /// `--memory-budget`, or the default plan ([`MemoryBudget::planned`]).
-pub(crate) fn budget_bytes(arg: Option<&str>) -> Result<MemoryBudget> {
+pub(crate) fn memory_budget(arg: Option<&str>) -> Result<MemoryBudget> {
     match arg {
         Some(s) if s.ends_with('x') => match s[..s.len() - 1].parse::<f64>() {
             Ok(count) if count >= 1.0 && count.is_finite() => {
@@ -934,7 +934,7 @@ fn write_outputs(
         // the budget bounds the cached factorizations at every moment; the
         // rest of the process is the working set
         "memory": {
-            "budget_bytes": out.stats.factor_budget_bytes,
+            "memory_budget": out.stats.factor_budget_bytes,
             "peak_factor_bytes": out.stats.peak_factor_bytes,
             "working_set_bytes": report::peak_rss_bytes().map(|p| (p as usize).saturating_sub(out.stats.peak_factor_bytes)),
         },

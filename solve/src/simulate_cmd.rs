@@ -6,7 +6,7 @@
 //! (`t,energy,u_norm,y1,...,yp`), `simulation.json` and `simulation.svg`
 //! (and the same figure as `simulation.png`).
 
-use crate::{budget_bytes, read_gain};
+use crate::{memory_budget, read_gain};
 use faer::Mat;
 use flowlqr::bundle::Bundle;
 use flowlqr::operator::Operator;
@@ -76,7 +76,7 @@ pub(crate) fn run(cli: &SimulateCli) -> Result<i32> {
         "random" => Start::Random,
         f => Start::File(PathBuf::from(f)),
     };
-    let budget = budget_bytes(cli.memory_budget.as_deref())?;
+    let budget = memory_budget(cli.memory_budget.as_deref())?;
     faer::set_global_parallelism(faer::Par::Seq);
     let b = Bundle::load(&cli.bundle)?;
     let s = b.sizes();

@@ -2,7 +2,7 @@
 //! the rightmost eigenvalues of the open loop or of the closed loop with a
 //! given gain, as a table on stdout, `spectrum.json` and `spectrum.svg`.
 
-use crate::{budget_bytes, equation_of, read_gain, Eq, SpectrumArgs};
+use crate::{equation_of, memory_budget, read_gain, Eq, SpectrumArgs};
 use faer::c64;
 use flowlqr::bundle::Bundle;
 use flowlqr::newton::Equation;
@@ -49,7 +49,7 @@ pub(crate) fn run(cli: &SpectrumCli) -> Result<i32> {
     if cli.count == 0 {
         return Err(Error::Input("--count must be at least 1".into()));
     }
-    let budget = budget_bytes(cli.memory_budget.as_deref())?;
+    let budget = memory_budget(cli.memory_budget.as_deref())?;
     // sequential as `solve` runs by default (faer's default pool would spin a
     // second thread for no gain on memory-bound solves)
     faer::set_global_parallelism(faer::Par::Seq);

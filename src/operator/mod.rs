@@ -121,12 +121,6 @@ impl MemoryBudget {
     }
 }
 
-impl From<usize> for MemoryBudget {
-    fn from(bytes: usize) -> Self {
-        MemoryBudget::Bytes(bytes)
-    }
-}
-
 /// Counters an operator keeps for the report.
 #[derive(Clone, Debug, Default, Serialize)]
 pub struct OpStats {
