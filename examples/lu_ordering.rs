@@ -1,8 +1,9 @@
 //! Experiment: the fill-reducing orderings of `flowlqr::factor` on the
 //! Navier-Stokes saddle point [[Az^T + q Mz, G], [G^T, 0]] of a bundle:
 //! faer's LU with COLAMD, and faer's supernodal LU with AMD orderings of the
-//! pattern of A^T A (what `solve` uses from 20 000 unknowns) and of A + A^T.
-//! Usage: cargo run --release --example lu_ordering -- BUNDLE [colamd|ata|amd]
+//! pattern of A^T A (the general LU of `solve` from 20 000 unknowns) and of A + A^T,
+//! and the multifrontal LU on `A + A^T` (what `solve` uses).
+//! Usage: cargo run --release --example lu_ordering -- BUNDLE [colamd|ata|amd|mf]
 //! (one variant per process measures its memory growth cleanly).
 use faer::Mat;
 use flowlqr::bundle::Bundle;
@@ -14,7 +15,15 @@ fn rss() -> f64 {
 }
 
 fn main() {
-    faer::set_global_parallelism(faer::Par::Seq); // as `solve` runs by default
+    let threads: usize = std::env::var("THREADS")
+        .ok()
+        .and_then(|t| t.parse().ok())
+        .unwrap_or(1);
+    faer::set_global_parallelism(if threads > 1 {
+        faer::Par::rayon(threads)
+    } else {
+        faer::Par::Seq
+    }); // Seq as `solve` runs by default
     let path = std::env::args().nth(1).expect("bundle");
     let only = std::env::args().nth(2);
     let b = Bundle::load(std::path::Path::new(&path)).unwrap();
@@ -31,6 +40,7 @@ fn main() {
         ("colamd", Ordering::Colamd),
         ("ata", Ordering::AmdAta),
         ("amd", Ordering::AmdSym),
+        ("mf", Ordering::Multifrontal),
     ] {
         if only.as_deref().is_some_and(|o| o != name) {
             continue;

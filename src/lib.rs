@@ -6,7 +6,7 @@
 //! | layer | modules | what it is |
 //! | --- | --- | --- |
 //! | [`format`] | [`mtx`], [`bundle`], [`atomic`] | files: Matrix Market, the bundle, atomic writes |
-//! | [`algebra`] | [`sparse`], [`factor`], [`ordering`], [`lowrank`] | sparse and dense algebra, sparse LU and its cache |
+//! | [`algebra`] | [`sparse`], [`factor`], [`multifrontal`], [`ordering`], [`lowrank`] | sparse and dense algebra, sparse LU and its cache |
 //! | [`operator`] | [`saddle`], [`statespace`], [`closed_loop`] | what the algorithms know of a system (the trait) and its implementations |
 //! | [`riccati`] | [`newton`], [`adi`], [`shifts`], [`bernoulli`] | the algorithms, written once against [`operator::Operator`] |
 //! | [`analysis`] | [`spectrum`] | rightmost eigenvalues of the open and closed loop |
@@ -34,7 +34,7 @@ pub mod reference;
 pub mod riccati;
 pub mod system;
 
-pub use algebra::{allocated, factor, lowrank, ordering, sparse};
+pub use algebra::{allocated, factor, lowrank, multifrontal, ordering, sparse};
 pub use analysis::{simulation, spectrum};
 pub use error::{Error, Result};
 pub use format::{atomic, bundle, mtx};

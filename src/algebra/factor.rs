@@ -2,13 +2,18 @@
 //! complex, with the symbolic analysis done once per pattern, and a cache of
 //! numeric factorizations kept within a memory budget.
 //!
-//! Two engines: faer's LU with its COLAMD ordering (which also picks a
+//! Engines: for (nearly) structurally symmetric patterns, as every matrix of
+//! a finite-element bundle is, the multifrontal LU on the pattern `A + A^T`
+//! of [`crate::algebra::multifrontal`] (Cholesky-like fill, pivoting inside
+//! each front), each factorization checked by the backward error of one
+//! solve and replaced by a general LU where that check or a pivot fails.
+//! The general LUs: faer's LU with its COLAMD ordering (which also picks a
 //! simplicial factorization for very sparse patterns), and, for patterns of
 //! at least [`AMD_ATA_MIN_N`] unknowns, faer's supernodal LU with an AMD
-//! ordering of `A^T A` (see [`crate::algebra::ordering`]): less fill and faster
-//! factorizations where they cost the most. (A third engine, AMD of
-//! `A + A^T`, is there for comparison only.)
+//! ordering of `A^T A` (see [`crate::algebra::ordering`]). (A further
+//! engine, faer's LU with AMD of `A + A^T`, is there for comparison only.)
 
+use crate::algebra::multifrontal;
 use crate::algebra::sparse::Csc;
 use crate::error::{Error, Result};
 use faer::c64;
@@ -22,7 +27,8 @@ use faer::sparse::linalg::solvers::{Lu, SymbolicLu};
 use faer::sparse::linalg::SymbolicSupernodalParams;
 use faer::{Conj, Mat, MatMut, Spec};
 use std::collections::HashMap;
-use std::sync::Arc;
+use std::sync::atomic::{AtomicUsize, Ordering as AtomicOrdering};
+use std::sync::{Arc, OnceLock};
 
 /// Patterns with at least this many unknowns get the AMD(A^T A) ordering.
 pub const AMD_ATA_MIN_N: usize = 20_000;
@@ -37,10 +43,34 @@ pub enum Ordering {
     /// faer's supernodal LU with an AMD ordering of `A + A^T` (for
     /// comparison only: much more fill with this LU).
     AmdSym,
+    /// The multifrontal LU on the pattern `A + A^T` with AMD, falling back
+    /// to the general LU of the pattern's size where it fails.
+    Multifrontal,
 }
+
+/// Patterns with at least this fraction of their off-diagonal entries
+/// mirrored get the multifrontal LU.
+pub const SYMMETRIC_PATTERN_MIN: f64 = 0.5;
+
+/// A multifrontal factorization whose one-solve backward error
+/// `||A x - b|| / (||A|| ||x|| + ||b||)` (infinity norms) exceeds this is
+/// replaced by a general LU (a stable one gives about 1e-16 or less).
+pub const BACKWARD_ERROR_MAX: f64 = 1e-11;
 
 /// The symbolic analysis of one pattern.
 enum Symbolic {
+    /// The multifrontal LU in stages: with the plain AMD ordering, then
+    /// (after a failed pivot) with the ordering that pairs each zero-diagonal
+    /// unknown with a neighbour, then the general LU; each stage's analysis
+    /// is made when it is first needed, and a failure moves on for good.
+    Multifrontal {
+        plain: Arc<multifrontal::Symbolic>,
+        paired: OnceLock<Option<Arc<multifrontal::Symbolic>>>,
+        general: OnceLock<std::result::Result<Box<Symbolic>, String>>,
+        zero_diagonal: Vec<bool>,
+        stage: AtomicUsize,
+        failures: AtomicUsize,
+    },
     Faer(SymbolicLu<usize>),
     Supernodal {
         /// column permutation (forward, inverse)
@@ -63,6 +93,7 @@ pub trait Scalar:
     + std::ops::Sub<Output = Self>
     + std::ops::Mul<Output = Self>
     + std::ops::Neg<Output = Self>
+    + std::ops::Div<Output = Self>
     + std::ops::AddAssign
     + 'static
 {
@@ -70,6 +101,8 @@ pub trait Scalar:
     /// Size in bytes of one value.
     const BYTES: usize;
     fn is_finite_val(self) -> bool;
+    /// `|x|`.
+    fn abs_val(self) -> f64;
 }
 impl Scalar for f64 {
     fn from_f64(x: f64) -> Self {
@@ -79,6 +112,9 @@ impl Scalar for f64 {
     fn is_finite_val(self) -> bool {
         self.is_finite()
     }
+    fn abs_val(self) -> f64 {
+        self.abs()
+    }
 }
 impl Scalar for c64 {
     fn from_f64(x: f64) -> Self {
@@ -87,6 +123,9 @@ impl Scalar for c64 {
     const BYTES: usize = 16;
     fn is_finite_val(self) -> bool {
         self.re.is_finite() && self.im.is_finite()
+    }
+    fn abs_val(self) -> f64 {
+        self.re.hypot(self.im)
     }
 }
 
@@ -118,12 +157,7 @@ impl ShiftedPattern {
         base: &[(usize, usize, &Csc)],
         mass: &[(usize, usize, &Csc)],
     ) -> Result<Self> {
-        let ordering = if n >= AMD_ATA_MIN_N {
-            Ordering::AmdAta
-        } else {
-            Ordering::Colamd
-        };
-        Self::with_ordering(name, n, base, mass, ordering)
+        Self::with_ordering(name, n, base, mass, Ordering::Multifrontal)
     }
 
     /// The same with a given ordering.
@@ -151,21 +185,20 @@ impl ShiftedPattern {
         let pb = Csc::from_triplets(n, n, &rr, &cc, &vb);
         let pm = Csc::from_triplets(n, n, &rr, &cc, &vm);
         debug_assert_eq!(pb.rowidx, pm.rowidx);
-        let symbolic = match ordering {
-            Ordering::Colamd => Symbolic::Faer(
-                SymbolicLu::try_new(pb.symbolic())
-                    .map_err(|e| Error::Numerical(format!("{name}: symbolic LU failed: {e:?}")))?,
-            ),
-            Ordering::AmdAta | Ordering::AmdSym => {
-                let perm = if ordering == Ordering::AmdAta {
-                    crate::algebra::ordering::amd_ata(&pb)
-                } else {
-                    crate::algebra::ordering::amd_sym(&pb)
-                };
-                supernodal_symbolic(&pb, perm)
-                    .map_err(|e| Error::Numerical(format!("{name}: symbolic LU failed: {e}")))?
+        let ordering = match ordering {
+            Ordering::Multifrontal if pattern_symmetry(&pb) < SYMMETRIC_PATTERN_MIN => {
+                general_ordering(n)
             }
+            o => o,
         };
+        let zero_diagonal: Vec<bool> = (0..n)
+            .map(|j| match pb.col(j).0.binary_search(&j) {
+                Ok(k) => pb.vals[k] == 0.0 && pm.vals[k] == 0.0,
+                Err(_) => true,
+            })
+            .collect();
+        let symbolic = general_symbolic(&pb, ordering, &zero_diagonal)
+            .map_err(|e| Error::Numerical(format!("{name}: symbolic LU failed: {e}")))?;
         Ok(ShiftedPattern {
             name: name.into(),
             base: pb.vals.clone(),
@@ -217,10 +250,97 @@ impl ShiftedPattern {
                 self.name
             ))
         };
-        let lu = match &self.symbolic {
+        let lu = self.numeric(&self.symbolic, &vals).map_err(failed)?;
+        let after = crate::output::report::rss_bytes().unwrap_or(0);
+        // the bytes this thread kept (the factors, not the scratch) where the
+        // binary counts them; else the RSS growth, which measures the factor
+        // while the allocator has nothing to reuse (the first factorization
+        // of a pattern), so later ones take the largest size seen (every
+        // shift of a pattern has about the same fill)
+        let kept = held_before
+            .zip(crate::algebra::allocated::thread_net())
+            .map(|(b, a)| (a - b).max(0) as usize);
+        let k = usize::from(T::BYTES == 16);
+        // (at least the values and indices of the matrix itself: with
+        // several threads factoring, part of the factor is allocated on
+        // threads that are not counted here)
+        let floor = self.nnz() * (T::BYTES + 8) * 2;
+        let bytes = match (&lu, kept) {
+            // known exactly (and its storage may come from a dropped
+            // factorization, which the allocator would not count)
+            (Engine::Multifrontal { sym, .. }, _) => sym.factor_bytes(T::BYTES),
+            (_, Some(b)) => b.max(floor),
+            (_, None) => {
+                let mut seen = self.measured.lock().unwrap_or_else(|e| e.into_inner());
+                seen[k] = seen[k]
+                    .max(after.saturating_sub(before) as usize)
+                    .max(floor);
+                seen[k]
+            }
+        };
+        Ok(SparseLu {
+            lu,
+            n: self.n(),
+            bytes,
+        })
+    }
+
+    /// The numeric factorization of `vals` with the analysis `symbolic`.
+    fn numeric<T: Scalar>(
+        &self,
+        symbolic: &Symbolic,
+        vals: &[T],
+    ) -> std::result::Result<Engine<T>, String> {
+        Ok(match symbolic {
+            Symbolic::Multifrontal {
+                plain,
+                paired,
+                general,
+                zero_diagonal,
+                stage,
+                failures,
+            } => loop {
+                let at = stage.load(AtomicOrdering::Relaxed);
+                let mf = match at {
+                    0 => Some(plain.clone()),
+                    1 => paired
+                        .get_or_init(|| {
+                            let any = zero_diagonal.iter().any(|&z| z);
+                            any.then(|| {
+                                multifrontal::Symbolic::new(&self.pat, Some(zero_diagonal)).ok()
+                            })
+                            .flatten()
+                            .map(Arc::new)
+                        })
+                        .clone(),
+                    _ => {
+                        let general = general.get_or_init(|| {
+                            general_symbolic(&self.pat, general_ordering(self.n()), &[])
+                                .map(Box::new)
+                        });
+                        return match general {
+                            Ok(g) => self.numeric(g, vals),
+                            Err(e) => Err(format!("symbolic LU failed: {e}")),
+                        };
+                    }
+                };
+                if let Some(mf) = mf {
+                    match mf.factor(vals) {
+                        Ok(num)
+                            if num.backward_error(&mf, &self.pat, vals) <= BACKWARD_ERROR_MAX =>
+                        {
+                            return Ok(Engine::Multifrontal { num, sym: mf });
+                        }
+                        _ => {
+                            failures.fetch_add(1, AtomicOrdering::Relaxed);
+                        }
+                    }
+                }
+                stage.fetch_max(at + 1, AtomicOrdering::Relaxed);
+            },
             Symbolic::Faer(sym) => Engine::Faer(
-                Lu::try_new_with_symbolic(sym.clone(), self.pat.faer_view(&vals))
-                    .map_err(|e| failed(format!("{e:?}")))?,
+                Lu::try_new_with_symbolic(sym.clone(), self.pat.faer_view(vals))
+                    .map_err(|e| format!("{e:?}"))?,
             ),
             Symbolic::Supernodal {
                 perm,
@@ -236,14 +356,14 @@ impl ShiftedPattern {
                         usize,
                         T,
                     >(symb, params))
-                    .map_err(|_| failed("out of memory".into()))?;
+                    .map_err(|_| "out of memory".to_string())?;
                 let (mut rp, mut rpi) = (vec![0usize; n], vec![0usize; n]);
                 let mut lu = SupernodalLu::<usize, T>::new();
                 supernodal::factorize_supernodal_numeric_lu(
                     &mut rp,
                     &mut rpi,
                     &mut lu,
-                    self.pat.faer_view(&vals),
+                    self.pat.faer_view(vals),
                     pat_t.faer_view(&vals_t),
                     PermRef::new_checked(&perm.0, &perm.1, n),
                     symb,
@@ -251,44 +371,99 @@ impl ShiftedPattern {
                     MemStack::new(&mut mem),
                     params,
                 )
-                .map_err(|e| failed(format!("{e:?}")))?;
+                .map_err(|e| format!("{e:?}"))?;
                 Engine::Supernodal {
                     lu,
                     row_perm: (rp, rpi),
                     col_perm: perm.clone(),
                 }
             }
-        };
-        let after = crate::output::report::rss_bytes().unwrap_or(0);
-        // the bytes this thread kept (the factors, not the scratch) where the
-        // binary counts them; else the RSS growth, which measures the factor
-        // while the allocator has nothing to reuse (the first factorization
-        // of a pattern), so later ones take the largest size seen (every
-        // shift of a pattern has about the same fill)
-        let kept = held_before
-            .zip(crate::algebra::allocated::thread_net())
-            .map(|(b, a)| (a - b).max(0) as usize);
-        let k = usize::from(T::BYTES == 16);
-        // (at least the values and indices of the matrix itself: with
-        // several threads factoring, part of the factor is allocated on
-        // threads that are not counted here)
-        let floor = self.nnz() * (T::BYTES + 8) * 2;
-        let bytes = match kept {
-            Some(b) => b.max(floor),
-            None => {
-                let mut seen = self.measured.lock().unwrap_or_else(|e| e.into_inner());
-                seen[k] = seen[k]
-                    .max(after.saturating_sub(before) as usize)
-                    .max(floor);
-                seen[k]
-            }
-        };
-        Ok(SparseLu {
-            lu,
-            n: self.n(),
-            bytes,
         })
     }
+
+    /// How many factorizations the multifrontal LU could not make (or made
+    /// with a backward error above [`BACKWARD_ERROR_MAX`]) and left to the
+    /// general LU; `None` when this pattern does not use it.
+    pub fn multifrontal_failures(&self) -> Option<usize> {
+        match &self.symbolic {
+            Symbolic::Multifrontal { failures, .. } => Some(failures.load(AtomicOrdering::Relaxed)),
+            _ => None,
+        }
+    }
+
+    /// The engine this pattern factors with.
+    pub fn engine(&self) -> &'static str {
+        match &self.symbolic {
+            Symbolic::Multifrontal { stage, .. } => match stage.load(AtomicOrdering::Relaxed) {
+                0 => "multifrontal LU on A + A^T (AMD)",
+                1 => "multifrontal LU on A + A^T (AMD, zero diagonals paired)",
+                _ => "general LU (the multifrontal one failed)",
+            },
+            Symbolic::Faer(_) => "faer LU (COLAMD)",
+            Symbolic::Supernodal { .. } => "faer supernodal LU (AMD of A^T A)",
+        }
+    }
+}
+
+/// The fraction of off-diagonal entries of `a` whose mirror is an entry too.
+pub fn pattern_symmetry(a: &Csc) -> f64 {
+    let (mut off, mut mirrored) = (0usize, 0usize);
+    for j in 0..a.ncols {
+        for &i in a.col(j).0 {
+            if i != j {
+                off += 1;
+                if a.col(i).0.binary_search(&j).is_ok() {
+                    mirrored += 1;
+                }
+            }
+        }
+    }
+    if off == 0 {
+        1.0
+    } else {
+        mirrored as f64 / off as f64
+    }
+}
+
+/// The general LU's ordering for a pattern of order `n`.
+fn general_ordering(n: usize) -> Ordering {
+    if n >= AMD_ATA_MIN_N {
+        Ordering::AmdAta
+    } else {
+        Ordering::Colamd
+    }
+}
+
+/// The analysis of `pb`'s pattern for `ordering`.
+fn general_symbolic(
+    pb: &Csc,
+    ordering: Ordering,
+    zero_diagonal: &[bool],
+) -> std::result::Result<Symbolic, String> {
+    Ok(match ordering {
+        Ordering::Multifrontal => match multifrontal::Symbolic::new(pb, None) {
+            Ok(mf) => Symbolic::Multifrontal {
+                plain: Arc::new(mf),
+                paired: OnceLock::new(),
+                general: OnceLock::new(),
+                zero_diagonal: zero_diagonal.to_vec(),
+                stage: AtomicUsize::new(0),
+                failures: AtomicUsize::new(0),
+            },
+            Err(_) => general_symbolic(pb, general_ordering(pb.nrows), zero_diagonal)?,
+        },
+        Ordering::Colamd => {
+            Symbolic::Faer(SymbolicLu::try_new(pb.symbolic()).map_err(|e| format!("{e:?}"))?)
+        }
+        Ordering::AmdAta | Ordering::AmdSym => {
+            let perm = if ordering == Ordering::AmdAta {
+                crate::algebra::ordering::amd_ata(pb)
+            } else {
+                crate::algebra::ordering::amd_sym(pb)
+            };
+            supernodal_symbolic(pb, perm)?
+        }
+    })
 }
 
 /// Symbolic supernodal LU of `a`'s pattern with the column ordering `(fwd, inv)`.
@@ -374,6 +549,10 @@ fn supernodal_symbolic(
 
 /// The numeric factorization of one engine.
 enum Engine<T: Scalar> {
+    Multifrontal {
+        num: multifrontal::Numeric<T>,
+        sym: Arc<multifrontal::Symbolic>,
+    },
     Faer(Lu<usize, T>),
     Supernodal {
         lu: SupernodalLu<usize, T>,
@@ -396,6 +575,7 @@ impl<T: Scalar> SparseLu<T> {
     pub fn solve_in_place(&self, transpose: bool, rhs: MatMut<'_, T>) {
         debug_assert_eq!(rhs.nrows(), self.n);
         match &self.lu {
+            Engine::Multifrontal { num, sym } => sym.solve_in_place(num, transpose, rhs),
             Engine::Faer(lu) => {
                 if transpose {
                     lu.solve_transpose_in_place_with_conj(Conj::No, rhs);
@@ -677,11 +857,12 @@ mod tests {
     use super::*;
     use crate::reference::synthetic::Synthetic;
 
-    /// Both engines solve the shifted saddle point `[[Az^T + q Mz, G], [G^T, 0]]`
-    /// of a synthetic flow, real and complex, plain and transposed, to the
-    /// same solution with a small residual.
+    /// The three engines solve the shifted saddle point `[[Az^T + q Mz, G],
+    /// [G^T, 0]]` of a synthetic flow, real and complex, plain and transposed,
+    /// to the same solution with a small residual; the multifrontal one
+    /// without falling back.
     #[test]
-    fn amd_ata_engine_agrees_with_colamd() {
+    fn engines_agree_on_a_saddle_point() {
         let b = Synthetic {
             nx: 30,
             ny: 20,
@@ -695,10 +876,11 @@ mod tests {
         let (azt, gt) = (b.az.transpose(), g.transpose());
         let base = [(0, 0, &azt), (0, nv, &g), (nv, 0, &gt)];
         let mass = [(0, 0, &b.mz)];
-        let pats: Vec<ShiftedPattern> = [Ordering::Colamd, Ordering::AmdAta]
-            .into_iter()
-            .map(|o| ShiftedPattern::with_ordering("test", n, &base, &mass, o).unwrap())
-            .collect();
+        let pats: Vec<ShiftedPattern> =
+            [Ordering::Colamd, Ordering::AmdAta, Ordering::Multifrontal]
+                .into_iter()
+                .map(|o| ShiftedPattern::with_ordering("test", n, &base, &mass, o).unwrap())
+                .collect();
         // the shifted matrix itself, for residuals
         let q = c64::new(-0.7, 2.5);
         let full = |q: c64, transpose: bool, x: &Mat<c64>| -> Mat<c64> {
@@ -742,12 +924,21 @@ mod tests {
                 );
                 sols.push(x);
             }
-            let d = (&sols[0] - &sols[1]).norm_l2() / sols[0].norm_l2();
-            assert!(
-                d < 1e-9,
-                "engines differ by {d:.1e} (transpose {transpose})"
-            );
+            for other in &sols[1..] {
+                let d = (&sols[0] - other).norm_l2() / sols[0].norm_l2();
+                assert!(
+                    d < 1e-9,
+                    "engines differ by {d:.1e} (transpose {transpose})"
+                );
+            }
         }
+        // (a marker-and-cell grid: plain minimum degree takes a pressure
+        // first, on a zero pivot; the paired ordering factors it)
+        assert_eq!(
+            pats[2].engine(),
+            "multifrontal LU on A + A^T (AMD, zero diagonals paired)"
+        );
+        assert_eq!(pats[2].multifrontal_failures(), Some(1));
         // a real shift through the same symbolic analysis
         let lu = pats[1].factor(-1.3f64).unwrap();
         let mut x = Mat::<f64>::from_fn(n, 1, |i, _| (i % 7) as f64);
@@ -760,6 +951,47 @@ mod tests {
             "real residual {:.1e}",
             r.norm_l2()
         );
+    }
+
+    /// Where pivoting inside the fronts cannot work (`P + P^T / 2` for a
+    /// cyclic permutation `P`: every diagonal entry zero, none to pair with),
+    /// the multifrontal LU fails and the general LU takes over, with the
+    /// same solution.
+    #[test]
+    fn multifrontal_falls_back_to_the_general_lu() {
+        let n = 61;
+        let rows: Vec<usize> = (0..n).map(|j| (j + 1) % n).chain(0..n).collect();
+        let cols: Vec<usize> = (0..n).chain((0..n).map(|j| (j + 1) % n)).collect();
+        let vals: Vec<f64> = (0..2 * n)
+            .map(|j| {
+                if j < n {
+                    1.0 + j as f64 / n as f64
+                } else {
+                    0.5
+                }
+            })
+            .collect();
+        let p = Csc::from_triplets(n, n, &rows, &cols, &vals);
+        assert!(multifrontal::Symbolic::new(&p, None)
+            .unwrap()
+            .factor(&p.vals)
+            .is_err());
+        let pat = ShiftedPattern::new("cycle", n, &[(0, 0, &p)], &[]).unwrap();
+        let lu = pat.factor(0.0f64).unwrap();
+        // (both orderings of the multifrontal LU failed)
+        assert_eq!(pat.multifrontal_failures(), Some(2));
+        assert_eq!(pat.engine(), "general LU (the multifrontal one failed)");
+        let b = Mat::<f64>::from_fn(n, 1, |i, _| i as f64 - 7.0);
+        for transpose in [false, true] {
+            let mut x = b.clone();
+            lu.solve_in_place(transpose, x.as_mut());
+            let r = p.mul(transpose, x.as_ref()) - &b;
+            assert!(
+                r.norm_l2() < 1e-12 * b.norm_l2(),
+                "transpose {transpose}: {:.1e}",
+                r.norm_l2()
+            );
+        }
     }
 
     /// A planned budget follows the sizes seen: room for `count` real

@@ -5,5 +5,6 @@
 pub mod allocated;
 pub mod factor;
 pub mod lowrank;
+pub mod multifrontal;
 pub mod ordering;
 pub mod sparse;

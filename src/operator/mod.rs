@@ -30,6 +30,16 @@ pub enum Trans {
     T,
 }
 
+impl Trans {
+    /// The other one: solves with it are the transposed solves.
+    pub fn flip(self) -> Trans {
+        match self {
+            Trans::N => Trans::T,
+            Trans::T => Trans::N,
+        }
+    }
+}
+
 /// How much memory the cached shift factorizations may take. Every distinct
 /// shift is a factorization; the budget is what decides how many are kept,
 /// and the algorithms plan with it ([`Operator::room`]): RADI reuses a cached

@@ -35,6 +35,7 @@ use crate::operator::{join, split, to_complex, Operator, Trans};
 use crate::riccati::radi_shifts::{RadiShiftRule, ShiftChooser};
 use faer::linalg::solvers::{DenseSolveCore, Solve};
 use faer::{c64, Mat, MatRef};
+use std::collections::hash_map::{Entry, HashMap};
 
 /// Options of a RADI run.
 #[derive(Clone, Debug)]
@@ -128,6 +129,7 @@ pub fn radi<O: Operator>(
         ));
     }
     let mut chooser = ShiftChooser::new(opts.shifts.clone(), pairs, opts.prior.clone());
+    let mut solves = ClosedLoopSolves::new(bq);
     let (mut rank, mut step) = (0usize, 0usize);
     let mut least = f64::INFINITY;
     loop {
@@ -150,13 +152,13 @@ pub fn radi<O: Operator>(
         let p = r.ncols();
         let kt_old = kt.clone();
         if q.im == 0.0 {
-            let v = real_step(op, trans, bq, q.re, &mut r, &mut kt)?;
+            let v = real_step(op, &mut solves, trans, bq, q.re, &mut r, &mut kt)?;
             chooser.record(op, trans, v, p);
             rank += r.ncols();
             step += 1;
         } else {
             let (mut rc, mut ktc) = (to_complex(r.as_ref()), to_complex(kt.as_ref()));
-            let v1 = complex_pair(op, trans, bq, q, &mut rc, &mut ktc)?;
+            let v1 = complex_pair(op, &mut solves, trans, bq, q, &mut rc, &mut ktc)?;
             let (v1r, v1i) = split(v1.as_ref());
             chooser.record(op, trans, hcat(v1r.as_ref(), v1i.as_ref()), p);
             let (rr, ri) = split(rc.as_ref());
@@ -207,57 +209,83 @@ pub fn radi<O: Operator>(
     }
 }
 
-/// `(op(A) - K^T Bq^T + q M)^-1 X` by one block solve with `[X, K^T]` and
-/// Woodbury (real shift).
-fn closed_loop_solve_real<O: Operator>(
-    op: &O,
-    trans: Trans,
-    bq: &Mat<f64>,
-    kt: &Mat<f64>,
-    q: f64,
-    x: MatRef<'_, f64>,
-) -> Result<Mat<f64>> {
-    let p = x.ncols();
-    let y = op.solve_real(q, trans, hcat(x, kt.as_ref()).as_ref())?;
-    let (yx, yu) = (y.as_ref().subcols(0, p), y.as_ref().subcols(p, kt.ncols()));
-    let m = kt.ncols();
-    let cap = Mat::<f64>::identity(m, m) - bq.transpose() * yu;
-    let c = cap.partial_piv_lu().solve(bq.transpose() * yx);
-    if c.col_iter().any(|col| col.iter().any(|v| !v.is_finite())) {
-        return Err(singular(c64::new(q, 0.0)));
-    }
-    Ok(yx.to_owned() + yu * &c)
+/// The closed-loop solves of a run, `(op(A) - K^T Bq^T + q M)^-1 X` with
+/// `K` changing at every step, by Sherman-Morrison-Woodbury from the other
+/// side: with `W = (op(A) + q M)^-T Bq` (the transposed constrained solve,
+/// the same factorization; it depends on the shift only and is kept per
+/// shift) and `S = I - W^T K^T`,
+///
+/// ```text
+///   (F - K^T Bq^T)^-1 X = F^-1 (X + K^T S^-1 W^T X),
+/// ```
+///
+/// one solve with the `p` columns of `X` per step instead of one with `[X,
+/// K^T]` (`p + m` columns).
+struct ClosedLoopSolves<'a> {
+    bq: &'a Mat<f64>,
+    real: HashMap<u64, Mat<f64>>,
+    complex: HashMap<(u64, u64), Mat<c64>>,
 }
 
-/// The same with complex `X`, `K^T` and shift.
-fn closed_loop_solve_complex<O: Operator>(
-    op: &O,
-    trans: Trans,
-    bq: &Mat<f64>,
-    kt: &Mat<c64>,
-    q: c64,
-    x: MatRef<'_, c64>,
-) -> Result<Mat<c64>> {
-    let p = x.ncols();
-    let m = kt.ncols();
-    let both = Mat::from_fn(x.nrows(), p + m, |i, j| {
-        if j < p {
-            x[(i, j)]
-        } else {
-            kt[(i, j - p)]
+impl<'a> ClosedLoopSolves<'a> {
+    fn new(bq: &'a Mat<f64>) -> Self {
+        ClosedLoopSolves {
+            bq,
+            real: HashMap::new(),
+            complex: HashMap::new(),
         }
-    });
-    let y = op.solve_complex(q, trans, both.as_ref())?;
-    let (yx, yu) = (y.as_ref().subcols(0, p), y.as_ref().subcols(p, m));
-    let bqc = to_complex(bq.as_ref());
-    let cap = Mat::<c64>::identity(m, m) - bqc.transpose() * yu;
-    let c = cap.partial_piv_lu().solve(bqc.transpose() * yx);
-    if c.col_iter()
-        .any(|col| col.iter().any(|v| !(v.re.is_finite() && v.im.is_finite())))
-    {
-        return Err(singular(q));
     }
-    Ok(yx.to_owned() + yu * &c)
+
+    /// Real shift.
+    fn solve_real<O: Operator>(
+        &mut self,
+        op: &O,
+        trans: Trans,
+        kt: &Mat<f64>,
+        q: f64,
+        x: MatRef<'_, f64>,
+    ) -> Result<Mat<f64>> {
+        let w = match self.real.entry(q.to_bits()) {
+            Entry::Occupied(e) => e.into_mut(),
+            Entry::Vacant(e) => e.insert(op.solve_real(q, trans.flip(), self.bq.as_ref())?),
+        };
+        let m = kt.ncols();
+        let cap = Mat::<f64>::identity(m, m) - w.transpose() * kt;
+        let c = cap.partial_piv_lu().solve(w.transpose() * x);
+        if c.col_iter().any(|col| col.iter().any(|v| !v.is_finite())) {
+            return Err(singular(c64::new(q, 0.0)));
+        }
+        let rhs = x.to_owned() + kt * &c;
+        op.solve_real(q, trans, rhs.as_ref())
+    }
+
+    /// Complex shift, complex `X` and `K^T`.
+    fn solve_complex<O: Operator>(
+        &mut self,
+        op: &O,
+        trans: Trans,
+        kt: &Mat<c64>,
+        q: c64,
+        x: MatRef<'_, c64>,
+    ) -> Result<Mat<c64>> {
+        let bq = self.bq;
+        let w = match self.complex.entry((q.re.to_bits(), q.im.to_bits())) {
+            Entry::Occupied(e) => e.into_mut(),
+            Entry::Vacant(e) => {
+                e.insert(op.solve_complex(q, trans.flip(), to_complex(bq.as_ref()).as_ref())?)
+            }
+        };
+        let m = kt.ncols();
+        let cap = Mat::<c64>::identity(m, m) - w.transpose() * kt;
+        let c = cap.partial_piv_lu().solve(w.transpose() * x);
+        if c.col_iter()
+            .any(|col| col.iter().any(|v| !(v.re.is_finite() && v.im.is_finite())))
+        {
+            return Err(singular(q));
+        }
+        let rhs = x.to_owned() + kt * &c;
+        op.solve_complex(q, trans, rhs.as_ref())
+    }
 }
 
 fn singular(q: c64) -> Error {
@@ -270,6 +298,7 @@ fn singular(q: c64) -> Error {
 /// One step with a real shift (module docs).
 fn real_step<O: Operator>(
     op: &O,
+    solves: &mut ClosedLoopSolves<'_>,
     trans: Trans,
     bq: &Mat<f64>,
     q: f64,
@@ -277,7 +306,7 @@ fn real_step<O: Operator>(
     kt: &mut Mat<f64>,
 ) -> Result<Mat<f64>> {
     let alpha = -2.0 * q;
-    let v = alpha.sqrt() * closed_loop_solve_real(op, trans, bq, kt, q, r.as_ref())?;
+    let v = alpha.sqrt() * solves.solve_real(op, trans, kt, q, r.as_ref())?;
     let vb = v.transpose() * bq;
     let p = v.ncols();
     let y = Mat::<f64>::identity(p, p) + (1.0 / alpha) * (&vb * vb.transpose());
@@ -299,6 +328,7 @@ fn real_step<O: Operator>(
 /// agree term by term. `M V_2` follows from `M V_1` the same way.
 fn complex_pair<O: Operator>(
     op: &O,
+    solves: &mut ClosedLoopSolves<'_>,
     trans: Trans,
     bq: &Mat<f64>,
     q: c64,
@@ -311,7 +341,7 @@ fn complex_pair<O: Operator>(
     let p = r.ncols();
     let eye = Mat::<c64>::identity(p, p);
     // the step at σ
-    let v1 = closed_loop_solve_complex(op, trans, bq, kt, q, r.as_ref())? * sa;
+    let v1 = solves.solve_complex(op, trans, kt, q, r.as_ref())? * sa;
     let vb1 = v1.adjoint() * &bqc;
     let g = &vb1 * vb1.adjoint();
     let y1 = &eye + &g * faer::Scale(c64::new(1.0 / alpha, 0.0));

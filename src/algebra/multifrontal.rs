@@ -1,0 +1,958 @@
+//! A multifrontal LU on the symmetric pattern `A + A^T`, with pivoting inside
+//! each front: the "symmetric strategy" of UMFPACK and MUMPS for matrices
+//! whose pattern is (nearly) symmetric, as the shifted saddle points
+//! `[[Az^T + q Mz, G], [G^T, 0]]` of the Taylor-Hood discretization are.
+//!
+//! The structure is that of the Cholesky factor of `P (A + A^T) P^T` with an
+//! AMD ordering `P` (faer's supernodal symbolic Cholesky, with its relaxed
+//! supernodes), so `L` and `U^T` share it and the fill is that of a
+//! Cholesky factor: on the reactor's saddle point (n = 39 056) about a fifth
+//! of the fill of a general LU, whose structure must allow for any row
+//! interchange and follows `A^T A`. Each supernode's front is a dense matrix
+//! over its columns and the rows of its pattern; its fully summed rows (the
+//! supernode's own) are factored with partial pivoting among themselves, so
+//! the structure never changes, and the Schur complement goes to the parent
+//! front.
+//!
+//! Pivoting restricted to a front is not always stable (a zero pressure
+//! diagonal whose velocities come later, a tiny pivot): a pivot that is zero,
+//! not finite or leaves a multiplier above [`MAX_MULTIPLIER`] fails the
+//! factorization, and after it every factorization is checked by the
+//! backward error of one solve ([`Numeric::backward_error`]); the caller
+//! then factors with a general LU instead (see `factor.rs`).
+
+use crate::algebra::factor::Scalar;
+use crate::algebra::sparse::Csc;
+use faer::dyn_stack::{MemBuffer, MemStack};
+use faer::linalg::lu::partial_pivoting::factor::{lu_in_place, lu_in_place_scratch};
+use faer::reborrow::{Reborrow, ReborrowMut};
+use faer::sparse::linalg::cholesky::{
+    factorize_symbolic_cholesky, CholeskySymbolicParams, SymbolicCholeskyRaw, SymmetricOrdering,
+};
+use faer::sparse::linalg::SupernodalThreshold;
+use faer::{Accum, MatMut, Par, Side};
+use std::any::Any;
+use std::sync::{Arc, Mutex};
+
+/// A multiplier `|l_ij|` above this fails the factorization (the growth it
+/// allows is beyond what a backward-stable solve tolerates).
+pub const MAX_MULTIPLIER: f64 = 1e8;
+
+/// The structure of the factorization of one pattern, computed once.
+#[derive(Debug)]
+pub struct Symbolic {
+    n: usize,
+    /// `fwd[i]`: the original index eliminated `i`-th; `inv` its inverse.
+    fwd: Vec<usize>,
+    inv: Vec<usize>,
+    /// Supernode `s` holds the (permuted) columns `begin[s]..begin[s + 1]`.
+    begin: Vec<usize>,
+    /// Rows of supernode `s` below its diagonal block (permuted, sorted):
+    /// `rows[rows_ptr[s]..rows_ptr[s + 1]]`.
+    rows_ptr: Vec<usize>,
+    rows: Vec<usize>,
+    /// Children of each supernode (`children[children_ptr[s]..]`).
+    children_ptr: Vec<usize>,
+    children: Vec<usize>,
+    /// Where each entry of the pattern goes: supernode `s` receives the
+    /// entries `assembly[assembly_ptr[s]..assembly_ptr[s + 1]]`, each (index
+    /// into the pattern's values, position in the column-major front).
+    assembly_ptr: Vec<usize>,
+    assembly: Vec<(u32, u32)>,
+    /// Offsets of each supernode's `L` block (`f x k`) and `U12` (`k x r`).
+    l_ptr: Vec<usize>,
+    u_ptr: Vec<usize>,
+    max_front: usize,
+    max_cols: usize,
+    /// The supernodes in a postorder of their tree (the factorization's
+    /// order), and the largest size the stack of contribution blocks takes.
+    post: Vec<usize>,
+    stack_len: usize,
+    /// Storage of dropped factorizations and workspaces, for the next one.
+    pool: Arc<Pool>,
+}
+
+impl Symbolic {
+    /// The structure for the pattern of `a` (its values are not read), with
+    /// the AMD ordering of `A + A^T`; with `zero_diagonal` (`[j]`: column `j`
+    /// has no diagonal entry to pivot on, a pressure of a saddle point) the
+    /// ordering that puts each such unknown after a neighbour, see
+    /// [`paired_ordering`].
+    pub fn new(a: &Csc, zero_diagonal: Option<&[bool]>) -> Result<Symbolic, String> {
+        let n = a.nrows;
+        if a.ncols != n || n == 0 || zero_diagonal.is_some_and(|z| z.len() != n) {
+            return Err(format!(
+                "a square, non-empty matrix is needed, not {} x {}",
+                a.nrows, a.ncols
+            ));
+        }
+        let upper = symmetric_upper_pattern(a);
+        let (pf, pi) = match zero_diagonal {
+            Some(z) => paired_ordering(&upper, z),
+            None => crate::algebra::ordering::amd_sym(&upper),
+        };
+        let params = CholeskySymbolicParams {
+            // (FORCE_SUPERNODAL still gives a simplicial structure where the
+            // factorization has no flops, e.g. a diagonal matrix)
+            supernodal_flop_ratio_threshold: SupernodalThreshold(-1.0),
+            ..Default::default()
+        };
+        let sym = factorize_symbolic_cholesky(
+            upper.symbolic(),
+            Side::Upper,
+            SymmetricOrdering::Custom(faer::perm::PermRef::new_checked(&pf, &pi, n)),
+            params,
+        )
+        .map_err(|e| format!("symbolic analysis failed: {e:?}"))?;
+        let (fwd, inv) = match sym.perm() {
+            Some(p) => {
+                let (f, i) = p.arrays();
+                (f.to_vec(), i.to_vec())
+            }
+            None => ((0..n).collect(), (0..n).collect()),
+        };
+        let SymbolicCholeskyRaw::Supernodal(sn) = sym.raw() else {
+            return Err("faer gave a simplicial structure".into());
+        };
+        let ns = sn.n_supernodes();
+        let mut begin: Vec<usize> = sn.supernode_begin().to_vec();
+        begin.push(n);
+        let rows_ptr: Vec<usize> = sn.col_ptr_for_row_idx()[..=ns].to_vec();
+        let rows: Vec<usize> = sn.row_idx()[..rows_ptr[ns]].to_vec();
+        let mut sn_of = vec![0usize; n];
+        for s in 0..ns {
+            sn_of[begin[s]..begin[s + 1]].fill(s);
+        }
+        // supernodal elimination tree
+        let mut parent = vec![usize::MAX; ns];
+        let mut nchild = vec![0usize; ns + 1];
+        for s in 0..ns {
+            if rows_ptr[s] < rows_ptr[s + 1] {
+                let p = sn_of[rows[rows_ptr[s]]];
+                if p <= s {
+                    return Err("supernodal tree is not topologically ordered".into());
+                }
+                parent[s] = p;
+                nchild[p + 1] += 1;
+            }
+        }
+        for s in 0..ns {
+            nchild[s + 1] += nchild[s];
+        }
+        let children_ptr = nchild.clone();
+        let mut next = nchild;
+        let mut children = vec![0usize; children_ptr[ns]];
+        for s in 0..ns {
+            if parent[s] != usize::MAX {
+                children[next[parent[s]]] = s;
+                next[parent[s]] += 1;
+            }
+        }
+        // where each entry of `a` lands
+        let front_pos = |s: usize, g: usize| -> Option<usize> {
+            let (b, e) = (begin[s], begin[s + 1]);
+            if (b..e).contains(&g) {
+                return Some(g - b);
+            }
+            rows[rows_ptr[s]..rows_ptr[s + 1]]
+                .binary_search(&g)
+                .ok()
+                .map(|t| e - b + t)
+        };
+        let mut per: Vec<Vec<(u32, u32)>> = vec![Vec::new(); ns];
+        let mut max_front = 0;
+        let mut max_cols = 0;
+        for s in 0..ns {
+            let f = begin[s + 1] - begin[s] + rows_ptr[s + 1] - rows_ptr[s];
+            max_front = max_front.max(f);
+            max_cols = max_cols.max(begin[s + 1] - begin[s]);
+        }
+        if max_front as u64 * max_front as u64 > u32::MAX as u64 || a.nnz() > u32::MAX as usize {
+            return Err("fronts too large for this implementation".into());
+        }
+        for j in 0..n {
+            let (ri, _) = a.col(j);
+            for (k, &i) in (a.colptr[j]..).zip(ri) {
+                let (pi, pj) = (inv[i], inv[j]);
+                let s = sn_of[pi.min(pj)];
+                let f = begin[s + 1] - begin[s] + rows_ptr[s + 1] - rows_ptr[s];
+                let (Some(li), Some(lj)) = (front_pos(s, pi), front_pos(s, pj)) else {
+                    return Err(format!("entry ({i}, {j}) outside the symbolic structure"));
+                };
+                per[s].push((k as u32, (lj * f + li) as u32));
+            }
+        }
+        let mut assembly_ptr = vec![0usize; ns + 1];
+        for s in 0..ns {
+            assembly_ptr[s + 1] = assembly_ptr[s] + per[s].len();
+        }
+        let assembly: Vec<(u32, u32)> = per.into_iter().flatten().collect();
+        let post = postorder(&parent, &children_ptr, &children);
+        let stack_len = {
+            let (mut top, mut peak) = (0usize, 0usize);
+            let cb = |s: usize| (rows_ptr[s + 1] - rows_ptr[s]).pow(2);
+            for &s in &post {
+                for &c in &children[children_ptr[s]..children_ptr[s + 1]] {
+                    top -= cb(c);
+                }
+                top += cb(s);
+                peak = peak.max(top);
+            }
+            peak
+        };
+        let (mut l_ptr, mut u_ptr) = (vec![0usize; ns + 1], vec![0usize; ns + 1]);
+        for s in 0..ns {
+            let k = begin[s + 1] - begin[s];
+            let r = rows_ptr[s + 1] - rows_ptr[s];
+            l_ptr[s + 1] = l_ptr[s] + (k + r) * k;
+            u_ptr[s + 1] = u_ptr[s] + k * r;
+        }
+        Ok(Symbolic {
+            n,
+            fwd,
+            inv,
+            begin,
+            rows_ptr,
+            rows,
+            children_ptr,
+            children,
+            assembly_ptr,
+            assembly,
+            l_ptr,
+            u_ptr,
+            max_front,
+            max_cols,
+            post,
+            stack_len,
+            pool: Arc::new(Pool::default()),
+        })
+    }
+
+    fn n_supernodes(&self) -> usize {
+        self.begin.len() - 1
+    }
+
+    fn rows_of(&self, s: usize) -> &[usize] {
+        &self.rows[self.rows_ptr[s]..self.rows_ptr[s + 1]]
+    }
+
+    /// Values the factors hold (`L` and `U` blocks).
+    pub fn factor_len(&self) -> usize {
+        self.l_ptr[self.n_supernodes()] + self.u_ptr[self.n_supernodes()]
+    }
+
+    /// Bytes of one numeric factorization with scalars of `bytes` bytes.
+    pub fn factor_bytes(&self, bytes: usize) -> usize {
+        self.factor_len() * bytes + self.n * std::mem::size_of::<usize>()
+    }
+
+    /// Numeric factorization of the matrix with this pattern and the values
+    /// `vals` (in the pattern's order). `Err` with the reason when a pivot
+    /// fails (see the module docs).
+    pub fn factor<T: Scalar>(&self, vals: &[T]) -> Result<Numeric<T>, String> {
+        let ns = self.n_supernodes();
+        let zero = T::from_f64(0.0);
+        // storage from an earlier factorization of this pattern where there
+        // is one (no fresh pages to fault in; every entry is written below)
+        let (mut l, mut u) = self
+            .pool
+            .take::<(Vec<T>, Vec<T>)>()
+            .unwrap_or_else(|| (vec![zero; self.l_ptr[ns]], vec![zero; self.u_ptr[ns]]));
+        let mut ws = self
+            .pool
+            .take::<Workspace<T>>()
+            .unwrap_or_else(|| Workspace {
+                front: vec![zero; self.max_front * self.max_front],
+                stack: vec![zero; self.stack_len],
+            });
+        let result = self.factor_into(vals, &mut l, &mut u, &mut ws);
+        self.pool.put(ws);
+        match result {
+            Ok(piv) => Ok(Numeric {
+                l,
+                u,
+                piv,
+                pool: self.pool.clone(),
+            }),
+            Err(e) => {
+                self.pool.put((l, u));
+                Err(e)
+            }
+        }
+    }
+
+    /// The factorization proper, into `l` and `u`, the supernodes in
+    /// postorder so that the contribution blocks waiting for their parent
+    /// form a stack; returns the pivot rows.
+    fn factor_into<T: Scalar>(
+        &self,
+        vals: &[T],
+        l: &mut [T],
+        u: &mut [T],
+        ws: &mut Workspace<T>,
+    ) -> Result<Vec<usize>, String> {
+        let zero = T::from_f64(0.0);
+        let mut piv = vec![0usize; self.n];
+        let mut pos = vec![0usize; self.n];
+        let mut cb_at = vec![0usize; self.n_supernodes()];
+        let mut top = 0usize;
+        let mut mem = MemBuffer::new(lu_in_place_scratch::<usize, T>(
+            self.max_cols,
+            self.max_cols,
+            Par::Seq,
+            Default::default(),
+        ));
+        let (mut perm, mut perm_inv) = (vec![0usize; self.max_cols], vec![0usize; self.max_cols]);
+        for &s in &self.post {
+            let (b, e) = (self.begin[s], self.begin[s + 1]);
+            let k = e - b;
+            let rows = self.rows_of(s);
+            let r = rows.len();
+            let f = k + r;
+            let fr = &mut ws.front[..f * f];
+            fr.fill(zero);
+            for (t, g) in (b..e).chain(rows.iter().copied()).enumerate() {
+                pos[g] = t;
+            }
+            for &(vi, p) in &self.assembly[self.assembly_ptr[s]..self.assembly_ptr[s + 1]] {
+                fr[p as usize] += vals[vi as usize];
+            }
+            // the children's contribution blocks: the top of the stack
+            for &c in &self.children[self.children_ptr[s]..self.children_ptr[s + 1]] {
+                let crow = self.rows_of(c);
+                let rc = crow.len();
+                let cb = &ws.stack[cb_at[c]..cb_at[c] + rc * rc];
+                top = top.min(cb_at[c]);
+                for (jj, &gj) in crow.iter().enumerate() {
+                    let col = &mut fr[pos[gj] * f..(pos[gj] + 1) * f];
+                    for (&gi, &v) in crow.iter().zip(&cb[jj * rc..(jj + 1) * rc]) {
+                        col[pos[gi]] += v;
+                    }
+                }
+            }
+            let mut fm = MatMut::from_column_major_slice_mut(fr, f, f);
+            let (f11, f12, f21, f22) = fm.rb_mut().split_at_mut(k, k);
+            partial_factor(
+                f11,
+                f12,
+                f21,
+                f22,
+                &mut perm[..k],
+                &mut perm_inv[..k],
+                MemStack::new(&mut mem),
+            )
+            .map_err(|(j, why)| format!("pivot {} of {} ({why})", b + j, self.n))?;
+            piv[b..e].copy_from_slice(&perm[..k]);
+            l[self.l_ptr[s]..self.l_ptr[s + 1]].copy_from_slice(&fr[..f * k]);
+            let us = &mut u[self.u_ptr[s]..self.u_ptr[s + 1]];
+            for t in 0..r {
+                us[t * k..(t + 1) * k].copy_from_slice(&fr[(k + t) * f..(k + t) * f + k]);
+            }
+            cb_at[s] = top;
+            for t in 0..r {
+                ws.stack[top..top + r].copy_from_slice(&fr[(k + t) * f + k..(k + t + 1) * f]);
+                top += r;
+            }
+        }
+        Ok(piv)
+    }
+
+    /// Solve `A x = b` (`transpose = false`) or `A^T x = b` in place (plain
+    /// transpose) with the factors `num` of `A`. All columns go through each
+    /// supernode together (row-major work array), so each factor entry is
+    /// read once per solve.
+    pub fn solve_in_place<T: Scalar>(
+        &self,
+        num: &Numeric<T>,
+        transpose: bool,
+        mut rhs: MatMut<'_, T>,
+    ) {
+        let (n, nc) = (self.n, rhs.ncols());
+        if nc == 0 {
+            return;
+        }
+        let zero = T::from_f64(0.0);
+        let mut w = vec![zero; n * nc];
+        for c in 0..nc {
+            let col = rhs.rb().col(c);
+            for i in 0..n {
+                w[i * nc + c] = col[self.fwd[i]];
+            }
+        }
+        let mut tmp = vec![zero; self.max_cols * nc];
+        // (one column is the common case: its own copy of the loops, with
+        // the row length a constant)
+        match (transpose, nc) {
+            (false, 1) => {
+                self.solve_l(num, &mut w, 1, &mut tmp);
+                self.solve_u(num, &mut w, 1);
+            }
+            (false, _) => {
+                self.solve_l(num, &mut w, nc, &mut tmp);
+                self.solve_u(num, &mut w, nc);
+            }
+            (true, 1) => {
+                self.solve_ut(num, &mut w, 1);
+                self.solve_lt(num, &mut w, 1, &mut tmp);
+            }
+            (true, _) => {
+                self.solve_ut(num, &mut w, nc);
+                self.solve_lt(num, &mut w, nc, &mut tmp);
+            }
+        }
+        for c in 0..nc {
+            let mut col = rhs.rb_mut().col_mut(c);
+            for i in 0..n {
+                col[i] = w[self.inv[i] * nc + c];
+            }
+        }
+    }
+
+    /// The blocks of supernode `s`: its first column, `k`, its rows below,
+    /// `[L11 \ U11; L21]` and `U12`.
+    fn blocks<'a, T: Scalar>(
+        &'a self,
+        num: &'a Numeric<T>,
+        s: usize,
+    ) -> (usize, usize, &'a [usize], &'a [T], &'a [T]) {
+        let (b, e) = (self.begin[s], self.begin[s + 1]);
+        (
+            b,
+            e - b,
+            self.rows_of(s),
+            &num.l[self.l_ptr[s]..self.l_ptr[s + 1]],
+            &num.u[self.u_ptr[s]..self.u_ptr[s + 1]],
+        )
+    }
+
+    /// Forward substitution with the pivot rows: `w <- L^-1 Π w`.
+    #[inline(always)]
+    fn solve_l<T: Scalar>(&self, num: &Numeric<T>, w: &mut [T], nc: usize, tmp: &mut [T]) {
+        for s in 0..self.n_supernodes() {
+            let (b, k, rows, ls, _) = self.blocks(num, s);
+            let f = k + rows.len();
+            let y = &mut tmp[..k * nc];
+            for i in 0..k {
+                let src = (b + num.piv[b + i]) * nc;
+                y[i * nc..(i + 1) * nc].copy_from_slice(&w[src..src + nc]);
+            }
+            for j in 0..k {
+                let col = &ls[j * f..(j + 1) * f];
+                let (done, rest) = y.split_at_mut((j + 1) * nc);
+                let yj = &done[j * nc..];
+                for (l, yi) in col[j + 1..k].iter().zip(rest.chunks_exact_mut(nc)) {
+                    axpy_neg(yi, *l, yj);
+                }
+                for (l, &g) in col[k..].iter().zip(rows) {
+                    axpy_neg(&mut w[g * nc..(g + 1) * nc], *l, yj);
+                }
+            }
+            w[b * nc..(b + k) * nc].copy_from_slice(y);
+        }
+    }
+
+    /// Back substitution: `w <- U^-1 w`.
+    #[inline(always)]
+    fn solve_u<T: Scalar>(&self, num: &Numeric<T>, w: &mut [T], nc: usize) {
+        for s in (0..self.n_supernodes()).rev() {
+            let (b, k, rows, ls, us) = self.blocks(num, s);
+            let f = k + rows.len();
+            let (head, tail) = w.split_at_mut((b + k) * nc);
+            let x = &mut head[b * nc..];
+            for (t, &g) in rows.iter().enumerate() {
+                let xt = &tail[(g - b - k) * nc..(g - b - k + 1) * nc];
+                for (u, xi) in us[t * k..(t + 1) * k].iter().zip(x.chunks_exact_mut(nc)) {
+                    axpy_neg(xi, *u, xt);
+                }
+            }
+            for j in (0..k).rev() {
+                let col = &ls[j * f..(j + 1) * f];
+                let (above, rest) = x.split_at_mut(j * nc);
+                let xj = &mut rest[..nc];
+                let d = col[j];
+                for v in xj.iter_mut() {
+                    *v = *v / d;
+                }
+                for (u, xi) in col[..j].iter().zip(above.chunks_exact_mut(nc)) {
+                    axpy_neg(xi, *u, xj);
+                }
+            }
+        }
+    }
+
+    /// `w <- U^-T w`.
+    #[inline(always)]
+    fn solve_ut<T: Scalar>(&self, num: &Numeric<T>, w: &mut [T], nc: usize) {
+        for s in 0..self.n_supernodes() {
+            let (b, k, rows, ls, us) = self.blocks(num, s);
+            let f = k + rows.len();
+            let (head, tail) = w.split_at_mut((b + k) * nc);
+            let y = &mut head[b * nc..];
+            for j in 0..k {
+                let col = &ls[j * f..(j + 1) * f];
+                let (before, rest) = y.split_at_mut(j * nc);
+                let yj = &mut rest[..nc];
+                for (u, yi) in col[..j].iter().zip(before.chunks_exact(nc)) {
+                    axpy_neg(yj, *u, yi);
+                }
+                let d = col[j];
+                for v in yj.iter_mut() {
+                    *v = *v / d;
+                }
+            }
+            for (t, &g) in rows.iter().enumerate() {
+                let wt = &mut tail[(g - b - k) * nc..(g - b - k + 1) * nc];
+                for (u, yi) in us[t * k..(t + 1) * k].iter().zip(y.chunks_exact(nc)) {
+                    axpy_neg(wt, *u, yi);
+                }
+            }
+        }
+    }
+
+    /// `w <- Π^T L^-T w`.
+    #[inline(always)]
+    fn solve_lt<T: Scalar>(&self, num: &Numeric<T>, w: &mut [T], nc: usize, tmp: &mut [T]) {
+        for s in (0..self.n_supernodes()).rev() {
+            let (b, k, rows, ls, _) = self.blocks(num, s);
+            let f = k + rows.len();
+            let (head, tail) = w.split_at_mut((b + k) * nc);
+            let v = &mut head[b * nc..];
+            for j in (0..k).rev() {
+                let col = &ls[j * f..(j + 1) * f];
+                let (upto, after) = v.split_at_mut((j + 1) * nc);
+                let vj = &mut upto[j * nc..];
+                for (l, &g) in col[k..].iter().zip(rows) {
+                    axpy_neg(vj, *l, &tail[(g - b - k) * nc..(g - b - k + 1) * nc]);
+                }
+                for (l, vi) in col[j + 1..k].iter().zip(after.chunks_exact(nc)) {
+                    axpy_neg(vj, *l, vi);
+                }
+            }
+            let t = &mut tmp[..k * nc];
+            t.copy_from_slice(v);
+            for i in 0..k {
+                let dst = num.piv[b + i] * nc;
+                v[dst..dst + nc].copy_from_slice(&t[i * nc..(i + 1) * nc]);
+            }
+        }
+    }
+}
+
+/// `y -= a x` (short rows of the row-major work array).
+#[inline(always)]
+fn axpy_neg<T: Scalar>(y: &mut [T], a: T, x: &[T]) {
+    for (yi, &xi) in y.iter_mut().zip(x) {
+        *yi = *yi - a * xi;
+    }
+}
+
+/// A postorder of the forest given by `parent` (`usize::MAX`: a root) and
+/// its children lists.
+fn postorder(parent: &[usize], children_ptr: &[usize], children: &[usize]) -> Vec<usize> {
+    let mut post = Vec::with_capacity(parent.len());
+    let mut path: Vec<(usize, usize)> = Vec::new();
+    for root in (0..parent.len()).filter(|&s| parent[s] == usize::MAX) {
+        path.push((root, children_ptr[root]));
+        while let Some(&mut (s, ref mut next)) = path.last_mut() {
+            if *next < children_ptr[s + 1] {
+                let c = children[*next];
+                *next += 1;
+                path.push((c, children_ptr[c]));
+            } else {
+                post.push(s);
+                path.pop();
+            }
+        }
+    }
+    post
+}
+
+/// Dense work space of a factorization: the front and the stack of
+/// contribution blocks.
+struct Workspace<T> {
+    front: Vec<T>,
+    stack: Vec<T>,
+}
+
+/// Storage kept from dropped factorizations (and work spaces) of one
+/// pattern, at most [`Pool::KEEP`] of each kind: on this kind of machine
+/// memory touched for the first time costs more than the factorization's
+/// arithmetic (page faults), and every factorization of a pattern has
+/// exactly the same sizes. Memory held here is outside the budget of
+/// cached factorizations: at most one evicted factorization of each scalar
+/// type.
+#[derive(Default)]
+struct Pool {
+    spare: Mutex<Vec<Box<dyn Any + Send>>>,
+}
+
+impl Pool {
+    const KEEP: usize = 2;
+
+    fn take<X: Any + Send>(&self) -> Option<X> {
+        let mut spare = self.spare.lock().unwrap_or_else(|e| e.into_inner());
+        let i = spare.iter().position(|x| x.is::<X>())?;
+        spare.swap_remove(i).downcast::<X>().ok().map(|b| *b)
+    }
+
+    fn put<X: Any + Send>(&self, x: X) {
+        let mut spare = self.spare.lock().unwrap_or_else(|e| e.into_inner());
+        let limit = if std::any::TypeId::of::<X>() == std::any::TypeId::of::<Workspace<f64>>()
+            || std::any::TypeId::of::<X>() == std::any::TypeId::of::<Workspace<faer::c64>>()
+        {
+            Self::KEEP
+        } else {
+            1
+        };
+        if spare.iter().filter(|s| s.is::<X>()).count() < limit {
+            spare.push(Box::new(x));
+        }
+    }
+}
+
+impl std::fmt::Debug for Pool {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str("Pool")
+    }
+}
+
+/// The factors of one matrix (see [`Symbolic`]).
+pub struct Numeric<T: Scalar> {
+    /// Per supernode the `f x k` block `[L11 \ U11; L21]` (column-major).
+    l: Vec<T>,
+    /// Per supernode `U12` (`k x r`, column-major).
+    u: Vec<T>,
+    /// Per column: the front row that became its pivot row.
+    piv: Vec<usize>,
+    pool: Arc<Pool>,
+}
+
+impl<T: Scalar> Drop for Numeric<T> {
+    fn drop(&mut self) {
+        self.pool
+            .put((std::mem::take(&mut self.l), std::mem::take(&mut self.u)));
+    }
+}
+
+impl<T: Scalar> Numeric<T> {
+    /// `||A x - b||_inf / (||A||_inf ||x||_inf + ||b||_inf)` of one solve
+    /// with a fixed pseudo-random `b`: about the unit roundoff when the
+    /// factorization is backward stable.
+    pub fn backward_error(&self, sym: &Symbolic, a: &Csc, vals: &[T]) -> f64 {
+        let n = sym.n;
+        let mut s: u64 = 0x9E3779B97F4A7C15;
+        let b: Vec<T> = (0..n)
+            .map(|_| {
+                s ^= s << 13;
+                s ^= s >> 7;
+                s ^= s << 17;
+                T::from_f64((s >> 11) as f64 / (1u64 << 53) as f64 - 0.5)
+            })
+            .collect();
+        let mut x = faer::Mat::<T>::from_fn(n, 1, |i, _| b[i]);
+        sym.solve_in_place(self, false, x.as_mut());
+        let mut r = b.clone();
+        let mut row_sum = vec![0.0f64; n];
+        for j in 0..n {
+            let xj = x[(j, 0)];
+            for k in a.colptr[j]..a.colptr[j + 1] {
+                let i = a.rowidx[k];
+                r[i] = r[i] - vals[k] * xj;
+                row_sum[i] += vals[k].abs_val();
+            }
+        }
+        let inf = |v: &mut dyn Iterator<Item = f64>| v.fold(0.0f64, |m, x| m.max(x));
+        let rn = inf(&mut r.iter().map(|v| v.abs_val()));
+        let xn = inf(&mut (0..n).map(|i| x[(i, 0)].abs_val()));
+        let bn = inf(&mut b.iter().map(|v| v.abs_val()));
+        let an = inf(&mut row_sum.into_iter());
+        let e = rn / (an * xn + bn);
+        if e.is_finite() {
+            e
+        } else {
+            f64::INFINITY
+        }
+    }
+}
+
+/// An AMD ordering of the symmetric pattern (upper triangle `upper`) in
+/// which every zero-diagonal unknown comes right after a neighbour with a
+/// diagonal: each is paired (greedily) with such a neighbour, the pairs are
+/// ordered by AMD as single nodes of the compressed graph and expanded
+/// neighbour first. Eliminating the neighbour puts a nonzero on the
+/// zero-diagonal unknown's diagonal before its turn. Plain minimum degree
+/// would eliminate the pressures of a marker-and-cell grid first (fewer
+/// neighbours than the velocities), each on a zero pivot. `(fwd, inv)`
+/// with `fwd[i]` eliminated `i`-th.
+fn paired_ordering(upper: &Csc, zero_diagonal: &[bool]) -> (Vec<usize>, Vec<usize>) {
+    let n = upper.nrows;
+    // the full symmetric pattern, for the neighbours of each unknown
+    let full = {
+        let (mut rr, mut cc) = (Vec::new(), Vec::new());
+        for j in 0..n {
+            for &i in upper.col(j).0 {
+                rr.push(i);
+                cc.push(j);
+                rr.push(j);
+                cc.push(i);
+            }
+        }
+        let ones = vec![1.0; rr.len()];
+        Csc::from_triplets(n, n, &rr, &cc, &ones)
+    };
+    let mut mate = vec![usize::MAX; n];
+    for p in (0..n).filter(|&p| zero_diagonal[p]) {
+        if let Some(&u) = full
+            .col(p)
+            .0
+            .iter()
+            .find(|&&u| u != p && !zero_diagonal[u] && mate[u] == usize::MAX)
+        {
+            mate[u] = p;
+            mate[p] = u;
+        }
+    }
+    let mut node = vec![0usize; n];
+    let mut members: Vec<(usize, Option<usize>)> = Vec::with_capacity(n);
+    for i in 0..n {
+        if mate[i] == usize::MAX {
+            node[i] = members.len();
+            members.push((i, None));
+        } else if !zero_diagonal[i] {
+            node[i] = members.len();
+            node[mate[i]] = members.len();
+            members.push((i, Some(mate[i])));
+        }
+    }
+    let (mut rr, mut cc) = (Vec::new(), Vec::new());
+    for j in 0..n {
+        for &i in full.col(j).0 {
+            rr.push(node[i]);
+            cc.push(node[j]);
+        }
+    }
+    let nn = members.len();
+    let ones = vec![1.0; rr.len()];
+    let compressed = Csc::from_triplets(nn, nn, &rr, &cc, &ones);
+    let (cfwd, _) = crate::algebra::ordering::amd_sym(&compressed);
+    let mut fwd = Vec::with_capacity(n);
+    for c in cfwd {
+        let (first, second) = members[c];
+        fwd.push(first);
+        fwd.extend(second);
+    }
+    let mut inv = vec![0usize; n];
+    for (i, &f) in fwd.iter().enumerate() {
+        inv[f] = i;
+    }
+    (fwd, inv)
+}
+
+/// The pattern of `A + A^T`, upper triangle (values 1).
+fn symmetric_upper_pattern(a: &Csc) -> Csc {
+    let n = a.nrows;
+    let (mut rr, mut cc) = (
+        Vec::with_capacity(a.nnz() + n),
+        Vec::with_capacity(a.nnz() + n),
+    );
+    for j in 0..n {
+        rr.push(j);
+        cc.push(j);
+        for &i in a.col(j).0 {
+            rr.push(i.min(j));
+            cc.push(i.max(j));
+        }
+    }
+    let ones = vec![1.0; rr.len()];
+    Csc::from_triplets(n, n, &rr, &cc, &ones)
+}
+
+/// Eliminate the `k` fully summed columns of a front `[[F11, F12], [F21,
+/// F22]]`: `perm F11 = L11 U11` (pivoting among the `k` rows),
+/// `U12 = L11^-1 perm F12`, `L21 = F21 U11^-1`, and the contribution block
+/// `F22 - L21 U12` in place of `F22`. `Err((j, why))` for a failed pivot `j`.
+fn partial_factor<T: Scalar>(
+    mut f11: MatMut<'_, T>,
+    mut f12: MatMut<'_, T>,
+    mut f21: MatMut<'_, T>,
+    f22: MatMut<'_, T>,
+    perm: &mut [usize],
+    perm_inv: &mut [usize],
+    stack: &mut MemStack,
+) -> Result<(), (usize, &'static str)> {
+    let k = f11.nrows();
+    if k == 0 {
+        return Ok(());
+    }
+    // the pivoting may only use the front's own rows: compare each pivot
+    // with its column below, and refuse what cannot be stable
+    lu_in_place(
+        f11.rb_mut(),
+        perm,
+        perm_inv,
+        Par::Seq,
+        stack,
+        Default::default(),
+    );
+    for j in 0..k {
+        let p = f11[(j, j)];
+        if !(p.abs_val() > 0.0) || !p.is_finite_val() {
+            return Err((j, "zero pivot"));
+        }
+    }
+    let r = f12.ncols();
+    // U12 = L11^-1 (perm F12)
+    if r > 0 {
+        let mut tmp = vec![T::from_f64(0.0); k];
+        for t in 0..r {
+            let mut col = f12.rb_mut().col_mut(t);
+            for i in 0..k {
+                tmp[i] = col[perm[i]];
+            }
+            for i in 0..k {
+                col[i] = tmp[i];
+            }
+        }
+        faer::linalg::triangular_solve::solve_unit_lower_triangular_in_place(
+            f11.rb(),
+            f12.rb_mut(),
+            Par::Seq,
+        );
+        // L21 = F21 U11^-1, i.e. U11^T L21^T = F21^T
+        faer::linalg::triangular_solve::solve_lower_triangular_in_place(
+            f11.rb().transpose(),
+            f21.rb_mut().transpose_mut(),
+            Par::Seq,
+        );
+        let big = f21
+            .rb()
+            .col_iter()
+            .flat_map(|c| c.iter().map(|v| v.abs_val()))
+            .fold(0.0f64, f64::max);
+        if !(big <= MAX_MULTIPLIER) {
+            return Err((0, "multiplier too large for a pivot inside the front"));
+        }
+        faer::linalg::matmul::matmul(
+            f22,
+            Accum::Add,
+            f21.rb(),
+            f12.rb(),
+            T::from_f64(-1.0),
+            Par::Seq,
+        );
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use faer::{c64, Mat};
+
+    /// A nonsymmetric matrix on the pattern of a 2-D grid Laplacian with
+    /// a zero-diagonal block coupled to it (a small saddle point), against
+    /// the dense LU: plain and transposed, one and several columns, real and
+    /// complex.
+    #[test]
+    fn agrees_with_the_dense_lu() {
+        let (nx, ny) = (13, 11);
+        let nu = nx * ny;
+        let np = (nx / 2) * (ny / 2);
+        let n = nu + np;
+        let (mut rr, mut cc, mut vv) = (Vec::new(), Vec::new(), Vec::new());
+        let id = |i: usize, j: usize| i + nx * j;
+        let mut push = |r: usize, c: usize, v: f64| {
+            rr.push(r);
+            cc.push(c);
+            vv.push(v);
+        };
+        for j in 0..ny {
+            for i in 0..nx {
+                push(id(i, j), id(i, j), 4.5 + (i % 3) as f64);
+                if i + 1 < nx {
+                    push(id(i, j), id(i + 1, j), -1.0 + 0.3 * (j % 2) as f64);
+                    push(id(i + 1, j), id(i, j), -1.4);
+                }
+                if j + 1 < ny {
+                    push(id(i, j), id(i, j + 1), -0.8);
+                    push(id(i, j + 1), id(i, j), -1.1 - 0.1 * (i % 4) as f64);
+                }
+            }
+        }
+        for pj in 0..ny / 2 {
+            for pi in 0..nx / 2 {
+                let p = nu + pi + (nx / 2) * pj;
+                for (di, dj, v) in [(0, 0, 1.0), (1, 0, -0.5), (0, 1, 0.7), (1, 1, -1.2)] {
+                    let u = id(2 * pi + di, 2 * pj + dj);
+                    push(u, p, v);
+                    push(p, u, v);
+                }
+            }
+        }
+        let a = Csc::from_triplets(n, n, &rr, &cc, &vv);
+        let zero: Vec<bool> = (0..n).map(|j| j >= nu).collect();
+        let sym = Symbolic::new(&a, Some(&zero)).unwrap();
+        assert!(Symbolic::new(&a, None).is_ok());
+        let num = sym.factor(&a.vals).unwrap();
+        assert!(num.backward_error(&sym, &a, &a.vals) < 1e-15);
+        let dense = a.to_dense();
+        let dlu = dense.partial_piv_lu();
+        use faer::linalg::solvers::Solve;
+        for nc in [1usize, 2, 5] {
+            let b = Mat::<f64>::from_fn(n, nc, |i, j| ((i * 7 + j * 3) % 11) as f64 - 5.0);
+            for transpose in [false, true] {
+                let mut x = b.clone();
+                sym.solve_in_place(&num, transpose, x.as_mut());
+                let want = if transpose {
+                    dense.transpose().to_owned().partial_piv_lu().solve(&b)
+                } else {
+                    dlu.solve(&b)
+                };
+                let d = (&x - &want).norm_l2() / want.norm_l2();
+                assert!(d < 1e-12, "{nc} columns, transpose {transpose}: {d:.1e}");
+            }
+        }
+        // complex values: a q M-like term on the diagonal of the first block
+        let q = c64::new(-0.3, 1.7);
+        let vc: Vec<c64> = (0..a.ncols)
+            .flat_map(|j| {
+                a.col(j)
+                    .0
+                    .iter()
+                    .zip(a.col(j).1)
+                    .map(move |(&i, &v)| (i, j, v))
+            })
+            .map(|(i, j, v)| {
+                if i == j && i < nu {
+                    c64::new(v, 0.0) + q
+                } else {
+                    c64::new(v, 0.0)
+                }
+            })
+            .collect();
+        let numc = sym.factor(&vc).unwrap();
+        let b = Mat::<c64>::from_fn(n, 3, |i, j| {
+            c64::new((i % 5) as f64, j as f64 - (i % 3) as f64)
+        });
+        for transpose in [false, true] {
+            let mut x = b.clone();
+            sym.solve_in_place(&numc, transpose, x.as_mut());
+            let mut r = b.clone();
+            for j in 0..n {
+                let (ri, _) = a.col(j);
+                for (k, &i) in (a.colptr[j]..).zip(ri) {
+                    let (row, col) = if transpose { (j, i) } else { (i, j) };
+                    for c in 0..3 {
+                        let sub = vc[k] * x[(col, c)];
+                        r[(row, c)] -= sub;
+                    }
+                }
+            }
+            assert!(
+                r.norm_l2() < 1e-12 * b.norm_l2(),
+                "complex, transpose {transpose}: {:.1e}",
+                r.norm_l2()
+            );
+        }
+    }
+}
