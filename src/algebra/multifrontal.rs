@@ -384,16 +384,18 @@ impl Symbolic {
         // the row length a constant)
         match (transpose, nc) {
             (false, 1) => {
-                self.solve_l(num, &mut w, 1, &mut tmp);
-                self.solve_u(num, &mut w, 1);
+                let mut gathered = vec![zero; self.max_front];
+                self.solve_l1(num, &mut w, &mut tmp, &mut gathered);
+                self.solve_u1(num, &mut w, &mut gathered);
             }
             (false, _) => {
                 self.solve_l(num, &mut w, nc, &mut tmp);
                 self.solve_u(num, &mut w, nc);
             }
             (true, 1) => {
-                self.solve_ut(num, &mut w, 1);
-                self.solve_lt(num, &mut w, 1, &mut tmp);
+                let mut gathered = vec![zero; self.max_front];
+                self.solve_ut1(num, &mut w, &mut gathered);
+                self.solve_lt1(num, &mut w, &mut tmp, &mut gathered);
             }
             (true, _) => {
                 self.solve_ut(num, &mut w, nc);
@@ -423,6 +425,99 @@ impl Symbolic {
             &num.l[self.l_ptr[s]..self.l_ptr[s + 1]],
             &num.u[self.u_ptr[s]..self.u_ptr[s + 1]],
         )
+    }
+
+    /// [`Symbolic::solve_l`] for one column: the rows below each diagonal
+    /// block gathered once, so the inner loops run over contiguous memory.
+    fn solve_l1<T: Scalar>(&self, num: &Numeric<T>, w: &mut [T], tmp: &mut [T], g: &mut [T]) {
+        for s in 0..self.n_supernodes() {
+            let (b, k, rows, ls, _) = self.blocks(num, s);
+            let (r, f) = (rows.len(), k + rows.len());
+            let y = &mut tmp[..k];
+            for i in 0..k {
+                y[i] = w[b + num.piv[b + i]];
+            }
+            for j in 0..k {
+                let yj = y[j];
+                axpy_neg(&mut y[j + 1..k], yj, &ls[j * f + j + 1..j * f + k]);
+            }
+            if r > 0 {
+                let g = &mut g[..r];
+                for (gt, &row) in g.iter_mut().zip(rows) {
+                    *gt = w[row];
+                }
+                for j in 0..k {
+                    axpy_neg(g, y[j], &ls[j * f + k..(j + 1) * f]);
+                }
+                for (gt, &row) in g.iter().zip(rows) {
+                    w[row] = *gt;
+                }
+            }
+            w[b..b + k].copy_from_slice(y);
+        }
+    }
+
+    /// [`Symbolic::solve_u`] for one column.
+    fn solve_u1<T: Scalar>(&self, num: &Numeric<T>, w: &mut [T], g: &mut [T]) {
+        for s in (0..self.n_supernodes()).rev() {
+            let (b, k, rows, ls, us) = self.blocks(num, s);
+            let (r, f) = (rows.len(), k + rows.len());
+            let g = &mut g[..r];
+            for (gt, &row) in g.iter_mut().zip(rows) {
+                *gt = w[row];
+            }
+            let x = &mut w[b..b + k];
+            for (t, &gt) in g.iter().enumerate() {
+                axpy_neg(x, gt, &us[t * k..(t + 1) * k]);
+            }
+            for j in (0..k).rev() {
+                let xj = x[j] / ls[j * f + j];
+                x[j] = xj;
+                axpy_neg(&mut x[..j], xj, &ls[j * f..j * f + j]);
+            }
+        }
+    }
+
+    /// [`Symbolic::solve_ut`] for one column.
+    fn solve_ut1<T: Scalar>(&self, num: &Numeric<T>, w: &mut [T], g: &mut [T]) {
+        for s in 0..self.n_supernodes() {
+            let (b, k, rows, ls, us) = self.blocks(num, s);
+            let (r, f) = (rows.len(), k + rows.len());
+            let y = &mut w[b..b + k];
+            for j in 0..k {
+                let acc = y[j] - dot(&ls[j * f..j * f + j], &y[..j]);
+                y[j] = acc / ls[j * f + j];
+            }
+            let g = &mut g[..r];
+            for (t, gt) in g.iter_mut().enumerate() {
+                *gt = dot(&us[t * k..(t + 1) * k], y);
+            }
+            for (gt, &row) in g.iter().zip(rows) {
+                w[row] = w[row] - *gt;
+            }
+        }
+    }
+
+    /// [`Symbolic::solve_lt`] for one column.
+    fn solve_lt1<T: Scalar>(&self, num: &Numeric<T>, w: &mut [T], tmp: &mut [T], g: &mut [T]) {
+        for s in (0..self.n_supernodes()).rev() {
+            let (b, k, rows, ls, _) = self.blocks(num, s);
+            let (r, f) = (rows.len(), k + rows.len());
+            let g = &mut g[..r];
+            for (gt, &row) in g.iter_mut().zip(rows) {
+                *gt = w[row];
+            }
+            let v = &mut tmp[..k];
+            v.copy_from_slice(&w[b..b + k]);
+            for j in (0..k).rev() {
+                let col = &ls[j * f..(j + 1) * f];
+                let acc = v[j] - dot(&col[k..], g) - dot(&col[j + 1..k], &v[j + 1..k]);
+                v[j] = acc;
+            }
+            for i in 0..k {
+                w[b + num.piv[b + i]] = v[i];
+            }
+        }
     }
 
     /// Forward substitution with the pivot rows: `w <- L^-1 Π w`.
@@ -536,6 +631,26 @@ impl Symbolic {
             }
         }
     }
+}
+
+/// `a . b` (plain, no conjugation) with four partial sums, so that the
+/// compiler may vectorize it.
+#[inline(always)]
+fn dot<T: Scalar>(a: &[T], b: &[T]) -> T {
+    let zero = T::from_f64(0.0);
+    let mut acc = [zero; 4];
+    let (a4, ar) = a.split_at(a.len() / 4 * 4);
+    let (b4, br) = b[..a.len()].split_at(a4.len());
+    for (x, y) in a4.chunks_exact(4).zip(b4.chunks_exact(4)) {
+        for i in 0..4 {
+            acc[i] += x[i] * y[i];
+        }
+    }
+    let mut sum = (acc[0] + acc[1]) + (acc[2] + acc[3]);
+    for (&x, &y) in ar.iter().zip(br) {
+        sum += x * y;
+    }
+    sum
 }
 
 /// `y -= a x` (short rows of the row-major work array).

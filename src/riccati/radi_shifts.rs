@@ -24,13 +24,20 @@
 //! well. `reuse = 0` takes every proposal as it is (what M-M.E.S.S. does).
 //! The memory budget bounds how many factorizations are kept: a new shift
 //! takes the place of the least recently used one, and a shift evicted is
-//! never factored again (its proposals go to the nearest cached shift), so
-//! the budget never causes refactorizations.
+//! factored again only when no cached shift is within [`REFACTOR_REACH`]
+//! times `reuse` of the proposal (else the nearest cached one serves), so
+//! the budget causes few refactorizations and never a shift far from the
+//! proposal (a shift a factor of 400 off the proposal, as the nearest cached
+//! one may be, can take tens of steps for what the proposal does in one).
 
 use crate::error::Result;
 use crate::operator::{Operator, Trans};
 use faer::{c64, Mat};
 use std::collections::VecDeque;
+
+/// A shift once evicted is factored again when the nearest cached shift is
+/// farther than this many times `reuse` from the proposal.
+pub const REFACTOR_REACH: f64 = 2.0;
 
 /// Which shifts RADI uses.
 #[derive(Clone, Debug, PartialEq)]
@@ -176,9 +183,10 @@ impl ShiftChooser {
     /// angle alike), else `q` itself. With the memory budget full
     /// ([`Operator::room`]), a new shift still gets its factorization (the
     /// least recently used one gives way), but a shift factored before and
-    /// evicted since is never factored again: its proposals go to the
-    /// nearest cached shift. So the budget bounds the memory, and the
-    /// factorizations are those of the distinct shifts, as without a budget.
+    /// evicted since is factored again only when the nearest cached shift is
+    /// farther than [`REFACTOR_REACH`] `reuse` from `q`; else that cached
+    /// shift serves. So the budget bounds the memory and costs few
+    /// refactorizations, and no proposal is served by a shift far from it.
     fn reuse<O: Operator>(&self, q: c64, op: &O) -> c64 {
         let RadiShiftRule::Hamiltonian { reuse, .. } = self.rule else {
             return q;
@@ -205,7 +213,11 @@ impl ShiftChooser {
             .map_or(q, |(c, _)| c);
         let evicted = self.used.contains(&pick) && !op.is_cached(pick);
         if evicted && op.room().of(pick.im != 0.0) == 0 {
-            return cached.map_or(pick, |(c, _)| c);
+            if let Some((c, dist)) = cached {
+                if dist <= REFACTOR_REACH * reuse {
+                    return c;
+                }
+            }
         }
         pick
     }
