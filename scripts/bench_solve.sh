@@ -13,9 +13,11 @@
 #      default options, both methods, with and without the final spectrum
 #      (goal: under 10 s and 1.5 GiB; before: Newton 22.5 s, 2.1 GiB);
 #   3. with FINE=1 also the `fine` level, both methods without spectra, and
-#      the growth paper -> fine (goal: at most 5x in time, 8 GiB);
+#      the growth paper -> fine (goal: at most 5x in time, 8 GiB); with
+#      FINER=1 the `finer` level (n = 529 181), RADI without spectra (within
+#      20 GiB);
 #   4. a synthetic coupled bundle.
-# Usage: [FINE=1] scripts/bench_solve.sh [LEVEL [NX NY]]
+# Usage: [FINE=1] [FINER=1] scripts/bench_solve.sh [LEVEL [NX NY]]
 set -euo pipefail
 cd "$(dirname "$0")/.."
 LEVEL=${1:-paper}; NX=${2:-200}; NY=${3:-130}
@@ -71,6 +73,12 @@ if [ "${FINE:-0}" = 1 ]; then
   ratio "growth paper -> fine, Newton" "$out/j" "$out/h"
   peak "$out/i" "fine RADI" 8
   rm -rf "$out/fine" "$out/i" "$out/j"
+fi
+if [ "${FINER:-0}" = 1 ]; then
+  ./target/release/assemble --level finer --re 10 --sc 10 --out "$out/finer" -q
+  $S "$out/finer" --out "$out/m" --quiet --no-spectra --method radi && show "reactor finer RADI, no spectra" "$out/m"
+  peak "$out/m" "finer RADI" 20
+  rm -rf "$out/finer" "$out/m"
 fi
 ./target/release/assemble synthetic --nx "$NX" --ny "$NY" --out "$out/syn" >/dev/null
 $S "$out/syn" --out "$out/k" --quiet && show "synthetic ${NX}x${NY} coupled (auto)" "$out/k"

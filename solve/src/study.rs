@@ -599,9 +599,25 @@ pub fn run_study(
     if let Some(a) = &study.adi_study {
         let bdir = out.join("bundles").join(&a.set);
         for &tol in &a.adi_tols {
-            let d = out.join("adi").join(format!("tol_{tol:e}"));
-            let args = study.solve_call(&bdir, &d, &fmt_l(a.lambda), tol);
-            run(&solve, &args, quiet)?;
+            // the separate run of the same set, λ and tolerance is this
+            // very command: its report serves (no run is made twice)
+            let same = out
+                .join("separate")
+                .join(&a.set)
+                .join(format!("lambda_{}", fmt_l(a.lambda)));
+            let made = reuse.is_some()
+                && study.reuse_set.as_deref() == Some(a.set.as_str())
+                && tol == study.adi_tol
+                && study.lambdas.contains(&a.lambda)
+                && same.join("report.json").is_file();
+            let d = if made {
+                same
+            } else {
+                let d = out.join("adi").join(format!("tol_{tol:e}"));
+                let args = study.solve_call(&bdir, &d, &fmt_l(a.lambda), tol);
+                run(&solve, &args, quiet)?;
+                d
+            };
             adi.push(Run::load(&d.join("report.json"), &a.set, a.lambda, tol)?);
         }
     }

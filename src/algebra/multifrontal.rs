@@ -359,8 +359,12 @@ impl Symbolic {
 
     /// Solve `A x = b` (`transpose = false`) or `A^T x = b` in place (plain
     /// transpose) with the factors `num` of `A`. All columns go through each
-    /// supernode together (row-major work array), so each factor entry is
-    /// read once per solve.
+    /// supernode before the next one, so its blocks are read from memory once
+    /// per solve; the rows below each diagonal block are gathered once per
+    /// column and supernode, so the inner loops run over contiguous memory.
+    /// Several columns of a large system are split over two threads (a
+    /// triangular solve is bound by reading the factor, which one core does
+    /// not saturate).
     pub fn solve_in_place<T: Scalar>(
         &self,
         num: &Numeric<T>,
@@ -372,40 +376,39 @@ impl Symbolic {
             return;
         }
         let zero = T::from_f64(0.0);
+        // columns of the permuted right-hand side, one after the other
         let mut w = vec![zero; n * nc];
         for c in 0..nc {
             let col = rhs.rb().col(c);
-            for i in 0..n {
-                w[i * nc + c] = col[self.fwd[i]];
+            for (wi, &f) in w[c * n..(c + 1) * n].iter_mut().zip(&self.fwd) {
+                *wi = col[f];
             }
         }
-        let mut tmp = vec![zero; self.max_cols * nc];
-        // (one column is the common case: its own copy of the loops, with
-        // the row length a constant)
-        match (transpose, nc) {
-            (false, 1) => {
-                let mut gathered = vec![zero; self.max_front];
-                self.solve_l1(num, &mut w, &mut tmp, &mut gathered);
-                self.solve_u1(num, &mut w, &mut gathered);
+        let run = |w: &mut [T]| {
+            let mut tmp = vec![zero; self.max_cols];
+            let mut gathered = vec![zero; self.max_front];
+            if transpose {
+                self.solve_ut(num, w, &mut gathered);
+                self.solve_lt(num, w, &mut tmp, &mut gathered);
+            } else {
+                self.solve_l(num, w, &mut tmp, &mut gathered);
+                self.solve_u(num, w, &mut gathered);
             }
-            (false, _) => {
-                self.solve_l(num, &mut w, nc, &mut tmp);
-                self.solve_u(num, &mut w, nc);
-            }
-            (true, 1) => {
-                let mut gathered = vec![zero; self.max_front];
-                self.solve_ut1(num, &mut w, &mut gathered);
-                self.solve_lt1(num, &mut w, &mut tmp, &mut gathered);
-            }
-            (true, _) => {
-                self.solve_ut(num, &mut w, nc);
-                self.solve_lt(num, &mut w, nc, &mut tmp);
-            }
+        };
+        if nc >= 2 && n >= PARALLEL_SOLVE_MIN_N && two_cores() {
+            let (first, second) = w.split_at_mut(nc.div_ceil(2) * n);
+            std::thread::scope(|scope| {
+                scope.spawn(|| run(second));
+                run(first);
+            });
+        } else {
+            run(&mut w);
         }
         for c in 0..nc {
+            let wc = &w[c * n..(c + 1) * n];
             let mut col = rhs.rb_mut().col_mut(c);
             for i in 0..n {
-                col[i] = w[self.inv[i] * nc + c];
+                col[i] = wc[self.inv[i]];
             }
         }
     }
@@ -427,207 +430,103 @@ impl Symbolic {
         )
     }
 
-    /// [`Symbolic::solve_l`] for one column: the rows below each diagonal
-    /// block gathered once, so the inner loops run over contiguous memory.
-    fn solve_l1<T: Scalar>(&self, num: &Numeric<T>, w: &mut [T], tmp: &mut [T], g: &mut [T]) {
+    /// Forward substitution with the pivot rows, `w <- L^-1 Π w`, for each
+    /// column of `w` (`n` entries each).
+    fn solve_l<T: Scalar>(&self, num: &Numeric<T>, w: &mut [T], tmp: &mut [T], g: &mut [T]) {
         for s in 0..self.n_supernodes() {
             let (b, k, rows, ls, _) = self.blocks(num, s);
             let (r, f) = (rows.len(), k + rows.len());
-            let y = &mut tmp[..k];
-            for i in 0..k {
-                y[i] = w[b + num.piv[b + i]];
+            for w in w.chunks_exact_mut(self.n) {
+                let y = &mut tmp[..k];
+                for i in 0..k {
+                    y[i] = w[b + num.piv[b + i]];
+                }
+                for j in 0..k {
+                    let yj = y[j];
+                    axpy_neg(&mut y[j + 1..k], yj, &ls[j * f + j + 1..j * f + k]);
+                }
+                if r > 0 {
+                    let g = &mut g[..r];
+                    for (gt, &row) in g.iter_mut().zip(rows) {
+                        *gt = w[row];
+                    }
+                    for j in 0..k {
+                        axpy_neg(g, y[j], &ls[j * f + k..(j + 1) * f]);
+                    }
+                    for (gt, &row) in g.iter().zip(rows) {
+                        w[row] = *gt;
+                    }
+                }
+                w[b..b + k].copy_from_slice(y);
             }
-            for j in 0..k {
-                let yj = y[j];
-                axpy_neg(&mut y[j + 1..k], yj, &ls[j * f + j + 1..j * f + k]);
-            }
-            if r > 0 {
+        }
+    }
+
+    /// Back substitution, `w <- U^-1 w`, for each column.
+    fn solve_u<T: Scalar>(&self, num: &Numeric<T>, w: &mut [T], g: &mut [T]) {
+        for s in (0..self.n_supernodes()).rev() {
+            let (b, k, rows, ls, us) = self.blocks(num, s);
+            let (r, f) = (rows.len(), k + rows.len());
+            for w in w.chunks_exact_mut(self.n) {
                 let g = &mut g[..r];
                 for (gt, &row) in g.iter_mut().zip(rows) {
                     *gt = w[row];
                 }
+                let x = &mut w[b..b + k];
+                for (t, &gt) in g.iter().enumerate() {
+                    axpy_neg(x, gt, &us[t * k..(t + 1) * k]);
+                }
+                for j in (0..k).rev() {
+                    let xj = x[j] / ls[j * f + j];
+                    x[j] = xj;
+                    axpy_neg(&mut x[..j], xj, &ls[j * f..j * f + j]);
+                }
+            }
+        }
+    }
+
+    /// `w <- U^-T w`, for each column.
+    fn solve_ut<T: Scalar>(&self, num: &Numeric<T>, w: &mut [T], g: &mut [T]) {
+        for s in 0..self.n_supernodes() {
+            let (b, k, rows, ls, us) = self.blocks(num, s);
+            let (r, f) = (rows.len(), k + rows.len());
+            for w in w.chunks_exact_mut(self.n) {
+                let y = &mut w[b..b + k];
                 for j in 0..k {
-                    axpy_neg(g, y[j], &ls[j * f + k..(j + 1) * f]);
+                    let acc = y[j] - dot(&ls[j * f..j * f + j], &y[..j]);
+                    y[j] = acc / ls[j * f + j];
+                }
+                let g = &mut g[..r];
+                for (t, gt) in g.iter_mut().enumerate() {
+                    *gt = dot(&us[t * k..(t + 1) * k], y);
                 }
                 for (gt, &row) in g.iter().zip(rows) {
-                    w[row] = *gt;
+                    w[row] = w[row] - *gt;
                 }
             }
-            w[b..b + k].copy_from_slice(y);
         }
     }
 
-    /// [`Symbolic::solve_u`] for one column.
-    fn solve_u1<T: Scalar>(&self, num: &Numeric<T>, w: &mut [T], g: &mut [T]) {
-        for s in (0..self.n_supernodes()).rev() {
-            let (b, k, rows, ls, us) = self.blocks(num, s);
-            let (r, f) = (rows.len(), k + rows.len());
-            let g = &mut g[..r];
-            for (gt, &row) in g.iter_mut().zip(rows) {
-                *gt = w[row];
-            }
-            let x = &mut w[b..b + k];
-            for (t, &gt) in g.iter().enumerate() {
-                axpy_neg(x, gt, &us[t * k..(t + 1) * k]);
-            }
-            for j in (0..k).rev() {
-                let xj = x[j] / ls[j * f + j];
-                x[j] = xj;
-                axpy_neg(&mut x[..j], xj, &ls[j * f..j * f + j]);
-            }
-        }
-    }
-
-    /// [`Symbolic::solve_ut`] for one column.
-    fn solve_ut1<T: Scalar>(&self, num: &Numeric<T>, w: &mut [T], g: &mut [T]) {
-        for s in 0..self.n_supernodes() {
-            let (b, k, rows, ls, us) = self.blocks(num, s);
-            let (r, f) = (rows.len(), k + rows.len());
-            let y = &mut w[b..b + k];
-            for j in 0..k {
-                let acc = y[j] - dot(&ls[j * f..j * f + j], &y[..j]);
-                y[j] = acc / ls[j * f + j];
-            }
-            let g = &mut g[..r];
-            for (t, gt) in g.iter_mut().enumerate() {
-                *gt = dot(&us[t * k..(t + 1) * k], y);
-            }
-            for (gt, &row) in g.iter().zip(rows) {
-                w[row] = w[row] - *gt;
-            }
-        }
-    }
-
-    /// [`Symbolic::solve_lt`] for one column.
-    fn solve_lt1<T: Scalar>(&self, num: &Numeric<T>, w: &mut [T], tmp: &mut [T], g: &mut [T]) {
+    /// `w <- Π^T L^-T w`, for each column.
+    fn solve_lt<T: Scalar>(&self, num: &Numeric<T>, w: &mut [T], tmp: &mut [T], g: &mut [T]) {
         for s in (0..self.n_supernodes()).rev() {
             let (b, k, rows, ls, _) = self.blocks(num, s);
             let (r, f) = (rows.len(), k + rows.len());
-            let g = &mut g[..r];
-            for (gt, &row) in g.iter_mut().zip(rows) {
-                *gt = w[row];
-            }
-            let v = &mut tmp[..k];
-            v.copy_from_slice(&w[b..b + k]);
-            for j in (0..k).rev() {
-                let col = &ls[j * f..(j + 1) * f];
-                let acc = v[j] - dot(&col[k..], g) - dot(&col[j + 1..k], &v[j + 1..k]);
-                v[j] = acc;
-            }
-            for i in 0..k {
-                w[b + num.piv[b + i]] = v[i];
-            }
-        }
-    }
-
-    /// Forward substitution with the pivot rows: `w <- L^-1 Π w`.
-    #[inline(always)]
-    fn solve_l<T: Scalar>(&self, num: &Numeric<T>, w: &mut [T], nc: usize, tmp: &mut [T]) {
-        for s in 0..self.n_supernodes() {
-            let (b, k, rows, ls, _) = self.blocks(num, s);
-            let f = k + rows.len();
-            let y = &mut tmp[..k * nc];
-            for i in 0..k {
-                let src = (b + num.piv[b + i]) * nc;
-                y[i * nc..(i + 1) * nc].copy_from_slice(&w[src..src + nc]);
-            }
-            for j in 0..k {
-                let col = &ls[j * f..(j + 1) * f];
-                let (done, rest) = y.split_at_mut((j + 1) * nc);
-                let yj = &done[j * nc..];
-                for (l, yi) in col[j + 1..k].iter().zip(rest.chunks_exact_mut(nc)) {
-                    axpy_neg(yi, *l, yj);
+            for w in w.chunks_exact_mut(self.n) {
+                let g = &mut g[..r];
+                for (gt, &row) in g.iter_mut().zip(rows) {
+                    *gt = w[row];
                 }
-                for (l, &g) in col[k..].iter().zip(rows) {
-                    axpy_neg(&mut w[g * nc..(g + 1) * nc], *l, yj);
+                let v = &mut tmp[..k];
+                v.copy_from_slice(&w[b..b + k]);
+                for j in (0..k).rev() {
+                    let col = &ls[j * f..(j + 1) * f];
+                    let acc = v[j] - dot(&col[k..], g) - dot(&col[j + 1..k], &v[j + 1..k]);
+                    v[j] = acc;
                 }
-            }
-            w[b * nc..(b + k) * nc].copy_from_slice(y);
-        }
-    }
-
-    /// Back substitution: `w <- U^-1 w`.
-    #[inline(always)]
-    fn solve_u<T: Scalar>(&self, num: &Numeric<T>, w: &mut [T], nc: usize) {
-        for s in (0..self.n_supernodes()).rev() {
-            let (b, k, rows, ls, us) = self.blocks(num, s);
-            let f = k + rows.len();
-            let (head, tail) = w.split_at_mut((b + k) * nc);
-            let x = &mut head[b * nc..];
-            for (t, &g) in rows.iter().enumerate() {
-                let xt = &tail[(g - b - k) * nc..(g - b - k + 1) * nc];
-                for (u, xi) in us[t * k..(t + 1) * k].iter().zip(x.chunks_exact_mut(nc)) {
-                    axpy_neg(xi, *u, xt);
+                for i in 0..k {
+                    w[b + num.piv[b + i]] = v[i];
                 }
-            }
-            for j in (0..k).rev() {
-                let col = &ls[j * f..(j + 1) * f];
-                let (above, rest) = x.split_at_mut(j * nc);
-                let xj = &mut rest[..nc];
-                let d = col[j];
-                for v in xj.iter_mut() {
-                    *v = *v / d;
-                }
-                for (u, xi) in col[..j].iter().zip(above.chunks_exact_mut(nc)) {
-                    axpy_neg(xi, *u, xj);
-                }
-            }
-        }
-    }
-
-    /// `w <- U^-T w`.
-    #[inline(always)]
-    fn solve_ut<T: Scalar>(&self, num: &Numeric<T>, w: &mut [T], nc: usize) {
-        for s in 0..self.n_supernodes() {
-            let (b, k, rows, ls, us) = self.blocks(num, s);
-            let f = k + rows.len();
-            let (head, tail) = w.split_at_mut((b + k) * nc);
-            let y = &mut head[b * nc..];
-            for j in 0..k {
-                let col = &ls[j * f..(j + 1) * f];
-                let (before, rest) = y.split_at_mut(j * nc);
-                let yj = &mut rest[..nc];
-                for (u, yi) in col[..j].iter().zip(before.chunks_exact(nc)) {
-                    axpy_neg(yj, *u, yi);
-                }
-                let d = col[j];
-                for v in yj.iter_mut() {
-                    *v = *v / d;
-                }
-            }
-            for (t, &g) in rows.iter().enumerate() {
-                let wt = &mut tail[(g - b - k) * nc..(g - b - k + 1) * nc];
-                for (u, yi) in us[t * k..(t + 1) * k].iter().zip(y.chunks_exact(nc)) {
-                    axpy_neg(wt, *u, yi);
-                }
-            }
-        }
-    }
-
-    /// `w <- Π^T L^-T w`.
-    #[inline(always)]
-    fn solve_lt<T: Scalar>(&self, num: &Numeric<T>, w: &mut [T], nc: usize, tmp: &mut [T]) {
-        for s in (0..self.n_supernodes()).rev() {
-            let (b, k, rows, ls, _) = self.blocks(num, s);
-            let f = k + rows.len();
-            let (head, tail) = w.split_at_mut((b + k) * nc);
-            let v = &mut head[b * nc..];
-            for j in (0..k).rev() {
-                let col = &ls[j * f..(j + 1) * f];
-                let (upto, after) = v.split_at_mut((j + 1) * nc);
-                let vj = &mut upto[j * nc..];
-                for (l, &g) in col[k..].iter().zip(rows) {
-                    axpy_neg(vj, *l, &tail[(g - b - k) * nc..(g - b - k + 1) * nc]);
-                }
-                for (l, vi) in col[j + 1..k].iter().zip(after.chunks_exact(nc)) {
-                    axpy_neg(vj, *l, vi);
-                }
-            }
-            let t = &mut tmp[..k * nc];
-            t.copy_from_slice(v);
-            for i in 0..k {
-                let dst = num.piv[b + i] * nc;
-                v[dst..dst + nc].copy_from_slice(&t[i * nc..(i + 1) * nc]);
             }
         }
     }
@@ -729,6 +628,16 @@ impl std::fmt::Debug for Pool {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.write_str("Pool")
     }
+}
+
+/// Solves with several columns split them over two threads from this many
+/// unknowns.
+pub const PARALLEL_SOLVE_MIN_N: usize = 10_000;
+
+/// Whether the machine has a second core.
+fn two_cores() -> bool {
+    static CORES: std::sync::OnceLock<usize> = std::sync::OnceLock::new();
+    *CORES.get_or_init(|| std::thread::available_parallelism().map_or(1, |c| c.get())) >= 2
 }
 
 /// The factors of one matrix (see [`Symbolic`]).

@@ -12,7 +12,10 @@
 //! 295 MiB) at n = 39 056, 2.6 s against 3.5 s and 1.18 against 1.71 GiB at
 //! n = 140 282. An AMD ordering of the symmetric pattern `A + A^T` is much
 //! worse with this LU (5x the time, 3x the memory), since the structure
-//! follows `A^T A`.
+//! follows `A^T A`; it is the right ordering for an LU whose structure
+//! follows the symmetric pattern, the multifrontal one
+//! ([`crate::algebra::multifrontal`]), which `solve` uses first (32 MiB and
+//! 0.05 s at n = 39 056); these orderings serve its fallback, the general LU.
 
 use crate::algebra::sparse::Csc;
 use faer::dyn_stack::{MemBuffer, MemStack};

@@ -415,19 +415,21 @@ impl Operator for SaddlePointOperator {
 
     fn describe(&self) -> String {
         format!(
-            "index-2 saddle point: nv = {}, np = {}, nc = {}; NS block {} x {} (nnz {}){}",
+            "index-2 saddle point: nv = {}, np = {}, nc = {}; NS block {} x {} (nnz {}, {}){}",
             self.nv,
             self.np,
             self.nc,
             self.nv + self.np,
             self.nv + self.np,
             self.ns.nnz(),
+            self.ns.engine(),
             match &self.conc {
                 Some(c) => format!(
-                    ", concentration block {} x {} (nnz {}) factored separately",
+                    ", concentration block {} x {} (nnz {}, {}) factored separately",
                     self.nc,
                     self.nc,
-                    c.nnz()
+                    c.nnz(),
+                    c.engine()
                 ),
                 None => String::new(),
             }

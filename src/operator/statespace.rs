@@ -183,9 +183,10 @@ impl Operator for StateSpaceOperator {
     }
     fn describe(&self) -> String {
         format!(
-            "state space: n = {}, A^T + q M nnz {}",
+            "state space: n = {}, A^T + q M nnz {} ({})",
             self.m.nrows,
-            self.pat.nnz()
+            self.pat.nnz(),
+            self.pat.engine()
         )
     }
 }
