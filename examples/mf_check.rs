@@ -66,7 +66,11 @@ fn main() {
             n,
             &[(0, 0, &a)],
             &[],
-            flowlqr::factor::Ordering::AmdAta,
+            if n >= 20_000 {
+                flowlqr::factor::Ordering::AmdAta
+            } else {
+                flowlqr::factor::Ordering::Colamd
+            },
         )
         .unwrap()
         .factor(0.0f64)
@@ -78,7 +82,7 @@ fn main() {
         }
         let tf = t.elapsed().as_secs_f64() / 5.0;
         println!(
-            "{nc} columns: multifrontal {:.2} ms, faer supernodal {:.2} ms",
+            "{nc} columns: multifrontal {:.2} ms, faer general LU {:.2} ms",
             ts * 1e3,
             tf * 1e3
         );

@@ -188,6 +188,19 @@ fn run(prog: &Path, args: &[String], quiet: bool) -> Result<(i32, f64)> {
     Ok((code, t.elapsed().as_secs_f64()))
 }
 
+/// Copy the files of directory `from` into `to` (made if missing).
+fn copy_files(from: &Path, to: &Path) -> Result<()> {
+    atomic::create_dir(to)?;
+    for e in std::fs::read_dir(from).map_err(|e| Error::io(from, "cannot read", e))? {
+        let e = e.map_err(|e| Error::io(from, "cannot read", e))?;
+        if e.path().is_file() {
+            std::fs::copy(e.path(), to.join(e.file_name()))
+                .map_err(|err| Error::io(&e.path(), "cannot copy", err))?;
+        }
+    }
+    Ok(())
+}
+
 fn fmt_l(l: f64) -> String {
     format!("{l}").replace('+', "")
 }
@@ -600,24 +613,24 @@ pub fn run_study(
         let bdir = out.join("bundles").join(&a.set);
         for &tol in &a.adi_tols {
             // the separate run of the same set, λ and tolerance is this
-            // very command: its report serves (no run is made twice)
+            // very command: its outputs are copied (no run is made twice)
             let same = out
                 .join("separate")
                 .join(&a.set)
                 .join(format!("lambda_{}", fmt_l(a.lambda)));
-            let made = reuse.is_some()
+            let made = !render_only
+                && reuse.is_some()
                 && study.reuse_set.as_deref() == Some(a.set.as_str())
                 && tol == study.adi_tol
                 && study.lambdas.contains(&a.lambda)
                 && same.join("report.json").is_file();
-            let d = if made {
-                same
+            let d = out.join("adi").join(format!("tol_{tol:e}"));
+            if made {
+                copy_files(&same, &d)?;
             } else {
-                let d = out.join("adi").join(format!("tol_{tol:e}"));
                 let args = study.solve_call(&bdir, &d, &fmt_l(a.lambda), tol);
                 run(&solve, &args, quiet)?;
-                d
-            };
+            }
             adi.push(Run::load(&d.join("report.json"), &a.set, a.lambda, tol)?);
         }
     }

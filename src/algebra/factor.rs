@@ -48,6 +48,11 @@ pub enum Ordering {
     Multifrontal,
 }
 
+/// Patterns of at least this order get the multifrontal LU; below it faer's
+/// LU solves faster (Newton-ADI on the Re 300 data, n = 3 595: 2.9 s of
+/// solves against 5.3-6.4 s).
+pub const MULTIFRONTAL_MIN_N: usize = 10_000;
+
 /// Patterns with at least this fraction of their off-diagonal entries
 /// mirrored get the multifrontal LU.
 pub const SYMMETRIC_PATTERN_MIN: f64 = 0.5;
@@ -150,14 +155,20 @@ pub struct ShiftedPattern {
 
 impl ShiftedPattern {
     /// `base` and `mass` are given as blocks (row offset, col offset, matrix)
-    /// of an `n x n` matrix; the ordering by size (see [`AMD_ATA_MIN_N`]).
+    /// of an `n x n` matrix; the engine by size (see [`MULTIFRONTAL_MIN_N`],
+    /// [`AMD_ATA_MIN_N`]).
     pub fn new(
         name: &str,
         n: usize,
         base: &[(usize, usize, &Csc)],
         mass: &[(usize, usize, &Csc)],
     ) -> Result<Self> {
-        Self::with_ordering(name, n, base, mass, Ordering::Multifrontal)
+        let ordering = if n >= MULTIFRONTAL_MIN_N {
+            Ordering::Multifrontal
+        } else {
+            general_ordering(n)
+        };
+        Self::with_ordering(name, n, base, mass, ordering)
     }
 
     /// The same with a given ordering.
@@ -976,7 +987,9 @@ mod tests {
             .unwrap()
             .factor(&p.vals)
             .is_err());
-        let pat = ShiftedPattern::new("cycle", n, &[(0, 0, &p)], &[]).unwrap();
+        let pat =
+            ShiftedPattern::with_ordering("cycle", n, &[(0, 0, &p)], &[], Ordering::Multifrontal)
+                .unwrap();
         let lu = pat.factor(0.0f64).unwrap();
         // (both orderings of the multifrontal LU failed)
         assert_eq!(pat.multifrontal_failures(), Some(2));
