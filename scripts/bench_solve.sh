@@ -15,9 +15,10 @@
 #   3. with FINE=1 also the `fine` level, both methods without spectra, and
 #      the growth paper -> fine (goal: at most 5x in time, 8 GiB); with
 #      FINER=1 the `finer` level (n = 529 181), RADI without spectra (within
-#      20 GiB);
+#      20 GiB); with STUDY=1 the paper study (`solve study studies/paper.json`,
+#      goal: under half of its 394 s);
 #   4. a synthetic coupled bundle.
-# Usage: [FINE=1] [FINER=1] scripts/bench_solve.sh [LEVEL [NX NY]]
+# Usage: [FINE=1] [FINER=1] [STUDY=1] scripts/bench_solve.sh [LEVEL [NX NY]]
 set -euo pipefail
 cd "$(dirname "$0")/.."
 LEVEL=${1:-paper}; NX=${2:-200}; NY=${3:-130}
@@ -79,6 +80,13 @@ if [ "${FINER:-0}" = 1 ]; then
   $S "$out/finer" --out "$out/m" --quiet --no-spectra --method radi && show "reactor finer RADI, no spectra" "$out/m"
   peak "$out/m" "finer RADI" 20
   rm -rf "$out/finer" "$out/m"
+fi
+if [ "${STUDY:-0}" = 1 ]; then
+  t0=$(date +%s.%N)
+  ./target/release/solve study studies/paper.json --out "$out/study" --page "$out/study/page/results.md" --quiet
+  t1=$(date +%s.%N)
+  python3 -c "import sys; t=float(sys.argv[2])-float(sys.argv[1]); print(f'paper study: {t:.0f} s; before (394 s) / now: {394/t:.2f}x (goal 2x)')" "$t0" "$t1"
+  rm -rf "$out/study"
 fi
 ./target/release/assemble synthetic --nx "$NX" --ny "$NY" --out "$out/syn" >/dev/null
 $S "$out/syn" --out "$out/k" --quiet && show "synthetic ${NX}x${NY} coupled (auto)" "$out/k"
