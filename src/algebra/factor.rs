@@ -731,7 +731,10 @@ impl<F> FactorCache<F> {
                 let want = ((count * real as f64) as usize)
                     .max(complex + real)
                     .max(floor);
-                self.budget = want.min(cap);
+                // (a first estimate too large, e.g. from a complex
+                // factorization first, shrinks the budget, but never below
+                // what it has let the cache hold)
+                self.budget = want.min(cap).max(self.peak);
             }
         }
     }
