@@ -9,7 +9,7 @@ use super::update::{gain_change, lyapunov_residual, newton_update, PlainStep};
 use super::{Event, NewtonOptions, NewtonResult, NewtonStep, Problem};
 use crate::algebra::lowrank::SymLowRank;
 use crate::error::Result;
-use crate::operator::closed_loop::{ClosedLoop, SharedW};
+use crate::operator::closed_loop::ClosedLoop;
 use crate::operator::Operator;
 use crate::riccati::adi::{lradi, AdiOptions, AdiResult};
 use faer::Mat;
@@ -56,8 +56,6 @@ pub struct Iteration {
     lost_steps: usize,
     adi_failures: Vec<String>,
     z: Option<Mat<f64>>,
-    /// `F^-T Bq` per shift, for the closed loops of every step.
-    shared_w: SharedW,
 }
 
 impl Iteration {
@@ -75,7 +73,6 @@ impl Iteration {
             force_exact: false,
             no_search_next: false,
             lost_steps: 0,
-            shared_w: SharedW::default(),
             adi_failures: Vec::new(),
             z: None,
         }
@@ -127,13 +124,7 @@ impl Iteration {
             max_steps: cap,
             ..step_opts.clone()
         };
-        let mut cl = ClosedLoop::with_shared(
-            op,
-            problem.trans,
-            self.kt.clone(),
-            problem.bq.clone(),
-            self.shared_w.clone(),
-        );
+        let mut cl = ClosedLoop::new(op, problem.trans, self.kt.clone(), problem.bq.clone());
         let mut adi = lradi(
             &mut cl,
             problem.bq,
