@@ -26,8 +26,6 @@ fn main() {
         ],
     );
     let t = Instant::now();
-    let zero: Vec<bool> = (0..n).map(|j| j >= nv).collect();
-    let _ = &zero;
     let sym = flowlqr::multifrontal::Symbolic::new(&a, None).unwrap();
     println!(
         "symbolic {:.3} s, factor values {} ({:.0} MiB real)",
@@ -87,17 +85,15 @@ fn main() {
             tf * 1e3
         );
     }
-    let cx = Mat::<faer::c64>::from_fn(n, 1, |i, _| faer::c64::new((i % 5) as f64, (i % 3) as f64));
-    let av: Vec<faer::c64> = a
-        .vals
-        .iter()
-        .enumerate()
-        .map(|(k, &v)| faer::c64::new(v, if a.rowidx[k] == k { 0.0 } else { 0.0 }))
-        .collect();
+    // a complex shift: `q M + 3i M` on the velocity block's diagonal
+    let mut av: Vec<faer::c64> = a.vals.iter().map(|&v| faer::c64::new(v, 0.0)).collect();
+    for j in 0..nv {
+        let k = a.colptr[j] + a.col(j).0.binary_search(&j).expect("a diagonal entry");
+        av[k].im = 3.0 * b.mz.get(j, j);
+    }
     let numc = sym.factor(&av).unwrap();
     println!(
         "complex backward error {:.2e}",
         numc.backward_error(&sym, &a, &av)
     );
-    let _ = cx;
 }

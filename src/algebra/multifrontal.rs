@@ -266,7 +266,7 @@ impl Symbolic {
                 stack: vec![zero; self.stack_len],
             });
         let result = self.factor_into(vals, &mut l, &mut u, &mut ws);
-        self.pool.put(ws);
+        self.pool.put(ws, Pool::WORKSPACES);
         match result {
             Ok(piv) => Ok(Numeric {
                 l,
@@ -275,7 +275,7 @@ impl Symbolic {
                 pool: self.pool.clone(),
             }),
             Err(e) => {
-                self.pool.put((l, u));
+                self.pool.put((l, u), Pool::FACTORS);
                 Err(e)
             }
         }
@@ -589,19 +589,20 @@ struct Workspace<T> {
 }
 
 /// Storage kept from dropped factorizations (and work spaces) of one
-/// pattern, at most [`Pool::KEEP`] of each kind: on this kind of machine
-/// memory touched for the first time costs more than the factorization's
+/// pattern, for the next factorization: on this kind of machine memory
+/// touched for the first time costs more than the factorization's
 /// arithmetic (page faults), and every factorization of a pattern has
 /// exactly the same sizes. Memory held here is outside the budget of
 /// cached factorizations: at most one evicted factorization of each scalar
-/// type.
+/// type ([`Pool::FACTORS`]) and a work space per thread ([`Pool::WORKSPACES`]).
 #[derive(Default)]
 struct Pool {
     spare: Mutex<Vec<Box<dyn Any + Send>>>,
 }
 
 impl Pool {
-    const KEEP: usize = 2;
+    const FACTORS: usize = 1;
+    const WORKSPACES: usize = 2;
 
     fn take<X: Any + Send>(&self) -> Option<X> {
         let mut spare = self.spare.lock().unwrap_or_else(|e| e.into_inner());
@@ -609,16 +610,10 @@ impl Pool {
         spare.swap_remove(i).downcast::<X>().ok().map(|b| *b)
     }
 
-    fn put<X: Any + Send>(&self, x: X) {
+    /// Keep `x` unless `keep` of its kind are kept already.
+    fn put<X: Any + Send>(&self, x: X, keep: usize) {
         let mut spare = self.spare.lock().unwrap_or_else(|e| e.into_inner());
-        let limit = if std::any::TypeId::of::<X>() == std::any::TypeId::of::<Workspace<f64>>()
-            || std::any::TypeId::of::<X>() == std::any::TypeId::of::<Workspace<faer::c64>>()
-        {
-            Self::KEEP
-        } else {
-            1
-        };
-        if spare.iter().filter(|s| s.is::<X>()).count() < limit {
+        if spare.iter().filter(|s| s.is::<X>()).count() < keep {
             spare.push(Box::new(x));
         }
     }
@@ -653,8 +648,10 @@ pub struct Numeric<T: Scalar> {
 
 impl<T: Scalar> Drop for Numeric<T> {
     fn drop(&mut self) {
-        self.pool
-            .put((std::mem::take(&mut self.l), std::mem::take(&mut self.u)));
+        self.pool.put(
+            (std::mem::take(&mut self.l), std::mem::take(&mut self.u)),
+            Pool::FACTORS,
+        );
     }
 }
 
