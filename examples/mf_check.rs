@@ -51,38 +51,16 @@ fn main() {
             x.norm_l2()
         );
     }
-    for nc in [1usize, 3, 10] {
+    for nc in [1usize, 2, 3, 10] {
         let rhs = Mat::<f64>::from_fn(n, nc, |i, j| ((i * (j + 1)) % 7) as f64 - 3.0);
-        let t = Instant::now();
-        for _ in 0..5 {
-            let mut x = rhs.clone();
-            sym.solve_in_place(&num, false, x.as_mut());
-        }
-        let ts = t.elapsed().as_secs_f64() / 5.0;
-        let lu = flowlqr::factor::ShiftedPattern::with_ordering(
-            "x",
-            n,
-            &[(0, 0, &a)],
-            &[],
-            if n >= 20_000 {
-                flowlqr::factor::Ordering::AmdAta
-            } else {
-                flowlqr::factor::Ordering::Colamd
-            },
-        )
-        .unwrap()
-        .factor(0.0f64)
-        .unwrap();
-        let t = Instant::now();
-        for _ in 0..5 {
-            let mut x = rhs.clone();
-            lu.solve_in_place(false, x.as_mut());
-        }
-        let tf = t.elapsed().as_secs_f64() / 5.0;
+        let (plain, trans) = (
+            best(|| sym.solve_in_place(&num, false, rhs.clone().as_mut())),
+            best(|| sym.solve_in_place(&num, true, rhs.clone().as_mut())),
+        );
         println!(
-            "{nc} columns: multifrontal {:.2} ms, faer general LU {:.2} ms",
-            ts * 1e3,
-            tf * 1e3
+            "{nc} columns: multifrontal {:.2} ms, transposed {:.2} ms (best of 15)",
+            plain * 1e3,
+            trans * 1e3
         );
     }
     // a complex shift: `q M + 3i M` on the velocity block's diagonal
@@ -96,4 +74,29 @@ fn main() {
         "complex backward error {:.2e}",
         numc.backward_error(&sym, &a, &av)
     );
+    for nc in [1usize, 2] {
+        let rhs = Mat::<faer::c64>::from_fn(n, nc, |i, j| {
+            faer::c64::new(((i * (j + 1)) % 7) as f64 - 3.0, (i % 5) as f64)
+        });
+        let (plain, trans) = (
+            best(|| sym.solve_in_place(&numc, false, rhs.clone().as_mut())),
+            best(|| sym.solve_in_place(&numc, true, rhs.clone().as_mut())),
+        );
+        println!(
+            "complex {nc} columns: {:.2} ms, transposed {:.2} ms (best of 15)",
+            plain * 1e3,
+            trans * 1e3
+        );
+    }
+}
+
+/// The shortest of 15 runs of `f`, in seconds.
+fn best(mut f: impl FnMut()) -> f64 {
+    (0..15)
+        .map(|_| {
+            let t = Instant::now();
+            f();
+            t.elapsed().as_secs_f64()
+        })
+        .fold(f64::INFINITY, f64::min)
 }

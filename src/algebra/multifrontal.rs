@@ -68,6 +68,13 @@ pub struct Symbolic {
     /// order), and the largest size the stack of contribution blocks takes.
     post: Vec<usize>,
     stack_len: usize,
+    /// All supernodes in order (a solve without [`TreeSplit`]), and the
+    /// split of the tree for solves on two cores.
+    all: Vec<usize>,
+    split: Option<TreeSplit>,
+    /// Solves with these factors under way (one on each core already: the
+    /// next does not split).
+    solving: std::sync::atomic::AtomicUsize,
     /// Storage of dropped factorizations and workspaces, for the next one.
     pool: Arc<Pool>,
 }
@@ -207,7 +214,9 @@ impl Symbolic {
             l_ptr[s + 1] = l_ptr[s] + (k + r) * k;
             u_ptr[s + 1] = u_ptr[s] + k * r;
         }
+        let split = TreeSplit::new(&parent, &children_ptr, &children, &l_ptr, &u_ptr);
         Ok(Symbolic {
+            split,
             n,
             fwd,
             inv,
@@ -222,6 +231,8 @@ impl Symbolic {
             u_ptr,
             max_front,
             max_cols,
+            all: (0..ns).collect(),
+            solving: Default::default(),
             post,
             stack_len,
             pool: Arc::new(Pool::default()),
@@ -345,8 +356,13 @@ impl Symbolic {
             piv[b..e].copy_from_slice(&perm[..k]);
             l[self.l_ptr[s]..self.l_ptr[s + 1]].copy_from_slice(&fr[..f * k]);
             let us = &mut u[self.u_ptr[s]..self.u_ptr[s + 1]];
+            // U12 by rows (each row's `r` entries contiguous: the solves'
+            // inner loops then run over the rows below, not over `k`)
             for t in 0..r {
-                us[t * k..(t + 1) * k].copy_from_slice(&fr[(k + t) * f..(k + t) * f + k]);
+                let col = &fr[(k + t) * f..(k + t) * f + k];
+                for (i, &v) in col.iter().enumerate() {
+                    us[i * r + t] = v;
+                }
             }
             cb_at[s] = top;
             for t in 0..r {
@@ -384,32 +400,128 @@ impl Symbolic {
                 *wi = col[f];
             }
         }
-        let run = |w: &mut [T]| {
-            let mut tmp = vec![zero; self.max_cols];
-            let mut gathered = vec![zero; self.max_front];
-            if transpose {
-                self.solve_ut(num, w, &mut gathered);
-                self.solve_lt(num, w, &mut tmp, &mut gathered);
-            } else {
-                self.solve_l(num, w, &mut tmp, &mut gathered);
-                self.solve_u(num, w, &mut gathered);
+        use std::sync::atomic::Ordering::Relaxed;
+        let alone = self.solving.fetch_add(1, Relaxed) == 0;
+        let parallel = n >= PARALLEL_SOLVE_MIN_N && two_cores() && alone;
+        match &self.split {
+            // an odd number of columns (one, say): the two halves of the
+            // tree on the two cores, all columns each
+            Some(split) if parallel && nc % 2 == 1 => {
+                self.solve_split(num, transpose, &mut w, split)
             }
-        };
-        if nc >= 2 && n >= PARALLEL_SOLVE_MIN_N && two_cores() {
-            let (first, second) = w.split_at_mut(nc.div_ceil(2) * n);
-            std::thread::scope(|scope| {
-                scope.spawn(|| run(second));
-                run(first);
-            });
-        } else {
-            run(&mut w);
+            // an even number: half the columns on each core
+            _ if parallel && nc >= 2 => {
+                let (first, second) = w.split_at_mut(nc / 2 * n);
+                std::thread::scope(|scope| {
+                    scope.spawn(|| self.solve_nodes(num, transpose, second));
+                    self.solve_nodes(num, transpose, first);
+                });
+            }
+            _ => self.solve_nodes(num, transpose, &mut w),
         }
+        self.solving.fetch_sub(1, Relaxed);
         for c in 0..nc {
             let wc = &w[c * n..(c + 1) * n];
             let mut col = rhs.rb_mut().col_mut(c);
             for i in 0..n {
                 col[i] = wc[self.inv[i]];
             }
+        }
+    }
+
+    /// The whole solve on one core.
+    fn solve_nodes<T: Scalar>(&self, num: &Numeric<T>, transpose: bool, w: &mut [T]) {
+        let mut ws = self.solve_workspace();
+        let (forward, backward) = self.passes::<T>(transpose);
+        forward(self, num, w, &mut ws, &self.all);
+        backward(self, num, w, &mut ws, &self.all);
+    }
+
+    /// The solve with the two parts of `split` on two cores: the forward
+    /// pass over both parts side by side (the second on a copy whose rows of
+    /// the top start at zero and collect its updates), then over the top;
+    /// the backward pass over the top, then over both parts.
+    fn solve_split<T: Scalar>(
+        &self,
+        num: &Numeric<T>,
+        transpose: bool,
+        w: &mut [T],
+        split: &TreeSplit,
+    ) {
+        let (forward, backward) = self.passes::<T>(transpose);
+        let n = self.n;
+        let columns_of = |nodes: &[usize]| {
+            let mut cols = Vec::new();
+            for &s in nodes {
+                cols.extend(self.begin[s]..self.begin[s + 1]);
+            }
+            cols
+        };
+        let (top_cols, second_cols) = (columns_of(&split.top), columns_of(&split.parts[1]));
+        let mut w2 = w.to_vec();
+        for c in w2.chunks_exact_mut(n) {
+            for &i in &top_cols {
+                c[i] = T::from_f64(0.0);
+            }
+        }
+        let mut ws = self.solve_workspace();
+        std::thread::scope(|scope| {
+            scope.spawn(|| {
+                forward(
+                    self,
+                    num,
+                    &mut w2,
+                    &mut self.solve_workspace(),
+                    &split.parts[1],
+                )
+            });
+            forward(self, num, w, &mut ws, &split.parts[0]);
+        });
+        for (c, c2) in w.chunks_exact_mut(n).zip(w2.chunks_exact(n)) {
+            for &i in &top_cols {
+                c[i] += c2[i];
+            }
+            for &i in &second_cols {
+                c[i] = c2[i];
+            }
+        }
+        forward(self, num, w, &mut ws, &split.top);
+        backward(self, num, w, &mut ws, &split.top);
+        w2.copy_from_slice(w);
+        std::thread::scope(|scope| {
+            scope.spawn(|| {
+                backward(
+                    self,
+                    num,
+                    &mut w2,
+                    &mut self.solve_workspace(),
+                    &split.parts[1],
+                )
+            });
+            backward(self, num, w, &mut ws, &split.parts[0]);
+        });
+        for (c, c2) in w.chunks_exact_mut(n).zip(w2.chunks_exact(n)) {
+            for &i in &second_cols {
+                c[i] = c2[i];
+            }
+        }
+    }
+
+    /// The forward and the backward pass of a plain or a transposed solve.
+    #[allow(clippy::type_complexity)]
+    fn passes<T: Scalar>(&self, transpose: bool) -> (Pass<T>, Pass<T>) {
+        if transpose {
+            (Self::solve_ut, Self::solve_lt)
+        } else {
+            (Self::solve_l, Self::solve_u)
+        }
+    }
+
+    fn solve_workspace<T: Scalar>(&self) -> SolveWorkspace<T> {
+        let zero = T::from_f64(0.0);
+        SolveWorkspace {
+            tmp: vec![zero; self.max_cols],
+            gathered: vec![zero; self.max_front],
         }
     }
 
@@ -431,13 +543,20 @@ impl Symbolic {
     }
 
     /// Forward substitution with the pivot rows, `w <- L^-1 Π w`, for each
-    /// column of `w` (`n` entries each).
-    fn solve_l<T: Scalar>(&self, num: &Numeric<T>, w: &mut [T], tmp: &mut [T], g: &mut [T]) {
-        for s in 0..self.n_supernodes() {
+    /// column of `w` (`n` entries each), over the supernodes `nodes`
+    /// (ascending; each one's updates go to its ancestors' rows).
+    fn solve_l<T: Scalar>(
+        &self,
+        num: &Numeric<T>,
+        w: &mut [T],
+        ws: &mut SolveWorkspace<T>,
+        nodes: &[usize],
+    ) {
+        for &s in nodes {
             let (b, k, rows, ls, _) = self.blocks(num, s);
             let (r, f) = (rows.len(), k + rows.len());
             for w in w.chunks_exact_mut(self.n) {
-                let y = &mut tmp[..k];
+                let y = &mut ws.tmp[..k];
                 for i in 0..k {
                     y[i] = w[b + num.piv[b + i]];
                 }
@@ -446,7 +565,7 @@ impl Symbolic {
                     axpy_neg(&mut y[j + 1..k], yj, &ls[j * f + j + 1..j * f + k]);
                 }
                 if r > 0 {
-                    let g = &mut g[..r];
+                    let g = &mut ws.gathered[..r];
                     for (gt, &row) in g.iter_mut().zip(rows) {
                         *gt = w[row];
                     }
@@ -462,19 +581,28 @@ impl Symbolic {
         }
     }
 
-    /// Back substitution, `w <- U^-1 w`, for each column.
-    fn solve_u<T: Scalar>(&self, num: &Numeric<T>, w: &mut [T], g: &mut [T]) {
-        for s in (0..self.n_supernodes()).rev() {
+    /// Back substitution, `w <- U^-1 w`, for each column, over `nodes`
+    /// (taken descending; each one reads its ancestors' rows).
+    fn solve_u<T: Scalar>(
+        &self,
+        num: &Numeric<T>,
+        w: &mut [T],
+        ws: &mut SolveWorkspace<T>,
+        nodes: &[usize],
+    ) {
+        for &s in nodes.iter().rev() {
             let (b, k, rows, ls, us) = self.blocks(num, s);
             let (r, f) = (rows.len(), k + rows.len());
             for w in w.chunks_exact_mut(self.n) {
-                let g = &mut g[..r];
+                let g = &mut ws.gathered[..r];
                 for (gt, &row) in g.iter_mut().zip(rows) {
                     *gt = w[row];
                 }
                 let x = &mut w[b..b + k];
-                for (t, &gt) in g.iter().enumerate() {
-                    axpy_neg(x, gt, &us[t * k..(t + 1) * k]);
+                if r > 0 {
+                    for (i, xi) in x.iter_mut().enumerate() {
+                        *xi = *xi - dot(&us[i * r..(i + 1) * r], g);
+                    }
                 }
                 for j in (0..k).rev() {
                     let xj = x[j] / ls[j * f + j];
@@ -485,39 +613,59 @@ impl Symbolic {
         }
     }
 
-    /// `w <- U^-T w`, for each column.
-    fn solve_ut<T: Scalar>(&self, num: &Numeric<T>, w: &mut [T], g: &mut [T]) {
-        for s in 0..self.n_supernodes() {
+    /// `w <- U^-T w`, for each column, over `nodes` (as [`Self::solve_l`]).
+    fn solve_ut<T: Scalar>(
+        &self,
+        num: &Numeric<T>,
+        w: &mut [T],
+        ws: &mut SolveWorkspace<T>,
+        nodes: &[usize],
+    ) {
+        for &s in nodes {
             let (b, k, rows, ls, us) = self.blocks(num, s);
             let (r, f) = (rows.len(), k + rows.len());
             for w in w.chunks_exact_mut(self.n) {
-                let y = &mut w[b..b + k];
+                let y = &mut ws.tmp[..k];
+                y.copy_from_slice(&w[b..b + k]);
                 for j in 0..k {
                     let acc = y[j] - dot(&ls[j * f..j * f + j], &y[..j]);
                     y[j] = acc / ls[j * f + j];
                 }
-                let g = &mut g[..r];
-                for (t, gt) in g.iter_mut().enumerate() {
-                    *gt = dot(&us[t * k..(t + 1) * k], y);
-                }
-                for (gt, &row) in g.iter().zip(rows) {
-                    w[row] = w[row] - *gt;
+                w[b..b + k].copy_from_slice(y);
+                if r > 0 {
+                    let g = &mut ws.gathered[..r];
+                    for (gt, &row) in g.iter_mut().zip(rows) {
+                        *gt = w[row];
+                    }
+                    for (i, &yi) in y.iter().enumerate() {
+                        axpy_neg(g, yi, &us[i * r..(i + 1) * r]);
+                    }
+                    for (gt, &row) in g.iter().zip(rows) {
+                        w[row] = *gt;
+                    }
                 }
             }
         }
     }
 
-    /// `w <- Π^T L^-T w`, for each column.
-    fn solve_lt<T: Scalar>(&self, num: &Numeric<T>, w: &mut [T], tmp: &mut [T], g: &mut [T]) {
-        for s in (0..self.n_supernodes()).rev() {
+    /// `w <- Π^T L^-T w`, for each column, over `nodes` (as
+    /// [`Self::solve_u`]).
+    fn solve_lt<T: Scalar>(
+        &self,
+        num: &Numeric<T>,
+        w: &mut [T],
+        ws: &mut SolveWorkspace<T>,
+        nodes: &[usize],
+    ) {
+        for &s in nodes.iter().rev() {
             let (b, k, rows, ls, _) = self.blocks(num, s);
             let (r, f) = (rows.len(), k + rows.len());
             for w in w.chunks_exact_mut(self.n) {
-                let g = &mut g[..r];
+                let g = &mut ws.gathered[..r];
                 for (gt, &row) in g.iter_mut().zip(rows) {
                     *gt = w[row];
                 }
-                let v = &mut tmp[..k];
+                let v = &mut ws.tmp[..k];
                 v.copy_from_slice(&w[b..b + k]);
                 for j in (0..k).rev() {
                     let col = &ls[j * f..(j + 1) * f];
@@ -529,6 +677,126 @@ impl Symbolic {
                 }
             }
         }
+    }
+}
+
+/// One pass of a triangular solve over some supernodes.
+type Pass<T> = fn(&Symbolic, &Numeric<T>, &mut [T], &mut SolveWorkspace<T>, &[usize]);
+
+/// Work arrays of one solve on one core.
+struct SolveWorkspace<T> {
+    /// A diagonal block's part of one column.
+    tmp: Vec<T>,
+    /// The rows below a diagonal block, gathered.
+    gathered: Vec<T>,
+}
+
+/// The supernodal tree cut for two cores: two sets of whole subtrees
+/// (`parts`, about the same size of factor each, none an ancestor of the
+/// other) and the `top`, the supernodes above them. Each list ascending.
+#[derive(Debug)]
+struct TreeSplit {
+    parts: [Vec<usize>; 2],
+    top: Vec<usize>,
+}
+
+impl TreeSplit {
+    /// Largest share of the factor the top may hold.
+    const TOP_SHARE_MAX: f64 = 0.25;
+    /// Expansions of the top tried.
+    const STEPS_MAX: usize = 200;
+
+    /// Descend from the roots: the heaviest subtree of the frontier is
+    /// replaced by its children (its root joins the top), and after each step
+    /// the frontier's subtrees are dealt to two parts, heaviest first to the
+    /// lighter part; the cut with the least `top + max(part)` is kept.
+    /// `None` when no cut does better than three quarters of the whole.
+    fn new(
+        parent: &[usize],
+        children_ptr: &[usize],
+        children: &[usize],
+        l_ptr: &[usize],
+        u_ptr: &[usize],
+    ) -> Option<TreeSplit> {
+        let ns = parent.len();
+        // the factor below and at each supernode (children come first)
+        let mut weight: Vec<usize> = (0..ns)
+            .map(|s| l_ptr[s + 1] - l_ptr[s] + u_ptr[s + 1] - u_ptr[s] + 1)
+            .collect();
+        for s in 0..ns {
+            if parent[s] != usize::MAX {
+                weight[parent[s]] += weight[s];
+            }
+        }
+        let total: usize = (0..ns)
+            .filter(|&s| parent[s] == usize::MAX)
+            .map(|s| weight[s])
+            .sum();
+        let mut frontier: Vec<usize> = (0..ns).filter(|&s| parent[s] == usize::MAX).collect();
+        let (mut top, mut top_weight) = (Vec::new(), 0usize);
+        let mut best: Option<(usize, usize, Vec<usize>)> = None; // (cost, top length, roots of part 0)
+        for _ in 0..Self::STEPS_MAX {
+            if top_weight as f64 > Self::TOP_SHARE_MAX * total as f64 || frontier.is_empty() {
+                break;
+            }
+            frontier.sort_by_key(|&s| std::cmp::Reverse(weight[s]));
+            let (mut loads, mut first) = ([0usize; 2], Vec::new());
+            for &s in &frontier {
+                let p = usize::from(loads[1] < loads[0]);
+                loads[p] += weight[s];
+                if p == 0 {
+                    first.push(s);
+                }
+            }
+            let cost = top_weight + loads[0].max(loads[1]);
+            if best.as_ref().is_none_or(|b| cost < b.0) {
+                best = Some((cost, top.len(), first));
+            }
+            let s = frontier.remove(0);
+            top.push(s);
+            top_weight += weight[s]
+                - children[children_ptr[s]..children_ptr[s + 1]]
+                    .iter()
+                    .map(|&c| weight[c])
+                    .sum::<usize>();
+            frontier.extend_from_slice(&children[children_ptr[s]..children_ptr[s + 1]]);
+        }
+        let (cost, top_len, first) = best?;
+        if cost as f64 > 0.75 * total as f64 {
+            return None;
+        }
+        top.truncate(top_len);
+        // every supernode below the top: in part 0 when under one of
+        // `first`, else in part 1 (descendants come before ancestors, so go
+        // down from the parents)
+        let mut part = vec![2u8; ns];
+        for &s in &top {
+            part[s] = 3;
+        }
+        for &s in &first {
+            part[s] = 0;
+        }
+        for s in (0..ns).rev() {
+            if part[s] == 2 {
+                part[s] = match parent[s] {
+                    usize::MAX => 1,
+                    p if part[p] == 3 => 1,
+                    p => part[p],
+                };
+            }
+        }
+        let mut split = TreeSplit {
+            parts: [Vec::new(), Vec::new()],
+            top: Vec::new(),
+        };
+        for s in 0..ns {
+            match part[s] {
+                0 => split.parts[0].push(s),
+                1 => split.parts[1].push(s),
+                _ => split.top.push(s),
+            }
+        }
+        Some(split)
     }
 }
 
@@ -639,7 +907,7 @@ fn two_cores() -> bool {
 pub struct Numeric<T: Scalar> {
     /// Per supernode the `f x k` block `[L11 \ U11; L21]` (column-major).
     l: Vec<T>,
-    /// Per supernode `U12` (`k x r`, column-major).
+    /// Per supernode `U12` (`k x r`, row-major).
     u: Vec<T>,
     /// Per column: the front row that became its pivot row.
     piv: Vec<usize>,
@@ -876,41 +1144,8 @@ mod tests {
     /// complex.
     #[test]
     fn agrees_with_the_dense_lu() {
-        let (nx, ny) = (13, 11);
-        let nu = nx * ny;
-        let np = (nx / 2) * (ny / 2);
-        let n = nu + np;
-        let (mut rr, mut cc, mut vv) = (Vec::new(), Vec::new(), Vec::new());
-        let id = |i: usize, j: usize| i + nx * j;
-        let mut push = |r: usize, c: usize, v: f64| {
-            rr.push(r);
-            cc.push(c);
-            vv.push(v);
-        };
-        for j in 0..ny {
-            for i in 0..nx {
-                push(id(i, j), id(i, j), 4.5 + (i % 3) as f64);
-                if i + 1 < nx {
-                    push(id(i, j), id(i + 1, j), -1.0 + 0.3 * (j % 2) as f64);
-                    push(id(i + 1, j), id(i, j), -1.4);
-                }
-                if j + 1 < ny {
-                    push(id(i, j), id(i, j + 1), -0.8);
-                    push(id(i, j + 1), id(i, j), -1.1 - 0.1 * (i % 4) as f64);
-                }
-            }
-        }
-        for pj in 0..ny / 2 {
-            for pi in 0..nx / 2 {
-                let p = nu + pi + (nx / 2) * pj;
-                for (di, dj, v) in [(0, 0, 1.0), (1, 0, -0.5), (0, 1, 0.7), (1, 1, -1.2)] {
-                    let u = id(2 * pi + di, 2 * pj + dj);
-                    push(u, p, v);
-                    push(p, u, v);
-                }
-            }
-        }
-        let a = Csc::from_triplets(n, n, &rr, &cc, &vv);
+        let (a, nu) = saddle_like(13, 11);
+        let n = a.nrows;
         let zero: Vec<bool> = (0..n).map(|j| j >= nu).collect();
         let sym = Symbolic::new(&a, Some(&zero)).unwrap();
         assert!(Symbolic::new(&a, None).is_ok());
@@ -974,6 +1209,142 @@ mod tests {
                 "complex, transpose {transpose}: {:.1e}",
                 r.norm_l2()
             );
+        }
+    }
+
+    /// A nonsymmetric matrix on the pattern of an `nx x ny` grid Laplacian
+    /// (the first `nu` unknowns) with a zero-diagonal block coupled to it,
+    /// and `nu`.
+    fn saddle_like(nx: usize, ny: usize) -> (Csc, usize) {
+        let nu = nx * ny;
+        let np = (nx / 2) * (ny / 2);
+        let n = nu + np;
+        let (mut rr, mut cc, mut vv) = (Vec::new(), Vec::new(), Vec::new());
+        let id = |i: usize, j: usize| i + nx * j;
+        let mut push = |r: usize, c: usize, v: f64| {
+            rr.push(r);
+            cc.push(c);
+            vv.push(v);
+        };
+        for j in 0..ny {
+            for i in 0..nx {
+                push(id(i, j), id(i, j), 4.5 + (i % 3) as f64);
+                if i + 1 < nx {
+                    push(id(i, j), id(i + 1, j), -1.0 + 0.3 * (j % 2) as f64);
+                    push(id(i + 1, j), id(i, j), -1.4);
+                }
+                if j + 1 < ny {
+                    push(id(i, j), id(i, j + 1), -0.8);
+                    push(id(i, j + 1), id(i, j), -1.1 - 0.1 * (i % 4) as f64);
+                }
+            }
+        }
+        for pj in 0..ny / 2 {
+            for pi in 0..nx / 2 {
+                let p = nu + pi + (nx / 2) * pj;
+                for (di, dj, v) in [(0, 0, 1.0), (1, 0, -0.5), (0, 1, 0.7), (1, 1, -1.2)] {
+                    let u = id(2 * pi + di, 2 * pj + dj);
+                    push(u, p, v);
+                    push(p, u, v);
+                }
+            }
+        }
+        (Csc::from_triplets(n, n, &rr, &cc, &vv), nu)
+    }
+
+    /// The permuted columns of `b`, one after the other (a solve's work).
+    fn work<T: Scalar>(sym: &Symbolic, b: &Mat<T>) -> Vec<T> {
+        (0..b.ncols())
+            .flat_map(|c| sym.fwd.iter().map(move |&f| b[(f, c)]))
+            .collect()
+    }
+
+    /// The largest entry of `x - y` relative to the largest of `y`.
+    fn max_rel<T: Scalar>(x: &[T], y: &[T]) -> f64 {
+        let d = x
+            .iter()
+            .zip(y)
+            .map(|(a, b)| (*a - *b).abs_val())
+            .fold(0.0, f64::max);
+        d / y.iter().map(|v| v.abs_val()).fold(0.0, f64::max)
+    }
+
+    /// The solve with the tree cut over two cores gives the solve on one
+    /// core (to rounding: only the order of the top's updates differs), the
+    /// cut is one (every supernode in one place, no part's parent in the
+    /// other part), and it is balanced.
+    #[test]
+    fn split_solves_agree_with_one_core() {
+        let (a, nu) = saddle_like(41, 37);
+        let n = a.nrows;
+        let zero: Vec<bool> = (0..n).map(|j| j >= nu).collect();
+        let sym = Symbolic::new(&a, Some(&zero)).unwrap();
+        let split = sym.split.as_ref().expect("a grid's tree has two halves");
+        let ns = sym.n_supernodes();
+        let mut place = vec![usize::MAX; ns];
+        for (p, nodes) in [&split.parts[0], &split.parts[1], &split.top]
+            .into_iter()
+            .enumerate()
+        {
+            for &s in nodes {
+                assert_eq!(place[s], usize::MAX, "supernode {s} twice");
+                place[s] = p;
+            }
+        }
+        assert!(place.iter().all(|&p| p < 3));
+        let size = |nodes: &[usize]| -> usize {
+            nodes
+                .iter()
+                .map(|&s| sym.l_ptr[s + 1] - sym.l_ptr[s] + sym.u_ptr[s + 1] - sym.u_ptr[s])
+                .sum()
+        };
+        let (p0, p1, top) = (
+            size(&split.parts[0]),
+            size(&split.parts[1]),
+            size(&split.top),
+        );
+        assert!(
+            p0.max(p1) + top < (p0 + p1 + top) * 3 / 4,
+            "{p0} {p1} {top}"
+        );
+        for s in 0..ns {
+            if let Some(&row) = sym.rows_of(s).first() {
+                let parent = (0..ns)
+                    .find(|&t| (sym.begin[t]..sym.begin[t + 1]).contains(&row))
+                    .unwrap();
+                let (p, pp) = (place[s], place[parent]);
+                assert!(
+                    pp == p || pp == 2,
+                    "{s} in {p}, its parent {parent} in {pp}"
+                );
+                assert!(p != 2 || pp == 2, "top {s} under {parent} in {pp}");
+            }
+        }
+        let num = sym.factor(&a.vals).unwrap();
+        for nc in [1usize, 3] {
+            let b = Mat::<f64>::from_fn(n, nc, |i, j| ((i * 7 + j * 3) % 11) as f64 - 5.0);
+            for transpose in [false, true] {
+                let (mut w, mut want) = (work(&sym, &b), work(&sym, &b));
+                sym.solve_split(&num, transpose, &mut w, split);
+                sym.solve_nodes(&num, transpose, &mut want);
+                let d = max_rel(&w, &want);
+                assert!(d <= 1e-13, "{nc} columns, transpose {transpose}: {d:.1e}");
+                // the public solve (the cut where there are two cores) solves
+                let mut x = b.clone();
+                sym.solve_in_place(&num, transpose, x.as_mut());
+                let r = &a.mul(transpose, x.as_ref()) - &b;
+                assert!(r.norm_l2() < 1e-12 * b.norm_l2());
+            }
+        }
+        let vc: Vec<c64> = a.vals.iter().map(|&v| c64::new(v, 0.1 * v)).collect();
+        let numc = sym.factor(&vc).unwrap();
+        let b = Mat::<c64>::from_fn(n, 1, |i, _| c64::new((i % 5) as f64, (i % 3) as f64));
+        for transpose in [false, true] {
+            let (mut w, mut want) = (work(&sym, &b), work(&sym, &b));
+            sym.solve_split(&numc, transpose, &mut w, split);
+            sym.solve_nodes(&numc, transpose, &mut want);
+            let d = max_rel(&w, &want);
+            assert!(d <= 1e-13, "complex, transpose {transpose}: {d:.1e}");
         }
     }
 }

@@ -3,7 +3,7 @@
 //! for faer's sparse factorizations.
 
 use faer::sparse::{SparseColMatRef, SymbolicSparseColMatRef};
-use faer::{Mat, MatMut, MatRef};
+use faer::{Accum, Mat, MatMut, MatRef, Par};
 
 /// Compressed sparse column matrix. Invariants: `colptr.len() == ncols + 1`,
 /// row indices strictly increasing inside each column, all `< nrows`.
@@ -276,51 +276,26 @@ impl Csc {
     }
 
     /// `y += alpha * op(self) * x` for dense column blocks; `op` is the
-    /// transpose when `trans` is set.
-    pub fn mul_acc(&self, trans: bool, alpha: f64, x: MatRef<'_, f64>, mut y: MatMut<'_, f64>) {
-        let k = x.ncols();
-        // contiguous copies of the columns: plain slice loops, no index views
-        let mut xs = vec![0.0; x.nrows()];
-        let mut ys = vec![0.0; y.nrows()];
-        if !trans {
-            assert_eq!((x.nrows(), y.nrows()), (self.ncols, self.nrows));
-            for c in 0..k {
-                for (v, &e) in xs.iter_mut().zip(x.col(c).iter()) {
-                    *v = e;
-                }
-                for (v, &e) in ys.iter_mut().zip(y.as_ref().col(c).iter()) {
-                    *v = e;
-                }
-                for (j, &xj) in xs.iter().enumerate() {
-                    let xj = alpha * xj;
-                    if xj == 0.0 {
-                        continue;
-                    }
-                    let (ri, vi) = self.col(j);
-                    for (&i, &a) in ri.iter().zip(vi) {
-                        ys[i] += a * xj;
-                    }
-                }
-                for (v, &e) in y.as_mut().col_mut(c).iter_mut().zip(ys.iter()) {
-                    *v = e;
-                }
-            }
-        } else {
+    /// transpose when `trans` is set. By faer's sparse-dense products (2-3
+    /// times as fast as a plain loop over the columns, see
+    /// `examples/spmv_check.rs`).
+    pub fn mul_acc(&self, trans: bool, alpha: f64, x: MatRef<'_, f64>, y: MatMut<'_, f64>) {
+        use faer::sparse::linalg::matmul::{dense_sparse_matmul, sparse_dense_matmul};
+        let a = self.faer_view(&self.vals);
+        if trans {
             assert_eq!((x.nrows(), y.nrows()), (self.nrows, self.ncols));
-            for c in 0..k {
-                for (v, &e) in xs.iter_mut().zip(x.col(c).iter()) {
-                    *v = e;
-                }
-                let mut yc = y.as_mut().col_mut(c);
-                for j in 0..self.ncols {
-                    let (ri, vi) = self.col(j);
-                    let mut s = 0.0;
-                    for (&i, &a) in ri.iter().zip(vi) {
-                        s += a * xs[i];
-                    }
-                    yc[j] += alpha * s;
-                }
-            }
+            // y^T += alpha x^T A
+            dense_sparse_matmul(
+                y.transpose_mut(),
+                Accum::Add,
+                x.transpose(),
+                a,
+                alpha,
+                Par::Seq,
+            );
+        } else {
+            assert_eq!((x.nrows(), y.nrows()), (self.ncols, self.nrows));
+            sparse_dense_matmul(y, Accum::Add, a, x, alpha, Par::Seq);
         }
     }
 
