@@ -499,12 +499,90 @@ fn sec(r: &Value, k: &str) -> f64 {
 /// read again and the figures and the page are rewritten (e.g. after editing
 /// the study's notes); process times come from the earlier `study.json` and
 /// the bundles' `problem.json`.
+/// One program run of the study.
+struct Job {
+    prog: PathBuf,
+    args: Vec<String>,
+}
+
+/// Run `jobs`, at most `parallel` at a time (each a separate process);
+/// their (exit code, seconds) in order. The first failure is returned once
+/// the jobs under way have ended (none is started after it).
+fn run_jobs(jobs: &[Job], parallel: usize, quiet: bool) -> Result<Vec<(i32, f64)>> {
+    use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering::SeqCst};
+    let next = AtomicUsize::new(0);
+    let failed = AtomicBool::new(false);
+    let results: Vec<std::sync::Mutex<Option<Result<(i32, f64)>>>> =
+        jobs.iter().map(|_| Default::default()).collect();
+    std::thread::scope(|scope| {
+        for _ in 0..parallel.clamp(1, jobs.len().max(1)) {
+            scope.spawn(|| loop {
+                let i = next.fetch_add(1, SeqCst);
+                if i >= jobs.len() || failed.load(SeqCst) {
+                    break;
+                }
+                let r = run(&jobs[i].prog, &jobs[i].args, quiet);
+                failed.fetch_or(r.is_err(), SeqCst);
+                *results[i].lock().unwrap() = Some(r);
+            });
+        }
+    });
+    let mut out = Vec::with_capacity(jobs.len());
+    for r in results {
+        match r.into_inner().unwrap() {
+            Some(r) => out.push(r?),
+            None => return Err(Error::Input("a study run was not started".into())),
+        }
+    }
+    Ok(out)
+}
+
+/// How `run_study` runs its programs: how many at a time, or none at all
+/// (`--render-only`: every job "succeeds" in 0 s).
+struct Runner {
+    parallel: usize,
+    render_only: bool,
+    quiet: bool,
+}
+
+impl Runner {
+    fn run(&self, jobs: &[Job], parallel: usize) -> Result<Vec<(i32, f64)>> {
+        if self.render_only {
+            Ok(vec![(0, 0.0); jobs.len()])
+        } else {
+            run_jobs(jobs, parallel, self.quiet)
+        }
+    }
+    /// Jobs whose times are results of their own (the λ reuse): one at a
+    /// time, with nothing else running.
+    fn alone(&self, jobs: &[Job]) -> Result<Vec<(i32, f64)>> {
+        self.run(jobs, 1)
+    }
+    fn side_by_side(&self, jobs: &[Job]) -> Result<Vec<(i32, f64)>> {
+        self.run(jobs, self.parallel)
+    }
+}
+
+/// The study's runs and what the page needs of them.
+struct Outcome {
+    asm_info: Vec<(String, Value, f64)>,
+    runs: Vec<Run>,
+    adi: Vec<Run>,
+    reuse: Option<(String, f64, f64)>,
+    code: i32,
+}
+
+/// Run the study `path` into `out` and write its page (`page`, default
+/// `out/results.md`) and `study.json`. `jobs`: how many programs run at a
+/// time; the λ-reuse comparison (the reuse set's one call and its separate
+/// runs) always runs alone, so that its times compare.
 pub fn run_study(
     path: &Path,
     out: &Path,
     page: Option<&Path>,
     quiet: bool,
     render_only: bool,
+    jobs: usize,
 ) -> Result<i32> {
     let study = Study::read(path)?;
     let previous = if render_only {
@@ -512,51 +590,88 @@ pub fn run_study(
     } else {
         None
     };
-    let asm = if render_only {
+    let runner = Runner {
+        parallel: jobs.max(1),
+        render_only,
+        quiet,
+    };
+    atomic::create_dir(out)?;
+    let t_all = Instant::now();
+    let outcome = run_all(&study, out, &runner, previous.as_ref())?;
+    let seconds = previous
+        .as_ref()
+        .and_then(|p| p["seconds"].as_f64())
+        .unwrap_or_else(|| t_all.elapsed().as_secs_f64());
+    let page_path = page
+        .map(Path::to_path_buf)
+        .unwrap_or_else(|| out.join("results.md"));
+    let jobs = previous
+        .as_ref()
+        .map_or(Some(runner.parallel as u64), |p| p["jobs"].as_u64())
+        .unwrap_or(1) as usize;
+    write_results(&study, path, out, &page_path, &outcome, seconds, jobs)?;
+    if !quiet {
+        flowlqr::say!(
+            "wrote {} ({:.0} s)",
+            page_path.display(),
+            t_all.elapsed().as_secs_f64()
+        );
+    }
+    Ok(outcome.code)
+}
+
+/// Every program of the study, in four phases: the bundles (side by side),
+/// the runs whose times are not compared (side by side), the λ-reuse
+/// comparison (alone), and the ADI runs that repeat a separate run (copied).
+fn run_all(
+    study: &Study,
+    out: &Path,
+    runner: &Runner,
+    previous: Option<&Value>,
+) -> Result<Outcome> {
+    let asm = if runner.render_only {
         PathBuf::from("assemble")
     } else {
         sibling("assemble")?
     };
-    let run = |prog: &Path, args: &[String], quiet: bool| -> Result<(i32, f64)> {
-        if render_only {
-            Ok((0, 0.0))
-        } else {
-            run(prog, args, quiet)
-        }
-    };
     let solve =
         std::env::current_exe().map_err(|e| Error::Input(format!("cannot locate solve: {e}")))?;
-    atomic::create_dir(out)?;
-    let t_all = Instant::now();
+    let job = |args: Vec<String>| Job {
+        prog: solve.clone(),
+        args,
+    };
     let lam_list = study
         .lambdas
         .iter()
         .map(|l| fmt_l(*l))
         .collect::<Vec<_>>()
         .join(",");
-    let mut runs = Vec::new();
+    let bundle = |name: &str| out.join("bundles").join(name);
+    // 1. the bundles
+    let assembled = runner.side_by_side(
+        &study
+            .sets
+            .iter()
+            .map(|set| Job {
+                prog: asm.clone(),
+                args: vec![
+                    "--level".into(),
+                    study.level.clone(),
+                    "--re".into(),
+                    set.re.to_string(),
+                    "--sc".into(),
+                    set.sc.to_string(),
+                    "--out".into(),
+                    bundle(&set.name).display().to_string(),
+                    "--quiet".into(),
+                ],
+            })
+            .collect::<Vec<_>>(),
+    )?;
     let mut asm_info = Vec::new();
-    let mut multi_seconds = std::collections::BTreeMap::new();
-    let mut code = 0;
-    for set in &study.sets {
-        let bdir = out.join("bundles").join(&set.name);
-        let (_, ta) = run(
-            &asm,
-            &[
-                "--level".into(),
-                study.level.clone(),
-                "--re".into(),
-                set.re.to_string(),
-                "--sc".into(),
-                set.sc.to_string(),
-                "--out".into(),
-                bdir.display().to_string(),
-                "--quiet".into(),
-            ],
-            quiet,
-        )?;
-        let man = read_json(&bdir.join("problem.json"))?;
-        let ta = if render_only {
+    for (set, &(_, ta)) in study.sets.iter().zip(&assembled) {
+        let man = read_json(&bundle(&set.name).join("problem.json"))?;
+        let ta = if runner.render_only {
             man["timing_s"]
                 .as_object()
                 .map(|m| m.values().filter_map(|v| v.as_f64()).sum())
@@ -565,16 +680,82 @@ pub fn run_study(
             ta
         };
         asm_info.push((set.name.clone(), man, ta));
-        let rdir = out.join("runs").join(&set.name);
-        let args = study.solve_call(&bdir, &rdir, &lam_list, study.adi_tol);
-        let (c, ts) = run(&solve, &args, quiet)?;
-        code = code.max(c);
-        multi_seconds.insert(set.name.clone(), ts);
+    }
+    // 2. one call per set with all λ, and the ADI study's runs (those that
+    // are not the separate run of the same command, copied in 4.)
+    let reuse_set = study.reuse_set.as_ref().filter(|_| study.lambdas.len() > 1);
+    let set_dir = |name: &str| out.join("runs").join(name);
+    let set_job =
+        |name: &str| job(study.solve_call(&bundle(name), &set_dir(name), &lam_list, study.adi_tol));
+    let separate_dir = |name: &str, l: f64| {
+        out.join("separate")
+            .join(name)
+            .join(format!("lambda_{}", fmt_l(l)))
+    };
+    let copied = |a: &AdiStudy, tol: f64| {
+        reuse_set.map(String::as_str) == Some(a.set.as_str())
+            && tol == study.adi_tol
+            && study.lambdas.contains(&a.lambda)
+    };
+    let adi_dir = |tol: f64| out.join("adi").join(format!("tol_{tol:e}"));
+    let mut free: Vec<Job> = study
+        .sets
+        .iter()
+        .filter(|s| Some(&s.name) != reuse_set)
+        .map(|s| set_job(&s.name))
+        .collect();
+    let n_sets = free.len();
+    if let Some(a) = &study.adi_study {
+        for &tol in a.adi_tols.iter().filter(|&&t| !copied(a, t)) {
+            free.push(job(study.solve_call(
+                &bundle(&a.set),
+                &adi_dir(tol),
+                &fmt_l(a.lambda),
+                tol,
+            )));
+        }
+    }
+    let done = runner.side_by_side(&free)?;
+    let mut code = done.iter().map(|d| d.0).max().unwrap_or(0);
+    let mut multi_seconds: std::collections::BTreeMap<String, f64> = study
+        .sets
+        .iter()
+        .filter(|s| Some(&s.name) != reuse_set)
+        .zip(&done[..n_sets])
+        .map(|(s, d)| (s.name.clone(), d.1))
+        .collect();
+    // 3. the λ reuse: the set's one call, then one call per λ, alone
+    let mut reuse = None;
+    if let Some(name) = reuse_set {
+        let mut alone = vec![set_job(name)];
+        for &l in &study.lambdas {
+            alone.push(job(study.solve_call(
+                &bundle(name),
+                &separate_dir(name, l),
+                &fmt_l(l),
+                study.adi_tol,
+            )));
+        }
+        let done = runner.alone(&alone)?;
+        code = code.max(done.iter().map(|d| d.0).max().unwrap_or(0));
+        multi_seconds.insert(name.clone(), done[0].1);
+        let separate: f64 = done[1..].iter().map(|d| d.1).sum();
+        reuse = Some(match previous {
+            Some(p) => (
+                name.clone(),
+                p["reuse"]["one_call_seconds"].as_f64().unwrap_or(0.0),
+                p["reuse"]["separate_seconds"].as_f64().unwrap_or(0.0),
+            ),
+            None => (name.clone(), done[0].1, separate),
+        });
+    }
+    let mut runs = Vec::new();
+    for set in &study.sets {
         for &l in &study.lambdas {
             let d = if study.lambdas.len() > 1 {
-                rdir.join(format!("lambda_{}", fmt_l(l)))
+                set_dir(&set.name).join(format!("lambda_{}", fmt_l(l)))
             } else {
-                rdir.clone()
+                set_dir(&set.name)
             };
             runs.push(Run::load(
                 &d.join("report.json"),
@@ -584,59 +765,43 @@ pub fn run_study(
             )?);
         }
     }
-    // λ reuse against separate runs
-    let mut reuse = None;
-    if let (Some(name), true) = (&study.reuse_set, study.lambdas.len() > 1) {
-        let bdir = out.join("bundles").join(name);
-        let mut separate = 0.0;
-        for &l in &study.lambdas {
-            let d = out
-                .join("separate")
-                .join(name)
-                .join(format!("lambda_{}", fmt_l(l)));
-            let args = study.solve_call(&bdir, &d, &fmt_l(l), study.adi_tol);
-            separate += run(&solve, &args, quiet)?.1;
-        }
-        reuse = Some((name.clone(), multi_seconds[name], separate));
-        if let Some(p) = &previous {
-            let r = &p["reuse"];
-            reuse = Some((
-                name.clone(),
-                r["one_call_seconds"].as_f64().unwrap_or(0.0),
-                r["separate_seconds"].as_f64().unwrap_or(0.0),
-            ));
-        }
-    }
-    // ADI tolerance study
+    // 4. the ADI study's run that is a separate run: its files
     let mut adi = Vec::new();
     if let Some(a) = &study.adi_study {
-        let bdir = out.join("bundles").join(&a.set);
         for &tol in &a.adi_tols {
-            // the separate run of the same set, λ and tolerance is this
-            // very command: its outputs are copied (no run is made twice)
-            let same = out
-                .join("separate")
-                .join(&a.set)
-                .join(format!("lambda_{}", fmt_l(a.lambda)));
-            let made = !render_only
-                && reuse.is_some()
-                && study.reuse_set.as_deref() == Some(a.set.as_str())
-                && tol == study.adi_tol
-                && study.lambdas.contains(&a.lambda)
-                && same.join("report.json").is_file();
-            let d = out.join("adi").join(format!("tol_{tol:e}"));
-            if made {
-                copy_files(&same, &d)?;
-            } else {
-                let args = study.solve_call(&bdir, &d, &fmt_l(a.lambda), tol);
-                run(&solve, &args, quiet)?;
+            let d = adi_dir(tol);
+            if copied(a, tol) && !runner.render_only {
+                copy_files(&separate_dir(&a.set, a.lambda), &d)?;
             }
             adi.push(Run::load(&d.join("report.json"), &a.set, a.lambda, tol)?);
         }
     }
-    let page_path = page
-        .map(Path::to_path_buf)
-        .unwrap_or_else(|| out.join("results.md"));
+    Ok(Outcome {
+        asm_info,
+        runs,
+        adi,
+        reuse,
+        code,
+    })
+}
+
+/// The figures, the page and `study.json`.
+fn write_results(
+    study: &Study,
+    path: &Path,
+    out: &Path,
+    page_path: &Path,
+    outcome: &Outcome,
+    seconds: f64,
+    jobs: usize,
+) -> Result<()> {
+    let Outcome {
+        asm_info,
+        runs,
+        adi,
+        reuse,
+        ..
+    } = outcome;
     let page_dir = page_path
         .parent()
         .map(Path::to_path_buf)
@@ -681,7 +846,7 @@ pub fn run_study(
         // relative change of K and, as a second curve per tolerance, the
         // normalized Riccati residual, which levels off at about tol_ADI
         let mut series: Vec<Series> = Vec::new();
-        for r in &adi {
+        for r in adi {
             for (what, v) in [("change", &r.rel_change), ("residual", &r.residual)] {
                 series.push(Series {
                     label: format!("{what}, tol_ADI {:e}", r.adi_tol),
@@ -729,45 +894,35 @@ pub fn run_study(
         );
         write_figure(&fig, "fig3b_adi_steps", &f)?;
     }
-    let found = findings(&study, &runs, &adi);
-    let seconds = previous
-        .as_ref()
-        .and_then(|p| p["seconds"].as_f64())
-        .unwrap_or_else(|| t_all.elapsed().as_secs_f64());
+    let found = findings(study, runs, adi);
     let page = render(
-        &study,
+        study,
         path,
-        &asm_info,
-        &runs,
-        &adi,
+        asm_info,
+        runs,
+        adi,
         &figs2,
         reuse.clone(),
         &found,
         seconds,
+        jobs,
     );
-    atomic::write_bytes(&page_path, page.as_bytes())?;
+    atomic::write_bytes(page_path, page.as_bytes())?;
     let summary = serde_json::json!({
         "study": path.display().to_string(),
         "findings": found.iter().map(|f| serde_json::json!({"claim": f.claim, "holds": f.applicable.then_some(f.holds), "applicable": f.applicable, "evidence": f.evidence})).collect::<Vec<_>>(),
-        "runs": runs.iter().chain(&adi).map(|r| serde_json::json!({
+        "runs": runs.iter().chain(adi).map(|r| serde_json::json!({
             "set": r.set, "lambda": r.lambda, "adi_tol": r.adi_tol, "newton_steps": r.newton_steps(),
             "adi_steps": r.adi_steps, "rel_change": r.rel_change, "residual": r.residual, "converged": r.converged,
         })).collect::<Vec<_>>(),
-        "reuse": reuse.map(|(s, m, sep)| serde_json::json!({"set": s, "one_call_seconds": m, "separate_seconds": sep})),
+        "reuse": reuse.as_ref().map(|(s, m, sep)| serde_json::json!({"set": s, "one_call_seconds": m, "separate_seconds": sep})),
         "seconds": seconds,
+        "jobs": jobs,
     });
     atomic::write_bytes(
         &out.join("study.json"),
         (serde_json::to_string_pretty(&summary).unwrap() + "\n").as_bytes(),
-    )?;
-    if !quiet {
-        flowlqr::say!(
-            "wrote {} ({:.0} s)",
-            page_path.display(),
-            t_all.elapsed().as_secs_f64()
-        );
-    }
-    Ok(code)
+    )
 }
 
 #[allow(clippy::too_many_arguments)]
@@ -781,6 +936,7 @@ fn render(
     reuse: Option<(String, f64, f64)>,
     found: &[Finding],
     seconds: f64,
+    jobs: usize,
 ) -> String {
     let mut s = String::new();
     let title = if study.title.is_empty() {
@@ -791,10 +947,15 @@ fn render(
     let _ = writeln!(s, "# {title}\n");
     let _ = writeln!(
         s,
-        "Made by `solve study {}` on {} ({:.0} s in all). Every number below comes from the reports under this directory.\n",
+        "Made by `solve study {}` on {} ({:.0} s in all, {}). Every number below comes from the reports under this directory.\n",
         path.display(),
         flowlqr::report::now_rfc3339(),
-        seconds
+        seconds,
+        if jobs > 1 {
+            format!("{jobs} programs at a time, so a run's own seconds include sharing the machine; the λ-reuse comparison ran alone")
+        } else {
+            "one program at a time".into()
+        }
     );
     let _ = writeln!(s, "## Sets and sizes\n\nMesh level `{}`; tol_Newton = {:e}, tol_ADI = {:e}, heuristic Penzl shifts.\n", study.level, study.newton_tol, study.adi_tol);
     let _ = writeln!(s, "| set | Re | Sc | Re·Sc | nv | np | nc | q | drag | lift | assemble s | peak MiB |\n| --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |");

@@ -214,7 +214,7 @@ impl Symbolic {
             l_ptr[s + 1] = l_ptr[s] + (k + r) * k;
             u_ptr[s + 1] = u_ptr[s] + k * r;
         }
-        let split = TreeSplit::new(&parent, &children_ptr, &children, &l_ptr, &u_ptr);
+        let split = TreeSplit::new(&begin, &parent, &children_ptr, &children, &l_ptr, &u_ptr);
         Ok(Symbolic {
             split,
             n,
@@ -403,21 +403,23 @@ impl Symbolic {
         use std::sync::atomic::Ordering::Relaxed;
         let alone = self.solving.fetch_add(1, Relaxed) == 0;
         let parallel = n >= PARALLEL_SOLVE_MIN_N && two_cores() && alone;
+        // every way gives the same numbers to the last bit (the columns are
+        // independent, and one core follows the cut as two would)
         match &self.split {
-            // an odd number of columns (one, say): the two halves of the
+            // an odd number of columns (one, say): the two parts of the
             // tree on the two cores, all columns each
             Some(split) if parallel && nc % 2 == 1 => {
-                self.solve_split(num, transpose, &mut w, split)
+                self.solve_cut(num, transpose, &mut w, split, true)
             }
             // an even number: half the columns on each core
             _ if parallel && nc >= 2 => {
                 let (first, second) = w.split_at_mut(nc / 2 * n);
                 std::thread::scope(|scope| {
-                    scope.spawn(|| self.solve_nodes(num, transpose, second));
-                    self.solve_nodes(num, transpose, first);
+                    scope.spawn(|| self.solve_one_core(num, transpose, second));
+                    self.solve_one_core(num, transpose, first);
                 });
             }
-            _ => self.solve_nodes(num, transpose, &mut w),
+            _ => self.solve_one_core(num, transpose, &mut w),
         }
         self.solving.fetch_sub(1, Relaxed);
         for c in 0..nc {
@@ -429,81 +431,95 @@ impl Symbolic {
         }
     }
 
-    /// The whole solve on one core.
-    fn solve_nodes<T: Scalar>(&self, num: &Numeric<T>, transpose: bool, w: &mut [T]) {
-        let mut ws = self.solve_workspace();
-        let (forward, backward) = self.passes::<T>(transpose);
-        forward(self, num, w, &mut ws, &self.all);
-        backward(self, num, w, &mut ws, &self.all);
+    /// The whole solve on one core (along the cut where there is one).
+    fn solve_one_core<T: Scalar>(&self, num: &Numeric<T>, transpose: bool, w: &mut [T]) {
+        match &self.split {
+            Some(split) => self.solve_cut(num, transpose, w, split, false),
+            None => {
+                let mut ws = self.solve_workspace();
+                let (forward, backward) = self.passes::<T>(transpose);
+                forward(self, num, w, &mut ws, &self.all);
+                backward(self, num, w, &mut ws, &self.all);
+            }
+        }
     }
 
-    /// The solve with the two parts of `split` on two cores: the forward
-    /// pass over both parts side by side (the second on a copy whose rows of
-    /// the top start at zero and collect its updates), then over the top;
-    /// the backward pass over the top, then over both parts.
-    fn solve_split<T: Scalar>(
+    /// The solve along the cut `split`, its two parts on two cores
+    /// (`two_cores`) or one after the other, with the same numbers: the
+    /// forward pass over the first part, over the second with the top's rows
+    /// starting at zero (they collect its updates, added afterwards), then
+    /// over the top; the backward pass over the top, then over both parts
+    /// (which only read the top).
+    fn solve_cut<T: Scalar>(
         &self,
         num: &Numeric<T>,
         transpose: bool,
         w: &mut [T],
         split: &TreeSplit,
+        two_cores: bool,
     ) {
         let (forward, backward) = self.passes::<T>(transpose);
-        let n = self.n;
-        let columns_of = |nodes: &[usize]| {
-            let mut cols = Vec::new();
-            for &s in nodes {
-                cols.extend(self.begin[s]..self.begin[s + 1]);
-            }
-            cols
-        };
-        let (top_cols, second_cols) = (columns_of(&split.top), columns_of(&split.parts[1]));
-        let mut w2 = w.to_vec();
-        for c in w2.chunks_exact_mut(n) {
-            for &i in &top_cols {
-                c[i] = T::from_f64(0.0);
-            }
-        }
+        let (n, zero) = (self.n, T::from_f64(0.0));
         let mut ws = self.solve_workspace();
-        std::thread::scope(|scope| {
-            scope.spawn(|| {
-                forward(
-                    self,
-                    num,
-                    &mut w2,
-                    &mut self.solve_workspace(),
-                    &split.parts[1],
-                )
-            });
-            forward(self, num, w, &mut ws, &split.parts[0]);
-        });
-        for (c, c2) in w.chunks_exact_mut(n).zip(w2.chunks_exact(n)) {
-            for &i in &top_cols {
-                c[i] += c2[i];
+        if two_cores {
+            let mut w2 = w.to_vec();
+            for c in w2.chunks_exact_mut(n) {
+                for &i in &split.top_cols {
+                    c[i] = zero;
+                }
             }
-            for &i in &second_cols {
-                c[i] = c2[i];
+            std::thread::scope(|scope| {
+                scope.spawn(|| {
+                    let mut ws2 = self.solve_workspace();
+                    forward(self, num, &mut w2, &mut ws2, &split.parts[1]);
+                });
+                forward(self, num, w, &mut ws, &split.parts[0]);
+            });
+            for (c, c2) in w.chunks_exact_mut(n).zip(w2.chunks_exact(n)) {
+                for &i in &split.top_cols {
+                    c[i] += c2[i];
+                }
+                for &i in &split.second_cols {
+                    c[i] = c2[i];
+                }
+            }
+        } else {
+            forward(self, num, w, &mut ws, &split.parts[0]);
+            let mut first: Vec<T> = Vec::with_capacity(split.top_cols.len() * w.len() / n);
+            for c in w.chunks_exact_mut(n) {
+                for &i in &split.top_cols {
+                    first.push(c[i]);
+                    c[i] = zero;
+                }
+            }
+            forward(self, num, w, &mut ws, &split.parts[1]);
+            let mut from_first = first.into_iter();
+            for c in w.chunks_exact_mut(n) {
+                for &i in &split.top_cols {
+                    // (the order of the two-core sum: first part's value first)
+                    c[i] = from_first.next().unwrap() + c[i];
+                }
             }
         }
         forward(self, num, w, &mut ws, &split.top);
         backward(self, num, w, &mut ws, &split.top);
-        w2.copy_from_slice(w);
-        std::thread::scope(|scope| {
-            scope.spawn(|| {
-                backward(
-                    self,
-                    num,
-                    &mut w2,
-                    &mut self.solve_workspace(),
-                    &split.parts[1],
-                )
+        if two_cores {
+            let mut w2 = w.to_vec();
+            std::thread::scope(|scope| {
+                scope.spawn(|| {
+                    let mut ws2 = self.solve_workspace();
+                    backward(self, num, &mut w2, &mut ws2, &split.parts[1]);
+                });
+                backward(self, num, w, &mut ws, &split.parts[0]);
             });
-            backward(self, num, w, &mut ws, &split.parts[0]);
-        });
-        for (c, c2) in w.chunks_exact_mut(n).zip(w2.chunks_exact(n)) {
-            for &i in &second_cols {
-                c[i] = c2[i];
+            for (c, c2) in w.chunks_exact_mut(n).zip(w2.chunks_exact(n)) {
+                for &i in &split.second_cols {
+                    c[i] = c2[i];
+                }
             }
+        } else {
+            backward(self, num, w, &mut ws, &split.parts[0]);
+            backward(self, num, w, &mut ws, &split.parts[1]);
         }
     }
 
@@ -698,6 +714,9 @@ struct SolveWorkspace<T> {
 struct TreeSplit {
     parts: [Vec<usize>; 2],
     top: Vec<usize>,
+    /// The columns of the top's supernodes, and of the second part's.
+    top_cols: Vec<usize>,
+    second_cols: Vec<usize>,
 }
 
 impl TreeSplit {
@@ -712,6 +731,7 @@ impl TreeSplit {
     /// lighter part; the cut with the least `top + max(part)` is kept.
     /// `None` when no cut does better than three quarters of the whole.
     fn new(
+        begin: &[usize],
         parent: &[usize],
         children_ptr: &[usize],
         children: &[usize],
@@ -749,7 +769,7 @@ impl TreeSplit {
                 }
             }
             let cost = top_weight + loads[0].max(loads[1]);
-            if best.as_ref().is_none_or(|b| cost < b.0) {
+            if best.as_ref().map_or(true, |b| cost < b.0) {
                 best = Some((cost, top.len(), first));
             }
             let s = frontier.remove(0);
@@ -788,12 +808,21 @@ impl TreeSplit {
         let mut split = TreeSplit {
             parts: [Vec::new(), Vec::new()],
             top: Vec::new(),
+            top_cols: Vec::new(),
+            second_cols: Vec::new(),
         };
-        for s in 0..ns {
-            match part[s] {
+        for (s, &p) in part.iter().enumerate() {
+            let cols = begin[s]..begin[s + 1];
+            match p {
                 0 => split.parts[0].push(s),
-                1 => split.parts[1].push(s),
-                _ => split.top.push(s),
+                1 => {
+                    split.parts[1].push(s);
+                    split.second_cols.extend(cols);
+                }
+                _ => {
+                    split.top.push(s);
+                    split.top_cols.extend(cols);
+                }
             }
         }
         Some(split)
@@ -1259,6 +1288,14 @@ mod tests {
             .collect()
     }
 
+    /// The solve over all supernodes in order, on one core, without the cut.
+    fn plain<T: Scalar>(sym: &Symbolic, num: &Numeric<T>, transpose: bool, w: &mut [T]) {
+        let mut ws = sym.solve_workspace();
+        let (forward, backward) = sym.passes::<T>(transpose);
+        forward(sym, num, w, &mut ws, &sym.all);
+        backward(sym, num, w, &mut ws, &sym.all);
+    }
+
     /// The largest entry of `x - y` relative to the largest of `y`.
     fn max_rel<T: Scalar>(x: &[T], y: &[T]) -> f64 {
         let d = x
@@ -1325,10 +1362,17 @@ mod tests {
             let b = Mat::<f64>::from_fn(n, nc, |i, j| ((i * 7 + j * 3) % 11) as f64 - 5.0);
             for transpose in [false, true] {
                 let (mut w, mut want) = (work(&sym, &b), work(&sym, &b));
-                sym.solve_split(&num, transpose, &mut w, split);
-                sym.solve_nodes(&num, transpose, &mut want);
+                sym.solve_cut(&num, transpose, &mut w, split, true);
+                plain(&sym, &num, transpose, &mut want);
                 let d = max_rel(&w, &want);
                 assert!(d <= 1e-13, "{nc} columns, transpose {transpose}: {d:.1e}");
+                // one core along the cut: the same to the last bit
+                let mut one = work(&sym, &b);
+                sym.solve_one_core(&num, transpose, &mut one);
+                assert!(
+                    one == w,
+                    "{nc} columns, transpose {transpose}: one core differs"
+                );
                 // the public solve (the cut where there are two cores) solves
                 let mut x = b.clone();
                 sym.solve_in_place(&num, transpose, x.as_mut());
@@ -1341,8 +1385,8 @@ mod tests {
         let b = Mat::<c64>::from_fn(n, 1, |i, _| c64::new((i % 5) as f64, (i % 3) as f64));
         for transpose in [false, true] {
             let (mut w, mut want) = (work(&sym, &b), work(&sym, &b));
-            sym.solve_split(&numc, transpose, &mut w, split);
-            sym.solve_nodes(&numc, transpose, &mut want);
+            sym.solve_cut(&numc, transpose, &mut w, split, true);
+            plain(&sym, &numc, transpose, &mut want);
             let d = max_rel(&w, &want);
             assert!(d <= 1e-13, "complex, transpose {transpose}: {d:.1e}");
         }
