@@ -11,7 +11,7 @@ use crate::operator::saddle::SaddlePointOperator;
 use crate::operator::statespace::StateSpaceOperator;
 use crate::operator::{MemoryBudget, OpStats, Operator, Trans};
 use crate::riccati::bernoulli::{self, Moved};
-use crate::riccati::newton::{self, Equation, Event, NewtonOptions, NewtonResult};
+use crate::riccati::newton::{self, Equation, Event, NewtonOptions, NewtonResult, PenzlMemo};
 use faer::Mat;
 use serde::Serialize;
 use std::time::Instant;
@@ -445,10 +445,12 @@ impl Run<'_> {
         lambda: f64,
         spectra: &mut Spectra,
         radi_shifts: &mut Vec<faer::c64>,
+        penzl_memo: &PenzlMemo,
         events: &mut dyn FnMut(Event<'_>),
     ) -> Result<(NewtonResult, OpStats)> {
         let opts = NewtonOptions {
             lambda,
+            penzl_memo: penzl_memo.clone(),
             ..self.opts.clone()
         };
         let before = op.stats();
@@ -481,6 +483,8 @@ impl Run<'_> {
         let mut outs = Vec::with_capacity(self.lambdas.len());
         // RADI's shifts of earlier λ are factorized: candidates for reuse
         let mut radi_shifts = Vec::new();
+        // Penzl's shifts of the open loop, for every λ that starts there
+        let penzl_memo = PenzlMemo::enabled();
         for &lambda in self.lambdas {
             let t_lambda = Instant::now();
             on_lambda(lambda);
@@ -491,6 +495,7 @@ impl Run<'_> {
                 lambda,
                 &mut spectra,
                 &mut radi_shifts,
+                &penzl_memo,
                 events,
             );
             if optimistic {
@@ -517,6 +522,7 @@ impl Run<'_> {
                             lambda,
                             &mut spectra,
                             &mut radi_shifts,
+                            &penzl_memo,
                             events,
                         );
                     } else {

@@ -634,6 +634,7 @@ fn newton_options(cli: &Cli, equation: Equation) -> Result<NewtonOptions> {
             RadiShiftsArg::Penzl => RadiShiftRule::Cycle,
         },
         lanes: cli.spectrum.lanes()?,
+        penzl_memo: Default::default(),
     })
 }
 
@@ -964,10 +965,11 @@ struct StudyCli {
     /// No progress output
     #[arg(long, short)]
     quiet: bool,
-    /// Programs run at a time (default: the machine's cores); the λ-reuse
-    /// comparison always runs alone
-    #[arg(long, value_parser = clap::value_parser!(u32).range(1..=256))]
-    jobs: Option<u32>,
+    /// Programs run at a time (default 1: each run has the machine to
+    /// itself, and its times are its own); the λ-reuse comparison always
+    /// runs alone
+    #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..=256))]
+    jobs: u32,
 }
 
 /// The options only Newton-ADI uses (their clap ids): given on the command
@@ -1034,20 +1036,14 @@ fn main() -> ExitCode {
         }
     }
     let res = match &top.command {
-        Some(Command::Study(s)) => {
-            let jobs = s.jobs.map_or_else(
-                || std::thread::available_parallelism().map_or(1, |c| c.get()),
-                |j| j as usize,
-            );
-            study::run_study(
-                &s.study,
-                &s.out,
-                s.page.as_deref(),
-                s.quiet,
-                s.render_only,
-                jobs,
-            )
-        }
+        Some(Command::Study(s)) => study::run_study(
+            &s.study,
+            &s.out,
+            s.page.as_deref(),
+            s.quiet,
+            s.render_only,
+            s.jobs as usize,
+        ),
         Some(Command::Spectrum(s)) => spectrum_cmd::run(s),
         Some(Command::Simulate(s)) => simulate_cmd::run(s),
         None => run(&top.solve),

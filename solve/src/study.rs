@@ -64,6 +64,12 @@ pub struct Study {
     /// false: `solve`'s defaults (residual form, inexact Newton).
     #[serde(default = "d_true")]
     pub paper_algorithm: bool,
+    /// Check every feedback's closed loop by its spectrum (`solve`'s
+    /// default; the page's runs table says stable or not). Default true;
+    /// false: `--no-spectra` for every `solve` call, the study then measures
+    /// only the Riccati solves (as its first timings did).
+    #[serde(default = "d_true")]
+    pub spectra: bool,
     /// Markdown appended to the results page (discussion).
     #[serde(default)]
     pub notes: String,
@@ -133,6 +139,9 @@ impl Study {
         ];
         if self.paper_algorithm {
             a.extend(["--newton-form", "kleinman", "--no-inexact"].map(String::from));
+        }
+        if !self.spectra {
+            a.push("--no-spectra".into());
         }
         a.extend(self.solve_args.iter().cloned());
         a
@@ -983,7 +992,7 @@ fn render(
     for (l, f) in figs2 {
         let _ = writeln!(s, "![Fig. 2, λ = {}](figures/{f})\n", fmt_l(*l));
     }
-    let _ = writeln!(s, "## Runs\n\n| run | set | λ | tol_ADI | status | Newton | ADI total | ADI avg | final rel. change | final residual | shifts s | factor s | solves s | total s | peak MiB |\n| --- | --- | ---: | ---: | --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |");
+    let _ = writeln!(s, "## Runs\n\n| run | set | λ | tol_ADI | status | Newton | ADI total | ADI avg | final rel. change | final residual | closed loop | shifts s | factor s | solves s | spectra s | total s | peak MiB |\n| --- | --- | ---: | ---: | --- | ---: | ---: | ---: | ---: | ---: | --- | ---: | ---: | ---: | ---: | ---: | ---: |");
     let kinds = runs
         .iter()
         .map(|r| (r, "λ list"))
@@ -996,7 +1005,7 @@ fn render(
             .unwrap_or_else(|| sec(rep, "total_so_far"));
         let _ = writeln!(
             s,
-            "| {kind} | {} | {} | {:e} | {} | {} | {} | {:.1} | {:.2e} | {:.2e} | {:.1} | {:.1} | {:.1} | {:.1} | {:.0} |",
+            "| {kind} | {} | {} | {:e} | {} | {} | {} | {:.1} | {:.2e} | {:.2e} | {} | {:.1} | {:.1} | {:.1} | {:.1} | {:.1} | {:.0} |",
             r.set,
             fmt_l(r.lambda),
             r.adi_tol,
@@ -1006,9 +1015,15 @@ fn render(
             r.adi_total() as f64 / r.newton_steps().max(1) as f64,
             r.rel_change.last().copied().unwrap_or(f64::NAN),
             r.residual.last().copied().unwrap_or(f64::NAN),
+            match rep["closed_loop_stable"].as_bool() {
+                Some(true) => "stable",
+                Some(false) => "**unstable**",
+                None => "not checked",
+            },
             sec(rep, "shifts"),
             sec(rep, "factorizations"),
             sec(rep, "solves"),
+            sec(rep, "spectra"),
             own,
             rep["peak_memory_bytes"].as_f64().unwrap_or(0.0) / 1048576.0
         );

@@ -115,6 +115,43 @@ pub struct NewtonOptions {
     /// Independent computations at once (1 or 2 threads): Penzl's two
     /// Arnoldi processes.
     pub lanes: usize,
+    /// Penzl's shifts of the open loop, kept for the next run on the same
+    /// operator (see [`PenzlMemo`]); off by default.
+    pub penzl_memo: PenzlMemo,
+}
+
+/// Penzl's shifts (and what his heuristic saw) of the open loop `(A, M)`,
+/// shared by runs on the same operator that start from K0 = 0: their
+/// initial closed loop is the same whatever λ, so a λ list computes them
+/// once. Enabled by whoever knows the runs share the operator (`solve`'s λ
+/// list); the key is the rest of what the shifts depend on.
+#[derive(Clone, Debug, Default)]
+pub struct PenzlMemo(Option<std::sync::Arc<std::sync::Mutex<Vec<PenzlMemoEntry>>>>);
+
+/// (kp, km, l0, transposed), the shifts and the heuristic's record.
+type PenzlMemoEntry = ((usize, usize, usize, bool), Vec<c64>, ShiftInfo);
+
+impl PenzlMemo {
+    /// A memo that keeps what it is given (for runs on one operator).
+    pub fn enabled() -> PenzlMemo {
+        PenzlMemo(Some(Default::default()))
+    }
+
+    /// The open loop's shifts for `key`, computed by `penzl` unless known.
+    pub fn get_or<E>(
+        &self,
+        key: (usize, usize, usize, bool),
+        penzl: impl FnOnce() -> std::result::Result<(Vec<c64>, ShiftInfo), E>,
+    ) -> std::result::Result<(Vec<c64>, ShiftInfo), E> {
+        let Some(memo) = &self.0 else { return penzl() };
+        let lock = || memo.lock().unwrap_or_else(|e| e.into_inner());
+        if let Some((_, s, i)) = lock().iter().find(|e| e.0 == key) {
+            return Ok((s.clone(), i.clone()));
+        }
+        let (s, i) = penzl()?;
+        lock().push((key, s.clone(), i.clone()));
+        Ok((s, i))
+    }
 }
 
 impl Default for NewtonOptions {
@@ -138,6 +175,7 @@ impl Default for NewtonOptions {
             form: NewtonForm::Residual,
             radi_shifts: Default::default(),
             lanes: crate::analysis::spectrum::SpectrumOptions::default().lanes,
+            penzl_memo: PenzlMemo::default(),
         }
     }
 }

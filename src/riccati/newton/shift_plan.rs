@@ -45,7 +45,15 @@ impl ShiftPlan {
         let cl = ClosedLoop::new(op, problem.trans, kt.cloned(), problem.bq.clone());
         let (shifts, mode) = match &opts.shifts {
             ShiftSource::Penzl { kp, km, l0 } => {
-                let (s, i) = shifts::penzl_lanes(&cl, *kp, *km, *l0, opts.lanes)?;
+                let penzl = || shifts::penzl_lanes(&cl, *kp, *km, *l0, opts.lanes);
+                let (s, i) = match kt {
+                    // the open loop: the same for every λ
+                    None => {
+                        let key = (*kp, *km, *l0, problem.trans == crate::operator::Trans::T);
+                        opts.penzl_memo.get_or(key, penzl)?
+                    }
+                    Some(_) => penzl()?,
+                };
                 info = i;
                 (shifts::fit_capacity(&s, op.capacity()), ShiftMode::Fixed)
             }
