@@ -1084,3 +1084,56 @@ fn render(
     }
     s
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn sh(script: &str) -> Job {
+        Job {
+            prog: PathBuf::from("/bin/sh"),
+            args: vec!["-c".into(), script.into()],
+        }
+    }
+
+    /// Jobs side by side: the results in the jobs' order whatever finishes
+    /// first, exit code 1 a result; any other code fails the batch, naming
+    /// the program, and no job starts after it.
+    #[test]
+    fn jobs_run_side_by_side_in_order() {
+        let jobs = [
+            sh("sleep 0.4; exit 0"),
+            sh("sleep 0.4; exit 1"),
+            sh("exit 0"),
+        ];
+        let t = Instant::now();
+        let done = run_jobs(&jobs, 2, true).unwrap();
+        assert_eq!(done.iter().map(|d| d.0).collect::<Vec<_>>(), [0, 1, 0]);
+        // one after the other would take at least 0.8 s
+        let took = t.elapsed().as_secs_f64();
+        assert!(done[0].1 >= 0.4 && took < 0.75, "{took} s");
+        let dir = std::env::temp_dir().join(format!("flowlqr-jobs-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        let mark = dir.join("late");
+        let late = format!("mkdir -p {} && touch {}", dir.display(), mark.display());
+        let jobs = [sh("exit 3"), sh("sleep 0.2"), sh(&late)];
+        let err = run_jobs(&jobs, 2, true).unwrap_err().to_string();
+        assert!(err.contains("/bin/sh") && err.contains("exit 3"), "{err}");
+        assert!(!mark.exists(), "a job started after the failure");
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+
+    /// `"spectra": false` turns every solve call's closed-loop check off.
+    #[test]
+    fn spectra_key_reaches_the_solve_calls() {
+        let read = |extra: &str| -> Study {
+            serde_json::from_str(&format!(
+                r#"{{"level": "tiny", "sets": [{{"name": "I", "re": 1, "sc": 1}}], "lambdas": [1]{extra}}}"#
+            ))
+            .unwrap()
+        };
+        let call = |s: &Study| s.solve_call(Path::new("b"), Path::new("o"), "1", 1e-7);
+        assert!(!call(&read("")).contains(&"--no-spectra".to_string()));
+        assert!(call(&read(r#", "spectra": false"#)).contains(&"--no-spectra".to_string()));
+    }
+}
