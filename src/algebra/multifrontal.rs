@@ -14,6 +14,12 @@
 //! the structure never changes, and the Schur complement goes to the parent
 //! front.
 //!
+//! A solve goes over two cores ([`Symbolic::solve_in_place`]): an even
+//! number of columns half on each; an odd one along a cut of the supernodal
+//! tree ([`TreeSplit`]) into two sets of whole subtrees, one per core, and
+//! the top above them after. On one core the solve follows the same cut, so
+//! the result does not depend on the cores it got.
+//!
 //! Pivoting restricted to a front is not always stable (a zero pressure
 //! diagonal whose velocities come later, a tiny pivot): a pivot that is zero,
 //! not finite or leaves a multiplier above [`MAX_MULTIPLIER`] fails the
@@ -468,19 +474,10 @@ impl Symbolic {
                     c[i] = zero;
                 }
             }
-            std::thread::scope(|scope| {
-                scope.spawn(|| {
-                    let mut ws2 = self.solve_workspace();
-                    forward(self, num, &mut w2, &mut ws2, &split.parts[1]);
-                });
-                forward(self, num, w, &mut ws, &split.parts[0]);
-            });
+            self.parts_side_by_side(forward, num, w, &mut w2, &mut ws, split);
             for (c, c2) in w.chunks_exact_mut(n).zip(w2.chunks_exact(n)) {
                 for &i in &split.top_cols {
                     c[i] += c2[i];
-                }
-                for &i in &split.second_cols {
-                    c[i] = c2[i];
                 }
             }
         } else {
@@ -505,21 +502,32 @@ impl Symbolic {
         backward(self, num, w, &mut ws, &split.top);
         if two_cores {
             let mut w2 = w.to_vec();
-            std::thread::scope(|scope| {
-                scope.spawn(|| {
-                    let mut ws2 = self.solve_workspace();
-                    backward(self, num, &mut w2, &mut ws2, &split.parts[1]);
-                });
-                backward(self, num, w, &mut ws, &split.parts[0]);
-            });
-            for (c, c2) in w.chunks_exact_mut(n).zip(w2.chunks_exact(n)) {
-                for &i in &split.second_cols {
-                    c[i] = c2[i];
-                }
-            }
+            self.parts_side_by_side(backward, num, w, &mut w2, &mut ws, split);
         } else {
             backward(self, num, w, &mut ws, &split.parts[0]);
             backward(self, num, w, &mut ws, &split.parts[1]);
+        }
+    }
+
+    /// `pass` over the first part on `w` and over the second on `w2` at
+    /// once, then the second part's columns from `w2` into `w`.
+    fn parts_side_by_side<T: Scalar>(
+        &self,
+        pass: Pass<T>,
+        num: &Numeric<T>,
+        w: &mut [T],
+        w2: &mut [T],
+        ws: &mut SolveWorkspace<T>,
+        split: &TreeSplit,
+    ) {
+        std::thread::scope(|scope| {
+            scope.spawn(|| pass(self, num, w2, &mut self.solve_workspace(), &split.parts[1]));
+            pass(self, num, w, ws, &split.parts[0]);
+        });
+        for (c, c2) in w.chunks_exact_mut(self.n).zip(w2.chunks_exact(self.n)) {
+            for &i in &split.second_cols {
+                c[i] = c2[i];
+            }
         }
     }
 
@@ -580,18 +588,11 @@ impl Symbolic {
                     let yj = y[j];
                     axpy_neg(&mut y[j + 1..k], yj, &ls[j * f + j + 1..j * f + k]);
                 }
-                if r > 0 {
-                    let g = &mut ws.gathered[..r];
-                    for (gt, &row) in g.iter_mut().zip(rows) {
-                        *gt = w[row];
-                    }
+                update_rows(w, rows, &mut ws.gathered[..r], |g| {
                     for j in 0..k {
                         axpy_neg(g, y[j], &ls[j * f + k..(j + 1) * f]);
                     }
-                    for (gt, &row) in g.iter().zip(rows) {
-                        w[row] = *gt;
-                    }
-                }
+                });
                 w[b..b + k].copy_from_slice(y);
             }
         }
@@ -610,10 +611,7 @@ impl Symbolic {
             let (b, k, rows, ls, us) = self.blocks(num, s);
             let (r, f) = (rows.len(), k + rows.len());
             for w in w.chunks_exact_mut(self.n) {
-                let g = &mut ws.gathered[..r];
-                for (gt, &row) in g.iter_mut().zip(rows) {
-                    *gt = w[row];
-                }
+                let g = gather(w, rows, &mut ws.gathered[..r]);
                 let x = &mut w[b..b + k];
                 if r > 0 {
                     for (i, xi) in x.iter_mut().enumerate() {
@@ -648,18 +646,11 @@ impl Symbolic {
                     y[j] = acc / ls[j * f + j];
                 }
                 w[b..b + k].copy_from_slice(y);
-                if r > 0 {
-                    let g = &mut ws.gathered[..r];
-                    for (gt, &row) in g.iter_mut().zip(rows) {
-                        *gt = w[row];
-                    }
+                update_rows(w, rows, &mut ws.gathered[..r], |g| {
                     for (i, &yi) in y.iter().enumerate() {
                         axpy_neg(g, yi, &us[i * r..(i + 1) * r]);
                     }
-                    for (gt, &row) in g.iter().zip(rows) {
-                        w[row] = *gt;
-                    }
-                }
+                });
             }
         }
     }
@@ -677,10 +668,7 @@ impl Symbolic {
             let (b, k, rows, ls, _) = self.blocks(num, s);
             let (r, f) = (rows.len(), k + rows.len());
             for w in w.chunks_exact_mut(self.n) {
-                let g = &mut ws.gathered[..r];
-                for (gt, &row) in g.iter_mut().zip(rows) {
-                    *gt = w[row];
-                }
+                let g = gather(w, rows, &mut ws.gathered[..r]);
                 let v = &mut ws.tmp[..k];
                 v.copy_from_slice(&w[b..b + k]);
                 for j in (0..k).rev() {
@@ -693,6 +681,28 @@ impl Symbolic {
                 }
             }
         }
+    }
+}
+
+/// `g <- w[rows]`.
+#[inline(always)]
+fn gather<'a, T: Scalar>(w: &[T], rows: &[usize], g: &'a mut [T]) -> &'a mut [T] {
+    for (gt, &row) in g.iter_mut().zip(rows) {
+        *gt = w[row];
+    }
+    g
+}
+
+/// `w[rows] <- update(w[rows])`, the rows gathered into `g` and scattered
+/// back (nothing when there are none).
+#[inline(always)]
+fn update_rows<T: Scalar>(w: &mut [T], rows: &[usize], g: &mut [T], update: impl FnOnce(&mut [T])) {
+    if rows.is_empty() {
+        return;
+    }
+    update(gather(w, rows, g));
+    for (gt, &row) in g.iter().zip(rows) {
+        w[row] = *gt;
     }
 }
 
