@@ -16,7 +16,7 @@
 //!
 //! A solve goes over two cores ([`Symbolic::solve_in_place`]): an even
 //! number of columns half on each; an odd one along a cut of the supernodal
-//! tree ([`TreeSplit`]) into two sets of whole subtrees, one per core, and
+//! tree (`TreeSplit`) into two sets of whole subtrees, one per core, and
 //! the top above them after. On one core the solve follows the same cut, so
 //! the result does not depend on the cores it got.
 //!
