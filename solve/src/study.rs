@@ -1,8 +1,8 @@
 //! `solve study STUDY.json --out DIR`: the seed paper's numerical study
 //! (Sect. 3) as one batch. For each (Re, Sc) set it runs `assemble` once and
 //! `solve --lambda L1,L2,...` once (so factorizations are shared across λ),
-//! then the ADI-tolerance study of one set, the separate-run comparison of the
-//! λ reuse, and renders the figures (Fig. 2 per λ, Fig. 3a/3b) and the page
+//! the ADI-tolerance study of one set and the separate-run comparison of the
+//! λ reuse (see [`run_all`] for the order), and renders the figures (Fig. 2 per λ, Fig. 3a/3b) and the page
 //! `results.md` with tables and the paper's qualitative findings checked on
 //! our numbers. Every step is a separate process, as in a user's script, so
 //! each report has its own time and peak memory.
