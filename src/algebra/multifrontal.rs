@@ -99,128 +99,29 @@ impl Symbolic {
                 a.nrows, a.ncols
             ));
         }
-        let upper = symmetric_upper_pattern(a);
-        let (pf, pi) = match zero_diagonal {
-            Some(z) => paired_ordering(&upper, z),
-            None => crate::algebra::ordering::amd_sym(&upper),
-        };
-        let params = CholeskySymbolicParams {
-            // (FORCE_SUPERNODAL still gives a simplicial structure where the
-            // factorization has no flops, e.g. a diagonal matrix)
-            supernodal_flop_ratio_threshold: SupernodalThreshold(-1.0),
-            ..Default::default()
-        };
-        let sym = factorize_symbolic_cholesky(
-            upper.symbolic(),
-            Side::Upper,
-            SymmetricOrdering::Custom(faer::perm::PermRef::new_checked(&pf, &pi, n)),
-            params,
-        )
-        .map_err(|e| format!("symbolic analysis failed: {e:?}"))?;
-        let (fwd, inv) = match sym.perm() {
-            Some(p) => {
-                let (f, i) = p.arrays();
-                (f.to_vec(), i.to_vec())
-            }
-            None => ((0..n).collect(), (0..n).collect()),
-        };
-        let SymbolicCholeskyRaw::Supernodal(sn) = sym.raw() else {
-            return Err("faer gave a simplicial structure".into());
-        };
-        let ns = sn.n_supernodes();
-        let mut begin: Vec<usize> = sn.supernode_begin().to_vec();
-        begin.push(n);
-        let rows_ptr: Vec<usize> = sn.col_ptr_for_row_idx()[..=ns].to_vec();
-        let rows: Vec<usize> = sn.row_idx()[..rows_ptr[ns]].to_vec();
+        let st = Structure::of(a, zero_diagonal)?;
+        let ns = st.begin.len() - 1;
         let mut sn_of = vec![0usize; n];
         for s in 0..ns {
-            sn_of[begin[s]..begin[s + 1]].fill(s);
+            sn_of[st.begin[s]..st.begin[s + 1]].fill(s);
         }
-        // supernodal elimination tree
-        let mut parent = vec![usize::MAX; ns];
-        let mut nchild = vec![0usize; ns + 1];
-        for s in 0..ns {
-            if rows_ptr[s] < rows_ptr[s + 1] {
-                let p = sn_of[rows[rows_ptr[s]]];
-                if p <= s {
-                    return Err("supernodal tree is not topologically ordered".into());
-                }
-                parent[s] = p;
-                nchild[p + 1] += 1;
-            }
-        }
-        for s in 0..ns {
-            nchild[s + 1] += nchild[s];
-        }
-        let children_ptr = nchild.clone();
-        let mut next = nchild;
-        let mut children = vec![0usize; children_ptr[ns]];
-        for s in 0..ns {
-            if parent[s] != usize::MAX {
-                children[next[parent[s]]] = s;
-                next[parent[s]] += 1;
-            }
-        }
-        // where each entry of `a` lands
-        let front_pos = |s: usize, g: usize| -> Option<usize> {
-            let (b, e) = (begin[s], begin[s + 1]);
-            if (b..e).contains(&g) {
-                return Some(g - b);
-            }
-            rows[rows_ptr[s]..rows_ptr[s + 1]]
-                .binary_search(&g)
-                .ok()
-                .map(|t| e - b + t)
-        };
-        let mut per: Vec<Vec<(u32, u32)>> = vec![Vec::new(); ns];
-        let mut max_front = 0;
-        let mut max_cols = 0;
-        for s in 0..ns {
-            let f = begin[s + 1] - begin[s] + rows_ptr[s + 1] - rows_ptr[s];
-            max_front = max_front.max(f);
-            max_cols = max_cols.max(begin[s + 1] - begin[s]);
-        }
+        let (parent, children_ptr, children) = st.tree(&sn_of)?;
+        let (max_front, max_cols) = st.largest_front();
         if max_front as u64 * max_front as u64 > u32::MAX as u64 || a.nnz() > u32::MAX as usize {
             return Err("fronts too large for this implementation".into());
         }
-        for j in 0..n {
-            let (ri, _) = a.col(j);
-            for (k, &i) in (a.colptr[j]..).zip(ri) {
-                let (pi, pj) = (inv[i], inv[j]);
-                let s = sn_of[pi.min(pj)];
-                let f = begin[s + 1] - begin[s] + rows_ptr[s + 1] - rows_ptr[s];
-                let (Some(li), Some(lj)) = (front_pos(s, pi), front_pos(s, pj)) else {
-                    return Err(format!("entry ({i}, {j}) outside the symbolic structure"));
-                };
-                per[s].push((k as u32, (lj * f + li) as u32));
-            }
-        }
-        let mut assembly_ptr = vec![0usize; ns + 1];
-        for s in 0..ns {
-            assembly_ptr[s + 1] = assembly_ptr[s] + per[s].len();
-        }
-        let assembly: Vec<(u32, u32)> = per.into_iter().flatten().collect();
+        let (assembly_ptr, assembly) = st.assembly_map(a, &sn_of)?;
         let post = postorder(&parent, &children_ptr, &children);
-        let stack_len = {
-            let (mut top, mut peak) = (0usize, 0usize);
-            let cb = |s: usize| (rows_ptr[s + 1] - rows_ptr[s]).pow(2);
-            for &s in &post {
-                for &c in &children[children_ptr[s]..children_ptr[s + 1]] {
-                    top -= cb(c);
-                }
-                top += cb(s);
-                peak = peak.max(top);
-            }
-            peak
-        };
-        let (mut l_ptr, mut u_ptr) = (vec![0usize; ns + 1], vec![0usize; ns + 1]);
-        for s in 0..ns {
-            let k = begin[s + 1] - begin[s];
-            let r = rows_ptr[s + 1] - rows_ptr[s];
-            l_ptr[s + 1] = l_ptr[s] + (k + r) * k;
-            u_ptr[s + 1] = u_ptr[s] + k * r;
-        }
-        let split = TreeSplit::new(&begin, &parent, &children_ptr, &children, &l_ptr, &u_ptr);
+        let stack_len = st.stack_len(&post, &children_ptr, &children);
+        let (l_ptr, u_ptr) = st.block_offsets();
+        let split = TreeSplit::new(&st.begin, &parent, &children_ptr, &children, &l_ptr, &u_ptr);
+        let Structure {
+            fwd,
+            inv,
+            begin,
+            rows_ptr,
+            rows,
+        } = st;
         Ok(Symbolic {
             split,
             n,
@@ -681,6 +582,184 @@ impl Symbolic {
                 }
             }
         }
+    }
+}
+
+/// The supernodal structure of a pattern: the ordering (`fwd`, `inv`), each
+/// supernode's columns (`begin`) and rows below its diagonal block
+/// (`rows[rows_ptr[s]..rows_ptr[s + 1]]`, permuted, sorted).
+struct Structure {
+    fwd: Vec<usize>,
+    inv: Vec<usize>,
+    begin: Vec<usize>,
+    rows_ptr: Vec<usize>,
+    rows: Vec<usize>,
+}
+
+impl Structure {
+    /// The AMD ordering of `A + A^T` (or, with `zero_diagonal`, the one that
+    /// puts each such unknown after a neighbour, see [`paired_ordering`])
+    /// and faer's supernodal symbolic Cholesky of it, relaxed supernodes.
+    fn of(a: &Csc, zero_diagonal: Option<&[bool]>) -> Result<Structure, String> {
+        let n = a.nrows;
+        let upper = symmetric_upper_pattern(a);
+        let (pf, pi) = match zero_diagonal {
+            Some(z) => paired_ordering(&upper, z),
+            None => crate::algebra::ordering::amd_sym(&upper),
+        };
+        let params = CholeskySymbolicParams {
+            // (FORCE_SUPERNODAL still gives a simplicial structure where the
+            // factorization has no flops, e.g. a diagonal matrix)
+            supernodal_flop_ratio_threshold: SupernodalThreshold(-1.0),
+            ..Default::default()
+        };
+        let sym = factorize_symbolic_cholesky(
+            upper.symbolic(),
+            Side::Upper,
+            SymmetricOrdering::Custom(faer::perm::PermRef::new_checked(&pf, &pi, n)),
+            params,
+        )
+        .map_err(|e| format!("symbolic analysis failed: {e:?}"))?;
+        let (fwd, inv) = match sym.perm() {
+            Some(p) => {
+                let (f, i) = p.arrays();
+                (f.to_vec(), i.to_vec())
+            }
+            None => ((0..n).collect(), (0..n).collect()),
+        };
+        let SymbolicCholeskyRaw::Supernodal(sn) = sym.raw() else {
+            return Err("faer gave a simplicial structure".into());
+        };
+        let ns = sn.n_supernodes();
+        let mut begin: Vec<usize> = sn.supernode_begin().to_vec();
+        begin.push(n);
+        let rows_ptr: Vec<usize> = sn.col_ptr_for_row_idx()[..=ns].to_vec();
+        let rows: Vec<usize> = sn.row_idx()[..rows_ptr[ns]].to_vec();
+        Ok(Structure {
+            fwd,
+            inv,
+            begin,
+            rows_ptr,
+            rows,
+        })
+    }
+
+    fn cols(&self, s: usize) -> usize {
+        self.begin[s + 1] - self.begin[s]
+    }
+
+    fn rows_below(&self, s: usize) -> usize {
+        self.rows_ptr[s + 1] - self.rows_ptr[s]
+    }
+
+    /// The supernodal elimination tree: each supernode's parent (the one
+    /// holding its first row below; `usize::MAX` for a root) and children
+    /// lists. `sn_of[j]`: the supernode of column `j`.
+    #[allow(clippy::type_complexity)]
+    fn tree(&self, sn_of: &[usize]) -> Result<(Vec<usize>, Vec<usize>, Vec<usize>), String> {
+        let ns = self.begin.len() - 1;
+        let mut parent = vec![usize::MAX; ns];
+        let mut nchild = vec![0usize; ns + 1];
+        for s in 0..ns {
+            if self.rows_below(s) > 0 {
+                let p = sn_of[self.rows[self.rows_ptr[s]]];
+                if p <= s {
+                    return Err("supernodal tree is not topologically ordered".into());
+                }
+                parent[s] = p;
+                nchild[p + 1] += 1;
+            }
+        }
+        for s in 0..ns {
+            nchild[s + 1] += nchild[s];
+        }
+        let children_ptr = nchild.clone();
+        let mut next = nchild;
+        let mut children = vec![0usize; children_ptr[ns]];
+        for s in 0..ns {
+            if parent[s] != usize::MAX {
+                children[next[parent[s]]] = s;
+                next[parent[s]] += 1;
+            }
+        }
+        Ok((parent, children_ptr, children))
+    }
+
+    /// The largest front (columns and rows below) and supernode width.
+    fn largest_front(&self) -> (usize, usize) {
+        (0..self.begin.len() - 1).fold((0, 0), |(f, c), s| {
+            (
+                f.max(self.cols(s) + self.rows_below(s)),
+                c.max(self.cols(s)),
+            )
+        })
+    }
+
+    /// Where each entry of `a` lands: per supernode `s` the pairs (index
+    /// into `a`'s values, position in the front, column-major) from
+    /// `assembly_ptr[s]` on.
+    #[allow(clippy::type_complexity)]
+    fn assembly_map(
+        &self,
+        a: &Csc,
+        sn_of: &[usize],
+    ) -> Result<(Vec<usize>, Vec<(u32, u32)>), String> {
+        let ns = self.begin.len() - 1;
+        let front_pos = |s: usize, g: usize| -> Option<usize> {
+            let (b, e) = (self.begin[s], self.begin[s + 1]);
+            if (b..e).contains(&g) {
+                return Some(g - b);
+            }
+            self.rows[self.rows_ptr[s]..self.rows_ptr[s + 1]]
+                .binary_search(&g)
+                .ok()
+                .map(|t| e - b + t)
+        };
+        let mut per: Vec<Vec<(u32, u32)>> = vec![Vec::new(); ns];
+        for j in 0..a.ncols {
+            let (ri, _) = a.col(j);
+            for (k, &i) in (a.colptr[j]..).zip(ri) {
+                let (pi, pj) = (self.inv[i], self.inv[j]);
+                let s = sn_of[pi.min(pj)];
+                let f = self.cols(s) + self.rows_below(s);
+                let (Some(li), Some(lj)) = (front_pos(s, pi), front_pos(s, pj)) else {
+                    return Err(format!("entry ({i}, {j}) outside the symbolic structure"));
+                };
+                per[s].push((k as u32, (lj * f + li) as u32));
+            }
+        }
+        let mut assembly_ptr = vec![0usize; ns + 1];
+        for s in 0..ns {
+            assembly_ptr[s + 1] = assembly_ptr[s] + per[s].len();
+        }
+        Ok((assembly_ptr, per.into_iter().flatten().collect()))
+    }
+
+    /// The largest size the stack of contribution blocks takes when the
+    /// supernodes are factored in the order `post`.
+    fn stack_len(&self, post: &[usize], children_ptr: &[usize], children: &[usize]) -> usize {
+        let (mut top, mut peak) = (0usize, 0usize);
+        let cb = |s: usize| self.rows_below(s).pow(2);
+        for &s in post {
+            for &c in &children[children_ptr[s]..children_ptr[s + 1]] {
+                top -= cb(c);
+            }
+            top += cb(s);
+            peak = peak.max(top);
+        }
+        peak
+    }
+
+    /// Offsets of each supernode's `L` block (`f x k`) and `U12` (`k x r`).
+    fn block_offsets(&self) -> (Vec<usize>, Vec<usize>) {
+        let ns = self.begin.len() - 1;
+        let (mut l_ptr, mut u_ptr) = (vec![0usize; ns + 1], vec![0usize; ns + 1]);
+        for s in 0..ns {
+            let (k, r) = (self.cols(s), self.rows_below(s));
+            l_ptr[s + 1] = l_ptr[s] + (k + r) * k;
+            u_ptr[s + 1] = u_ptr[s] + k * r;
+        }
+        (l_ptr, u_ptr)
     }
 }
 
