@@ -629,6 +629,40 @@ pub fn run_study(
     Ok(outcome.code)
 }
 
+/// Where the study's files go under its output directory.
+struct Layout<'a> {
+    out: &'a Path,
+}
+
+impl Layout<'_> {
+    fn bundle(&self, set: &str) -> PathBuf {
+        self.out.join("bundles").join(set)
+    }
+    /// A set's call with every λ.
+    fn set_dir(&self, set: &str) -> PathBuf {
+        self.out.join("runs").join(set)
+    }
+    /// The report of one λ of a set's call.
+    fn set_report(&self, study: &Study, set: &str, l: f64) -> PathBuf {
+        let d = self.set_dir(set);
+        if study.lambdas.len() > 1 {
+            d.join(format!("lambda_{}", fmt_l(l))).join("report.json")
+        } else {
+            d.join("report.json")
+        }
+    }
+    /// A set's separate call for one λ (the λ-reuse comparison).
+    fn separate_dir(&self, set: &str, l: f64) -> PathBuf {
+        self.out
+            .join("separate")
+            .join(set)
+            .join(format!("lambda_{}", fmt_l(l)))
+    }
+    fn adi_dir(&self, tol: f64) -> PathBuf {
+        self.out.join("adi").join(format!("tol_{tol:e}"))
+    }
+}
+
 /// Every program of the study, in four phases: the bundles (side by side),
 /// the runs whose times are not compared (side by side), the λ-reuse
 /// comparison (alone), and the ADI runs that repeat a separate run (copied).
@@ -638,16 +672,12 @@ fn run_all(
     runner: &Runner,
     previous: Option<&Value>,
 ) -> Result<Outcome> {
-    let asm = if runner.render_only {
-        PathBuf::from("assemble")
-    } else {
-        sibling("assemble")?
-    };
+    let at = Layout { out };
     let solve =
         std::env::current_exe().map_err(|e| Error::Input(format!("cannot locate solve: {e}")))?;
-    let job = |args: Vec<String>| Job {
+    let job = |bundle: &str, dir: &Path, lambdas: &str, tol: f64| Job {
         prog: solve.clone(),
-        args,
+        args: study.solve_call(&at.bundle(bundle), dir, lambdas, tol),
     };
     let lam_list = study
         .lambdas
@@ -655,132 +685,63 @@ fn run_all(
         .map(|l| fmt_l(*l))
         .collect::<Vec<_>>()
         .join(",");
-    let bundle = |name: &str| out.join("bundles").join(name);
-    // 1. the bundles
-    let assembled = runner.side_by_side(
-        &study
-            .sets
-            .iter()
-            .map(|set| Job {
-                prog: asm.clone(),
-                args: vec![
-                    "--level".into(),
-                    study.level.clone(),
-                    "--re".into(),
-                    set.re.to_string(),
-                    "--sc".into(),
-                    set.sc.to_string(),
-                    "--out".into(),
-                    bundle(&set.name).display().to_string(),
-                    "--quiet".into(),
-                ],
-            })
-            .collect::<Vec<_>>(),
-    )?;
-    let mut asm_info = Vec::new();
-    for (set, &(_, ta)) in study.sets.iter().zip(&assembled) {
-        let man = read_json(&bundle(&set.name).join("problem.json"))?;
-        let ta = if runner.render_only {
-            man["timing_s"]
-                .as_object()
-                .map(|m| m.values().filter_map(|v| v.as_f64()).sum())
-                .unwrap_or(0.0)
-        } else {
-            ta
-        };
-        asm_info.push((set.name.clone(), man, ta));
-    }
-    // 2. one call per set with all λ, and the ADI study's runs (those that
-    // are not the separate run of the same command, copied in 4.)
+    let asm_info = assemble_sets(study, &at, runner)?;
+    // the reuse set's one call runs with its separate calls, alone; the ADI
+    // study's run that is one of those is copied from it
     let reuse_set = study.reuse_set.as_ref().filter(|_| study.lambdas.len() > 1);
-    let set_dir = |name: &str| out.join("runs").join(name);
-    let set_job =
-        |name: &str| job(study.solve_call(&bundle(name), &set_dir(name), &lam_list, study.adi_tol));
-    let separate_dir = |name: &str, l: f64| {
-        out.join("separate")
-            .join(name)
-            .join(format!("lambda_{}", fmt_l(l)))
-    };
     let copied = |a: &AdiStudy, tol: f64| {
         reuse_set.map(String::as_str) == Some(a.set.as_str())
             && tol == study.adi_tol
             && study.lambdas.contains(&a.lambda)
     };
-    let adi_dir = |tol: f64| out.join("adi").join(format!("tol_{tol:e}"));
+    let set_job = |name: &str| job(name, &at.set_dir(name), &lam_list, study.adi_tol);
     let mut free: Vec<Job> = study
         .sets
         .iter()
         .filter(|s| Some(&s.name) != reuse_set)
         .map(|s| set_job(&s.name))
         .collect();
-    let n_sets = free.len();
     if let Some(a) = &study.adi_study {
         for &tol in a.adi_tols.iter().filter(|&&t| !copied(a, t)) {
-            free.push(job(study.solve_call(
-                &bundle(&a.set),
-                &adi_dir(tol),
-                &fmt_l(a.lambda),
-                tol,
-            )));
+            free.push(job(&a.set, &at.adi_dir(tol), &fmt_l(a.lambda), tol));
         }
     }
-    let done = runner.side_by_side(&free)?;
-    let mut code = done.iter().map(|d| d.0).max().unwrap_or(0);
-    let mut multi_seconds: std::collections::BTreeMap<String, f64> = study
-        .sets
-        .iter()
-        .filter(|s| Some(&s.name) != reuse_set)
-        .zip(&done[..n_sets])
-        .map(|(s, d)| (s.name.clone(), d.1))
-        .collect();
-    // 3. the λ reuse: the set's one call, then one call per λ, alone
+    let mut code = max_code(&runner.side_by_side(&free)?);
     let mut reuse = None;
     if let Some(name) = reuse_set {
         let mut alone = vec![set_job(name)];
         for &l in &study.lambdas {
-            alone.push(job(study.solve_call(
-                &bundle(name),
-                &separate_dir(name, l),
+            alone.push(job(
+                name,
+                &at.separate_dir(name, l),
                 &fmt_l(l),
                 study.adi_tol,
-            )));
+            ));
         }
         let done = runner.alone(&alone)?;
-        code = code.max(done.iter().map(|d| d.0).max().unwrap_or(0));
-        multi_seconds.insert(name.clone(), done[0].1);
-        let separate: f64 = done[1..].iter().map(|d| d.1).sum();
+        code = code.max(max_code(&done));
         reuse = Some(match previous {
             Some(p) => (
                 name.clone(),
                 p["reuse"]["one_call_seconds"].as_f64().unwrap_or(0.0),
                 p["reuse"]["separate_seconds"].as_f64().unwrap_or(0.0),
             ),
-            None => (name.clone(), done[0].1, separate),
+            None => (name.clone(), done[0].1, done[1..].iter().map(|d| d.1).sum()),
         });
     }
     let mut runs = Vec::new();
     for set in &study.sets {
         for &l in &study.lambdas {
-            let d = if study.lambdas.len() > 1 {
-                set_dir(&set.name).join(format!("lambda_{}", fmt_l(l)))
-            } else {
-                set_dir(&set.name)
-            };
-            runs.push(Run::load(
-                &d.join("report.json"),
-                &set.name,
-                l,
-                study.adi_tol,
-            )?);
+            let report = at.set_report(study, &set.name, l);
+            runs.push(Run::load(&report, &set.name, l, study.adi_tol)?);
         }
     }
-    // 4. the ADI study's run that is a separate run: its files
     let mut adi = Vec::new();
     if let Some(a) = &study.adi_study {
         for &tol in &a.adi_tols {
-            let d = adi_dir(tol);
+            let d = at.adi_dir(tol);
             if copied(a, tol) && !runner.render_only {
-                copy_files(&separate_dir(&a.set, a.lambda), &d)?;
+                copy_files(&at.separate_dir(&a.set, a.lambda), &d)?;
             }
             adi.push(Run::load(&d.join("report.json"), &a.set, a.lambda, tol)?);
         }
@@ -792,6 +753,58 @@ fn run_all(
         reuse,
         code,
     })
+}
+
+/// The worst exit code of some runs (1: a tolerance not reached).
+fn max_code(done: &[(i32, f64)]) -> i32 {
+    done.iter().map(|d| d.0).max().unwrap_or(0)
+}
+
+/// `assemble` once per set, side by side; per set its manifest and seconds
+/// (`--render-only`: the manifest's own timings).
+fn assemble_sets(
+    study: &Study,
+    at: &Layout<'_>,
+    runner: &Runner,
+) -> Result<Vec<(String, Value, f64)>> {
+    let asm = if runner.render_only {
+        PathBuf::from("assemble")
+    } else {
+        sibling("assemble")?
+    };
+    let jobs: Vec<Job> = study
+        .sets
+        .iter()
+        .map(|set| Job {
+            prog: asm.clone(),
+            args: vec![
+                "--level".into(),
+                study.level.clone(),
+                "--re".into(),
+                set.re.to_string(),
+                "--sc".into(),
+                set.sc.to_string(),
+                "--out".into(),
+                at.bundle(&set.name).display().to_string(),
+                "--quiet".into(),
+            ],
+        })
+        .collect();
+    let assembled = runner.side_by_side(&jobs)?;
+    let mut info = Vec::new();
+    for (set, &(_, ta)) in study.sets.iter().zip(&assembled) {
+        let man = read_json(&at.bundle(&set.name).join("problem.json"))?;
+        let ta = if runner.render_only {
+            man["timing_s"]
+                .as_object()
+                .map(|m| m.values().filter_map(|v| v.as_f64()).sum())
+                .unwrap_or(0.0)
+        } else {
+            ta
+        };
+        info.push((set.name.clone(), man, ta));
+    }
+    Ok(info)
 }
 
 /// The figures, the page and `study.json`.

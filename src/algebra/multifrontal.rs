@@ -285,9 +285,11 @@ impl Symbolic {
     /// supernode before the next one, so its blocks are read from memory once
     /// per solve; the rows below each diagonal block are gathered once per
     /// column and supernode, so the inner loops run over contiguous memory.
-    /// Several columns of a large system are split over two threads (a
-    /// triangular solve is bound by reading the factor, which one core does
-    /// not saturate).
+    /// A large system's solve goes over two cores when no other solve with
+    /// these factors is under way: an even number of columns half on each,
+    /// an odd one along the tree's cut (see the module docs). (A solve is a
+    /// chain of short loops over small supernodes; one core's share of the
+    /// machine's caches and memory does not limit it, two cores halve it.)
     pub fn solve_in_place<T: Scalar>(
         &self,
         num: &Numeric<T>,
