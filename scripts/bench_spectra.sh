@@ -10,7 +10,9 @@
 #   2. the reactor at level LEVEL (default `paper`, Set V; stable: only the
 #      final closed-loop check is paid), also with --lanes 1 (everything on
 #      one thread) for the ratio of the two lanes.
-# Usage: scripts/bench_spectra.sh [LEVEL]
+# With OLD_SOLVE=path/to/an/older/solve the default runs are repeated with
+# it, for "before and after" (its reports may lack the search region).
+# Usage: [OLD_SOLVE=...] scripts/bench_spectra.sh [LEVEL]
 set -euo pipefail
 cd "$(dirname "$0")/.."
 LEVEL=${1:-paper}
@@ -23,17 +25,25 @@ import json, sys
 r = json.load(open(sys.argv[2] + "/report.json"))
 s = r["seconds"]; sp = r["spectra"]
 tot = s["total_so_far"]; spec = s["spectra"]
+fin = sp.get("final") or {}
+reg = fin.get("region") or {}
+gaps = fin.get("gaps")
+cover = "" if gaps is None else f" omega_max={reg.get('omega_max', 20.0):.1f} gaps={len(gaps)}"
+verdict = r.get("closed_loop_verdict", {True: "stable", False: "unstable", None: "?"}[r["closed_loop_stable"]])
 print(f"{sys.argv[1]:<34} total={tot:6.2f}s newton={s['newton']:6.2f}s spectra={spec:6.2f}s "
       f"({100*spec/tot:4.1f} % of total) initial={r['initial_feedback']['source']:<9} "
       f"spectra: #fact={sp['stats']['factorizations_real']}+{sp['stats']['factorizations_complex']}c "
-      f"#solves={sp['stats']['solves']} stable={r['closed_loop_stable']} peak={r['peak_memory_bytes']/2**20:.0f}MiB")
+      f"#solves={sp['stats']['solves']} verdict={verdict}{cover} peak={r['peak_memory_bytes']/2**20:.0f}MiB")
 PY
 }
 . scripts/bench_lib.sh
 S=./target/release/solve
 if [ -f ../shared/data/nse-cylinder-lvl1/re300_A.mtx ]; then
   b=matrices/nse-re300
-  $S $b --out "$out/a" --quiet && show "re300 from Feed0" "$out/a"
+  $S $b --out "$out/a" --quiet && show "re300 from Feed0 (default run)" "$out/a"
+  if [ -n "${OLD_SOLVE:-}" ]; then
+    "$OLD_SOLVE" $b --out "$out/old-a" --quiet && show "  before: $OLD_SOLVE" "$out/old-a"
+  fi
   $S $b --out "$out/a0" --quiet --no-spectra && show "re300 from Feed0, --no-spectra" "$out/a0"
   ratio "with / without spectra" "$out/a" "$out/a0"
   $S $b --out "$out/b" --quiet --no-k0 && show "re300 no K0 (Bernoulli)" "$out/b"
@@ -44,7 +54,10 @@ else
   echo "NOTICE: ../shared/data absent: skipping the Re 300 runs"
 fi
 ./target/release/assemble --level "$LEVEL" --re 10 --sc 10 --out "$out/reactor" -q
-$S "$out/reactor" --out "$out/e" --quiet && show "reactor $LEVEL Set V" "$out/e"
+$S "$out/reactor" --out "$out/e" --quiet && show "reactor $LEVEL Set V (default run)" "$out/e"
+if [ -n "${OLD_SOLVE:-}" ]; then
+  "$OLD_SOLVE" "$out/reactor" --out "$out/old-e" --quiet && show "  before: $OLD_SOLVE" "$out/old-e"
+fi
 $S "$out/reactor" --out "$out/e0" --quiet --no-spectra && show "reactor $LEVEL Set V, --no-spectra" "$out/e0"
 ratio "with / without spectra" "$out/e" "$out/e0"
 $S "$out/reactor" --out "$out/e1" --quiet --lanes 1 && show "reactor $LEVEL Set V, --lanes 1" "$out/e1"

@@ -12,7 +12,7 @@
 //! | [`analysis`] | [`spectrum`] | rightmost eigenvalues of the open and closed loop |
 //! | [`system`] | | the driver: bundle -> operator -> Newton -> K |
 //! | [`output`] | [`report`], [`plot`] | reports and figures |
-//! | [`reference`] | [`dense`], [`synthetic`] | independent references and test data |
+//! | [`reference`] | [`dense`], [`spectral`], [`synthetic`] | independent references and test data |
 //!
 //! Data flows one way: matrices -> [`bundle`] -> [`operator`] ([`saddle`],
 //! [`statespace`]) -> [`newton`] -> [`adi`] (with [`shifts`]) ->
@@ -35,10 +35,10 @@ pub mod riccati;
 pub mod system;
 
 pub use algebra::{allocated, factor, lowrank, multifrontal, ordering, sparse};
-pub use analysis::{simulation, spectrum};
+pub use analysis::{region, simulation, spectrum};
 pub use error::{Error, Result};
 pub use format::{atomic, bundle, mtx};
 pub use operator::{closed_loop, saddle, statespace, MemoryBudget};
 pub use output::{plot, report};
-pub use reference::{dense, synthetic};
+pub use reference::{dense, spectral, synthetic};
 pub use riccati::{adi, bernoulli, newton, radi, radi_shifts, shifts};

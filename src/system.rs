@@ -3,6 +3,7 @@
 //! implementation: index-2 saddle point when the bundle has `G`, state space
 //! otherwise.
 
+use crate::analysis::region::{self, SearchRegion};
 use crate::analysis::spectrum::{self, Spectrum, SpectrumOptions};
 use crate::error::{Error, Result};
 use crate::format::bundle::Bundle;
@@ -95,10 +96,15 @@ impl Default for StartOptions {
 /// Where the initial gain came from and what it did.
 #[derive(Clone, Debug, Serialize)]
 pub struct InitialInfo {
-    /// `given` (bundle or file), `bernoulli`, or `zero`.
+    /// `given` (bundle or file), `bernoulli`, `radi` (a RADI run from zero:
+    /// the open loop could not be certified, the Bernoulli feedback did not
+    /// stabilize, or Newton-ADI from it did not converge), or `zero`.
     pub source: String,
     /// The unstable eigenvalues the Bernoulli gain mirrored, and where to.
     pub moved: Vec<Moved>,
+    /// Why this start was taken, when it was not the first choice.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub reason: Option<String>,
     pub seconds: f64,
 }
 
@@ -109,8 +115,10 @@ pub struct Spectra {
     pub initial: Option<Spectrum>,
     #[serde(rename = "final")]
     pub final_: Option<Spectrum>,
-    /// No eigenvalue of the closed loop with the final gain was found in the
-    /// right half plane (within the region the spectrum covers).
+    /// The closed loop with the final gain, three-valued
+    /// ([`Spectrum::verdict`]): `Some(true)` certified stable, `Some(false)`
+    /// an unstable eigenvalue found, `None` not certified (gaps remain in the
+    /// search region) or not checked (then `final_` is `None`).
     pub closed_loop_stable: Option<bool>,
     /// Seconds in spectra (factorizations included).
     pub seconds: f64,
@@ -156,6 +164,7 @@ pub fn solve_bundle_many(
         opts,
         start,
         lambdas,
+        open_region: std::sync::OnceLock::new(),
     };
     with_operator(
         b,
@@ -305,6 +314,8 @@ struct Run<'a> {
     opts: &'a NewtonOptions,
     start: &'a StartOptions,
     lambdas: &'a [f64],
+    /// The open loop's search region, once computed.
+    open_region: std::sync::OnceLock<SearchRegion>,
 }
 
 impl Run<'_> {
@@ -313,6 +324,17 @@ impl Run<'_> {
         op: &O,
         k: Option<&Mat<f64>>,
         keep_vectors: bool,
+    ) -> Result<Spectrum> {
+        self.spectrum_in(op, k, keep_vectors, None)
+    }
+
+    /// [`Run::spectrum_of`] within a known search region.
+    fn spectrum_in<O: Operator>(
+        &self,
+        op: &O,
+        k: Option<&Mat<f64>>,
+        keep_vectors: bool,
+        known_region: Option<SearchRegion>,
     ) -> Result<Spectrum> {
         // Newton's closed loop `T = (Â - Bq K)^T` for the gain `k` (rows)
         let mut cl = ClosedLoop::new(
@@ -323,9 +345,44 @@ impl Run<'_> {
         );
         let opts = SpectrumOptions {
             keep_vectors,
+            known_region,
             ..self.start.spectrum.clone()
         };
         spectrum::rightmost(&mut cl, &opts)
+    }
+
+    /// The search region of the closed loop of a Riccati solution with the
+    /// normalized residual `res` at λ: the open loop's region (computed
+    /// once) widened by [`region::riccati_margin`]. `None` (the closed loop's
+    /// own numerical range then) where the residual is unknown or the
+    /// margin does not give a smaller region.
+    fn riccati_region<O: Operator>(
+        &self,
+        op: &O,
+        lambda: f64,
+        res: Option<f64>,
+    ) -> Result<Option<SearchRegion>> {
+        let Some(res) = res.filter(|r| r.is_finite() && *r >= 0.0) else {
+            return Ok(None);
+        };
+        if self.start.spectrum.omega_max.is_some() {
+            return Ok(None);
+        }
+        let open = match self.open_region.get() {
+            Some(r) => r.clone(),
+            None => {
+                let cl = ClosedLoop::new(op, self.opts.equation.trans(), None, self.bq.clone());
+                let r = region::search_region(&cl, &self.start.spectrum.region)?;
+                let _ = self.open_region.set(r.clone());
+                r
+            }
+        };
+        let pcq = op.project(self.cq.as_ref())? * lambda.sqrt();
+        let cnorm = crate::algebra::sparse::norm2(pcq.as_ref()).powi(2);
+        let eps = region::riccati_margin(op, self.bq.as_ref(), res * cnorm)?;
+        Ok(eps
+            .is_finite()
+            .then(|| open.widened(eps, "open loop + Riccati margin")))
     }
 
     /// The initial gain: the given one (refused unless its closed loop is
@@ -343,6 +400,7 @@ impl Run<'_> {
         let info = |source: &str| InitialInfo {
             source: source.into(),
             moved: vec![],
+            reason: None,
             seconds: t.elapsed().as_secs_f64(),
         };
         if self.start.no_spectra {
@@ -351,7 +409,7 @@ impl Run<'_> {
         }
         if let Some(k0) = self.k0 {
             let sp = self.spectrum_of(op, Some(k0), false)?;
-            if !sp.stable() {
+            if sp.verdict == Some(false) {
                 return Err(Error::Input(format!(
                     "the initial feedback K0 does not stabilize: the closed loop keeps the eigenvalues {} in the right half plane",
                     sp.describe_unstable()
@@ -364,46 +422,107 @@ impl Run<'_> {
             return Ok((None, info("zero"), true));
         }
         let open = self.spectrum_of(op, None, false)?;
-        if !open.stable() {
+        if open.verdict == Some(false) {
             return Err(Error::Input(format!(
                 "the open loop is unstable, eigenvalues {} in the right half plane, and --initial zero was asked for: give a stabilizing K0 (--k0) or use --initial bernoulli",
                 open.describe_unstable()
             )));
         }
+        let mut i = info("zero");
+        if open.verdict.is_none() {
+            i.reason = Some(format!(
+                "--initial zero on an open loop that could not be certified stable (not covered: {})",
+                open.describe_gaps()
+            ));
+        }
         spectra.open_loop = Some(open);
-        Ok((None, info("zero"), false))
+        Ok((None, i, false))
     }
 
-    /// The open loop's spectrum and, when it is unstable, the Bernoulli gain
-    /// (checked by the spectrum of its closed loop).
+    /// The open loop's spectrum and, when it is not certified stable, an
+    /// initial feedback: the Bernoulli gain of the unstable eigenvalues found
+    /// (checked by the spectrum of its closed loop), or, where no unstable
+    /// eigenvalue was found but gaps remain, or the Bernoulli gain leaves an
+    /// unstable eigenvalue, the gain of a RADI run from zero (Newton-ADI
+    /// only: RADI from zero needs no stabilizing start). `None`: the open loop
+    /// is certified stable, or nothing better than zero exists.
     fn bernoulli_start<O: Operator>(
         &self,
         op: &O,
+        lambda: f64,
         spectra: &mut Spectra,
+        events: &mut dyn FnMut(Event<'_>),
     ) -> Result<Option<(Mat<f64>, InitialInfo)>> {
         let t = Instant::now();
         let open = self.spectrum_of(op, None, true)?;
-        if open.stable() {
+        if open.verdict == Some(true) {
             spectra.open_loop = Some(strip(open));
             return Ok(None);
         }
-        let init = bernoulli::initial_feedback(&*op, &open.unstable(), self.bq)?;
-        let sp = self.spectrum_of(op, Some(&init.k0), false)?;
-        if !sp.stable() {
-            return Err(Error::Numerical(format!(
+        let reason = if open.none_unstable_found() {
+            format!(
+                "the open loop's check found no unstable eigenvalue but could not see all of its search region (not covered: {})",
+                open.describe_gaps()
+            )
+        } else {
+            let init = bernoulli::initial_feedback(op, &open.unstable(), self.bq)?;
+            let sp = self.spectrum_of(op, Some(&init.k0), false)?;
+            if sp.verdict != Some(false) {
+                spectra.open_loop = Some(strip(open));
+                spectra.initial = Some(sp);
+                let info = InitialInfo {
+                    source: "bernoulli".into(),
+                    moved: init.moved,
+                    reason: None,
+                    seconds: t.elapsed().as_secs_f64(),
+                };
+                return Ok(Some((init.k0, info)));
+            }
+            format!(
                 "the Bernoulli feedback leaves the eigenvalues {} unstable (open loop: {})",
                 sp.describe_unstable(),
                 open.describe_unstable()
-            )));
-        }
+            )
+        };
         spectra.open_loop = Some(strip(open));
+        if self.start.method == Method::Radi {
+            return Err(Error::Numerical(reason));
+        }
+        let k = self.radi_start(op, lambda, None, &reason, events)?;
+        let sp = self.spectrum_of(op, Some(&k), false)?;
         spectra.initial = Some(sp);
         let info = InitialInfo {
-            source: "bernoulli".into(),
-            moved: init.moved,
+            source: "radi".into(),
+            moved: vec![],
+            reason: Some(reason),
             seconds: t.elapsed().as_secs_f64(),
         };
-        Ok(Some((init.k0, info)))
+        Ok(Some((k, info)))
+    }
+
+    /// The gain of a RADI run from `k0` (zero when `None`), Newton's options
+    /// for λ (RADI converges to the stabilizing solution without a
+    /// stabilizing start).
+    fn radi_start<O: Operator>(
+        &self,
+        op: &O,
+        lambda: f64,
+        k0: Option<&Mat<f64>>,
+        reason: &str,
+        events: &mut dyn FnMut(Event<'_>),
+    ) -> Result<Mat<f64>> {
+        let opts = NewtonOptions {
+            lambda,
+            ..self.opts.clone()
+        };
+        let r = crate::riccati::radi::solve(op, self.bq, self.cq, k0, &[], &opts, events)?;
+        if !r.converged {
+            return Err(Error::Numerical(format!(
+                "{reason}; a RADI run from zero for an initial feedback did not converge either ({})",
+                r.why
+            )));
+        }
+        Ok(r.k)
     }
 
     /// The Riccati equation for one λ by the chosen method.
@@ -458,8 +577,14 @@ impl Run<'_> {
         let stats = op.stats().since(&before);
         if !self.start.no_spectra {
             let (t, before) = (Instant::now(), op.stats());
-            let sp = self.spectrum_of(op, Some(&result.k), false)?;
-            spectra.closed_loop_stable = Some(sp.stable());
+            let res = result
+                .steps
+                .last()
+                .map(|st| st.residual)
+                .or(result.radi.last().map(|st| st.residual));
+            let known = self.riccati_region(op, lambda, res)?;
+            let sp = self.spectrum_in(op, Some(&result.k), false, known)?;
+            spectra.closed_loop_stable = sp.verdict;
             spectra.final_ = Some(sp);
             spectra.seconds += t.elapsed().as_secs_f64();
             spectra.stats = spectra.stats.plus(&op.stats().since(&before));
@@ -500,16 +625,24 @@ impl Run<'_> {
             );
             if optimistic {
                 // from zero: an unstable open loop shows as a refusal of the
-                // shift computation, a diverged ADI, or an unstable end
+                // shift computation, a diverged ADI, an unstable end, or
+                // (Newton-ADI, whose limit is the stabilizing solution only
+                // from a stabilizing start) an end that could not be
+                // certified
+                let uncertain = self.start.method == Method::Newton;
                 let failed = match &run {
                     Err(Error::Input(m)) => m.contains("the open loop is unstable"),
-                    Err(_) => false,
-                    Ok((r, _)) => !r.converged || spectra.closed_loop_stable == Some(false),
+                    Err(_) => uncertain,
+                    Ok((r, _)) => {
+                        !r.converged
+                            || spectra.closed_loop_stable == Some(false)
+                            || (uncertain && spectra.closed_loop_stable.is_none())
+                    }
                 };
                 if failed {
                     optimistic = false;
                     let (t, before) = (Instant::now(), op.stats());
-                    let started = self.bernoulli_start(op, &mut start_spectra)?;
+                    let started = self.bernoulli_start(op, lambda, &mut start_spectra, events)?;
                     start_spectra.seconds += t.elapsed().as_secs_f64();
                     start_spectra.stats = start_spectra.stats.plus(&op.stats().since(&before));
                     if let Some((kb, info)) = started {
@@ -528,6 +661,44 @@ impl Run<'_> {
                     } else {
                         spectra.open_loop = start_spectra.open_loop.clone();
                     }
+                }
+            }
+            // Newton-ADI from the Bernoulli feedback that does not converge
+            // (its ADI can stall where the mirrored modes meet slow ones):
+            // once more from the gain of a RADI run from the same feedback
+            // (RADI does not need the Newton-ADI steps to converge)
+            if self.start.method == Method::Newton && initial.source == "bernoulli" {
+                // (not when it only ran out of the Newton steps it was given)
+                let why = match &run {
+                    Ok((r, _)) if !r.converged && r.steps.len() < self.opts.max_newton => {
+                        Some(r.why.clone())
+                    }
+                    Err(Error::Numerical(m)) => Some(m.clone()),
+                    _ => None,
+                };
+                if let Some(why) = why {
+                    let t = Instant::now();
+                    let reason =
+                        format!("Newton-ADI from the Bernoulli feedback did not converge ({why})");
+                    let k = self.radi_start(op, lambda, k0.as_ref(), &reason, events)?;
+                    initial = InitialInfo {
+                        source: "radi".into(),
+                        moved: initial.moved.clone(),
+                        reason: Some(reason),
+                        seconds: initial.seconds + t.elapsed().as_secs_f64(),
+                    };
+                    k0 = Some(k);
+                    spectra = start_spectra.clone();
+                    spectra.initial = None;
+                    run = self.newton_and_check(
+                        op,
+                        k0.as_ref(),
+                        lambda,
+                        &mut spectra,
+                        &mut radi_shifts,
+                        &penzl_memo,
+                        events,
+                    );
                 }
             }
             let (result, stats) = run?;

@@ -93,7 +93,7 @@ fn re300_open_loop_pair_is_found() {
         flowlqr::MemoryBudget::Bytes(1 << 30),
     )
     .unwrap();
-    assert!(sp.stable());
+    assert!(sp.certified_stable(), "{:?} {:?}", sp.verdict, sp.gaps);
 }
 
 #[test]

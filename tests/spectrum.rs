@@ -222,7 +222,7 @@ fn bernoulli_start_reaches_the_dense_gain() {
     }
     // the closed loop with K0: unstable eigenvalues mirrored, the stable ones kept
     let k0_eigs = out.spectra.initial.as_ref().unwrap();
-    assert!(k0_eigs.stable());
+    assert!(k0_eigs.certified_stable(), "{:?}", k0_eigs.gaps);
     assert!(out.result.converged, "{}", out.result.why);
     let e = (&out.result.k - &kref).norm_l2() / kref.norm_l2();
     eprintln!(

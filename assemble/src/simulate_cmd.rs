@@ -149,7 +149,7 @@ pub fn run(a: &SimulateArgs) -> Result<()> {
         let mut samples: Vec<Sample> = Vec::new();
         let mut snaps: Vec<(f64, String)> = Vec::new();
         let mut i = 0usize;
-        tr.run(&x0, *kr, &opts, &mut |smp, st| {
+        let outcome = tr.run(&x0, *kr, &opts, &mut |smp, st| {
             if a.vtu_every > 0 && i % a.vtu_every == 0 {
                 let f = format!("{name}_{:05}.vtu", i);
                 write_vtu(&asm, st, &a.out.join(&f))?;
@@ -159,7 +159,14 @@ pub fn run(a: &SimulateArgs) -> Result<()> {
             pb.set_position(r as u64 * steps + i as u64);
             i += 1;
             Ok(())
-        })?;
+        });
+        // a run that fails mid-way (the step's Newton, a blow-up) still shows
+        // what it computed; files that could not be written stop everything
+        let failure = match outcome {
+            Ok(()) => None,
+            Err(e @ Error::Numerical(_)) if !samples.is_empty() => Some(e.to_string()),
+            Err(e) => return Err(e),
+        };
         atomic::write_bytes(
             &a.out.join(format!("{name}.csv")),
             csv(&samples, s.inputs()).as_bytes(),
@@ -167,7 +174,12 @@ pub fn run(a: &SimulateArgs) -> Result<()> {
         if !snaps.is_empty() {
             atomic::write_bytes(&a.out.join(format!("{name}.pvd")), pvd(&snaps).as_bytes())?;
         }
-        results.push((name.to_string(), samples, t.elapsed().as_secs_f64()));
+        results.push(Run {
+            name: name.to_string(),
+            samples,
+            seconds: t.elapsed().as_secs_f64(),
+            failure,
+        });
     }
     pb.finish_and_clear();
     if k.is_none() && a.out.join("closed.csv").exists() {
@@ -181,14 +193,34 @@ pub fn run(a: &SimulateArgs) -> Result<()> {
         xw_norm,
         t_all.elapsed().as_secs_f64(),
     )?;
-    for (name, smp, _) in &results {
+    for r in &results {
+        let smp = &r.samples;
         let (e0, e1) = (smp[0].energy, smp.last().map_or(0.0, |s| s.energy));
         say(format!(
-            "{name} loop: energy of the deviation {e0:.3e} -> {e1:.3e}"
+            "{} loop: energy of the deviation {e0:.3e} -> {e1:.3e}",
+            r.name
         ));
     }
     say(format!("wrote {}", a.out.display()));
-    Ok(())
+    match results.iter().find(|r| r.failure.is_some()) {
+        Some(r) => Err(Error::Numerical(format!(
+            "{} loop stopped at t = {:.4} of {}: {} (what it computed is in {})",
+            r.name,
+            r.samples.last().map_or(0.0, |s| s.t),
+            a.t_end,
+            r.failure.as_deref().unwrap_or(""),
+            a.out.join(format!("{}.csv", r.name)).display()
+        ))),
+        None => Ok(()),
+    }
+}
+
+/// One run of the simulation: its samples, and why it stopped early.
+struct Run {
+    name: String,
+    samples: Vec<Sample>,
+    seconds: f64,
+    failure: Option<String>,
 }
 
 /// Snapshots of an earlier run in `dir` (`open_NNNNN.vtu`, `closed_NNNNN.vtu`,
@@ -281,7 +313,7 @@ fn write_vtu(a: &Assembled, st: &State, path: &Path) -> Result<()> {
 fn write_report(
     a: &SimulateArgs,
     b: &Bundle,
-    results: &[(String, Vec<Sample>, f64)],
+    results: &[Run],
     eigenvalue: Option<[f64; 2]>,
     xw_norm: f64,
     total: f64,
@@ -295,7 +327,13 @@ fn write_report(
         .unwrap_or(1.0)
         * 2.0
         / 3.0;
-    for (name, smp, secs) in results {
+    for Run {
+        name,
+        samples: smp,
+        seconds: secs,
+        failure,
+    } in results
+    {
         let e: Vec<(f64, f64)> = smp.iter().map(|s| (s.t, s.energy)).collect();
         let per = assemble::transient::periodic(smp, 1.0 / 3.0);
         // the benchmark's coefficients on the cylinder: c = 2 F / (U_mean^2 D), St = D / (U_mean T)
@@ -311,6 +349,9 @@ fn write_report(
                 "energy_initial": smp.first().map(|s| s.energy),
                 "energy_final": smp.last().map(|s| s.energy),
                 "steps": smp.len().saturating_sub(1),
+                "completed": failure.is_none(),
+                "t_reached": smp.last().map(|s| s.t),
+                "failure": failure,
                 "newton_iterations": smp.iter().map(|s| s.newton).sum::<usize>(),
                 "seconds": secs,
                 "seconds_per_step": secs / smp.len().max(1) as f64,
@@ -326,7 +367,7 @@ fn write_report(
         "command": std::env::args().collect::<Vec<_>>().join(" "),
         "bundle": b.dir.display().to_string(),
         "feedback": a.k.as_ref().map(|f| f.display().to_string()),
-        "scheme": "BDF2 (BDF1 first step), Newton per step from the extrapolated state; feedback of the extrapolated state through the Robin control",
+        "scheme": "BDF2 (BDF1 first step), Newton per step from the extrapolated state; feedback through the Robin control, its velocity part implicit in Newton (Woodbury), its concentration part at the extrapolated state",
         "options": { "t_end": a.t_end, "dt": a.dt, "perturb": a.perturb, "vtu_every": a.vtu_every, "max_newton": a.max_newton },
         "perturbation": { "direction": if a.perturb > 0.0 { "rightmost eigenvector" } else { "none" }, "eigenvalue": eigenvalue,
                           "steady_norm_M": xw_norm },
@@ -343,7 +384,7 @@ fn write_report(
     atomic::write_bytes(&a.out.join("simulation.png"), &fig.png())
 }
 
-fn figure(b: &Bundle, results: &[(String, Vec<Sample>, f64)]) -> flowlqr::plot::Figure {
+fn figure(b: &Bundle, results: &[Run]) -> flowlqr::plot::Figure {
     use flowlqr::plot::{stack, time_figure, Series};
     let ser = |name: &str, smp: &[Sample], f: &dyn Fn(&Sample) -> f64| Series {
         label: name.to_string(),
@@ -351,14 +392,19 @@ fn figure(b: &Bundle, results: &[(String, Vec<Sample>, f64)]) -> flowlqr::plot::
     };
     let energy: Vec<Series> = results
         .iter()
-        .map(|(n, s, _)| ser(&format!("{n} loop"), s, &|x| x.energy))
+        .map(|r| ser(&format!("{} loop", r.name), &r.samples, &|x| x.energy))
         .collect();
     let lift: Vec<Series> = results
         .iter()
-        .map(|(n, s, _)| ser(&format!("{n} loop"), s, &|x| x.lift))
+        .map(|r| ser(&format!("{} loop", r.name), &r.samples, &|x| x.lift))
         .collect();
     let mut control = Vec::new();
-    for (n, s, _) in results {
+    for Run {
+        name: n,
+        samples: s,
+        ..
+    } in results
+    {
         for j in 0..s.first().map_or(0, |x| x.u.len()) {
             control.push(ser(&format!("u{} {n}", j + 1), s, &|x| x.u[j]));
         }

@@ -16,9 +16,17 @@
 //! Newton's method from the extrapolation `2 u^k - u^{k-1}` (one or two
 //! iterations: one factorization of the Navier-Stokes Jacobian each); then
 //! the concentration by BDF2 with the new velocity (one small linear solve).
-//! The control of step `k+1` is the feedback of the extrapolated state (second
-//! order, no coupling of the feedback into Newton). A-stable, second order,
-//! stable for long runs.
+//! The control of step `k+1` is the feedback of the new state, implicit:
+//! `u^{k+1} = -K_z (z^{k+1} - z_w) - K_c (c~ - c_w)` with the velocity part
+//! inside Newton (a rank-`m` term of its Jacobian, `J - F K_z` with
+//! `F = ∂R/∂u`, solved by the Woodbury formula with the factorization of `J`
+//! the step has anyway: `m` more right-hand sides) and the concentration part
+//! at the extrapolation `c~ = 2 c^k - c^{k-1}` (the species follows the flow
+//! within the step). A feedback of the extrapolated state alone would be an
+//! explicit term whose stiffness grows with the gain, so that a strong `K`
+//! (a RADI gain with shifts far left) would limit the time step; with the
+//! velocity part implicit the closed loop keeps the time steps of the open
+//! loop. A-stable, second order, stable for long runs.
 
 use crate::assembly::{
     concentration_operators, flow_residual, gradient, velocity_mass, volume_residual, FlowData,
@@ -27,6 +35,7 @@ use crate::assembly::{
 use crate::linearization::{flux, Assembled, ReactorData};
 use crate::mesh::{Boundary, Tag};
 use crate::steady::{free_norm, mul, newton_matrix};
+use faer::linalg::solvers::Solve;
 use faer::Mat;
 use flowlqr::{Error, Result};
 
@@ -100,6 +109,76 @@ impl SymbolicCache {
             )?);
         }
         crate::steady::solve_with(cell.as_ref().expect("just set"), b)
+    }
+
+    /// Solve `a X = B` for the columns of `b` with one factorization.
+    fn solve_many(&self, name: &str, a: &flowlqr::sparse::Csc, b: Mat<f64>) -> Result<Mat<f64>> {
+        let mut cell = self.0.borrow_mut();
+        let reuse = cell.as_mut().is_some_and(|p| p.set_base(a));
+        if !reuse {
+            *cell = Some(flowlqr::factor::ShiftedPattern::new(
+                name,
+                a.nrows,
+                &[(0, 0, a)],
+                &[],
+            )?);
+        }
+        let pat = cell.as_ref().expect("just set");
+        let lu = pat.factor(0.0f64)?;
+        let mut x = b;
+        lu.solve_in_place(false, x.as_mut());
+        if x.col_iter().any(|c| c.iter().any(|v| !v.is_finite())) {
+            return Err(Error::Numerical(format!(
+                "{name}: the solve produced non-finite values (singular matrix?)"
+            )));
+        }
+        Ok(x)
+    }
+}
+
+/// The feedback `u = -K (x - x_w)` of a closed-loop run, in the unknowns of
+/// the step's Newton system (free velocity, then pressure).
+struct Feedback<'k> {
+    k: &'k Mat<f64>,
+    /// `F = ∂R/∂u`: the residual's derivative in the controls, on the
+    /// Newton unknowns' rows (the residual is affine in the Robin data).
+    f: Mat<f64>,
+}
+
+impl Feedback<'_> {
+    /// The controls at the velocity of `st` and the concentration of `c_at`.
+    fn controls(&self, tr: &Transient, st: &State, c_at: &State) -> Vec<f64> {
+        let mixed = State {
+            u: st.u.clone(),
+            p: st.p.clone(),
+            c: c_at.c.clone(),
+        };
+        let x = tr.deviation(&mixed);
+        (0..self.k.nrows())
+            .map(|i| -(0..x.len()).map(|j| self.k[(i, j)] * x[j]).sum::<f64>())
+            .collect()
+    }
+
+    /// `(J - F K_z)^-1 b` by the Woodbury formula from `J^-1 [b, F]` (one
+    /// factorization, `1 + m` columns): with `w = J^-1 b`, `Y = J^-1 F`,
+    /// `w + Y (I - K_z Y)^-1 K_z w`.
+    fn woodbury(&self, nf: usize, jinv: &Mat<f64>) -> Result<Vec<f64>> {
+        let (n, m) = (jinv.nrows(), self.k.nrows());
+        let kz = |r: usize, col: usize| -> f64 {
+            (0..nf).map(|j| self.k[(r, j)] * jinv[(j, col)]).sum()
+        };
+        let cap = Mat::from_fn(m, m, |i, j| (if i == j { 1.0 } else { 0.0 }) - kz(i, 1 + j));
+        let kw = Mat::from_fn(m, 1, |i, _| kz(i, 0));
+        let c = cap.partial_piv_lu().solve(&kw);
+        if c.col(0).iter().any(|v| !v.is_finite()) {
+            return Err(Error::Numerical(
+                "time step Newton: the feedback makes the step matrix singular (I - K_z J^-1 F)"
+                    .into(),
+            ));
+        }
+        Ok((0..n)
+            .map(|i| jinv[(i, 0)] + (0..m).map(|j| jinv[(i, 1 + j)] * c[(j, 0)]).sum::<f64>())
+            .collect())
     }
 }
 
@@ -229,19 +308,15 @@ impl<'a> Transient<'a> {
         let steps = (opts.t_end / opts.dt).round().max(1.0) as usize;
         let h = opts.t_end / steps as f64;
         let m = self.a.bz.ncols();
-        let control = |st: &State| -> Vec<f64> {
-            match k {
-                Some(k) => {
-                    let x = self.deviation(st);
-                    (0..m)
-                        .map(|i| -(0..x.len()).map(|j| k[(i, j)] * x[j]).sum::<f64>())
-                        .collect()
-                }
-                None => vec![0.0; m],
-            }
-        };
+        let fb = k.map(|k| Feedback {
+            k,
+            f: self.control_derivative(m),
+        });
         let (mut prev, mut cur) = (x0.clone(), x0.clone());
-        let mut ctrl = control(&cur);
+        let mut ctrl = match &fb {
+            Some(fb) => fb.controls(self, &cur, &cur),
+            None => vec![0.0; m],
+        };
         let zero_ut = vec![0.0; cur.u.len()];
         {
             let robin = self.robin_with(&ctrl);
@@ -269,12 +344,19 @@ impl<'a> Transient<'a> {
             } else {
                 cur.clone()
             };
-            if k.is_some() {
-                ctrl = control(&guess);
-            }
+            let (next, newton, applied) = self.flow_step(
+                fb.as_ref(),
+                &cur,
+                &prev,
+                guess,
+                h,
+                bdf2,
+                opts,
+                step as f64 * h,
+            )?;
+            ctrl = applied;
             let robin = self.robin_with(&ctrl);
             let data = self.flow_data(&robin);
-            let (next, newton) = self.flow_step(&data, &cur, &prev, guess, h, bdf2, opts)?;
             let mut next = next;
             next.c = self.concentration_step(&next.u, &cur.c, &prev.c, h, bdf2)?;
             let ut: Vec<f64> = (0..next.u.len())
@@ -331,18 +413,55 @@ impl<'a> Transient<'a> {
         }
     }
 
-    /// Newton for the flow of one step from `guess`.
+    /// `F = ∂R/∂u` on the Newton unknowns (free velocity rows, then the
+    /// pressure rows): the residual is affine in the Robin data, so column
+    /// `j` is `R(x_w; e_j) - R(x_w; 0)`.
+    fn control_derivative(&self, m: usize) -> Mat<f64> {
+        let s = &self.a.space;
+        let nf = s.vel_free_list.len();
+        let at = |ctrl: &[f64]| {
+            let robin = self.robin_with(ctrl);
+            let data = self.flow_data(&robin);
+            flow_residual(s, &data, &self.a.flow.u, &self.a.flow.p, false)
+        };
+        let base = at(&vec![0.0; m]);
+        let mut f = Mat::zeros(nf + s.nvert(), m);
+        for j in 0..m {
+            let mut e = vec![0.0; m];
+            e[j] = 1.0;
+            let r = at(&e);
+            for (k, &i) in s.vel_free_list.iter().enumerate() {
+                f[(k, j)] = r.ru[i] - base.ru[i];
+            }
+            for k in 0..s.nvert() {
+                f[(nf + k, j)] = r.rp[k] - base.rp[k];
+            }
+        }
+        f
+    }
+
+    /// Newton for the flow of one step from `guess`, the feedback `fb`
+    /// (velocity part implicit, see the module docs) in the residual and its
+    /// Jacobian. Returns the new state, the iterations and the controls at it.
     #[allow(clippy::too_many_arguments)]
     fn flow_step(
         &self,
-        data: &FlowData,
+        fb: Option<&Feedback>,
         cur: &State,
         prev: &State,
         guess: State,
         h: f64,
         bdf2: bool,
         opts: &TransientOptions,
-    ) -> Result<(State, usize)> {
+        t: f64,
+    ) -> Result<(State, usize, Vec<f64>)> {
+        let m = self.a.bz.ncols();
+        // the concentration part of the feedback: at the extrapolation
+        let c_at = guess.clone();
+        let controls = |st: &State| match fb {
+            Some(fb) => fb.controls(self, st, &c_at),
+            None => vec![0.0; m],
+        };
         let s = &self.a.space;
         let (alpha, hist): (f64, Vec<f64>) = if bdf2 {
             (
@@ -358,6 +477,9 @@ impl<'a> Transient<'a> {
         let mut st = guess;
         let mut it = 0;
         loop {
+            let ctrl = controls(&st);
+            let robin = self.robin_with(&ctrl);
+            let data = &self.flow_data(&robin);
             let r = flow_residual(s, data, &st.u, &st.p, false);
             // + M (α u - hist) / h
             let du: Vec<f64> = (0..st.u.len())
@@ -369,10 +491,10 @@ impl<'a> Transient<'a> {
             if norm <= opts.newton_tol || it >= opts.max_newton {
                 if it >= opts.max_newton && norm > 1e3 * opts.newton_tol.max(1e-12) {
                     return Err(Error::Numerical(format!(
-                        "time step Newton did not converge (residual {norm:.2e} after {it} iterations): reduce --dt"
+                        "time step Newton did not converge at t = {t:.4} (residual {norm:.2e} after {it} iterations): reduce --dt"
                     )));
                 }
-                return Ok((st, it));
+                return Ok((st, it, ctrl.clone()));
             }
             // the Jacobian only when Newton iterates (the residual alone decides)
             let mut jac = flow_residual(s, data, &st.u, &st.p, true)
@@ -393,9 +515,22 @@ impl<'a> Transient<'a> {
             for (k, v) in r.rp.iter().enumerate() {
                 rhs[nf + k] = -v;
             }
-            let dx = self
-                .flow_lu
-                .solve("time step Navier-Stokes Jacobian", &a, &rhs)?;
+            let name = "time step Navier-Stokes Jacobian";
+            let dx = match fb {
+                None => self.flow_lu.solve(name, &a, &rhs)?,
+                Some(fb) => {
+                    // J dx - F K_z dx = rhs (the controls' velocity part moves with dx)
+                    let b = Mat::from_fn(rhs.len(), 1 + m, |i, j| {
+                        if j == 0 {
+                            rhs[i]
+                        } else {
+                            fb.f[(i, j - 1)]
+                        }
+                    });
+                    let jinv = self.flow_lu.solve_many(name, &a, b)?;
+                    fb.woodbury(nf, &jinv)?
+                }
+            };
             for (k, &i) in s.vel_free_list.iter().enumerate() {
                 st.u[i] += dx[k];
             }

@@ -295,6 +295,111 @@ fn nonlinear(bundle: &std::path::Path, k: &std::path::Path, out: &std::path::Pat
     );
     let pvd = std::fs::read_to_string(out.join("open.pvd")).unwrap();
     assert!(pvd.contains("open_00050.vtu") && out.join("closed_00150.vtu").is_file());
+    strong_gain(bundle, k, out, e0);
+    failure_keeps_what_was_computed(bundle, k, out);
+}
+
+/// An LQR gain keeps the closed loop stable when it is multiplied by any
+/// factor >= 1/2 (the gain margin of LQR, R = I), and a large factor makes
+/// the feedback stiff: `200 K` at the open loop's time step must run to the
+/// end, its energy falling over the second half and staying below the open
+/// loop's, which only a feedback implicit in the time step allows (with the
+/// feedback of the extrapolated state, an explicit term, the step's Newton
+/// stops at t = 0.02: "did not converge (residual 5.78e2 after 4
+/// iterations)", 2026-12-19, commit 187d375).
+fn strong_gain(bundle: &std::path::Path, k: &std::path::Path, out: &std::path::Path, e0: f64) {
+    let kk = flowlqr::mtx::read(k).unwrap().into_dense() * 200.0;
+    let kfile = out.with_extension("k200.mtx");
+    flowlqr::mtx::write_dense(&kfile, kk.as_ref(), "200 K").unwrap();
+    let o2 = out.with_extension("strong");
+    let (code, err) = assemble_cli(&[
+        "simulate",
+        bundle.to_str().unwrap(),
+        "--out",
+        o2.to_str().unwrap(),
+        "--quiet",
+        "--k",
+        kfile.to_str().unwrap(),
+        "--t-end",
+        "1",
+        "--dt",
+        "0.02",
+        "--perturb",
+        "0.01",
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let rep: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(o2.join("simulation.json")).unwrap())
+            .unwrap();
+    let (c, o) = (&rep["runs"]["closed"], &rep["runs"]["open"]);
+    assert_eq!(c["completed"], true, "{c}");
+    let (ec, eo) = (
+        c["energy_final"].as_f64().unwrap(),
+        o["energy_final"].as_f64().unwrap(),
+    );
+    let text = std::fs::read_to_string(o2.join("closed.csv")).unwrap();
+    let at = |t: f64| -> f64 {
+        text.lines()
+            .skip(1)
+            .map(|l| {
+                l.split(',')
+                    .map(|v| v.parse::<f64>().unwrap())
+                    .collect::<Vec<_>>()
+            })
+            .find(|v| (v[0] - t).abs() < 1e-9)
+            .map(|v| v[1])
+            .unwrap()
+    };
+    let half = at(0.5);
+    eprintln!("200 K at dt = 0.02: energy {e0:.2e} -> {half:.2e} at t = 0.5 -> {ec:.2e} at t = 1 (open loop {eo:.2e})");
+    assert!(
+        ec < half && ec < 0.5 * eo,
+        "200 K: {half:.2e} -> {ec:.2e}, open {eo:.2e}"
+    );
+}
+
+/// A run that stops early (one Newton iteration per step at a time step far
+/// too large) exits 1 with the reason, and its csv and simulation.json still
+/// hold what it computed.
+fn failure_keeps_what_was_computed(
+    bundle: &std::path::Path,
+    k: &std::path::Path,
+    out: &std::path::Path,
+) {
+    let o3 = out.with_extension("fail");
+    let (code, err) = assemble_cli(&[
+        "simulate",
+        bundle.to_str().unwrap(),
+        "--out",
+        o3.to_str().unwrap(),
+        "--quiet",
+        "--k",
+        k.to_str().unwrap(),
+        "--t-end",
+        "20",
+        "--dt",
+        "2",
+        "--max-newton",
+        "1",
+        "--perturb",
+        "0.05",
+    ]);
+    assert_eq!(code, 1, "{err}");
+    assert!(err.contains("stopped at t ="), "{err}");
+    let rep: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(o3.join("simulation.json")).unwrap())
+            .unwrap();
+    let failed: Vec<&str> = ["open", "closed"]
+        .into_iter()
+        .filter(|r| rep["runs"][r]["completed"] == false)
+        .collect();
+    assert!(!failed.is_empty(), "{rep}");
+    for r in failed {
+        let why = rep["runs"][r]["failure"].as_str().unwrap();
+        assert!(why.contains("did not converge"), "{why}");
+        let csv = std::fs::read_to_string(o3.join(format!("{r}.csv"))).unwrap();
+        assert!(csv.lines().count() >= 2, "{csv}");
+    }
 }
 
 /// BDF2 is second order in time for the nonlinear flow: the lift after

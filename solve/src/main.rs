@@ -69,11 +69,11 @@ enum InitialArg {
 /// How the rightmost eigenvalues are searched (shared by `solve` and `solve spectrum`).
 #[derive(clap::Args, Debug, Clone)]
 pub(crate) struct SpectrumArgs {
-    /// Shift-invert shifts cover the imaginary axis from 0 to this frequency (time units of the bundle)
-    #[arg(long, default_value_t = 20.0)]
-    omega_max: f64,
-    /// At most this many shifts on the imaginary axis (each a factorization)
-    #[arg(long, default_value_t = 4)]
+    /// Shift-invert shifts cover the imaginary axis from 0 to this frequency (time units of the bundle) [default: a bound on |Im λ| for Re λ >= 0 from the numerical range of the pencil on the hidden manifold, per spectrum]
+    #[arg(long, allow_negative_numbers = true)]
+    omega_max: Option<f64>,
+    /// At most this many shifts on the imaginary axis, the first pass and those that fill its gaps (each a factorization)
+    #[arg(long, default_value_t = 24)]
     spectrum_shifts: usize,
     /// Krylov dimension per shift
     #[arg(long, default_value_t = 30)]
@@ -91,11 +91,10 @@ pub(crate) struct SpectrumArgs {
 
 impl SpectrumArgs {
     pub(crate) fn options(&self) -> Result<SpectrumOptions> {
-        if !(self.omega_max >= 0.0 && self.omega_max.is_finite()) {
-            return Err(Error::Input(format!(
-                "--omega-max must be >= 0, got {}",
-                self.omega_max
-            )));
+        if let Some(w) = self.omega_max {
+            if !(w >= 0.0 && w.is_finite()) {
+                return Err(Error::Input(format!("--omega-max must be >= 0, got {w}")));
+            }
         }
         if self.spectrum_shifts == 0 {
             return Err(Error::Input("--spectrum-shifts must be at least 1".into()));
@@ -126,6 +125,8 @@ impl SpectrumArgs {
             krylov: self.spectrum_krylov,
             omega_max: self.omega_max,
             max_shifts: self.spectrum_shifts,
+            region: Default::default(),
+            known_region: None,
             extra_shifts: extra,
             tol: self.spectrum_tol,
             keep_vectors: false,
@@ -371,7 +372,7 @@ fn run(cli: &Cli) -> Result<i32> {
         (None, Method::Newton) => MemoryBudget::planned().with_count(
             (1.25 * cli.num_shifts as f64
                 + 1.0
-                + COMPLEX_TO_REAL * (cli.spectrum.spectrum_shifts + 1) as f64)
+                + COMPLEX_TO_REAL * (cli.spectrum.spectrum_shifts.min(4) + 1) as f64)
                 .max(MemoryBudget::DEFAULT_FACTORIZATIONS),
         ),
         (given, _) => memory_budget(given.as_deref())?,
@@ -502,6 +503,7 @@ fn write_summary(
                 "final_residual": r.steps.last().map(|st| st.residual).or(r.radi.last().map(|st| st.residual)),
                 "final_rel_change": r.steps.last().map(|st| st.rel_change).or(r.radi.last().map(|st| st.rel_change)),
                 "closed_loop_stable": o.spectra.closed_loop_stable,
+                "closed_loop_verdict": verdict_of(o),
                 "seconds": o.seconds,
             })
         })
@@ -708,8 +710,18 @@ impl Progress {
     }
 }
 
+/// `stable`, `unstable`, `uncertified` or `not checked`: the closed loop's
+/// verdict in words.
+fn verdict_of(o: &SolveOutcome) -> &'static str {
+    match &o.spectra.final_ {
+        None => "not checked",
+        Some(sp) => sp.verdict_word(),
+    }
+}
+
 /// The closing line of one λ on stderr, and its exit code: 1 when Newton did
-/// not converge or the closed loop is not stable.
+/// not converge or an unstable eigenvalue of the closed loop was found; 0
+/// with a warning when the closed loop could not be certified.
 fn summarize(cli: &Cli, l: f64, out: &SolveOutcome, dir: &Path) -> i32 {
     let r = &out.result;
     if !r.converged {
@@ -727,6 +739,14 @@ fn summarize(cli: &Cli, l: f64, out: &SolveOutcome, dir: &Path) -> i32 {
             );
         }
         return 1;
+    }
+    if let (None, Some(sp)) = (out.spectra.closed_loop_stable, &out.spectra.final_) {
+        // never blind: a verdict that could not be reached is said
+        flowlqr::say!(
+            "λ = {l}: warning: the closed loop could not be certified stable: no unstable eigenvalue found, but the discs leave {} of i[0, {:.3}] uncovered (more --spectrum-shifts, or --spectrum-shift 0,IM inside a gap)",
+            sp.describe_gaps(),
+            sp.region.omega_max
+        );
     }
     if !cli.quiet {
         if let Some(st) = r.radi.last() {
@@ -912,6 +932,7 @@ fn write_outputs(
         "initial_feedback": out.initial,
         "spectra": out.spectra,
         "closed_loop_stable": out.spectra.closed_loop_stable,
+        "closed_loop_verdict": verdict_of(out),
         "shifts": shifts,
         "ritz_values": r.shift_info,
         "shifts_refreshed_before_steps": r.shifts_refreshed,

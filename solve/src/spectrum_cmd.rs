@@ -82,7 +82,7 @@ pub(crate) fn run(cli: &SpectrumCli) -> Result<i32> {
         );
     }
     let (mut sp, stats) = bundle_spectrum(&b, k.as_ref(), equation, &opts, budget)?;
-    let stable = sp.stable();
+    let verdict = sp.verdict;
     let unstable = sp.describe_unstable();
     sp.truncate(cli.count);
     let what = match (&cli.k, equation) {
@@ -90,7 +90,14 @@ pub(crate) fn run(cli: &SpectrumCli) -> Result<i32> {
         (Some(f), Equation::Control) => format!("A - B K, K = {}", f.display()),
         (Some(f), Equation::Filter) => format!("A - L C, L = {}", f.display()),
     };
-    flowlqr::out_raw!("{}", table(&sp, &what, stable, &unstable));
+    flowlqr::out_raw!("{}", table(&sp, &what, &unstable));
+    if verdict.is_none() {
+        flowlqr::say!(
+            "warning: {what} uncertified: no unstable eigenvalue found, but the discs leave {} of i[0, {:.3}] not covered (more --spectrum-shifts, or --spectrum-shift 0,IM inside a gap)",
+            sp.describe_gaps(),
+            sp.region.omega_max
+        );
+    }
     if let Some(dir) = &cli.out {
         atomic::create_dir(dir)?;
         let rep = json!({
@@ -101,8 +108,11 @@ pub(crate) fn run(cli: &SpectrumCli) -> Result<i32> {
             "bundle": b.dir.display().to_string(),
             "equation": equation,
             "feedback": cli.k.as_ref().map(|f| f.display().to_string()),
-            "closed_loop_stable": stable,
+            "closed_loop_stable": verdict,
+            "verdict": sp.verdict_word(),
             "unstable": unstable,
+            "gaps": sp.gaps,
+            "search_region": sp.region,
             "spectrum": sp,
             "options": { "omega_max": opts.omega_max, "max_shifts": opts.max_shifts, "krylov": opts.krylov,
                          "tol": opts.tol, "extra_shifts": opts.extra_shifts.iter().map(|q| [q.re, q.im]).collect::<Vec<_>>() },
@@ -123,7 +133,7 @@ pub(crate) fn run(cli: &SpectrumCli) -> Result<i32> {
 }
 
 /// The table printed on stdout.
-fn table(sp: &Spectrum, what: &str, stable: bool, unstable: &str) -> String {
+fn table(sp: &Spectrum, what: &str, unstable: &str) -> String {
     let mut t = format!("# rightmost eigenvalues of the {what}\n");
     t += &format!(
         "{:>3}  {:>14}  {:>15}  {:>9}  {:>14}\n",
@@ -152,17 +162,20 @@ fn table(sp: &Spectrum, what: &str, stable: bool, unstable: &str) -> String {
         );
     }
     t += "\n";
+    t += &format!(
+        "# search region: i[0, {:.3}] ({}); covered to depth Re < {:.3}\n",
+        sp.region.omega_max, sp.region.source, sp.depth
+    );
     if !sp.gaps.is_empty() {
-        t += "# not covered (an eigenvalue near these parts of the imaginary axis may be missed):";
-        for g in &sp.gaps {
-            t += &format!(" i[{:.3}, {:.3}]", g[0], g[1]);
-        }
-        t += "\n";
+        t += &format!(
+            "# not covered (an eigenvalue near these parts of the imaginary axis may be missed): {}\n",
+            sp.describe_gaps()
+        );
     }
-    if stable {
-        t += "# verdict: stable (no eigenvalue found in the right half plane)\n";
-    } else {
-        t += &format!("# verdict: UNSTABLE: {unstable}\n");
+    match sp.verdict {
+        Some(true) => t += "# verdict: stable (no eigenvalue in the right half plane; the search region is covered)\n",
+        Some(false) => t += &format!("# verdict: UNSTABLE: {unstable}\n"),
+        None => t += "# verdict: UNCERTIFIED (no unstable eigenvalue found, but the search region is not covered)\n",
     }
     t
 }

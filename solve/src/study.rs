@@ -1028,9 +1028,9 @@ fn render(
             r.adi_total() as f64 / r.newton_steps().max(1) as f64,
             r.rel_change.last().copied().unwrap_or(f64::NAN),
             r.residual.last().copied().unwrap_or(f64::NAN),
-            match rep["closed_loop_stable"].as_bool() {
-                Some(true) => "stable",
-                Some(false) => "**unstable**",
+            match rep["closed_loop_verdict"].as_str() {
+                Some("unstable") => "**unstable**",
+                Some(word) => word,
                 None => "not checked",
             },
             sec(rep, "shifts"),

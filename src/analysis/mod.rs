@@ -4,5 +4,6 @@
 //! ([`simulation`]).
 //! Built on the operator trait, beside the algorithms of [`crate::riccati`].
 
+pub mod region;
 pub mod simulation;
 pub mod spectrum;

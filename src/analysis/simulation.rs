@@ -124,6 +124,7 @@ pub fn rightmost_state<O: Operator>(op: &O) -> Result<(Mat<f64>, faer::c64)> {
         }
         let opts = crate::spectrum::SpectrumOptions {
             max_shifts: 1,
+            omega_max: Some(0.0),
             extra_shifts: vec![faer::c64::new(-(k as f64) * r0, 0.0)],
             ..sopts.clone()
         };

@@ -11,29 +11,37 @@
 //! `G~^T y = 0` (the purification that index-2 pencils need).
 //!
 //! Shift-invert Arnoldi at several shifts `σ`: the eigenvalues nearest to `σ`
-//! converge first (`θ = 1 / (λ - σ)`). The shifts run up the imaginary axis
-//! from 0: each run certifies the eigenvalues inside a disc around its shift
-//! (radius: the distance to the nearest Ritz value that did not converge), and
-//! the next shift is placed one diameter further (so that discs of similar
-//! radii touch), at least `omega_max / (2 (max_shifts - 1))` further, until
-//! `omega_max` or `max_shifts`. Eigenvalues of a
-//! real pencil come in conjugate pairs, so the upper half plane is enough.
+//! converge first (`θ = 1 / (λ - σ)`). Each run certifies the eigenvalues
+//! inside a disc around its shift (radius: the distance to the nearest Ritz
+//! value that did not converge). The shifts cover the segment
+//! `i [0, omega_max]` of the search region ([`crate::region`]: where
+//! eigenvalues with `Re λ >= 0` can be): from 0 up the axis, the next shift
+//! goes where a disc of 0.9 times the radius-to-height ratio of the disc
+//! that ends the covered segment would touch it (radii grow about in
+//! proportion to the distance from the eigenvalues near the axis, so the
+//! shifts go up geometrically), or into the middle of a gap left below;
+//! then the gaps that remain are filled, the widest first, until the
+//! segment is covered or `max_shifts` shifts ran on the axis. Eigenvalues
+//! of a real pencil come in conjugate pairs, so the upper half plane is
+//! enough.
 //!
 //! With two lanes ([`SpectrumOptions::lanes`]) a second run goes beside each
-//! one, at where the rule is expected to put the next shift; it becomes the
-//! next run when the rule agrees (up to 20 % below), and stays an extra disc
-//! otherwise, so the axis is covered at least as far as with one lane.
+//! one, a little below where the rule is expected to put the next shift
+//! (both count against `max_shifts`); the next shift is then placed from
+//! the end of the segment the discs cover.
 //! Every eigenpair is accepted only with a small residual in the original
 //! pencil, `||Π~ (T x - λ M x)|| <= tol (||Π~ T x|| + |λ| ||M x||)`.
 //!
 //! What this guarantees: every eigenvalue inside the union of the discs
 //! reported in [`ShiftRun::radius`] has been found; the parts of the
-//! imaginary axis they leave out are listed in [`Spectrum::gaps`]. An eigenvalue outside it
-//! (far out along the imaginary axis, beyond `omega_max`, or in a gap between
-//! discs) can be missed: add a shift near it ([`SpectrumOptions::extra_shifts`]).
+//! segment they leave out are listed in [`Spectrum::gaps`], and the verdict
+//! ([`Spectrum::verdict`]) is `Some(true)` only without gaps. An eigenvalue
+//! in a gap can be missed: add a shift near it
+//! ([`SpectrumOptions::extra_shifts`]).
 //! Each distinct shift costs one factorization (complex for `Im σ != 0`),
 //! cached by the operator and reused for every feedback.
 
+use crate::analysis::region::{search_region, RegionOptions, SearchRegion};
 use crate::error::{Error, Result};
 use crate::operator::closed_loop::ClosedLoop;
 use crate::operator::{join, split, Operator};
@@ -46,10 +54,19 @@ use std::time::Instant;
 pub struct SpectrumOptions {
     /// Krylov dimension per shift.
     pub krylov: usize,
-    /// The shifts cover the imaginary axis from 0 to `omega_max`.
-    pub omega_max: f64,
-    /// At most this many shifts on the imaginary axis.
+    /// The shifts cover the imaginary axis from 0 to `omega_max`; `None`:
+    /// the search region's bound derived from the pencil
+    /// ([`crate::region::search_region`]).
+    pub omega_max: Option<f64>,
+    /// At most this many shifts on the imaginary axis, the first pass and
+    /// the shifts that fill its gaps together.
     pub max_shifts: usize,
+    /// How the search region is estimated (when `omega_max` is `None`).
+    pub region: RegionOptions,
+    /// A region already known to hold every eigenvalue with `Re λ >= 0`
+    /// (the closed loop of a Riccati solution: the open loop's, widened by
+    /// [`crate::region::riccati_margin`]); used when `omega_max` is `None`.
+    pub known_region: Option<SearchRegion>,
     /// Shifts added by the user (the upper one of a pair is enough).
     pub extra_shifts: Vec<c64>,
     /// Acceptance tolerance of the relative eigenpair residual.
@@ -65,8 +82,10 @@ impl Default for SpectrumOptions {
     fn default() -> Self {
         SpectrumOptions {
             krylov: 30,
-            omega_max: 20.0,
-            max_shifts: 4,
+            omega_max: None,
+            max_shifts: 24,
+            region: RegionOptions::default(),
+            known_region: None,
             extra_shifts: Vec::new(),
             tol: 1e-8,
             keep_vectors: false,
@@ -130,10 +149,22 @@ impl ShiftRun {
 pub struct Spectrum {
     pub eigenvalues: Vec<Eigen>,
     pub shifts: Vec<ShiftRun>,
-    /// Intervals `[a, b]` of the imaginary axis between 0 and `omega_max`
-    /// that no certified disc covers: an eigenvalue near `i [a, b]` may have
-    /// been missed (add a shift there).
+    /// Intervals `[a, b]` of the imaginary axis between 0 and the search
+    /// region's `omega_max` that no certified disc covers: an eigenvalue near
+    /// `i [a, b]` may have been missed (add a shift there).
     pub gaps: Vec<[f64; 2]>,
+    /// Where eigenvalues with `Re λ >= 0` can be (see [`crate::region`]).
+    pub region: SearchRegion,
+    /// How far into the right half plane the discs reach along the whole
+    /// segment `i [0, omega_max]`: every eigenvalue with
+    /// `0 <= Re λ < depth` and `|Im λ| <= omega_max` was found (`0` where
+    /// a gap remains).
+    pub depth: f64,
+    /// `Some(false)`: an eigenvalue with `Re λ > 0` was found;
+    /// `Some(true)`: none was, and the certified discs cover the search
+    /// region's segment of the imaginary axis without gaps (or the region is
+    /// empty); `None`: neither (the gaps say where it could not see).
+    pub verdict: Option<bool>,
     pub seconds: f64,
 }
 
@@ -143,9 +174,30 @@ impl Spectrum {
         self.eigenvalues.iter().filter(|e| is_unstable(e)).collect()
     }
 
-    /// No eigenvalue found in the closed right half plane.
-    pub fn stable(&self) -> bool {
+    /// No eigenvalue found in the closed right half plane (which is not a
+    /// certificate: see [`Spectrum::verdict`]).
+    pub fn none_unstable_found(&self) -> bool {
         self.unstable().is_empty()
+    }
+
+    /// Certified stable: no unstable eigenvalue found and the search region
+    /// covered ([`Spectrum::verdict`] is `Some(true)`).
+    pub fn certified_stable(&self) -> bool {
+        self.verdict == Some(true)
+    }
+
+    /// `stable`, `unstable` or `uncertified`.
+    pub fn verdict_word(&self) -> &'static str {
+        verdict_word(self.verdict)
+    }
+
+    /// The gaps as text, `i[0.25, 2.77], i[3.9, 6.1]`.
+    pub fn describe_gaps(&self) -> String {
+        self.gaps
+            .iter()
+            .map(|g| format!("i[{:.3}, {:.3}]", g[0], g[1]))
+            .collect::<Vec<_>>()
+            .join(", ")
     }
 
     /// The rightmost eigenvalue found.
@@ -168,6 +220,15 @@ impl Spectrum {
     }
 }
 
+/// The word of a three-valued verdict: `stable`, `unstable`, `uncertified`.
+pub fn verdict_word(v: Option<bool>) -> &'static str {
+    match v {
+        Some(true) => "stable",
+        Some(false) => "unstable",
+        None => "uncertified",
+    }
+}
+
 /// `Re λ > 0` up to rounding (relative to `|λ|`).
 fn is_unstable(e: &Eigen) -> bool {
     e.re > 1e-12 * e.value().norm().max(1e-300)
@@ -185,14 +246,22 @@ pub fn format_eigenvalue(l: c64) -> String {
 /// The rightmost eigenvalues of the closed loop `cl` (see the module docs).
 pub fn rightmost<O: Operator>(cl: &ClosedLoop<'_, O>, opts: &SpectrumOptions) -> Result<Spectrum> {
     let t = Instant::now();
-    if opts.krylov < 2 || opts.max_shifts < 1 || !(opts.omega_max >= 0.0) {
+    if opts.krylov < 2 || opts.max_shifts < 1 || !opts.omega_max.map_or(true, |w| w >= 0.0) {
         return Err(Error::Input(format!(
-            "spectrum: Krylov dimension {} (>= 2), shifts {} (>= 1) and omega_max {} (>= 0) out of range",
+            "spectrum: Krylov dimension {} (>= 2), shifts {} (>= 1) and omega_max {:?} (>= 0) out of range",
             opts.krylov, opts.max_shifts, opts.omega_max
         )));
     }
+    let region = match (opts.omega_max, &opts.known_region) {
+        (Some(w), _) => SearchRegion::user(w, f64::INFINITY),
+        (None, Some(r)) => r.clone(),
+        (None, None) => search_region(cl, &opts.region)?,
+    };
+    // an empty region still gets the run at 0, for the rightmost eigenvalues
+    let omega_max = region.omega_max;
     let mut found = Found::default();
-    let right = walk_axis(cl, opts, &mut found)?;
+    let right = walk_axis(cl, opts, omega_max, &mut found)?;
+    fill_gaps(cl, opts, omega_max, &mut found)?;
     // the right half plane away from the axis: shifts at uncovered Ritz
     // values of M^-1 T (at most two runs)
     let right = match right {
@@ -214,13 +283,149 @@ pub fn rightmost<O: Operator>(cl: &ClosedLoop<'_, O>, opts: &SpectrumOptions) ->
         runs,
     } = found;
     eigenvalues.sort_by(|a, b| b.re.total_cmp(&a.re).then(b.im.total_cmp(&a.im)));
-    let gaps = axis_gaps(&runs, opts.omega_max);
+    let gaps = axis_gaps(&runs, omega_max);
+    let depth = if gaps.is_empty() {
+        coverage_depth(&runs, omega_max)
+    } else {
+        0.0
+    };
+    let any_unstable = eigenvalues.iter().any(is_unstable);
+    let verdict = if any_unstable {
+        Some(false)
+    } else if gaps.is_empty() || region.is_empty() {
+        Some(true)
+    } else {
+        None
+    };
     Ok(Spectrum {
         eigenvalues,
         shifts: runs,
         gaps,
+        region,
+        depth,
+        verdict,
         seconds: t.elapsed().as_secs_f64(),
     })
+}
+
+/// Shifts inside the gaps the first pass left on `i [0, omega_max]`, widest
+/// gap first, at its middle, until the segment is covered or the runs on
+/// the axis reach `opts.max_shifts`.
+fn fill_gaps<O: Operator>(
+    cl: &ClosedLoop<'_, O>,
+    opts: &SpectrumOptions,
+    omega_max: f64,
+    found: &mut Found,
+) -> Result<()> {
+    let on_axis = |runs: &[ShiftRun]| runs.iter().filter(|r| r.shift[0] == 0.0).count();
+    while on_axis(&found.runs) < opts.max_shifts {
+        let gaps = axis_gaps(&found.runs, omega_max);
+        let Some(&[a, b]) = gaps
+            .iter()
+            .max_by(|x, y| (x[1] - x[0]).total_cmp(&(y[1] - y[0])))
+        else {
+            break;
+        };
+        let mid = 0.5 * (a + b);
+        let seed = 200 + found.runs.len() as u64;
+        found.add(shift_invert(
+            cl,
+            c64::new(0.0, mid),
+            opts,
+            Some([a, b]),
+            seed,
+        )?);
+    }
+    Ok(())
+}
+
+/// How deep into the right half plane the union of the discs reaches along
+/// all of `i [0, omega_max]`: the least, over the segment, of the largest
+/// `x` with `x + i y` in some disc. Each disc's reach `sqrt(r^2 - (y - c)^2)
+/// + Re σ` is concave in `y`, so the least of their maximum lies at the
+/// segment's ends or where two reaches cross; those points are checked.
+pub fn coverage_depth(runs: &[ShiftRun], omega_max: f64) -> f64 {
+    let reach = |r: &ShiftRun, y: f64| -> f64 {
+        let d = r.radius * r.radius - (y - r.shift[1]).powi(2);
+        if d <= 0.0 {
+            f64::NEG_INFINITY
+        } else {
+            r.shift[0] + d.sqrt()
+        }
+    };
+    // discs whose part at Re >= 0 reaches the axis
+    let discs: Vec<&ShiftRun> = runs
+        .iter()
+        .filter(|r| r.axis_interval().is_some())
+        .collect();
+    let mut ys = vec![0.0, omega_max];
+    for (i, a) in discs.iter().enumerate() {
+        for b in &discs[i + 1..] {
+            ys.extend(crossings(a, b));
+        }
+    }
+    ys.into_iter()
+        .filter(|y| (0.0..=omega_max).contains(y))
+        .map(|y| {
+            discs
+                .iter()
+                .map(|r| reach(r, y))
+                .fold(f64::NEG_INFINITY, f64::max)
+        })
+        .fold(f64::INFINITY, f64::min)
+        .max(0.0)
+}
+
+/// The heights `y` where the reaches of two discs are equal (on the circles:
+/// the real solutions of `Re a + sqrt(ra^2 - (y - ca)^2) = Re b + sqrt(...)`,
+/// by bisection on the overlap of their spans).
+fn crossings(a: &ShiftRun, b: &ShiftRun) -> Vec<f64> {
+    let span = |r: &ShiftRun| (r.shift[1] - r.radius, r.shift[1] + r.radius);
+    let ((a0, a1), (b0, b1)) = (span(a), span(b));
+    let (lo, hi) = (a0.max(b0), a1.min(b1));
+    if !(lo < hi) {
+        return vec![];
+    }
+    let f = |y: f64| {
+        let ra = (a.radius * a.radius - (y - a.shift[1]).powi(2))
+            .max(0.0)
+            .sqrt()
+            + a.shift[0];
+        let rb = (b.radius * b.radius - (y - b.shift[1]).powi(2))
+            .max(0.0)
+            .sqrt()
+            + b.shift[0];
+        ra - rb
+    };
+    // f is a difference of two concave functions: sample, then bisect each
+    // sign change
+    let n = 64;
+    let mut out = Vec::new();
+    let mut y0 = lo;
+    let mut f0 = f(lo);
+    for k in 1..=n {
+        let y1 = lo + (hi - lo) * k as f64 / n as f64;
+        let f1 = f(y1);
+        if f0 == 0.0 {
+            out.push(y0);
+        } else if f0 * f1 < 0.0 {
+            let (mut u, mut v, mut fu) = (y0, y1, f0);
+            for _ in 0..60 {
+                let m = 0.5 * (u + v);
+                let fm = f(m);
+                if fm * fu <= 0.0 {
+                    v = m;
+                } else {
+                    u = m;
+                    fu = fm;
+                }
+            }
+            out.push(0.5 * (u + v));
+        }
+        y0 = y1;
+        f0 = f1;
+    }
+    out
 }
 
 /// The eigenpairs accepted so far and the runs that certify them.
@@ -247,13 +452,9 @@ impl Found {
 fn walk_axis<O: Operator>(
     cl: &ClosedLoop<'_, O>,
     opts: &SpectrumOptions,
+    omega_max: f64,
     found: &mut Found,
 ) -> Result<Option<Vec<c64>>> {
-    let min_step = if opts.max_shifts > 1 {
-        opts.omega_max / (opts.max_shifts - 1) as f64
-    } else {
-        f64::INFINITY
-    };
     // two runs at once need two complex factorizations in the budget at
     // once (otherwise each run would evict the other's, step after step)
     let lanes = if cl.op.capacity().complex >= 2 {
@@ -262,21 +463,20 @@ fn walk_axis<O: Operator>(
         1
     };
     let mut right = None;
-    // runs that count against `max_shifts`: those where the rule puts them
-    let mut counted = 0;
+    let on_axis = |runs: &[ShiftRun]| runs.iter().filter(|r| r.shift[0] == 0.0).count();
     let mut omega = Some(0.0f64);
-    while let Some(w) = omega.filter(|_| counted < opts.max_shifts) {
+    while let Some(w) = omega.filter(|_| on_axis(&found.runs) < opts.max_shifts) {
         // what is left of the axis above the discs so far: a disc that
         // covers it needs to grow no further
         let top = axis_top(&found.runs);
-        let left = (top < opts.omega_max).then_some([top, opts.omega_max]);
+        let left = (top < omega_max).then_some([top, omega_max]);
         let seed = found.runs.len() as u64;
         let run = |_: ()| shift_invert(cl, c64::new(0.0, w), opts, left, seed);
         // the second lane: a run at where the rule is expected to put the
         // next shift
-        let guess = (lanes > 1 && counted + 1 < opts.max_shifts)
-            .then(|| w + next_step(expected_radius(&found.runs, w), min_step))
-            .filter(|&g| g <= opts.omega_max);
+        let guess = (lanes > 1 && on_axis(&found.runs) + 1 < opts.max_shifts)
+            .then(|| w + 0.7 * (next_shift(w, expected_radius(&found.runs, w)) - w))
+            .filter(|&g| g <= omega_max && g > w);
         let (done, ahead) = if lanes > 1 {
             // the Ritz values of M^-1 T (once) after the run at 0, whose
             // real solves are the cheapest, so that the two lanes take
@@ -293,24 +493,71 @@ fn walk_axis<O: Operator>(
         } else {
             (run(())?, None)
         };
-        // discs of similar radii touch; never less than half the even
-        // spacing; the run ahead serves as the next one when it lies a
-        // little below that (its disc overlaps this one more), and is kept
-        // as an extra disc otherwise
-        let step = next_step(done.0.radius, min_step);
         found.add(done);
-        counted += 1;
-        let mut next = w + step;
-        if let (Some(g), Some(extra)) = (guess, ahead) {
-            if g >= w + 0.8 * step && g <= w + step {
-                counted += 1;
-                next = g + next_step(extra.0.radius, min_step);
-            }
+        if let Some(extra) = ahead {
             found.add(extra);
         }
-        omega = (next <= opts.omega_max * (1.0 + 1e-12) && next.is_finite()).then_some(next);
+        // the next shift from the end of the covered segment i [0, reach]
+        // (the run ahead may have extended it, or left a gap that the next
+        // shift then fills)
+        let (reach, w_top, r_top) = frontier(&found.runs);
+        omega = (reach < omega_max).then(|| {
+            let next = if w_top <= 0.0 {
+                2.0 * r_top
+            } else {
+                next_shift(w_top, r_top)
+            };
+            // a disc above the segment that does not reach back to it:
+            // the next shift goes into the gap between (at most at its middle)
+            let above = found
+                .runs
+                .iter()
+                .filter_map(|r| r.axis_interval())
+                .map(|(a, _)| a)
+                .filter(|&a| a > reach)
+                .fold(f64::INFINITY, f64::min);
+            next.min(0.5 * (reach + above)).min(omega_max)
+        });
     }
     Ok(right)
+}
+
+/// The end `reach` of the segment `i [0, reach]` that the discs cover
+/// without a gap, and the height and radius of the disc that reaches it.
+fn frontier(runs: &[ShiftRun]) -> (f64, f64, f64) {
+    let mut iv: Vec<(f64, f64, f64, f64)> = runs
+        .iter()
+        .filter_map(|r| {
+            r.axis_interval()
+                .map(|(a, b)| (a, b, r.shift[1].abs(), r.radius))
+        })
+        .collect();
+    iv.sort_by(|x, y| x.0.total_cmp(&y.0));
+    let (mut reach, mut w, mut r) = (0.0, 0.0, 0.0);
+    for (a, b, wi, ri) in iv {
+        if a > reach {
+            break;
+        }
+        if b > reach {
+            (reach, w, r) = (b, wi, ri);
+        }
+    }
+    (reach, w, r)
+}
+
+/// From a run at `i w` that certified `radius` to the next shift: where a
+/// disc whose radius has 0.9 times the same ratio to its height touches
+/// this one (`next - ρ' next = w + radius`, `ρ' = 0.9 radius / w`, at most
+/// 1/2: radii grow about in proportion to the distance from the eigenvalues
+/// near the axis, so the shifts go up geometrically, at most doubling the
+/// disc's top), one diameter from 0.
+fn next_shift(w: f64, radius: f64) -> f64 {
+    let top = w + radius;
+    if w <= 0.0 {
+        return 2.0 * radius;
+    }
+    let rho = (0.9 * radius / w).min(0.5);
+    top / (1.0 - rho)
 }
 
 /// The highest point of the imaginary axis that a disc of `runs` covers.
@@ -319,12 +566,6 @@ fn axis_top(runs: &[ShiftRun]) -> f64 {
         .filter_map(|r| r.axis_interval())
         .map(|(_, b)| b)
         .fold(0.0, f64::max)
-}
-
-/// From a shift on the axis to the next: one diameter (discs of similar
-/// radii touch), at least half the even spacing `min_step`.
-fn next_step(radius: f64, min_step: f64) -> f64 {
-    (2.0 * radius).max(0.5 * min_step)
 }
 
 /// The radius a run at `i omega` is expected to certify, before it ran:

@@ -70,6 +70,16 @@ impl<'a, O: Operator> ClosedLoop<'a, O> {
         y
     }
 
+    /// `op(A - Bq K)^T x` (the transposed closed loop: `op(A)^T x - Bq K x`).
+    pub fn mul_a_t(&self, x: MatRef<'_, f64>) -> Mat<f64> {
+        let mut y = self.op.mul_a(self.trans.flip(), x);
+        if let Some(kt) = &self.kt {
+            let kx = kt.transpose() * x;
+            y -= &self.bq * &kx;
+        }
+        y
+    }
+
     fn singular(q: c64) -> Error {
         Error::Numerical(format!(
             "Sherman-Morrison-Woodbury capacitance matrix is singular at shift {}{:+}i: the closed-loop matrix is singular",

@@ -2,6 +2,7 @@
 //! tests compare Newton-ADI with, and small synthetic coupled bundles.
 
 pub mod dense;
+pub mod spectral;
 pub mod synthetic;
 
 /// Say that a test skipped its checks, where it cannot be missed: straight to

@@ -1,0 +1,186 @@
+//! The verdict on an unstable pair that the discs of a fixed, 20-wide axis
+//! placement would leave in a gap (issue 24): a coupled index-2 bundle with
+//! a chosen spectrum ([`flowlqr::spectral`]): a cluster of slow stable
+//! transport modes near 0, one unstable flow pair `0.26 ± 2.65i`, stable flow
+//! pairs up to `20i`. Solved with Newton's options and with the defaults,
+//! both against the dense reference K; the spectrum lists the pair; a run
+//! whose coverage is limited never says `stable`.
+use faer::linalg::solvers::Solve;
+use faer::Mat;
+use flowlqr::atomic::ScratchDir;
+use flowlqr::bundle::Bundle;
+use flowlqr::spectral::Spectral;
+use serde_json::Value;
+use std::path::Path;
+use std::process::Command;
+
+fn solve(args: &[&str]) -> (i32, String) {
+    let o = Command::new(env!("CARGO_BIN_EXE_solve"))
+        .args(args)
+        .output()
+        .unwrap();
+    (
+        o.status.code().unwrap_or(-1),
+        String::from_utf8_lossy(&o.stderr).into_owned(),
+    )
+}
+
+fn json(p: &Path) -> Value {
+    serde_json::from_str(&std::fs::read_to_string(p).unwrap()).unwrap()
+}
+
+/// The dense reference gain of the bundle (λ = 1).
+fn reference(b: &Bundle) -> Mat<f64> {
+    let (m, a, gt) = flowlqr::dense::dense_system(b);
+    let s = b.sizes();
+    let n = s.n();
+    let bq = Mat::from_fn(n, s.m, |i, j| if i < s.nv { b.bz[(i, j)] } else { 0.0 });
+    let (cz, cc) = (b.cz.as_ref().unwrap(), b.cc.as_ref().unwrap());
+    let cq = Mat::from_fn(n, s.p, |i, j| {
+        if i < s.nv {
+            cz[(j, i)]
+        } else {
+            cc[(j, i - s.nv)]
+        }
+    });
+    flowlqr::dense::reference_gain(&m, &a, &gt, &bq, &cq, 1.0).unwrap()
+}
+
+fn k_error(dir: &Path, kref: &Mat<f64>) -> f64 {
+    let k = flowlqr::mtx::read(&dir.join("K.mtx")).unwrap().into_dense();
+    (&k - kref).norm_l2() / kref.norm_l2()
+}
+
+#[test]
+fn unstable_pair_in_a_fixed_placement_gap_is_found_and_stabilized() {
+    let d = ScratchDir::new("flowlqr-verdict");
+    let b = Spectral::slow_cluster_with_unstable_pair().bundle();
+    let bdir = d.join("bundle");
+    b.writer(b.manifest.clone()).write(&bdir).unwrap();
+    let bs = bdir.to_str().unwrap();
+    // the builder's claim, independently: the projected pencil has the pair
+    let (m, a, gt) = flowlqr::dense::dense_system(&b);
+    let th = flowlqr::dense::null_basis(&gt).unwrap();
+    let ap = th.transpose() * &a * &th;
+    let mp = th.transpose() * &m * &th;
+    let f = mp.partial_piv_lu().solve(&ap);
+    let ev = f.eigenvalues().unwrap();
+    let unstable: Vec<_> = ev.iter().filter(|z| z.re > 0.0).collect();
+    assert_eq!(unstable.len(), 2, "{unstable:?}");
+    assert!((unstable[0].re - 0.26).abs() < 1e-8 && (unstable[0].im.abs() - 2.65).abs() < 1e-8);
+    let slow = ev.iter().filter(|z| z.re > -0.4 && z.re < 0.0).count();
+    assert!(slow >= 30, "the slow cluster: {slow}");
+    let kref = reference(&b);
+
+    // Newton's options: Newton from zero, which must not start there
+    let newton = d.join("newton");
+    let (code, err) = solve(&[
+        bs,
+        "--out",
+        newton.to_str().unwrap(),
+        "--newton-tol",
+        "1e-12",
+        "--adi-tol",
+        "1e-12",
+        "--quiet",
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let rep = json(&newton.join("report.json"));
+    assert_eq!(rep["closed_loop_verdict"], "stable", "{rep}");
+    assert_eq!(rep["closed_loop_stable"], true);
+    let init = rep["initial_feedback"].to_string();
+    assert!(
+        init.contains("bernoulli") || init.contains("radi"),
+        "{init}"
+    );
+    let e = k_error(&newton, &kref);
+    assert!(e < 1e-8, "Newton with its options: K error {e:.2e}");
+
+    // the defaults
+    let def = d.join("defaults");
+    let (code, err) = solve(&[bs, "--out", def.to_str().unwrap(), "--quiet"]);
+    assert_eq!(code, 0, "{err}");
+    let rep = json(&def.join("report.json"));
+    assert_eq!(rep["closed_loop_verdict"], "stable", "{rep}");
+    let e = k_error(&def, &kref);
+    assert!(e < 1e-8, "defaults: K error {e:.2e}");
+
+    // the open-loop spectrum lists the pair and says unstable
+    let sp = d.join("spectrum");
+    let (code, err) = solve(&["spectrum", bs, "--out", sp.to_str().unwrap(), "--quiet"]);
+    assert_eq!(code, 0, "{err}");
+    let s = json(&sp.join("spectrum.json"));
+    assert_eq!(s["verdict"], "unstable", "{s}");
+    assert_eq!(s["closed_loop_stable"], false);
+    let eigs = s["spectrum"]["eigenvalues"].as_array().unwrap();
+    assert!(
+        eigs.iter().any(|e| {
+            (e["re"].as_f64().unwrap() - 0.26).abs() < 1e-7
+                && (e["im"].as_f64().unwrap() - 2.65).abs() < 1e-7
+        }),
+        "{eigs:?}"
+    );
+    // the search region holds the pair
+    let w = s["search_region"]["omega_max"].as_f64().unwrap();
+    assert!(w >= 2.65, "omega_max {w}");
+
+    // the stable closed loop with coverage limited to one shift: null, gaps
+    let lim = d.join("limited");
+    let kfile = def.join("K.mtx");
+    let (code, err) = solve(&[
+        "spectrum",
+        bs,
+        "--k",
+        kfile.to_str().unwrap(),
+        "--spectrum-shifts",
+        "1",
+        "--out",
+        lim.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let s = json(&lim.join("spectrum.json"));
+    assert_eq!(s["closed_loop_stable"], Value::Null, "{s}");
+    assert_eq!(s["verdict"], "uncertified");
+    assert!(!s["gaps"].as_array().unwrap().is_empty());
+    assert!(
+        err.contains("not covered") || err.contains("uncertified"),
+        "{err}"
+    );
+    // and with the default coverage the same closed loop is certified
+    let full = d.join("full");
+    let (code, err) = solve(&[
+        "spectrum",
+        bs,
+        "--k",
+        kfile.to_str().unwrap(),
+        "--out",
+        full.to_str().unwrap(),
+        "--quiet",
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let s = json(&full.join("spectrum.json"));
+    assert_eq!(s["closed_loop_stable"], true, "{s}");
+    assert!(s["gaps"].as_array().unwrap().is_empty());
+}
+
+#[test]
+fn initial_zero_on_an_unstable_open_loop_is_refused() {
+    let d = ScratchDir::new("flowlqr-verdict-zero");
+    let b = Spectral::slow_cluster_with_unstable_pair().bundle();
+    let bdir = d.join("bundle");
+    b.writer(b.manifest.clone()).write(&bdir).unwrap();
+    let out = d.join("out");
+    let (code, err) = solve(&[
+        bdir.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--method",
+        "newton",
+        "--initial",
+        "zero",
+        "--quiet",
+    ]);
+    assert_ne!(code, 0, "{err}");
+    assert!(err.contains("unstable"), "{err}");
+    assert!(!out.join("K.mtx").exists());
+}

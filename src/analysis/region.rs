@@ -1,0 +1,503 @@
+//! Where the unstable eigenvalues of a pencil can be: a search region derived
+//! from the pencil itself, not a constant.
+//!
+//! A finite eigenvalue `λ` of `(T, M)` on the hidden manifold has an
+//! eigenvector `x` with `G~^T x = 0`, so `λ = x^H T x / x^H M x` lies in the
+//! numerical range `W` of the projected pencil `(Θ^T T Θ, Θ^T M Θ)` (seed
+//! paper, eq. 2.14). Write `T = H + S` with `H = (T + T^T)/2` symmetric and
+//! `S = (T - T^T)/2` skew: `Re λ = x^H H x / x^H M x` and
+//! `Im λ = x^H (-i S) x / x^H M x`, two Hermitian forms. For every `μ >= 0`
+//!
+//! ```text
+//! Im λ + μ Re λ <= β(μ) = λ_max(μ H - i S, M) on the manifold,
+//! ```
+//!
+//! so an eigenvalue with `Re λ >= 0` (and, the pencil being real, `Im λ >= 0`
+//! for its upper member) lies in the triangle-like polygon
+//! `{0 <= Re, 0 <= Im, Im + μ_j Re <= β(μ_j)}`. `β` is convex in `μ` with
+//! slope `Re` of the maximizing vector (the Rayleigh quotient of `H` at the
+//! top eigenvector), and by the convexity of the joint numerical range of two
+//! Hermitian forms (Hausdorff-Toeplitz) `min_μ β(μ)` is exactly the largest
+//! `Im` of `W ∩ {Re >= 0}`: the tightest bound of this kind.
+//!
+//! `β(μ)` is estimated by Lanczos on the `M`-self-adjoint operator
+//! `M^-1 Π (μ H - i S)` (constrained mass solves only: no shifted
+//! factorization), with full reorthogonalization. Lanczos approaches the
+//! largest eigenvalue from below; the bound used is the top Ritz value plus
+//! its residual norm (an eigenvalue lies within it). What this guarantees
+//! and what it does not: docs/solve.md, "The search region".
+//!
+//! The closed loop of a Riccati solution has a much smaller region than its
+//! own numerical range, which a large gain inflates ([`riccati_margin`]):
+//! its unstable eigenvalues, if any, lie within a small distance `ε` of the
+//! open loop's numerical range ([`SearchRegion::widened`]).
+
+use crate::error::{Error, Result};
+use crate::operator::closed_loop::ClosedLoop;
+use crate::operator::{join, split, Operator};
+use faer::{c64, Mat, MatRef, Side};
+use serde::Serialize;
+use std::time::Instant;
+
+/// The region of the upper half plane that can hold eigenvalues with
+/// `Re λ >= 0`: `0 <= Re <= re_max`, `0 <= Im <= omega_max`, and below every
+/// line `Im + mu Re <= beta` of `lines`.
+#[derive(Clone, Debug, Serialize)]
+pub struct SearchRegion {
+    /// Largest `Im λ` in the region (its top vertex on the imaginary axis).
+    pub omega_max: f64,
+    /// Largest `Re λ` in the region (`0` with `omega_max` when it holds only
+    /// the origin).
+    pub re_max: f64,
+    /// `[mu, beta]` pairs: `Im λ + mu Re λ <= beta` (empty for a region given
+    /// by the user: then only `0 <= Re <= re_max`, `Im <= omega_max`).
+    pub lines: Vec<[f64; 2]>,
+    /// `numerical range` (derived from the pencil), `user` (`--omega-max`),
+    /// or `empty` (no point with `Re >= 0` in the numerical range: every
+    /// eigenvalue is stable).
+    pub source: String,
+    /// Lanczos steps spent on it.
+    pub lanczos_steps: usize,
+    pub seconds: f64,
+}
+
+impl SearchRegion {
+    /// The region `0 <= Re <= re_max`, `0 <= Im <= omega_max` a user gives.
+    pub fn user(omega_max: f64, re_max: f64) -> SearchRegion {
+        SearchRegion {
+            omega_max,
+            re_max,
+            lines: vec![],
+            source: "user".into(),
+            lanczos_steps: 0,
+            seconds: 0.0,
+        }
+    }
+
+    /// The region of every point within `eps` of this one's numerical range
+    /// (each line moves out by `eps sqrt(1 + mu^2)`), under `source`.
+    pub fn widened(&self, eps: f64, source: &str) -> SearchRegion {
+        let supports: Vec<Support> = self
+            .lines
+            .iter()
+            .map(|&[mu, beta]| Support {
+                mu,
+                beta: beta + eps * (1.0 + mu * mu).sqrt(),
+                slope: 0.0,
+            })
+            .collect();
+        let mut r = if supports.is_empty() {
+            SearchRegion::user(self.omega_max + eps, self.re_max + eps)
+        } else {
+            from_supports(&supports)
+        };
+        if !r.is_empty() {
+            r.source = source.into();
+        }
+        r.lanczos_steps = self.lanczos_steps;
+        r.seconds = self.seconds;
+        r
+    }
+
+    /// The region holds no point with `Re >= 0` at all.
+    pub fn is_empty(&self) -> bool {
+        self.source == "empty"
+    }
+
+    /// The region's boundary as a convex polygon (counter-clockwise), from
+    /// the origin along the real axis.
+    pub fn polygon(&self) -> Vec<[f64; 2]> {
+        if self.is_empty() {
+            return vec![];
+        }
+        // clip the box [0, re_max] x [0, omega_max] by each line
+        let mut poly = vec![
+            [0.0, 0.0],
+            [self.re_max, 0.0],
+            [self.re_max, self.omega_max],
+            [0.0, self.omega_max],
+        ];
+        for &[mu, beta] in &self.lines {
+            poly = clip(&poly, mu, beta);
+        }
+        poly
+    }
+}
+
+/// Sutherland-Hodgman: the part of the convex polygon `poly` with
+/// `y + mu x <= beta`.
+fn clip(poly: &[[f64; 2]], mu: f64, beta: f64) -> Vec<[f64; 2]> {
+    let f = |p: &[f64; 2]| p[1] + mu * p[0] - beta;
+    let mut out = Vec::new();
+    for i in 0..poly.len() {
+        let (a, b) = (poly[i], poly[(i + 1) % poly.len()]);
+        let (fa, fb) = (f(&a), f(&b));
+        if fa <= 0.0 {
+            out.push(a);
+        }
+        if (fa < 0.0 && fb > 0.0) || (fa > 0.0 && fb < 0.0) {
+            let t = fa / (fa - fb);
+            out.push([a[0] + t * (b[0] - a[0]), a[1] + t * (b[1] - a[1])]);
+        }
+    }
+    out
+}
+
+/// How the region is estimated.
+#[derive(Clone, Debug)]
+pub struct RegionOptions {
+    /// Lanczos steps per evaluation of `β(μ)` (at most).
+    pub lanczos: usize,
+    /// Evaluations of `β` in the search for its minimum (at most).
+    pub evaluations: usize,
+}
+
+impl Default for RegionOptions {
+    fn default() -> Self {
+        RegionOptions {
+            lanczos: 40,
+            evaluations: 10,
+        }
+    }
+}
+
+/// One evaluation: the bound `β(μ)` and the slope `Re` of its maximizer.
+#[derive(Clone, Copy, Debug)]
+struct Support {
+    mu: f64,
+    beta: f64,
+    slope: f64,
+}
+
+/// The search region of the closed loop `cl` (see the module docs).
+pub fn search_region<O: Operator>(
+    cl: &ClosedLoop<'_, O>,
+    opts: &RegionOptions,
+) -> Result<SearchRegion> {
+    let t = Instant::now();
+    let mut steps = 0;
+    let mut supports: Vec<Support> = Vec::new();
+    let mut warm: Option<Mat<c64>> = None;
+    let mut eval = |mu: f64, supports: &mut Vec<Support>| -> Result<Support> {
+        let (s, x, k) = top_of(cl, mu, opts.lanczos, warm.as_ref())?;
+        steps += k;
+        warm = Some(x);
+        supports.push(s);
+        Ok(s)
+    };
+    // β(μ) is convex with slope Re(x_μ): walk μ by decades to a bracket of
+    // the sign change of the slope, then bisect in log μ
+    let mut mu = 1.0;
+    let mut s = eval(mu, &mut supports)?;
+    let (mut lo, mut hi) = (None::<f64>, None::<f64>);
+    let mut n = 1;
+    while n < opts.evaluations && s.beta >= 0.0 {
+        if s.slope < 0.0 {
+            lo = Some(mu);
+        } else {
+            hi = Some(mu);
+        }
+        mu = match (lo, hi) {
+            (Some(a), Some(b)) => (a * b).sqrt(),
+            (Some(a), None) if a < 1e8 => a * 10.0,
+            (None, Some(b)) if b > 1e-8 => b / 10.0,
+            _ => break,
+        };
+        if let (Some(a), Some(b)) = (lo, hi) {
+            if b / a < 1.3 {
+                break;
+            }
+        }
+        s = eval(mu, &mut supports)?;
+        n += 1;
+    }
+    let region = from_supports(&supports);
+    Ok(SearchRegion {
+        lanczos_steps: steps,
+        seconds: t.elapsed().as_secs_f64(),
+        ..region
+    })
+}
+
+/// The region bounded by the lines of `supports`.
+fn from_supports(supports: &[Support]) -> SearchRegion {
+    let mut r = SearchRegion {
+        omega_max: 0.0,
+        re_max: 0.0,
+        lines: supports.iter().map(|s| [s.mu, s.beta]).collect(),
+        source: "numerical range".into(),
+        lanczos_steps: 0,
+        seconds: 0.0,
+    };
+    if supports.iter().any(|s| s.beta < 0.0) {
+        r.source = "empty".into();
+        return r;
+    }
+    // the box is the lines' own: Im <= min β, Re <= min β / μ
+    r.omega_max = supports
+        .iter()
+        .map(|s| s.beta)
+        .fold(f64::INFINITY, f64::min);
+    r.re_max = supports
+        .iter()
+        .filter(|s| s.mu > 0.0)
+        .map(|s| s.beta / s.mu)
+        .fold(f64::INFINITY, f64::min);
+    if !r.re_max.is_finite() {
+        r.re_max = r.omega_max;
+    }
+    r
+}
+
+/// `y = M^-1 Π (μ H - i S) x` on the manifold, for complex `x` (`n x 1`),
+/// with `H`, `S` the symmetric and skew parts of the closed loop's `T`.
+fn apply<O: Operator>(cl: &ClosedLoop<'_, O>, mu: f64, x: MatRef<'_, c64>) -> Result<Mat<c64>> {
+    let (xr, xi) = split(x);
+    let both = crate::algebra::sparse::hcat(xr.as_ref(), xi.as_ref());
+    let tx = cl.mul_a(both.as_ref());
+    let ttx = cl.mul_a_t(both.as_ref());
+    let h = (&tx + &ttx) * 0.5;
+    let s = (&tx - &ttx) * 0.5;
+    // (μ H - i S)(xr + i xi) = (μ H xr + S xi) + i (μ H xi - S xr)
+    let wr = mu * h.col(0).to_owned() + s.col(1).to_owned();
+    let wi = mu * h.col(1).to_owned() - s.col(0).to_owned();
+    let w = Mat::from_fn(x.nrows(), 2, |i, j| if j == 0 { wr[i] } else { wi[i] });
+    let y = cl.op.solve_m(w.as_ref())?;
+    Ok(join(y.as_ref().subcols(0, 1), y.as_ref().subcols(1, 1)))
+}
+
+/// `M x` for complex `x`.
+fn mul_m_c<O: Operator>(cl: &ClosedLoop<'_, O>, x: MatRef<'_, c64>) -> Mat<c64> {
+    let (xr, xi) = split(x);
+    join(
+        cl.op.mul_m(xr.as_ref()).as_ref(),
+        cl.op.mul_m(xi.as_ref()).as_ref(),
+    )
+}
+
+/// Lanczos for the largest eigenvalue of `(μ H - i S, M)` on the manifold:
+/// the support `β(μ)` (top Ritz value + residual + 2 % of the Ritz spread),
+/// the slope `Re` of the top Ritz vector, the vector (a warm start for the
+/// next `μ`), and the steps taken.
+fn top_of<O: Operator>(
+    cl: &ClosedLoop<'_, O>,
+    mu: f64,
+    kmax: usize,
+    warm: Option<&Mat<c64>>,
+) -> Result<(Support, Mat<c64>, usize)> {
+    let n = cl.n();
+    let kmax = kmax.clamp(2, n.max(2) - 1);
+    // start on the manifold: the warm vector plus a random part (so that a
+    // direction the warm vector misses is never excluded)
+    let r = crate::riccati::shifts::start_vector(n, 0xC0FFEE ^ (mu.to_bits() >> 20));
+    let r = cl.op.solve_m(r.as_ref())?;
+    let mut v0 = Mat::from_fn(n, 1, |i, _| c64::new(r[(i, 0)], 0.0));
+    if let Some(w) = warm {
+        let (nw, nr) = (w.col(0).norm_l2(), v0.col(0).norm_l2());
+        let a = 0.1 * nw / nr.max(1e-300);
+        v0 = Mat::from_fn(n, 1, |i, _| w[(i, 0)] + v0[(i, 0)] * a);
+    }
+    let mut v: Vec<Mat<c64>> = Vec::with_capacity(kmax + 1);
+    let mut mv: Vec<Mat<c64>> = Vec::with_capacity(kmax + 1);
+    let normalize = |x: Mat<c64>, mx: Mat<c64>| -> Option<(Mat<c64>, Mat<c64>, f64)> {
+        let nn = inner(&x, &mx).re.max(0.0).sqrt();
+        (nn > 0.0 && nn.is_finite()).then(|| (x * (1.0 / nn), mx * (1.0 / nn), nn))
+    };
+    let m0 = mul_m_c(cl, v0.as_ref());
+    let Some((x0, mx0, _)) = normalize(v0, m0) else {
+        return Err(Error::Numerical(
+            "search region: the start vector vanished on the manifold".into(),
+        ));
+    };
+    v.push(x0);
+    mv.push(mx0);
+    let mut alpha: Vec<f64> = Vec::new();
+    let mut beta: Vec<f64> = Vec::new();
+    for j in 0..kmax {
+        let mut w = apply(cl, mu, v[j].as_ref())?;
+        // full reorthogonalization in the M inner product, twice
+        let mut a = 0.0;
+        for _ in 0..2 {
+            for (i, (vi, mvi)) in v.iter().zip(&mv).enumerate() {
+                let c = inner(mvi, &w);
+                w -= vi * faer::Scale(c);
+                if i == j {
+                    a += c.re;
+                }
+            }
+        }
+        alpha.push(a);
+        let mw = mul_m_c(cl, w.as_ref());
+        let b = inner(&w, &mw).re.max(0.0).sqrt();
+        let (theta, y, spread) = tridiagonal_top(&alpha, &beta)?;
+        let res = b * y[(j, 0)].abs();
+        let conv = res <= 1e-3 * theta.abs().max(spread) || b <= 1e-13 * spread.max(1e-300);
+        if conv || j + 1 == kmax {
+            let margin = res;
+            let x = combine(&v, y.as_ref());
+            let slope = rayleigh_h(cl, x.as_ref())?;
+            let s = Support {
+                mu,
+                beta: theta + margin,
+                slope,
+            };
+            return Ok((s, x, j + 1));
+        }
+        beta.push(b);
+        v.push(w * (1.0 / b));
+        mv.push(mw * (1.0 / b));
+    }
+    unreachable!("the Lanczos loop returns at its last step")
+}
+
+/// `a^H b`.
+fn inner(a: &Mat<c64>, b: &Mat<c64>) -> c64 {
+    let mut s = c64::new(0.0, 0.0);
+    for i in 0..a.nrows() {
+        s += a[(i, 0)].conj() * b[(i, 0)];
+    }
+    s
+}
+
+/// `V y`.
+fn combine(v: &[Mat<c64>], y: MatRef<'_, f64>) -> Mat<c64> {
+    let n = v[0].nrows();
+    let mut x = Mat::<c64>::zeros(n, 1);
+    for (j, vj) in v.iter().enumerate().take(y.nrows()) {
+        x += vj * faer::Scale(c64::new(y[(j, 0)], 0.0));
+    }
+    x
+}
+
+/// `x^H H x / x^H M x` for `H = (T + T^T) / 2`.
+fn rayleigh_h<O: Operator>(cl: &ClosedLoop<'_, O>, x: MatRef<'_, c64>) -> Result<f64> {
+    let (xr, xi) = split(x);
+    let both = crate::algebra::sparse::hcat(xr.as_ref(), xi.as_ref());
+    let tx = cl.mul_a(both.as_ref());
+    let mx = cl.op.mul_m(both.as_ref());
+    // x^H T x has real part xr^T T xr + xi^T T xi (= x^H H x)
+    let dot = |a: MatRef<'_, f64>, b: MatRef<'_, f64>| -> f64 {
+        (0..a.nrows()).map(|i| a[(i, 0)] * b[(i, 0)]).sum()
+    };
+    let num = dot(both.col(0).as_mat(), tx.col(0).as_mat())
+        + dot(both.col(1).as_mat(), tx.col(1).as_mat());
+    let den = dot(both.col(0).as_mat(), mx.col(0).as_mat())
+        + dot(both.col(1).as_mat(), mx.col(1).as_mat());
+    if !(den > 0.0) {
+        return Err(Error::Numerical(
+            "search region: M is not positive on the manifold".into(),
+        ));
+    }
+    Ok(num / den)
+}
+
+/// The largest eigenvalue of the Lanczos tridiagonal matrix, its
+/// eigenvector and the spread (largest minus smallest) of its eigenvalues.
+fn tridiagonal_top(alpha: &[f64], beta: &[f64]) -> Result<(f64, Mat<f64>, f64)> {
+    let k = alpha.len();
+    let t = Mat::from_fn(k, k, |i, j| {
+        if i == j {
+            alpha[i]
+        } else if i + 1 == j {
+            beta[i]
+        } else if j + 1 == i {
+            beta[j]
+        } else {
+            0.0
+        }
+    });
+    let e = t.self_adjoint_eigen(Side::Lower).map_err(|e| {
+        Error::Numerical(format!(
+            "search region: tridiagonal eigenvalues failed: {e:?}"
+        ))
+    })?;
+    let (s, u) = (e.S(), e.U());
+    // ascending
+    let top = s[k - 1];
+    let spread = top - s[0];
+    Ok((top, u.col(k - 1).as_mat().to_owned(), spread))
+}
+
+/// How far an eigenvalue with `Re μ >= 0` of the closed loop of a Riccati
+/// solution can lie from the open loop's numerical range.
+///
+/// With `X = Z Z^T >= 0`, the gain `K = V^T X M` and the residual
+/// `R = A^T X M + M X A - K^T K + λ C^T C` (control; the filter is the same
+/// with `A^T`, `V = C^T`), the closed loop obeys
+/// `(A - V K)^T X M + M X (A - V K) = R - λ C^T C - K^T K`. For an
+/// eigenvector `(A - V K) x = μ M x` on the manifold, `x^H M x = 1`:
+///
+/// ```text
+/// 2 Re μ ||Z^T M x||^2 = x^H R x - λ ||C x||^2 - ||K x||^2,
+/// ```
+///
+/// so `Re μ >= 0` forces `||K x||^2 <= x^H R x <= ||Π~ R Π~^T||_2 / λ_min`
+/// (`λ_min` the least eigenvalue of `M` on the manifold), and then
+/// `μ = x^H A x - x^H V (K x)` lies within
+/// `ε = ||M^-1/2 Π~ V||_2 sqrt(||Π~ R Π~^T||_2 / λ_min)` of the open loop's
+/// numerical range. `residual` is `||Π~ R Π~^T||_2` (the normalized residual
+/// times `||λ Π~ C^T C Π~^T||_2`, as Newton and RADI report it);
+/// `||M^-1/2 Π~ V||_2^2 = λ_max(V^T Θ (Θ^T M Θ)^-1 Θ^T V)` exactly, and
+/// `1 / λ_min` by Lanczos with the constrained mass solves (top Ritz value
+/// plus its residual).
+pub fn riccati_margin<O: Operator>(op: &O, v: MatRef<'_, f64>, residual: f64) -> Result<f64> {
+    if !(residual >= 0.0 && residual.is_finite()) {
+        return Ok(f64::INFINITY);
+    }
+    let mv = op.solve_m(v)?;
+    let gram = v.transpose() * &mv;
+    let e = gram
+        .self_adjoint_eigen(Side::Lower)
+        .map_err(|e| Error::Numerical(format!("Riccati margin: eigenvalues failed: {e:?}")))?;
+    let m = gram.nrows();
+    let beta_v = if m == 0 {
+        0.0
+    } else {
+        e.S()[m - 1].max(0.0).sqrt()
+    };
+    let inv_lmin = mass_inverse_top(op, 30)?;
+    Ok(beta_v * (residual * inv_lmin).sqrt())
+}
+
+/// An estimate from above of `λ_max(Θ (Θ^T M Θ)^-1 Θ^T) = 1 / λ_min(M)` on
+/// the manifold: Lanczos with the constrained mass solves, top Ritz value
+/// plus its residual.
+fn mass_inverse_top<O: Operator>(op: &O, kmax: usize) -> Result<f64> {
+    let n = op.n();
+    let kmax = kmax.clamp(1, n.max(2) - 1);
+    let r = crate::riccati::shifts::start_vector(n, 0x5EED_0F_3A55);
+    let mut x = op.solve_m(r.as_ref())?;
+    let mut v: Vec<Mat<f64>> = Vec::with_capacity(kmax + 1);
+    let (mut alpha, mut beta) = (Vec::new(), Vec::new());
+    let nrm = x.norm_l2();
+    if !(nrm > 0.0) {
+        return Err(Error::Numerical(
+            "Riccati margin: the mass solve vanished".into(),
+        ));
+    }
+    x *= faer::Scale(1.0 / nrm);
+    v.push(x);
+    for j in 0..kmax {
+        let mut w = op.solve_m(v[j].as_ref())?;
+        let mut a = 0.0;
+        for _ in 0..2 {
+            for (i, vi) in v.iter().enumerate() {
+                let c = (vi.transpose() * &w)[(0, 0)];
+                w -= vi * faer::Scale(c);
+                if i == j {
+                    a += c;
+                }
+            }
+        }
+        alpha.push(a);
+        let b = w.norm_l2();
+        let (theta, y, _) = tridiagonal_top(&alpha, &beta)?;
+        let res = b * y[(j, 0)].abs();
+        if res <= 1e-6 * theta.abs() || j + 1 == kmax || !(b > 0.0) {
+            return Ok(theta + res);
+        }
+        beta.push(b);
+        v.push(w * faer::Scale(1.0 / b));
+    }
+    unreachable!("the Lanczos loop returns at its last step")
+}
