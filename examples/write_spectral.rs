@@ -1,6 +1,7 @@
 //! Write the prescribed-spectrum bundle of `flowlqr::spectral` (issue 24's
 //! slow cluster with an unstable pair) to a directory, for trying `solve` on it:
-//! `cargo run --release --example write_spectral -- DIR`.
+//! `cargo run --release --example write_spectral -- DIR [stable]` (`stable`:
+//! the pair mirrored into the left half plane, everything else the same).
 fn main() -> flowlqr::Result<()> {
     let dir = std::env::args()
         .nth(1)

@@ -210,6 +210,16 @@ pub fn search_region<O: Operator>(
         }
         s = eval(mu, &mut supports)?;
         n += 1;
+        // β is convex: a walk that has gone to twice the least bound found
+        // moves away from the minimum (an unconverged slope estimate sent
+        // it there), and every further step would only raise β
+        let best = supports
+            .iter()
+            .map(|x| x.beta)
+            .fold(f64::INFINITY, f64::min);
+        if s.beta > 2.0 * best && lo.zip(hi).is_none() {
+            break;
+        }
     }
     let region = from_supports(&supports);
     Ok(SearchRegion {
