@@ -27,6 +27,7 @@ impl WithOperator for Run {
             max_steps: 3000,
             shifts: Default::default(),
             prior: Vec::new(),
+            avoid: Vec::new(),
         };
         let r = radi(
             op,

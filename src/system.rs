@@ -306,6 +306,18 @@ pub fn bundle_spectrum(
     with_operator(b, budget, work)
 }
 
+/// The shifts to keep off for the unstable eigenvalues `λ` the open loop's
+/// spectrum found: `-λ` and `-conj(λ)`
+/// ([`NewtonOptions::avoid_shifts`]).
+fn avoid_of(open: Option<&Spectrum>) -> Vec<faer::c64> {
+    open.map_or_else(Vec::new, |sp| {
+        sp.unstable()
+            .iter()
+            .flat_map(|e| [-e.value(), -e.value().conj()])
+            .collect()
+    })
+}
+
 /// The λ loop, generic over the operator.
 struct Run<'a> {
     bq: &'a Mat<f64>,
@@ -488,7 +500,14 @@ impl Run<'_> {
         if self.start.method == Method::Radi {
             return Err(Error::Numerical(reason));
         }
-        let k = self.radi_start(op, lambda, None, &reason, events)?;
+        let k = self.radi_start(
+            op,
+            lambda,
+            None,
+            spectra.open_loop.as_ref(),
+            &reason,
+            events,
+        )?;
         let sp = self.spectrum_of(op, Some(&k), false)?;
         spectra.initial = Some(sp);
         let info = InitialInfo {
@@ -503,16 +522,19 @@ impl Run<'_> {
     /// The gain of a RADI run from `k0` (zero when `None`), Newton's options
     /// for λ (RADI converges to the stabilizing solution without a
     /// stabilizing start).
+    #[allow(clippy::too_many_arguments)]
     fn radi_start<O: Operator>(
         &self,
         op: &O,
         lambda: f64,
         k0: Option<&Mat<f64>>,
+        open: Option<&Spectrum>,
         reason: &str,
         events: &mut dyn FnMut(Event<'_>),
     ) -> Result<Mat<f64>> {
         let opts = NewtonOptions {
             lambda,
+            avoid_shifts: avoid_of(open),
             ..self.opts.clone()
         };
         let r = crate::riccati::radi::solve(op, self.bq, self.cq, k0, &[], &opts, events)?;
@@ -570,6 +592,7 @@ impl Run<'_> {
         let opts = NewtonOptions {
             lambda,
             penzl_memo: penzl_memo.clone(),
+            avoid_shifts: avoid_of(spectra.open_loop.as_ref()),
             ..self.opts.clone()
         };
         let before = op.stats();
@@ -680,7 +703,14 @@ impl Run<'_> {
                     let t = Instant::now();
                     let reason =
                         format!("Newton-ADI from the Bernoulli feedback did not converge ({why})");
-                    let k = self.radi_start(op, lambda, k0.as_ref(), &reason, events)?;
+                    let k = self.radi_start(
+                        op,
+                        lambda,
+                        k0.as_ref(),
+                        start_spectra.open_loop.as_ref(),
+                        &reason,
+                        events,
+                    )?;
                     initial = InitialInfo {
                         source: "radi".into(),
                         moved: initial.moved.clone(),

@@ -613,6 +613,7 @@ fn newton_options(cli: &Cli, equation: Equation) -> Result<NewtonOptions> {
         f => ShiftSource::Given(flowlqr::shifts::read_file(Path::new(f))?),
     };
     Ok(NewtonOptions {
+        avoid_shifts: Vec::new(),
         equation,
         lambda: cli.lambda[0],
         newton_tol: cli.newton_tol,

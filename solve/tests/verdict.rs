@@ -184,3 +184,59 @@ fn initial_zero_on_an_unstable_open_loop_is_refused() {
     assert!(err.contains("unstable"), "{err}");
     assert!(!out.join("K.mtx").exists());
 }
+
+/// The start from a Bernoulli K0 (issue 24): its closed loop has the mirrored
+/// eigenvalues `-conj(λ)` exactly, so Penzl's and RADI's shifts land on them,
+/// where `A^T + q M` of the open loop (which the Woodbury solves factor) is
+/// singular. A dense cluster of slow transport modes, and the unstable pair
+/// alone in the flow: RADI (the default, from the Bernoulli K0 here) and
+/// Newton-ADI with its options both reach the dense reference, each from
+/// the Bernoulli K0 and without a fallback.
+#[test]
+fn bernoulli_start_reaches_the_reference_with_both_methods() {
+    let d = ScratchDir::new("flowlqr-verdict-bernoulli");
+    let mut sp = Spectral::slow_cluster_with_unstable_pair();
+    sp.flow
+        .retain(|&(re, im)| !(re < 0.0 && (3.2..4.5).contains(&im)));
+    sp.transport.clear();
+    for k in 0..18 {
+        let k = k as f64;
+        sp.transport.push((-0.01 - 0.02 * k, 0.012 * k + 0.01));
+    }
+    for k in 0..6 {
+        sp.transport.push((-0.03 - 0.05 * k as f64, 0.0));
+    }
+    let b = sp.bundle();
+    let bdir = d.join("bundle");
+    b.writer(b.manifest.clone()).write(&bdir).unwrap();
+    let bs = bdir.to_str().unwrap();
+    let kref = reference(&b);
+    for (name, extra) in [
+        ("defaults", vec![]),
+        (
+            "newton",
+            vec![
+                "--method",
+                "newton",
+                "--newton-tol",
+                "1e-12",
+                "--adi-tol",
+                "1e-12",
+            ],
+        ),
+    ] {
+        let out = d.join(name);
+        let mut args = vec![bs, "--out", out.to_str().unwrap(), "--quiet"];
+        args.extend(extra);
+        let (code, err) = solve(&args);
+        assert_eq!(code, 0, "{name}: {err}");
+        let rep = json(&out.join("report.json"));
+        assert_eq!(
+            rep["initial_feedback"]["source"], "bernoulli",
+            "{name}: {rep}"
+        );
+        assert_eq!(rep["closed_loop_verdict"], "stable", "{name}");
+        let e = k_error(&out, &kref);
+        assert!(e < 1e-8, "{name}: K error {e:.2e}");
+    }
+}

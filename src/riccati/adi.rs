@@ -48,6 +48,8 @@ pub struct AdiOptions {
     pub keep_z: bool,
     /// Number of shifts generated per sweep in projection mode.
     pub max_shifts: usize,
+    /// Points a shift must keep off ([`crate::riccati::shifts::keep_off`]).
+    pub avoid: Vec<c64>,
 }
 
 /// Outcome of one ADI run.
@@ -157,7 +159,8 @@ pub fn lradi<O: Operator>(
                 sweep_vs = Mat::zeros(n, 0);
             }
         }
-        let q = shifts[k];
+        let q0 = shifts[k];
+        let q = crate::riccati::shifts::keep_off(q0, &opts.avoid);
         used.push(q);
         if q.im == 0.0 {
             // real shift (Alg. 1, lines 3 and 6)
@@ -197,7 +200,7 @@ pub fn lradi<O: Operator>(
             }
             used.push(q.conj());
             // the list holds q followed by conj(q)
-            k += if k + 1 < shifts.len() && shifts[k + 1] == q.conj() {
+            k += if k + 1 < shifts.len() && shifts[k + 1] == q0.conj() {
                 2
             } else {
                 1

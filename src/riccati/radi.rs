@@ -48,6 +48,8 @@ pub struct RadiOptions {
     pub shifts: RadiShiftRule,
     /// Shifts factorized before (an earlier λ), reused when near a proposal.
     pub prior: Vec<c64>,
+    /// Points a shift must keep off ([`crate::riccati::shifts::keep_off`]).
+    pub avoid: Vec<c64>,
 }
 
 /// One RADI step as reported.
@@ -148,7 +150,8 @@ pub fn radi<O: Operator>(
                 used_shifts: chooser.used().to_vec(),
             });
         }
-        let q = chooser.next(op, trans, bq, &kt, &r)?;
+        let q =
+            crate::riccati::shifts::keep_off(chooser.next(op, trans, bq, &kt, &r)?, &opts.avoid);
         let p = r.ncols();
         let kt_old = kt.clone();
         if q.im == 0.0 {
@@ -419,6 +422,7 @@ pub fn solve<O: Operator>(
         max_steps: opts.max_adi,
         shifts: opts.radi_shifts.clone(),
         prior: prior.to_vec(),
+        avoid: opts.avoid_shifts.clone(),
     };
     let r = radi(
         op,

@@ -100,6 +100,22 @@ pub fn start_vector(n: usize, seed: u64) -> Mat<f64> {
     })
 }
 
+/// The shift `q`, moved 1 % outwards (`q (1 + 0.01)`, still stable) when it
+/// lies within `1e-3 |a|` of a point `a` of `avoid` or of its conjugate:
+/// there `op(A) + q M` of the open loop, which the closed-loop solves
+/// factor, is (nearly) singular (see
+/// [`crate::riccati::newton::NewtonOptions::avoid_shifts`]). Any stable
+/// shift is a valid ADI or RADI shift, so the step stays exact.
+pub fn keep_off(q: c64, avoid: &[c64]) -> c64 {
+    let near =
+        |a: &c64| (q - a).norm() <= 1e-3 * a.norm() || (q - a.conj()).norm() <= 1e-3 * a.norm();
+    if avoid.iter().any(near) {
+        q * 1.01
+    } else {
+        q
+    }
+}
+
 /// What Penzl's heuristic saw and chose.
 #[derive(Clone, Debug, Default, serde::Serialize)]
 pub struct ShiftInfo {

@@ -34,6 +34,7 @@ impl WithOperator for Radi {
             max_steps: 4000,
             shifts: self.rule,
             prior: Vec::new(),
+            avoid: Vec::new(),
         };
         let r = radi(op, trans, &self.bq, r0, None, &shifts, &opts, &mut |_| {})?;
         Ok((r, op.stats()))

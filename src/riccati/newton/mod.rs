@@ -91,6 +91,12 @@ pub enum NewtonForm {
 /// Options of the Newton iteration.
 #[derive(Clone, Debug)]
 pub struct NewtonOptions {
+    /// Points a shift `q` must keep off: `-λ` for the unstable eigenvalues
+    /// `λ` of the open loop (both members of a pair). The closed-loop solves
+    /// factor `op(A) + q M` of the open loop (Woodbury), which is singular
+    /// there, and the mirrored eigenvalues `-conj(λ)` of a Bernoulli `K0`
+    /// are exactly such points among its closed loop's Ritz values.
+    pub avoid_shifts: Vec<c64>,
     pub equation: Equation,
     pub lambda: f64,
     /// Stop on `||K_m - K_{m-1}||_F / ||K_m||_F < newton_tol`.
@@ -176,6 +182,7 @@ impl Default for NewtonOptions {
             radi_shifts: Default::default(),
             lanes: crate::analysis::spectrum::SpectrumOptions::default().lanes,
             penzl_memo: PenzlMemo::default(),
+            avoid_shifts: Vec::new(),
         }
     }
 }

@@ -105,6 +105,7 @@ impl ShiftPlan {
                 ShiftSource::Penzl { l0, .. } => *l0,
                 _ => 10,
             },
+            avoid: opts.avoid_shifts.clone(),
         }
     }
 
