@@ -32,7 +32,7 @@ use mesh_cmd::MeshArgs;
 
 #[derive(Parser, Debug)]
 #[command(name = "assemble", version, about = "Assemble the linearized coupled reactor flow (Navier-Stokes + diffusion-convection) and write it as a bundle",
-    long_about = None, args_conflicts_with_subcommands = true)]
+    long_about = None, args_conflicts_with_subcommands = true, allow_negative_numbers = true)]
 struct Cli {
     #[command(subcommand)]
     cmd: Option<Cmd>,

@@ -460,3 +460,40 @@ fn simulate_refuses_bad_input_and_replaces_old_snapshots() {
     let csv = std::fs::read_to_string(out.join("open.csv")).unwrap();
     assert!(csv.starts_with("t,energy,drag,lift,q,u1,u2\n"), "{csv}");
 }
+
+/// Negative numbers reach the validators (issue 29): one line that names
+/// the option and the value, exit 2, not clap's "unexpected argument".
+#[test]
+fn negative_numbers_get_the_validators_message() {
+    let d = tmp("negative");
+    let out = d.join("b");
+    let (code, _, err) = run(&[
+        "--level",
+        "tiny",
+        "--re",
+        "-10",
+        "--sc",
+        "1",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 2, "{err}");
+    assert!(
+        err.contains("--re must be positive") && err.contains("-10"),
+        "{err}"
+    );
+    assert!(!err.contains("unexpected argument"), "{err}");
+    let (code, _, err) = run(&[
+        "simulate",
+        out.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--dt",
+        "-1",
+    ]);
+    assert_eq!(code, 2, "{err}");
+    assert!(
+        err.contains("must be positive") && !err.contains("unexpected argument"),
+        "{err}"
+    );
+}

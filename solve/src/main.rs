@@ -150,6 +150,7 @@ impl SpectrumArgs {
 #[command(
     name = "solve",
     version,
+    allow_negative_numbers = true,
     args_conflicts_with_subcommands = true,
     subcommand_negates_reqs = true,
     about = "Riccati feedback K (u = -K x) of a bundle by the index-2 low-rank Newton-ADI method",

@@ -21,6 +21,7 @@ use std::time::Instant;
 
 #[derive(clap::Args, Debug)]
 #[command(
+    allow_negative_numbers = true,
     after_help = "Crank-Nicolson on the index-2 DAE M x' = (A - B K) x + G~ p, 0 = G~^T x with the pressure \
 as the Lagrange multiplier of the new time level: second order, A-stable, one factorization per run \
 (see docs/solve.md, \"Simulation\"). growth_rate in simulation.json is the least-squares slope of \

@@ -15,6 +15,7 @@ use std::path::PathBuf;
 
 #[derive(clap::Args, Debug)]
 #[command(
+    allow_negative_numbers = true,
     after_help = "Shift-invert Arnoldi through constrained saddle-point solves at shifts up the imaginary axis \
 from 0 to --omega-max (see docs/solve.md, \"Spectra\"). Every eigenvalue inside the discs listed under \
 'certified' was found; one outside them (far up the imaginary axis) may be missed: add --spectrum-shift RE,IM near it."

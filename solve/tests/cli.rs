@@ -746,3 +746,41 @@ fn simulate_writes_open_and_closed_loop_and_refuses_bad_input() {
         assert!(!bad.join("open.csv").exists());
     }
 }
+
+/// Negative numbers reach the validators (issue 29): one line that names
+/// the option and the value, exit 2, not clap's "unexpected argument".
+#[test]
+fn negative_numbers_get_the_validators_message() {
+    let d = tmp("negative");
+    let b = Synthetic::default().bundle();
+    write(&b, &d.join("bundle"));
+    let bs = d.join("bundle");
+    let out = d.join("out");
+    for (args, want) in [
+        (vec!["--lambda", "-1"], "--lambda must be positive, got -1"),
+        (
+            vec!["--adi-tol", "-1"],
+            "--adi-tol must be in (0, 1), got -1",
+        ),
+    ] {
+        let mut a = vec![bs.to_str().unwrap(), "--out", out.to_str().unwrap()];
+        a.extend(args);
+        let (code, err) = solve(&a);
+        assert_eq!(code, 2, "{err}");
+        assert!(
+            err.contains(want) && !err.contains("unexpected argument"),
+            "{err}"
+        );
+    }
+    let (code, err) = solve(&[
+        "simulate",
+        bs.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--dt",
+        "-1",
+    ]);
+    assert_eq!(code, 2, "{err}");
+    assert!(err.contains("--dt must be positive, got -1"), "{err}");
+    assert!(!out.join("K.mtx").exists());
+}
