@@ -547,6 +547,41 @@ impl Run<'_> {
         Ok(r.k)
     }
 
+    /// Newton-ADI from a Bernoulli feedback `k0` that did not converge (not
+    /// when it only ran out of the Newton steps it was given): the gain of a
+    /// RADI run from the same feedback (RADI does not need the Newton-ADI
+    /// steps to converge) and the start the report names; `None` otherwise.
+    #[allow(clippy::too_many_arguments)]
+    fn rescue_from_bernoulli<O: Operator>(
+        &self,
+        op: &O,
+        lambda: f64,
+        run: &Result<(NewtonResult, OpStats)>,
+        k0: Option<&Mat<f64>>,
+        initial: &InitialInfo,
+        open: Option<&Spectrum>,
+        events: &mut dyn FnMut(Event<'_>),
+    ) -> Result<Option<(Mat<f64>, InitialInfo)>> {
+        if self.start.method != Method::Newton || initial.source != "bernoulli" {
+            return Ok(None);
+        }
+        let why = match run {
+            Ok((r, _)) if !r.converged && r.steps.len() < self.opts.max_newton => r.why.clone(),
+            Err(Error::Numerical(m)) => m.clone(),
+            _ => return Ok(None),
+        };
+        let t = Instant::now();
+        let reason = format!("Newton-ADI from the Bernoulli feedback did not converge ({why})");
+        let k = self.radi_start(op, lambda, k0, open, &reason, events)?;
+        let info = InitialInfo {
+            source: "radi".into(),
+            moved: initial.moved.clone(),
+            reason: Some(reason),
+            seconds: initial.seconds + t.elapsed().as_secs_f64(),
+        };
+        Ok(Some((k, info)))
+    }
+
     /// The Riccati equation for one λ by the chosen method.
     fn solve_one<O: Operator>(
         &self,
@@ -686,50 +721,28 @@ impl Run<'_> {
                     }
                 }
             }
-            // Newton-ADI from the Bernoulli feedback that does not converge
-            // (its ADI can stall where the mirrored modes meet slow ones):
-            // once more from the gain of a RADI run from the same feedback
-            // (RADI does not need the Newton-ADI steps to converge)
-            if self.start.method == Method::Newton && initial.source == "bernoulli" {
-                // (not when it only ran out of the Newton steps it was given)
-                let why = match &run {
-                    Ok((r, _)) if !r.converged && r.steps.len() < self.opts.max_newton => {
-                        Some(r.why.clone())
-                    }
-                    Err(Error::Numerical(m)) => Some(m.clone()),
-                    _ => None,
-                };
-                if let Some(why) = why {
-                    let t = Instant::now();
-                    let reason =
-                        format!("Newton-ADI from the Bernoulli feedback did not converge ({why})");
-                    let k = self.radi_start(
-                        op,
-                        lambda,
-                        k0.as_ref(),
-                        start_spectra.open_loop.as_ref(),
-                        &reason,
-                        events,
-                    )?;
-                    initial = InitialInfo {
-                        source: "radi".into(),
-                        moved: initial.moved.clone(),
-                        reason: Some(reason),
-                        seconds: initial.seconds + t.elapsed().as_secs_f64(),
-                    };
-                    k0 = Some(k);
-                    spectra = start_spectra.clone();
-                    spectra.initial = None;
-                    run = self.newton_and_check(
-                        op,
-                        k0.as_ref(),
-                        lambda,
-                        &mut spectra,
-                        &mut radi_shifts,
-                        &penzl_memo,
-                        events,
-                    );
-                }
+            if let Some((k, info)) = self.rescue_from_bernoulli(
+                op,
+                lambda,
+                &run,
+                k0.as_ref(),
+                &initial,
+                start_spectra.open_loop.as_ref(),
+                events,
+            )? {
+                k0 = Some(k);
+                initial = info;
+                spectra = start_spectra.clone();
+                spectra.initial = None;
+                run = self.newton_and_check(
+                    op,
+                    k0.as_ref(),
+                    lambda,
+                    &mut spectra,
+                    &mut radi_shifts,
+                    &penzl_memo,
+                    events,
+                );
             }
             let (result, stats) = run?;
             outs.push(SolveOutcome {

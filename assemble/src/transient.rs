@@ -98,20 +98,12 @@ impl SymbolicCache {
     /// Solve `a x = b`, reusing the symbolic LU when `a` has the pattern of
     /// the previous call.
     fn solve(&self, name: &str, a: &flowlqr::sparse::Csc, b: &[f64]) -> Result<Vec<f64>> {
-        let mut cell = self.0.borrow_mut();
-        let reuse = cell.as_mut().is_some_and(|p| p.set_base(a));
-        if !reuse {
-            *cell = Some(flowlqr::factor::ShiftedPattern::new(
-                name,
-                a.nrows,
-                &[(0, 0, a)],
-                &[],
-            )?);
-        }
-        crate::steady::solve_with(cell.as_ref().expect("just set"), b)
+        let x = self.solve_many(name, a, Mat::from_fn(b.len(), 1, |i, _| b[i]))?;
+        Ok((0..b.len()).map(|i| x[(i, 0)]).collect())
     }
 
-    /// Solve `a X = B` for the columns of `b` with one factorization.
+    /// Solve `a X = B` for the columns of `b` with one factorization,
+    /// reusing the symbolic LU when `a` has the pattern of the previous call.
     fn solve_many(&self, name: &str, a: &flowlqr::sparse::Csc, b: Mat<f64>) -> Result<Mat<f64>> {
         let mut cell = self.0.borrow_mut();
         let reuse = cell.as_mut().is_some_and(|p| p.set_base(a));

@@ -317,7 +317,6 @@ fn fill_gaps<O: Operator>(
     omega_max: f64,
     found: &mut Found,
 ) -> Result<()> {
-    let on_axis = |runs: &[ShiftRun]| runs.iter().filter(|r| r.shift[0] == 0.0).count();
     while on_axis(&found.runs) < opts.max_shifts {
         let gaps = axis_gaps(&found.runs, omega_max);
         let Some(&[a, b]) = gaps
@@ -463,7 +462,6 @@ fn walk_axis<O: Operator>(
         1
     };
     let mut right = None;
-    let on_axis = |runs: &[ShiftRun]| runs.iter().filter(|r| r.shift[0] == 0.0).count();
     let mut omega = Some(0.0f64);
     while let Some(w) = omega.filter(|_| on_axis(&found.runs) < opts.max_shifts) {
         // what is left of the axis above the discs so far: a disc that
@@ -558,6 +556,12 @@ fn next_shift(w: f64, radius: f64) -> f64 {
     }
     let rho = (0.9 * radius / w).min(0.5);
     top / (1.0 - rho)
+}
+
+/// How many runs had their shift on the imaginary axis (those that count
+/// against [`SpectrumOptions::max_shifts`]).
+fn on_axis(runs: &[ShiftRun]) -> usize {
+    runs.iter().filter(|r| r.shift[0] == 0.0).count()
 }
 
 /// The highest point of the imaginary axis that a disc of `runs` covers.
