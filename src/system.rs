@@ -58,6 +58,16 @@ pub enum Initial {
     Zero,
 }
 
+impl Method {
+    /// `Newton-ADI` or `RADI`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Method::Newton => "Newton-ADI",
+            Method::Radi => "RADI",
+        }
+    }
+}
+
 /// Which algorithm solves the Riccati equation.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize)]
 #[serde(rename_all = "lowercase")]
@@ -108,6 +118,70 @@ pub struct InitialInfo {
     pub seconds: f64,
 }
 
+impl InitialInfo {
+    /// The start in words, for the console line of a run: `zero`, `the
+    /// given K0`, `the Bernoulli feedback (open loop unstable: 0.1446 ±
+    /// 4.39i mirrored to -0.1446 ± 4.39i)`, `a RADI feedback (why)`.
+    pub fn describe(&self) -> String {
+        let moved = self
+            .moved
+            .iter()
+            .map(|m| format!("{} to {}", short(m.from), short(m.to)))
+            .collect::<Vec<_>>()
+            .join(", ");
+        match self.source.as_str() {
+            "given" => "the given K0".into(),
+            "bernoulli" => format!(
+                "the Bernoulli feedback (open loop unstable, mirrored {moved})"
+            ),
+            "radi" => format!(
+                "the feedback of a RADI run ({})",
+                self.reason.as_deref().unwrap_or("no better start")
+            ),
+            _ => match &self.reason {
+                Some(r) => format!("zero ({r})"),
+                None => "zero".into(),
+            },
+        }
+    }
+}
+
+/// `a ± bi` with four significant digits (a pair by its upper member).
+fn short(z: [f64; 2]) -> String {
+    let sig = |x: f64| {
+        if x == 0.0 {
+            "0".to_string()
+        } else if (1e-3..1e4).contains(&x.abs()) {
+            let digits = (3 - x.abs().log10().floor() as i32).clamp(0, 6) as usize;
+            let t = format!("{x:.digits$}");
+            let t = if t.contains('.') {
+                t.trim_end_matches('0').trim_end_matches('.')
+            } else {
+                &t
+            };
+            t.to_string()
+        } else {
+            format!("{x:.3e}")
+        }
+    };
+    if z[1] != 0.0 {
+        format!("{} ± {}i", sig(z[0]), sig(z[1].abs()))
+    } else {
+        sig(z[0])
+    }
+}
+
+/// Why a run from zero is not the answer, for the note that announces the
+/// next start.
+fn failure_of(run: &Result<(NewtonResult, OpStats)>, verdict: Option<bool>) -> String {
+    match run {
+        Err(e) => e.to_string(),
+        Ok((r, _)) if !r.converged => r.why.clone(),
+        Ok(_) if verdict == Some(false) => "its closed loop is unstable".into(),
+        Ok(_) => "its closed loop could not be certified stable".into(),
+    }
+}
+
 /// The spectra of a run (each `None` when not computed).
 #[derive(Clone, Debug, Default, Serialize)]
 pub struct Spectra {
@@ -128,6 +202,8 @@ pub struct Spectra {
 
 /// What a solve returns besides the Newton result.
 pub struct SolveOutcome {
+    /// The method that produced `result` (a RADI run for a start excepted).
+    pub method: Method,
     pub result: NewtonResult,
     pub stats: OpStats,
     pub operator: String,
@@ -699,11 +775,17 @@ impl Run<'_> {
                 };
                 if failed {
                     optimistic = false;
+                    events(Event::Note(&format!(
+                        "{} from zero failed: {}; the open loop's spectrum decides the start",
+                        self.start.method.name(),
+                        failure_of(&run, spectra.closed_loop_stable)
+                    )));
                     let (t, before) = (Instant::now(), op.stats());
                     let started = self.bernoulli_start(op, lambda, &mut start_spectra, events)?;
                     start_spectra.seconds += t.elapsed().as_secs_f64();
                     start_spectra.stats = start_spectra.stats.plus(&op.stats().since(&before));
                     if let Some((kb, info)) = started {
+                        events(Event::Note(&format!("starting from {}", info.describe())));
                         k0 = Some(kb);
                         initial = info;
                         spectra = start_spectra.clone();
@@ -730,6 +812,7 @@ impl Run<'_> {
                 start_spectra.open_loop.as_ref(),
                 events,
             )? {
+                events(Event::Note(&format!("starting from {}", info.describe())));
                 k0 = Some(k);
                 initial = info;
                 spectra = start_spectra.clone();
@@ -746,6 +829,7 @@ impl Run<'_> {
             }
             let (result, stats) = run?;
             outs.push(SolveOutcome {
+                method: self.start.method,
                 result,
                 stats,
                 operator: op.describe(),

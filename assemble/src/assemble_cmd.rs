@@ -17,6 +17,7 @@ pub fn run(a: &AssembleArgs) -> Result<()> {
             "assemble: give --out DIR (and --level NAME or --mesh FILE.msh; see --help)".into(),
         )
     })?;
+    flowlqr::atomic::check_writable(out)?;
     if a.source.level.is_none() && a.source.mesh.is_none() {
         return Err(Error::Input(
             "assemble: give --level NAME (see `assemble mesh --list`) or --mesh FILE.msh".into(),
@@ -79,6 +80,8 @@ pub fn run(a: &AssembleArgs) -> Result<()> {
     bar.set_prefix("steady");
     let b2 = bar.clone();
     let quiet = a.quiet;
+    // the continuation runs in 1/ν; the user's Reynolds number scales with it
+    let re_of = a.re / params.re;
     let mut log = move |s: &assemble::steady::NewtonStep| {
         if quiet {
             return;
@@ -86,7 +89,7 @@ pub fn run(a: &AssembleArgs) -> Result<()> {
         let what = if s.stokes {
             "Stokes".to_string()
         } else {
-            format!("Navier-Stokes Re = {}", s.re)
+            format!("Navier-Stokes Re = {}", (s.re * re_of * 1e9).round() / 1e9)
         };
         b2.suspend(|| {
             flowlqr::say!(

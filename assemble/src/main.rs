@@ -31,7 +31,8 @@ mod simulate_cmd;
 use mesh_cmd::MeshArgs;
 
 #[derive(Parser, Debug)]
-#[command(name = "assemble", version, about = "Assemble the linearized coupled reactor flow (Navier-Stokes + diffusion-convection) and write it as a bundle",
+#[command(name = "assemble", version, about = "Assemble a linearized flow model (Navier-Stokes + diffusion-convection, P2-P1 / P1) on the seed paper's reactor, the DFG cylinder channel (--geometry cylinder) or a Gmsh mesh (--mesh), and write it as a bundle",
+    after_help = "Example: assemble --level tiny --re 10 --sc 10 --out out/reactor-tiny\n         assemble --geometry cylinder --level tiny --re 100 --out out/cyl100\nExit codes: 0 written, 1 the steady state did not converge, 2 bad input.",
     long_about = None, args_conflicts_with_subcommands = true, allow_negative_numbers = true)]
 struct Cli {
     #[command(subcommand)]
@@ -44,7 +45,7 @@ struct Cli {
 pub struct AssembleArgs {
     #[command(flatten)]
     pub source: mesh_cmd::MeshSource,
-    /// Reynolds number Re (ν = 1/Re)
+    /// Reynolds number: on the reactor and a Gmsh mesh ν = 1/Re with the peak inflow --inflow-peak; on the cylinder the benchmark's U_mean D / ν with ν = 1e-3 (it sets the inflow)
     #[arg(long, default_value_t = 1.0)]
     pub re: f64,
     /// Schmidt number Sc (κ = 1/(Re Sc))
@@ -53,7 +54,7 @@ pub struct AssembleArgs {
     /// Robin penalty ε of the boundary control on the control segments
     #[arg(long, default_value = "1e-3")]
     pub penalty: f64,
-    /// Peak velocity of the parabolic inflow
+    /// Peak velocity of the parabolic inflow (reactor and Gmsh meshes; the cylinder's follows --re)
     #[arg(long, default_value_t = 1.0)]
     pub inflow_peak: f64,
     /// Concentration on the inflow boundary (2.3a)
@@ -75,7 +76,7 @@ pub struct AssembleArgs {
 
 #[derive(Subcommand, Debug)]
 enum Cmd {
-    /// Build the reactor mesh of a refinement level (or refine a user's mesh) and write it as Gmsh .msh
+    /// Build the mesh of a built-in geometry's level (reactor or cylinder), or refine a user's mesh, and write it as Gmsh .msh or .vtu
     Mesh(MeshArgs),
     /// The nonlinear flow of a bundle in time (BDF2), from its steady state plus a perturbation, open loop and with --k through the boundary control: open.csv, closed.csv, .pvd/.vtu, simulation.json, simulation.svg
     Simulate(simulate_cmd::SimulateArgs),
@@ -108,6 +109,7 @@ enum Cmd {
 }
 
 fn import(src: &std::path::Path, out: &std::path::Path) -> flowlqr::Result<()> {
+    flowlqr::atomic::check_writable(out)?;
     let b = Bundle::load(src)?;
     let s = b.sizes();
     let mut man = b.manifest.clone();
@@ -150,6 +152,7 @@ fn synthetic(
             "assemble synthetic: --nx and --ny must be at least 2".into(),
         ));
     }
+    flowlqr::atomic::check_writable(out)?;
     let b = flowlqr::synthetic::Synthetic {
         nx,
         ny,

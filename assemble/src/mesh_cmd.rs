@@ -12,37 +12,37 @@ use flowlqr::{Error, Result};
 use std::path::PathBuf;
 use std::time::Instant;
 
-/// Geometry of the reactor (defaults: see `assemble::geometry`).
+/// Geometry of the reactor, --geometry reactor only (defaults: see `assemble::geometry`).
 #[derive(Args, Debug, Clone)]
 pub struct GeometryArgs {
-    /// Length of the inflow and outflow channels
+    /// Reactor: length of the inflow and outflow channels
     #[arg(long, conflicts_with = "mesh", default_value_t = 3.0)]
     pub channel_length: f64,
-    /// Width of both channels
+    /// Reactor: width of both channels
     #[arg(long, conflicts_with = "mesh", default_value_t = 1.0)]
     pub channel_width: f64,
-    /// Length of the chamber in the flow direction (x)
+    /// Reactor: length of the chamber in the flow direction (x)
     #[arg(long, conflicts_with = "mesh", default_value_t = 7.0)]
     pub chamber_length: f64,
-    /// Height of the chamber (y)
+    /// Reactor: height of the chamber (y)
     #[arg(long, conflicts_with = "mesh", default_value_t = 5.0)]
     pub chamber_height: f64,
-    /// Lower edge of the channels above the chamber's bottom wall
+    /// Reactor: lower edge of the channels above the chamber's bottom wall
     #[arg(long, conflicts_with = "mesh", default_value_t = 2.0)]
     pub channel_y: f64,
-    /// Side of the square obstacle
+    /// Reactor: side of the square obstacle
     #[arg(long, conflicts_with = "mesh", default_value_t = 1.5)]
     pub obstacle_size: f64,
-    /// Obstacle's lower-left corner from the chamber's lower-left corner, x
+    /// Reactor: obstacle's lower-left corner from the chamber's lower-left corner, x
     #[arg(long, conflicts_with = "mesh", default_value_t = 2.75)]
     pub obstacle_x: f64,
-    /// Obstacle's lower-left corner from the chamber's lower-left corner, y
+    /// Reactor: obstacle's lower-left corner from the chamber's lower-left corner, y
     #[arg(long, conflicts_with = "mesh", default_value_t = 2.5)]
     pub obstacle_y: f64,
-    /// Number of control segments on the inflow boundary
+    /// Reactor: number of control segments on the inflow boundary
     #[arg(long, conflicts_with = "mesh", default_value_t = 2)]
     pub controls: usize,
-    /// Longest edge of a coarse cell
+    /// Reactor: longest edge of a coarse cell
     #[arg(long, conflicts_with = "mesh", default_value_t = 1.0)]
     pub hmax: f64,
 }
@@ -79,7 +79,7 @@ pub struct MeshSource {
     /// Built-in geometry of --level (`assemble mesh --list --geometry G` lists its levels)
     #[arg(long, value_enum, default_value_t = GeometryKind::Reactor, conflicts_with = "mesh")]
     pub geometry: GeometryKind,
-    /// Refinement level of the reactor (`assemble mesh --list`; `paper` is 3 / 9 / 11; G/O/R for custom counts)
+    /// Refinement level of the built-in geometry (`assemble mesh --list [--geometry cylinder]`; reactor: `paper` is 3 / 9 / 11, G/O/R for custom counts)
     #[arg(long)]
     pub level: Option<String>,
     /// A user's Gmsh mesh (.msh 2.2 or 4.1) with physical groups inflow, wall, outflow, obstacle, control*
@@ -214,6 +214,10 @@ pub fn run(a: &MeshArgs) -> Result<()> {
         },
         None => false,
     };
+    if let Some(dir) = a.out.as_deref().and_then(std::path::Path::parent) {
+        let dir = if dir.as_os_str().is_empty() { std::path::Path::new(".") } else { dir };
+        flowlqr::atomic::check_writable(dir)?;
+    }
     let t0 = Instant::now();
     let (m, name) = build(&a.source, !a.no_renumber)?;
     let t_build = t0.elapsed().as_secs_f64();

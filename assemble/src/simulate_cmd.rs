@@ -76,6 +76,7 @@ pub fn run(a: &SimulateArgs) -> Result<()> {
         )));
     }
     faer::set_global_parallelism(faer::Par::Seq);
+    atomic::check_writable(&a.out)?;
     let b = Bundle::load(&a.bundle)?;
     let s = b.sizes();
     let k = match &a.k {

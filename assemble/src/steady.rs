@@ -265,7 +265,8 @@ pub fn solve_flow(
             failures += 1;
             if failures > 12 {
                 return Err(Error::Numerical(format!(
-                    "steady Navier-Stokes: Newton does not converge at Re = {re_try:.4} even with continuation (last residual {res:.3e})"
+                    "steady Navier-Stokes: Newton does not converge at {:.1} % of the target Reynolds number (1/ν = {re_try:.4}) even with continuation (last residual {res:.3e})",
+                    100.0 * re_try / re_target
                 )));
             }
             re_try = 0.5 * (re_done + re_try);

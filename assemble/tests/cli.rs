@@ -497,3 +497,61 @@ fn negative_numbers_get_the_validators_message() {
         "{err}"
     );
 }
+
+/// The README's example Gmsh mesh assembles as the README spells it: two
+/// control arcs on the disc, the concentration, a converged steady state.
+#[test]
+fn readme_example_mesh_assembles() {
+    let d = tmp("example-mesh");
+    let out = d.join("mine");
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
+    let o = Command::new(env!("CARGO_BIN_EXE_assemble"))
+        .current_dir(&root)
+        .args(["--mesh", "matrices/meshes/channel-disc.msh", "--re", "20", "--sc", "1", "--out"])
+        .arg(&out)
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(0), "{err}");
+    let b = flowlqr::bundle::Bundle::load(&out).unwrap();
+    let s = b.sizes();
+    assert_eq!(s.m, 2, "two control arcs on the disc");
+    assert!(s.nv > 1000 && s.nc > 100, "{s:?}");
+    assert!(err.contains("steady Navier-Stokes Re = 20:"), "{err}");
+}
+
+/// The cylinder's steady iteration prints the Reynolds number the user gave
+/// (U_mean D / ν), not the internal 1/ν.
+#[test]
+fn cylinder_prints_the_users_reynolds_number() {
+    let d = tmp("cyl-re");
+    let (code, _, err) = run(&[
+        "--geometry", "cylinder", "--level", "tiny", "--re", "100", "--out",
+        d.join("c").to_str().unwrap(),
+    ]);
+    assert_eq!(code, 0, "{err}");
+    assert!(err.contains("steady Navier-Stokes Re = 100:"), "{err}");
+    assert!(!err.contains("Re = 1000"), "{err}");
+}
+
+/// An --out below a file is refused before the mesh is built, for every
+/// command that writes.
+#[test]
+fn unwritable_out_fails_before_the_work() {
+    let d = tmp("unwritable");
+    let f = d.join("a-file");
+    std::fs::write(&f, "x").unwrap();
+    let bad = f.join("out");
+    let bad = bad.to_str().unwrap();
+    let msh = f.join("m.msh");
+    for args in [
+        vec!["--level", "tiny", "--out", bad],
+        vec!["synthetic", "--out", bad],
+        vec!["mesh", "--level", "tiny", "--out", msh.to_str().unwrap()],
+    ] {
+        let (code, _, err) = run(&args);
+        assert_eq!(code, 2, "{args:?}: {err}");
+        assert_eq!(err.lines().count(), 1, "{args:?}: one line, nothing before: {err}");
+        assert!(err.contains("cannot write the outputs"), "{args:?}: {err}");
+    }
+}

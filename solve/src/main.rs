@@ -1,13 +1,15 @@
-//! `solve`: load a bundle and compute the LQR feedback by the generalized
-//! low-rank Cholesky-factor Newton-ADI method (seed paper, Algorithm 1).
-//! A thin layer over the `flowlqr` library: options, progress, output files.
+//! `solve`: load a bundle and compute the LQR feedback by RADI or the
+//! generalized low-rank Cholesky-factor Newton-ADI method (seed paper,
+//! Algorithm 1). A thin layer over the `flowlqr` library: options,
+//! progress, output files.
+#![recursion_limit = "256"]
 
 use clap::{Parser, ValueEnum};
 use faer::{c64, Mat};
 use flowlqr::bundle::Bundle;
 use flowlqr::newton::{Equation, Event, NewtonForm, NewtonOptions, ShiftSource};
 use flowlqr::operator::COMPLEX_TO_REAL;
-use flowlqr::plot::{log_plot, Series};
+use flowlqr::plot::{log_figure, Series};
 use flowlqr::radi_shifts::RadiShiftRule;
 use flowlqr::report;
 use flowlqr::spectrum::SpectrumOptions;
@@ -26,9 +28,9 @@ mod study;
 
 #[derive(Clone, Copy, Debug, ValueEnum)]
 pub(crate) enum Eq {
-    /// LQR feedback K (m x n): A^T X M + M X A - M X B B^T X M + λ C^T C = 0
+    /// The control side: the LQR feedback K (m x n) and the closed loop A - B K (equation A^T X M + M X A - M X B B^T X M + λ C^T C = 0)
     Control,
-    /// Observer gain L (n x p) of the dual equation: A Y M + M Y A^T - M Y C^T C Y M + λ B B^T = 0
+    /// The filter side: the observer gain L (n x p) and the closed loop A - L C (dual equation A Y M + M Y A^T - M Y C^T C Y M + λ B B^T = 0)
     Filter,
 }
 
@@ -153,9 +155,15 @@ impl SpectrumArgs {
     allow_negative_numbers = true,
     args_conflicts_with_subcommands = true,
     subcommand_negates_reqs = true,
-    about = "Riccati feedback K (u = -K x) of a bundle by the index-2 low-rank Newton-ADI method",
-    after_help = "Outputs in DIR: K.mtx (control) or L.mtx (filter), report.json, newton.svg; with several \
-λ one subdirectory lambda_<L> each.\n`solve spectrum BUNDLE [--k K.mtx]` prints the rightmost eigenvalues (see docs/solve.md).\n`solve study STUDY.json --out DIR` runs a batch study (see docs/study.md).\nExit codes: 0 converged, 1 a tolerance was not reached (results still written), 2 bad input."
+    about = "Riccati feedback K (u = -K x) of a bundle: RADI (default) or low-rank Newton-ADI on the index-2 saddle point",
+    after_help = "Example: solve matrices/reactor-tiny --out out/tiny-K\n\
+Outputs in DIR: K.mtx (control) or L.mtx (filter), report.json, convergence.svg and .png (newton.svg: \
+the same figure under its old name); with several λ one subdirectory lambda_<L> each and summary.json.\n\
+The last line of each λ says the method, its start, how it ended and the closed loop's verdict.\n\
+`solve spectrum BUNDLE [--k K.mtx]` prints the rightmost eigenvalues (see docs/solve.md).\n\
+`solve study STUDY.json --out DIR` runs a batch study (see docs/study.md).\n\
+Exit codes: 0 converged and the closed loop stable (or uncertified, with a warning), 1 a tolerance was not \
+reached or the closed loop is unstable (results still written), 2 bad input."
 )]
 struct Top {
     #[command(subcommand)]
@@ -189,7 +197,7 @@ struct Cli {
     /// Newton stops when ||K_m - K_{m-1}||_F / ||K_m||_F < T (the paper's criterion)
     #[arg(long, default_value = "1e-8")]
     newton_tol: f64,
-    /// Newton also stops when the normalized Riccati residual is below T
+    /// Stop when the normalized Riccati residual is below T: RADI's only criterion (default 1e-10); Newton-ADI stops at it besides --newton-tol (default: not used)
     #[arg(long)]
     residual_tol: Option<f64>,
     /// ADI stops when its residual norm, relative to the initial one, is below T
@@ -341,6 +349,9 @@ fn fmt_lambda(l: f64) -> String {
 /// is read, then load, Newton for each λ, outputs.
 fn run(cli: &Cli) -> Result<i32> {
     let spectrum = check_options(cli)?;
+    if let (Some(out), false) = (&cli.out, cli.check) {
+        atomic::check_writable(out)?;
+    }
     let t_all = Instant::now();
     let bundle = cli
         .bundle
@@ -393,7 +404,7 @@ fn run(cli: &Cli) -> Result<i32> {
         spectrum,
         no_spectra: cli.no_spectra,
     };
-    let progress = Progress::new(cli);
+    let progress = Progress::new(cli, method_of(cli, &b));
     let outcomes = solve_bundle_many(
         &b,
         k0.as_ref(),
@@ -434,11 +445,13 @@ fn run(cli: &Cli) -> Result<i32> {
 }
 
 /// The files a run writes into its directory.
-const RESULT_FILES: [&str; 6] = [
+const RESULT_FILES: [&str; 8] = [
     "K.mtx",
     "L.mtx",
     "Z.mtx",
     "report.json",
+    "convergence.svg",
+    "convergence.png",
     "newton.svg",
     "summary.json",
 ];
@@ -499,6 +512,9 @@ fn write_summary(
                 "lambda": l,
                 "dir": format!("lambda_{}", fmt_lambda(*l)),
                 "converged": r.converged,
+                "method": o.method,
+                "iterations": iterations(o),
+                "solution_rank": r.radi.last().map(|st| st.rank),
                 "newton_steps": r.steps.len(),
                 "adi_steps_total": r.steps.iter().map(|st| st.adi_steps).sum::<usize>(),
                 "final_residual": r.steps.last().map(|st| st.residual).or(r.radi.last().map(|st| st.residual)),
@@ -588,7 +604,7 @@ fn initial_gain(cli: &Cli, b: &Bundle, equation: Equation) -> Result<Option<Mat<
     let radi = method_of(cli, b) == Method::Radi;
     if radi && b.k0.is_some() && !cli.no_k0 && !cli.quiet && equation == Equation::Control {
         flowlqr::say!(
-            "note: RADI starts from zero or the Bernoulli feedback, not from the bundle's K0 (it needs the X0 behind a K0)"
+            "note: RADI starts from zero (or, where that fails, a Bernoulli feedback), not from the bundle's K0 (it needs the X0 behind a K0); --method newton uses the K0"
         );
     }
     Ok(if cli.no_k0 || radi {
@@ -658,7 +674,8 @@ pub(crate) fn memory_budget(arg: Option<&str>) -> Result<MemoryBudget> {
     }
 }
 
-/// The progress bar and the one line per Newton step on stderr.
+/// The progress bar and the one line per Newton step (RADI: per ten
+/// steps) on stderr.
 struct Progress {
     pb: ProgressBar,
     quiet: bool,
@@ -666,16 +683,23 @@ struct Progress {
 }
 
 impl Progress {
-    fn new(cli: &Cli) -> Progress {
+    fn new(cli: &Cli, method: Method) -> Progress {
+        let (len, template) = match method {
+            Method::Newton => (
+                cli.max_newton,
+                "{spinner} Newton-ADI step {pos}/{len} {elapsed_precise} {msg}",
+            ),
+            Method::Radi => (
+                cli.max_adi,
+                "{spinner} RADI step {pos} (at most {len}) {elapsed_precise} {msg}",
+            ),
+        };
         let pb = if cli.quiet {
             ProgressBar::hidden()
         } else {
-            ProgressBar::with_draw_target(Some(cli.max_newton as u64), ProgressDrawTarget::stderr())
+            ProgressBar::with_draw_target(Some(len as u64), ProgressDrawTarget::stderr())
         };
-        pb.set_style(
-            ProgressStyle::with_template("{spinner} Newton {pos}/{len} {elapsed_precise} {msg}")
-                .unwrap(),
-        );
+        pb.set_style(ProgressStyle::with_template(template).unwrap());
         Progress {
             pb,
             quiet: cli.quiet,
@@ -683,14 +707,18 @@ impl Progress {
         }
     }
 
+    fn say(&self, line: String) {
+        if !self.quiet {
+            self.pb.suspend(|| flowlqr::say!("{line}"));
+        }
+    }
+
     fn event(&self, e: Event<'_>) {
         let (pb, l) = (&self.pb, self.lambda.get());
         match e {
             Event::Shifts(q) => {
-                if !self.quiet {
-                    let nc = q.iter().filter(|z| z.im != 0.0).count();
-                    pb.suspend(|| flowlqr::say!("shifts: {} ({} complex)", q.len(), nc));
-                }
+                let nc = q.iter().filter(|z| z.im != 0.0).count();
+                self.say(format!("shifts: {} ({} complex)", q.len(), nc));
             }
             Event::NewtonStart(m) => {
                 pb.set_position(m as u64 - 1);
@@ -699,16 +727,39 @@ impl Progress {
             Event::Adi(i, r) => pb.set_message(format!("λ = {l}  ADI step {i}  residual {r:.2e}")),
             Event::NewtonDone(st) => {
                 pb.set_position(st.step as u64);
-                if !self.quiet {
-                    pb.suspend(|| {
-                        flowlqr::say!(
-                            "λ = {l}  Newton {:>2}: ADI steps {:>4}  rel. change {:.3e}  residual {:.3e}  {:.2} s",
-                            st.step, st.adi_steps, st.rel_change, st.residual, st.seconds
-                        )
-                    });
-                }
+                self.say(format!(
+                    "λ = {l}  Newton {:>2}: ADI steps {:>4}  rel. change {:.3e}  residual {:.3e}  {:.2} s",
+                    st.step, st.adi_steps, st.rel_change, st.residual, st.seconds
+                ));
             }
+            Event::Radi(st) => {
+                pb.set_position(st.step as u64);
+                pb.set_message(format!(
+                    "λ = {l}  rank {}  residual {:.2e}",
+                    st.rank, st.residual
+                ));
+            }
+            Event::Note(n) => self.say(format!("λ = {l}: {n}")),
         }
+    }
+}
+
+/// Steps of the method that solved the equation: RADI steps, or Newton
+/// steps (their ADI steps are `adi_steps_total`).
+fn iterations(o: &SolveOutcome) -> usize {
+    match o.method {
+        Method::Radi => o.result.radi.last().map_or(0, |st| st.step),
+        Method::Newton => o.result.steps.len(),
+    }
+}
+
+/// The residual tolerance the run stopped at: RADI's (1e-10 unless
+/// given), Newton's only when given (`None`: Newton stops on the relative
+/// change alone).
+fn residual_tol(cli: &Cli, o: &SolveOutcome) -> Option<f64> {
+    match o.method {
+        Method::Radi => Some(cli.residual_tol.unwrap_or(RADI_RESIDUAL_TOL)),
+        Method::Newton => cli.residual_tol,
     }
 }
 
@@ -721,57 +772,85 @@ fn verdict_of(o: &SolveOutcome) -> &'static str {
     }
 }
 
-/// The closing line of one λ on stderr, and its exit code: 1 when Newton did
-/// not converge or an unstable eigenvalue of the closed loop was found; 0
-/// with a warning when the closed loop could not be certified.
-fn summarize(cli: &Cli, l: f64, out: &SolveOutcome, dir: &Path) -> i32 {
+/// What the method did, in words: `converged in 103 steps (rank 721),
+/// normalized residual 7.54e-11` or `not converged: why`.
+fn iteration_words(out: &SolveOutcome) -> String {
     let r = &out.result;
     if !r.converged {
-        if !cli.quiet {
-            flowlqr::say!("λ = {l}: not converged: {}", r.why);
-        }
-        return 1;
+        return format!("not converged: {}", r.why);
     }
-    if out.spectra.closed_loop_stable == Some(false) {
-        if !cli.quiet {
-            let unstable = out.spectra.final_.as_ref().map(|sp| sp.describe_unstable());
-            flowlqr::say!(
-                "λ = {l}: converged, but the closed loop keeps the eigenvalues {} in the right half plane",
-                unstable.unwrap_or_default()
-            );
-        }
-        return 1;
-    }
-    if let (None, Some(sp)) = (out.spectra.closed_loop_stable, &out.spectra.final_) {
-        // never blind: a verdict that could not be reached is said
-        flowlqr::say!(
-            "λ = {l}: warning: the closed loop could not be certified stable: no unstable eigenvalue found, but the discs leave {} of i[0, {:.3}] uncovered (more --spectrum-shifts, or --spectrum-shift 0,IM inside a gap)",
-            sp.describe_gaps(),
-            sp.region.omega_max
+    if let Some(st) = r.radi.last() {
+        return format!(
+            "converged in {} steps (rank {}), normalized residual {:.2e}",
+            st.step, st.rank, st.residual
         );
     }
-    if !cli.quiet {
-        if let Some(st) = r.radi.last() {
-            flowlqr::say!(
-                "λ = {l}: RADI converged in {} steps (rank {}), normalized residual {:.2e}; wrote {}",
-                st.step,
-                st.rank,
-                st.residual,
-                dir.display()
-            );
-        }
-        if let Some(st) = r.steps.last() {
-            flowlqr::say!(
-                "λ = {l}: converged in {} Newton steps ({} ADI steps), rel. change {:.2e}, normalized residual {:.2e}; wrote {}",
-                r.steps.len(),
-                r.steps.iter().map(|s| s.adi_steps).sum::<usize>(),
-                st.rel_change,
-                st.residual,
-                dir.display()
-            );
-        }
+    match r.steps.last() {
+        Some(st) => format!(
+            "converged in {} Newton steps ({} ADI steps), rel. change {:.2e}, normalized residual {:.2e}",
+            r.steps.len(),
+            r.steps.iter().map(|s| s.adi_steps).sum::<usize>(),
+            st.rel_change,
+            st.residual
+        ),
+        None => "converged".into(),
     }
-    0
+}
+
+/// The closed loop's verdict in words, with what it rests on.
+fn verdict_words(out: &SolveOutcome) -> String {
+    match &out.spectra.final_ {
+        None => "closed loop not checked (--no-spectra)".into(),
+        Some(sp) => match sp.verdict {
+            Some(true) => format!(
+                "closed loop stable (no eigenvalue with Re >= 0, rightmost {}, search region i[0, {:.3}] covered)",
+                sp.rightmost()
+                    .map(|e| flowlqr::spectrum::format_eigenvalue(e.value()))
+                    .unwrap_or_else(|| "none found".into()),
+                sp.region.omega_max
+            ),
+            Some(false) => format!(
+                "closed loop UNSTABLE: eigenvalues {} in the right half plane",
+                sp.describe_unstable()
+            ),
+            None => format!(
+                "closed loop uncertified: no unstable eigenvalue found, but {} of i[0, {:.3}] not covered",
+                sp.describe_gaps(),
+                sp.region.omega_max
+            ),
+        },
+    }
+}
+
+/// The closing line of one λ on stderr (method, start, iteration, verdict),
+/// and its exit code: 1 when the method did not converge or an unstable
+/// eigenvalue of the closed loop was found; 0 with a warning when the
+/// closed loop could not be certified.
+fn summarize(cli: &Cli, l: f64, out: &SolveOutcome, dir: &Path) -> i32 {
+    let r = &out.result;
+    let code = if !r.converged || out.spectra.closed_loop_stable == Some(false) {
+        1
+    } else {
+        0
+    };
+    let uncertified = out.spectra.closed_loop_stable.is_none() && out.spectra.final_.is_some();
+    if !cli.quiet || uncertified {
+        flowlqr::say!(
+            "λ = {l}: {} from {}: {}; {}; wrote {}",
+            out.method.name(),
+            out.initial.describe(),
+            iteration_words(out),
+            verdict_words(out),
+            dir.display()
+        );
+    }
+    if uncertified {
+        // never blind: a verdict that could not be reached is said
+        flowlqr::say!(
+            "λ = {l}: warning: the closed loop could not be certified stable (more --spectrum-shifts, or --spectrum-shift 0,IM inside a gap)"
+        );
+    }
+    code
 }
 
 #[allow(clippy::too_many_arguments)]
@@ -809,7 +888,13 @@ fn write_outputs(
         }
     );
     mtx::write_dense(&dir.join(kname), kmat.as_ref(), &comment)?;
-    let mut files = vec![kname.to_string(), "report.json".into(), "newton.svg".into()];
+    let mut files = vec![
+        kname.to_string(),
+        "report.json".into(),
+        "convergence.svg".into(),
+        "convergence.png".into(),
+        "newton.svg".into(),
+    ];
     if let Some(z) = &r.z {
         mtx::write_dense(
             &dir.join("Z.mtx"),
@@ -858,7 +943,7 @@ fn write_outputs(
     } else {
         (
             "--residual-tol",
-            cli.residual_tol.unwrap_or(1e-10),
+            cli.residual_tol.unwrap_or(RADI_RESIDUAL_TOL),
             r.radi.last().map_or(1.0, |st| st.step as f64),
         )
     };
@@ -871,7 +956,7 @@ fn write_outputs(
         .file_name()
         .map(|n| n.to_string_lossy().to_string())
         .unwrap_or_else(|| b.dir.display().to_string());
-    let svg = log_plot(
+    let fig = log_figure(
         &format!(
             "{}, {} equation, {bundle_name}, λ = {lambda}{}",
             if r.radi.is_empty() {
@@ -891,9 +976,17 @@ fn write_outputs(
         } else {
             "RADI step"
         },
-        "relative change, normalized residual",
+        if r.radi.is_empty() {
+            "relative change, normalized residual"
+        } else {
+            "normalized residual"
+        },
         &series,
     );
+    let svg = fig.svg();
+    atomic::write_bytes(&dir.join("convergence.svg"), svg.as_bytes())?;
+    atomic::write_bytes(&dir.join("convergence.png"), &fig.png())?;
+    // the same figure under its old name, for scripts that open it
     atomic::write_bytes(&dir.join("newton.svg"), svg.as_bytes())?;
     let write_seconds = t.elapsed().as_secs_f64();
     let shifts: Vec<[f64; 2]> = r.shifts.iter().map(|q: &c64| [q.re, q.im]).collect();
@@ -910,7 +1003,7 @@ fn write_outputs(
                    "manifold_dim": s.n() - s.np },
         "operator": out.operator,
         "options": {
-            "equation": equation, "lambda": lambda, "newton_tol": cli.newton_tol, "residual_tol": cli.residual_tol,
+            "equation": equation, "lambda": lambda, "newton_tol": cli.newton_tol, "residual_tol": residual_tol(cli, out),
             "adi_tol": cli.adi_tol, "max_newton": cli.max_newton, "max_adi": cli.max_adi,
             "shifts": cli.shifts, "num_shifts": cli.num_shifts, "arnoldi_plus": cli.arnoldi_plus,
             "arnoldi_minus": cli.arnoldi_minus, "memory_budget_bytes": out.stats.factor_budget_bytes, "memory_budget": budget.describe(), "line_search": !cli.no_line_search,
@@ -920,14 +1013,16 @@ fn write_outputs(
         },
         "status": {
             "converged": r.converged,
-            "why": if r.converged { format!("relative change below {:e}", cli.newton_tol) } else { r.why.clone() },
+            "why": r.why,
         },
+        "iterations": iterations(out),
+        "solution_rank": r.radi.last().map(|st| st.rank),
         "newton_steps": r.steps.len(),
         "adi_steps_total": adi_total,
         "adi_steps_average": if r.steps.is_empty() { 0.0 } else { adi_total as f64 / r.steps.len() as f64 },
         "final_rel_change": last.map(|st| st.rel_change).or(r.radi.last().map(|st| st.rel_change)),
         "final_residual": last.map(|st| st.residual).or(r.radi.last().map(|st| st.residual)),
-        "method": if r.radi.is_empty() && method_of(cli, b) == Method::Newton { "newton" } else { "radi" },
+        "method": out.method,
         "radi_steps": r.radi,
         "residual_definition": "||Π~ R(X) Π~^T||_2 / ||λ Π~ C^T C Π~^T||_2 (control; B B^T for the filter), from low-rank factors",
         "steps": r.steps,
@@ -1026,6 +1121,8 @@ fn method_of(cli: &Cli, b: &Bundle) -> Method {
         }
     }
 }
+
+const RADI_RESIDUAL_TOL: f64 = flowlqr::radi::RESIDUAL_TOL;
 
 /// Counts the bytes each thread holds, so that factorizations are sized
 /// exactly (the memory budget's plan).

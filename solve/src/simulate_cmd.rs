@@ -79,6 +79,7 @@ pub(crate) fn run(cli: &SimulateCli) -> Result<i32> {
     };
     let budget = memory_budget(cli.memory_budget.as_deref())?;
     faer::set_global_parallelism(faer::Par::Seq);
+    atomic::check_writable(&cli.out)?;
     let b = Bundle::load(&cli.bundle)?;
     let s = b.sizes();
     let k = match &cli.k {
@@ -307,7 +308,9 @@ fn write_outputs(
     Ok(())
 }
 
-/// Energy (log) and the first outputs (linear) over time, open and closed loop.
+/// Energy (log) over time, open and closed loop, and the first outputs
+/// (linear), open and closed loop in panels of their own: the open loop's
+/// growth would flatten the closed loop to a line on one scale.
 fn figure(b: &Bundle, out: &Outcome) -> flowlqr::plot::Figure {
     let series = |tr: &Trajectory, name: &str, f: &dyn Fn(usize) -> f64| Series {
         label: name.to_string(),
@@ -321,16 +324,27 @@ fn figure(b: &Bundle, out: &Outcome) -> flowlqr::plot::Figure {
     let mut figs = vec![time_figure(&title, "t", "energy", &energy, true)];
     let p = b.sizes().p.min(3);
     if p > 0 {
-        let mut ys = Vec::new();
-        for j in 0..p {
-            ys.push(series(&out.open, &format!("y{} open", j + 1), &|i| {
-                out.open.y[i][j]
-            }));
-            if let Some(c) = &out.closed {
-                ys.push(series(c, &format!("y{} closed", j + 1), &|i| c.y[i][j]));
-            }
+        let outputs = |tr: &Trajectory, name: &str| -> Vec<Series> {
+            (0..p)
+                .map(|j| series(tr, &format!("y{} {name}", j + 1), &|i| tr.y[i][j]))
+                .collect()
+        };
+        figs.push(time_figure(
+            "Outputs y = C x, open loop",
+            "t",
+            "y",
+            &outputs(&out.open, "open"),
+            false,
+        ));
+        if let Some(c) = &out.closed {
+            figs.push(time_figure(
+                "Outputs y = C x, closed loop",
+                "t",
+                "y",
+                &outputs(c, "closed"),
+                false,
+            ));
         }
-        figs.push(time_figure("Outputs y = C x", "t", "y", &ys, false));
     }
     stack(figs)
 }

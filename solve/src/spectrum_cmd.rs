@@ -54,6 +54,9 @@ pub(crate) fn run(cli: &SpectrumCli) -> Result<i32> {
     // sequential as `solve` runs by default (faer's default pool would spin a
     // second thread for no gain on memory-bound solves)
     faer::set_global_parallelism(faer::Par::Seq);
+    if let Some(out) = &cli.out {
+        atomic::check_writable(out)?;
+    }
     let b = Bundle::load(&cli.bundle)?;
     let s = b.sizes();
     let equation = equation_of(cli.equation);
@@ -124,8 +127,9 @@ pub(crate) fn run(cli: &SpectrumCli) -> Result<i32> {
             &dir.join("spectrum.json"),
             (serde_json::to_string_pretty(&rep).unwrap() + "\n").as_bytes(),
         )?;
-        let svg = figure(&sp, &format!("Rightmost eigenvalues: {what}")).svg();
-        atomic::write_bytes(&dir.join("spectrum.svg"), svg.as_bytes())?;
+        let fig = figure(&sp, &format!("Rightmost eigenvalues: {what}"));
+        atomic::write_bytes(&dir.join("spectrum.svg"), fig.svg().as_bytes())?;
+        atomic::write_bytes(&dir.join("spectrum.png"), &fig.png())?;
         if !cli.quiet {
             flowlqr::say!("wrote {}", dir.display());
         }

@@ -594,6 +594,10 @@ pub fn run_study(
     jobs: usize,
 ) -> Result<i32> {
     let study = Study::read(path)?;
+    atomic::check_writable(out)?;
+    if let Some(dir) = page.and_then(Path::parent) {
+        atomic::check_writable(if dir.as_os_str().is_empty() { Path::new(".") } else { dir })?;
+    }
     let previous = if render_only {
         Some(read_json(&out.join("study.json"))?)
     } else {

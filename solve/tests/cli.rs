@@ -238,12 +238,29 @@ fn unstable_open_loop_bernoulli_start_initial_zero_and_a_bad_k0() {
     );
     assert!(t.elapsed().as_secs_f64() < 10.0);
     assert!(!d.join("z/K.mtx").exists() && !d.join("z/report.json").exists());
-    // by default: the Bernoulli start, a stabilizing K
+    // by default RADI: from zero its shifts see the unstable Ritz values,
+    // so it starts from the Bernoulli feedback, and the console says so
+    let (code, err) = solve(&[
+        bundle.to_str().unwrap(),
+        "--out",
+        d.join("r").to_str().unwrap(),
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let rep: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(d.join("r/report.json")).unwrap()).unwrap();
+    assert_eq!(rep["method"], "radi");
+    assert_eq!(rep["initial_feedback"]["source"], "bernoulli");
+    assert_eq!(rep["closed_loop_stable"], true);
+    assert!(err.contains("λ = 1: RADI from zero failed: the open loop is unstable"), "{err}");
+    assert!(err.contains("λ = 1: RADI from the Bernoulli feedback (open loop unstable, mirrored "), "{err}");
+    // Newton-ADI: the Bernoulli start, a stabilizing K
     let (code, err) = solve(&[
         bundle.to_str().unwrap(),
         "--out",
         d.join("o").to_str().unwrap(),
         "--quiet",
+        "--method",
+        "newton",
     ]);
     assert_eq!(code, 0, "{err}");
     let rep: serde_json::Value =

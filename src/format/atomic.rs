@@ -48,6 +48,43 @@ pub fn create_dir(dir: &Path) -> Result<()> {
     std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, "cannot create directory", e))
 }
 
+/// Whether outputs can be written into `dir`, checked before any work: in
+/// `dir` when it exists, else in its nearest existing ancestor (where it
+/// would be created), by creating and removing a probe file. Nothing is
+/// left behind; the error names the directory and the reason (e.g.
+/// `Permission denied`, or a path component that is a file).
+pub fn check_writable(dir: &Path) -> Result<()> {
+    let what = "cannot write the outputs into";
+    let mut probe_in = dir;
+    loop {
+        match std::fs::metadata(probe_in) {
+            Ok(m) if m.is_dir() => break,
+            Ok(_) => {
+                let e = std::io::Error::new(
+                    std::io::ErrorKind::AlreadyExists,
+                    format!("{} is a file, not a directory", probe_in.display()),
+                );
+                return Err(Error::io(dir, what, e));
+            }
+            Err(_) => match probe_in.parent() {
+                Some(p) if !p.as_os_str().is_empty() => probe_in = p,
+                _ => {
+                    probe_in = Path::new(".");
+                    break;
+                }
+            },
+        }
+    }
+    let probe = probe_in.join(format!(".flowlqr-write-check.{}", std::process::id()));
+    match std::fs::File::create(&probe) {
+        Ok(_) => {
+            let _ = std::fs::remove_file(&probe);
+            Ok(())
+        }
+        Err(e) => Err(Error::io(dir, what, e)),
+    }
+}
+
 /// A fresh directory that is removed with everything in it when dropped
 /// (scratch space for tests and benchmarks; derefs to its path).
 pub struct ScratchDir(PathBuf);

@@ -220,6 +220,32 @@ fn locate(dir: &Path, manifest: Option<&Manifest>, name: &str) -> Option<PathBuf
     None
 }
 
+/// The message for a matrix file the bundle names but that is not there:
+/// a file named in the manifest outside the bundle's directory is data
+/// from elsewhere (e.g. `matrices/nse-re300`, which points to the
+/// C-M.E.S.S. test data under `../shared/data`): the message says which
+/// manifest names it and what the data is (the manifest's provenance).
+fn missing_file(mpath: &Path, manifest: Option<&Manifest>, name: &str) -> String {
+    let Some(f) = manifest.and_then(|m| m.matrices.get(name)) else {
+        return "file not found".into();
+    };
+    let mut msg = format!("file not found (named \"{f}\" in {}", mpath.display());
+    let outside = Path::new(f)
+        .components()
+        .any(|c| c == std::path::Component::ParentDir)
+        || Path::new(f).is_absolute();
+    if outside {
+        msg += ", outside the bundle's directory";
+        if let Some(p) = manifest.and_then(|m| m.provenance.as_ref()) {
+            if !p.tool.is_empty() {
+                msg += &format!("; the data: {}", p.tool);
+            }
+        }
+        msg += "; get the files and fix the path in the manifest, see docs/bundle.md";
+    }
+    msg + ")"
+}
+
 /// The manifest's own keys long enough that a close misspelling is not a
 /// writer's result key (`q`, `drag`, ...).
 const KEYS: [&str; 6] = [
@@ -297,7 +323,11 @@ impl Bundle {
                 None => Ok(None),
                 Some(p) => {
                     if !p.is_file() {
-                        return Err(Error::matrix(name, &p, "file not found"));
+                        return Err(Error::matrix(
+                            name,
+                            &p,
+                            &missing_file(&mpath, manifest.as_ref(), name),
+                        ));
                     }
                     let limits = mtx::Limits {
                         max_rows,

@@ -52,6 +52,9 @@ pub struct RadiOptions {
     pub avoid: Vec<c64>,
 }
 
+/// RADI's stopping tolerance on the normalized residual when none is given.
+pub const RESIDUAL_TOL: f64 = 1e-10;
+
 /// One RADI step as reported.
 #[derive(Clone, Debug, serde::Serialize)]
 pub struct RadiStep {
@@ -199,7 +202,8 @@ pub fn radi<O: Operator>(
             used_shifts,
         };
         if res <= opts.tol {
-            return Ok(stop(true, String::new(), kt, steps));
+            let why = format!("normalized residual {res:.2e} below residual_tol {:e}", opts.tol);
+            return Ok(stop(true, why, kt, steps));
         }
         if res > 10.0 && res > 100.0 * least {
             return Ok(stop(
@@ -418,7 +422,7 @@ pub fn solve<O: Operator>(
     let plan = ShiftPlan::initial(op, &problem, kt0.as_ref(), &sopts, k0.is_some())?;
     events(Event::Shifts(&plan.shifts));
     let ropts = RadiOptions {
-        tol: opts.residual_tol.unwrap_or(1e-10),
+        tol: opts.residual_tol.unwrap_or(RESIDUAL_TOL),
         max_steps: opts.max_adi,
         shifts: opts.radi_shifts.clone(),
         prior: prior.to_vec(),
@@ -432,7 +436,7 @@ pub fn solve<O: Operator>(
         kt0,
         &plan.shifts,
         &ropts,
-        &mut |st| events(Event::Adi(st.step, st.residual)),
+        &mut |st| events(Event::Radi(st)),
     )?;
     Ok(crate::newton::NewtonResult {
         k: r.kt.transpose().to_owned(),

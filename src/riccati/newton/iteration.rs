@@ -290,7 +290,12 @@ impl Iteration {
         problem: &Problem<'_>,
     ) -> NewtonResult {
         let (converged, why) = match stop {
-            Some(Stop::Converged) => (true, String::new()),
+            Some(Stop::Converged) => (
+                true,
+                self.steps
+                    .last()
+                    .map_or_else(String::new, |st| converged_reason(opts, st)),
+            ),
             Some(Stop::Failed(why)) => (false, why),
             None => (false, self.max_steps_reason(opts)),
         };
@@ -331,6 +336,24 @@ impl Iteration {
             );
         }
         why
+    }
+}
+
+/// Why a converged run stopped, in the options' names: `relative change
+/// 5.60e-9 below newton_tol 1e-8` or `normalized residual ... below
+/// residual_tol ...`.
+pub fn converged_reason(opts: &NewtonOptions, step: &NewtonStep) -> String {
+    if step.rel_change < opts.newton_tol {
+        format!(
+            "relative change {:.2e} below newton_tol {:e}",
+            step.rel_change, opts.newton_tol
+        )
+    } else {
+        format!(
+            "normalized residual {:.2e} below residual_tol {:e}",
+            step.residual,
+            opts.residual_tol.unwrap_or(f64::NAN)
+        )
     }
 }
 

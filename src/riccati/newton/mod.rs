@@ -238,10 +238,18 @@ pub struct NewtonResult {
 
 /// Progress events for a user interface.
 pub enum Event<'a> {
+    /// The shifts a run starts with.
     Shifts(&'a [c64]),
+    /// Newton step `m` begins.
     NewtonStart(usize),
+    /// ADI step `i` of the current Newton step, its relative residual.
     Adi(usize, f64),
     NewtonDone(&'a NewtonStep),
+    /// A RADI step done (RADI runs have no Newton steps).
+    Radi(&'a crate::riccati::radi::RadiStep),
+    /// A decision of the run worth a line of its own (a start that failed
+    /// and the one taken instead).
+    Note(&'a str),
 }
 
 /// Run Newton-ADI on `op`. `bq` (n x r) is B for control, C^T for filter; `cq`
