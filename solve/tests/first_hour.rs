@@ -3,7 +3,6 @@
 //! verdict), RADI's reports under names that fit it, outputs checked before
 //! any work, and the error a bundle without its external data gives.
 use flowlqr::atomic::ScratchDir;
-use flowlqr::bundle::Bundle;
 use flowlqr::synthetic::Synthetic;
 use serde_json::Value;
 use std::path::{Path, PathBuf};
