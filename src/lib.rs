@@ -35,7 +35,7 @@ pub mod riccati;
 pub mod system;
 
 pub use algebra::{allocated, factor, lowrank, multifrontal, ordering, sparse};
-pub use analysis::{region, simulation, spectrum};
+pub use analysis::{cover, region, simulation, spectrum};
 pub use error::{Error, Result};
 pub use format::{atomic, bundle, mtx};
 pub use operator::{closed_loop, saddle, statespace, MemoryBudget};

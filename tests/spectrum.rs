@@ -338,3 +338,72 @@ fn filter_equation_from_bernoulli_matches_dense_dual() {
     assert!(e < 1e-8, "relative error {e:.2e}");
     assert_eq!(out.spectra.closed_loop_stable, Some(true));
 }
+
+/// The search region reaches far right of the imaginary axis (Re up to
+/// `re_max`), the discs along the axis only a little way into it: a
+/// verdict `stable` needs the whole region covered, which takes shifts off
+/// the axis. Without them (`max_off_axis: 0`) the verdict is `uncertified`
+/// with the uncovered part named, never `stable`; with them (the default)
+/// `stable` on a stable pencil and the far unstable pair found on an
+/// unstable one, as the dense eigensolver has it.
+#[test]
+fn the_region_right_of_the_axis_is_covered_before_a_verdict() {
+    let pencil = |far: (f64, f64)| {
+        let mut flow = vec![far];
+        for k in 0..30 {
+            let k = k as f64;
+            flow.push((-0.2 - 0.02 * k, 0.3 + 0.3 * k));
+        }
+        for k in 0..24 {
+            flow.push((-1e4 * (1.0 + k as f64), 0.0));
+        }
+        let transport = (0..12)
+            .map(|k| (-0.05 - 0.02 * k as f64, 0.05 + 0.1 * k as f64))
+            .collect();
+        flowlqr::spectral::Spectral {
+            flow,
+            transport,
+            np: 8,
+            m: 2,
+            p: 2,
+            seed: 7,
+        }
+        .bundle()
+    };
+    let run = |b: &Bundle, max_off_axis: usize| {
+        let opts = SpectrumOptions {
+            max_off_axis,
+            lanes: 1,
+            ..Default::default()
+        };
+        bundle_spectrum(b, None, Equation::Control, &opts, flowlqr::MemoryBudget::Bytes(1 << 30))
+            .unwrap()
+            .0
+    };
+    // stable: the far pair at -15 ± 2i
+    let b = pencil((-15.0, 2.0));
+    assert!(dense_eigs(&b, None)[0].re < 0.0);
+    let blind = run(&b, 0);
+    assert!(blind.gaps.is_empty(), "the axis is covered: {:?}", blind.gaps);
+    assert!(
+        blind.region.re_max > 2.0 * blind.depth,
+        "the region reaches beyond the axis discs: {:?}, depth {}",
+        blind.region,
+        blind.depth
+    );
+    assert_eq!(blind.verdict, None, "not stable on the axis alone");
+    assert!(!blind.uncovered.is_empty());
+    assert!(blind.describe_gaps().contains("right of the axis"), "{}", blind.describe_gaps());
+    let seen = run(&b, 8);
+    assert!(seen.uncovered.is_empty(), "{:?}", seen.uncovered);
+    assert_eq!(seen.verdict, Some(true));
+    assert!(seen.shifts.iter().any(|r| r.shift[0] > 0.0), "a shift off the axis");
+    // unstable: the far pair at 15 ± 2i is found
+    let b = pencil((15.0, 2.0));
+    let far = dense_eigs(&b, None)[0];
+    assert!((far.re - 15.0).abs() < 1e-6 && (far.im.abs() - 2.0).abs() < 1e-6, "{far}");
+    let seen = run(&b, 8);
+    assert_eq!(seen.verdict, Some(false));
+    let top = seen.rightmost().unwrap().value();
+    assert!((top - c64::new(15.0, 2.0)).norm() < 1e-6, "{top}");
+}

@@ -77,6 +77,9 @@ pub(crate) struct SpectrumArgs {
     /// At most this many shifts on the imaginary axis, the first pass and those that fill its gaps (each a factorization)
     #[arg(long, default_value_t = 24)]
     spectrum_shifts: usize,
+    /// At most this many shifts off the axis, where the discs along it leave a part of the search region right of it uncovered (each a complex factorization)
+    #[arg(long, default_value_t = 8)]
+    spectrum_off_axis: usize,
     /// Krylov dimension per shift
     #[arg(long, default_value_t = 30)]
     spectrum_krylov: usize,
@@ -127,6 +130,7 @@ impl SpectrumArgs {
             krylov: self.spectrum_krylov,
             omega_max: self.omega_max,
             max_shifts: self.spectrum_shifts,
+            max_off_axis: self.spectrum_off_axis,
             region: Default::default(),
             known_region: None,
             extra_shifts: extra,
@@ -803,20 +807,25 @@ fn verdict_words(out: &SolveOutcome) -> String {
         None => "closed loop not checked (--no-spectra)".into(),
         Some(sp) => match sp.verdict {
             Some(true) => format!(
-                "closed loop stable (no eigenvalue with Re >= 0, rightmost {}, search region i[0, {:.3}] covered)",
+                "closed loop stable (no eigenvalue with Re >= 0, rightmost {}; search region {} covered)",
                 sp.rightmost()
                     .map(|e| flowlqr::spectrum::format_eigenvalue(e.value()))
                     .unwrap_or_else(|| "none found".into()),
-                sp.region.omega_max
+                if sp.region.is_empty() {
+                    "empty".to_string()
+                } else if sp.region.re_max.is_finite() {
+                    format!("Im <= {:.3}, Re <= {:.3}", sp.region.omega_max, sp.region.re_max)
+                } else {
+                    format!("i[0, {:.3}]", sp.region.omega_max)
+                }
             ),
             Some(false) => format!(
                 "closed loop UNSTABLE: eigenvalues {} in the right half plane",
                 sp.describe_unstable()
             ),
             None => format!(
-                "closed loop uncertified: no unstable eigenvalue found, but {} of i[0, {:.3}] not covered",
-                sp.describe_gaps(),
-                sp.region.omega_max
+                "closed loop uncertified: no unstable eigenvalue found, but {} not covered",
+                sp.describe_gaps()
             ),
         },
     }
@@ -847,7 +856,7 @@ fn summarize(cli: &Cli, l: f64, out: &SolveOutcome, dir: &Path) -> i32 {
     if uncertified {
         // never blind: a verdict that could not be reached is said
         flowlqr::say!(
-            "λ = {l}: warning: the closed loop could not be certified stable (more --spectrum-shifts, or --spectrum-shift 0,IM inside a gap)"
+            "λ = {l}: warning: the closed loop could not be certified stable (more --spectrum-shifts or --spectrum-off-axis, or --spectrum-shift RE,IM where it is not covered)"
         );
     }
     code

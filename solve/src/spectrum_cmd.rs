@@ -97,9 +97,8 @@ pub(crate) fn run(cli: &SpectrumCli) -> Result<i32> {
     flowlqr::out_raw!("{}", table(&sp, &what, &unstable));
     if verdict.is_none() {
         flowlqr::say!(
-            "warning: {what} uncertified: no unstable eigenvalue found, but the discs leave {} of i[0, {:.3}] not covered (more --spectrum-shifts, or --spectrum-shift 0,IM inside a gap)",
-            sp.describe_gaps(),
-            sp.region.omega_max
+            "warning: {what} uncertified: no unstable eigenvalue found, but the discs leave {} not covered (more --spectrum-shifts or --spectrum-off-axis, or --spectrum-shift RE,IM there)",
+            sp.describe_gaps()
         );
     }
     if let Some(dir) = &cli.out {
@@ -116,6 +115,7 @@ pub(crate) fn run(cli: &SpectrumCli) -> Result<i32> {
             "verdict": sp.verdict_word(),
             "unstable": unstable,
             "gaps": sp.gaps,
+            "uncovered": sp.uncovered,
             "search_region": sp.region,
             "spectrum": sp,
             "options": { "omega_max": opts.omega_max, "max_shifts": opts.max_shifts, "krylov": opts.krylov,
@@ -168,12 +168,12 @@ fn table(sp: &Spectrum, what: &str, unstable: &str) -> String {
     }
     t += "\n";
     t += &format!(
-        "# search region: i[0, {:.3}] ({}); covered to depth Re < {:.3}\n",
-        sp.region.omega_max, sp.region.source, sp.depth
+        "# search region: i[0, {:.3}], Re up to {:.3} ({}); the axis covered to depth Re < {:.3}\n",
+        sp.region.omega_max, sp.region.re_max, sp.region.source, sp.depth
     );
-    if !sp.gaps.is_empty() {
+    if !sp.gaps.is_empty() || !sp.uncovered.is_empty() {
         t += &format!(
-            "# not covered (an eigenvalue near these parts of the imaginary axis may be missed): {}\n",
+            "# not covered (an eigenvalue there may be missed): {}\n",
             sp.describe_gaps()
         );
     }

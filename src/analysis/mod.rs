@@ -4,6 +4,7 @@
 //! ([`simulation`]).
 //! Built on the operator trait, beside the algorithms of [`crate::riccati`].
 
+pub mod cover;
 pub mod region;
 pub mod simulation;
 pub mod spectrum;

@@ -34,13 +34,17 @@
 //!
 //! What this guarantees: every eigenvalue inside the union of the discs
 //! reported in [`ShiftRun::radius`] has been found; the parts of the
-//! segment they leave out are listed in [`Spectrum::gaps`], and the verdict
-//! ([`Spectrum::verdict`]) is `Some(true)` only without gaps. An eigenvalue
+//! segment they leave out are listed in [`Spectrum::gaps`]. Once the
+//! segment is covered, the search region's polygon right of it is covered
+//! too, by shifts off the axis (`cover_region`, decided exactly by
+//! [`crate::cover`]); what stays out is [`Spectrum::uncovered`]. The
+//! verdict ([`Spectrum::verdict`]) is `Some(true)` only without either. An eigenvalue
 //! in a gap can be missed: add a shift near it
 //! ([`SpectrumOptions::extra_shifts`]).
 //! Each distinct shift costs one factorization (complex for `Im σ != 0`),
 //! cached by the operator and reused for every feedback.
 
+use crate::analysis::cover::{uncovered_points, Disc};
 use crate::analysis::region::{search_region, RegionOptions, SearchRegion};
 use crate::error::{Error, Result};
 use crate::operator::closed_loop::ClosedLoop;
@@ -61,6 +65,9 @@ pub struct SpectrumOptions {
     /// At most this many shifts on the imaginary axis, the first pass and
     /// the shifts that fill its gaps together.
     pub max_shifts: usize,
+    /// At most this many shifts off the axis, where the discs along it leave
+    /// a part of the search region right of the axis uncovered.
+    pub max_off_axis: usize,
     /// How the search region is estimated (when `omega_max` is `None`).
     pub region: RegionOptions,
     /// A region already known to hold every eigenvalue with `Re λ >= 0`
@@ -84,6 +91,7 @@ impl Default for SpectrumOptions {
             krylov: 30,
             omega_max: None,
             max_shifts: 24,
+            max_off_axis: 8,
             region: RegionOptions::default(),
             known_region: None,
             extra_shifts: Vec::new(),
@@ -155,6 +163,13 @@ pub struct Spectrum {
     pub gaps: Vec<[f64; 2]>,
     /// Where eigenvalues with `Re λ >= 0` can be (see [`crate::region`]).
     pub region: SearchRegion,
+    /// Points of the search region (a polygon in the right half plane)
+    /// that no certified disc holds, when the segment of the imaginary
+    /// axis is covered but the region right of it is not
+    /// ([`crate::cover`]): an eigenvalue there may have been missed.
+    /// Empty for a region the user gave (`--omega-max`), which is the
+    /// segment alone.
+    pub uncovered: Vec<[f64; 2]>,
     /// How far into the right half plane the discs reach along the whole
     /// segment `i [0, omega_max]`: every eigenvalue with
     /// `0 <= Re λ < depth` and `|Im λ| <= omega_max` was found (`0` where
@@ -162,8 +177,9 @@ pub struct Spectrum {
     pub depth: f64,
     /// `Some(false)`: an eigenvalue with `Re λ > 0` was found;
     /// `Some(true)`: none was, and the certified discs cover the search
-    /// region's segment of the imaginary axis without gaps (or the region is
-    /// empty); `None`: neither (the gaps say where it could not see).
+    /// region (its segment of the imaginary axis without gaps and the
+    /// polygon right of it), or the region is empty; `None`: neither (the
+    /// gaps and `uncovered` say where it could not see).
     pub verdict: Option<bool>,
     pub seconds: f64,
 }
@@ -191,13 +207,26 @@ impl Spectrum {
         verdict_word(self.verdict)
     }
 
-    /// The gaps as text, `i[0.25, 2.77], i[3.9, 6.1]`.
+    /// What the discs leave out, as text: the gaps of the axis,
+    /// `i[0.25, 2.77], i[3.9, 6.1]`, or the part of the search region off
+    /// the axis, `the search region right of the axis near 1.23+4.56i`.
     pub fn describe_gaps(&self) -> String {
-        self.gaps
+        let mut parts: Vec<String> = self
+            .gaps
             .iter()
             .map(|g| format!("i[{:.3}, {:.3}]", g[0], g[1]))
-            .collect::<Vec<_>>()
-            .join(", ")
+            .collect();
+        if let Some(p) = self
+            .uncovered
+            .iter()
+            .max_by(|a, b| a[0].total_cmp(&b[0]))
+        {
+            parts.push(format!(
+                "the search region right of the axis (up to Re {:.3}) near {:.3}{:+.3}i",
+                self.region.re_max, p[0], p[1]
+            ));
+        }
+        parts.join(", ")
     }
 
     /// The rightmost eigenvalue found.
@@ -278,6 +307,11 @@ pub fn rightmost<O: Operator>(cl: &ClosedLoop<'_, O>, opts: &SpectrumOptions) ->
         let s = if s.im < 0.0 { s.conj() } else { s };
         found.add(shift_invert(cl, s, opts, None, 1000 + k as u64)?);
     }
+    let uncovered = if axis_gaps(&found.runs, omega_max).is_empty() {
+        cover_region(cl, opts, &region, &mut found)?
+    } else {
+        vec![]
+    };
     let Found {
         mut eigenvalues,
         runs,
@@ -292,7 +326,7 @@ pub fn rightmost<O: Operator>(cl: &ClosedLoop<'_, O>, opts: &SpectrumOptions) ->
     let any_unstable = eigenvalues.iter().any(is_unstable);
     let verdict = if any_unstable {
         Some(false)
-    } else if gaps.is_empty() || region.is_empty() {
+    } else if (gaps.is_empty() && uncovered.is_empty()) || region.is_empty() {
         Some(true)
     } else {
         None
@@ -301,6 +335,7 @@ pub fn rightmost<O: Operator>(cl: &ClosedLoop<'_, O>, opts: &SpectrumOptions) ->
         eigenvalues,
         shifts: runs,
         gaps,
+        uncovered,
         region,
         depth,
         verdict,
@@ -904,6 +939,63 @@ fn right_ritz<O: Operator>(cl: &ClosedLoop<'_, O>, k: usize) -> Result<Vec<c64>>
     Ok(ar.ritz)
 }
 
+/// The certified discs of `runs` and their mirror images (the pencil is
+/// real: an eigenvalue `λ` comes with `conj(λ)`).
+fn discs_of(runs: &[ShiftRun]) -> Vec<Disc> {
+    runs.iter()
+        .flat_map(|r| {
+            [
+                Disc { centre: r.shift, radius: r.radius },
+                Disc { centre: [r.shift[0], -r.shift[1]], radius: r.radius },
+            ]
+        })
+        .collect()
+}
+
+/// The search region right of the imaginary axis, covered by shifts off the
+/// axis (module docs, "what this guarantees"): while a point of the
+/// region's polygon lies in no certified disc, and at most
+/// `opts.max_off_axis` times, a shift-invert run at the uncovered candidate
+/// point farthest from every eigenvalue found (the disc a run certifies
+/// reaches about that far; rightmost first when none was found). Returns
+/// the candidate points still uncovered (empty: covered). A region the user
+/// gave (`--omega-max`) is the axis segment alone: nothing to do.
+fn cover_region<O: Operator>(
+    cl: &ClosedLoop<'_, O>,
+    opts: &SpectrumOptions,
+    region: &SearchRegion,
+    found: &mut Found,
+) -> Result<Vec<[f64; 2]>> {
+    if region.is_empty() || !region.re_max.is_finite() || region.lines.is_empty() {
+        return Ok(vec![]);
+    }
+    let poly = region.polygon();
+    for k in 0..=opts.max_off_axis {
+        let open = uncovered_points(&poly, &discs_of(&found.runs));
+        if open.is_empty() || k == opts.max_off_axis {
+            return Ok(open);
+        }
+        let reach = |p: &[f64; 2]| {
+            found
+                .eigenvalues
+                .iter()
+                .flat_map(|e| [e.value(), e.value().conj()])
+                .map(|l| (l - c64::new(p[0], p[1])).norm())
+                .fold(f64::INFINITY, f64::min)
+                .min(1e300)
+                + 1e-6 * p[0]
+        };
+        let best = open
+            .iter()
+            .max_by(|a, b| reach(a).total_cmp(&reach(b)))
+            .copied()
+            .unwrap();
+        let sigma = c64::new(best[0], best[1].max(0.0));
+        found.add(shift_invert(cl, sigma, opts, None, 2000 + k as u64)?);
+    }
+    Ok(vec![])
+}
+
 /// The Ritz values `ritz` in the right half plane that no certified disc
 /// contains, rightmost first.
 fn uncovered(ritz: &[c64], runs: &[ShiftRun]) -> Vec<c64> {
@@ -932,8 +1024,12 @@ fn merge(found: &mut Vec<Eigen>, lambda: c64, res: f64, sigma: c64, x: Option<Ma
     } else {
         (lambda, x)
     };
-    let tol = 1e-7 * value.norm().max(1e-12);
-    if let Some(e) = found.iter_mut().find(|e| (e.value() - value).norm() <= tol) {
+    // the same eigenvalue from two runs differs by about its residual times
+    // its condition: up to 1e3 times the larger residual (at most 1e-5)
+    let tol = |e: &Eigen| {
+        (1e3 * res.max(e.residual)).clamp(1e-7, 1e-5) * value.norm().max(1e-12)
+    };
+    if let Some(e) = found.iter_mut().find(|e| (e.value() - value).norm() <= tol(e)) {
         if res < e.residual {
             e.re = value.re;
             e.im = value.im;
