@@ -59,6 +59,21 @@ pub enum Initial {
 }
 
 impl Method {
+    /// The choice of `--method auto`, for the command line and library
+    /// callers alike: RADI (faster to the same gain on the benchmarks of
+    /// docs/benchmarks.md, and it needs no stabilizing start), unless the
+    /// caller asks for Newton-ADI: `newton_only_given` (a K0 was given, or
+    /// one of the options only Newton-ADI has), or `k0_only_start` (spectra
+    /// are off and a bundle's K0 is the only start of a possibly unstable
+    /// flow, which RADI cannot use).
+    pub fn auto(newton_only_given: bool, k0_only_start: bool) -> Method {
+        if newton_only_given || k0_only_start {
+            Method::Newton
+        } else {
+            Method::Radi
+        }
+    }
+
     /// `Newton-ADI` or `RADI`.
     pub fn name(self) -> &'static str {
         match self {

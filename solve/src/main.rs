@@ -8,7 +8,6 @@ use clap::{Parser, ValueEnum};
 use faer::{c64, Mat};
 use flowlqr::bundle::Bundle;
 use flowlqr::newton::{Equation, Event, NewtonForm, NewtonOptions, ShiftSource};
-use flowlqr::operator::COMPLEX_TO_REAL;
 use flowlqr::plot::{log_figure, Series};
 use flowlqr::radi_shifts::RadiShiftRule;
 use flowlqr::report;
@@ -288,28 +287,6 @@ struct Cli {
     quiet: bool,
 }
 
-pub(crate) fn parse_bytes(s: &str) -> Result<usize> {
-    let t = s.trim().to_ascii_uppercase();
-    let t = t.trim_end_matches('B').trim_end_matches('I');
-    let (num, mult) = match t.chars().last() {
-        Some('K') => (&t[..t.len() - 1], 1u64 << 10),
-        Some('M') => (&t[..t.len() - 1], 1 << 20),
-        Some('G') => (&t[..t.len() - 1], 1 << 30),
-        Some('T') => (&t[..t.len() - 1], 1 << 40),
-        _ => (t, 1),
-    };
-    num.trim()
-        .parse::<f64>()
-        .ok()
-        .filter(|v| *v > 0.0 && v.is_finite())
-        .map(|v| (v * mult as f64) as usize)
-        .ok_or_else(|| {
-            Error::Input(format!(
-                "--memory-budget: cannot read '{s}' (e.g. 8G, 512M)"
-            ))
-        })
-}
-
 /// A gain from a Matrix Market file as rows (`rows` x `n`: K, or `L^T` for
 /// the filter; an `n` x `rows` file is transposed).
 pub(crate) fn read_gain(f: &Path, name: &str, rows: usize, n: usize) -> Result<Mat<f64>> {
@@ -385,12 +362,9 @@ fn run(cli: &Cli) -> Result<i32> {
         // them (a pair counting about 2.5), for q = 0 and for the complex
         // shifts of the final check, so that the default never changes its
         // shifts and a λ list never refactors them
-        (None, Method::Newton) => MemoryBudget::planned().with_count(
-            (1.25 * cli.num_shifts as f64
-                + 1.0
-                + COMPLEX_TO_REAL * (cli.spectrum.spectrum_shifts.min(4) + 1) as f64)
-                .max(MemoryBudget::DEFAULT_FACTORIZATIONS),
-        ),
+        (None, Method::Newton) => {
+            MemoryBudget::planned_for_newton(cli.num_shifts, cli.spectrum.spectrum_shifts)
+        }
         (given, _) => memory_budget(given.as_deref())?,
     };
     faer::set_global_parallelism(match std::num::NonZeroUsize::new(cli.threads) {
@@ -662,18 +636,11 @@ fn newton_options(cli: &Cli, equation: Equation) -> Result<NewtonOptions> {
     })
 }
 
-/// `--memory-budget`, or the default plan ([`MemoryBudget::planned`]).
+/// `--memory-budget` ([`MemoryBudget::parse`]), or the default plan
+/// ([`MemoryBudget::planned`]).
 pub(crate) fn memory_budget(arg: Option<&str>) -> Result<MemoryBudget> {
     match arg {
-        Some(s) if s.ends_with('x') => match s[..s.len() - 1].parse::<f64>() {
-            Ok(count) if count >= 1.0 && count.is_finite() => {
-                Ok(MemoryBudget::factorizations(count))
-            }
-            _ => Err(Error::Input(format!(
-                "--memory-budget: cannot read '{s}' (a count of factorizations is a number >= 1 before 'x', e.g. 6x)"
-            ))),
-        },
-        Some(s) => parse_bytes(s).map(MemoryBudget::Bytes),
+        Some(s) => MemoryBudget::parse(s).map_err(|e| Error::Input(format!("--memory-budget: {e}"))),
         None => Ok(MemoryBudget::planned()),
     }
 }
@@ -1120,14 +1087,10 @@ fn method_of(cli: &Cli, b: &Bundle) -> Method {
     match cli.method {
         MethodArg::Newton => Method::Newton,
         MethodArg::Radi => Method::Radi,
-        MethodArg::Auto => {
-            let k0_only_start = cli.no_spectra && b.k0.is_some() && !cli.no_k0;
-            if !cli.newton_only.is_empty() || k0_only_start {
-                Method::Newton
-            } else {
-                Method::Radi
-            }
-        }
+        MethodArg::Auto => Method::auto(
+            !cli.newton_only.is_empty(),
+            cli.no_spectra && b.k0.is_some() && !cli.no_k0,
+        ),
     }
 }
 

@@ -67,8 +67,8 @@ fn ci_study_runs_and_reports_consistently() {
     ] {
         let s = std::fs::read_to_string(out.join("figures").join(f)).unwrap();
         assert!(
-            s.starts_with("<svg") && s.contains("polyline") || s.contains("<rect x"),
-            "{f}"
+            s.starts_with("<svg") && (s.contains("polyline") || s.contains("<rect x")),
+            "{f}: an SVG with curves (Fig. 2, 3a) or bars (Fig. 3b)"
         );
         assert!(page.contains(f), "results.md does not show {f}");
     }

@@ -137,28 +137,62 @@ fn compress(u: Mat<f64>, s: Vec<f64>) -> SymLowRank {
 /// residual `(1 - t) R + t L - t^2 D D^T` (exact for Kleinman steps:
 /// `R(X + tΔ) = (1 - t) R(X) + t L - t^2 (M Δ B)(M Δ B)^T`, L the Lyapunov
 /// residual of the inexact Newton step; Benner, Heinkenschloss, Saak and
-/// Weichelt 2016). Returns 1 unless another step lowers the norm by more than
-/// 1 %. Newton calls it only far from the solution (normalized residual above
-/// 1e-3), so quadratic convergence and the relative-change criterion near the
-/// solution are those of plain Newton.
+/// Weichelt 2016). The squared norm is a quartic in `t` whose coefficients
+/// are the six inner products of `R`, `L`, `D D^T`; its minimum on the
+/// interval is at an end or at a root of the cubic derivative, each root
+/// bracketed on a fine partition and bisected to rounding. Returns 1 unless
+/// another step lowers the norm by more than 1 %. Newton calls it only far
+/// from the solution (normalized residual above 1e-3), so quadratic
+/// convergence and the relative-change criterion near the solution are
+/// those of plain Newton.
 pub fn line_search(r: &SymLowRank, l: &SymLowRank, dd: &SymLowRank) -> f64 {
     let (aa, bb, cc) = (r.inner(r), l.inner(l), dd.inner(dd));
     let (ab, ac, bc) = (r.inner(l), r.inner(dd), l.inner(dd));
-    let f = |t: f64| {
-        let (a, b, c) = (1.0 - t, t, -t * t);
-        a * a * aa + b * b * bb + c * c * cc + 2.0 * (a * b * ab + a * c * ac + b * c * bc)
-    };
-    let f1 = f(1.0);
-    let (mut best, mut tb) = (f1, 1.0);
-    for k in 100..=2000 {
-        let t = k as f64 / 1000.0;
-        let v = f(t);
-        if v < best {
-            best = v;
-            tb = t;
+    // ||(1-t) R + t L - t^2 DD^T||_F^2 = c0 + c1 t + c2 t^2 + c3 t^3 + c4 t^4
+    let c = [
+        aa,
+        2.0 * (ab - aa),
+        aa + bb - 2.0 * ab - 2.0 * ac,
+        2.0 * (ac - bc),
+        cc,
+    ];
+    let f = |t: f64| c[0] + t * (c[1] + t * (c[2] + t * (c[3] + t * c[4])));
+    let df = |t: f64| c[1] + t * (2.0 * c[2] + t * (3.0 * c[3] + t * 4.0 * c[4]));
+    let (lo, hi) = (0.1, 2.0);
+    let mut candidates = vec![lo, hi];
+    let parts = 256;
+    for k in 0..parts {
+        let (mut a, mut b) = (
+            lo + (hi - lo) * k as f64 / parts as f64,
+            lo + (hi - lo) * (k + 1) as f64 / parts as f64,
+        );
+        let (fa, fb) = (df(a), df(b));
+        if fa == 0.0 {
+            candidates.push(a);
+            continue;
         }
+        if fa.signum() == fb.signum() {
+            continue;
+        }
+        for _ in 0..80 {
+            let m = 0.5 * (a + b);
+            if m <= a || m >= b {
+                break;
+            }
+            if df(m).signum() == fa.signum() {
+                a = m;
+            } else {
+                b = m;
+            }
+        }
+        candidates.push(0.5 * (a + b));
     }
-    if best < 0.9801 * f1 {
+    let f1 = f(1.0);
+    let tb = candidates
+        .into_iter()
+        .min_by(|x, y| f(*x).total_cmp(&f(*y)))
+        .unwrap_or(1.0);
+    if f(tb) < 0.9801 * f1 {
         tb
     } else {
         1.0
@@ -177,6 +211,34 @@ mod tests {
             }
         }
         &us * a.u.transpose()
+    }
+
+    /// The step is the minimizer of the dense residual norm over [0.1, 2],
+    /// found by a fine scan of the dense matrices.
+    #[test]
+    fn line_search_minimizes_the_dense_residual_norm() {
+        let n = 7;
+        let f = Mat::<f64>::from_fn(n, 2, |i, j| ((i * 5 + j * 3) % 7) as f64 - 3.0);
+        let g = Mat::<f64>::from_fn(n, 2, |i, j| ((i + 3 * j) % 5) as f64 * 0.4 - 0.9);
+        let d = Mat::<f64>::from_fn(n, 1, |i, _| (i % 3) as f64 * 0.8 - 0.5);
+        for (sr, sl, sd) in [(1.0, -0.2, 1.5), (1.0, 0.9, 0.05), (2.0, -1.5, 0.7)] {
+            let r = SymLowRank::new(n, &[(f.as_ref(), sr)]);
+            let l = SymLowRank::new(n, &[(g.as_ref(), sl)]);
+            let dd = SymLowRank::new(n, &[(d.as_ref(), sd)]);
+            let (dr, dl, ddd) = (dense(&r), dense(&l), dense(&dd));
+            let norm = |t: f64| (&dr * (1.0 - t) + &dl * t - &ddd * (t * t)).norm_l2();
+            let t = line_search(&r, &l, &dd);
+            let scan = (100..=2000)
+                .map(|k| k as f64 / 1000.0)
+                .min_by(|a, b| norm(*a).total_cmp(&norm(*b)))
+                .unwrap();
+            if norm(scan) < 0.99 * norm(1.0) {
+                assert!(norm(t) <= norm(scan) * (1.0 + 1e-12), "t = {t}, scan {scan}");
+                assert!((t - scan).abs() <= 1e-3 + 1e-9, "t = {t}, scan {scan}");
+            } else {
+                assert!(t == 1.0 || norm(t) < 0.99 * norm(1.0), "t = {t}");
+            }
+        }
     }
 
     #[test]

@@ -40,6 +40,14 @@ impl Trans {
     }
 }
 
+impl std::str::FromStr for MemoryBudget {
+    type Err = String;
+    /// [`MemoryBudget::parse`].
+    fn from_str(s: &str) -> std::result::Result<MemoryBudget, String> {
+        MemoryBudget::parse(s)
+    }
+}
+
 /// How much memory the cached shift factorizations may take. Every distinct
 /// shift is a factorization; the budget is what decides how many are kept,
 /// and the algorithms plan with it ([`Operator::room`]): RADI reuses a cached
@@ -82,6 +90,23 @@ impl MemoryBudget {
         }
     }
 
+    /// The default plan of Newton-ADI, which cycles a fixed list of
+    /// `num_shifts` Penzl shifts: room for all of them (a complex pair
+    /// counting about 2.5 / 2 per shift, so 1.25 each), for `q = 0` and for
+    /// the first complex shifts of the final check (`spectrum_shifts`, at
+    /// most 4 of them, and one more), and never less than
+    /// [`MemoryBudget::planned`], so that the default never changes Newton's
+    /// shifts and a λ list never refactors them (`solve --method newton`
+    /// and library callers get the same cache).
+    pub fn planned_for_newton(num_shifts: usize, spectrum_shifts: usize) -> MemoryBudget {
+        Self::planned().with_count(
+            (1.25 * num_shifts as f64
+                + 1.0
+                + COMPLEX_TO_REAL * (spectrum_shifts.min(4) + 1) as f64)
+                .max(Self::DEFAULT_FACTORIZATIONS),
+        )
+    }
+
     /// The same plan with room for `count` real factorizations (a budget in
     /// bytes stays as it is).
     pub fn with_count(self, count: f64) -> MemoryBudget {
@@ -104,6 +129,35 @@ impl MemoryBudget {
             floor: 0,
             cap,
         }
+    }
+
+    /// Read a budget as `--memory-budget` takes it: a count of
+    /// factorizations `6x` (a number >= 1 before `x`), or bytes `8G`,
+    /// `512M`, `1.5GiB`, `4096K`, `100000` (binary units).
+    pub fn parse(s: &str) -> std::result::Result<MemoryBudget, String> {
+        if let Some(count) = s.strip_suffix('x') {
+            return match count.parse::<f64>() {
+                Ok(c) if c >= 1.0 && c.is_finite() => Ok(MemoryBudget::factorizations(c)),
+                _ => Err(format!(
+                    "cannot read '{s}' (a count of factorizations is a number >= 1 before 'x', e.g. 6x)"
+                )),
+            };
+        }
+        let t = s.trim().to_ascii_uppercase();
+        let t = t.trim_end_matches('B').trim_end_matches('I');
+        let (num, mult) = match t.chars().last() {
+            Some('K') => (&t[..t.len() - 1], 1u64 << 10),
+            Some('M') => (&t[..t.len() - 1], 1 << 20),
+            Some('G') => (&t[..t.len() - 1], 1 << 30),
+            Some('T') => (&t[..t.len() - 1], 1 << 40),
+            _ => (t, 1),
+        };
+        num.trim()
+            .parse::<f64>()
+            .ok()
+            .filter(|v| *v > 0.0 && v.is_finite())
+            .map(|v| MemoryBudget::Bytes((v * mult as f64) as usize))
+            .ok_or_else(|| format!("cannot read '{s}' (e.g. 8G, 512M, or 6x)"))
     }
 
     /// As the report shows it: `"8.0 GiB"` given, or the plan.
@@ -294,4 +348,46 @@ pub fn conj(x: MatRef<'_, c64>) -> Mat<c64> {
 /// Real matrix as complex.
 pub fn to_complex(x: MatRef<'_, f64>) -> Mat<c64> {
     Mat::from_fn(x.nrows(), x.ncols(), |i, j| c64::new(x[(i, j)], 0.0))
+}
+
+#[cfg(test)]
+mod budget_tests {
+    use super::*;
+
+    #[test]
+    fn budgets_read_as_the_command_line_writes_them() {
+        assert_eq!("8G".parse::<MemoryBudget>(), Ok(MemoryBudget::Bytes(8 << 30)));
+        assert_eq!("512M".parse::<MemoryBudget>(), Ok(MemoryBudget::Bytes(512 << 20)));
+        assert_eq!("1.5GiB".parse::<MemoryBudget>(), Ok(MemoryBudget::Bytes(3 << 29)));
+        assert_eq!("4096k".parse::<MemoryBudget>(), Ok(MemoryBudget::Bytes(4 << 20)));
+        assert_eq!("100000".parse::<MemoryBudget>(), Ok(MemoryBudget::Bytes(100_000)));
+        match "6x".parse::<MemoryBudget>() {
+            Ok(MemoryBudget::Factorizations { count, floor, .. }) => {
+                assert_eq!((count, floor), (6.0, 0))
+            }
+            b => panic!("{b:?}"),
+        }
+        for bad in ["0.5x", "x", "-1G", "abc", "", "0"] {
+            assert!(bad.parse::<MemoryBudget>().is_err(), "{bad}");
+        }
+    }
+
+    /// Newton's default: room for its whole Penzl cycle (12 shifts: 15),
+    /// q = 0 (1) and the final check's first 4 + 1 complex shifts (12.5).
+    #[test]
+    fn newtons_default_has_room_for_its_cycle() {
+        match MemoryBudget::planned_for_newton(12, 24) {
+            MemoryBudget::Factorizations { count, floor, .. } => {
+                assert!((count - (15.0 + 1.0 + 5.0 * COMPLEX_TO_REAL)).abs() < 1e-12, "{count}");
+                assert!(floor > 0);
+            }
+            b => panic!("{b:?}"),
+        }
+        match MemoryBudget::planned_for_newton(1, 0) {
+            MemoryBudget::Factorizations { count, .. } => {
+                assert_eq!(count, MemoryBudget::DEFAULT_FACTORIZATIONS)
+            }
+            b => panic!("{b:?}"),
+        }
+    }
 }

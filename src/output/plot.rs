@@ -1,6 +1,7 @@
 //! Small line and bar plots (Newton convergence like the seed paper's Fig. 2,
 //! ADI steps like its Fig. 3b), laid out once as a [`Figure`] of primitives
-//! and rendered to SVG or to PNG (8x8 bitmap font, no system fonts needed).
+//! and rendered to SVG or to PNG (text with the embedded DejaVu Sans through
+//! ab_glyph, no system fonts needed).
 
 /// One curve: label and (x, y) points; non-positive y are skipped on log axes.
 pub struct Series {

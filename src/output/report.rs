@@ -1,4 +1,5 @@
-//! Reports: timestamps, peak memory, and the JSON report of a solve.
+//! What the reports of both binaries share: timestamps and memory figures
+//! (peak and current resident set, the machine's RAM).
 
 /// Current UTC time as RFC 3339 (`2026-12-13T09:30:00Z`), without a date crate.
 pub fn now_rfc3339() -> String {
