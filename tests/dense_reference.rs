@@ -5,7 +5,7 @@ use flowlqr::bundle::Bundle;
 use flowlqr::dense;
 use flowlqr::newton::{Equation, NewtonForm, NewtonOptions, ShiftSource};
 use flowlqr::synthetic::Synthetic;
-use flowlqr::system::{input_matrix, output_matrix_t, solve_bundle};
+use flowlqr::system::solve_bundle;
 
 fn rel_err(a: &Mat<f64>, b: &Mat<f64>) -> f64 {
     (a - b).norm_l2() / b.norm_l2()
@@ -25,7 +25,7 @@ fn tight(equation: Equation, lambda: f64) -> NewtonOptions {
 
 fn check(b: &Bundle, k0: Option<&Mat<f64>>, opts: &NewtonOptions) -> f64 {
     let (m, a, gt) = dense::dense_system(b);
-    let (bm, ct) = (input_matrix(b), output_matrix_t(b));
+    let (bm, ct) = (dense::dense_b(b), dense::dense_ct(b));
     let kref = match opts.equation {
         Equation::Control => dense::reference_gain(&m, &a, &gt, &bm, &ct, opts.lambda).unwrap(),
         Equation::Filter => {
@@ -92,7 +92,7 @@ fn unstable_flow_from_stabilizing_k0_matches() {
     }
     .bundle();
     let (m, a, gt) = dense::dense_system(&b);
-    let (bm, ct) = (input_matrix(&b), output_matrix_t(&b));
+    let (bm, ct) = (dense::dense_b(&b), dense::dense_ct(&b));
     // the open loop is unstable: the projected pencil has eigenvalues in C+
     let th = dense::null_basis(&gt).unwrap();
     use faer::linalg::solvers::Solve;
@@ -220,7 +220,7 @@ fn newton_converges_quadratically_once_close() {
     .bundle();
     let (m, a, gt) = dense::dense_system(&b);
     let k0 =
-        dense::reference_gain(&m, &a, &gt, &input_matrix(&b), &output_matrix_t(&b), 1e-3).unwrap();
+        dense::reference_gain(&m, &a, &gt, &dense::dense_b(&b), &dense::dense_ct(&b), 1e-3).unwrap();
     let out = solve_bundle(
         &b,
         Some(&k0),

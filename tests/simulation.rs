@@ -7,7 +7,7 @@
 //! the perturbation decay.
 use faer::Mat;
 use flowlqr::bundle::Bundle;
-use flowlqr::dense::{dense_system, expm, null_basis, reference_gain};
+use flowlqr::dense::{self, dense_system, expm, null_basis, reference_gain};
 use flowlqr::operator::Operator;
 use flowlqr::simulation::{on_manifold, simulate, SimOptions, Trajectory};
 use flowlqr::synthetic::Synthetic;
@@ -47,7 +47,7 @@ impl WithOperator for Run<'_> {
 fn exact(b: &Bundle, k: Option<&Mat<f64>>, x0: &Mat<f64>, t: f64) -> Mat<f64> {
     let (m, a, gt) = dense_system(b);
     let ak = match k {
-        Some(k) => &a - input_matrix(b) * k,
+        Some(k) => &a - dense::dense_b(b) * k,
         None => a,
     };
     let th = null_basis(&gt).unwrap();
@@ -95,7 +95,7 @@ fn errors(b: &Bundle, k: Option<Mat<f64>>) -> (Vec<(f64, f64)>, Mat<f64>) {
     };
     let xt = exact(b, k.as_ref(), &x0n, t_end);
     let e_ref = (xt.transpose() * &m * &xt)[(0, 0)];
-    let y_ref = output_matrix_t(b).transpose() * &xt;
+    let y_ref = dense::dense_ct(b).transpose() * &xt;
     let errs = runs
         .iter()
         .map(|tr| {
@@ -145,7 +145,7 @@ fn crank_nicolson_is_second_order_against_the_matrix_exponential() {
     // the closed loop with the dense LQR gain of a large output weight, so
     // that the feedback term visibly changes the trajectory
     let (m, a, gt) = dense_system(&b);
-    let k = reference_gain(&m, &a, &gt, &input_matrix(&b), &output_matrix_t(&b), 1e4).unwrap();
+    let k = reference_gain(&m, &a, &gt, &dense::dense_b(&b), &dense::dense_ct(&b), 1e4).unwrap();
     let (errs, y_closed) = errors(&b, Some(k));
     assert_second_order(&errs, "closed loop");
     let acts = (&y_closed - &y_open).norm_l2() / y_open.norm_l2();

@@ -9,14 +9,14 @@ use flowlqr::newton::{Equation, NewtonOptions};
 use flowlqr::spectrum::SpectrumOptions;
 use flowlqr::synthetic::Synthetic;
 use flowlqr::system::{
-    bundle_spectrum, input_matrix, output_matrix_t, solve_bundle_many, Initial, StartOptions,
+    bundle_spectrum, solve_bundle_many, Initial, StartOptions,
 };
 
 /// Eigenvalues of the projected pencil (Θ^T (A - B K) Θ, Θ^T M Θ).
 fn dense_eigs(b: &Bundle, k: Option<&Mat<f64>>) -> Vec<c64> {
     let (m, mut a, gt) = dense::dense_system(b);
     if let Some(k) = k {
-        a -= input_matrix(b) * k;
+        a -= dense::dense_b(b) * k;
     }
     let th = dense::null_basis(&gt).unwrap();
     let f = (th.transpose() * &m * &th)
@@ -133,7 +133,7 @@ fn coupled_open_and_closed_loop_match_dense() {
     // a closed loop: the LQR gain, computed densely
     let (m, a, gt) = dense::dense_system(&b);
     let k =
-        dense::reference_gain(&m, &a, &gt, &input_matrix(&b), &output_matrix_t(&b), 1.0).unwrap();
+        dense::reference_gain(&m, &a, &gt, &dense::dense_b(&b), &dense::dense_ct(&b), 1.0).unwrap();
     compare(&b, Some(&k));
 }
 
@@ -184,7 +184,7 @@ fn bernoulli_start_reaches_the_dense_gain() {
     );
     let (m, a, gt) = dense::dense_system(&b);
     let kref =
-        dense::reference_gain(&m, &a, &gt, &input_matrix(&b), &output_matrix_t(&b), 1.0).unwrap();
+        dense::reference_gain(&m, &a, &gt, &dense::dense_b(&b), &dense::dense_ct(&b), 1.0).unwrap();
     let opts = NewtonOptions {
         newton_tol: 1e-12,
         adi_tol: 1e-14,
@@ -307,8 +307,8 @@ fn filter_equation_from_bernoulli_matches_dense_dual() {
         &m,
         &a.transpose().to_owned(),
         &gt,
-        &output_matrix_t(&b),
-        &input_matrix(&b),
+        &dense::dense_ct(&b),
+        &dense::dense_b(&b),
         1.0,
     )
     .unwrap();

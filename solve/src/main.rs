@@ -61,7 +61,7 @@ enum RadiShiftsArg {
 
 #[derive(Clone, Copy, Debug, ValueEnum)]
 enum InitialArg {
-    /// Mirror the unstable eigenvalues by a small Bernoulli equation (zero when the open loop is stable)
+    /// Start from zero; where that fails (an unstable open loop), from the Bernoulli feedback that mirrors the unstable eigenvalues found (for Newton-ADI, a RADI feedback where that is not enough)
     Bernoulli,
     /// Start from zero; refuse an unstable open loop
     Zero,

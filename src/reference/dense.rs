@@ -94,6 +94,30 @@ pub fn care_sign(f: &Mat<f64>, bs: &Mat<f64>, q: &Mat<f64>) -> Result<Mat<f64>> 
     Ok((&p + p.transpose()) * 0.5)
 }
 
+/// `B = blkdiag(Bz, Bc)` of a bundle, entry by entry: the reference's own
+/// input matrix, built apart from the solver's [`crate::system::input_matrix`]
+/// so that a mistake there is not repeated on both sides of a comparison.
+pub fn dense_b(b: &crate::format::bundle::Bundle) -> Mat<f64> {
+    let s = b.sizes();
+    Mat::from_fn(s.nv + s.nc, s.m + s.mc, |i, j| match (i < s.nv, j < s.m) {
+        (true, true) => b.bz[(i, j)],
+        (false, false) => b.bc.as_ref().map_or(0.0, |bc| bc[(i - s.nv, j - s.m)]),
+        _ => 0.0,
+    })
+}
+
+/// `C^T` of a bundle (`C = [Cz, Cc]`), entry by entry (see [`dense_b`]).
+pub fn dense_ct(b: &crate::format::bundle::Bundle) -> Mat<f64> {
+    let s = b.sizes();
+    Mat::from_fn(s.nv + s.nc, s.p, |i, k| {
+        if i < s.nv {
+            b.cz.as_ref().map_or(0.0, |cz| cz[(k, i)])
+        } else {
+            b.cc.as_ref().map_or(0.0, |cc| cc[(k, i - s.nv)])
+        }
+    })
+}
+
 /// Dense `M`, `A` and `G~^T` of a bundle (eq. 2.12), for references on small cases.
 pub fn dense_system(b: &crate::format::bundle::Bundle) -> (Mat<f64>, Mat<f64>, Mat<f64>) {
     let s = b.sizes();

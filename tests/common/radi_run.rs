@@ -9,7 +9,7 @@ use flowlqr::operator::{OpStats, Operator};
 use flowlqr::radi::{radi, RadiOptions, RadiResult};
 use flowlqr::radi_shifts::RadiShiftRule;
 use flowlqr::shifts::penzl;
-use flowlqr::system::{gain_blocks, input_matrix, output_matrix_t, with_operator, WithOperator};
+use flowlqr::system::{gain_blocks, with_operator, WithOperator};
 use flowlqr::MemoryBudget;
 
 struct Radi {
@@ -50,7 +50,7 @@ pub fn check_budget(
     budget: MemoryBudget,
 ) -> (f64, RadiResult, OpStats) {
     let (m, a, gt) = dense::dense_system(b);
-    let (bm, ct) = (input_matrix(b), output_matrix_t(b));
+    let (bm, ct) = (dense::dense_b(b), dense::dense_ct(b));
     let kref = match equation {
         Equation::Control => dense::reference_gain(&m, &a, &gt, &bm, &ct, lambda).unwrap(),
         Equation::Filter => {
