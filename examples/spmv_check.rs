@@ -1,6 +1,6 @@
 //! Experiment: the products with a bundle's `Mz` and `Az` on several columns
 //! (`Csc::mul`, faer's sparse-dense products) against a plain loop over the
-//! columns (about what `Csc::mul_acc` was before session 10, which also
+//! columns (about what `Csc::mul_acc` was before commit db84e22, 2026-12-17, which also
 //! copied each column first: 1.7-1.9 ms on the reactor's `Mz` x 3 columns).
 //! Usage: spmv_check BUNDLE [columns]
 use faer::Mat;
