@@ -9,8 +9,9 @@
 //! | [`algebra`] | [`sparse`], [`factor`], [`multifrontal`], [`ordering`], [`lowrank`] | sparse and dense algebra, sparse LU and its cache |
 //! | [`operator`] | [`saddle`], [`statespace`], [`closed_loop`] | what the algorithms know of a system (the trait) and its implementations |
 //! | [`riccati`] | [`newton`], [`adi`], [`shifts`], [`bernoulli`] | the algorithms, written once against [`operator::Operator`] |
-//! | [`analysis`] | [`spectrum`] | rightmost eigenvalues of the open and closed loop |
+//! | [`analysis`] | [`spectrum`], [`region`], [`cover`], [`simulation`] | rightmost eigenvalues of the open and closed loop, the region they are searched in and its cover by discs; the linearized system in time |
 //! | [`system`] | | the driver: bundle -> operator -> Newton -> K |
+//! | [`solve_report`] | | the typed report of a solve (`report.json`) |
 //! | [`output`] | [`report`], [`plot`] | reports and figures |
 //! | [`reference`] | [`dense`], [`spectral`], [`synthetic`] | independent references and test data |
 //!
@@ -32,6 +33,7 @@ pub mod operator;
 pub mod output;
 pub mod reference;
 pub mod riccati;
+pub mod solve_report;
 pub mod system;
 
 pub use algebra::{allocated, factor, lowrank, multifrontal, ordering, sparse};

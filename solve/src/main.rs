@@ -11,6 +11,7 @@ use flowlqr::newton::{Equation, Event, NewtonForm, NewtonOptions, ShiftSource};
 use flowlqr::plot::{log_figure, Series};
 use flowlqr::radi_shifts::RadiShiftRule;
 use flowlqr::report;
+use flowlqr::solve_report::{ReportContext, SolveReport};
 use flowlqr::spectrum::SpectrumOptions;
 use flowlqr::system::{solve_bundle_many, Initial, Method, SolveOutcome, StartOptions};
 use flowlqr::MemoryBudget;
@@ -405,6 +406,8 @@ fn run(cli: &Cli) -> Result<i32> {
         atomic::create_dir(&dir)?;
         write_outputs(
             cli,
+            &opts,
+            &start,
             &b,
             &dir,
             *l,
@@ -724,16 +727,6 @@ fn iterations(o: &SolveOutcome) -> usize {
     }
 }
 
-/// The residual tolerance the run stopped at: RADI's (1e-10 unless
-/// given), Newton's only when given (`None`: Newton stops on the relative
-/// change alone).
-fn residual_tol(cli: &Cli, o: &SolveOutcome) -> Option<f64> {
-    match o.method {
-        Method::Radi => Some(cli.residual_tol.unwrap_or(RADI_RESIDUAL_TOL)),
-        Method::Newton => cli.residual_tol,
-    }
-}
-
 /// `stable`, `unstable`, `uncertified` or `not checked`: the closed loop's
 /// verdict in words.
 fn verdict_of(o: &SolveOutcome) -> &'static str {
@@ -832,6 +825,8 @@ fn summarize(cli: &Cli, l: f64, out: &SolveOutcome, dir: &Path) -> i32 {
 #[allow(clippy::too_many_arguments)]
 fn write_outputs(
     cli: &Cli,
+    opts: &NewtonOptions,
+    start: &StartOptions,
     b: &Bundle,
     dir: &Path,
     lambda: f64,
@@ -843,7 +838,6 @@ fn write_outputs(
 ) -> Result<()> {
     let t = Instant::now();
     let r = &out.result;
-    let s = b.sizes();
     let (kname, kmat) = match equation {
         Equation::Control => ("K.mtx", r.k.clone()),
         Equation::Filter => ("L.mtx", r.k.transpose().to_owned()),
@@ -965,80 +959,30 @@ fn write_outputs(
     // the same figure under its old name, for scripts that open it
     atomic::write_bytes(&dir.join("newton.svg"), svg.as_bytes())?;
     let write_seconds = t.elapsed().as_secs_f64();
-    let shifts: Vec<[f64; 2]> = r.shifts.iter().map(|q: &c64| [q.re, q.im]).collect();
-    let adi_total: usize = r.steps.iter().map(|st| st.adi_steps).sum();
-    let newton_seconds: f64 = r.steps.iter().map(|st| st.seconds).sum();
-    let last = r.steps.last();
-    let rep = json!({
-        "tool": "flowlqr solve",
-        "version": env!("CARGO_PKG_VERSION"),
-        "date": report::now_rfc3339(),
-        "command": std::env::args().collect::<Vec<_>>().join(" "),
-        "bundle": b.dir.display().to_string(),
-        "sizes": { "nv": s.nv, "np": s.np, "nc": s.nc, "m": s.m, "mc": s.mc, "p": s.p, "n": s.n(),
-                   "manifold_dim": s.n() - s.np },
-        "operator": out.operator,
-        "options": {
-            "equation": equation, "lambda": lambda, "newton_tol": cli.newton_tol, "residual_tol": residual_tol(cli, out),
-            "adi_tol": cli.adi_tol, "max_newton": cli.max_newton, "max_adi": cli.max_adi,
-            "shifts": cli.shifts, "num_shifts": cli.num_shifts, "arnoldi_plus": cli.arnoldi_plus,
-            "arnoldi_minus": cli.arnoldi_minus, "memory_budget_bytes": out.stats.factor_budget_bytes, "memory_budget": budget.describe(), "line_search": !cli.no_line_search,
-            "threads": cli.threads, "lanes": cli.spectrum.lanes().unwrap_or(1), "newton_form": format!("{:?}", cli.newton_form).to_lowercase(), "inexact_forcing": if cli.no_inexact { None } else { Some(cli.forcing) },
-            "initial": format!("{:?}", cli.initial).to_lowercase(),
-            "k0": if cli.no_k0 { "none".to_string() } else if let Some(f) = &cli.k0 { f.display().to_string() } else if b.k0.is_some() && equation == Equation::Control { "bundle K0".into() } else { "none (K0 = 0)".into() },
+    let ctx = ReportContext {
+        command: std::env::args().collect::<Vec<_>>().join(" "),
+        shifts: cli.shifts.clone(),
+        k0: if cli.no_k0 {
+            "none".to_string()
+        } else if let Some(f) = &cli.k0 {
+            f.display().to_string()
+        } else if b.k0.is_some() && equation == Equation::Control {
+            "bundle K0".into()
+        } else {
+            "none (K0 = 0)".into()
         },
-        "status": {
-            "converged": r.converged,
-            "why": r.why,
-        },
-        "iterations": iterations(out),
-        "solution_rank": r.radi.last().map(|st| st.rank),
-        "newton_steps": r.steps.len(),
-        "adi_steps_total": adi_total,
-        "adi_steps_average": if r.steps.is_empty() { 0.0 } else { adi_total as f64 / r.steps.len() as f64 },
-        "final_rel_change": last.map(|st| st.rel_change).or(r.radi.last().map(|st| st.rel_change)),
-        "final_residual": last.map(|st| st.residual).or(r.radi.last().map(|st| st.residual)),
-        "method": out.method,
-        "radi_steps": r.radi,
-        "residual_definition": "||Π~ R(X) Π~^T||_2 / ||λ Π~ C^T C Π~^T||_2 (control; B B^T for the filter), from low-rank factors",
-        "steps": r.steps,
-        "initial_feedback": out.initial,
-        "spectra": out.spectra,
-        "closed_loop_stable": out.spectra.closed_loop_stable,
-        "closed_loop_verdict": verdict_of(out),
-        "shifts": shifts,
-        "ritz_values": r.shift_info,
-        "shifts_refreshed_before_steps": r.shifts_refreshed,
-        "shift_sets": r.shift_sets.iter().map(|set| set.iter().map(|q| [q.re, q.im]).collect::<Vec<_>>()).collect::<Vec<_>>(),
-        "counts": out.stats,
-        "seconds": {
-            "load": load_seconds,
-            "setup_factorizations": out.setup_seconds,
-            "shifts": r.shift_seconds,
-            "spectra": out.spectra.seconds,
-            "initial_feedback": out.initial.seconds,
-            "newton": newton_seconds,
-            "factorizations": out.stats.factor_seconds,
-            "solves": out.stats.solve_seconds,
-            "write": write_seconds,
-            "lambda": out.seconds + write_seconds,
-            "total_so_far": t_all.elapsed().as_secs_f64(),
-            "total": t_all.elapsed().as_secs_f64(),
-        },
-        "peak_memory_bytes": report::peak_rss_bytes(),
-        // the budget bounds the cached factorizations at every moment; the
-        // rest of the process is the working set
-        "memory": {
-            "memory_budget": out.stats.factor_budget_bytes,
-            "peak_factor_bytes": out.stats.peak_factor_bytes,
-            "working_set_bytes": report::peak_rss_bytes().map(|p| (p as usize).saturating_sub(out.stats.peak_factor_bytes)),
-        },
-        "files": files,
-    });
-    atomic::write_bytes(
-        &dir.join("report.json"),
-        (serde_json::to_string_pretty(&rep).unwrap() + "\n").as_bytes(),
-    )?;
+        threads: cli.threads,
+        load_seconds,
+        write_seconds,
+        total_seconds: t_all.elapsed().as_secs_f64(),
+        files,
+    };
+    let mut rep = SolveReport::new(b, out, opts, start, lambda, budget, &ctx);
+    // the command line's values, as earlier reports had them
+    rep.options.num_shifts = cli.num_shifts;
+    rep.options.arnoldi_plus = cli.arnoldi_plus;
+    rep.options.arnoldi_minus = cli.arnoldi_minus;
+    atomic::write_bytes(&dir.join("report.json"), rep.to_json().as_bytes())?;
     Ok(())
 }
 
