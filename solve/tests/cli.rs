@@ -1,29 +1,12 @@
 //! The `solve` command line as users' scripts call it: outputs, exit codes,
 //! one-line errors for bad cases.
-use flowlqr::atomic::ScratchDir;
 use flowlqr::bundle::Bundle;
 use flowlqr::synthetic::Synthetic;
 use std::path::Path;
 use std::process::Command;
 
-fn tmp(tag: &str) -> ScratchDir {
-    ScratchDir::new(&format!("flowlqr-cli-{tag}"))
-}
-
-fn write(b: &Bundle, dir: &Path) {
-    b.writer(b.manifest.clone()).write(dir).unwrap();
-}
-
-fn solve(args: &[&str]) -> (i32, String) {
-    let o = Command::new(env!("CARGO_BIN_EXE_solve"))
-        .args(args)
-        .output()
-        .unwrap();
-    (
-        o.status.code().unwrap_or(-1),
-        String::from_utf8_lossy(&o.stderr).into_owned(),
-    )
-}
+mod common;
+use common::{solve, tmp, write};
 
 #[test]
 fn converged_run_writes_k_report_and_plot() {

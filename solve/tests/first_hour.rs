@@ -2,37 +2,13 @@
 //! as it spells them, the console line that says what ran (method, start,
 //! verdict), RADI's reports under names that fit it, outputs checked before
 //! any work, and the error a bundle without its external data gives.
-use flowlqr::atomic::ScratchDir;
 use flowlqr::synthetic::Synthetic;
-use serde_json::Value;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::Command;
 
-fn tmp(tag: &str) -> ScratchDir {
-    ScratchDir::new(&format!("flowlqr-first-hour-{tag}"))
-}
+mod common;
+use common::{json, root, solve, tmp};
 
-fn root() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("..")
-}
-
-/// `(exit code, stderr)` of `solve args` run from the repository's root, as
-/// the README's commands are.
-fn solve(args: &[&str]) -> (i32, String) {
-    let o = Command::new(env!("CARGO_BIN_EXE_solve"))
-        .current_dir(root())
-        .args(args)
-        .output()
-        .unwrap();
-    (
-        o.status.code().unwrap_or(-1),
-        String::from_utf8_lossy(&o.stderr).into_owned(),
-    )
-}
-
-fn json(p: &Path) -> Value {
-    serde_json::from_str(&std::fs::read_to_string(p).unwrap()).unwrap()
-}
 
 fn is_png(p: &Path) -> bool {
     std::fs::read(p).is_ok_and(|b| b.starts_with(b"\x89PNG\r\n\x1a\n"))
@@ -204,15 +180,21 @@ fn unwritable_out_fails_before_the_work() {
     std::fs::create_dir(&ro).unwrap();
     use std::os::unix::fs::PermissionsExt;
     std::fs::set_permissions(&ro, std::fs::Permissions::from_mode(0o555)).unwrap();
-    if std::fs::write(ro.join("probe"), "x").is_ok() {
-        flowlqr::reference::skip_notice(
-            "running as root: solve/tests/first_hour.rs skips the read-only directory case (the path-through-a-file case ran)",
-        );
+    // root may write into it anyway: then a directory no one may write
+    // into, sysfs, stands in for it
+    let ro_dir = if std::fs::write(ro.join("probe"), "x").is_ok() {
+        Path::new("/sys/flowlqr-first-hour-out").to_path_buf()
     } else {
-        let (code, err) = solve(&[bs, "--out", ro.to_str().unwrap()]);
-        assert_eq!(code, 2, "{err}");
-        assert!(err.contains("cannot write the outputs") && err.contains("ermission"), "{err}");
-    }
+        ro.join("out")
+    };
+    let (code, err) = solve(&[bs, "--out", ro_dir.to_str().unwrap()]);
+    assert_eq!(code, 2, "{err}");
+    assert!(
+        err.contains("cannot write the outputs")
+            && (err.contains("ermission") || err.contains("ead-only")),
+        "{err}"
+    );
+    assert_eq!(err.lines().count(), 1, "{err}");
     std::fs::set_permissions(&ro, std::fs::Permissions::from_mode(0o755)).unwrap();
 }
 

@@ -12,22 +12,9 @@ use flowlqr::bundle::Bundle;
 use flowlqr::spectral::Spectral;
 use serde_json::Value;
 use std::path::Path;
-use std::process::Command;
 
-fn solve(args: &[&str]) -> (i32, String) {
-    let o = Command::new(env!("CARGO_BIN_EXE_solve"))
-        .args(args)
-        .output()
-        .unwrap();
-    (
-        o.status.code().unwrap_or(-1),
-        String::from_utf8_lossy(&o.stderr).into_owned(),
-    )
-}
-
-fn json(p: &Path) -> Value {
-    serde_json::from_str(&std::fs::read_to_string(p).unwrap()).unwrap()
-}
+mod common;
+use common::{json, solve};
 
 /// The dense reference gain of the bundle (λ = 1).
 fn reference(b: &Bundle) -> Mat<f64> {
