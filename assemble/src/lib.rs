@@ -6,20 +6,17 @@
 //! -> [`numbering`] (-> [`gmsh`], [`vtu`]) -> [`dofs`] ([`elements`],
 //! [`quadrature`]) -> [`assembly`] -> [`steady`] -> [`linearization`] ->
 //! [`output`].
+//!
+//! The modules are grouped by layer, [`mesh`], [`fem`], [`flow`], [`io`],
+//! and each is also reachable at the crate root (`assemble::geometry`, ...),
+//! the paths of earlier versions.
 
-pub mod assembly;
-pub mod cylinder;
-pub mod dofs;
-pub mod elements;
-pub mod geometry;
-pub mod gmsh;
-pub mod levels;
-pub mod linearization;
+pub mod fem;
+pub mod flow;
+pub mod io;
 pub mod mesh;
-pub mod numbering;
-pub mod output;
-pub mod quadrature;
-pub mod refinement;
-pub mod steady;
-pub mod transient;
-pub mod vtu;
+
+pub use fem::{assembly, dofs, elements, quadrature};
+pub use flow::{linearization, steady, transient};
+pub use io::{gmsh, output, vtu};
+pub use mesh::{cylinder, geometry, levels, numbering, refinement};

@@ -25,9 +25,8 @@ use flowlqr::bundle::{Bundle, Provenance};
 use std::path::PathBuf;
 use std::process::ExitCode;
 
-mod assemble_cmd;
-mod mesh_cmd;
-mod simulate_cmd;
+mod cmd;
+use cmd::{assemble_cmd, mesh_cmd, simulate_cmd};
 use mesh_cmd::MeshArgs;
 
 #[derive(Parser, Debug)]

@@ -6,6 +6,17 @@
 //! [`crate::refinement`]). Boundary edges are stored with the domain on their
 //! left, so the outward normal of edge `(a, b)` is `(b - a)` turned clockwise.
 
+//!
+//! The mesh layer: the geometries ([`geometry`] the reactor, [`cylinder`]
+//! the DFG channel), refinement ([`refinement`], [`levels`]) and the
+//! numbering ([`numbering`]) live below this module.
+
+pub mod cylinder;
+pub mod geometry;
+pub mod levels;
+pub mod numbering;
+pub mod refinement;
+
 use flowlqr::{Error, Result};
 use std::collections::HashMap;
 

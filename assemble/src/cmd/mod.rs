@@ -1,0 +1,5 @@
+//! The subcommands of the `assemble` binary, thin over the library.
+
+pub mod assemble_cmd;
+pub mod mesh_cmd;
+pub mod simulate_cmd;

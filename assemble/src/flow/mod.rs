@@ -1,0 +1,7 @@
+//! The flow: the steady state (Newton with continuation), its linearization
+//! into the bundle's matrices (with the control and the outputs), and the
+//! nonlinear flow in time.
+
+pub mod linearization;
+pub mod steady;
+pub mod transient;
