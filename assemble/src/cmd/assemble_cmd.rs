@@ -107,7 +107,7 @@ pub fn run(a: &AssembleArgs) -> Result<()> {
     let mut asm = assemble(mesh, &params, &mut log)?;
     if cylinder {
         // outputs: the vertical velocity at the wake probes
-        asm.cz = cylinder::probe_rows(&asm.space)?;
+        asm.cz = assemble::linearization::probe_rows(&asm.space, &cylinder::PROBES)?;
         asm.cc = faer::Mat::zeros(cylinder::PROBES.len(), asm.mc.nrows);
     }
     let total = t.elapsed().as_secs_f64();

@@ -431,3 +431,37 @@ pub fn assemble(
         space,
     })
 }
+
+/// An output matrix of point probes (one row per point, on the free
+/// velocity unknowns): the vertical velocity there, `Σ_i φ_i(x) u_y,i` over
+/// the P2 basis of the triangle that contains the point (the cylinder's
+/// wake probes, [`crate::cylinder::PROBES`]). A point outside the mesh is
+/// an error naming it.
+pub fn probe_rows(space: &Space, probes: &[[f64; 2]]) -> Result<Mat<f64>> {
+    let nvf = space.vel_free_list.len();
+    let mut c = Mat::<f64>::zeros(probes.len(), nvf);
+    for (k, x) in probes.iter().enumerate() {
+        let found = (0..space.mesh.triangles.len()).find_map(|t| {
+            let g = space.geometry(t);
+            let l: [f64; 3] = std::array::from_fn(|i| {
+                let p = g.vertices[(i + 1) % 3];
+                g.grad_lambda[i][0] * (x[0] - p[0]) + g.grad_lambda[i][1] * (x[1] - p[1])
+            });
+            l.iter().all(|&li| li >= -1e-12).then_some((t, l))
+        });
+        let (t, l) = found.ok_or_else(|| {
+            Error::Input(format!(
+                "wake probe ({}, {}) lies outside the mesh",
+                x[0], x[1]
+            ))
+        })?;
+        let phi = crate::elements::p2_values(l);
+        for (i, node) in space.p2_nodes(t).into_iter().enumerate() {
+            let j = space.vel_free[2 * node + 1];
+            if j != usize::MAX {
+                c[(k, j)] += phi[i];
+            }
+        }
+    }
+    Ok(c)
+}

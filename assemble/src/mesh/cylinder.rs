@@ -327,35 +327,3 @@ impl Blocks {
         boundary
     }
 }
-
-/// The output rows (one per probe of [`PROBES`], on the free velocity
-/// unknowns): the vertical velocity there, `Σ_i φ_i(x) u_y,i` over the P2
-/// basis of the triangle that contains the probe.
-pub fn probe_rows(space: &crate::dofs::Space) -> Result<faer::Mat<f64>> {
-    let nvf = space.vel_free_list.len();
-    let mut c = faer::Mat::<f64>::zeros(PROBES.len(), nvf);
-    for (k, x) in PROBES.iter().enumerate() {
-        let found = (0..space.mesh.triangles.len()).find_map(|t| {
-            let g = space.geometry(t);
-            let l: [f64; 3] = std::array::from_fn(|i| {
-                let p = g.vertices[(i + 1) % 3];
-                g.grad_lambda[i][0] * (x[0] - p[0]) + g.grad_lambda[i][1] * (x[1] - p[1])
-            });
-            l.iter().all(|&li| li >= -1e-12).then_some((t, l))
-        });
-        let (t, l) = found.ok_or_else(|| {
-            Error::Input(format!(
-                "wake probe ({}, {}) lies outside the mesh",
-                x[0], x[1]
-            ))
-        })?;
-        let phi = crate::elements::p2_values(l);
-        for (i, node) in space.p2_nodes(t).into_iter().enumerate() {
-            let j = space.vel_free[2 * node + 1];
-            if j != usize::MAX {
-                c[(k, j)] += phi[i];
-            }
-        }
-    }
-    Ok(c)
-}
