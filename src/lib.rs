@@ -5,8 +5,9 @@
 //!
 //! | layer | modules | what it is |
 //! | --- | --- | --- |
+//! | [`machine`] | [`allocated`] | memory probes and the counting allocator |
 //! | [`format`] | [`mtx`], [`bundle`], [`atomic`] | files: Matrix Market, the bundle, atomic writes |
-//! | [`algebra`] | [`sparse`], [`factor`], [`multifrontal`], [`ordering`], [`lowrank`] | sparse and dense algebra, sparse LU and its cache |
+//! | [`algebra`] | [`sparse`], [`algebra::scalar`], [`factor`], [`multifrontal`], [`ordering`], [`lowrank`] | sparse and dense algebra, sparse LU and its cache |
 //! | [`operator`] | [`saddle`], [`statespace`], [`closed_loop`] | what the algorithms know of a system (the trait) and its implementations |
 //! | [`riccati`] | [`newton`], [`adi`], [`shifts`], [`bernoulli`] | the algorithms, written once against [`operator::Operator`] |
 //! | [`analysis`] | [`spectrum`], [`region`], [`cover`], [`simulation`] | rightmost eigenvalues of the open and closed loop, the region they are searched in and its cover by discs; the linearized system in time |
@@ -29,6 +30,7 @@ pub mod algebra;
 pub mod analysis;
 pub mod error;
 pub mod format;
+pub mod machine;
 pub mod operator;
 pub mod output;
 pub mod reference;

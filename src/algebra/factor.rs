@@ -88,56 +88,7 @@ enum Symbolic {
     },
 }
 
-/// Scalars of the factorizations: `f64` for real shifts, `c64` for complex ones.
-pub trait Scalar:
-    faer::traits::ComplexField
-    + Copy
-    + Send
-    + Sync
-    + std::ops::Add<Output = Self>
-    + std::ops::Sub<Output = Self>
-    + std::ops::Mul<Output = Self>
-    + std::ops::Neg<Output = Self>
-    + std::ops::Div<Output = Self>
-    + std::ops::AddAssign
-    + 'static
-{
-    fn from_f64(x: f64) -> Self;
-    /// Size in bytes of one value.
-    const BYTES: usize;
-    fn is_finite_val(self) -> bool;
-    /// `|x|`.
-    fn abs_val(self) -> f64;
-}
-impl Scalar for f64 {
-    fn from_f64(x: f64) -> Self {
-        x
-    }
-    const BYTES: usize = 8;
-    fn is_finite_val(self) -> bool {
-        self.is_finite()
-    }
-    fn abs_val(self) -> f64 {
-        self.abs()
-    }
-}
-impl Scalar for c64 {
-    fn from_f64(x: f64) -> Self {
-        c64::new(x, 0.0)
-    }
-    const BYTES: usize = 16;
-    fn is_finite_val(self) -> bool {
-        self.re.is_finite() && self.im.is_finite()
-    }
-    fn abs_val(self) -> f64 {
-        self.re.hypot(self.im)
-    }
-}
-
-/// Whether every entry of `y` is finite.
-pub fn all_finite<T: Scalar>(y: &faer::Mat<T>) -> bool {
-    y.col_iter().all(|c| c.iter().all(|v| v.is_finite_val()))
-}
+pub use crate::algebra::scalar::{all_finite, Scalar};
 
 /// The pattern of `base + q * mass` (union of both patterns), its two value
 /// arrays on that pattern, and the symbolic LU, computed once.
@@ -252,9 +203,9 @@ impl ShiftedPattern {
             .zip(&self.mass)
             .map(|(&b, &m)| T::from_f64(b) + q * T::from_f64(m))
             .collect();
-        let before = crate::output::report::rss_bytes().unwrap_or(0);
-        crate::algebra::allocated::warm_thread();
-        let held_before = crate::algebra::allocated::thread_net();
+        let before = crate::machine::rss_bytes().unwrap_or(0);
+        crate::machine::allocated::warm_thread();
+        let held_before = crate::machine::allocated::thread_net();
         let failed = |e: String| {
             Error::Numerical(format!(
                 "{}: LU factorization failed (singular matrix?): {e}",
@@ -262,14 +213,14 @@ impl ShiftedPattern {
             ))
         };
         let lu = self.numeric(&self.symbolic, &vals).map_err(failed)?;
-        let after = crate::output::report::rss_bytes().unwrap_or(0);
+        let after = crate::machine::rss_bytes().unwrap_or(0);
         // the bytes this thread kept (the factors, not the scratch) where the
         // binary counts them; else the RSS growth, which measures the factor
         // while the allocator has nothing to reuse (the first factorization
         // of a pattern), so later ones take the largest size seen (every
         // shift of a pattern has about the same fill)
         let kept = held_before
-            .zip(crate::algebra::allocated::thread_net())
+            .zip(crate::machine::allocated::thread_net())
             .map(|(b, a)| (a - b).max(0) as usize);
         let k = usize::from(T::BYTES == 16);
         // (at least the values and indices of the matrix itself: with

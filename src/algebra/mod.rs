@@ -2,9 +2,11 @@
 //! shifted matrices with the factorization cache and its orderings, and
 //! symmetric low-rank matrices (Riccati residuals).
 
-pub mod allocated;
+// the counting allocator lives in crate::machine; this path stays
+pub use crate::machine::allocated;
 pub mod factor;
 pub mod lowrank;
 pub mod multifrontal;
 pub mod ordering;
+pub mod scalar;
 pub mod sparse;

@@ -27,7 +27,7 @@
 //! backward error of one solve ([`Numeric::backward_error`]); the caller
 //! then factors with a general LU instead (see `factor.rs`).
 
-use crate::algebra::factor::Scalar;
+use crate::algebra::scalar::Scalar;
 use crate::algebra::sparse::Csc;
 use faer::dyn_stack::{MemBuffer, MemStack};
 use faer::linalg::lu::partial_pivoting::factor::{lu_in_place, lu_in_place_scratch};

@@ -121,7 +121,7 @@ impl MemoryBudget {
     /// Room for `count` real factorizations within half the machine's
     /// memory (4 GiB where the OS does not tell).
     pub fn factorizations(count: f64) -> MemoryBudget {
-        let cap = crate::output::report::total_memory_bytes()
+        let cap = crate::machine::total_memory_bytes()
             .map(|b| (b / 2) as usize)
             .unwrap_or(4 << 30);
         MemoryBudget::Factorizations {
