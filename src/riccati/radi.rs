@@ -55,18 +55,7 @@ pub struct RadiOptions {
 /// RADI's stopping tolerance on the normalized residual when none is given.
 pub const RESIDUAL_TOL: f64 = 1e-10;
 
-/// One RADI step as reported.
-#[derive(Clone, Debug, serde::Serialize)]
-pub struct RadiStep {
-    pub step: usize,
-    pub shift: [f64; 2],
-    /// Normalized residual after the step.
-    pub residual: f64,
-    /// Rank of the solution factor so far.
-    pub rank: usize,
-    /// `||K_new - K_old||_F / ||K_new||_F` of the step (a pair: of both).
-    pub rel_change: f64,
-}
+pub use crate::riccati::result::RadiStep;
 
 /// Outcome of a RADI run.
 pub struct RadiResult {

@@ -187,70 +187,9 @@ impl Default for NewtonOptions {
     }
 }
 
-/// One Newton step as reported.
-#[derive(Clone, Debug, Serialize)]
-pub struct NewtonStep {
-    pub step: usize,
-    /// ADI steps of this Newton step, including discarded ones.
-    pub adi_steps: usize,
-    /// ADI steps thrown away: of a run stopped to renew the shifts, of an
-    /// attempt that diverged and was redone (and of the inexact step redone
-    /// because of it).
-    pub adi_steps_discarded: usize,
-    pub adi_converged: bool,
-    /// `||K_m - K_{m-1}||_F / ||K_m||_F`
-    pub rel_change: f64,
-    /// `||R(X_m)||_2 / ||λ Π~ Cq Cq^T Π~^T||_2`
-    pub residual: f64,
-    /// Line-search step size (1: the plain Newton step).
-    pub step_size: f64,
-    /// ADI tolerance of this step (relative to `||W_0||^2`; see [`adi_tolerance`]).
-    pub adi_tol: f64,
-    /// Relative ADI residual after each ADI step.
-    pub adi_residuals: Vec<f64>,
-    pub seconds: f64,
-}
-
-/// Result of the Newton iteration.
-pub struct NewtonResult {
-    /// `K` (control, m x n) or `L^T` (filter, p x n): the gain as rows.
-    pub k: Mat<f64>,
-    pub steps: Vec<NewtonStep>,
-    pub converged: bool,
-    pub why: String,
-    pub shifts: Vec<c64>,
-    pub shift_info: ShiftInfo,
-    pub z: Option<Mat<f64>>,
-    /// Seconds spent computing shifts.
-    pub shift_seconds: f64,
-    /// Newton steps before which the Penzl shifts were computed anew from
-    /// the current closed loop (the feedback had moved, or ADI had slowed down).
-    pub shifts_refreshed: Vec<usize>,
-    /// Every shift list used, the initial one first (projection mode: the
-    /// initial one only).
-    pub shift_sets: Vec<Vec<c64>>,
-    /// The steps of RADI when it solved the equation instead (`--method
-    /// radi`; `steps` is then empty).
-    pub radi: Vec<crate::riccati::radi::RadiStep>,
-    /// RADI: the distinct shifts it used (upper members of pairs).
-    pub radi_shifts_used: Vec<faer::c64>,
-}
-
-/// Progress events for a user interface.
-pub enum Event<'a> {
-    /// The shifts a run starts with.
-    Shifts(&'a [c64]),
-    /// Newton step `m` begins.
-    NewtonStart(usize),
-    /// ADI step `i` of the current Newton step, its relative residual.
-    Adi(usize, f64),
-    NewtonDone(&'a NewtonStep),
-    /// A RADI step done (RADI runs have no Newton steps).
-    Radi(&'a crate::riccati::radi::RadiStep),
-    /// A decision of the run worth a line of its own (a start that failed
-    /// and the one taken instead).
-    Note(&'a str),
-}
+// the result types are shared with RADI (crate::riccati::result); these
+// paths stay
+pub use crate::riccati::result::{Event, NewtonResult, NewtonStep, RiccatiResult};
 
 /// Run Newton-ADI on `op`. `bq` (n x r) is B for control, C^T for filter; `cq`
 /// (n x s) is C^T for control, B for filter; `k0` (r x n) is an initial gain
