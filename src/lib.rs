@@ -1,20 +1,20 @@
 //! `flowlqr`: Riccati feedback stabilization of multi-field flows.
 //!
 //! The library behind the two binaries `assemble` and `solve`, in layers whose
-//! dependencies run one way, bottom to top:
+//! dependencies run one way: each row uses only rows above it.
 //!
 //! | layer | modules | what it is |
 //! | --- | --- | --- |
 //! | [`machine`] | [`allocated`] | memory probes and the counting allocator |
+//! | [`output`] | [`report`], [`plot`] | time stamps, figures (SVG; PNG with the feature `png`) |
+//! | [`algebra`] | [`sparse`], [`algebra::scalar`], [`algebra::krylov`], [`factor`], [`multifrontal`], [`ordering`], [`lowrank`] | sparse and dense algebra, Arnoldi, sparse LU and its cache |
 //! | [`format`] | [`mtx`], [`bundle`], [`atomic`] | files: Matrix Market, the bundle, atomic writes |
-//! | [`algebra`] | [`sparse`], [`algebra::scalar`], [`factor`], [`multifrontal`], [`ordering`], [`lowrank`] | sparse and dense algebra, sparse LU and its cache |
 //! | [`operator`] | [`saddle`], [`statespace`], [`closed_loop`] | what the algorithms know of a system (the trait) and its implementations |
-//! | [`riccati`] | [`newton`], [`adi`], [`shifts`], [`bernoulli`] | the algorithms, written once against [`operator::Operator`] |
 //! | [`analysis`] | [`spectrum`], [`region`], [`cover`], [`simulation`] | rightmost eigenvalues of the open and closed loop, the region they are searched in and its cover by discs; the linearized system in time |
-//! | [`system`] | | the driver: bundle -> operator -> Newton -> K |
+//! | [`riccati`] | [`newton`], [`adi`], [`shifts`], [`radi`], [`bernoulli`], [`riccati::result`] | the algorithms, written once against [`operator::Operator`] (the Bernoulli start uses the spectrum's eigenvectors) |
+//! | [`system`] | | the driver: bundle -> operator -> Newton or RADI -> K, and the policy of a run |
 //! | [`solve_report`] | | the typed report of a solve (`report.json`) |
-//! | [`output`] | [`report`], [`plot`] | reports and figures |
-//! | [`reference`] | [`dense`], [`spectral`], [`synthetic`] | independent references and test data |
+//! | [`reference`] | [`dense`], [`spectral`], [`synthetic`] | independent references and test data (tests only reach down into it) |
 //!
 //! Data flows one way: matrices -> [`bundle`] -> [`operator`] ([`saddle`],
 //! [`statespace`]) -> [`newton`] -> [`adi`] (with [`shifts`]) ->

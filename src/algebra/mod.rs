@@ -5,6 +5,7 @@
 // the counting allocator lives in crate::machine; this path stays
 pub use crate::machine::allocated;
 pub mod factor;
+pub mod krylov;
 pub mod lowrank;
 pub mod multifrontal;
 pub mod ordering;

@@ -299,7 +299,7 @@ fn top_of<O: Operator>(
     let kmax = kmax.clamp(2, n.max(2) - 1);
     // start on the manifold: the warm vector plus a random part (so that a
     // direction the warm vector misses is never excluded)
-    let r = crate::riccati::shifts::start_vector(n, 0xC0FFEE ^ (mu.to_bits() >> 20));
+    let r = crate::algebra::krylov::start_vector(n, 0xC0FFEE ^ (mu.to_bits() >> 20));
     let r = cl.op.solve_m(r.as_ref())?;
     let mut v0 = Mat::from_fn(n, 1, |i, _| c64::new(r[(i, 0)], 0.0));
     if let Some(w) = warm {
@@ -475,7 +475,7 @@ pub fn riccati_margin<O: Operator>(op: &O, v: MatRef<'_, f64>, residual: f64) ->
 fn mass_inverse_top<O: Operator>(op: &O, kmax: usize) -> Result<f64> {
     let n = op.n();
     let kmax = kmax.clamp(1, n.max(2) - 1);
-    let r = crate::riccati::shifts::start_vector(n, 0x5EED_0F_3A55);
+    let r = crate::algebra::krylov::start_vector(n, 0x5EED_0F_3A55);
     let mut x = op.solve_m(r.as_ref())?;
     let mut v: Vec<Mat<f64>> = Vec::with_capacity(kmax + 1);
     let (mut alpha, mut beta) = (Vec::new(), Vec::new());

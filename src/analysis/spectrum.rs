@@ -97,7 +97,7 @@ impl Default for SpectrumOptions {
             extra_shifts: Vec::new(),
             tol: 1e-8,
             keep_vectors: false,
-            lanes: std::thread::available_parallelism().map_or(1, |n| n.get().min(2)),
+            lanes: crate::machine::default_lanes(),
         }
     }
 }
@@ -699,7 +699,7 @@ fn mul_shifted<O: Operator>(
 
 /// A deterministic complex start vector.
 fn start(n: usize, seed: u64) -> Mat<c64> {
-    let r = crate::riccati::shifts::start_vector(n, 0x2545F4914F6CDD1D ^ seed.wrapping_mul(0x9E37));
+    let r = crate::algebra::krylov::start_vector(n, 0x2545F4914F6CDD1D ^ seed.wrapping_mul(0x9E37));
     Mat::from_fn(n, 1, |i, _| c64::new(r[(i, 0)], 0.0))
 }
 
@@ -926,9 +926,9 @@ fn normalize(x: &Mat<c64>, xmx: f64) -> Mat<c64> {
 /// axis.
 fn right_ritz<O: Operator>(cl: &ClosedLoop<'_, O>, k: usize) -> Result<Vec<c64>> {
     let n = cl.n();
-    let r0 = crate::riccati::shifts::start_vector(n, 0x51A7);
+    let r0 = crate::algebra::krylov::start_vector(n, 0x51A7);
     let v0 = cl.op.solve_m(r0.as_ref())?;
-    let ar = crate::riccati::shifts::arnoldi(
+    let ar = crate::algebra::krylov::arnoldi(
         |x| {
             let ax = cl.mul_a(x);
             cl.op.solve_m(ax.as_ref())

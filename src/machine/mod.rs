@@ -5,6 +5,12 @@
 
 pub mod allocated;
 
+/// Independent computations to run at once by default: 2 where the machine
+/// has two cores or more, else 1 (the spectra's and Penzl's lanes).
+pub fn default_lanes() -> usize {
+    std::thread::available_parallelism().map_or(1, |n| n.get().min(2))
+}
+
 /// Peak resident memory of this process in bytes (VmHWM), where the OS tells.
 pub fn peak_rss_bytes() -> Option<u64> {
     let s = std::fs::read_to_string("/proc/self/status").ok()?;

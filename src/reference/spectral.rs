@@ -14,7 +14,7 @@
 
 use crate::algebra::sparse::Csc;
 use crate::format::bundle::{Bundle, Manifest};
-use crate::riccati::shifts::start_vector;
+use crate::algebra::krylov::start_vector;
 use faer::linalg::solvers::Solve;
 use faer::Mat;
 use std::collections::BTreeMap;

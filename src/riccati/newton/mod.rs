@@ -180,7 +180,7 @@ impl Default for NewtonOptions {
             inexact: Some(0.1),
             form: NewtonForm::Residual,
             radi_shifts: Default::default(),
-            lanes: crate::analysis::spectrum::SpectrumOptions::default().lanes,
+            lanes: crate::machine::default_lanes(),
             penzl_memo: PenzlMemo::default(),
             avoid_shifts: Vec::new(),
         }
