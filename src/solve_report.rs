@@ -314,3 +314,113 @@ impl SolveReport {
         serde_json::to_string_pretty(self).expect("a report serializes") + "\n"
     }
 }
+
+/// `summary.json` of a solve over several λ: one row per λ and the totals.
+#[derive(Clone, Debug, Serialize)]
+pub struct SolveSummary {
+    pub tool: String,
+    pub version: String,
+    pub date: String,
+    pub command: String,
+    pub lambdas: Vec<SummaryRow>,
+    pub all_converged: bool,
+    pub seconds: SummarySeconds,
+    pub peak_memory_bytes: Option<u64>,
+}
+
+/// One λ of a [`SolveSummary`].
+#[derive(Clone, Debug, Serialize)]
+pub struct SummaryRow {
+    pub lambda: f64,
+    /// Its folder, `lambda_<L>`.
+    pub dir: String,
+    pub converged: bool,
+    pub method: Method,
+    pub iterations: usize,
+    pub solution_rank: Option<usize>,
+    pub newton_steps: usize,
+    pub adi_steps_total: usize,
+    pub final_residual: Option<f64>,
+    pub final_rel_change: Option<f64>,
+    pub closed_loop_stable: Option<bool>,
+    pub closed_loop_verdict: &'static str,
+    /// This λ's own time.
+    pub seconds: f64,
+}
+
+#[derive(Clone, Debug, Serialize)]
+pub struct SummarySeconds {
+    pub load: f64,
+    pub setup_factorizations: f64,
+    pub lambdas: f64,
+    pub total: f64,
+}
+
+impl SolveSummary {
+    /// The summary of the outcomes of `lambdas` (in the same order); `dir_of`
+    /// names each λ's folder; `ctx` gives the command, the load time and the
+    /// total.
+    pub fn new(
+        lambdas: &[f64],
+        outcomes: &[SolveOutcome],
+        dir_of: &dyn Fn(f64) -> String,
+        ctx: &ReportContext,
+    ) -> SolveSummary {
+        let lambdas: Vec<SummaryRow> = lambdas
+            .iter()
+            .zip(outcomes)
+            .map(|(&lambda, o)| {
+                let r = &o.result;
+                SummaryRow {
+                    lambda,
+                    dir: dir_of(lambda),
+                    converged: r.converged,
+                    method: o.method,
+                    iterations: match o.method {
+                        Method::Radi => r.radi.last().map_or(0, |st| st.step),
+                        Method::Newton => r.steps.len(),
+                    },
+                    solution_rank: r.radi.last().map(|st| st.rank),
+                    newton_steps: r.steps.len(),
+                    adi_steps_total: r.steps.iter().map(|st| st.adi_steps).sum(),
+                    final_residual: r
+                        .steps
+                        .last()
+                        .map(|st| st.residual)
+                        .or(r.radi.last().map(|st| st.residual)),
+                    final_rel_change: r
+                        .steps
+                        .last()
+                        .map(|st| st.rel_change)
+                        .or(r.radi.last().map(|st| st.rel_change)),
+                    closed_loop_stable: o.spectra.closed_loop_stable,
+                    closed_loop_verdict: match &o.spectra.final_ {
+                        None => "not checked",
+                        Some(_) => verdict_word(o.spectra.closed_loop_stable),
+                    },
+                    seconds: o.seconds,
+                }
+            })
+            .collect();
+        SolveSummary {
+            tool: "flowlqr solve".into(),
+            version: env!("CARGO_PKG_VERSION").into(),
+            date: report::now_rfc3339(),
+            command: ctx.command.clone(),
+            lambdas,
+            all_converged: outcomes.iter().all(|o| o.result.converged),
+            seconds: SummarySeconds {
+                load: ctx.load_seconds,
+                setup_factorizations: outcomes.iter().map(|o| o.setup_seconds).sum(),
+                lambdas: outcomes.iter().map(|o| o.seconds).sum(),
+                total: ctx.total_seconds,
+            },
+            peak_memory_bytes: report::peak_rss_bytes(),
+        }
+    }
+
+    /// The summary as `summary.json` holds it.
+    pub fn to_json(&self) -> String {
+        serde_json::to_string_pretty(self).expect("a summary serializes") + "\n"
+    }
+}

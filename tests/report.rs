@@ -75,3 +75,38 @@ fn a_library_solve_gets_the_report_solve_writes() {
         assert_eq!(v["options"]["initial"], "bernoulli");
     }
 }
+
+/// summary.json as a type: one row per λ, in order, with the method's steps.
+#[test]
+fn the_summary_has_a_row_per_lambda() {
+    use flowlqr::solve_report::SolveSummary;
+    let b = Synthetic::default().bundle();
+    let opts = NewtonOptions::default();
+    let start = StartOptions {
+        method: Method::Radi,
+        ..Default::default()
+    };
+    let lambdas = [1.0, 100.0];
+    let outs = solve_bundle_many(
+        &b,
+        None,
+        &opts,
+        &start,
+        &lambdas,
+        MemoryBudget::Bytes(1 << 30),
+        &mut |_| {},
+        &mut |_| {},
+    )
+    .unwrap();
+    let sum = SolveSummary::new(&lambdas, &outs, &|l| format!("lambda_{l}"), &ReportContext::default());
+    assert_eq!(sum.lambdas.len(), 2);
+    assert!(sum.all_converged);
+    for ((row, l), o) in sum.lambdas.iter().zip(lambdas).zip(&outs) {
+        assert_eq!(row.lambda, l);
+        assert_eq!(row.dir, format!("lambda_{l}"));
+        assert_eq!(row.iterations, o.result.radi.last().unwrap().step);
+        assert_eq!(row.closed_loop_verdict, "stable");
+    }
+    let v: serde_json::Value = serde_json::from_str(&sum.to_json()).unwrap();
+    assert_eq!(v["lambdas"][1]["method"], "radi");
+}

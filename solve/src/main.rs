@@ -10,14 +10,12 @@ use flowlqr::bundle::Bundle;
 use flowlqr::newton::{Equation, Event, NewtonForm, NewtonOptions, ShiftSource};
 use flowlqr::plot::{log_figure, Series};
 use flowlqr::radi_shifts::RadiShiftRule;
-use flowlqr::report;
-use flowlqr::solve_report::{ReportContext, SolveReport};
+use flowlqr::solve_report::{ReportContext, SolveReport, SolveSummary};
 use flowlqr::spectrum::SpectrumOptions;
 use flowlqr::system::{solve_bundle_many, Initial, Method, SolveOutcome, StartOptions};
 use flowlqr::MemoryBudget;
 use flowlqr::{atomic, mtx, Error, Result};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
-use serde_json::json;
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::time::Instant;
@@ -484,48 +482,14 @@ fn write_summary(
     load_seconds: f64,
     t_all: Instant,
 ) -> Result<()> {
-    let rows: Vec<_> = lambdas
-        .iter()
-        .zip(outcomes)
-        .map(|(l, o)| {
-            let r = &o.result;
-            json!({
-                "lambda": l,
-                "dir": format!("lambda_{}", fmt_lambda(*l)),
-                "converged": r.converged,
-                "method": o.method,
-                "iterations": iterations(o),
-                "solution_rank": r.radi.last().map(|st| st.rank),
-                "newton_steps": r.steps.len(),
-                "adi_steps_total": r.steps.iter().map(|st| st.adi_steps).sum::<usize>(),
-                "final_residual": r.steps.last().map(|st| st.residual).or(r.radi.last().map(|st| st.residual)),
-                "final_rel_change": r.steps.last().map(|st| st.rel_change).or(r.radi.last().map(|st| st.rel_change)),
-                "closed_loop_stable": o.spectra.closed_loop_stable,
-                "closed_loop_verdict": verdict_of(o),
-                "seconds": o.seconds,
-            })
-        })
-        .collect();
-    let setup: f64 = outcomes.iter().map(|o| o.setup_seconds).sum();
-    let sum = json!({
-        "tool": "flowlqr solve",
-        "version": env!("CARGO_PKG_VERSION"),
-        "date": report::now_rfc3339(),
-        "command": std::env::args().collect::<Vec<_>>().join(" "),
-        "lambdas": rows,
-        "all_converged": outcomes.iter().all(|o| o.result.converged),
-        "seconds": {
-            "load": load_seconds,
-            "setup_factorizations": setup,
-            "lambdas": outcomes.iter().map(|o| o.seconds).sum::<f64>(),
-            "total": t_all.elapsed().as_secs_f64(),
-        },
-        "peak_memory_bytes": report::peak_rss_bytes(),
-    });
-    atomic::write_bytes(
-        &dir.join("summary.json"),
-        (serde_json::to_string_pretty(&sum).unwrap() + "\n").as_bytes(),
-    )
+    let ctx = ReportContext {
+        command: std::env::args().collect::<Vec<_>>().join(" "),
+        load_seconds,
+        total_seconds: t_all.elapsed().as_secs_f64(),
+        ..Default::default()
+    };
+    let sum = SolveSummary::new(lambdas, outcomes, &|l| format!("lambda_{}", fmt_lambda(l)), &ctx);
+    atomic::write_bytes(&dir.join("summary.json"), sum.to_json().as_bytes())
 }
 
 /// Every option's range, before any work: returns the spectrum options.
@@ -715,24 +679,6 @@ impl Progress {
             }
             Event::Note(n) => self.say(format!("λ = {l}: {n}")),
         }
-    }
-}
-
-/// Steps of the method that solved the equation: RADI steps, or Newton
-/// steps (their ADI steps are `adi_steps_total`).
-fn iterations(o: &SolveOutcome) -> usize {
-    match o.method {
-        Method::Radi => o.result.radi.last().map_or(0, |st| st.step),
-        Method::Newton => o.result.steps.len(),
-    }
-}
-
-/// `stable`, `unstable`, `uncertified` or `not checked`: the closed loop's
-/// verdict in words.
-fn verdict_of(o: &SolveOutcome) -> &'static str {
-    match &o.spectra.final_ {
-        None => "not checked",
-        Some(sp) => sp.verdict_word(),
     }
 }
 
