@@ -146,9 +146,7 @@ impl InitialInfo {
             .join(", ");
         match self.source.as_str() {
             "given" => "the given K0".into(),
-            "bernoulli" => format!(
-                "the Bernoulli feedback (open loop unstable, mirrored {moved})"
-            ),
+            "bernoulli" => format!("the Bernoulli feedback (open loop unstable, mirrored {moved})"),
             "radi" => format!(
                 "the feedback of a RADI run ({})",
                 self.reason.as_deref().unwrap_or("no better start")

@@ -219,8 +219,8 @@ fn newton_converges_quadratically_once_close() {
     }
     .bundle();
     let (m, a, gt) = dense::dense_system(&b);
-    let k0 =
-        dense::reference_gain(&m, &a, &gt, &dense::dense_b(&b), &dense::dense_ct(&b), 1e-3).unwrap();
+    let k0 = dense::reference_gain(&m, &a, &gt, &dense::dense_b(&b), &dense::dense_ct(&b), 1e-3)
+        .unwrap();
     let out = solve_bundle(
         &b,
         Some(&k0),

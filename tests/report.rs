@@ -17,10 +17,27 @@ fn a_library_solve_gets_the_report_solve_writes() {
             ..Default::default()
         };
         let budget = MemoryBudget::Bytes(1 << 30);
-        let out = solve_bundle_many(&b, None, &opts, &start, &[1.0], budget, &mut |_| {}, &mut |_| {})
-            .unwrap()
-            .remove(0);
-        let rep = SolveReport::new(&b, &out, &opts, &start, 1.0, budget, &ReportContext::default());
+        let out = solve_bundle_many(
+            &b,
+            None,
+            &opts,
+            &start,
+            &[1.0],
+            budget,
+            &mut |_| {},
+            &mut |_| {},
+        )
+        .unwrap()
+        .remove(0);
+        let rep = SolveReport::new(
+            &b,
+            &out,
+            &opts,
+            &start,
+            1.0,
+            budget,
+            &ReportContext::default(),
+        );
         assert!(rep.status.converged, "{}", rep.status.why);
         assert_eq!(rep.method, method);
         match method {
@@ -29,7 +46,11 @@ fn a_library_solve_gets_the_report_solve_writes() {
                 assert_eq!(rep.iterations, last.step);
                 assert_eq!(rep.solution_rank, Some(last.rank));
                 assert_eq!(rep.options.residual_tol, Some(1e-10));
-                assert!(rep.status.why.contains("below residual_tol 1e-10"), "{}", rep.status.why);
+                assert!(
+                    rep.status.why.contains("below residual_tol 1e-10"),
+                    "{}",
+                    rep.status.why
+                );
                 assert!(rep.final_residual.unwrap() <= 1e-10);
                 assert_eq!(rep.newton_steps, 0);
             }
@@ -37,7 +58,11 @@ fn a_library_solve_gets_the_report_solve_writes() {
                 assert_eq!(rep.iterations, out.result.steps.len());
                 assert_eq!(rep.solution_rank, None);
                 assert_eq!(rep.options.residual_tol, None);
-                assert!(rep.status.why.contains("below newton_tol"), "{}", rep.status.why);
+                assert!(
+                    rep.status.why.contains("below newton_tol"),
+                    "{}",
+                    rep.status.why
+                );
                 assert_eq!(
                     rep.adi_steps_total,
                     out.result.steps.iter().map(|s| s.adi_steps).sum::<usize>()
@@ -71,7 +96,14 @@ fn a_library_solve_gets_the_report_solve_writes() {
         ] {
             assert!(v.get(key).is_some(), "report.json lacks {key}");
         }
-        assert_eq!(v["method"], if method == Method::Radi { "radi" } else { "newton" });
+        assert_eq!(
+            v["method"],
+            if method == Method::Radi {
+                "radi"
+            } else {
+                "newton"
+            }
+        );
         assert_eq!(v["options"]["initial"], "bernoulli");
     }
 }
@@ -98,7 +130,12 @@ fn the_summary_has_a_row_per_lambda() {
         &mut |_| {},
     )
     .unwrap();
-    let sum = SolveSummary::new(&lambdas, &outs, &|l| format!("lambda_{l}"), &ReportContext::default());
+    let sum = SolveSummary::new(
+        &lambdas,
+        &outs,
+        &|l| format!("lambda_{l}"),
+        &ReportContext::default(),
+    );
     assert_eq!(sum.lambdas.len(), 2);
     assert!(sum.all_converged);
     for ((row, l), o) in sum.lambdas.iter().zip(lambdas).zip(&outs) {

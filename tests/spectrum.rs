@@ -8,9 +8,7 @@ use flowlqr::dense;
 use flowlqr::newton::{Equation, NewtonOptions};
 use flowlqr::spectrum::SpectrumOptions;
 use flowlqr::synthetic::Synthetic;
-use flowlqr::system::{
-    bundle_spectrum, solve_bundle_many, Initial, StartOptions,
-};
+use flowlqr::system::{bundle_spectrum, solve_bundle_many, Initial, StartOptions};
 
 /// Eigenvalues of the projected pencil (Θ^T (A - B K) Θ, Θ^T M Θ).
 fn dense_eigs(b: &Bundle, k: Option<&Mat<f64>>) -> Vec<c64> {
@@ -376,15 +374,25 @@ fn the_region_right_of_the_axis_is_covered_before_a_verdict() {
             lanes: 1,
             ..Default::default()
         };
-        bundle_spectrum(b, None, Equation::Control, &opts, flowlqr::MemoryBudget::Bytes(1 << 30))
-            .unwrap()
-            .0
+        bundle_spectrum(
+            b,
+            None,
+            Equation::Control,
+            &opts,
+            flowlqr::MemoryBudget::Bytes(1 << 30),
+        )
+        .unwrap()
+        .0
     };
     // stable: the far pair at -15 ± 2i
     let b = pencil((-15.0, 2.0));
     assert!(dense_eigs(&b, None)[0].re < 0.0);
     let blind = run(&b, 0);
-    assert!(blind.gaps.is_empty(), "the axis is covered: {:?}", blind.gaps);
+    assert!(
+        blind.gaps.is_empty(),
+        "the axis is covered: {:?}",
+        blind.gaps
+    );
     assert!(
         blind.region.re_max > 2.0 * blind.depth,
         "the region reaches beyond the axis discs: {:?}, depth {}",
@@ -393,15 +401,25 @@ fn the_region_right_of_the_axis_is_covered_before_a_verdict() {
     );
     assert_eq!(blind.verdict, None, "not stable on the axis alone");
     assert!(!blind.uncovered.is_empty());
-    assert!(blind.describe_gaps().contains("right of the axis"), "{}", blind.describe_gaps());
+    assert!(
+        blind.describe_gaps().contains("right of the axis"),
+        "{}",
+        blind.describe_gaps()
+    );
     let seen = run(&b, 8);
     assert!(seen.uncovered.is_empty(), "{:?}", seen.uncovered);
     assert_eq!(seen.verdict, Some(true));
-    assert!(seen.shifts.iter().any(|r| r.shift[0] > 0.0), "a shift off the axis");
+    assert!(
+        seen.shifts.iter().any(|r| r.shift[0] > 0.0),
+        "a shift off the axis"
+    );
     // unstable: the far pair at 15 ± 2i is found
     let b = pencil((15.0, 2.0));
     let far = dense_eigs(&b, None)[0];
-    assert!((far.re - 15.0).abs() < 1e-6 && (far.im.abs() - 2.0).abs() < 1e-6, "{far}");
+    assert!(
+        (far.re - 15.0).abs() < 1e-6 && (far.im.abs() - 2.0).abs() < 1e-6,
+        "{far}"
+    );
     let seen = run(&b, 8);
     assert_eq!(seen.verdict, Some(false));
     let top = seen.rightmost().unwrap().value();

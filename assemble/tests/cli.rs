@@ -507,7 +507,15 @@ fn readme_example_mesh_assembles() {
     let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("..");
     let o = Command::new(env!("CARGO_BIN_EXE_assemble"))
         .current_dir(&root)
-        .args(["--mesh", "matrices/meshes/channel-disc.msh", "--re", "20", "--sc", "1", "--out"])
+        .args([
+            "--mesh",
+            "matrices/meshes/channel-disc.msh",
+            "--re",
+            "20",
+            "--sc",
+            "1",
+            "--out",
+        ])
         .arg(&out)
         .output()
         .unwrap();
@@ -526,7 +534,13 @@ fn readme_example_mesh_assembles() {
 fn cylinder_prints_the_users_reynolds_number() {
     let d = tmp("cyl-re");
     let (code, _, err) = run(&[
-        "--geometry", "cylinder", "--level", "tiny", "--re", "100", "--out",
+        "--geometry",
+        "cylinder",
+        "--level",
+        "tiny",
+        "--re",
+        "100",
+        "--out",
         d.join("c").to_str().unwrap(),
     ]);
     assert_eq!(code, 0, "{err}");
@@ -551,7 +565,11 @@ fn unwritable_out_fails_before_the_work() {
     ] {
         let (code, _, err) = run(&args);
         assert_eq!(code, 2, "{args:?}: {err}");
-        assert_eq!(err.lines().count(), 1, "{args:?}: one line, nothing before: {err}");
+        assert_eq!(
+            err.lines().count(),
+            1,
+            "{args:?}: one line, nothing before: {err}"
+        );
         assert!(err.contains("cannot write the outputs"), "{args:?}: {err}");
     }
 }

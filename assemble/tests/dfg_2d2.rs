@@ -63,8 +63,14 @@ fn schaefer_turek_2d2_strouhal_drag_and_lift() {
     );
     eprintln!("DFG 2D-2 on `small`, dt = 0.01: St = {st:.4}, c_D,max = {cd:.4}, c_L,max = {cl:.4}, c_L,min = {:.4}", dfg["c_l_min"]);
     // the benchmark's reference intervals (Schäfer-Turek 1996, 2D-2)
-    assert!((0.295..=0.305).contains(&st), "St = {st} outside [0.295, 0.305]");
-    assert!((3.22..=3.24).contains(&cd), "c_D,max = {cd} outside [3.22, 3.24]");
+    assert!(
+        (0.295..=0.305).contains(&st),
+        "St = {st} outside [0.295, 0.305]"
+    );
+    assert!(
+        (3.22..=3.24).contains(&cd),
+        "c_D,max = {cd} outside [3.22, 3.24]"
+    );
     // c_L,max: this level's measured deviation below [0.99, 1.01]
     assert!(
         (0.99 - 0.035..=1.01).contains(&cl),

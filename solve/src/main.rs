@@ -488,7 +488,12 @@ fn write_summary(
         total_seconds: t_all.elapsed().as_secs_f64(),
         ..Default::default()
     };
-    let sum = SolveSummary::new(lambdas, outcomes, &|l| format!("lambda_{}", fmt_lambda(l)), &ctx);
+    let sum = SolveSummary::new(
+        lambdas,
+        outcomes,
+        &|l| format!("lambda_{}", fmt_lambda(l)),
+        &ctx,
+    );
     atomic::write_bytes(&dir.join("summary.json"), sum.to_json().as_bytes())
 }
 
@@ -607,7 +612,9 @@ fn newton_options(cli: &Cli, equation: Equation) -> Result<NewtonOptions> {
 /// ([`MemoryBudget::planned`]).
 pub(crate) fn memory_budget(arg: Option<&str>) -> Result<MemoryBudget> {
     match arg {
-        Some(s) => MemoryBudget::parse(s).map_err(|e| Error::Input(format!("--memory-budget: {e}"))),
+        Some(s) => {
+            MemoryBudget::parse(s).map_err(|e| Error::Input(format!("--memory-budget: {e}")))
+        }
         None => Ok(MemoryBudget::planned()),
     }
 }

@@ -596,7 +596,11 @@ pub fn run_study(
     let study = Study::read(path)?;
     atomic::check_writable(out)?;
     if let Some(dir) = page.and_then(Path::parent) {
-        atomic::check_writable(if dir.as_os_str().is_empty() { Path::new(".") } else { dir })?;
+        atomic::check_writable(if dir.as_os_str().is_empty() {
+            Path::new(".")
+        } else {
+            dir
+        })?;
     }
     let previous = if render_only {
         Some(read_json(&out.join("study.json"))?)

@@ -234,8 +234,14 @@ fn unstable_open_loop_bernoulli_start_initial_zero_and_a_bad_k0() {
     assert_eq!(rep["method"], "radi");
     assert_eq!(rep["initial_feedback"]["source"], "bernoulli");
     assert_eq!(rep["closed_loop_stable"], true);
-    assert!(err.contains("λ = 1: RADI from zero failed: the open loop is unstable"), "{err}");
-    assert!(err.contains("λ = 1: RADI from the Bernoulli feedback (open loop unstable, mirrored "), "{err}");
+    assert!(
+        err.contains("λ = 1: RADI from zero failed: the open loop is unstable"),
+        "{err}"
+    );
+    assert!(
+        err.contains("λ = 1: RADI from the Bernoulli feedback (open loop unstable, mirrored "),
+        "{err}"
+    );
     // Newton-ADI: the Bernoulli start, a stabilizing K
     let (code, err) = solve(&[
         bundle.to_str().unwrap(),

@@ -9,7 +9,6 @@ use std::process::Command;
 mod common;
 use common::{json, root, solve, tmp};
 
-
 fn is_png(p: &Path) -> bool {
     std::fs::read(p).is_ok_and(|b| b.starts_with(b"\x89PNG\r\n\x1a\n"))
 }
@@ -49,14 +48,20 @@ fn readme_re300_radi_says_what_ran() {
     assert_eq!(code, 0, "{err}");
     assert!(err.contains("not from the bundle's K0"), "{err}");
     let line = run_line(&err, "1");
-    assert!(line.starts_with("λ = 1: RADI from zero: converged in "), "{line}");
+    assert!(
+        line.starts_with("λ = 1: RADI from zero: converged in "),
+        "{line}"
+    );
     assert!(line.contains("closed loop stable"), "{line}");
     let rep = json(&out.join("report.json"));
     assert_eq!(rep["method"], "radi");
     assert_eq!(rep["initial_feedback"]["source"], "zero");
     // the stopping rule RADI used, not Newton's relative change
     let why = rep["status"]["why"].as_str().unwrap();
-    assert!(why.contains("normalized residual") && why.contains("residual_tol 1e-10"), "{why}");
+    assert!(
+        why.contains("normalized residual") && why.contains("residual_tol 1e-10"),
+        "{why}"
+    );
     assert_eq!(rep["options"]["residual_tol"], 1e-10);
     let steps = rep["radi_steps"].as_array().unwrap();
     let last = steps.last().unwrap();
@@ -68,7 +73,10 @@ fn readme_re300_radi_says_what_ran() {
     for f in ["convergence.svg", "newton.svg"] {
         let svg = std::fs::read_to_string(out.join(f)).unwrap();
         assert!(svg.contains("RADI"), "{f}");
-        assert!(!svg.contains("relative change"), "{f}: RADI draws only its residual");
+        assert!(
+            !svg.contains("relative change"),
+            "{f}: RADI draws only its residual"
+        );
     }
     assert!(is_png(&out.join("convergence.png")));
 }
@@ -84,7 +92,9 @@ fn newton_from_no_k0_says_the_bernoulli_start() {
         ..Default::default()
     }
     .bundle();
-    b.writer(b.manifest.clone()).write(&d.join("bundle")).unwrap();
+    b.writer(b.manifest.clone())
+        .write(&d.join("bundle"))
+        .unwrap();
     let out = d.join("out");
     let (code, err) = solve(&[
         d.join("bundle").to_str().unwrap(),
@@ -102,7 +112,9 @@ fn newton_from_no_k0_says_the_bernoulli_start() {
     assert!(err.contains("Newton-ADI from zero failed"), "{err}");
     let line = run_line(&err, "1");
     assert!(
-        line.starts_with("λ = 1: Newton-ADI from the Bernoulli feedback (open loop unstable, mirrored "),
+        line.starts_with(
+            "λ = 1: Newton-ADI from the Bernoulli feedback (open loop unstable, mirrored "
+        ),
         "{line}"
     );
     // the eigenvalue it moved, as the report has it (four digits)
@@ -110,7 +122,13 @@ fn newton_from_no_k0_says_the_bernoulli_start() {
     assert!(from > 0.0);
     assert!(line.contains(&format!("{:.2}", from)[..3]), "{line}");
     assert!(line.contains("closed loop stable"), "{line}");
-    assert_eq!(rep["status"]["why"].as_str().unwrap().contains("newton_tol"), true);
+    assert_eq!(
+        rep["status"]["why"]
+            .as_str()
+            .unwrap()
+            .contains("newton_tol"),
+        true
+    );
     assert_eq!(rep["iterations"], rep["newton_steps"]);
 }
 
@@ -120,7 +138,9 @@ fn newton_from_no_k0_says_the_bernoulli_start() {
 fn summary_counts_the_methods_steps() {
     let d = tmp("summary");
     let b = Synthetic::default().bundle();
-    b.writer(b.manifest.clone()).write(&d.join("bundle")).unwrap();
+    b.writer(b.manifest.clone())
+        .write(&d.join("bundle"))
+        .unwrap();
     let out = d.join("out");
     let (code, err) = solve(&[
         d.join("bundle").to_str().unwrap(),
@@ -156,8 +176,12 @@ fn unwritable_out_fails_before_the_work() {
     let bad = blocker.join("out");
     let (bs, bad_s) = (bundle.to_str().unwrap(), bad.to_str().unwrap());
     let k = d.join("K.mtx");
-    flowlqr::mtx::write_dense(&k, faer::Mat::<f64>::zeros(2, b.sizes().n()).as_ref(), "zero")
-        .unwrap();
+    flowlqr::mtx::write_dense(
+        &k,
+        faer::Mat::<f64>::zeros(2, b.sizes().n()).as_ref(),
+        "zero",
+    )
+    .unwrap();
     let ks = k.to_str().unwrap();
     let runs: Vec<Vec<&str>> = vec![
         vec![bs, "--out", bad_s],
@@ -172,7 +196,11 @@ fn unwritable_out_fails_before_the_work() {
             first.starts_with("error: ") && first.contains("cannot write the outputs"),
             "{args:?}: the first line must be the error: {err}"
         );
-        assert_eq!(err.lines().count(), 1, "{args:?}: nothing before or after: {err}");
+        assert_eq!(
+            err.lines().count(),
+            1,
+            "{args:?}: nothing before or after: {err}"
+        );
         assert!(!blocker.is_dir());
     }
     // a directory without write permission (not for root, who may write anyway)
@@ -208,11 +236,18 @@ fn missing_external_data_is_named() {
     let man = man.replace("../../../shared/data", "../../no-such-place/data");
     std::fs::create_dir_all(d.join("b")).unwrap();
     std::fs::write(d.join("b/problem.json"), man).unwrap();
-    let (code, err) = solve(&[d.join("b").to_str().unwrap(), "--out", d.join("o").to_str().unwrap()]);
+    let (code, err) = solve(&[
+        d.join("b").to_str().unwrap(),
+        "--out",
+        d.join("o").to_str().unwrap(),
+    ]);
     assert_eq!(code, 2, "{err}");
     assert_eq!(err.lines().count(), 1, "{err}");
     assert!(err.contains("matrix Mz: file not found"), "{err}");
-    assert!(err.contains("problem.json") && err.contains("outside the bundle's directory"), "{err}");
+    assert!(
+        err.contains("problem.json") && err.contains("outside the bundle's directory"),
+        "{err}"
+    );
     assert!(err.contains("C-M.E.S.S. test data"), "{err}");
     assert!(!d.join("o").exists(), "nothing written");
 }
@@ -237,7 +272,10 @@ fn help_says_what_runs() {
         .output()
         .unwrap();
     let help = String::from_utf8_lossy(&o.stdout);
-    assert!(help.contains("closed loop A - B K") && help.contains("closed loop A - L C"), "{help}");
+    assert!(
+        help.contains("closed loop A - B K") && help.contains("closed loop A - L C"),
+        "{help}"
+    );
 }
 
 /// `solve spectrum --out` writes the figure as PNG too.
@@ -245,9 +283,16 @@ fn help_says_what_runs() {
 fn spectrum_writes_png() {
     let d = tmp("spectrum");
     let b = Synthetic::default().bundle();
-    b.writer(b.manifest.clone()).write(&d.join("bundle")).unwrap();
+    b.writer(b.manifest.clone())
+        .write(&d.join("bundle"))
+        .unwrap();
     let out = d.join("sp");
-    let (code, err) = solve(&["spectrum", d.join("bundle").to_str().unwrap(), "--out", out.to_str().unwrap()]);
+    let (code, err) = solve(&[
+        "spectrum",
+        d.join("bundle").to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
     assert_eq!(code, 0, "{err}");
     assert!(is_png(&out.join("spectrum.png")));
     assert!(out.join("spectrum.svg").is_file());

@@ -87,4 +87,3 @@ pub fn start_vector(n: usize, seed: u64) -> Mat<f64> {
         (s >> 11) as f64 / (1u64 << 53) as f64 - 0.5
     })
 }
-

@@ -233,7 +233,10 @@ mod tests {
                 .min_by(|a, b| norm(*a).total_cmp(&norm(*b)))
                 .unwrap();
             if norm(scan) < 0.99 * norm(1.0) {
-                assert!(norm(t) <= norm(scan) * (1.0 + 1e-12), "t = {t}, scan {scan}");
+                assert!(
+                    norm(t) <= norm(scan) * (1.0 + 1e-12),
+                    "t = {t}, scan {scan}"
+                );
                 assert!((t - scan).abs() <= 1e-3 + 1e-9, "t = {t}, scan {scan}");
             } else {
                 assert!(t == 1.0 || norm(t) < 0.99 * norm(1.0), "t = {t}");

@@ -38,8 +38,7 @@ pub fn uncovered_points(poly: &[[f64; 2]], discs: &[Disc]) -> Vec<[f64; 2]> {
         .max(1e-300);
     let tol = 1e-9 * scale;
     let inside_poly = |p: [f64; 2]| inside(poly, p, tol);
-    let strictly_covered =
-        |p: [f64; 2]| discs.iter().any(|d| dist(p, d.centre) < d.radius - tol);
+    let strictly_covered = |p: [f64; 2]| discs.iter().any(|d| dist(p, d.centre) < d.radius - tol);
     let mut candidates: Vec<[f64; 2]> = poly.to_vec();
     for i in 0..poly.len() {
         let (a, b) = (poly[i], poly[(i + 1) % poly.len()]);
@@ -108,7 +107,10 @@ fn circle_circle(d: &Disc, e: &Disc) -> Vec<[f64; 2]> {
     }
     let a = (d.radius * d.radius - e.radius * e.radius + l * l) / (2.0 * l);
     let h = (d.radius * d.radius - a * a).max(0.0).sqrt();
-    let (ux, uy) = ((e.centre[0] - d.centre[0]) / l, (e.centre[1] - d.centre[1]) / l);
+    let (ux, uy) = (
+        (e.centre[0] - d.centre[0]) / l,
+        (e.centre[1] - d.centre[1]) / l,
+    );
     let (mx, my) = (d.centre[0] + a * ux, d.centre[1] + a * uy);
     vec![[mx - h * uy, my + h * ux], [mx + h * uy, my - h * ux]]
 }
@@ -153,7 +155,10 @@ mod tests {
         let u = uncovered_points(&SQUARE, &discs);
         assert!(!u.is_empty());
         for p in &u {
-            assert!(p[0] > 0.0 && p[0] < 1.0 && p[1] > 0.0 && p[1] < 1.0, "{p:?}");
+            assert!(
+                p[0] > 0.0 && p[0] < 1.0 && p[1] > 0.0 && p[1] < 1.0,
+                "{p:?}"
+            );
         }
         // with a fifth disc over the centre, covered
         let mut more = discs.to_vec();
@@ -180,7 +185,9 @@ mod tests {
         let tri = [[0.0, 0.0], [2.0, 0.0], [0.0, 3.0]];
         let mut seed = 12345u64;
         let mut rnd = || {
-            seed = seed.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
             (seed >> 11) as f64 / (1u64 << 53) as f64
         };
         for _ in 0..300 {
@@ -201,7 +208,10 @@ mod tests {
                 }
             }
             if sample_out {
-                assert!(!u.is_empty(), "a sample point is uncovered but the test says covered: {discs:?}");
+                assert!(
+                    !u.is_empty(),
+                    "a sample point is uncovered but the test says covered: {discs:?}"
+                );
             }
         }
     }

@@ -216,11 +216,7 @@ impl Spectrum {
             .iter()
             .map(|g| format!("i[{:.3}, {:.3}]", g[0], g[1]))
             .collect();
-        if let Some(p) = self
-            .uncovered
-            .iter()
-            .max_by(|a, b| a[0].total_cmp(&b[0]))
-        {
+        if let Some(p) = self.uncovered.iter().max_by(|a, b| a[0].total_cmp(&b[0])) {
             parts.push(format!(
                 "the search region right of the axis (up to Re {:.3}) near {:.3}{:+.3}i",
                 self.region.re_max, p[0], p[1]
@@ -945,8 +941,14 @@ fn discs_of(runs: &[ShiftRun]) -> Vec<Disc> {
     runs.iter()
         .flat_map(|r| {
             [
-                Disc { centre: r.shift, radius: r.radius },
-                Disc { centre: [r.shift[0], -r.shift[1]], radius: r.radius },
+                Disc {
+                    centre: r.shift,
+                    radius: r.radius,
+                },
+                Disc {
+                    centre: [r.shift[0], -r.shift[1]],
+                    radius: r.radius,
+                },
             ]
         })
         .collect()
@@ -1026,10 +1028,11 @@ fn merge(found: &mut Vec<Eigen>, lambda: c64, res: f64, sigma: c64, x: Option<Ma
     };
     // the same eigenvalue from two runs differs by about its residual times
     // its condition: up to 1e3 times the larger residual (at most 1e-5)
-    let tol = |e: &Eigen| {
-        (1e3 * res.max(e.residual)).clamp(1e-7, 1e-5) * value.norm().max(1e-12)
-    };
-    if let Some(e) = found.iter_mut().find(|e| (e.value() - value).norm() <= tol(e)) {
+    let tol = |e: &Eigen| (1e3 * res.max(e.residual)).clamp(1e-7, 1e-5) * value.norm().max(1e-12);
+    if let Some(e) = found
+        .iter_mut()
+        .find(|e| (e.value() - value).norm() <= tol(e))
+    {
         if res < e.residual {
             e.re = value.re;
             e.im = value.im;

@@ -356,11 +356,26 @@ mod budget_tests {
 
     #[test]
     fn budgets_read_as_the_command_line_writes_them() {
-        assert_eq!("8G".parse::<MemoryBudget>(), Ok(MemoryBudget::Bytes(8 << 30)));
-        assert_eq!("512M".parse::<MemoryBudget>(), Ok(MemoryBudget::Bytes(512 << 20)));
-        assert_eq!("1.5GiB".parse::<MemoryBudget>(), Ok(MemoryBudget::Bytes(3 << 29)));
-        assert_eq!("4096k".parse::<MemoryBudget>(), Ok(MemoryBudget::Bytes(4 << 20)));
-        assert_eq!("100000".parse::<MemoryBudget>(), Ok(MemoryBudget::Bytes(100_000)));
+        assert_eq!(
+            "8G".parse::<MemoryBudget>(),
+            Ok(MemoryBudget::Bytes(8 << 30))
+        );
+        assert_eq!(
+            "512M".parse::<MemoryBudget>(),
+            Ok(MemoryBudget::Bytes(512 << 20))
+        );
+        assert_eq!(
+            "1.5GiB".parse::<MemoryBudget>(),
+            Ok(MemoryBudget::Bytes(3 << 29))
+        );
+        assert_eq!(
+            "4096k".parse::<MemoryBudget>(),
+            Ok(MemoryBudget::Bytes(4 << 20))
+        );
+        assert_eq!(
+            "100000".parse::<MemoryBudget>(),
+            Ok(MemoryBudget::Bytes(100_000))
+        );
         match "6x".parse::<MemoryBudget>() {
             Ok(MemoryBudget::Factorizations { count, floor, .. }) => {
                 assert_eq!((count, floor), (6.0, 0))
@@ -378,7 +393,10 @@ mod budget_tests {
     fn newtons_default_has_room_for_its_cycle() {
         match MemoryBudget::planned_for_newton(12, 24) {
             MemoryBudget::Factorizations { count, floor, .. } => {
-                assert!((count - (15.0 + 1.0 + 5.0 * COMPLEX_TO_REAL)).abs() < 1e-12, "{count}");
+                assert!(
+                    (count - (15.0 + 1.0 + 5.0 * COMPLEX_TO_REAL)).abs() < 1e-12,
+                    "{count}"
+                );
                 assert!(floor > 0);
             }
             b => panic!("{b:?}"),

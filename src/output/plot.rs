@@ -178,9 +178,7 @@ impl Figure {
         }
         s + "</svg>\n"
     }
-
 }
-
 
 /// Line plot with a log10 y axis.
 pub fn log_figure(title: &str, xlabel: &str, ylabel: &str, series: &[Series]) -> Figure {

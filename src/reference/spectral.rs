@@ -12,9 +12,9 @@
 //! and its finite spectrum is `D ∪ D_c` exactly. `Bz`, `Cz` and `Cc` are
 //! random (generic: every mode controllable and observable).
 
+use crate::algebra::krylov::start_vector;
 use crate::algebra::sparse::Csc;
 use crate::format::bundle::{Bundle, Manifest};
-use crate::algebra::krylov::start_vector;
 use faer::linalg::solvers::Solve;
 use faer::Mat;
 use std::collections::BTreeMap;

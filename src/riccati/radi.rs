@@ -191,7 +191,10 @@ pub fn radi<O: Operator>(
             used_shifts,
         };
         if res <= opts.tol {
-            let why = format!("normalized residual {res:.2e} below residual_tol {:e}", opts.tol);
+            let why = format!(
+                "normalized residual {res:.2e} below residual_tol {:e}",
+                opts.tol
+            );
             return Ok(stop(true, why, kt, steps));
         }
         if res > 10.0 && res > 100.0 * least {

@@ -215,7 +215,11 @@ pub fn run(a: &MeshArgs) -> Result<()> {
         None => false,
     };
     if let Some(dir) = a.out.as_deref().and_then(std::path::Path::parent) {
-        let dir = if dir.as_os_str().is_empty() { std::path::Path::new(".") } else { dir };
+        let dir = if dir.as_os_str().is_empty() {
+            std::path::Path::new(".")
+        } else {
+            dir
+        };
         flowlqr::atomic::check_writable(dir)?;
     }
     let t0 = Instant::now();
