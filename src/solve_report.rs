@@ -4,7 +4,6 @@
 //! `report.json` (docs/solve.md, "What comes out"); a field added here is a
 //! key added there.
 
-use crate::analysis::spectrum::verdict_word;
 use crate::format::bundle::Bundle;
 use crate::operator::{MemoryBudget, OpStats};
 use crate::output::report;
@@ -174,7 +173,7 @@ impl SolveReport {
     ) -> SolveReport {
         let r = &out.result;
         let s = b.sizes();
-        let adi_total: usize = r.steps.iter().map(|st| st.adi_steps).sum();
+        let adi_total = r.adi_steps_total();
         let peak = report::peak_rss_bytes();
         SolveReport {
             tool: "flowlqr solve".into(),
@@ -193,60 +192,13 @@ impl SolveReport {
                 manifold_dim: s.n() - s.np,
             },
             operator: out.operator.clone(),
-            options: ReportOptions {
-                equation: opts.equation,
-                lambda,
-                newton_tol: opts.newton_tol,
-                residual_tol: match out.method {
-                    Method::Radi => Some(opts.residual_tol.unwrap_or(RESIDUAL_TOL)),
-                    Method::Newton => opts.residual_tol,
-                },
-                adi_tol: opts.adi_tol,
-                max_newton: opts.max_newton,
-                max_adi: opts.max_adi,
-                shifts: if ctx.shifts.is_empty() {
-                    match opts.shifts {
-                        ShiftSource::Penzl { .. } => "penzl".into(),
-                        ShiftSource::Projection => "projection".into(),
-                        ShiftSource::Given(_) => "given".into(),
-                    }
-                } else {
-                    ctx.shifts.clone()
-                },
-                num_shifts: match opts.shifts {
-                    ShiftSource::Penzl { l0, .. } => l0,
-                    _ => 0,
-                },
-                arnoldi_plus: match opts.shifts {
-                    ShiftSource::Penzl { kp, .. } => kp,
-                    _ => 0,
-                },
-                arnoldi_minus: match opts.shifts {
-                    ShiftSource::Penzl { km, .. } => km,
-                    _ => 0,
-                },
-                memory_budget_bytes: out.stats.factor_budget_bytes,
-                memory_budget: budget.describe(),
-                line_search: opts.line_search,
-                threads: ctx.threads.max(1),
-                lanes: opts.lanes,
-                newton_form: match opts.form {
-                    NewtonForm::Residual => "residual".into(),
-                    NewtonForm::Kleinman => "kleinman".into(),
-                },
-                inexact_forcing: opts.inexact,
-                initial: format!("{:?}", start.initial).to_lowercase(),
-                k0: ctx.k0.clone(),
-            },
+            options: ReportOptions::new(out, opts, start, lambda, budget, ctx),
             status: Status {
                 converged: r.converged,
                 why: r.why.clone(),
             },
-            iterations: match out.method {
-                Method::Radi => r.radi.last().map_or(0, |st| st.step),
-                Method::Newton => r.steps.len(),
-            },
-            solution_rank: r.radi.last().map(|st| st.rank),
+            iterations: r.iterations(),
+            solution_rank: r.solution_rank(),
             newton_steps: r.steps.len(),
             adi_steps_total: adi_total,
             adi_steps_average: if r.steps.is_empty() {
@@ -254,16 +206,8 @@ impl SolveReport {
             } else {
                 adi_total as f64 / r.steps.len() as f64
             },
-            final_rel_change: r
-                .steps
-                .last()
-                .map(|st| st.rel_change)
-                .or(r.radi.last().map(|st| st.rel_change)),
-            final_residual: r
-                .steps
-                .last()
-                .map(|st| st.residual)
-                .or(r.radi.last().map(|st| st.residual)),
+            final_rel_change: r.final_rel_change(),
+            final_residual: r.final_residual(),
             method: out.method,
             radi_steps: r.radi.clone(),
             residual_definition: RESIDUAL_DEFINITION,
@@ -271,10 +215,7 @@ impl SolveReport {
             initial_feedback: out.initial.clone(),
             spectra: out.spectra.clone(),
             closed_loop_stable: out.spectra.closed_loop_stable,
-            closed_loop_verdict: match &out.spectra.final_ {
-                None => "not checked",
-                Some(_) => verdict_word(out.spectra.closed_loop_stable),
-            },
+            closed_loop_verdict: out.spectra.verdict_word(),
             shifts: r.shifts.iter().map(|q| [q.re, q.im]).collect(),
             ritz_values: r.shift_info.clone(),
             shifts_refreshed_before_steps: r.shifts_refreshed.clone(),
@@ -284,27 +225,9 @@ impl SolveReport {
                 .map(|set| set.iter().map(|q| [q.re, q.im]).collect())
                 .collect(),
             counts: out.stats.clone(),
-            seconds: Seconds {
-                load: ctx.load_seconds,
-                setup_factorizations: out.setup_seconds,
-                shifts: r.shift_seconds,
-                spectra: out.spectra.seconds,
-                initial_feedback: out.initial.seconds,
-                newton: r.steps.iter().map(|st| st.seconds).sum(),
-                factorizations: out.stats.factor_seconds,
-                solves: out.stats.solve_seconds,
-                write: ctx.write_seconds,
-                lambda: out.seconds + ctx.write_seconds,
-                total_so_far: ctx.total_seconds,
-                total: ctx.total_seconds,
-            },
+            seconds: Seconds::new(out, ctx),
             peak_memory_bytes: peak,
-            memory: Memory {
-                memory_budget: out.stats.factor_budget_bytes,
-                peak_factor_bytes: out.stats.peak_factor_bytes,
-                working_set_bytes: peak
-                    .map(|p| (p as usize).saturating_sub(out.stats.peak_factor_bytes)),
-            },
+            memory: Memory::new(&out.stats, peak),
             files: ctx.files.clone(),
         }
     }
@@ -312,6 +235,95 @@ impl SolveReport {
     /// The report as `report.json` holds it (pretty JSON, a final newline).
     pub fn to_json(&self) -> String {
         serde_json::to_string_pretty(self).expect("a report serializes") + "\n"
+    }
+}
+
+impl ReportOptions {
+    /// The options of one λ as the run used them (`ctx` adds what only the
+    /// caller knows: `--shifts` as given, where K0 came from, threads).
+    fn new(
+        out: &SolveOutcome,
+        opts: &NewtonOptions,
+        start: &StartOptions,
+        lambda: f64,
+        budget: MemoryBudget,
+        ctx: &ReportContext,
+    ) -> ReportOptions {
+        ReportOptions {
+            equation: opts.equation,
+            lambda,
+            newton_tol: opts.newton_tol,
+            residual_tol: match out.method {
+                Method::Radi => Some(opts.residual_tol.unwrap_or(RESIDUAL_TOL)),
+                Method::Newton => opts.residual_tol,
+            },
+            adi_tol: opts.adi_tol,
+            max_newton: opts.max_newton,
+            max_adi: opts.max_adi,
+            shifts: if ctx.shifts.is_empty() {
+                match opts.shifts {
+                    ShiftSource::Penzl { .. } => "penzl".into(),
+                    ShiftSource::Projection => "projection".into(),
+                    ShiftSource::Given(_) => "given".into(),
+                }
+            } else {
+                ctx.shifts.clone()
+            },
+            num_shifts: match opts.shifts {
+                ShiftSource::Penzl { l0, .. } => l0,
+                _ => 0,
+            },
+            arnoldi_plus: match opts.shifts {
+                ShiftSource::Penzl { kp, .. } => kp,
+                _ => 0,
+            },
+            arnoldi_minus: match opts.shifts {
+                ShiftSource::Penzl { km, .. } => km,
+                _ => 0,
+            },
+            memory_budget_bytes: out.stats.factor_budget_bytes,
+            memory_budget: budget.describe(),
+            line_search: opts.line_search,
+            threads: ctx.threads.max(1),
+            lanes: opts.lanes,
+            newton_form: match opts.form {
+                NewtonForm::Residual => "residual".into(),
+                NewtonForm::Kleinman => "kleinman".into(),
+            },
+            inexact_forcing: opts.inexact,
+            initial: format!("{:?}", start.initial).to_lowercase(),
+            k0: ctx.k0.clone(),
+        }
+    }
+}
+
+impl Seconds {
+    fn new(out: &SolveOutcome, ctx: &ReportContext) -> Seconds {
+        let r = &out.result;
+        Seconds {
+            load: ctx.load_seconds,
+            setup_factorizations: out.setup_seconds,
+            shifts: r.shift_seconds,
+            spectra: out.spectra.seconds,
+            initial_feedback: out.initial.seconds,
+            newton: r.steps.iter().map(|st| st.seconds).sum(),
+            factorizations: out.stats.factor_seconds,
+            solves: out.stats.solve_seconds,
+            write: ctx.write_seconds,
+            lambda: out.seconds + ctx.write_seconds,
+            total_so_far: ctx.total_seconds,
+            total: ctx.total_seconds,
+        }
+    }
+}
+
+impl Memory {
+    fn new(stats: &OpStats, peak: Option<u64>) -> Memory {
+        Memory {
+            memory_budget: stats.factor_budget_bytes,
+            peak_factor_bytes: stats.peak_factor_bytes,
+            working_set_bytes: peak.map(|p| (p as usize).saturating_sub(stats.peak_factor_bytes)),
+        }
     }
 }
 
@@ -376,28 +388,14 @@ impl SolveSummary {
                     dir: dir_of(lambda),
                     converged: r.converged,
                     method: o.method,
-                    iterations: match o.method {
-                        Method::Radi => r.radi.last().map_or(0, |st| st.step),
-                        Method::Newton => r.steps.len(),
-                    },
-                    solution_rank: r.radi.last().map(|st| st.rank),
+                    iterations: r.iterations(),
+                    solution_rank: r.solution_rank(),
                     newton_steps: r.steps.len(),
-                    adi_steps_total: r.steps.iter().map(|st| st.adi_steps).sum(),
-                    final_residual: r
-                        .steps
-                        .last()
-                        .map(|st| st.residual)
-                        .or(r.radi.last().map(|st| st.residual)),
-                    final_rel_change: r
-                        .steps
-                        .last()
-                        .map(|st| st.rel_change)
-                        .or(r.radi.last().map(|st| st.rel_change)),
+                    adi_steps_total: r.adi_steps_total(),
+                    final_residual: r.final_residual(),
+                    final_rel_change: r.final_rel_change(),
                     closed_loop_stable: o.spectra.closed_loop_stable,
-                    closed_loop_verdict: match &o.spectra.final_ {
-                        None => "not checked",
-                        Some(_) => verdict_word(o.spectra.closed_loop_stable),
-                    },
+                    closed_loop_verdict: o.spectra.verdict_word(),
                     seconds: o.seconds,
                 }
             })

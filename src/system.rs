@@ -213,6 +213,17 @@ pub struct Spectra {
     pub stats: OpStats,
 }
 
+impl Spectra {
+    /// The final closed loop's verdict in words: `stable`, `unstable`,
+    /// `uncertified`, or `not checked` (no final spectrum).
+    pub fn verdict_word(&self) -> &'static str {
+        match &self.final_ {
+            None => "not checked",
+            Some(_) => spectrum::verdict_word(self.closed_loop_stable),
+        }
+    }
+}
+
 /// What a solve returns besides the Newton result.
 pub struct SolveOutcome {
     /// The method that produced `result` (a RADI run for a start excepted).
@@ -724,11 +735,7 @@ impl Run<'_> {
         let stats = op.stats().since(&before);
         if !self.start.no_spectra {
             let (t, before) = (Instant::now(), op.stats());
-            let res = result
-                .steps
-                .last()
-                .map(|st| st.residual)
-                .or(result.radi.last().map(|st| st.residual));
+            let res = result.final_residual();
             let known = self.riccati_region(op, lambda, res)?;
             let sp = self.spectrum_in(op, Some(&result.k), false, known)?;
             spectra.closed_loop_stable = sp.verdict;

@@ -826,6 +826,49 @@ fn write_outputs(
         )?;
         files.push("Z.mtx".into());
     }
+    let fig = convergence_figure(cli, b, lambda, equation, r);
+    let svg = fig.svg();
+    atomic::write_bytes(&dir.join("convergence.svg"), svg.as_bytes())?;
+    atomic::write_bytes(&dir.join("convergence.png"), &fig.png())?;
+    // the same figure under its old name, for scripts that open it
+    atomic::write_bytes(&dir.join("newton.svg"), svg.as_bytes())?;
+    let write_seconds = t.elapsed().as_secs_f64();
+    let ctx = ReportContext {
+        command: std::env::args().collect::<Vec<_>>().join(" "),
+        shifts: cli.shifts.clone(),
+        k0: if cli.no_k0 {
+            "none".to_string()
+        } else if let Some(f) = &cli.k0 {
+            f.display().to_string()
+        } else if b.k0.is_some() && equation == Equation::Control {
+            "bundle K0".into()
+        } else {
+            "none (K0 = 0)".into()
+        },
+        threads: cli.threads,
+        load_seconds,
+        write_seconds,
+        total_seconds: t_all.elapsed().as_secs_f64(),
+        files,
+    };
+    let mut rep = SolveReport::new(b, out, opts, start, lambda, budget, &ctx);
+    // the command line's values, as earlier reports had them
+    rep.options.num_shifts = cli.num_shifts;
+    rep.options.arnoldi_plus = cli.arnoldi_plus;
+    rep.options.arnoldi_minus = cli.arnoldi_minus;
+    atomic::write_bytes(&dir.join("report.json"), rep.to_json().as_bytes())?;
+    Ok(())
+}
+
+/// The convergence figure of a run: relative change and residual per Newton
+/// step, or the residual per RADI step, with the stopping tolerance.
+fn convergence_figure(
+    cli: &Cli,
+    b: &Bundle,
+    lambda: f64,
+    equation: Equation,
+    r: &flowlqr::newton::RiccatiResult,
+) -> flowlqr::plot::Figure {
     let g = if equation == Equation::Control {
         "K"
     } else {
@@ -879,7 +922,7 @@ fn write_outputs(
         .file_name()
         .map(|n| n.to_string_lossy().to_string())
         .unwrap_or_else(|| b.dir.display().to_string());
-    let fig = log_figure(
+    log_figure(
         &format!(
             "{}, {} equation, {bundle_name}, λ = {lambda}{}",
             if r.radi.is_empty() {
@@ -905,38 +948,7 @@ fn write_outputs(
             "normalized residual"
         },
         &series,
-    );
-    let svg = fig.svg();
-    atomic::write_bytes(&dir.join("convergence.svg"), svg.as_bytes())?;
-    atomic::write_bytes(&dir.join("convergence.png"), &fig.png())?;
-    // the same figure under its old name, for scripts that open it
-    atomic::write_bytes(&dir.join("newton.svg"), svg.as_bytes())?;
-    let write_seconds = t.elapsed().as_secs_f64();
-    let ctx = ReportContext {
-        command: std::env::args().collect::<Vec<_>>().join(" "),
-        shifts: cli.shifts.clone(),
-        k0: if cli.no_k0 {
-            "none".to_string()
-        } else if let Some(f) = &cli.k0 {
-            f.display().to_string()
-        } else if b.k0.is_some() && equation == Equation::Control {
-            "bundle K0".into()
-        } else {
-            "none (K0 = 0)".into()
-        },
-        threads: cli.threads,
-        load_seconds,
-        write_seconds,
-        total_seconds: t_all.elapsed().as_secs_f64(),
-        files,
-    };
-    let mut rep = SolveReport::new(b, out, opts, start, lambda, budget, &ctx);
-    // the command line's values, as earlier reports had them
-    rep.options.num_shifts = cli.num_shifts;
-    rep.options.arnoldi_plus = cli.arnoldi_plus;
-    rep.options.arnoldi_minus = cli.arnoldi_minus;
-    atomic::write_bytes(&dir.join("report.json"), rep.to_json().as_bytes())?;
-    Ok(())
+    )
 }
 
 /// `solve study STUDY.json --out DIR`: the paper's study as one batch.

@@ -87,5 +87,42 @@ pub enum Event<'a> {
     Note(&'a str),
 }
 
+impl RiccatiResult {
+    /// Steps of the method that solved the equation: RADI steps, or Newton
+    /// steps (their ADI steps are in each [`NewtonStep`]).
+    pub fn iterations(&self) -> usize {
+        match self.radi.last() {
+            Some(st) => st.step,
+            None => self.steps.len(),
+        }
+    }
+
+    /// RADI: the rank of the solution factor.
+    pub fn solution_rank(&self) -> Option<usize> {
+        self.radi.last().map(|st| st.rank)
+    }
+
+    /// The normalized residual of the last step, of either method.
+    pub fn final_residual(&self) -> Option<f64> {
+        self.steps
+            .last()
+            .map(|st| st.residual)
+            .or(self.radi.last().map(|st| st.residual))
+    }
+
+    /// The relative change of the gain in the last step, of either method.
+    pub fn final_rel_change(&self) -> Option<f64> {
+        self.steps
+            .last()
+            .map(|st| st.rel_change)
+            .or(self.radi.last().map(|st| st.rel_change))
+    }
+
+    /// ADI steps over all Newton steps.
+    pub fn adi_steps_total(&self) -> usize {
+        self.steps.iter().map(|st| st.adi_steps).sum()
+    }
+}
+
 /// The name of earlier versions.
 pub type NewtonResult = RiccatiResult;
