@@ -17,6 +17,7 @@ pub fn external_available() -> Option<PathBuf> {
 }
 
 #[test]
+#[ignore = "needs ../shared/data/nse-cylinder-lvl1; run with -- --include-ignored (.ci/run does where the data are)"]
 fn both_external_bundles_load_with_their_sizes() {
     let Some(root) = external_available() else {
         return;

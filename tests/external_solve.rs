@@ -105,6 +105,7 @@ fn solve_to_1e10(b: &Bundle, form: NewtonForm) -> faer::Mat<f64> {
 }
 
 #[test]
+#[ignore = "needs ../shared/data/nse-cylinder-lvl1; run with -- --include-ignored (.ci/run does where the data are)"]
 fn re100_from_zero_and_stable_closed_loop() {
     let Some(b) = load("nse-re100") else { return };
     assert!(
@@ -116,6 +117,7 @@ fn re100_from_zero_and_stable_closed_loop() {
 }
 
 #[test]
+#[ignore = "needs ../shared/data/nse-cylinder-lvl1; run with -- --include-ignored (.ci/run does where the data are)"]
 fn re300_from_feed0_and_stable_closed_loop() {
     let Some(b) = load("nse-re300") else { return };
     // the open loop is unstable, and the check sees it (the check is not vacuous)

@@ -60,6 +60,7 @@ fn rel(a: &Mat<f64>, b: &Mat<f64>) -> f64 {
 }
 
 #[test]
+#[ignore = "needs ../shared/data/nse-cylinder-lvl1; run with -- --include-ignored (.ci/run does where the data are)"]
 fn re300_open_loop_pair_is_found() {
     let Some(b) = load("nse-re300") else { return };
     let (sp, _) = bundle_spectrum(
@@ -97,6 +98,7 @@ fn re300_open_loop_pair_is_found() {
 }
 
 #[test]
+#[ignore = "needs ../shared/data/nse-cylinder-lvl1; run with -- --include-ignored (.ci/run does where the data are)"]
 fn re300_from_no_k0_reaches_the_k_of_feed0() {
     let Some(b) = load("nse-re300") else { return };
     let opts = NewtonOptions {
@@ -119,6 +121,7 @@ fn re300_from_no_k0_reaches_the_k_of_feed0() {
 }
 
 #[test]
+#[ignore = "needs ../shared/data/nse-cylinder-lvl1; run with -- --include-ignored (.ci/run does where the data are)"]
 fn re300_filter_from_feed1_and_from_no_initial_gain() {
     let Some(b) = load("nse-re300") else { return };
     let root = Path::new(env!("CARGO_MANIFEST_DIR"));
@@ -141,6 +144,7 @@ fn re300_filter_from_feed1_and_from_no_initial_gain() {
 }
 
 #[test]
+#[ignore = "needs ../shared/data/nse-cylinder-lvl1; run with -- --include-ignored (.ci/run does where the data are)"]
 fn re100_is_stable_and_starts_from_zero() {
     let Some(b) = load("nse-re100") else { return };
     let out = run(&b, None, &NewtonOptions::default());
@@ -153,6 +157,7 @@ fn re100_is_stable_and_starts_from_zero() {
 /// control for Re 100: the gains of Newton-ADI (the stabilizing solution is
 /// unique), stable closed loops.
 #[test]
+#[ignore = "needs ../shared/data/nse-cylinder-lvl1; run with -- --include-ignored (.ci/run does where the data are)"]
 fn radi_from_zero_reaches_newtons_gains() {
     let Some(b300) = load("nse-re300") else {
         return;

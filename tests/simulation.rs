@@ -154,6 +154,7 @@ fn crank_nicolson_is_second_order_against_the_matrix_exponential() {
 }
 
 #[test]
+#[ignore = "needs ../shared/data/nse-cylinder-lvl1; run with -- --include-ignored (.ci/run does where the data are)"]
 fn re300_open_loop_grows_at_the_unstable_rate_and_the_feedback_damps_it() {
     let root = Path::new(env!("CARGO_MANIFEST_DIR"));
     if !root

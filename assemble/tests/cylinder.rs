@@ -166,8 +166,8 @@ impl WithOperator for Sim<'_> {
 }
 
 /// The scripted example of the README on the tiny level: the steady wake at
-/// Re 100 is unstable (a pair near 2.55 ± 17.3i: the shedding frequency,
-/// St = 0.275), RADI from no K0 gives a stabilizing feedback, and the
+/// Re 100 is unstable (its rightmost pair, 2.55 ± 17.25i on this level, the
+/// shedding frequency St = 0.275, equals ARPACK's on the same files), RADI from no K0 gives a stabilizing feedback, and the
 /// perturbation along the unstable mode grows at its rate in the open loop
 /// and decays in the closed loop.
 #[test]
@@ -220,10 +220,20 @@ fn re100_wake_is_unstable_and_the_feedback_stabilizes_it() {
     )
     .unwrap();
     eprintln!("cylinder Re 100 tiny: rightmost {lambda}, open-loop growth {open:.4}, closed loop {closed:.4}, energy falls by {fall:.1e}");
-    assert!(
-        lambda.re > 1.0 && (lambda.im.abs() - 17.3).abs() < 1.0,
-        "{lambda}"
-    );
+    // the rightmost eigenvalue against an independent computation (scipy's
+    // ARPACK and SuperLU on the full index-2 pencil read from the files);
+    // without scipy, at least unstable with a shedding frequency
+    match arpack_rightmost(&out) {
+        Some(reference) => {
+            let l = faer::c64::new(lambda.re, lambda.im.abs());
+            eprintln!("ARPACK's rightmost: {reference}");
+            assert!(
+                (l - reference).norm() <= 1e-6 * reference.norm(),
+                "{lambda} vs ARPACK's {reference}"
+            );
+        }
+        None => assert!(lambda.re > 0.0 && lambda.im.abs() > 1.0, "{lambda}"),
+    }
     assert!(
         (open - lambda.re).abs() < 0.02 * lambda.re,
         "{open} vs {}",
@@ -232,6 +242,38 @@ fn re100_wake_is_unstable_and_the_feedback_stabilizes_it() {
     assert!(closed < -0.1, "{closed}");
     assert!(fall < 1e-3, "{fall:.1e}");
     nonlinear(&out, &kfile, d.join("nl").as_path());
+}
+
+/// The rightmost eigenvalue (upper member) of a bundle's pencil from
+/// `tests/reference/rightmost_arpack.py` (shifts `i w`, `w = 0, 6, ..., 30`),
+/// or `None` with a notice when python3 has no scipy.
+fn arpack_rightmost(bundle: &std::path::Path) -> Option<faer::c64> {
+    let script = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../tests/reference/rightmost_arpack.py");
+    let has_scipy = Command::new("python3")
+        .args(["-c", "import scipy"])
+        .output()
+        .is_ok_and(|o| o.status.success());
+    if !has_scipy {
+        flowlqr::reference::skip_notice(
+            "cylinder: python3 has no scipy (pip install scipy): the Re 100 eigenvalue is not compared with ARPACK",
+        );
+        return None;
+    }
+    let o = Command::new("python3")
+        .arg(&script)
+        .arg(bundle)
+        .args(["30", "6", "8"])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let text = String::from_utf8_lossy(&o.stdout);
+    let first = text.lines().next().expect("ARPACK found no eigenvalue");
+    let v: Vec<f64> = first
+        .split_whitespace()
+        .map(|t| t.parse().unwrap())
+        .collect();
+    Some(faer::c64::new(v[0], v[1]))
 }
 
 /// `assemble simulate`: the steady state stays put without a perturbation;

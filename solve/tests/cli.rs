@@ -470,7 +470,25 @@ fn check_needs_no_out_and_prints_the_summary_to_stdout() {
         String::from_utf8_lossy(&o.stderr)
     );
     let out = String::from_utf8_lossy(&o.stdout);
-    assert!(out.contains("nv = 1852, np = 289, nc = 254"), "{out}");
+    // the counts as the matrix files' own size lines give them (read here,
+    // apart from the program's reader): nv rows of Mz, np columns of G, nc
+    // rows of Mc
+    let size = |name: &str| -> (usize, usize) {
+        let text = std::fs::read_to_string(root.join("matrices/reactor-tiny").join(name)).unwrap();
+        let line = text
+            .lines()
+            .find(|l| !l.starts_with('%') && !l.trim().is_empty())
+            .unwrap();
+        let v: Vec<usize> = line
+            .split_whitespace()
+            .map(|t| t.parse().unwrap())
+            .collect();
+        (v[0], v[1])
+    };
+    let (nv, np, nc) = (size("Mz.mtx").0, size("G.mtx").1, size("Mc.mtx").0);
+    assert!(nv > 0 && np > 0 && nc > 0);
+    let want = format!("nv = {nv}, np = {np}, nc = {nc}");
+    assert!(out.contains(&want), "{want} not in {out}");
 }
 
 #[test]

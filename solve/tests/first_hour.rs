@@ -38,6 +38,7 @@ fn shared_re300() -> bool {
 /// The README's Re 300 command: RADI from zero (the bundle's K0 is not
 /// used, and the note says so), its reports name what RADI did.
 #[test]
+#[ignore = "needs ../shared/data/nse-cylinder-lvl1; run with -- --include-ignored (.ci/run does where the data are)"]
 fn readme_re300_radi_says_what_ran() {
     if !shared_re300() {
         return;
