@@ -22,7 +22,7 @@ use std::time::Instant;
 
 mod simulate_cmd;
 mod spectrum_cmd;
-mod study;
+use solve::study;
 
 #[derive(Clone, Copy, Debug, ValueEnum)]
 pub(crate) enum Eq {

@@ -2,7 +2,7 @@
 //! (Sect. 3) as one batch. For each (Re, Sc) set it runs `assemble` once and
 //! `solve --lambda L1,L2,...` once (so factorizations are shared across λ),
 //! the ADI-tolerance study of one set and the separate-run comparison of the
-//! λ reuse (see [`run_all`] for the order), and renders the figures (Fig. 2 per λ, Fig. 3a/3b) and the page
+//! λ reuse (in the order of `run_all`), and renders the figures (Fig. 2 per λ, Fig. 3a/3b) and the page
 //! `results.md` with tables and the paper's qualitative findings checked on
 //! our numbers. Every step is a separate process, as in a user's script, so
 //! each report has its own time and peak memory.
@@ -238,7 +238,11 @@ pub struct Run {
 
 impl Run {
     fn load(path: &Path, set: &str, lambda: f64, adi_tol: f64) -> Result<Run> {
-        let r = read_json(path)?;
+        Ok(Run::from_report(read_json(path)?, set, lambda, adi_tol))
+    }
+
+    /// The run of one `report.json` (its Newton steps and status).
+    pub fn from_report(r: Value, set: &str, lambda: f64, adi_tol: f64) -> Run {
         let steps = r["steps"].as_array().cloned().unwrap_or_default();
         let f = |k: &str| {
             steps
@@ -246,7 +250,7 @@ impl Run {
                 .map(|s| s[k].as_f64().unwrap_or(f64::NAN))
                 .collect::<Vec<_>>()
         };
-        Ok(Run {
+        Run {
             set: set.into(),
             lambda,
             adi_tol,
@@ -259,7 +263,7 @@ impl Run {
             converged: r["status"]["converged"].as_bool().unwrap_or(false),
             why: r["status"]["why"].as_str().unwrap_or("").into(),
             report: r,
-        })
+        }
     }
     pub fn newton_steps(&self) -> usize {
         self.rel_change.len()
@@ -308,29 +312,54 @@ pub struct Finding {
     pub evidence: String,
 }
 
-/// The paper's qualitative findings checked on the runs.
+/// The paper's qualitative findings checked on the runs: each one a named
+/// check below.
 pub fn findings(study: &Study, runs: &[Run], adi: &[Run]) -> Vec<Finding> {
-    let mut out = Vec::new();
-    let steps = |set: &str, l: f64| {
-        runs.iter()
-            .find(|r| r.set == set && r.lambda == l)
-            .map(|r| r.newton_steps())
-    };
-    // more Newton steps for larger Re·Sc (group means, per λ)
+    let groups = product_groups(study);
+    let mut out = vec![
+        steps_grow_with_re_sc(study, runs, &groups),
+        steps_grow_with_lambda(study, runs),
+    ];
+    out.extend(larger_re_converges_slower(study, runs, &groups));
+    if let Some(a) = study.adi_study.as_ref() {
+        out.extend(adi_findings(a, adi));
+    }
+    out
+}
+
+/// The distinct products Re·Sc of the study's sets, ascending.
+fn product_groups(study: &Study) -> Vec<f64> {
     let mut groups: Vec<f64> = study.sets.iter().map(|s| s.re * s.sc).collect();
     groups.sort_by(f64::total_cmp);
     groups.dedup_by(|a, b| ((*a - *b) / *b).abs() < 1e-9);
+    groups
+}
+
+/// Newton steps of the run of `set` at `l`, if there is one.
+fn steps_of(runs: &[Run], set: &str, l: f64) -> Option<usize> {
+    runs.iter()
+        .find(|r| r.set == set && r.lambda == l)
+        .map(|r| r.newton_steps())
+}
+
+/// The sets of `study` whose Re·Sc is `g`.
+fn members(study: &Study, g: f64) -> impl Iterator<Item = &Set> {
+    study
+        .sets
+        .iter()
+        .filter(move |s| ((s.re * s.sc - g) / g).abs() < 1e-9)
+}
+
+/// More Newton steps for larger Re·Sc (group means, per λ).
+fn steps_grow_with_re_sc(study: &Study, runs: &[Run], groups: &[f64]) -> Finding {
     let mut ok = true;
     let mut ev = String::new();
     for &l in &study.lambdas {
         let means: Vec<f64> = groups
             .iter()
-            .map(|g| {
-                let v: Vec<f64> = study
-                    .sets
-                    .iter()
-                    .filter(|s| ((s.re * s.sc - g) / g).abs() < 1e-9)
-                    .filter_map(|s| steps(&s.name, l))
+            .map(|&g| {
+                let v: Vec<f64> = members(study, g)
+                    .filter_map(|s| steps_of(runs, &s.name, l))
                     .map(|n| n as f64)
                     .collect();
                 v.iter().sum::<f64>() / v.len().max(1) as f64
@@ -342,153 +371,148 @@ pub fn findings(study: &Study, runs: &[Run], adi: &[Run]) -> Vec<Finding> {
             let _ = write!(ev, "Re·Sc = {g}: {m:.1}; ");
         }
     }
-    out.push(Finding {
+    Finding {
         claim: "More Newton steps for larger Re·Sc (mean over the sets of a product)".into(),
         holds: ok,
         applicable: groups.len() >= 2,
         evidence: ev.trim_end_matches("; ").into(),
-    });
-    // more Newton steps for larger λ
+    }
+}
+
+/// More Newton steps for larger λ, set by set.
+fn steps_grow_with_lambda(study: &Study, runs: &[Run]) -> Finding {
     let mut ok = true;
     let mut ev = String::new();
     for s in &study.sets {
         let v: Vec<usize> = study
             .lambdas
             .iter()
-            .filter_map(|&l| steps(&s.name, l))
+            .filter_map(|&l| steps_of(runs, &s.name, l))
             .collect();
         ok &= v.windows(2).all(|w| w[1] >= w[0]);
         let _ = write!(ev, "{}: {:?}; ", s.name, v);
     }
-    out.push(Finding {
+    Finding {
         claim: format!("More Newton steps for larger λ (λ = {:?})", study.lambdas),
         holds: ok,
         applicable: study.lambdas.len() >= 2,
         evidence: ev.trim_end_matches("; ").into(),
-    });
-    // within a group of equal Re·Sc, the larger Re converges slightly slower
-    let mut pairs = 0;
-    let mut slower = 0;
-    let mut faster = 0;
+    }
+}
+
+/// Within a group of equal Re·Sc, the larger Re converges slightly slower:
+/// Newton steps compared, then the step at which the relative change first
+/// falls below 1e-6. `None` when no group has two sets.
+fn larger_re_converges_slower(study: &Study, runs: &[Run], groups: &[f64]) -> Option<Finding> {
+    let (mut pairs, mut slower, mut faster) = (0, 0, 0);
     let mut ev = String::new();
-    for &g in &groups {
-        let mut members: Vec<&Set> = study
-            .sets
-            .iter()
-            .filter(|s| ((s.re * s.sc - g) / g).abs() < 1e-9)
-            .collect();
-        if members.len() < 2 {
+    let key = |r: &Run| {
+        (
+            r.newton_steps(),
+            r.rel_change
+                .iter()
+                .position(|&c| c < 1e-6)
+                .unwrap_or(usize::MAX),
+        )
+    };
+    for &g in groups {
+        let mut group: Vec<&Set> = members(study, g).collect();
+        if group.len() < 2 {
             continue;
         }
-        members.sort_by(|a, b| a.re.total_cmp(&b.re));
-        let (lo, hi) = (members[0], members[members.len() - 1]);
+        group.sort_by(|a, b| a.re.total_cmp(&b.re));
+        let (lo, hi) = (group[0], group[group.len() - 1]);
         for &l in &study.lambdas {
-            if let (Some(a), Some(b)) = (
-                runs.iter().find(|r| r.set == lo.name && r.lambda == l),
-                runs.iter().find(|r| r.set == hi.name && r.lambda == l),
-            ) {
-                pairs += 1;
-                // compare Newton steps, then the step at which rel. change first falls below 1e-6
-                let key = |r: &Run| {
-                    (
-                        r.newton_steps(),
-                        r.rel_change
-                            .iter()
-                            .position(|&c| c < 1e-6)
-                            .unwrap_or(usize::MAX),
-                    )
-                };
-                match key(b).cmp(&key(a)) {
-                    std::cmp::Ordering::Greater => slower += 1,
-                    std::cmp::Ordering::Less => faster += 1,
-                    _ => {}
-                }
-                let _ = write!(
-                    ev,
-                    "Re·Sc = {g}, λ = {}: Set {} (Re {}) {} steps vs Set {} (Re {}) {}; ",
-                    fmt_l(l),
-                    lo.name,
-                    lo.re,
-                    a.newton_steps(),
-                    hi.name,
-                    hi.re,
-                    b.newton_steps()
-                );
+            let find = |set: &Set| runs.iter().find(|r| r.set == set.name && r.lambda == l);
+            let (Some(a), Some(b)) = (find(lo), find(hi)) else {
+                continue;
+            };
+            pairs += 1;
+            match key(b).cmp(&key(a)) {
+                std::cmp::Ordering::Greater => slower += 1,
+                std::cmp::Ordering::Less => faster += 1,
+                _ => {}
             }
+            let _ = write!(
+                ev,
+                "Re·Sc = {g}, λ = {}: Set {} (Re {}) {} steps vs Set {} (Re {}) {}; ",
+                fmt_l(l),
+                lo.name,
+                lo.re,
+                a.newton_steps(),
+                hi.name,
+                hi.re,
+                b.newton_steps()
+            );
         }
     }
-    if pairs > 0 {
-        out.push(Finding {
-            claim: "Within a group, the set with the larger Re converges slightly slower".into(),
-            holds: 2 * slower >= pairs && faster == 0,
+    (pairs > 0).then(|| Finding {
+        claim: "Within a group, the set with the larger Re converges slightly slower".into(),
+        holds: 2 * slower >= pairs && faster == 0,
+        applicable: true,
+        evidence: format!(
+            "slower in {slower}, faster in {faster}, equal in {} of {pairs} comparisons: {}",
+            pairs - slower - faster,
+            ev.trim_end_matches("; ")
+        ),
+    })
+}
+
+/// The ADI-tolerance study (Fig. 3): stagnation at the loosest tol_ADI,
+/// quadratic convergence at the tightest, more ADI steps per Newton step for
+/// a tighter one. Empty when the loosest or the tightest run is missing.
+fn adi_findings(a: &AdiStudy, adi: &[Run]) -> Vec<Finding> {
+    let tols = &a.adi_tols;
+    let first = adi.iter().find(|r| r.adi_tol == tols[0]);
+    let last = adi.iter().find(|r| Some(&r.adi_tol) == tols.last());
+    let (Some(f), Some(l)) = (first, last) else {
+        return vec![];
+    };
+    let per_step = |r: &Run| r.adi_total() as f64 / r.newton_steps().max(1) as f64;
+    vec![
+        Finding {
+            claim: format!("Set {} stagnates at tol_ADI = {:e}", a.set, tols[0]),
+            holds: f.stagnates(),
             applicable: true,
             evidence: format!(
-                "slower in {slower}, faster in {faster}, equal in {} of {pairs} comparisons: {}",
-                pairs - slower - faster,
-                ev.trim_end_matches("; ")
-            ),
-        });
-    }
-    if let Some(a) = study.adi_study.as_ref() {
-        let tols = &a.adi_tols;
-        let first = adi.iter().find(|r| r.adi_tol == tols[0]);
-        let last = adi.iter().find(|r| r.adi_tol == *tols.last().unwrap());
-        if let (Some(f), Some(l)) = (first, last) {
-            out.push(Finding {
-                claim: format!("Set {} stagnates at tol_ADI = {:e}", a.set, tols[0]),
-                holds: f.stagnates(),
-                applicable: true,
-                evidence: format!(
-                    "{} Newton steps, final rel. change {:.2e}, residuals of the last steps {:?}",
-                    f.newton_steps(),
-                    f.rel_change.last().copied().unwrap_or(f64::NAN),
-                    f.residual
-                        .iter()
-                        .rev()
-                        .take(3)
-                        .rev()
-                        .map(|r| format!("{r:.2e}"))
-                        .collect::<Vec<_>>()
-                ),
-            });
-            out.push(Finding {
-                claim: format!(
-                    "Set {} converges quadratically at tol_ADI = {:e}",
-                    a.set,
-                    tols.last().unwrap()
-                ),
-                holds: l.quadratic(),
-                applicable: l.newton_steps() >= 3,
-                evidence: format!(
-                    "rel. changes {:?}",
-                    l.rel_change
-                        .iter()
-                        .map(|r| format!("{r:.1e}"))
-                        .collect::<Vec<_>>()
-                ),
-            });
-            out.push(Finding {
-                claim: "A tighter tol_ADI costs more ADI steps per Newton step".into(),
-                applicable: adi.len() >= 2,
-                holds: adi.windows(2).all(|w| {
-                    w[1].adi_total() as f64 / w[1].newton_steps().max(1) as f64
-                        >= w[0].adi_total() as f64 / w[0].newton_steps().max(1) as f64
-                }),
-                evidence: adi
+                "{} Newton steps, final rel. change {:.2e}, residuals of the last steps {:?}",
+                f.newton_steps(),
+                f.rel_change.last().copied().unwrap_or(f64::NAN),
+                f.residual
                     .iter()
-                    .map(|r| {
-                        format!(
-                            "{:e}: {:.1} per step",
-                            r.adi_tol,
-                            r.adi_total() as f64 / r.newton_steps().max(1) as f64
-                        )
-                    })
+                    .rev()
+                    .take(3)
+                    .rev()
+                    .map(|r| format!("{r:.2e}"))
                     .collect::<Vec<_>>()
-                    .join(", "),
-            });
-        }
-    }
-    out
+            ),
+        },
+        Finding {
+            claim: format!(
+                "Set {} converges quadratically at tol_ADI = {:e}",
+                a.set, l.adi_tol
+            ),
+            holds: l.quadratic(),
+            applicable: l.newton_steps() >= 3,
+            evidence: format!(
+                "rel. changes {:?}",
+                l.rel_change
+                    .iter()
+                    .map(|r| format!("{r:.1e}"))
+                    .collect::<Vec<_>>()
+            ),
+        },
+        Finding {
+            claim: "A tighter tol_ADI costs more ADI steps per Newton step".into(),
+            applicable: adi.len() >= 2,
+            holds: adi.windows(2).all(|w| per_step(&w[1]) >= per_step(&w[0])),
+            evidence: adi
+                .iter()
+                .map(|r| format!("{:e}: {:.1} per step", r.adi_tol, per_step(r)))
+                .collect::<Vec<_>>()
+                .join(", "),
+        },
+    ]
 }
 
 /// Write `NAME.svg` and `NAME.png`.
@@ -1156,5 +1180,96 @@ mod tests {
         let call = |s: &Study| s.solve_call(Path::new("b"), Path::new("o"), "1", 1e-7);
         assert!(!call(&read("")).contains(&"--no-spectra".to_string()));
         assert!(call(&read(r#", "spectra": false"#)).contains(&"--no-spectra".to_string()));
+    }
+}
+
+#[cfg(test)]
+mod finding_tests {
+    use super::*;
+    use serde_json::json;
+
+    fn study(sets: &[(&str, f64, f64)], lambdas: &[f64]) -> Study {
+        let sets: Vec<Value> = sets
+            .iter()
+            .map(|(n, re, sc)| json!({"name": n, "re": re, "sc": sc}))
+            .collect();
+        serde_json::from_value(json!({"level": "tiny", "sets": sets, "lambdas": lambdas})).unwrap()
+    }
+
+    /// A run with the given relative changes per Newton step (one ADI step
+    /// each), converged.
+    fn run(set: &str, lambda: f64, rel: &[f64]) -> Run {
+        let steps: Vec<Value> = rel
+            .iter()
+            .map(|c| json!({"rel_change": c, "residual": c, "adi_steps": 1}))
+            .collect();
+        let report = json!({"steps": steps, "status": {"converged": true, "why": "test"}});
+        Run::from_report(report, set, lambda, 1e-7)
+    }
+
+    fn verdict<'a>(f: &'a [Finding], start: &str) -> &'a Finding {
+        f.iter().find(|x| x.claim.starts_with(start)).unwrap()
+    }
+
+    #[test]
+    fn newton_steps_per_lambda_and_per_product_are_judged_from_the_runs() {
+        let s = study(&[("I", 1.0, 1.0), ("II", 10.0, 10.0)], &[1.0, 10.0]);
+        let growing = [
+            run("I", 1.0, &[1.0, 0.1]),
+            run("I", 10.0, &[1.0, 0.1, 0.01]),
+            run("II", 1.0, &[1.0, 0.1, 0.01]),
+            run("II", 10.0, &[1.0, 0.1, 0.01, 1e-3]),
+        ];
+        let f = findings(&s, &growing, &[]);
+        assert!(verdict(&f, "More Newton steps for larger λ").holds);
+        assert!(verdict(&f, "More Newton steps for larger Re·Sc").holds);
+        // one set takes fewer steps at the larger λ: that claim fails, the
+        // other still holds
+        let mut shrinking = growing.clone();
+        shrinking[3] = run("II", 10.0, &[1.0, 0.5]);
+        let f = findings(&s, &shrinking, &[]);
+        let l = verdict(&f, "More Newton steps for larger λ");
+        assert!(!l.holds && l.applicable, "{}", l.evidence);
+        assert!(l.evidence.contains("II: [3, 2]"), "{}", l.evidence);
+        // no group of two sets with one product: no such finding at all
+        assert!(f.iter().all(|x| !x.claim.starts_with("Within a group")));
+    }
+
+    #[test]
+    fn within_a_group_the_larger_re_is_compared_with_the_smaller() {
+        let s = study(&[("III", 10.0, 10.0), ("V", 100.0, 1.0)], &[1.0]);
+        let slower = [
+            run("III", 1.0, &[1.0, 0.1]),
+            run("V", 1.0, &[1.0, 0.1, 0.01]),
+        ];
+        let f = findings(&s, &slower, &[]);
+        let g = verdict(&f, "Within a group");
+        assert!(g.holds, "{}", g.evidence);
+        assert!(
+            g.evidence.starts_with("slower in 1, faster in 0"),
+            "{}",
+            g.evidence
+        );
+        let faster = [
+            run("III", 1.0, &[1.0, 0.1, 0.01]),
+            run("V", 1.0, &[1.0, 0.1]),
+        ];
+        assert!(!verdict(&findings(&s, &faster, &[]), "Within a group").holds);
+        // one λ and one product: those two claims cannot be tested
+        assert!(!verdict(&f, "More Newton steps for larger λ").applicable);
+        assert!(!verdict(&f, "More Newton steps for larger Re·Sc").applicable);
+    }
+
+    #[test]
+    fn quadratic_convergence_and_stagnation_are_read_from_the_changes() {
+        assert!(run("I", 1.0, &[1.0, 1e-1, 1e-3, 1e-7]).quadratic());
+        assert!(!run("I", 1.0, &[1.0, 0.5, 0.25, 0.125]).quadratic());
+        // residuals flat over the last three steps while the change, once
+        // small, jumps back up: stagnation
+        let mut r = run("I", 1.0, &[1.0, 1e-4, 1e-5, 1e-5]);
+        r.residual = vec![1e-1, 1e-6, 1e-6, 1e-6];
+        assert!(r.stagnates());
+        let fine = run("I", 1.0, &[1.0, 1e-2, 1e-4, 1e-8]);
+        assert!(!fine.stagnates());
     }
 }
