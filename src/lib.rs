@@ -13,7 +13,7 @@
 //! | [`analysis`] | [`spectrum`], [`region`], [`cover`], [`simulation`] | rightmost eigenvalues of the open and closed loop, the region they are searched in and its cover by discs; the linearized system in time |
 //! | [`riccati`] | [`newton`], [`adi`], [`shifts`], [`radi`], [`bernoulli`], [`riccati::result`] | the algorithms, written once against [`operator::Operator`] (the Bernoulli start uses the spectrum's eigenvectors) |
 //! | [`system`] | | the driver: bundle -> operator -> Newton or RADI -> K, and the policy of a run |
-//! | [`solve_report`] | | the typed report of a solve (`report.json`) |
+//! | [`solve_report`], [`spectrum_report`], [`simulation_report`] | | the typed reports of `solve` (`report.json`), `solve spectrum` (`spectrum.json`) and `solve simulate` (`simulation.json`) |
 //! | [`reference`] | [`dense`], [`spectral`], [`synthetic`] | independent references and test data (tests only reach down into it) |
 //!
 //! Data flows one way: matrices -> [`bundle`] -> [`operator`] ([`saddle`],
@@ -35,7 +35,9 @@ pub mod operator;
 pub mod output;
 pub mod reference;
 pub mod riccati;
+pub mod simulation_report;
 pub mod solve_report;
+pub mod spectrum_report;
 pub mod system;
 
 pub use algebra::{allocated, factor, lowrank, multifrontal, ordering, sparse};

@@ -12,10 +12,10 @@ use flowlqr::bundle::Bundle;
 use flowlqr::operator::Operator;
 use flowlqr::plot::{stack, time_figure, Series};
 use flowlqr::simulation::{self, SimOptions, Trajectory};
+use flowlqr::simulation_report::{InitialState, SimulationReport};
 use flowlqr::system::{input_matrix, output_matrix_t, with_operator, WithOperator};
-use flowlqr::{atomic, mtx, report, Error, Result};
+use flowlqr::{atomic, mtx, Error, Result};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
-use serde_json::json;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
@@ -277,31 +277,25 @@ fn write_outputs(
     if let Some(c) = &out.closed {
         atomic::write_bytes(&dir.join("closed.csv"), csv(c, p).as_bytes())?;
     }
-    let run = |tr: &Trajectory| {
-        json!({ "growth_rate": tr.growth_rate, "steps": tr.steps, "seconds": tr.seconds,
-                "energy_initial": tr.energy.first(), "energy_final": tr.energy.last() })
+    let x0 = InitialState {
+        source: out.x0.into(),
+        eigenvalue: out.eigenvalue,
+        removed_off_manifold: out.projected_off,
+        seconds: out.x0_seconds,
     };
-    let rep = json!({
-        "tool": "flowlqr solve simulate",
-        "version": env!("CARGO_PKG_VERSION"),
-        "date": report::now_rfc3339(),
-        "command": std::env::args().collect::<Vec<_>>().join(" "),
-        "bundle": b.dir.display().to_string(),
-        "feedback": cli.k.as_ref().map(|f| f.display().to_string()),
-        "scheme": "Crank-Nicolson (trapezoidal rule), pressure as Lagrange multiplier at the new time level",
-        "options": { "t_end": opts.t_end, "dt": opts.t_end / out.open.steps as f64, "dt_requested": opts.dt,
-                     "every": opts.every, "x0": cli.x0 },
-        "x0": { "source": out.x0, "eigenvalue": out.eigenvalue, "removed_off_manifold": out.projected_off,
-                "seconds": out.x0_seconds },
-        "open": run(&out.open),
-        "closed": out.closed.as_ref().map(run),
-        "seconds": { "total": total },
-        "peak_memory_bytes": report::peak_rss_bytes(),
-    });
-    atomic::write_bytes(
-        &dir.join("simulation.json"),
-        (serde_json::to_string_pretty(&rep).unwrap() + "\n").as_bytes(),
-    )?;
+    let command = std::env::args().collect::<Vec<_>>().join(" ");
+    let rep = SimulationReport::new(
+        b,
+        cli.k.as_deref(),
+        opts,
+        &cli.x0,
+        x0,
+        &out.open,
+        out.closed.as_ref(),
+        total,
+        &command,
+    );
+    atomic::write_bytes(&dir.join("simulation.json"), rep.to_json().as_bytes())?;
     let fig = figure(b, out);
     atomic::write_bytes(&dir.join("simulation.svg"), fig.svg().as_bytes())?;
     atomic::write_bytes(&dir.join("simulation.png"), &fig.png())?;

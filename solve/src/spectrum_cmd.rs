@@ -8,9 +8,9 @@ use flowlqr::bundle::Bundle;
 use flowlqr::newton::Equation;
 use flowlqr::plot::{scatter_figure, Series};
 use flowlqr::spectrum::Spectrum;
+use flowlqr::spectrum_report::SpectrumReport;
 use flowlqr::system::bundle_spectrum;
-use flowlqr::{atomic, report, Error, Result};
-use serde_json::json;
+use flowlqr::{atomic, Error, Result};
 use std::path::PathBuf;
 
 #[derive(clap::Args, Debug)]
@@ -85,9 +85,10 @@ pub(crate) fn run(cli: &SpectrumCli) -> Result<i32> {
             s.n() - s.np
         );
     }
-    let (mut sp, stats) = bundle_spectrum(&b, k.as_ref(), equation, &opts, budget)?;
-    let verdict = sp.verdict;
-    let unstable = sp.describe_unstable();
+    let (full, stats) = bundle_spectrum(&b, k.as_ref(), equation, &opts, budget)?;
+    let verdict = full.verdict;
+    let unstable = full.describe_unstable();
+    let mut sp = full.clone();
     sp.truncate(cli.count);
     let what = match (&cli.k, equation) {
         (None, _) => "open loop".to_string(),
@@ -103,30 +104,18 @@ pub(crate) fn run(cli: &SpectrumCli) -> Result<i32> {
     }
     if let Some(dir) = &cli.out {
         atomic::create_dir(dir)?;
-        let rep = json!({
-            "tool": "flowlqr solve spectrum",
-            "version": env!("CARGO_PKG_VERSION"),
-            "date": report::now_rfc3339(),
-            "command": std::env::args().collect::<Vec<_>>().join(" "),
-            "bundle": b.dir.display().to_string(),
-            "equation": equation,
-            "feedback": cli.k.as_ref().map(|f| f.display().to_string()),
-            "closed_loop_stable": verdict,
-            "verdict": sp.verdict_word(),
-            "unstable": unstable,
-            "gaps": sp.gaps,
-            "uncovered": sp.uncovered,
-            "search_region": sp.region,
-            "spectrum": sp,
-            "options": { "omega_max": opts.omega_max, "max_shifts": opts.max_shifts, "krylov": opts.krylov,
-                         "tol": opts.tol, "extra_shifts": opts.extra_shifts.iter().map(|q| [q.re, q.im]).collect::<Vec<_>>() },
-            "counts": stats,
-            "peak_memory_bytes": report::peak_rss_bytes(),
-        });
-        atomic::write_bytes(
-            &dir.join("spectrum.json"),
-            (serde_json::to_string_pretty(&rep).unwrap() + "\n").as_bytes(),
-        )?;
+        let command = std::env::args().collect::<Vec<_>>().join(" ");
+        let rep = SpectrumReport::new(
+            &b,
+            equation,
+            cli.k.as_deref(),
+            full,
+            cli.count,
+            &opts,
+            stats,
+            &command,
+        );
+        atomic::write_bytes(&dir.join("spectrum.json"), rep.to_json().as_bytes())?;
         let fig = figure(&sp, &format!("Rightmost eigenvalues: {what}"));
         atomic::write_bytes(&dir.join("spectrum.svg"), fig.svg().as_bytes())?;
         atomic::write_bytes(&dir.join("spectrum.png"), &fig.png())?;

@@ -6,6 +6,9 @@
 //! (`t,energy,drag,lift,q,u1,...,um`), `open.pvd`/`closed.pvd` with `.vtu`
 //! snapshots, `simulation.json` and `simulation.svg`.
 
+use assemble::io::simulation_report::{
+    NonlinearOptions, NonlinearReport, NonlinearRun, Perturbation, Total, SCHEME,
+};
 use assemble::linearization::Assembled;
 use assemble::transient::{reassemble, Sample, State, Transient, TransientOptions};
 use clap::Args;
@@ -15,7 +18,6 @@ use flowlqr::operator::Operator;
 use flowlqr::system::{with_operator, WithOperator};
 use flowlqr::{atomic, Error, Result};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
-use serde_json::json;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
@@ -320,7 +322,6 @@ fn write_report(
     xw_norm: f64,
     total: f64,
 ) -> Result<()> {
-    let mut runs = serde_json::Map::new();
     let par = &b.manifest.parameters;
     let cylinder = par.get("geometry").and_then(|v| v.as_str()) == Some("cylinder");
     let u_mean = par
@@ -329,58 +330,43 @@ fn write_report(
         .unwrap_or(1.0)
         * 2.0
         / 3.0;
-    for Run {
-        name,
-        samples: smp,
-        seconds: secs,
-        failure,
-    } in results
-    {
-        let e: Vec<(f64, f64)> = smp.iter().map(|s| (s.t, s.energy)).collect();
-        let per = assemble::transient::periodic(smp, 1.0 / 3.0);
-        // the benchmark's coefficients on the cylinder: c = 2 F / (U_mean^2 D), St = D / (U_mean T)
-        let dfg = cylinder.then(|| {
-            let c = 2.0 / (u_mean * u_mean * 2.0 * assemble::cylinder::R);
-            json!({ "c_d_max": c * per.drag_max, "c_l_max": c * per.lift_max, "c_l_min": c * per.lift_min,
-                    "strouhal": per.lift_period.map(|t| 2.0 * assemble::cylinder::R / (u_mean * t)) })
-        });
-        runs.insert(
-            name.clone(),
-            json!({
-                "growth_rate": flowlqr::simulation::growth_rate(&e),
-                "energy_initial": smp.first().map(|s| s.energy),
-                "energy_final": smp.last().map(|s| s.energy),
-                "steps": smp.len().saturating_sub(1),
-                "completed": failure.is_none(),
-                "t_reached": smp.last().map(|s| s.t),
-                "failure": failure,
-                "newton_iterations": smp.iter().map(|s| s.newton).sum::<usize>(),
-                "seconds": secs,
-                "seconds_per_step": secs / smp.len().max(1) as f64,
-                "last_third": per,
-                "dfg": dfg,
-            }),
-        );
-    }
-    let rep = json!({
-        "tool": "flowlqr assemble simulate",
-        "version": env!("CARGO_PKG_VERSION"),
-        "date": flowlqr::report::now_rfc3339(),
-        "command": std::env::args().collect::<Vec<_>>().join(" "),
-        "bundle": b.dir.display().to_string(),
-        "feedback": a.k.as_ref().map(|f| f.display().to_string()),
-        "scheme": "BDF2 (BDF1 first step), Newton per step from the extrapolated state; feedback through the Robin control, its velocity part implicit in Newton (Woodbury), its concentration part at the extrapolated state",
-        "options": { "t_end": a.t_end, "dt": a.dt, "perturb": a.perturb, "vtu_every": a.vtu_every, "max_newton": a.max_newton },
-        "perturbation": { "direction": if a.perturb > 0.0 { "rightmost eigenvector" } else { "none" }, "eigenvalue": eigenvalue,
-                          "steady_norm_M": xw_norm },
-        "runs": runs,
-        "seconds": { "total": total },
-        "peak_memory_bytes": flowlqr::report::peak_rss_bytes(),
-    });
-    atomic::write_bytes(
-        &a.out.join("simulation.json"),
-        (serde_json::to_string_pretty(&rep).unwrap() + "\n").as_bytes(),
-    )?;
+    let dfg = cylinder.then_some((u_mean, 2.0 * assemble::cylinder::R));
+    let runs = results
+        .iter()
+        .map(|r| {
+            let run = NonlinearRun::of(&r.samples, r.seconds, r.failure.clone(), dfg);
+            (r.name.clone(), run)
+        })
+        .collect();
+    let rep = NonlinearReport {
+        tool: "flowlqr assemble simulate".into(),
+        version: env!("CARGO_PKG_VERSION").into(),
+        date: flowlqr::report::now_rfc3339(),
+        command: std::env::args().collect::<Vec<_>>().join(" "),
+        bundle: b.dir.display().to_string(),
+        feedback: a.k.as_ref().map(|f| f.display().to_string()),
+        scheme: SCHEME,
+        options: NonlinearOptions {
+            t_end: a.t_end,
+            dt: a.dt,
+            perturb: a.perturb,
+            vtu_every: a.vtu_every,
+            max_newton: a.max_newton,
+        },
+        perturbation: Perturbation {
+            direction: if a.perturb > 0.0 {
+                "rightmost eigenvector"
+            } else {
+                "none"
+            },
+            eigenvalue,
+            steady_norm_m: xw_norm,
+        },
+        runs,
+        seconds: Total { total },
+        peak_memory_bytes: flowlqr::report::peak_rss_bytes(),
+    };
+    atomic::write_bytes(&a.out.join("simulation.json"), rep.to_json().as_bytes())?;
     let fig = figure(b, results);
     atomic::write_bytes(&a.out.join("simulation.svg"), fig.svg().as_bytes())?;
     atomic::write_bytes(&a.out.join("simulation.png"), &fig.png())

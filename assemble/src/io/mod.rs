@@ -1,6 +1,7 @@
-//! Files: Gmsh meshes, VTK fields for ParaView, and the bundle with its
-//! manifest.
+//! Files: Gmsh meshes, VTK fields for ParaView, the bundle with its
+//! manifest, and the typed report of `assemble simulate`.
 
 pub mod gmsh;
 pub mod output;
+pub mod simulation_report;
 pub mod vtu;
