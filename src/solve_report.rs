@@ -88,6 +88,9 @@ pub struct ReportOptions {
     pub max_adi: usize,
     /// `penzl`, `projection`, or the file of given shifts.
     pub shifts: String,
+    /// Penzl's `l0`, `k+`, `k-` (`--num-shifts`, `--arnoldi-plus`,
+    /// `--arnoldi-minus`); 0 when the shifts are not Penzl's (`projection`,
+    /// a file), which use none of them.
     pub num_shifts: usize,
     pub arnoldi_plus: usize,
     pub arnoldi_minus: usize,

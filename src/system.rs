@@ -746,6 +746,7 @@ impl Run<'_> {
         Ok((result, stats))
     }
 
+    /// Every λ in turn, each from what the λ before left ([`Carry`]).
     fn all<O: Operator>(
         &self,
         op: &O,
@@ -753,108 +754,19 @@ impl Run<'_> {
         on_lambda: &mut dyn FnMut(f64),
         events: &mut dyn FnMut(Event<'_>),
     ) -> Result<Vec<SolveOutcome>> {
-        let t = Instant::now();
-        let before = op.stats();
-        let mut start_spectra = Spectra::default();
-        let (mut k0, mut initial, mut optimistic) = self.initial_gain(op, &mut start_spectra)?;
-        start_spectra.seconds = t.elapsed().as_secs_f64();
-        start_spectra.stats = op.stats().since(&before);
+        let mut carry = self.first_start(op)?;
         let mut outs = Vec::with_capacity(self.lambdas.len());
-        // RADI's shifts of earlier λ are factorized: candidates for reuse
-        let mut radi_shifts = Vec::new();
-        // Penzl's shifts of the open loop, for every λ that starts there
-        let penzl_memo = PenzlMemo::enabled();
         for &lambda in self.lambdas {
             let t_lambda = Instant::now();
             on_lambda(lambda);
-            let mut spectra = start_spectra.clone();
-            let mut run = self.newton_and_check(
-                op,
-                k0.as_ref(),
-                lambda,
-                &mut spectra,
-                &mut radi_shifts,
-                &penzl_memo,
-                events,
-            );
-            if optimistic {
-                // from zero: an unstable open loop shows as a refusal of the
-                // shift computation, a diverged ADI, an unstable end, or
-                // (Newton-ADI, whose limit is the stabilizing solution only
-                // from a stabilizing start) an end that could not be
-                // certified
-                let uncertain = self.start.method == Method::Newton;
-                let failed = match &run {
-                    Err(Error::Input(m)) => m.contains("the open loop is unstable"),
-                    Err(_) => uncertain,
-                    Ok((r, _)) => {
-                        !r.converged
-                            || spectra.closed_loop_stable == Some(false)
-                            || (uncertain && spectra.closed_loop_stable.is_none())
-                    }
-                };
-                if failed {
-                    optimistic = false;
-                    events(Event::Note(&format!(
-                        "{} from zero failed: {}; the open loop's spectrum decides the start",
-                        self.start.method.name(),
-                        failure_of(&run, spectra.closed_loop_stable)
-                    )));
-                    let (t, before) = (Instant::now(), op.stats());
-                    let started = self.bernoulli_start(op, lambda, &mut start_spectra, events)?;
-                    start_spectra.seconds += t.elapsed().as_secs_f64();
-                    start_spectra.stats = start_spectra.stats.plus(&op.stats().since(&before));
-                    if let Some((kb, info)) = started {
-                        events(Event::Note(&format!("starting from {}", info.describe())));
-                        k0 = Some(kb);
-                        initial = info;
-                        spectra = start_spectra.clone();
-                        run = self.newton_and_check(
-                            op,
-                            k0.as_ref(),
-                            lambda,
-                            &mut spectra,
-                            &mut radi_shifts,
-                            &penzl_memo,
-                            events,
-                        );
-                    } else {
-                        spectra.open_loop = start_spectra.open_loop.clone();
-                    }
-                }
-            }
-            if let Some((k, info)) = self.rescue_from_bernoulli(
-                op,
-                lambda,
-                &run,
-                k0.as_ref(),
-                &initial,
-                start_spectra.open_loop.as_ref(),
-                events,
-            )? {
-                events(Event::Note(&format!("starting from {}", info.describe())));
-                k0 = Some(k);
-                initial = info;
-                spectra = start_spectra.clone();
-                spectra.initial = None;
-                run = self.newton_and_check(
-                    op,
-                    k0.as_ref(),
-                    lambda,
-                    &mut spectra,
-                    &mut radi_shifts,
-                    &penzl_memo,
-                    events,
-                );
-            }
-            let (result, stats) = run?;
+            let (result, stats, spectra) = self.one_lambda(op, lambda, &mut carry, events)?;
             outs.push(SolveOutcome {
                 method: self.start.method,
                 result,
                 stats,
                 operator: op.describe(),
                 setup_seconds,
-                initial: initial.clone(),
+                initial: carry.initial.clone(),
                 spectra,
                 seconds: t_lambda.elapsed().as_secs_f64(),
             });
@@ -862,6 +774,141 @@ impl Run<'_> {
         }
         Ok(outs)
     }
+
+    /// The start of the first λ ([`Self::initial_gain`]), with the time and
+    /// the counts of the spectra it took.
+    fn first_start<O: Operator>(&self, op: &O) -> Result<Carry> {
+        let t = Instant::now();
+        let before = op.stats();
+        let mut start_spectra = Spectra::default();
+        let (k0, initial, optimistic) = self.initial_gain(op, &mut start_spectra)?;
+        start_spectra.seconds = t.elapsed().as_secs_f64();
+        start_spectra.stats = op.stats().since(&before);
+        Ok(Carry {
+            k0,
+            initial,
+            optimistic,
+            start_spectra,
+            radi_shifts: Vec::new(),
+            penzl_memo: PenzlMemo::enabled(),
+        })
+    }
+
+    /// One λ: the run from the current start; from zero, when that fails,
+    /// again from the Bernoulli feedback of the open loop (which every later
+    /// λ then starts from); for Newton from a Bernoulli start whose run
+    /// failed, again from a better one ([`Self::rescue_from_bernoulli`]).
+    fn one_lambda<O: Operator>(
+        &self,
+        op: &O,
+        lambda: f64,
+        carry: &mut Carry,
+        events: &mut dyn FnMut(Event<'_>),
+    ) -> Result<(NewtonResult, OpStats, Spectra)> {
+        let mut spectra = carry.start_spectra.clone();
+        let mut run = self.newton_and_check(
+            op,
+            carry.k0.as_ref(),
+            lambda,
+            &mut spectra,
+            &mut carry.radi_shifts,
+            &carry.penzl_memo,
+            events,
+        );
+        if carry.optimistic && self.failed_from_zero(&run, spectra.closed_loop_stable) {
+            carry.optimistic = false;
+            events(Event::Note(&format!(
+                "{} from zero failed: {}; the open loop's spectrum decides the start",
+                self.start.method.name(),
+                failure_of(&run, spectra.closed_loop_stable)
+            )));
+            let (t, before) = (Instant::now(), op.stats());
+            let started = self.bernoulli_start(op, lambda, &mut carry.start_spectra, events)?;
+            let start_spectra = &mut carry.start_spectra;
+            start_spectra.seconds += t.elapsed().as_secs_f64();
+            start_spectra.stats = start_spectra.stats.plus(&op.stats().since(&before));
+            match started {
+                Some((kb, info)) => {
+                    run = self.restart(op, lambda, kb, info, carry, &mut spectra, events)
+                }
+                None => spectra.open_loop = carry.start_spectra.open_loop.clone(),
+            }
+        }
+        if let Some((k, info)) = self.rescue_from_bernoulli(
+            op,
+            lambda,
+            &run,
+            carry.k0.as_ref(),
+            &carry.initial,
+            carry.start_spectra.open_loop.as_ref(),
+            events,
+        )? {
+            run = self.restart(op, lambda, k, info, carry, &mut spectra, events);
+            spectra.initial = None;
+        }
+        let (result, stats) = run?;
+        Ok((result, stats, spectra))
+    }
+
+    /// Whether a run from zero failed: an unstable open loop shows as a
+    /// refusal of the shift computation, a diverged ADI, an unstable end,
+    /// or (Newton-ADI, whose limit is the stabilizing solution only from a
+    /// stabilizing start) an end that could not be certified.
+    fn failed_from_zero(
+        &self,
+        run: &Result<(NewtonResult, OpStats)>,
+        verdict: Option<bool>,
+    ) -> bool {
+        let uncertain = self.start.method == Method::Newton;
+        match run {
+            Err(Error::Input(m)) => m.contains("the open loop is unstable"),
+            Err(_) => uncertain,
+            Ok((r, _)) => {
+                !r.converged || verdict == Some(false) || (uncertain && verdict.is_none())
+            }
+        }
+    }
+
+    /// The run of `lambda` again from the feedback `k` (described by
+    /// `info`), which becomes the start of the later λ too.
+    #[allow(clippy::too_many_arguments)]
+    fn restart<O: Operator>(
+        &self,
+        op: &O,
+        lambda: f64,
+        k: Mat<f64>,
+        info: InitialInfo,
+        carry: &mut Carry,
+        spectra: &mut Spectra,
+        events: &mut dyn FnMut(Event<'_>),
+    ) -> Result<(NewtonResult, OpStats)> {
+        events(Event::Note(&format!("starting from {}", info.describe())));
+        carry.k0 = Some(k);
+        carry.initial = info;
+        *spectra = carry.start_spectra.clone();
+        self.newton_and_check(
+            op,
+            carry.k0.as_ref(),
+            lambda,
+            spectra,
+            &mut carry.radi_shifts,
+            &carry.penzl_memo,
+            events,
+        )
+    }
+}
+
+/// What one λ leaves for the next: the start (`k0`, described by
+/// `initial`; `optimistic` while it is zero and has not failed yet), the
+/// spectra it took, RADI's factorized shifts (candidates for reuse) and
+/// Penzl's shifts of the open loop (for every λ that starts there).
+struct Carry {
+    k0: Option<Mat<f64>>,
+    initial: InitialInfo,
+    optimistic: bool,
+    start_spectra: Spectra,
+    radi_shifts: Vec<faer::c64>,
+    penzl_memo: PenzlMemo,
 }
 
 /// The spectrum without its eigenvectors (for the report).

@@ -851,11 +851,7 @@ fn write_outputs(
         total_seconds: t_all.elapsed().as_secs_f64(),
         files,
     };
-    let mut rep = SolveReport::new(b, out, opts, start, lambda, budget, &ctx);
-    // the command line's values, as earlier reports had them
-    rep.options.num_shifts = cli.num_shifts;
-    rep.options.arnoldi_plus = cli.arnoldi_plus;
-    rep.options.arnoldi_minus = cli.arnoldi_minus;
+    let rep = SolveReport::new(b, out, opts, start, lambda, budget, &ctx);
     atomic::write_bytes(&dir.join("report.json"), rep.to_json().as_bytes())?;
     Ok(())
 }
