@@ -421,27 +421,51 @@ impl Bundle {
     }
 
     /// The checks of the bundle contract; `mpath` is the manifest if there is one.
+    /// Sizes, structure and values of every matrix against each other and
+    /// against the manifest at `mpath`: the first mistake as one error
+    /// naming the matrix, its file and what it must be.
     fn validate(&self, mpath: Option<&Path>) -> Result<()> {
+        self.check_velocity_blocks()?;
+        self.check_concentration_blocks()?;
+        self.check_inputs_and_outputs()?;
+        self.check_masses()?;
+        self.check_finite()?;
+        match mpath {
+            Some(mp) => self.check_manifest_sizes(mp),
+            None => Ok(()),
+        }
+    }
+
+    /// `Ok` when `name` is `got` = `want` in size; otherwise the error that
+    /// names what is required: the rows, the columns, or both, and `why`.
+    fn shape(
+        &self,
+        name: &str,
+        got: (usize, usize),
+        want: (usize, usize),
+        why: &str,
+    ) -> Result<()> {
+        if got == want {
+            return Ok(());
+        }
+        let f = self.file(name);
+        let what = match (got.0 == want.0, got.1 == want.1) {
+            (false, true) => format!("has {} rows but must have {}", got.0, want.0),
+            (true, false) => format!("has {} columns but must have {}", got.1, want.1),
+            _ => format!(
+                "is {} x {} but must be {} x {}",
+                got.0, got.1, want.0, want.1
+            ),
+        };
+        Err(Error::Size {
+            msg: format!("{name} ({}) {what}: {why}", f.display()),
+        })
+    }
+
+    /// `Mz` square, `Az` like it, `G` nv x np of full column rank (no
+    /// more columns than rows, no zero column).
+    fn check_velocity_blocks(&self) -> Result<()> {
         let nv = self.mz.nrows;
-        // names what is required: the rows, the columns, or both, and why
-        let shape =
-            |name: &str, got: (usize, usize), want: (usize, usize), why: &str| -> Result<()> {
-                if got == want {
-                    return Ok(());
-                }
-                let f = self.file(name);
-                let what = match (got.0 == want.0, got.1 == want.1) {
-                    (false, true) => format!("has {} rows but must have {}", got.0, want.0),
-                    (true, false) => format!("has {} columns but must have {}", got.1, want.1),
-                    _ => format!(
-                        "is {} x {} but must be {} x {}",
-                        got.0, got.1, want.0, want.1
-                    ),
-                };
-                Err(Error::Size {
-                    msg: format!("{name} ({}) {what}: {why}", f.display()),
-                })
-            };
         if self.mz.ncols != nv {
             return Err(Error::matrix(
                 "Mz",
@@ -449,14 +473,14 @@ impl Bundle {
                 format!("must be square, is {} x {}", nv, self.mz.ncols),
             ));
         }
-        shape(
+        self.shape(
             "Az",
             (self.az.nrows, self.az.ncols),
             (nv, nv),
             &format!("square like Mz, nv = {nv}"),
         )?;
         if let Some(g) = &self.g {
-            shape(
+            self.shape(
                 "G",
                 (g.nrows, g.ncols),
                 (nv, g.ncols),
@@ -483,6 +507,12 @@ impl Bundle {
                 ));
             }
         }
+        Ok(())
+    }
+
+    /// `Mc` and `Ac` both or neither, square, `Rw` nc x nv.
+    fn check_concentration_blocks(&self) -> Result<()> {
+        let nv = self.mz.nrows;
         match (&self.mc, &self.ac) {
             (Some(_), None) => {
                 return Err(Error::Input(format!(
@@ -509,7 +539,7 @@ impl Bundle {
             }
         }
         if let Some(ac) = &self.ac {
-            shape(
+            self.shape(
                 "Ac",
                 (ac.nrows, ac.ncols),
                 (nc, nc),
@@ -523,10 +553,16 @@ impl Bundle {
                     self.dir.display()
                 )));
             }
-            shape("Rw", (rw.nrows, rw.ncols), (nc, nv), &format!("rows: the nc = {nc} concentration unknowns (Mc), columns: the nv = {nv} velocity unknowns (Mz)"))?;
+            self.shape("Rw", (rw.nrows, rw.ncols), (nc, nv), &format!("rows: the nc = {nc} concentration unknowns (Mc), columns: the nv = {nv} velocity unknowns (Mz)"))?;
         }
+        Ok(())
+    }
+
+    /// `Bz`, `Bc`, `Cz`, `Cc`, `K0` against the state's blocks.
+    fn check_inputs_and_outputs(&self) -> Result<()> {
+        let (nv, nc) = (self.mz.nrows, self.mc.as_ref().map_or(0, |m| m.nrows));
         let m = self.bz.ncols();
-        shape(
+        self.shape(
             "Bz",
             (self.bz.nrows(), m),
             (nv, m),
@@ -540,7 +576,7 @@ impl Bundle {
                     self.dir.display()
                 )));
             }
-            shape(
+            self.shape(
                 "Bc",
                 (bc.nrows(), mc),
                 (nc, mc),
@@ -549,7 +585,7 @@ impl Bundle {
         }
         let p = self.sizes().p;
         if let Some(cz) = &self.cz {
-            shape(
+            self.shape(
                 "Cz",
                 (cz.nrows(), cz.ncols()),
                 (cz.nrows(), nv),
@@ -563,7 +599,7 @@ impl Bundle {
                     self.dir.display()
                 )));
             }
-            shape(
+            self.shape(
                 "Cc",
                 (cc.nrows(), cc.ncols()),
                 (p, nc),
@@ -575,14 +611,18 @@ impl Bundle {
             )?;
         }
         if let Some(k0) = &self.k0 {
-            shape(
+            self.shape(
                 "K0",
                 (k0.nrows(), k0.ncols()),
                 (m + mc, nv + nc),
                 &format!("rows: the m + mc = {} inputs of Bz, Bc; columns: the nv + nc = {} unknowns of Mz, Mc", m + mc, nv + nc),
             )?;
         }
-        // mass matrices: symmetric with positive diagonal
+        Ok(())
+    }
+
+    /// The mass matrices: symmetric with a positive diagonal.
+    fn check_masses(&self) -> Result<()> {
         let masses: Vec<(&str, &Csc)> = std::iter::once(("Mz", &self.mz))
             .chain(self.mc.as_ref().map(|m| ("Mc", m)))
             .collect();
@@ -596,6 +636,11 @@ impl Bundle {
                 return Err(Error::matrix(name, &self.file(name), format!("is not symmetric: max |a_ij - a_ji| = {asym:.3e} (max |a_ij| = {scale:.3e})")));
             }
         }
+        Ok(())
+    }
+
+    /// The dense matrices hold finite values only.
+    fn check_finite(&self) -> Result<()> {
         for (name, b) in [
             ("Bz", Some(&self.bz)),
             ("Bc", self.bc.as_ref()),
@@ -613,27 +658,29 @@ impl Bundle {
                 }
             }
         }
-        // manifest sizes
-        if let Some(mp) = mpath {
-            let s = self.sizes();
-            let checks = [
-                ("nv", self.manifest.nv, s.nv, "Mz"),
-                ("np", self.manifest.np, s.np, "G"),
-                ("nc", self.manifest.nc, s.nc, "Mc"),
-                ("m", self.manifest.m, s.m, "Bz"),
-                ("mc", self.manifest.mc, s.mc, "Bc"),
-                ("p", self.manifest.p, s.p, "Cz/Cc"),
-            ];
-            for (key, declared, actual, from) in checks {
-                if let Some(d) = declared {
-                    if d != actual {
-                        return Err(Error::Size {
-                            msg: format!(
-                                "{} declares {key} = {d} but {from} gives {key} = {actual}",
-                                mp.display()
-                            ),
-                        });
-                    }
+        Ok(())
+    }
+
+    /// The sizes the manifest at `mp` declares against the matrices'.
+    fn check_manifest_sizes(&self, mp: &Path) -> Result<()> {
+        let s = self.sizes();
+        let checks = [
+            ("nv", self.manifest.nv, s.nv, "Mz"),
+            ("np", self.manifest.np, s.np, "G"),
+            ("nc", self.manifest.nc, s.nc, "Mc"),
+            ("m", self.manifest.m, s.m, "Bz"),
+            ("mc", self.manifest.mc, s.mc, "Bc"),
+            ("p", self.manifest.p, s.p, "Cz/Cc"),
+        ];
+        for (key, declared, actual, from) in checks {
+            if let Some(d) = declared {
+                if d != actual {
+                    return Err(Error::Size {
+                        msg: format!(
+                            "{} declares {key} = {d} but {from} gives {key} = {actual}",
+                            mp.display()
+                        ),
+                    });
                 }
             }
         }
