@@ -162,42 +162,11 @@ pub fn lradi<O: Operator>(
         let q0 = shifts[k];
         let q = crate::riccati::shifts::keep_off(q0, &opts.avoid);
         used.push(q);
-        if q.im == 0.0 {
-            // real shift (Alg. 1, lines 3 and 6)
-            let v = cl.solve_real(q.re, w.as_ref())?;
-            let mv = cl.op.mul_m(v.as_ref());
-            w += (-2.0 * q.re) * &mv;
-            let c = (-2.0 * q.re).sqrt();
-            add(&mut kt, &mut z, &(c * &v), &(c * &mv));
-            if opts.mode == ShiftMode::Projection {
-                sweep_vs = hcat(sweep_vs.as_ref(), v.as_ref());
-            }
+        let block = if q.im == 0.0 {
             k += 1;
             step += 1;
+            real_step(cl, q.re, &mut w)?
         } else {
-            // complex pair q, conj(q): one complex solve, real updates
-            let v = cl.solve_complex(q, to_complex(w.as_ref()).as_ref())?;
-            let (vr, vi) = split(v.as_ref());
-            let gamma = 2.0 * (-q.re).sqrt();
-            let delta = q.re / q.im;
-            let vrd = &vr + delta * &vi;
-            let mv = cl.op.mul_m(hcat(vrd.as_ref(), vi.as_ref()).as_ref());
-            let r = vrd.ncols();
-            let (mvrd, mvi) = (mv.as_ref().subcols(0, r), mv.as_ref().subcols(r, r));
-            w += (gamma * gamma) * mvrd;
-            let c2 = gamma * (delta * delta + 1.0).sqrt();
-            let z1 = gamma * &vrd;
-            let z2 = c2 * &vi;
-            let (mz1, mz2) = (gamma * mvrd, c2 * mvi);
-            add(
-                &mut kt,
-                &mut z,
-                &hcat(z1.as_ref(), z2.as_ref()),
-                &hcat(mz1.as_ref(), mz2.as_ref()),
-            );
-            if opts.mode == ShiftMode::Projection {
-                sweep_vs = hcat(sweep_vs.as_ref(), hcat(vr.as_ref(), vi.as_ref()).as_ref());
-            }
             used.push(q.conj());
             // the list holds q followed by conj(q)
             k += if k + 1 < shifts.len() && shifts[k + 1] == q0.conj() {
@@ -206,32 +175,18 @@ pub fn lradi<O: Operator>(
                 1
             };
             step += 2;
+            pair_step(cl, q, &mut w)?
+        };
+        add(&mut kt, &mut z, &block.z, &block.mz);
+        if opts.mode == ShiftMode::Projection {
+            sweep_vs = hcat(sweep_vs.as_ref(), block.v.as_ref());
         }
         let rel = resnorm(&w) / res0;
         res.push(rel);
         progress(step, rel);
-        if !rel.is_finite() {
-            break 'adi (false, "ADI residual is not finite".into());
-        }
-        if rel <= opts.tol {
-            break 'adi (true, String::new());
-        }
-        if rel > 1e12 {
-            break 'adi (
-                false,
-                format!("ADI diverged (relative residual {rel:.1e}): is the closed loop unstable?"),
-            );
-        }
-        // an unstable closed loop makes the residual grow geometrically after
-        // a first decrease: stop once it is 100 times its minimum and above 10
         least = least.min(rel);
-        if rel > 10.0 && rel > 100.0 * least {
-            break 'adi (
-                false,
-                format!(
-                    "ADI diverged (relative residual grew from {least:.1e} to {rel:.1e}): is the closed loop unstable?"
-                ),
-            );
+        if let Some(end) = stop(rel, least, opts.tol) {
+            break 'adi end;
         }
     };
     Ok(AdiResult {
@@ -243,4 +198,79 @@ pub fn lradi<O: Operator>(
         z,
         used,
     })
+}
+
+/// One step's columns of the factor `Z` (`z`, and `M z` from the residual
+/// update) and its solves `v` (for the projection shifts).
+struct Block {
+    z: Mat<f64>,
+    mz: Mat<f64>,
+    v: Mat<f64>,
+}
+
+/// A real shift `q` (Alg. 1, lines 3 and 6): `V = (A + q M)^-1 W` on the
+/// manifold, `W <- W - 2 q M V`, `Z_i = sqrt(-2 q) V`.
+fn real_step<O: Operator>(cl: &ClosedLoop<'_, O>, q: f64, w: &mut Mat<f64>) -> Result<Block> {
+    let v = cl.solve_real(q, w.as_ref())?;
+    let mv = cl.op.mul_m(v.as_ref());
+    *w += (-2.0 * q) * &mv;
+    let c = (-2.0 * q).sqrt();
+    Ok(Block {
+        z: c * &v,
+        mz: c * &mv,
+        v,
+    })
+}
+
+/// A complex pair `q`, `conj(q)` in one complex solve with real updates
+/// (Benner, Kürschner, Saak 2013): `V = (A + q M)^-1 W`, `γ = 2 sqrt(-Re q)`,
+/// `δ = Re q / Im q`, `W <- W + γ^2 M (Re V + δ Im V)`, and the two real
+/// blocks `γ (Re V + δ Im V)`, `γ sqrt(δ^2 + 1) Im V` of `Z`.
+fn pair_step<O: Operator>(cl: &ClosedLoop<'_, O>, q: c64, w: &mut Mat<f64>) -> Result<Block> {
+    let v = cl.solve_complex(q, to_complex(w.as_ref()).as_ref())?;
+    let (vr, vi) = split(v.as_ref());
+    let gamma = 2.0 * (-q.re).sqrt();
+    let delta = q.re / q.im;
+    let vrd = &vr + delta * &vi;
+    let mv = cl.op.mul_m(hcat(vrd.as_ref(), vi.as_ref()).as_ref());
+    let r = vrd.ncols();
+    let (mvrd, mvi) = (mv.as_ref().subcols(0, r), mv.as_ref().subcols(r, r));
+    *w += (gamma * gamma) * mvrd;
+    let c2 = gamma * (delta * delta + 1.0).sqrt();
+    let (z1, z2) = (gamma * &vrd, c2 * &vi);
+    let (mz1, mz2) = (gamma * mvrd, c2 * mvi);
+    Ok(Block {
+        z: hcat(z1.as_ref(), z2.as_ref()),
+        mz: hcat(mz1.as_ref(), mz2.as_ref()),
+        v: hcat(vr.as_ref(), vi.as_ref()),
+    })
+}
+
+/// Whether ADI stops after a step at relative residual `rel` (`least`: the
+/// smallest so far, this one included), and why: converged below `tol`, or
+/// not finite, or diverged (above 1e12, or an unstable closed loop's
+/// geometric growth after a first decrease: 100 times its minimum and
+/// above 10).
+fn stop(rel: f64, least: f64, tol: f64) -> Option<(bool, String)> {
+    if !rel.is_finite() {
+        return Some((false, "ADI residual is not finite".into()));
+    }
+    if rel <= tol {
+        return Some((true, String::new()));
+    }
+    if rel > 1e12 {
+        return Some((
+            false,
+            format!("ADI diverged (relative residual {rel:.1e}): is the closed loop unstable?"),
+        ));
+    }
+    if rel > 10.0 && rel > 100.0 * least {
+        return Some((
+            false,
+            format!(
+                "ADI diverged (relative residual grew from {least:.1e} to {rel:.1e}): is the closed loop unstable?"
+            ),
+        ));
+    }
+    None
 }

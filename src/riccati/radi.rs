@@ -106,41 +106,24 @@ pub fn radi<O: Operator>(
             used_shifts: Vec::new(),
         });
     }
-    // cycled, they must fit in the memory budget together (see
-    // `fit_capacity`); as candidates for reuse, only those that fit are
-    // factored
-    let stable: Vec<c64> = shifts.iter().copied().filter(|q| q.re < 0.0).collect();
-    let pairs: Vec<c64> = match opts.shifts {
-        RadiShiftRule::Cycle => crate::riccati::shifts::fit_capacity(&stable, op.capacity()),
-        RadiShiftRule::Hamiltonian { .. } => stable,
-    }
-    .into_iter()
-    .filter(|q| q.im >= 0.0)
-    .collect();
-    if pairs.is_empty() {
-        return Err(Error::Input(
-            "RADI needs shifts with negative real part".into(),
-        ));
-    }
-    let mut chooser = ShiftChooser::new(opts.shifts.clone(), pairs, opts.prior.clone());
+    let mut chooser = ShiftChooser::new(
+        opts.shifts.clone(),
+        shift_pairs(op, shifts, opts)?,
+        opts.prior.clone(),
+    );
     let mut solves = ClosedLoopSolves::new(bq);
     let (mut rank, mut step) = (0usize, 0usize);
     let mut least = f64::INFINITY;
-    loop {
+    let (converged, why) = loop {
         if step >= opts.max_steps {
             let last = steps.last().map_or(1.0, |s: &RadiStep| s.residual);
-            return Ok(RadiResult {
-                kt,
-                steps,
-                converged: false,
-                why: format!(
+            break (
+                false,
+                format!(
                     "RADI reached the maximum of {} steps at normalized residual {last:.2e}",
                     opts.max_steps
                 ),
-                dropped_imag,
-                distinct_shifts: chooser.distinct(),
-                used_shifts: chooser.used().to_vec(),
-            });
+            );
         }
         let q =
             crate::riccati::shifts::keep_off(chooser.next(op, trans, bq, &kt, &r)?, &opts.avoid);
@@ -152,16 +135,9 @@ pub fn radi<O: Operator>(
             rank += r.ncols();
             step += 1;
         } else {
-            let (mut rc, mut ktc) = (to_complex(r.as_ref()), to_complex(kt.as_ref()));
-            let v1 = complex_pair(op, &mut solves, trans, bq, q, &mut rc, &mut ktc)?;
-            let (v1r, v1i) = split(v1.as_ref());
-            chooser.record(op, trans, hcat(v1r.as_ref(), v1i.as_ref()), p);
-            let (rr, ri) = split(rc.as_ref());
-            let (kr, ki) = split(ktc.as_ref());
-            let scale = |re: &Mat<f64>, im: &Mat<f64>| im.norm_l2() / re.norm_l2().max(1e-300);
-            dropped_imag = dropped_imag.max(scale(&rr, &ri)).max(scale(&kr, &ki));
-            r = rr;
-            kt = kr;
+            let (v, dropped) = real_pair_step(op, &mut solves, trans, bq, q, &mut r, &mut kt)?;
+            chooser.record(op, trans, v, p);
+            dropped_imag = dropped_imag.max(dropped);
             rank += 2 * r.ncols();
             step += 2;
         }
@@ -179,33 +155,85 @@ pub fn radi<O: Operator>(
             return Err(Error::Numerical("RADI residual is not finite".into()));
         }
         least = least.min(res);
-        let distinct_shifts = chooser.distinct();
-        let used_shifts = chooser.used().to_vec();
-        let stop = |converged: bool, why: String, kt: Mat<f64>, steps: Vec<RadiStep>| RadiResult {
-            kt,
-            steps,
-            converged,
-            why,
-            dropped_imag,
-            distinct_shifts,
-            used_shifts,
-        };
-        if res <= opts.tol {
-            let why = format!(
-                "normalized residual {res:.2e} below residual_tol {:e}",
-                opts.tol
-            );
-            return Ok(stop(true, why, kt, steps));
+        if let Some(end) = stop(res, least, opts.tol) {
+            break end;
         }
-        if res > 10.0 && res > 100.0 * least {
-            return Ok(stop(
-                false,
-                format!("RADI diverged (normalized residual grew from {least:.1e} to {res:.1e}): is the closed loop unstable?"),
-                kt,
-                steps,
-            ));
-        }
+    };
+    Ok(RadiResult {
+        kt,
+        steps,
+        converged,
+        why,
+        dropped_imag,
+        distinct_shifts: chooser.distinct(),
+        used_shifts: chooser.used().to_vec(),
+    })
+}
+
+/// The shifts RADI chooses from: those with `Re q < 0`, the upper member of
+/// each pair; cycled, only as many as fit in the memory budget together (see
+/// `fit_capacity`; as candidates for reuse, only those that fit are
+/// factored).
+fn shift_pairs<O: Operator>(op: &O, shifts: &[c64], opts: &RadiOptions) -> Result<Vec<c64>> {
+    let stable: Vec<c64> = shifts.iter().copied().filter(|q| q.re < 0.0).collect();
+    let pairs: Vec<c64> = match opts.shifts {
+        RadiShiftRule::Cycle => crate::riccati::shifts::fit_capacity(&stable, op.capacity()),
+        RadiShiftRule::Hamiltonian { .. } => stable,
     }
+    .into_iter()
+    .filter(|q| q.im >= 0.0)
+    .collect();
+    if pairs.is_empty() {
+        return Err(Error::Input(
+            "RADI needs shifts with negative real part".into(),
+        ));
+    }
+    Ok(pairs)
+}
+
+/// A complex pair `q`, `conj(q)` on the real `r` and `kt` ([`complex_pair`]
+/// in complex arithmetic, whose results are real up to rounding): the
+/// solves `[Re V, Im V]` for the shift chooser and the relative size of the
+/// imaginary parts dropped.
+#[allow(clippy::too_many_arguments)]
+fn real_pair_step<O: Operator>(
+    op: &O,
+    solves: &mut ClosedLoopSolves,
+    trans: Trans,
+    bq: &Mat<f64>,
+    q: c64,
+    r: &mut Mat<f64>,
+    kt: &mut Mat<f64>,
+) -> Result<(Mat<f64>, f64)> {
+    let (mut rc, mut ktc) = (to_complex(r.as_ref()), to_complex(kt.as_ref()));
+    let v1 = complex_pair(op, solves, trans, bq, q, &mut rc, &mut ktc)?;
+    let (v1r, v1i) = split(v1.as_ref());
+    let (rr, ri) = split(rc.as_ref());
+    let (kr, ki) = split(ktc.as_ref());
+    let scale = |re: &Mat<f64>, im: &Mat<f64>| im.norm_l2() / re.norm_l2().max(1e-300);
+    let dropped = scale(&rr, &ri).max(scale(&kr, &ki));
+    *r = rr;
+    *kt = kr;
+    Ok((hcat(v1r.as_ref(), v1i.as_ref()), dropped))
+}
+
+/// Whether RADI stops at normalized residual `res` (`least`: the smallest
+/// so far, this one included), and why: below `tol`, or diverged (100 times
+/// its minimum and above 10, as an unstable closed loop makes it).
+fn stop(res: f64, least: f64, tol: f64) -> Option<(bool, String)> {
+    if res <= tol {
+        return Some((
+            true,
+            format!("normalized residual {res:.2e} below residual_tol {tol:e}"),
+        ));
+    }
+    if res > 10.0 && res > 100.0 * least {
+        return Some((
+            false,
+            format!("RADI diverged (normalized residual grew from {least:.1e} to {res:.1e}): is the closed loop unstable?"),
+        ));
+    }
+    None
 }
 
 /// The closed-loop solves of a run, `(op(A) - K^T Bq^T + q M)^-1 X` with
