@@ -3,8 +3,11 @@
 //! and rendered to SVG or to PNG (text with the embedded DejaVu Sans through
 //! ab_glyph, no system fonts needed).
 
+mod axes;
 #[cfg(feature = "png")]
 mod raster;
+
+use axes::{color, Axis, Frame, Swatch, Ticks};
 
 /// One curve: label and (x, y) points; non-positive y are skipped on log axes.
 pub struct Series {
@@ -180,11 +183,9 @@ impl Figure {
     }
 }
 
-/// Line plot with a log10 y axis.
+/// Line plot over whole-numbered steps with a log10 y axis (the seed
+/// paper's Fig. 2); non-positive y are skipped.
 pub fn log_figure(title: &str, xlabel: &str, ylabel: &str, series: &[Series]) -> Figure {
-    let (w, h) = (720.0, 420.0);
-    let (l, r, t, b) = (70.0, 230.0, 40.0, 50.0);
-    let mut f = Figure::new(w, h);
     let pts: Vec<(f64, f64)> = series
         .iter()
         .flat_map(|s| s.points.iter().copied())
@@ -192,62 +193,35 @@ pub fn log_figure(title: &str, xlabel: &str, ylabel: &str, series: &[Series]) ->
         .collect();
     let xmax = pts.iter().map(|p| p.0).fold(1.0, f64::max);
     let xmin = pts.iter().map(|p| p.0).fold(xmax, f64::min).min(1.0);
-    let ymin = pts
+    let (ymin, ymax) = pts
         .iter()
         .map(|p| p.1.log10())
-        .fold(f64::INFINITY, f64::min);
-    let ymax = pts
-        .iter()
-        .map(|p| p.1.log10())
-        .fold(f64::NEG_INFINITY, f64::max);
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), y| {
+            (lo.min(y), hi.max(y))
+        });
     let (ylo, yhi) = if pts.is_empty() {
         (-1.0, 0.0)
     } else {
         (ymin.floor(), ymax.ceil().max(ymin.floor() + 1.0))
     };
-    let sx = |x: f64| l + (x - xmin) / (xmax - xmin).max(1.0) * (w - l - r);
-    let sy = |y: f64| t + (yhi - y) / (yhi - ylo) * (h - t - b);
-    f.text((l + w - r) / 2.0, 22.0, title, Anchor::Middle, 14.0);
-    let mut e = ylo;
-    while e <= yhi + 1e-9 {
-        let y = sy(e);
-        f.line(l, y, w - r, y, "#ddd", 1.0);
-        f.text(
-            l - 6.0,
-            y + 4.0,
-            format!("1e{}", e as i64),
-            Anchor::End,
-            12.0,
-        );
-        e += if yhi - ylo > 12.0 { 2.0 } else { 1.0 };
-    }
-    f.rect(l, t, w - l - r, h - t - b, None, Some("black"), 1.0);
-    let xticks = (xmax - xmin).max(1.0) as usize;
-    let stepx = (xticks / 10).max(1);
-    let mut k = xmin as usize;
-    while (k as f64) <= xmax + 1e-9 {
-        f.text(
-            sx(k as f64),
-            h - b + 16.0,
-            k.to_string(),
-            Anchor::Middle,
-            12.0,
-        );
-        k += stepx;
-    }
-    f.text((l + w - r) / 2.0, h - 10.0, xlabel, Anchor::Middle, 12.0);
-    f.vtext(16.0, (t + h - b) / 2.0, ylabel);
+    let fr = Frame::new(
+        720.0,
+        420.0,
+        70.0,
+        Axis::new(xmin, xmax.max(xmin + 1.0), Ticks::Integers),
+        Axis::new(ylo, yhi, Ticks::Decades),
+    );
+    let mut f = fr.figure(title, xlabel, ylabel);
     // earlier series are drawn wider, so curves that coincide show as
     // nested stripes instead of hiding each other
     let ns = series.len().max(2) as f64;
     let width = |i: usize| 1.5 + 3.5 * (ns - 1.0 - i as f64) / (ns - 1.0);
     for (i, ser) in series.iter().enumerate() {
-        let c = COLORS[i % COLORS.len()];
         let p: Vec<(f64, f64)> = ser
             .points
             .iter()
             .filter(|p| p.1 > 0.0 && p.1.is_finite())
-            .map(|p| (sx(p.0), sy(p.1.log10())))
+            .map(|p| (fr.sx(p.0), fr.sy(p.1.log10())))
             .collect();
         if !p.is_empty() {
             for &(x, y) in &p {
@@ -255,24 +229,16 @@ pub fn log_figure(title: &str, xlabel: &str, ylabel: &str, series: &[Series]) ->
                     x,
                     y,
                     r: 1.0 + width(i),
-                    color: c,
+                    color: color(i),
                 });
             }
             f.shapes.push(Shape::Poly {
                 points: p,
-                color: c,
+                color: color(i),
                 width: width(i),
             });
         }
-        let ly = t + 16.0 + 18.0 * i as f64;
-        f.line(w - r + 10.0, ly, w - r + 30.0, ly, c, width(i));
-        f.text(
-            w - r + 36.0,
-            ly + 4.0,
-            ser.label.clone(),
-            Anchor::Start,
-            12.0,
-        );
+        fr.legend(&mut f, i, Swatch::Line(width(i)), &ser.label);
     }
     f
 }
@@ -280,17 +246,6 @@ pub fn log_figure(title: &str, xlabel: &str, ylabel: &str, series: &[Series]) ->
 /// Render series as an SVG document with a log10 y axis.
 pub fn log_plot(title: &str, xlabel: &str, ylabel: &str, series: &[Series]) -> String {
     log_figure(title, xlabel, ylabel, series).svg()
-}
-
-/// "Nice" tick spacing for a range.
-fn tick_step(range: f64) -> f64 {
-    let raw = (range / 6.0).max(1e-300);
-    let p = 10f64.powf(raw.log10().floor());
-    [1.0, 2.0, 5.0, 10.0]
-        .iter()
-        .map(|m| m * p)
-        .find(|&v| v >= raw)
-        .unwrap_or(10.0 * p)
 }
 
 /// Curves over time (simulations): linear `x`, linear or log10 `y` (then
@@ -302,28 +257,17 @@ pub fn time_figure(
     series: &[Series],
     log_y: bool,
 ) -> Figure {
-    let (w, h) = (720.0, 360.0);
-    let (l, r, t, b) = (80.0, 230.0, 40.0, 50.0);
-    let mut f = Figure::new(w, h);
     let ty = |y: f64| if log_y { y.log10() } else { y };
+    let usable = |p: &(f64, f64)| p.0.is_finite() && p.1.is_finite() && (!log_y || p.1 > 0.0);
     let pts: Vec<(f64, f64)> = series
         .iter()
         .flat_map(|s| s.points.iter().copied())
-        .filter(|p| p.0.is_finite() && p.1.is_finite() && (!log_y || p.1 > 0.0))
+        .filter(usable)
         .map(|p| (p.0, ty(p.1)))
         .collect();
-    let fold = |g: fn(&(f64, f64)) -> f64, init: f64, m: fn(f64, f64) -> f64| {
-        pts.iter().map(g).fold(init, m)
-    };
-    let (x0, x1) = (
-        fold(|p| p.0, f64::INFINITY, f64::min),
-        fold(|p| p.0, f64::NEG_INFINITY, f64::max),
-    );
+    let (x0, x1) = range(pts.iter().map(|p| p.0));
     let (x0, x1) = if x0 < x1 { (x0, x1) } else { (0.0, 1.0) };
-    let (mut y0, mut y1) = (
-        fold(|p| p.1, f64::INFINITY, f64::min),
-        fold(|p| p.1, f64::NEG_INFINITY, f64::max),
-    );
+    let (mut y0, mut y1) = range(pts.iter().map(|p| p.1));
     if !(y0 < y1) {
         let c = if y0.is_finite() { y0 } else { 0.0 };
         (y0, y1) = (c - 1.0, c + 1.0);
@@ -333,68 +277,39 @@ pub fn time_figure(
         let pad = 0.05 * (y1 - y0);
         (y0, y1) = (y0 - pad, y1 + pad);
     }
-    let sx = |x: f64| l + (x - x0) / (x1 - x0) * (w - l - r);
-    let sy = |y: f64| t + (y1 - y) / (y1 - y0) * (h - t - b);
-    f.text((l + w - r) / 2.0, 22.0, title, Anchor::Middle, 14.0);
-    let dx = tick_step(x1 - x0);
-    let mut x = (x0 / dx).ceil() * dx;
-    while x <= x1 + 1e-9 * dx {
-        f.line(sx(x), t, sx(x), h - b, "#eee", 1.0);
-        f.text(
-            sx(x),
-            h - b + 16.0,
-            format!("{}", (x / dx).round() * dx),
-            Anchor::Middle,
-            12.0,
-        );
-        x += dx;
-    }
-    let dy = if log_y {
-        ((y1 - y0) / 8.0).ceil().max(1.0)
-    } else {
-        tick_step(y1 - y0)
-    };
-    let mut y = (y0 / dy).ceil() * dy;
-    while y <= y1 + 1e-9 * dy {
-        f.line(l, sy(y), w - r, sy(y), "#eee", 1.0);
-        let label = if log_y {
-            format!("1e{}", y.round() as i64)
-        } else {
-            let digits = (-dy.log10().floor()).max(0.0) as usize;
-            format!("{:.*}", digits, (y / dy).round() * dy)
-        };
-        f.text(l - 6.0, sy(y) + 4.0, label, Anchor::End, 12.0);
-        y += dy;
-    }
-    f.rect(l, t, w - l - r, h - t - b, None, Some("black"), 1.0);
-    f.text((l + w - r) / 2.0, h - 10.0, xlabel, Anchor::Middle, 12.0);
-    f.vtext(16.0, (t + h - b) / 2.0, ylabel);
+    let ticks = if log_y { Ticks::Decades } else { Ticks::Nice };
+    let fr = Frame::new(
+        720.0,
+        360.0,
+        80.0,
+        Axis::new(x0, x1, Ticks::Nice),
+        Axis::new(y0, y1, ticks),
+    );
+    let mut f = fr.figure(title, xlabel, ylabel);
     for (i, ser) in series.iter().enumerate() {
-        let c = COLORS[i % COLORS.len()];
         let p: Vec<(f64, f64)> = ser
             .points
             .iter()
-            .filter(|p| p.0.is_finite() && p.1.is_finite() && (!log_y || p.1 > 0.0))
-            .map(|p| (sx(p.0), sy(ty(p.1)).clamp(t, h - b)))
+            .filter(|p| usable(p))
+            .map(|p| (fr.sx(p.0), fr.sy_clamped(ty(p.1))))
             .collect();
         if p.len() > 1 {
             f.shapes.push(Shape::Poly {
                 points: p,
-                color: c,
+                color: color(i),
                 width: 1.5,
             });
         }
-        let ly = t + 16.0 + 18.0 * i as f64;
-        f.line(w - r + 10.0, ly, w - r + 30.0, ly, c, 2.0);
-        f.text(
-            w - r + 36.0,
-            ly + 4.0,
-            ser.label.clone(),
-            Anchor::Start,
-            12.0,
-        );
+        fr.legend(&mut f, i, Swatch::Line(2.0), &ser.label);
     }
     f
+}
+
+/// The least and the largest of `values` (`(inf, -inf)` when empty).
+fn range(values: impl Iterator<Item = f64>) -> (f64, f64) {
+    values.fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| {
+        (lo.min(v), hi.max(v))
+    })
 }
 
 /// Figures one above the other, as one figure.
@@ -479,91 +394,52 @@ pub fn stack(figures: Vec<Figure>) -> Figure {
 /// Points in the complex plane (eigenvalues) on linear axes, one marker
 /// colour per series, with the imaginary axis drawn: `Re λ` across, `Im λ` up.
 pub fn scatter_figure(title: &str, series: &[Series]) -> Figure {
-    let (w, h) = (720.0, 480.0);
-    let (l, r, t, b) = (70.0, 230.0, 40.0, 50.0);
-    let mut f = Figure::new(w, h);
     let pts: Vec<(f64, f64)> = series
         .iter()
         .flat_map(|s| s.points.iter().copied())
         .filter(|p| p.0.is_finite() && p.1.is_finite())
         .collect();
-    let fold = |g: fn(&(f64, f64)) -> f64, init: f64, m: fn(f64, f64) -> f64| {
-        pts.iter().map(g).fold(init, m)
-    };
-    let (mut x0, mut x1) = (fold(|p| p.0, 0.0, f64::min), fold(|p| p.0, 0.0, f64::max));
-    let (mut y0, mut y1) = (fold(|p| p.1, 0.0, f64::min), fold(|p| p.1, 0.0, f64::max));
+    // the origin is always in view: the imaginary axis is the point
+    let (x0, x1) = range(pts.iter().map(|p| p.0).chain([0.0]));
+    let (y0, y1) = range(pts.iter().map(|p| p.1).chain([0.0]));
     let padx = 0.08 * (x1 - x0).max(1e-3);
     let pady = 0.08 * (y1 - y0).max(1e-3);
-    x0 -= padx;
-    x1 += padx;
-    y0 -= pady;
-    y1 += pady;
-    let sx = |x: f64| l + (x - x0) / (x1 - x0) * (w - l - r);
-    let sy = |y: f64| t + (y1 - y) / (y1 - y0) * (h - t - b);
-    f.text((l + w - r) / 2.0, 22.0, title, Anchor::Middle, 14.0);
-    let (dx, dy) = (tick_step(x1 - x0), tick_step(y1 - y0));
-    let mut x = (x0 / dx).ceil() * dx;
-    while x <= x1 {
-        f.line(sx(x), t, sx(x), h - b, "#eee", 1.0);
-        f.text(
-            sx(x),
-            h - b + 16.0,
-            format!("{}", (x / dx).round() * dx),
-            Anchor::Middle,
-            12.0,
-        );
-        x += dx;
-    }
-    let mut y = (y0 / dy).ceil() * dy;
-    while y <= y1 {
-        f.line(l, sy(y), w - r, sy(y), "#eee", 1.0);
-        f.text(
-            l - 6.0,
-            sy(y) + 4.0,
-            format!("{}", (y / dy).round() * dy),
-            Anchor::End,
-            12.0,
-        );
-        y += dy;
-    }
+    let fr = Frame::new(
+        720.0,
+        480.0,
+        70.0,
+        Axis::new(x0 - padx, x1 + padx, Ticks::Nice),
+        Axis::new(y0 - pady, y1 + pady, Ticks::Nice),
+    );
+    let mut f = fr.figure(title, "Re λ", "Im λ");
     // the imaginary axis: stability boundary
-    f.line(sx(0.0), t, sx(0.0), h - b, "black", 1.5);
-    f.rect(l, t, w - l - r, h - t - b, None, Some("black"), 1.0);
-    f.text((l + w - r) / 2.0, h - 10.0, "Re λ", Anchor::Middle, 12.0);
-    f.vtext(16.0, (t + h - b) / 2.0, "Im λ");
+    f.line(
+        fr.sx(0.0),
+        fr.sy(fr.y.hi),
+        fr.sx(0.0),
+        fr.y_end(),
+        "black",
+        1.5,
+    );
     for (i, ser) in series.iter().enumerate() {
-        let c = COLORS[i % COLORS.len()];
         for &(x, y) in &ser.points {
             if x.is_finite() && y.is_finite() {
                 f.shapes.push(Shape::Circle {
-                    x: sx(x),
-                    y: sy(y),
+                    x: fr.sx(x),
+                    y: fr.sy(y),
                     r: 3.5,
-                    color: c,
+                    color: color(i),
                 });
             }
         }
-        let ly = t + 16.0 + 18.0 * i as f64;
-        f.shapes.push(Shape::Circle {
-            x: w - r + 20.0,
-            y: ly,
-            r: 3.5,
-            color: c,
-        });
-        f.text(
-            w - r + 36.0,
-            ly + 4.0,
-            ser.label.clone(),
-            Anchor::Start,
-            12.0,
-        );
+        fr.legend(&mut f, i, Swatch::Marker, &ser.label);
     }
     f
 }
 
 /// Grouped bar chart (like the seed paper's Fig. 3b): one group per x
 /// category, one bar per series; with `averages` each series also gets a
-/// wide, light bar at its average behind its share of the chart.
+/// line at its average across the chart.
 pub fn bar_figure(
     title: &str,
     xlabel: &str,
@@ -572,9 +448,6 @@ pub fn bar_figure(
     series: &[(String, Vec<f64>)],
     averages: bool,
 ) -> Figure {
-    let (w, h) = (720.0, 420.0);
-    let (l, r, t, b) = (70.0, 230.0, 40.0, 50.0);
-    let mut f = Figure::new(w, h);
     let ymax = series
         .iter()
         .flat_map(|s| s.1.iter().copied())
@@ -582,35 +455,22 @@ pub fn bar_figure(
         * 1.1;
     let nice = 10f64.powf(ymax.log10().floor());
     let ymax = (ymax / nice).ceil() * nice;
-    let sy = |y: f64| t + (1.0 - y / ymax) * (h - t - b);
     let nc = categories.len().max(1) as f64;
-    let gw = (w - l - r) / nc;
+    let fr = Frame::new(
+        720.0,
+        420.0,
+        70.0,
+        Axis::new(0.0, nc, Ticks::Categories(categories.to_vec())),
+        Axis::new(0.0, ymax, Ticks::Nice),
+    );
+    let mut f = fr.figure(title, xlabel, ylabel);
+    let gw = fr.sx(1.0) - fr.sx(0.0);
     let bw = gw * 0.8 / series.len().max(1) as f64;
-    f.text((l + w - r) / 2.0, 22.0, title, Anchor::Middle, 14.0);
-    for k in 0..=5 {
-        let v = ymax * k as f64 / 5.0;
-        let y = sy(v);
-        f.line(l, y, w - r, y, "#ddd", 1.0);
-        f.text(
-            l - 6.0,
-            y + 4.0,
-            format!("{}", v.round()),
-            Anchor::End,
-            12.0,
-        );
-    }
     for (i, (_, v)) in series.iter().enumerate() {
         for (k, &y) in v.iter().enumerate() {
-            let x = l + gw * k as f64 + gw * 0.1 + bw * i as f64;
-            f.rect(
-                x,
-                sy(y),
-                bw * 0.9,
-                sy(0.0) - sy(y),
-                Some(COLORS[i % COLORS.len()]),
-                None,
-                1.0,
-            );
+            let x = fr.sx(k as f64 + 0.1) + bw * i as f64;
+            let (top, base) = (fr.sy(y), fr.sy(0.0));
+            f.rect(x, top, bw * 0.9, base - top, Some(color(i)), None, 1.0);
         }
     }
     // each series' average as a line across the whole axis, drawn over the
@@ -619,40 +479,18 @@ pub fn bar_figure(
     if averages {
         for (i, (_, v)) in series.iter().enumerate() {
             if let Some(a) = avg(v) {
-                f.line(l, sy(a), w - r, sy(a), "black", 4.0);
-                f.line(l, sy(a), w - r, sy(a), COLORS[i % COLORS.len()], 2.0);
+                let (l, r, y) = (fr.sx(0.0), fr.x_end(), fr.sy(a));
+                f.line(l, y, r, y, "black", 4.0);
+                f.line(l, y, r, y, color(i), 2.0);
             }
         }
     }
-    let step = (categories.len() / 15).max(1);
-    for (k, cat) in categories.iter().enumerate().step_by(step) {
-        f.text(
-            l + gw * (k as f64 + 0.5),
-            h - b + 16.0,
-            cat.clone(),
-            Anchor::Middle,
-            12.0,
-        );
-    }
-    f.rect(l, t, w - l - r, h - t - b, None, Some("black"), 1.0);
-    f.text((l + w - r) / 2.0, h - 10.0, xlabel, Anchor::Middle, 12.0);
-    f.vtext(16.0, (t + h - b) / 2.0, ylabel);
-    for (i, (label, _)) in series.iter().enumerate() {
-        let ly = t + 16.0 + 18.0 * i as f64;
-        f.rect(
-            w - r + 10.0,
-            ly - 5.0,
-            20.0,
-            10.0,
-            Some(COLORS[i % COLORS.len()]),
-            None,
-            1.0,
-        );
-        let label = match (averages, avg(&series[i].1)) {
+    for (i, (label, v)) in series.iter().enumerate() {
+        let label = match (averages, avg(v)) {
             (true, Some(a)) => format!("{label} (line: mean {a:.1})"),
             _ => label.clone(),
         };
-        f.text(w - r + 36.0, ly + 4.0, label, Anchor::Start, 12.0);
+        fr.legend(&mut f, i, Swatch::Box, &label);
     }
     f
 }
@@ -672,6 +510,46 @@ pub fn bar_plot(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Bars: one per category and series (their heights in proportion to
+    /// the values), a legend box per series, the average lines on request.
+    #[test]
+    fn bar_figure_draws_a_bar_per_value_and_the_averages() {
+        let cats: Vec<String> = ["1e-5", "1e-7", "1e-9"].map(String::from).to_vec();
+        let series = [
+            ("a".to_string(), vec![2.0, 4.0, 8.0]),
+            ("b".to_string(), vec![1.0, 1.0, 1.0]),
+        ];
+        let f = bar_figure("t", "tol", "steps", &cats, &series, true);
+        let bars = |c: &str| -> Vec<f64> {
+            f.shapes
+                .iter()
+                .filter_map(|s| match s {
+                    Shape::Rect {
+                        h,
+                        fill: Some(fill),
+                        ..
+                    } if *fill == c => Some(*h),
+                    _ => None,
+                })
+                .collect()
+        };
+        let (a, b) = (bars(COLORS[0]), bars(COLORS[1]));
+        // three bars and the legend box (height 10) each
+        assert_eq!((a.len(), b.len()), (4, 4));
+        assert!((a[1] / a[0] - 2.0).abs() < 1e-9 && (a[2] / a[0] - 4.0).abs() < 1e-9);
+        assert!((a[0] / b[0] - 2.0).abs() < 1e-9);
+        let svg = f.svg();
+        assert!(
+            svg.contains("mean 4.7") && svg.contains("mean 1.0"),
+            "{svg}"
+        );
+        for c in &cats {
+            assert!(svg.contains(&format!(">{c}</text>")));
+        }
+        let plain = bar_figure("t", "tol", "steps", &cats, &series, false).svg();
+        assert!(!plain.contains("mean"));
+    }
 
     #[test]
     #[cfg(feature = "png")]
