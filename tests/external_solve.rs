@@ -3,6 +3,7 @@
 //! of 1e-10, and closed loops whose converged rightmost Ritz values (through
 //! saddle-point solves) lie in the left half plane. Skips with a notice when
 //! the data are absent.
+mod common;
 use flowlqr::bundle::Bundle;
 use flowlqr::closed_loop::ClosedLoop;
 use flowlqr::newton::{NewtonForm, NewtonOptions};
@@ -10,20 +11,9 @@ use flowlqr::operator::Trans;
 use flowlqr::saddle::SaddlePointOperator;
 use flowlqr::shifts;
 use flowlqr::system::{input_matrix, solve_bundle};
-use std::path::Path;
 
 fn load(name: &str) -> Option<Bundle> {
-    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
-    if !root
-        .join("../shared/data/nse-cylinder-lvl1/re300_A.mtx")
-        .is_file()
-    {
-        flowlqr::reference::skip_notice(&format!(
-            "../shared/data/nse-cylinder-lvl1 is absent: tests/external_solve.rs skips {name}"
-        ));
-        return None;
-    }
-    Some(Bundle::load(&root.join("matrices").join(name)).unwrap())
+    common::external::load(name, "tests/external_solve.rs")
 }
 
 fn op(b: &Bundle) -> SaddlePointOperator {

@@ -3,6 +3,7 @@
 //! the Bernoulli start reaching the K of the run from Feed0, the filter
 //! equation from Feed1 and from no initial gain, Re 100 (stable) from zero.
 //! Skips with a notice when the data are absent.
+mod common;
 use faer::{c64, Mat};
 use flowlqr::bundle::Bundle;
 use flowlqr::newton::{Equation, NewtonOptions};
@@ -11,17 +12,7 @@ use flowlqr::system::{bundle_spectrum, solve_bundle_many, SolveOutcome, StartOpt
 use std::path::Path;
 
 fn load(name: &str) -> Option<Bundle> {
-    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
-    if !root
-        .join("../shared/data/nse-cylinder-lvl1/re300_A.mtx")
-        .is_file()
-    {
-        flowlqr::reference::skip_notice(&format!(
-            "../shared/data/nse-cylinder-lvl1 is absent: tests/external_unstable.rs skips {name}"
-        ));
-        return None;
-    }
-    Some(Bundle::load(&root.join("matrices").join(name)).unwrap())
+    common::external::load(name, "tests/external_unstable.rs")
 }
 
 fn run(b: &Bundle, k0: Option<&Mat<f64>>, opts: &NewtonOptions) -> SolveOutcome {

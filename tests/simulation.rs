@@ -5,6 +5,7 @@
 //! open-loop growth rate equals the real part of the unstable pair, at a
 //! step a first-order scheme gets visibly wrong, and the LQR feedback makes
 //! the perturbation decay.
+mod common;
 use faer::Mat;
 use flowlqr::bundle::Bundle;
 use flowlqr::dense::{self, dense_system, expm, null_basis, reference_gain};
@@ -12,7 +13,6 @@ use flowlqr::operator::Operator;
 use flowlqr::simulation::{on_manifold, simulate, SimOptions, Trajectory};
 use flowlqr::synthetic::Synthetic;
 use flowlqr::system::{input_matrix, output_matrix_t, with_operator, WithOperator};
-use std::path::Path;
 
 struct Run<'a> {
     b: &'a Bundle,
@@ -156,17 +156,11 @@ fn crank_nicolson_is_second_order_against_the_matrix_exponential() {
 #[test]
 #[ignore = "needs ../shared/data/nse-cylinder-lvl1; run with -- --include-ignored (.ci/run does where the data are)"]
 fn re300_open_loop_grows_at_the_unstable_rate_and_the_feedback_damps_it() {
-    let root = Path::new(env!("CARGO_MANIFEST_DIR"));
-    if !root
-        .join("../shared/data/nse-cylinder-lvl1/re300_A.mtx")
-        .is_file()
-    {
-        flowlqr::reference::skip_notice(
-            "../shared/data/nse-cylinder-lvl1 is absent: tests/simulation.rs skips the Re 300 simulation",
-        );
+    let Some(b) =
+        common::external::load("nse-re300", "tests/simulation.rs (the Re 300 simulation)")
+    else {
         return;
-    }
-    let b = Bundle::load(&root.join("matrices/nse-re300")).unwrap();
+    };
     // the LQR gain (the default run: from no K0)
     let opts = flowlqr::newton::NewtonOptions {
         residual_tol: Some(1e-10),

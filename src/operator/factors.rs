@@ -153,6 +153,21 @@ impl<F> Factors<F> {
     }
 }
 
+impl<F> crate::operator::FactorizationCache for Factors<F> {
+    fn clear(&self) {
+        Factors::clear(self)
+    }
+    fn room(&self) -> Room {
+        Factors::room(self)
+    }
+    fn capacity(&self) -> Room {
+        Factors::capacity(self)
+    }
+    fn is_cached(&self, q: c64) -> bool {
+        Factors::is_cached(self, q)
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

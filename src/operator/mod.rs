@@ -302,27 +302,50 @@ pub trait Operator: Sync {
     /// One line describing the operator and its factorization strategy.
     fn describe(&self) -> String;
 
+    /// The cache of shifted factorizations behind the four methods below
+    /// (default: none, so nothing is cached and the budget has no limit).
+    /// An implementation with a cache returns it and inherits them.
+    fn factorizations(&self) -> Option<&dyn FactorizationCache> {
+        None
+    }
+
     /// Drop the cached shifted factorizations (the shifts were renewed, the
-    /// old ones will not be asked for again). Default: nothing cached.
-    fn forget_shifted_factorizations(&self) {}
+    /// old ones will not be asked for again).
+    fn forget_shifted_factorizations(&self) {
+        if let Some(c) = self.factorizations() {
+            c.clear();
+        }
+    }
 
     /// How many more shifted factorizations fit in the memory budget beside
-    /// the cached ones, without evicting (default: no limit).
+    /// the cached ones, without evicting.
     fn room(&self) -> Room {
-        Room::UNBOUNDED
+        self.factorizations().map_or(Room::UNBOUNDED, |c| c.room())
     }
 
-    /// How many shifted factorizations of each kind the whole budget holds
-    /// (default: no limit).
+    /// How many shifted factorizations of each kind the whole budget holds.
     fn capacity(&self) -> Room {
-        Room::UNBOUNDED
+        self.factorizations()
+            .map_or(Room::UNBOUNDED, |c| c.capacity())
     }
 
-    /// Whether the factorization for `q` (or `conj(q)`) is cached (default:
-    /// nothing is).
-    fn is_cached(&self, _q: c64) -> bool {
-        false
+    /// Whether the factorization for `q` (or `conj(q)`) is cached.
+    fn is_cached(&self, q: c64) -> bool {
+        self.factorizations().is_some_and(|c| c.is_cached(q))
     }
+}
+
+/// What an operator's cache of shifted factorizations tells the algorithms
+/// (see [`Operator::factorizations`]).
+pub trait FactorizationCache {
+    /// Drop every cached factorization.
+    fn clear(&self);
+    /// Room left in the budget beside the cached factorizations.
+    fn room(&self) -> Room;
+    /// What the whole budget holds.
+    fn capacity(&self) -> Room;
+    /// Whether `q` (or its conjugate) is cached.
+    fn is_cached(&self, q: c64) -> bool;
 }
 
 /// Split a complex matrix into real and imaginary parts.

@@ -291,20 +291,8 @@ impl SaddlePointOperator {
 }
 
 impl Operator for SaddlePointOperator {
-    fn forget_shifted_factorizations(&self) {
-        self.factors.clear();
-    }
-
-    fn room(&self) -> crate::operator::Room {
-        self.factors.room()
-    }
-
-    fn capacity(&self) -> crate::operator::Room {
-        self.factors.capacity()
-    }
-
-    fn is_cached(&self, q: c64) -> bool {
-        self.factors.is_cached(q)
+    fn factorizations(&self) -> Option<&dyn crate::operator::FactorizationCache> {
+        Some(&self.factors)
     }
 
     fn n(&self) -> usize {

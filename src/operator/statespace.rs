@@ -109,20 +109,8 @@ fn finite<T: crate::algebra::factor::Scalar>(y: &Mat<T>, what: &str) -> Result<(
 }
 
 impl Operator for StateSpaceOperator {
-    fn forget_shifted_factorizations(&self) {
-        self.factors.clear();
-    }
-
-    fn room(&self) -> crate::operator::Room {
-        self.factors.room()
-    }
-
-    fn capacity(&self) -> crate::operator::Room {
-        self.factors.capacity()
-    }
-
-    fn is_cached(&self, q: c64) -> bool {
-        self.factors.is_cached(q)
+    fn factorizations(&self) -> Option<&dyn crate::operator::FactorizationCache> {
+        Some(&self.factors)
     }
 
     fn n(&self) -> usize {

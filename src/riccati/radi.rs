@@ -276,13 +276,7 @@ impl<'a> ClosedLoopSolves<'a> {
             Entry::Occupied(e) => e.into_mut(),
             Entry::Vacant(e) => e.insert(op.solve_real(q, trans.flip(), self.bq.as_ref())?),
         };
-        let m = kt.ncols();
-        let cap = Mat::<f64>::identity(m, m) - w.transpose() * kt;
-        let c = cap.partial_piv_lu().solve(w.transpose() * x);
-        if c.col_iter().any(|col| col.iter().any(|v| !v.is_finite())) {
-            return Err(singular(c64::new(q, 0.0)));
-        }
-        let rhs = x.to_owned() + kt * &c;
+        let rhs = woodbury_rhs(w, kt, x).ok_or_else(|| singular(c64::new(q, 0.0)))?;
         op.solve_real(q, trans, rhs.as_ref())
     }
 
@@ -302,17 +296,23 @@ impl<'a> ClosedLoopSolves<'a> {
                 e.insert(op.solve_complex(q, trans.flip(), to_complex(bq.as_ref()).as_ref())?)
             }
         };
-        let m = kt.ncols();
-        let cap = Mat::<c64>::identity(m, m) - w.transpose() * kt;
-        let c = cap.partial_piv_lu().solve(w.transpose() * x);
-        if c.col_iter()
-            .any(|col| col.iter().any(|v| !(v.re.is_finite() && v.im.is_finite())))
-        {
-            return Err(singular(q));
-        }
-        let rhs = x.to_owned() + kt * &c;
+        let rhs = woodbury_rhs(w, kt, x).ok_or_else(|| singular(q))?;
         op.solve_complex(q, trans, rhs.as_ref())
     }
+}
+
+/// The right-hand side `X + K^T S^-1 W^T X`, `S = I - W^T K^T`, whose
+/// solve with `op(A) + q M` is the closed loop's (see
+/// [`ClosedLoopSolves`]); `None` when `S` is singular.
+fn woodbury_rhs<T: crate::algebra::scalar::Scalar>(
+    w: &Mat<T>,
+    kt: &Mat<T>,
+    x: MatRef<'_, T>,
+) -> Option<Mat<T>> {
+    let m = kt.ncols();
+    let cap = Mat::<T>::identity(m, m) - w.transpose() * kt;
+    let c = cap.partial_piv_lu().solve(w.transpose() * x);
+    crate::algebra::scalar::all_finite(&c).then(|| x.to_owned() + kt * &c)
 }
 
 fn singular(q: c64) -> Error {

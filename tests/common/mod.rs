@@ -1,1 +1,3 @@
+#![allow(dead_code)]
+pub mod external;
 pub mod radi_run;
