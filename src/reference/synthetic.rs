@@ -80,21 +80,100 @@ impl Trip {
     }
 }
 
-impl Synthetic {
-    /// Build the bundle in memory.
-    pub fn bundle(&self) -> Bundle {
-        let (nx, ny) = (self.nx, self.ny);
+/// The MAC grid of `nx x ny` cells of width `h` and its unknowns: `u` on
+/// the vertical faces `(i, j)`, `i in 1..nx`, `v` on the horizontal faces,
+/// `j in 1..ny`, `p` and `c` in the cells.
+struct Grid {
+    nx: usize,
+    ny: usize,
+    h: f64,
+    lx: f64,
+    nu_u: usize,
+}
+
+impl Grid {
+    fn new(nx: usize, ny: usize) -> Grid {
         let h = 1.0 / ny as f64;
-        let lx = nx as f64 * h;
-        let nu_u = (nx - 1) * ny;
-        let nv_v = nx * (ny - 1);
-        let nv = nu_u + nv_v;
-        let u = |i: usize, j: usize| (i - 1) * ny + j; // i in 1..nx, j in 0..ny
-        let v = |i: usize, j: usize| nu_u + i * (ny - 1) + (j - 1); // i in 0..nx, j in 1..ny
-        let pc = |i: usize, j: usize| i * ny + j;
-        let npall = nx * ny;
+        Grid {
+            nx,
+            ny,
+            h,
+            lx: nx as f64 * h,
+            nu_u: (nx - 1) * ny,
+        }
+    }
+    /// Velocity unknowns.
+    fn nv(&self) -> usize {
+        self.nu_u + self.nx * (self.ny - 1)
+    }
+    /// Cells.
+    fn cells(&self) -> usize {
+        self.nx * self.ny
+    }
+    fn u(&self, i: usize, j: usize) -> usize {
+        (i - 1) * self.ny + j
+    }
+    fn v(&self, i: usize, j: usize) -> usize {
+        self.nu_u + i * (self.ny - 1) + (j - 1)
+    }
+    fn pc(&self, i: usize, j: usize) -> usize {
+        i * self.ny + j
+    }
+}
+
+impl Synthetic {
+    /// Build the bundle in memory: the velocity blocks, the inputs and
+    /// outputs, the concentration blocks, the manifest.
+    pub fn bundle(&self) -> Bundle {
+        let gr = Grid::new(self.nx, self.ny);
+        let nv = gr.nv();
+        let (mz, az, g) = (
+            Csc::identity(nv).scaled(gr.h * gr.h),
+            self.velocity_operator(&gr),
+            gradient(&gr),
+        );
+        let bz = inputs(&gr);
+        let mut cz = self.velocity_output.then(|| velocity_output(&gr));
+        let (mut mc, mut ac, mut rw, mut cc) = (None, None, None, None);
+        if self.concentration {
+            let nc = gr.cells();
+            mc = Some(Csc::identity(nc).scaled(gr.h * gr.h));
+            ac = Some(self.transport_operator(&gr));
+            let (r, c) = coupling_and_output(&gr);
+            (rw, cc) = (Some(r), Some(c));
+        }
+        // Cz and Cc must have the same number of rows: pad with zeros
+        if cz.is_none() && cc.is_none() {
+            let mut c = Mat::<f64>::zeros(1, nv);
+            for j in 0..gr.ny / 2 {
+                c[(0, gr.u(gr.nx / 2, j))] = gr.h * gr.h;
+            }
+            cz = Some(c);
+        }
+        let nc = mc.as_ref().map_or(0, |m: &Csc| m.nrows);
+        Bundle {
+            dir: PathBuf::from("<synthetic>"),
+            manifest: self.manifest(nv, g.ncols, nc),
+            mz,
+            az,
+            g: Some(g),
+            mc,
+            ac,
+            rw,
+            bz,
+            bc: None,
+            cz,
+            cc,
+            k0: None,
+            files: BTreeMap::new(),
+        }
+    }
+
+    /// `-ν S - N_w + σ Mz`: the 5-point stencil on each component grid, the
+    /// centred convection by the wind, the destabilizing reaction.
+    fn velocity_operator(&self, gr: &Grid) -> Csc {
+        let (nx, ny, h) = (gr.nx, gr.ny, gr.h);
         let (a, b) = self.wind;
-        // velocity operator: 5-point stencil on each component grid
         let mut az = Trip::new();
         let stencil = |t: &mut Trip, me: usize, nbrs: [Option<usize>; 4]| {
             // nbrs: east, west, north, south
@@ -113,174 +192,174 @@ impl Synthetic {
         };
         for i in 1..nx {
             for j in 0..ny {
-                let e = (i + 1 < nx).then(|| u(i + 1, j));
-                let w = (i > 1).then(|| u(i - 1, j));
-                let n = (j + 1 < ny).then(|| u(i, j + 1));
-                let s = (j > 0).then(|| u(i, j - 1));
-                stencil(&mut az, u(i, j), [e, w, n, s]);
+                let e = (i + 1 < nx).then(|| gr.u(i + 1, j));
+                let w = (i > 1).then(|| gr.u(i - 1, j));
+                let n = (j + 1 < ny).then(|| gr.u(i, j + 1));
+                let s = (j > 0).then(|| gr.u(i, j - 1));
+                stencil(&mut az, gr.u(i, j), [e, w, n, s]);
             }
         }
         for i in 0..nx {
             for j in 1..ny {
-                let e = (i + 1 < nx).then(|| v(i + 1, j));
-                let w = (i > 0).then(|| v(i - 1, j));
-                let n = (j + 1 < ny).then(|| v(i, j + 1));
-                let s = (j > 1).then(|| v(i, j - 1));
-                stencil(&mut az, v(i, j), [e, w, n, s]);
+                let e = (i + 1 < nx).then(|| gr.v(i + 1, j));
+                let w = (i > 0).then(|| gr.v(i - 1, j));
+                let n = (j + 1 < ny).then(|| gr.v(i, j + 1));
+                let s = (j > 1).then(|| gr.v(i, j - 1));
+                stencil(&mut az, gr.v(i, j), [e, w, n, s]);
             }
         }
-        let az = az.csc(nv, nv);
-        let mz = Csc::identity(nv).scaled(h * h);
-        // G = D^T, D = cell divergence times h; drop the last pressure column
-        let mut g = Trip::new();
+        az.csc(gr.nv(), gr.nv())
+    }
+
+    /// `-κ S_c - N_w` on the cells, Dirichlet on the left wall, insulated
+    /// elsewhere.
+    fn transport_operator(&self, gr: &Grid) -> Csc {
+        let (nx, ny, h) = (gr.nx, gr.ny, gr.h);
+        let (a, b) = self.wind;
+        let mut t = Trip::new();
         for i in 0..nx {
             for j in 0..ny {
-                let p = pc(i, j);
-                if p == npall - 1 {
-                    continue;
+                let me = gr.pc(i, j);
+                let mut diag = 0.0;
+                let nb = [
+                    ((i + 1 < nx).then(|| gr.pc(i + 1, j)), -a * h / 2.0),
+                    ((i > 0).then(|| gr.pc(i - 1, j)), a * h / 2.0),
+                    ((j + 1 < ny).then(|| gr.pc(i, j + 1)), -b * h / 2.0),
+                    ((j > 0).then(|| gr.pc(i, j - 1)), b * h / 2.0),
+                ];
+                for (o, conv) in nb {
+                    if let Some(o) = o {
+                        t.add(me, o, self.kappa + conv);
+                        diag -= self.kappa;
+                    }
                 }
-                if i + 1 < nx {
-                    g.add(u(i + 1, j), p, h);
+                if i == 0 {
+                    diag -= 2.0 * self.kappa; // Dirichlet on the left wall
                 }
-                if i > 0 {
-                    g.add(u(i, j), p, -h);
-                }
-                if j + 1 < ny {
-                    g.add(v(i, j + 1), p, h);
-                }
-                if j > 0 {
-                    g.add(v(i, j), p, -h);
-                }
+                t.add(me, me, diag);
             }
         }
-        let g = g.csc(nv, npall - 1);
-        // inputs: two smooth forcing patterns
-        let bump = |x: f64, y: f64, x0: f64, y0: f64| {
-            (-((x - x0).powi(2) + (y - y0).powi(2)) / 0.05).exp()
-        };
-        let mut bz = Mat::<f64>::zeros(nv, 2);
-        for i in 1..nx {
-            for j in 0..ny {
-                let (x, y) = (i as f64 * h, (j as f64 + 0.5) * h);
-                bz[(u(i, j), 0)] = h * h * bump(x, y, 0.25 * lx, 0.3);
-            }
-        }
-        for i in 0..nx {
-            for j in 1..ny {
-                let (x, y) = ((i as f64 + 0.5) * h, j as f64 * h);
-                bz[(v(i, j), 1)] = h * h * bump(x, y, 0.5 * lx, 0.7);
-            }
-        }
-        let mut cz = None;
-        if self.velocity_output {
-            let mut c = Mat::<f64>::zeros(1, nv);
-            for i in 1..nx {
-                for j in 0..ny {
-                    // lower half only: the flux through a whole column vanishes on div-free fields
-                    if i as f64 * h > 0.6 * lx && (j as f64 + 0.5) * h < 0.5 {
-                        c[(0, u(i, j))] = h * h;
-                    }
-                }
-            }
-            cz = Some(c);
-        }
-        let (mut mc, mut ac, mut rw, mut cc) = (None, None, None, None);
-        if self.concentration {
-            let nc = nx * ny;
-            let mut t = Trip::new();
-            for i in 0..nx {
-                for j in 0..ny {
-                    let me = pc(i, j);
-                    let mut diag = 0.0;
-                    let nb = [
-                        ((i + 1 < nx).then(|| pc(i + 1, j)), -a * h / 2.0),
-                        ((i > 0).then(|| pc(i - 1, j)), a * h / 2.0),
-                        ((j + 1 < ny).then(|| pc(i, j + 1)), -b * h / 2.0),
-                        ((j > 0).then(|| pc(i, j - 1)), b * h / 2.0),
-                    ];
-                    for (o, conv) in nb {
-                        if let Some(o) = o {
-                            t.add(me, o, self.kappa + conv);
-                            diag -= self.kappa;
-                        }
-                    }
-                    if i == 0 {
-                        diag -= 2.0 * self.kappa; // Dirichlet on the left wall
-                    }
-                    t.add(me, me, diag);
-                }
-            }
-            ac = Some(t.csc(nc, nc));
-            mc = Some(Csc::identity(nc).scaled(h * h));
-            let mut r = Trip::new();
-            let mut c = Mat::<f64>::zeros(1, nc);
-            for i in 0..nx {
-                for j in 0..ny {
-                    let (x, y) = ((i as f64 + 0.5) * h, (j as f64 + 0.5) * h);
-                    let (dx, dy) = (
-                        1.0 / lx,
-                        0.3 * std::f64::consts::PI * (std::f64::consts::PI * y).cos(),
-                    );
-                    let me = pc(i, j);
-                    if i + 1 < nx {
-                        r.add(me, u(i + 1, j), 0.5 * h * h * dx);
-                    }
-                    if i > 0 {
-                        r.add(me, u(i, j), 0.5 * h * h * dx);
-                    }
-                    if j + 1 < ny {
-                        r.add(me, v(i, j + 1), 0.5 * h * h * dy);
-                    }
-                    if j > 0 {
-                        r.add(me, v(i, j), 0.5 * h * h * dy);
-                    }
-                    if x > 0.7 * lx && y < 0.5 {
-                        c[(0, me)] = h * h;
-                    }
-                }
-            }
-            rw = Some(r.csc(nc, nv));
-            cc = Some(c);
-        }
-        // Cz and Cc must have the same number of rows: pad with zeros
-        if cz.is_none() && cc.is_none() {
-            let mut c = Mat::<f64>::zeros(1, nv);
-            for j in 0..ny / 2 {
-                c[(0, u(nx / 2, j))] = h * h;
-            }
-            cz = Some(c);
-        }
+        t.csc(gr.cells(), gr.cells())
+    }
+
+    /// The manifest: sizes and a description of the parameters.
+    fn manifest(&self, nv: usize, np: usize, nc: usize) -> Manifest {
         let mut manifest = Manifest::new();
-        let nc = mc.as_ref().map_or(0, |m: &Csc| m.nrows);
         manifest.nv = Some(nv);
-        manifest.np = Some(npall - 1);
+        manifest.np = Some(np);
         manifest.nc = Some(nc);
         manifest.m = Some(2);
         manifest.mc = Some(0);
         manifest.p = Some(1);
         manifest.description = format!(
-            "synthetic MAC Oseen{} box, nx = {nx}, ny = {ny}, nu = {}, kappa = {}, wind = {:?}, sigma = {}",
+            "synthetic MAC Oseen{} box, nx = {}, ny = {}, nu = {}, kappa = {}, wind = {:?}, sigma = {}",
             if self.concentration { " + transport" } else { "" },
+            self.nx,
+            self.ny,
             self.nu,
             self.kappa,
             self.wind,
             self.sigma
         );
-        Bundle {
-            dir: PathBuf::from("<synthetic>"),
-            manifest,
-            mz,
-            az,
-            g: Some(g),
-            mc,
-            ac,
-            rw,
-            bz,
-            bc: None,
-            cz,
-            cc,
-            k0: None,
-            files: BTreeMap::new(),
+        manifest
+    }
+}
+
+/// `G = D^T`, `D` the cell divergence times `h`, without the last pressure
+/// column (the closed box fixes the pressure up to a constant only).
+fn gradient(gr: &Grid) -> Csc {
+    let (nx, ny, h) = (gr.nx, gr.ny, gr.h);
+    let mut g = Trip::new();
+    for i in 0..nx {
+        for j in 0..ny {
+            let p = gr.pc(i, j);
+            if p == gr.cells() - 1 {
+                continue;
+            }
+            if i + 1 < nx {
+                g.add(gr.u(i + 1, j), p, h);
+            }
+            if i > 0 {
+                g.add(gr.u(i, j), p, -h);
+            }
+            if j + 1 < ny {
+                g.add(gr.v(i, j + 1), p, h);
+            }
+            if j > 0 {
+                g.add(gr.v(i, j), p, -h);
+            }
         }
     }
+    g.csc(gr.nv(), gr.cells() - 1)
+}
+
+/// Two smooth forcing patterns: a bump on `u` at (0.25 Lx, 0.3), one on `v`
+/// at (0.5 Lx, 0.7).
+fn inputs(gr: &Grid) -> Mat<f64> {
+    let (nx, ny, h, lx) = (gr.nx, gr.ny, gr.h, gr.lx);
+    let bump =
+        |x: f64, y: f64, x0: f64, y0: f64| (-((x - x0).powi(2) + (y - y0).powi(2)) / 0.05).exp();
+    let mut bz = Mat::<f64>::zeros(gr.nv(), 2);
+    for i in 1..nx {
+        for j in 0..ny {
+            let (x, y) = (i as f64 * h, (j as f64 + 0.5) * h);
+            bz[(gr.u(i, j), 0)] = h * h * bump(x, y, 0.25 * lx, 0.3);
+        }
+    }
+    for i in 0..nx {
+        for j in 1..ny {
+            let (x, y) = ((i as f64 + 0.5) * h, j as f64 * h);
+            bz[(gr.v(i, j), 1)] = h * h * bump(x, y, 0.5 * lx, 0.7);
+        }
+    }
+    bz
+}
+
+/// The horizontal flux through the lower half of the right part of the box
+/// (the flux through a whole column vanishes on divergence-free fields).
+fn velocity_output(gr: &Grid) -> Mat<f64> {
+    let (nx, ny, h, lx) = (gr.nx, gr.ny, gr.h, gr.lx);
+    let mut c = Mat::<f64>::zeros(1, gr.nv());
+    for i in 1..nx {
+        for j in 0..ny {
+            if i as f64 * h > 0.6 * lx && (j as f64 + 0.5) * h < 0.5 {
+                c[(0, gr.u(i, j))] = h * h;
+            }
+        }
+    }
+    c
+}
+
+/// `Rw`, the discrete `(z·∇) c_w` for `c_w = x / Lx + 0.3 sin(π y)`, and
+/// the concentration output (its mass in the lower right part).
+fn coupling_and_output(gr: &Grid) -> (Csc, Mat<f64>) {
+    let (nx, ny, h, lx) = (gr.nx, gr.ny, gr.h, gr.lx);
+    let mut r = Trip::new();
+    let mut c = Mat::<f64>::zeros(1, gr.cells());
+    for i in 0..nx {
+        for j in 0..ny {
+            let (x, y) = ((i as f64 + 0.5) * h, (j as f64 + 0.5) * h);
+            let (dx, dy) = (
+                1.0 / lx,
+                0.3 * std::f64::consts::PI * (std::f64::consts::PI * y).cos(),
+            );
+            let me = gr.pc(i, j);
+            if i + 1 < nx {
+                r.add(me, gr.u(i + 1, j), 0.5 * h * h * dx);
+            }
+            if i > 0 {
+                r.add(me, gr.u(i, j), 0.5 * h * h * dx);
+            }
+            if j + 1 < ny {
+                r.add(me, gr.v(i, j + 1), 0.5 * h * h * dy);
+            }
+            if j > 0 {
+                r.add(me, gr.v(i, j), 0.5 * h * h * dy);
+            }
+            if x > 0.7 * lx && y < 0.5 {
+                c[(0, me)] = h * h;
+            }
+        }
+    }
+    (r.csc(gr.cells(), gr.nv()), c)
 }
