@@ -65,18 +65,7 @@ impl WithOperator for Rightmost {
 
 pub fn run(a: &SimulateArgs) -> Result<()> {
     let t_all = Instant::now();
-    if !(a.dt > 0.0 && a.dt.is_finite() && a.t_end > 0.0 && a.t_end.is_finite()) {
-        return Err(Error::Input(format!(
-            "--dt and --t-end must be positive, got {} and {}",
-            a.dt, a.t_end
-        )));
-    }
-    if !(a.perturb >= 0.0 && a.perturb.is_finite()) || a.max_newton == 0 {
-        return Err(Error::Input(format!(
-            "--perturb must be >= 0 and --max-newton >= 1, got {} and {}",
-            a.perturb, a.max_newton
-        )));
-    }
+    check_args(a)?;
     faer::set_global_parallelism(faer::Par::Seq);
     atomic::check_writable(&a.out)?;
     let b = Bundle::load(&a.bundle)?;
@@ -98,22 +87,8 @@ pub fn run(a: &SimulateArgs) -> Result<()> {
     ));
     let asm = reassemble(&b, &mut |_| {})?;
     let tr = Transient::new(&asm);
-    // the perturbation: along the rightmost eigenvector, ||x0 - x_w||_M = A ||x_w||_M
     let xw_norm = tr.steady_norm();
-    let (x0, eigenvalue) = if a.perturb > 0.0 {
-        let (v, l) = with_operator(&b, flowlqr::MemoryBudget::planned(), Rightmost)?;
-        let scale = a.perturb * xw_norm;
-        (
-            tr.perturbed(
-                &(0..v.nrows())
-                    .map(|i| scale * v[(i, 0)])
-                    .collect::<Vec<_>>(),
-            ),
-            Some([l.re, l.im]),
-        )
-    } else {
-        (tr.steady(), None)
-    };
+    let (x0, eigenvalue) = initial_state(a, &b, &tr)?;
     if let Some(l) = eigenvalue {
         say(format!(
             "perturbation {:.1e} along the rightmost eigenvector (λ = {:.4} ± {:.4}i)",
@@ -133,57 +108,22 @@ pub fn run(a: &SimulateArgs) -> Result<()> {
         runs.push(("closed", Some(k)));
     }
     let steps = (a.t_end / a.dt).round().max(1.0) as u64;
-    let pb = if a.quiet {
-        ProgressBar::hidden()
-    } else {
-        let pb = ProgressBar::with_draw_target(
-            Some(steps * runs.len() as u64),
-            ProgressDrawTarget::stderr(),
-        );
-        pb.set_style(
-            ProgressStyle::with_template("{msg:12} [{bar:40}] {pos}/{len} steps, {eta} left")
-                .unwrap_or_else(|_| ProgressStyle::default_bar()),
-        );
-        pb
-    };
+    let pb = progress(a.quiet, steps * runs.len() as u64);
     let mut results = Vec::new();
     for (r, (name, kr)) in runs.iter().enumerate() {
         pb.set_message(format!("{name} loop"));
-        let t = Instant::now();
-        let mut samples: Vec<Sample> = Vec::new();
-        let mut snaps: Vec<(f64, String)> = Vec::new();
-        let mut i = 0usize;
-        let outcome = tr.run(&x0, *kr, &opts, &mut |smp, st| {
-            if a.vtu_every > 0 && i % a.vtu_every == 0 {
-                let f = format!("{name}_{:05}.vtu", i);
-                write_vtu(&asm, st, &a.out.join(&f))?;
-                snaps.push((smp.t, f));
-            }
-            samples.push(smp.clone());
-            pb.set_position(r as u64 * steps + i as u64);
-            i += 1;
-            Ok(())
-        });
-        // a run that fails mid-way (the step's Newton, a blow-up) still shows
-        // what it computed; files that could not be written stop everything
-        let failure = match outcome {
-            Ok(()) => None,
-            Err(e @ Error::Numerical(_)) if !samples.is_empty() => Some(e.to_string()),
-            Err(e) => return Err(e),
-        };
-        atomic::write_bytes(
-            &a.out.join(format!("{name}.csv")),
-            csv(&samples, s.inputs()).as_bytes(),
-        )?;
-        if !snaps.is_empty() {
-            atomic::write_bytes(&a.out.join(format!("{name}.pvd")), pvd(&snaps).as_bytes())?;
-        }
-        results.push(Run {
-            name: name.to_string(),
-            samples,
-            seconds: t.elapsed().as_secs_f64(),
-            failure,
-        });
+        let at = |i: usize| pb.set_position(r as u64 * steps + i as u64);
+        results.push(run_one(
+            a,
+            &asm,
+            &tr,
+            name,
+            &x0,
+            *kr,
+            &opts,
+            s.inputs(),
+            &at,
+        )?);
     }
     pb.finish_and_clear();
     if k.is_none() && a.out.join("closed.csv").exists() {
@@ -206,6 +146,110 @@ pub fn run(a: &SimulateArgs) -> Result<()> {
         ));
     }
     say(format!("wrote {}", a.out.display()));
+    failure_of(a, &results)
+}
+
+/// The options that no work can start without.
+fn check_args(a: &SimulateArgs) -> Result<()> {
+    if !(a.dt > 0.0 && a.dt.is_finite() && a.t_end > 0.0 && a.t_end.is_finite()) {
+        return Err(Error::Input(format!(
+            "--dt and --t-end must be positive, got {} and {}",
+            a.dt, a.t_end
+        )));
+    }
+    if !(a.perturb >= 0.0 && a.perturb.is_finite()) || a.max_newton == 0 {
+        return Err(Error::Input(format!(
+            "--perturb must be >= 0 and --max-newton >= 1, got {} and {}",
+            a.perturb, a.max_newton
+        )));
+    }
+    Ok(())
+}
+
+/// The initial state: the steady state, perturbed along the rightmost
+/// eigenvector of the linearization so that `||x0 - x_w||_M = A ||x_w||_M`
+/// (`A` = `--perturb`), with that eigenvalue.
+fn initial_state(
+    a: &SimulateArgs,
+    b: &Bundle,
+    tr: &Transient<'_>,
+) -> Result<(State, Option<[f64; 2]>)> {
+    if a.perturb <= 0.0 {
+        return Ok((tr.steady(), None));
+    }
+    let (v, l) = with_operator(b, flowlqr::MemoryBudget::planned(), Rightmost)?;
+    let scale = a.perturb * tr.steady_norm();
+    let dx: Vec<f64> = (0..v.nrows()).map(|i| scale * v[(i, 0)]).collect();
+    Ok((tr.perturbed(&dx), Some([l.re, l.im])))
+}
+
+/// The progress bar over all steps of all runs (hidden with `--quiet`).
+fn progress(quiet: bool, steps: u64) -> ProgressBar {
+    if quiet {
+        return ProgressBar::hidden();
+    }
+    let pb = ProgressBar::with_draw_target(Some(steps), ProgressDrawTarget::stderr());
+    pb.set_style(
+        ProgressStyle::with_template("{msg:12} [{bar:40}] {pos}/{len} steps, {eta} left")
+            .unwrap_or_else(|_| ProgressStyle::default_bar()),
+    );
+    pb
+}
+
+/// One run (`open`, or `closed` with the gain `k`) from `x0`: its samples
+/// in `NAME.csv` and snapshots in `NAME.pvd`, also when it fails mid-way
+/// (the step's Newton, a blow-up: the failure is recorded); files that
+/// cannot be written stop everything.
+#[allow(clippy::too_many_arguments)]
+fn run_one(
+    a: &SimulateArgs,
+    asm: &Assembled,
+    tr: &Transient<'_>,
+    name: &str,
+    x0: &State,
+    k: Option<&Mat<f64>>,
+    opts: &TransientOptions,
+    inputs: usize,
+    at: &dyn Fn(usize),
+) -> Result<Run> {
+    let t = Instant::now();
+    let mut samples: Vec<Sample> = Vec::new();
+    let mut snaps: Vec<(f64, String)> = Vec::new();
+    let mut i = 0usize;
+    let outcome = tr.run(x0, k, opts, &mut |smp, st| {
+        if a.vtu_every > 0 && i % a.vtu_every == 0 {
+            let f = format!("{name}_{:05}.vtu", i);
+            write_vtu(asm, st, &a.out.join(&f))?;
+            snaps.push((smp.t, f));
+        }
+        samples.push(smp.clone());
+        at(i);
+        i += 1;
+        Ok(())
+    });
+    let failure = match outcome {
+        Ok(()) => None,
+        Err(e @ Error::Numerical(_)) if !samples.is_empty() => Some(e.to_string()),
+        Err(e) => return Err(e),
+    };
+    atomic::write_bytes(
+        &a.out.join(format!("{name}.csv")),
+        csv(&samples, inputs).as_bytes(),
+    )?;
+    if !snaps.is_empty() {
+        atomic::write_bytes(&a.out.join(format!("{name}.pvd")), pvd(&snaps).as_bytes())?;
+    }
+    Ok(Run {
+        name: name.to_string(),
+        samples,
+        seconds: t.elapsed().as_secs_f64(),
+        failure,
+    })
+}
+
+/// The command's end: an error naming the run that stopped early, where
+/// and why, and where its samples are.
+fn failure_of(a: &SimulateArgs, results: &[Run]) -> Result<()> {
     match results.iter().find(|r| r.failure.is_some()) {
         Some(r) => Err(Error::Numerical(format!(
             "{} loop stopped at t = {:.4} of {}: {} (what it computed is in {})",
