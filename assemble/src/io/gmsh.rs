@@ -98,7 +98,23 @@ fn element_data(mesh: &Mesh, lines: &[[usize; 2]], s: &mut String) {
 /// The file contents (deterministic: the same mesh gives the same bytes).
 pub fn to_string(mesh: &Mesh, version: Version) -> String {
     let mut s = String::with_capacity(64 * (mesh.vertices.len() + mesh.triangles.len()));
-    // lines grouped by tag, in a fixed order
+    let by_tag = lines_by_tag(mesh);
+    match version {
+        Version::V22 => write_v22(mesh, &by_tag, &mut s),
+        Version::V41 => {
+            s.push_str("$MeshFormat\n4.1 0 8\n$EndMeshFormat\n");
+            physical_names(mesh, &mut s);
+            entities_v41(mesh, &by_tag, &mut s);
+            nodes_v41(mesh, &mut s);
+            let written = elements_v41(mesh, &by_tag, &mut s);
+            element_data(mesh, &written, &mut s);
+        }
+    }
+    s
+}
+
+/// The boundary edges grouped by tag, in a fixed order.
+fn lines_by_tag(mesh: &Mesh) -> BTreeMap<Tag, Vec<[usize; 2]>> {
     let mut by_tag: BTreeMap<Tag, Vec<[usize; 2]>> = BTreeMap::new();
     for (e, t) in &mesh.boundary {
         by_tag.entry(*t).or_default().push(*e);
@@ -106,129 +122,143 @@ pub fn to_string(mesh: &Mesh, version: Version) -> String {
     for edges in by_tag.values_mut() {
         edges.sort_by_key(|e| (e[0].min(e[1]), e[0].max(e[1])));
     }
-    match version {
-        Version::V22 => {
-            s.push_str("$MeshFormat\n2.2 0 8\n$EndMeshFormat\n");
-            physical_names(mesh, &mut s);
-            let _ = writeln!(s, "$Nodes\n{}", mesh.vertices.len());
-            for (i, p) in mesh.vertices.iter().enumerate() {
-                let _ = writeln!(s, "{} {} {} 0", i + 1, p[0], p[1]);
-            }
-            s.push_str("$EndNodes\n");
-            // a control line is written once per group (2.2 has one physical tag per element)
-            let nlines: usize = by_tag.iter().map(|(t, e)| e.len() * groups(t).len()).sum();
-            let _ = writeln!(s, "$Elements\n{}", nlines + mesh.triangles.len());
-            let mut id = 1;
-            for (t, edges) in &by_tag {
-                for g in groups(t) {
-                    for e in edges {
-                        let _ = writeln!(s, "{id} 1 2 {g} {g} {} {}", e[0] + 1, e[1] + 1);
-                        id += 1;
-                    }
-                }
-            }
-            // the elementary tag of a triangle is 1 + its generation, which
-            // meshio (gmsh:geometrical) and Gmsh show; meshio 5.3 cannot read
-            // $ElementData from a 2.2 file with several element types (it
-            // splits the values by the length of its (type, cells) tuples,
-            // also in files it writes itself), so the generation travels in
-            // a section of our own that Gmsh and meshio skip
-            let first = id;
-            for (t, g) in mesh.triangles.iter().zip(&mesh.generation) {
-                let _ = writeln!(
-                    s,
-                    "{id} 2 2 {DOMAIN_TAG} {} {} {} {}",
-                    1 + g,
-                    t[0] + 1,
-                    t[1] + 1,
-                    t[2] + 1
-                );
+    by_tag
+}
+
+/// The whole file in the format 2.2.
+fn write_v22(mesh: &Mesh, by_tag: &BTreeMap<Tag, Vec<[usize; 2]>>, s: &mut String) {
+    s.push_str("$MeshFormat\n2.2 0 8\n$EndMeshFormat\n");
+    physical_names(mesh, s);
+    let _ = writeln!(s, "$Nodes\n{}", mesh.vertices.len());
+    for (i, p) in mesh.vertices.iter().enumerate() {
+        let _ = writeln!(s, "{} {} {} 0", i + 1, p[0], p[1]);
+    }
+    s.push_str("$EndNodes\n");
+    // a control line is written once per group (2.2 has one physical tag per element)
+    let nlines: usize = by_tag.iter().map(|(t, e)| e.len() * groups(t).len()).sum();
+    let _ = writeln!(s, "$Elements\n{}", nlines + mesh.triangles.len());
+    let mut id = 1;
+    for (t, edges) in by_tag {
+        for g in groups(t) {
+            for e in edges {
+                let _ = writeln!(s, "{id} 1 2 {g} {g} {} {}", e[0] + 1, e[1] + 1);
                 id += 1;
             }
-            s.push_str("$EndElements\n");
-            let _ = writeln!(s, "$FlowlqrGeneration\n{}", mesh.triangles.len());
-            for (t, g) in mesh.generation.iter().enumerate() {
-                let _ = writeln!(s, "{} {g}", first + t);
-            }
-            s.push_str("$EndFlowlqrGeneration\n");
-        }
-        Version::V41 => {
-            s.push_str("$MeshFormat\n4.1 0 8\n$EndMeshFormat\n");
-            physical_names(mesh, &mut s);
-            let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
-            for p in &mesh.vertices {
-                for d in 0..2 {
-                    lo[d] = lo[d].min(p[d]);
-                    hi[d] = hi[d].max(p[d]);
-                }
-            }
-            let _ = writeln!(s, "$Entities\n0 {} 1 0", by_tag.len());
-            for (c, (t, edges)) in by_tag.iter().enumerate() {
-                let (mut a, mut b) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
-                for e in edges {
-                    for &v in e {
-                        for d in 0..2 {
-                            a[d] = a[d].min(mesh.vertices[v][d]);
-                            b[d] = b[d].max(mesh.vertices[v][d]);
-                        }
-                    }
-                }
-                let g = groups(t);
-                let gs: Vec<String> = g.iter().map(|x| x.to_string()).collect();
-                let _ = writeln!(
-                    s,
-                    "{} {} {} 0 {} {} 0 {} {} 0",
-                    c + 1,
-                    a[0],
-                    a[1],
-                    b[0],
-                    b[1],
-                    g.len(),
-                    gs.join(" ")
-                );
-            }
-            let curves: Vec<String> = (1..=by_tag.len()).map(|c| c.to_string()).collect();
-            let _ = writeln!(
-                s,
-                "1 {} {} 0 {} {} 0 1 {DOMAIN_TAG} {} {}\n$EndEntities",
-                lo[0],
-                lo[1],
-                hi[0],
-                hi[1],
-                curves.len(),
-                curves.join(" ")
-            );
-            let n = mesh.vertices.len();
-            let _ = writeln!(s, "$Nodes\n1 {n} 1 {n}\n2 1 0 {n}");
-            for i in 0..n {
-                let _ = writeln!(s, "{}", i + 1);
-            }
-            for p in &mesh.vertices {
-                let _ = writeln!(s, "{} {} 0", p[0], p[1]);
-            }
-            s.push_str("$EndNodes\n");
-            let ne = mesh.boundary.len() + mesh.triangles.len();
-            let _ = writeln!(s, "$Elements\n{} {ne} 1 {ne}", by_tag.len() + 1);
-            let mut id = 1;
-            let mut written = Vec::with_capacity(mesh.boundary.len());
-            for (c, (_, edges)) in by_tag.iter().enumerate() {
-                let _ = writeln!(s, "1 {} 1 {}", c + 1, edges.len());
-                for e in edges {
-                    let _ = writeln!(s, "{id} {} {}", e[0] + 1, e[1] + 1);
-                    written.push(*e);
-                    id += 1;
-                }
-            }
-            let _ = writeln!(s, "2 1 2 {}", mesh.triangles.len());
-            for t in &mesh.triangles {
-                let _ = writeln!(s, "{id} {} {} {}", t[0] + 1, t[1] + 1, t[2] + 1);
-                id += 1;
-            }
-            s.push_str("$EndElements\n");
-            element_data(mesh, &written, &mut s);
         }
     }
-    s
+    // the elementary tag of a triangle is 1 + its generation, which
+    // meshio (gmsh:geometrical) and Gmsh show; meshio 5.3 cannot read
+    // $ElementData from a 2.2 file with several element types (it
+    // splits the values by the length of its (type, cells) tuples,
+    // also in files it writes itself), so the generation travels in
+    // a section of our own that Gmsh and meshio skip
+    let first = id;
+    for (t, g) in mesh.triangles.iter().zip(&mesh.generation) {
+        let _ = writeln!(
+            s,
+            "{id} 2 2 {DOMAIN_TAG} {} {} {} {}",
+            1 + g,
+            t[0] + 1,
+            t[1] + 1,
+            t[2] + 1
+        );
+        id += 1;
+    }
+    s.push_str("$EndElements\n");
+    let _ = writeln!(s, "$FlowlqrGeneration\n{}", mesh.triangles.len());
+    for (t, g) in mesh.generation.iter().enumerate() {
+        let _ = writeln!(s, "{} {g}", first + t);
+    }
+    s.push_str("$EndFlowlqrGeneration\n");
+}
+
+/// `$Entities` of a 4.1 file: one curve per tag (with its bounding box and
+/// physical groups) and the surface.
+fn entities_v41(mesh: &Mesh, by_tag: &BTreeMap<Tag, Vec<[usize; 2]>>, s: &mut String) {
+    let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
+    for p in &mesh.vertices {
+        for d in 0..2 {
+            lo[d] = lo[d].min(p[d]);
+            hi[d] = hi[d].max(p[d]);
+        }
+    }
+    let _ = writeln!(s, "$Entities\n0 {} 1 0", by_tag.len());
+    for (c, (t, edges)) in by_tag.iter().enumerate() {
+        let (mut a, mut b) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
+        for e in edges {
+            for &v in e {
+                for d in 0..2 {
+                    a[d] = a[d].min(mesh.vertices[v][d]);
+                    b[d] = b[d].max(mesh.vertices[v][d]);
+                }
+            }
+        }
+        let g = groups(t);
+        let gs: Vec<String> = g.iter().map(|x| x.to_string()).collect();
+        let _ = writeln!(
+            s,
+            "{} {} {} 0 {} {} 0 {} {} 0",
+            c + 1,
+            a[0],
+            a[1],
+            b[0],
+            b[1],
+            g.len(),
+            gs.join(" ")
+        );
+    }
+    let curves: Vec<String> = (1..=by_tag.len()).map(|c| c.to_string()).collect();
+    let _ = writeln!(
+        s,
+        "1 {} {} 0 {} {} 0 1 {DOMAIN_TAG} {} {}\n$EndEntities",
+        lo[0],
+        lo[1],
+        hi[0],
+        hi[1],
+        curves.len(),
+        curves.join(" ")
+    );
+}
+
+/// `$Nodes` of a 4.1 file: one block on the surface.
+fn nodes_v41(mesh: &Mesh, s: &mut String) {
+    let n = mesh.vertices.len();
+    let _ = writeln!(s, "$Nodes\n1 {n} 1 {n}\n2 1 0 {n}");
+    for i in 0..n {
+        let _ = writeln!(s, "{}", i + 1);
+    }
+    for p in &mesh.vertices {
+        let _ = writeln!(s, "{} {} 0", p[0], p[1]);
+    }
+    s.push_str("$EndNodes\n");
+}
+
+/// `$Elements` of a 4.1 file: a block of lines per curve, then the
+/// triangles; returns the edges in the order written.
+fn elements_v41(
+    mesh: &Mesh,
+    by_tag: &BTreeMap<Tag, Vec<[usize; 2]>>,
+    s: &mut String,
+) -> Vec<[usize; 2]> {
+    let ne = mesh.boundary.len() + mesh.triangles.len();
+    let _ = writeln!(s, "$Elements\n{} {ne} 1 {ne}", by_tag.len() + 1);
+    let mut id = 1;
+    let mut written = Vec::with_capacity(mesh.boundary.len());
+    for (c, (_, edges)) in by_tag.iter().enumerate() {
+        let _ = writeln!(s, "1 {} 1 {}", c + 1, edges.len());
+        for e in edges {
+            let _ = writeln!(s, "{id} {} {}", e[0] + 1, e[1] + 1);
+            written.push(*e);
+            id += 1;
+        }
+    }
+    let _ = writeln!(s, "2 1 2 {}", mesh.triangles.len());
+    for t in &mesh.triangles {
+        let _ = writeln!(s, "{id} {} {} {}", t[0] + 1, t[1] + 1, t[2] + 1);
+        id += 1;
+    }
+    s.push_str("$EndElements\n");
+    written
 }
 
 /// Write atomically.
@@ -647,11 +677,18 @@ fn build(path: &Path, raw: Raw) -> Result<Mesh> {
     if raw.triangles.is_empty() {
         return Err(input("no triangles (2-D elements of type 2)".into()));
     }
-    let mut node_index: BTreeMap<u64, [f64; 2]> = BTreeMap::new();
-    for (t, p) in &raw.nodes {
-        node_index.insert(*t, *p);
-    }
-    // vertices: nodes used by triangles, in the order of their tags
+    let (vertices, used) = used_vertices(path, &raw)?;
+    let (triangles, generation) = oriented_triangles(path, &raw, &used, &vertices)?;
+    let directed = directed_edges(&triangles);
+    let groups = line_groups(path, &raw, &used, &directed)?;
+    let boundary = tagged_boundary(path, &directed, &groups, &vertices)?;
+    Mesh::new(vertices, triangles, generation, boundary).map_err(|e| input(e.to_string()))
+}
+
+/// Vertices: the nodes that triangles use, in the order of their tags, and
+/// each such tag's vertex index.
+fn used_vertices(path: &Path, raw: &Raw) -> Result<(Vec<[f64; 2]>, BTreeMap<u64, usize>)> {
+    let node_index: BTreeMap<u64, [f64; 2]> = raw.nodes.iter().copied().collect();
     let mut used: BTreeMap<u64, usize> = BTreeMap::new();
     for (_, tri, line) in &raw.triangles {
         for n in tri {
@@ -670,6 +707,17 @@ fn build(path: &Path, raw: Raw) -> Result<Mesh> {
         *slot = k;
         vertices.push(node_index[n]);
     }
+    Ok((vertices, used))
+}
+
+/// The triangles, counter-clockwise (a clockwise one is turned), and their
+/// refinement generations; a degenerate one is an error at its line.
+fn oriented_triangles(
+    path: &Path,
+    raw: &Raw,
+    used: &BTreeMap<u64, usize>,
+    vertices: &[[f64; 2]],
+) -> Result<(Vec<[usize; 3]>, Vec<u32>)> {
     let mut triangles = Vec::with_capacity(raw.triangles.len());
     let mut generation = Vec::with_capacity(raw.triangles.len());
     for (tag, tri, line) in &raw.triangles {
@@ -684,28 +732,49 @@ fn build(path: &Path, raw: Raw) -> Result<Mesh> {
         triangles.push(t);
         generation.push(raw.generation.get(tag).copied().unwrap_or(0));
     }
-    // boundary edges of the triangulation, with orientation (domain on the left)
+    Ok((triangles, generation))
+}
+
+/// Every edge of the triangulation with its orientation in the first
+/// triangle that has it (domain on the left) and how many triangles share
+/// it (1: a boundary edge).
+fn directed_edges(triangles: &[[usize; 3]]) -> EdgeMap<(usize, usize, u8)> {
     let mut directed: EdgeMap<(usize, usize, u8)> = EdgeMap::default();
-    for t in &triangles {
+    for t in triangles {
         for i in 0..3 {
             let (a, b) = (t[i], t[(i + 1) % 3]);
             directed.entry(key(a, b)).or_insert((a, b, 0)).2 += 1;
         }
     }
-    // tags of the lines
+    directed
+}
+
+/// Per boundary edge of the line elements: its boundary kind, its control
+/// segment and the line it was read from. Lines off the boundary, unnamed
+/// or unknown groups and an edge in two kinds are errors at their line.
+fn line_groups(
+    path: &Path,
+    raw: &Raw,
+    used: &BTreeMap<u64, usize>,
+    directed: &EdgeMap<(usize, usize, u8)>,
+) -> Result<EdgeMap<(Option<Boundary>, Option<u16>, usize)>> {
     let mut kind: EdgeMap<(Option<Boundary>, Option<u16>, usize)> = EdgeMap::default();
     if raw.names.is_empty() && !raw.lines.is_empty() {
-        return Err(input(
-            "no $PhysicalNames: boundary lines must be in physical groups named inflow, wall, outflow, obstacle (control1, ... for control segments)".into(),
-        ));
+        return Err(Error::Input(format!(
+            "{}: no $PhysicalNames: boundary lines must be in physical groups named inflow, wall, outflow, obstacle (control1, ... for control segments)",
+            path.display()
+        )));
     }
     for (nodes, phys, line) in &raw.lines {
-        let (Some(&a), Some(&b)) = (used.get(&nodes[0]), used.get(&nodes[1])) else {
-            return Err(Error::parse(
+        let off = || {
+            Error::parse(
                 path,
                 *line,
                 "line element is not on an edge of the triangles",
-            ));
+            )
+        };
+        let (Some(&a), Some(&b)) = (used.get(&nodes[0]), used.get(&nodes[1])) else {
+            return Err(off());
         };
         match directed.get(&key(a, b)) {
             Some(&(_, _, 1)) => {}
@@ -716,13 +785,7 @@ fn build(path: &Path, raw: Raw) -> Result<Mesh> {
                     "line element on an interior edge; boundary groups must lie on the boundary",
                 ))
             }
-            None => {
-                return Err(Error::parse(
-                    path,
-                    *line,
-                    "line element is not on an edge of the triangles",
-                ))
-            }
+            None => return Err(off()),
         }
         let entry = kind.entry(key(a, b)).or_insert((None, None, *line));
         for p in phys {
@@ -745,12 +808,7 @@ fn build(path: &Path, raw: Raw) -> Result<Mesh> {
                     ));
                 }
                 entry.0 = Some(bk);
-            } else if let Some(k) = name
-                .to_ascii_lowercase()
-                .strip_prefix("control")
-                .and_then(|s| s.parse::<u16>().ok())
-                .filter(|&k| k >= 1)
-            {
+            } else if let Some(k) = control_number(name) {
                 entry.1 = Some(k);
             } else {
                 return Err(Error::parse(
@@ -761,6 +819,25 @@ fn build(path: &Path, raw: Raw) -> Result<Mesh> {
             }
         }
     }
+    Ok(kind)
+}
+
+/// `k` for a group named `controlK` (`K >= 1`, any case).
+fn control_number(name: &str) -> Option<u16> {
+    name.to_ascii_lowercase()
+        .strip_prefix("control")
+        .and_then(|s| s.parse::<u16>().ok())
+        .filter(|&k| k >= 1)
+}
+
+/// The boundary edges with their tags, sorted; an edge in no group (or in
+/// a control segment only) is an error naming it.
+fn tagged_boundary(
+    path: &Path,
+    directed: &EdgeMap<(usize, usize, u8)>,
+    groups: &EdgeMap<(Option<Boundary>, Option<u16>, usize)>,
+    vertices: &[[f64; 2]],
+) -> Result<Vec<([usize; 2], Tag)>> {
     let mut boundary = Vec::new();
     let mut missing = 0usize;
     let mut example = None;
@@ -771,7 +848,7 @@ fn build(path: &Path, raw: Raw) -> Result<Mesh> {
         .collect();
     edges.sort_unstable();
     for (a, b) in edges {
-        match kind.get(&key(a, b)) {
+        match groups.get(&key(a, b)) {
             Some(&(Some(k), control, _)) => boundary.push(([a, b], Tag { kind: k, control })),
             Some(&(None, Some(_), line)) => return Err(Error::parse(
                 path,
@@ -785,10 +862,11 @@ fn build(path: &Path, raw: Raw) -> Result<Mesh> {
         }
     }
     if let Some((p, q)) = example {
-        return Err(input(format!(
-            "{missing} boundary edges are in no physical group (inflow, wall, outflow, obstacle), e.g. ({}, {}) - ({}, {})",
+        return Err(Error::Input(format!(
+            "{}: {missing} boundary edges are in no physical group (inflow, wall, outflow, obstacle), e.g. ({}, {}) - ({}, {})",
+            path.display(),
             p[0], p[1], q[0], q[1]
         )));
     }
-    Mesh::new(vertices, triangles, generation, boundary).map_err(|e| input(e.to_string()))
+    Ok(boundary)
 }
