@@ -862,6 +862,34 @@ fn write_results(
         .unwrap_or_default();
     let fig = page_dir.join("figures");
     atomic::create_dir(&fig)?;
+    let figs2 = fig2_figures(study, runs, &fig)?;
+    if let Some(a) = &study.adi_study {
+        fig3_figures(a, adi, &fig)?;
+    }
+    let found = findings(study, runs, adi);
+    let page = render(
+        study,
+        path,
+        asm_info,
+        runs,
+        adi,
+        &figs2,
+        reuse.clone(),
+        &found,
+        seconds,
+        jobs,
+    );
+    atomic::write_bytes(page_path, page.as_bytes())?;
+    let summary = summary_json(path, &found, runs, adi, reuse, seconds, jobs);
+    atomic::write_bytes(
+        &out.join("study.json"),
+        (serde_json::to_string_pretty(&summary).unwrap() + "\n").as_bytes(),
+    )
+}
+
+/// Fig. 2 per λ (relative change of K per Newton step, one curve per set)
+/// in `fig`; the λ and file name of each.
+fn fig2_figures(study: &Study, runs: &[Run], fig: &Path) -> Result<Vec<(f64, String)>> {
     let mut figs2 = Vec::new();
     for &l in &study.lambdas {
         let series: Vec<Series> = study
@@ -893,76 +921,79 @@ fn write_results(
             "||K_m - K_(m-1)||_F / ||K_m||_F",
             &series,
         );
-        write_figure(&fig, &name, &f)?;
+        write_figure(fig, &name, &f)?;
         figs2.push((l, format!("{name}.svg")));
     }
-    if let Some(a) = &study.adi_study {
-        // relative change of K and, as a second curve per tolerance, the
-        // normalized Riccati residual, which levels off at about tol_ADI
-        let mut series: Vec<Series> = Vec::new();
-        for r in adi {
-            for (what, v) in [("change", &r.rel_change), ("residual", &r.residual)] {
-                series.push(Series {
-                    label: format!("{what}, tol_ADI {:e}", r.adi_tol),
-                    points: v
-                        .iter()
-                        .enumerate()
-                        .map(|(i, &v)| ((i + 1) as f64, v))
-                        .collect(),
-                });
-            }
+    Ok(figs2)
+}
+
+/// Fig. 3a (relative change and residual per tol_ADI) and Fig. 3b (ADI
+/// steps per Newton step) of the ADI study in `fig`.
+fn fig3_figures(a: &AdiStudy, adi: &[Run], fig: &Path) -> Result<()> {
+    // relative change of K and, as a second curve per tolerance, the
+    // normalized Riccati residual, which levels off at about tol_ADI
+    let mut series: Vec<Series> = Vec::new();
+    for r in adi {
+        for (what, v) in [("change", &r.rel_change), ("residual", &r.residual)] {
+            series.push(Series {
+                label: format!("{what}, tol_ADI {:e}", r.adi_tol),
+                points: v
+                    .iter()
+                    .enumerate()
+                    .map(|(i, &v)| ((i + 1) as f64, v))
+                    .collect(),
+            });
         }
-        let f = log_figure(
-            &format!(
-                "Set {}, λ = {}: rel. change of K and residual per tol_ADI",
-                a.set,
-                fmt_l(a.lambda)
-            ),
-            "Newton step m",
-            "rel. change of K; normalized residual",
-            &series,
-        );
-        write_figure(&fig, "fig3a_adi_tol", &f)?;
-        let maxn = adi.iter().map(|r| r.newton_steps()).max().unwrap_or(0);
-        let cats: Vec<String> = (1..=maxn).map(|m| m.to_string()).collect();
-        let bars: Vec<(String, Vec<f64>)> = adi
-            .iter()
-            .map(|r| {
-                (
-                    format!("tol_ADI = {:e}", r.adi_tol),
-                    r.adi_steps.iter().map(|&x| x as f64).collect(),
-                )
-            })
-            .collect();
-        let f = bar_figure(
-            &format!(
-                "Set {}, λ = {}: ADI steps per Newton step (lines: means)",
-                a.set,
-                fmt_l(a.lambda)
-            ),
-            "Newton step m",
-            "ADI steps",
-            &cats,
-            &bars,
-            true,
-        );
-        write_figure(&fig, "fig3b_adi_steps", &f)?;
     }
-    let found = findings(study, runs, adi);
-    let page = render(
-        study,
-        path,
-        asm_info,
-        runs,
-        adi,
-        &figs2,
-        reuse.clone(),
-        &found,
-        seconds,
-        jobs,
+    let f = log_figure(
+        &format!(
+            "Set {}, λ = {}: rel. change of K and residual per tol_ADI",
+            a.set,
+            fmt_l(a.lambda)
+        ),
+        "Newton step m",
+        "rel. change of K; normalized residual",
+        &series,
     );
-    atomic::write_bytes(page_path, page.as_bytes())?;
-    let summary = serde_json::json!({
+    write_figure(fig, "fig3a_adi_tol", &f)?;
+    let maxn = adi.iter().map(|r| r.newton_steps()).max().unwrap_or(0);
+    let cats: Vec<String> = (1..=maxn).map(|m| m.to_string()).collect();
+    let bars: Vec<(String, Vec<f64>)> = adi
+        .iter()
+        .map(|r| {
+            (
+                format!("tol_ADI = {:e}", r.adi_tol),
+                r.adi_steps.iter().map(|&x| x as f64).collect(),
+            )
+        })
+        .collect();
+    let f = bar_figure(
+        &format!(
+            "Set {}, λ = {}: ADI steps per Newton step (lines: means)",
+            a.set,
+            fmt_l(a.lambda)
+        ),
+        "Newton step m",
+        "ADI steps",
+        &cats,
+        &bars,
+        true,
+    );
+    write_figure(fig, "fig3b_adi_steps", &f)?;
+    Ok(())
+}
+
+/// `study.json`: the findings, every run in brief, the reuse comparison.
+fn summary_json(
+    path: &Path,
+    found: &[Finding],
+    runs: &[Run],
+    adi: &[Run],
+    reuse: &Option<(String, f64, f64)>,
+    seconds: f64,
+    jobs: usize,
+) -> Value {
+    serde_json::json!({
         "study": path.display().to_string(),
         "findings": found.iter().map(|f| serde_json::json!({"claim": f.claim, "holds": f.applicable.then_some(f.holds), "applicable": f.applicable, "evidence": f.evidence})).collect::<Vec<_>>(),
         "runs": runs.iter().chain(adi).map(|r| serde_json::json!({
@@ -972,11 +1003,7 @@ fn write_results(
         "reuse": reuse.as_ref().map(|(s, m, sep)| serde_json::json!({"set": s, "one_call_seconds": m, "separate_seconds": sep})),
         "seconds": seconds,
         "jobs": jobs,
-    });
-    atomic::write_bytes(
-        &out.join("study.json"),
-        (serde_json::to_string_pretty(&summary).unwrap() + "\n").as_bytes(),
-    )
+    })
 }
 
 #[allow(clippy::too_many_arguments)]
@@ -993,6 +1020,25 @@ fn render(
     jobs: usize,
 ) -> String {
     let mut s = String::new();
+    page_head(&mut s, study, path, seconds, jobs);
+    sizes_section(&mut s, study, asm);
+    fig2_section(&mut s, figs2);
+    runs_section(&mut s, runs, adi);
+    if let Some(a) = &study.adi_study {
+        fig3_section(&mut s, a, adi);
+    }
+    if let Some(reuse) = reuse {
+        reuse_section(&mut s, study, reuse);
+    }
+    findings_section(&mut s, found);
+    if !study.notes.is_empty() {
+        let _ = writeln!(s, "## Discussion\n\n{}\n", study.notes.trim());
+    }
+    s
+}
+
+/// The title and how the page was made.
+fn page_head(s: &mut String, study: &Study, path: &Path, seconds: f64, jobs: usize) {
     let title = if study.title.is_empty() {
         "Numerical study"
     } else {
@@ -1011,6 +1057,10 @@ fn render(
             "one program at a time".into()
         }
     );
+}
+
+/// "Sets and sizes": per set its parameters, sizes, functionals and assembly cost.
+fn sizes_section(s: &mut String, study: &Study, asm: &[(String, Value, f64)]) {
     let _ = writeln!(s, "## Sets and sizes\n\nMesh level `{}`; tol_Newton = {:e}, tol_ADI = {:e}, heuristic Penzl shifts.\n", study.level, study.newton_tol, study.adi_tol);
     let _ = writeln!(s, "| set | Re | Sc | Re·Sc | nv | np | nc | q | drag | lift | assemble s | peak MiB |\n| --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: | ---: |");
     for (name, man, ta) in asm {
@@ -1030,6 +1080,10 @@ fn render(
             man["peak_rss_bytes"].as_f64().unwrap_or(0.0) / 1048576.0
         );
     }
+}
+
+/// "Fig. 2": the figure per λ.
+fn fig2_section(s: &mut String, figs2: &[(f64, String)]) {
     let _ = writeln!(
         s,
         "\n## Fig. 2: relative change of K over the Newton steps\n"
@@ -1037,6 +1091,10 @@ fn render(
     for (l, f) in figs2 {
         let _ = writeln!(s, "![Fig. 2, λ = {}](figures/{f})\n", fmt_l(*l));
     }
+}
+
+/// "Runs": every solve with its status, steps, verdict, times and memory.
+fn runs_section(s: &mut String, runs: &[Run], adi: &[Run]) {
     let _ = writeln!(s, "## Runs\n\n| run | set | λ | tol_ADI | status | Newton | ADI total | ADI avg | final rel. change | final residual | closed loop | shifts s | factor s | solves s | spectra s | total s | peak MiB |\n| --- | --- | ---: | ---: | --- | ---: | ---: | ---: | ---: | ---: | --- | ---: | ---: | ---: | ---: | ---: | ---: |");
     let kinds = runs
         .iter()
@@ -1074,39 +1132,47 @@ fn render(
         );
     }
     let _ = writeln!(s, "\nWith several λ in one call the reports share the process: their times are per λ, the peak memory is the process's.\n");
-    if let Some(a) = &study.adi_study {
+}
+
+/// "Fig. 3": the ADI study's figures and table.
+fn fig3_section(s: &mut String, a: &AdiStudy, adi: &[Run]) {
+    let _ = writeln!(
+        s,
+        "## Fig. 3: Set {}, λ = {}, tol_ADI in {:?}\n",
+        a.set,
+        fmt_l(a.lambda),
+        a.adi_tols
+    );
+    let _ = writeln!(
+        s,
+        "![Fig. 3a](figures/fig3a_adi_tol.svg)\n\n![Fig. 3b](figures/fig3b_adi_steps.svg)\n"
+    );
+    let _ = writeln!(s, "| tol_ADI | Newton steps | ADI steps per Newton step | average |\n| ---: | ---: | --- | ---: |");
+    for r in adi {
         let _ = writeln!(
             s,
-            "## Fig. 3: Set {}, λ = {}, tol_ADI in {:?}\n",
-            a.set,
-            fmt_l(a.lambda),
-            a.adi_tols
-        );
-        let _ = writeln!(
-            s,
-            "![Fig. 3a](figures/fig3a_adi_tol.svg)\n\n![Fig. 3b](figures/fig3b_adi_steps.svg)\n"
-        );
-        let _ = writeln!(s, "| tol_ADI | Newton steps | ADI steps per Newton step | average |\n| ---: | ---: | --- | ---: |");
-        for r in adi {
-            let _ = writeln!(
-                s,
-                "| {:e} | {} | {:?} | {:.1} |",
-                r.adi_tol,
-                r.newton_steps(),
-                r.adi_steps,
-                r.adi_total() as f64 / r.newton_steps().max(1) as f64
-            );
-        }
-        s.push('\n');
-    }
-    if let Some((name, one, sep)) = reuse {
-        let _ = writeln!(
-            s,
-            "## Reuse across λ\n\nSet {name}: `solve --lambda {}` in one call took {one:.1} s, one call per λ {sep:.1} s in all (ratio {:.2}): the factorizations and the shifts are computed once.\n",
-            study.lambdas.iter().map(|l| fmt_l(*l)).collect::<Vec<_>>().join(","),
-            sep / one.max(1e-9)
+            "| {:e} | {} | {:?} | {:.1} |",
+            r.adi_tol,
+            r.newton_steps(),
+            r.adi_steps,
+            r.adi_total() as f64 / r.newton_steps().max(1) as f64
         );
     }
+    s.push('\n');
+}
+
+/// "Reuse across λ": one call for all λ against one call per λ.
+fn reuse_section(s: &mut String, study: &Study, (name, one, sep): (String, f64, f64)) {
+    let _ = writeln!(
+        s,
+        "## Reuse across λ\n\nSet {name}: `solve --lambda {}` in one call took {one:.1} s, one call per λ {sep:.1} s in all (ratio {:.2}): the factorizations and the shifts are computed once.\n",
+        study.lambdas.iter().map(|l| fmt_l(*l)).collect::<Vec<_>>().join(","),
+        sep / one.max(1e-9)
+    );
+}
+
+/// "The paper's findings on our numbers".
+fn findings_section(s: &mut String, found: &[Finding]) {
     let _ = writeln!(s, "## The paper's findings on our numbers\n\n| finding | ours | evidence |\n| --- | --- | --- |");
     for f in found {
         let _ = writeln!(
@@ -1124,10 +1190,6 @@ fn render(
         );
     }
     s.push('\n');
-    if !study.notes.is_empty() {
-        let _ = writeln!(s, "## Discussion\n\n{}\n", study.notes.trim());
-    }
-    s
 }
 
 #[cfg(test)]
