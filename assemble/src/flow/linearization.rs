@@ -298,22 +298,7 @@ pub fn assemble(
 ) -> Result<Assembled> {
     params.validate()?;
     let space = Space::new(mesh);
-    if !space
-        .mesh
-        .boundary
-        .iter()
-        .any(|(_, t)| t.kind == Boundary::Obstacle)
-    {
-        return Err(Error::Input("the mesh has no obstacle boundary Γ_r (physical group `obstacle`): the output is the flux through it".into()));
-    }
-    if !space
-        .mesh
-        .boundary
-        .iter()
-        .any(|(_, t)| t.kind == Boundary::Outflow || t.control.is_some())
-    {
-        return Err(Error::Input("the mesh has no outflow boundary (physical group `outflow`) and no control segment: with velocity prescribed on the whole boundary the pressure is fixed only up to a constant and G is rank deficient".into()));
-    }
+    check_boundary(&space)?;
     let rd = ReactorData::new(&space, params);
     let m = &space.mesh;
     let robin = |t: &Tag, a: usize, b: usize, s: f64, _x: [f64; 2]| rd.robin(m, t, a, b, s);
@@ -325,28 +310,16 @@ pub fn assemble(
         force: None,
         traction: None,
     };
+    // the steady state: flow, then concentration
     let t0 = std::time::Instant::now();
     let ubc = rd.velocity_bc(&space);
     let flow = solve_flow(&space, &data, &ubc, &params.steady, log)?;
     let kappa = params.kappa();
-    // concentration: h_in on Γ_in, 0 on Γ_r (a vertex on both takes 0)
-    let mut cbc = vec![0.0; space.nvert()];
-    for ([a, b], tag) in &space.mesh.boundary {
-        if tag.kind == Boundary::Inflow {
-            cbc[*a] = params.h_in;
-            cbc[*b] = params.h_in;
-        }
-    }
-    for ([a, b], tag) in &space.mesh.boundary {
-        if tag.kind == Boundary::Obstacle {
-            cbc[*a] = 0.0;
-            cbc[*b] = 0.0;
-        }
-    }
     let zero = vec![0.0; space.nvert()];
+    let cbc = concentration_bc(&space, params.h_in);
     let (cw, conc_residual) = solve_concentration(&space, kappa, &flow.u, &cbc, &zero)?;
     let time_steady = t0.elapsed().as_secs_f64();
-
+    // the linearization around it
     let t1 = std::time::Instant::now();
     let (nvf, ncf, np) = (
         space.vel_free_list.len(),
@@ -376,35 +349,7 @@ pub fn assemble(
     };
     let loads = control_loads(&space, params.penalty, controls, &gk);
     let bz = dense_cols(&space.vel_free_list, &loads, nvf);
-    // output row: sums of the Γ_r rows
-    let (gr, _) = obstacle_nodes(&space);
-    let mut on_gr = vec![false; np];
-    for &i in &gr {
-        on_gr[i] = true;
-    }
-    let mut cc = Mat::<f64>::zeros(1, ncf);
-    for k in 0..op1.vals.len() {
-        if on_gr[op1.rows[k]] {
-            let j = space.conc_free[op1.cols[k]];
-            if j != usize::MAX {
-                cc[(0, j)] += op1.vals[k] / kappa;
-            }
-        }
-    }
-    let mut cz = Mat::<f64>::zeros(1, nvf);
-    for k in 0..rw_full.vals.len() {
-        if on_gr[rw_full.rows[k]] {
-            let j = space.vel_free[rw_full.cols[k]];
-            if j != usize::MAX {
-                cz[(0, j)] += rw_full.vals[k] / kappa;
-            }
-        }
-    }
-    let q = {
-        let nv = space.nvert();
-        let ac_c = mul(&op1.csc(nv, nv), &cw);
-        gr.iter().map(|&i| ac_c[i]).sum::<f64>() / kappa
-    };
+    let (cz, cc, q) = flux_output(&space, &op1, &rw_full, &cw, kappa);
     let (drag, lift) = forces(&space, &data, &flow);
     check_rank(&mz, &g)?;
     let time_linearization = t1.elapsed().as_secs_f64();
@@ -430,6 +375,83 @@ pub fn assemble(
         time_linearization,
         space,
     })
+}
+
+/// The boundary the reactor's model needs: an obstacle Γ_r (the output is
+/// the flux through it) and an outflow or a control segment (otherwise the
+/// pressure is fixed only up to a constant).
+fn check_boundary(space: &Space) -> Result<()> {
+    let has = |f: &dyn Fn(&Tag) -> bool| space.mesh.boundary.iter().any(|(_, t)| f(t));
+    if !has(&|t| t.kind == Boundary::Obstacle) {
+        return Err(Error::Input("the mesh has no obstacle boundary Γ_r (physical group `obstacle`): the output is the flux through it".into()));
+    }
+    if !has(&|t| t.kind == Boundary::Outflow || t.control.is_some()) {
+        return Err(Error::Input("the mesh has no outflow boundary (physical group `outflow`) and no control segment: with velocity prescribed on the whole boundary the pressure is fixed only up to a constant and G is rank deficient".into()));
+    }
+    Ok(())
+}
+
+/// The concentration's Dirichlet values on the vertices: `h_in` on Γ_in,
+/// 0 on Γ_r (a vertex on both takes 0), 0 (unused) elsewhere.
+fn concentration_bc(space: &Space, h_in: f64) -> Vec<f64> {
+    let mut cbc = vec![0.0; space.nvert()];
+    for ([a, b], tag) in &space.mesh.boundary {
+        if tag.kind == Boundary::Inflow {
+            cbc[*a] = h_in;
+            cbc[*b] = h_in;
+        }
+    }
+    for ([a, b], tag) in &space.mesh.boundary {
+        if tag.kind == Boundary::Obstacle {
+            cbc[*a] = 0.0;
+            cbc[*b] = 0.0;
+        }
+    }
+    cbc
+}
+
+/// The output, the species' flux through Γ_r (the sums of the Γ_r rows of
+/// the concentration operator `op1` and of the coupling `rw_full`, over
+/// κ): its rows `Cz`, `Cc` on the free unknowns, and its value `q` at the
+/// steady concentration `cw`.
+fn flux_output(
+    space: &Space,
+    op1: &crate::assembly::Triplets,
+    rw_full: &crate::assembly::Triplets,
+    cw: &[f64],
+    kappa: f64,
+) -> (Mat<f64>, Mat<f64>, f64) {
+    let (nvf, ncf, np) = (
+        space.vel_free_list.len(),
+        space.conc_free_list.len(),
+        space.nvert(),
+    );
+    let (gr, _) = obstacle_nodes(space);
+    let mut on_gr = vec![false; np];
+    for &i in &gr {
+        on_gr[i] = true;
+    }
+    let mut cc = Mat::<f64>::zeros(1, ncf);
+    for k in 0..op1.vals.len() {
+        if on_gr[op1.rows[k]] {
+            let j = space.conc_free[op1.cols[k]];
+            if j != usize::MAX {
+                cc[(0, j)] += op1.vals[k] / kappa;
+            }
+        }
+    }
+    let mut cz = Mat::<f64>::zeros(1, nvf);
+    for k in 0..rw_full.vals.len() {
+        if on_gr[rw_full.rows[k]] {
+            let j = space.vel_free[rw_full.cols[k]];
+            if j != usize::MAX {
+                cz[(0, j)] += rw_full.vals[k] / kappa;
+            }
+        }
+    }
+    let ac_c = mul(&op1.csc(np, np), cw);
+    let q = gr.iter().map(|&i| ac_c[i]).sum::<f64>() / kappa;
+    (cz, cc, q)
 }
 
 /// An output matrix of point probes (one row per point, on the free
