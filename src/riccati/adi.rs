@@ -118,23 +118,6 @@ pub fn lradi<O: Operator>(
     let mut least = f64::INFINITY;
     let mut k = 0usize; // position in the shift list
     let mut step = 0usize;
-    // K^T += (M Z_i) D (Z_i^T Bq), with M Z_i known from the residual update
-    let add = |kt: &mut Mat<f64>, z: &mut Option<Mat<f64>>, zi: &Mat<f64>, mzi: &Mat<f64>| {
-        let mut zb = zi.transpose() * bq;
-        if let Some(d) = signs {
-            // K^T += (M Z_i) D (Z_i^T Bq); a complex pair has two blocks
-            for i in 0..zb.nrows() {
-                let di = d[i % d.len()];
-                for j in 0..zb.ncols() {
-                    zb[(i, j)] *= di;
-                }
-            }
-        }
-        *kt += mzi * &zb;
-        if let Some(zz) = z.as_mut() {
-            *zz = hcat(zz.as_ref(), zi.as_ref());
-        }
-    };
     let (converged, why) = 'adi: loop {
         if step >= opts.max_steps {
             let last = res.last().copied().unwrap_or(1.0);
@@ -152,10 +135,7 @@ pub fn lradi<O: Operator>(
         if k >= shifts.len() {
             k = 0;
             if opts.mode == ShiftMode::Projection && sweep_vs.ncols() > 0 {
-                let new = shifts::projection(cl, sweep_vs.as_ref(), opts.max_shifts)?;
-                if !new.is_empty() {
-                    *shifts = new;
-                }
+                renew_projection_shifts(cl, &sweep_vs, shifts, opts.max_shifts)?;
                 sweep_vs = Mat::zeros(n, 0);
             }
         }
@@ -177,7 +157,7 @@ pub fn lradi<O: Operator>(
             step += 2;
             pair_step(cl, q, &mut w)?
         };
-        add(&mut kt, &mut z, &block.z, &block.mz);
+        add_to_gain(&mut kt, &mut z, &block, bq, signs);
         if opts.mode == ShiftMode::Projection {
             sweep_vs = hcat(sweep_vs.as_ref(), block.v.as_ref());
         }
@@ -198,6 +178,46 @@ pub fn lradi<O: Operator>(
         z,
         used,
     })
+}
+
+/// `K^T += (M Z_i) D (Z_i^T Bq)` for the step's block `Z_i` (`M Z_i` known
+/// from the residual update; `D` the signs, cycled over the two blocks of a
+/// complex pair), and `Z_i` appended to `z` when it is kept.
+fn add_to_gain(
+    kt: &mut Mat<f64>,
+    z: &mut Option<Mat<f64>>,
+    block: &Block,
+    bq: &Mat<f64>,
+    signs: Option<&[f64]>,
+) {
+    let mut zb = block.z.transpose() * bq;
+    if let Some(d) = signs {
+        for i in 0..zb.nrows() {
+            let di = d[i % d.len()];
+            for j in 0..zb.ncols() {
+                zb[(i, j)] *= di;
+            }
+        }
+    }
+    *kt += &block.mz * &zb;
+    if let Some(zz) = z.as_mut() {
+        *zz = hcat(zz.as_ref(), block.z.as_ref());
+    }
+}
+
+/// At the end of a sweep with projection shifts: the new shifts from the
+/// sweep's solves (kept when the projection gives none).
+fn renew_projection_shifts<O: Operator>(
+    cl: &ClosedLoop<'_, O>,
+    sweep_vs: &Mat<f64>,
+    shifts: &mut Vec<c64>,
+    max_shifts: usize,
+) -> Result<()> {
+    let new = shifts::projection(cl, sweep_vs.as_ref(), max_shifts)?;
+    if !new.is_empty() {
+        *shifts = new;
+    }
+    Ok(())
 }
 
 /// One step's columns of the factor `Z` (`z`, and `M z` from the residual

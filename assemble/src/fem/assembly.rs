@@ -131,130 +131,174 @@ fn residual_parts(
 ) -> FlowResidual {
     let rule = radon7();
     let nt = space.mesh.triangles.len();
-    let mut ru = vec![0.0; 2 * space.nnodes()];
-    let mut rp = vec![0.0; space.nvert()];
-    let mut jac = jacobian.then(|| Triplets::with_capacity(nt * 144 + 64));
-    let nu = data.nu;
+    let mut r = FlowResidual {
+        ru: vec![0.0; 2 * space.nnodes()],
+        rp: vec![0.0; space.nvert()],
+        jac: jacobian.then(|| Triplets::with_capacity(nt * 144 + 64)),
+    };
     for t in 0..nt {
-        let n6 = space.p2_nodes(t);
-        let tri = space.mesh.triangles[t];
-        let geo = space.geometry(t);
-        let ul = local_u(&n6, u);
-        let pl = [p[tri[0]], p[tri[1]], p[tri[2]]];
-        let mut ke = [[[[0.0; 6]; 6]; 2]; 2]; // ke[d][c][i][j]
-        for pt in points(&geo, &rule) {
-            let (ux, gx) = p2_eval(&pt, &ul[0]);
-            let (uy, gy) = p2_eval(&pt, &ul[1]);
-            let (pv, _) = p1_eval(&pt, &pl);
-            let uu = [ux, uy];
-            let gu = [gx, gy]; // gu[d] = ∇u_d
-            let f = data.force.map(|f| f(pt.x)).unwrap_or([0.0; 2]);
-            let div = gx[0] + gy[1];
-            for i in 0..6 {
-                let (phi, dphi) = (pt.n[i], pt.dn[i]);
-                for d in 0..2 {
-                    let mut r =
-                        nu * (gu[d][0] * dphi[0] + gu[d][1] * dphi[1]) - pv * dphi[d] - f[d] * phi;
-                    if data.convection {
-                        r += (uu[0] * gu[d][0] + uu[1] * gu[d][1]) * phi;
-                    }
-                    ru[2 * n6[i] + d] += pt.w * r;
+        element_terms(space, data, &rule, t, u, p, &mut r);
+    }
+    if boundary {
+        let edge = edge_rule(4);
+        for &(a, b, e, tag) in &space.boundary_edges {
+            edge_terms(space, data, &edge, [a, b, e], tag, u, &mut r);
+        }
+    }
+    r
+}
+
+/// Triangle `t`'s part of the residual (viscous, pressure, force and, with
+/// `data.convection`, convective terms of the momentum equation; the
+/// divergence) and, when asked for, of the Jacobian.
+fn element_terms(
+    space: &Space,
+    data: &FlowData,
+    rule: &Rule,
+    t: usize,
+    u: &[f64],
+    p: &[f64],
+    r: &mut FlowResidual,
+) {
+    let n6 = space.p2_nodes(t);
+    let tri = space.mesh.triangles[t];
+    let geo = space.geometry(t);
+    let ul = local_u(&n6, u);
+    let pl = [p[tri[0]], p[tri[1]], p[tri[2]]];
+    let nu = data.nu;
+    let mut ke = [[[[0.0; 6]; 6]; 2]; 2]; // ke[d][c][i][j]
+    for pt in points(&geo, rule) {
+        let (ux, gx) = p2_eval(&pt, &ul[0]);
+        let (uy, gy) = p2_eval(&pt, &ul[1]);
+        let (pv, _) = p1_eval(&pt, &pl);
+        let uu = [ux, uy];
+        let gu = [gx, gy]; // gu[d] = ∇u_d
+        let f = data.force.map(|f| f(pt.x)).unwrap_or([0.0; 2]);
+        let div = gx[0] + gy[1];
+        for i in 0..6 {
+            let (phi, dphi) = (pt.n[i], pt.dn[i]);
+            for d in 0..2 {
+                let mut ri =
+                    nu * (gu[d][0] * dphi[0] + gu[d][1] * dphi[1]) - pv * dphi[d] - f[d] * phi;
+                if data.convection {
+                    ri += (uu[0] * gu[d][0] + uu[1] * gu[d][1]) * phi;
                 }
+                r.ru[2 * n6[i] + d] += pt.w * ri;
             }
-            for k in 0..3 {
-                rp[tri[k]] -= pt.w * pt.l[k] * div;
-            }
-            if jacobian {
+        }
+        for k in 0..3 {
+            r.rp[tri[k]] -= pt.w * pt.l[k] * div;
+        }
+        if r.jac.is_some() {
+            add_element_jacobian(&pt, uu, gu, nu, data.convection, &mut ke);
+        }
+    }
+    if let Some(jt) = r.jac.as_mut() {
+        for d in 0..2 {
+            for c in 0..2 {
+                if !data.convection && c != d {
+                    continue;
+                }
                 for i in 0..6 {
                     for j in 0..6 {
-                        let lap = nu * (pt.dn[i][0] * pt.dn[j][0] + pt.dn[i][1] * pt.dn[j][1]);
-                        let adv = if data.convection {
-                            (uu[0] * pt.dn[j][0] + uu[1] * pt.dn[j][1]) * pt.n[i]
-                        } else {
-                            0.0
-                        };
-                        for d in 0..2 {
-                            ke[d][d][i][j] += pt.w * (lap + adv);
-                            if data.convection {
-                                for c in 0..2 {
-                                    ke[d][c][i][j] += pt.w * pt.n[j] * gu[d][c] * pt.n[i];
-                                }
-                            }
-                        }
+                        jt.push(2 * n6[i] + d, 2 * n6[j] + c, ke[d][c][i][j]);
                     }
                 }
             }
         }
-        if let Some(jt) = jac.as_mut() {
+    }
+}
+
+/// One quadrature point's part of the element Jacobian `ke[d][c][i][j]`:
+/// `ν ∇φ_j·∇φ_i + (u·∇φ_j) φ_i` on the diagonal blocks and, with
+/// convection, `φ_j ∂_c u_d φ_i` in every block.
+fn add_element_jacobian(
+    pt: &crate::elements::Point,
+    uu: [f64; 2],
+    gu: [[f64; 2]; 2],
+    nu: f64,
+    convection: bool,
+    ke: &mut [[[[f64; 6]; 6]; 2]; 2],
+) {
+    for i in 0..6 {
+        for j in 0..6 {
+            let lap = nu * (pt.dn[i][0] * pt.dn[j][0] + pt.dn[i][1] * pt.dn[j][1]);
+            let adv = if convection {
+                (uu[0] * pt.dn[j][0] + uu[1] * pt.dn[j][1]) * pt.n[i]
+            } else {
+                0.0
+            };
             for d in 0..2 {
-                for c in 0..2 {
-                    if !data.convection && c != d {
-                        continue;
-                    }
-                    for i in 0..6 {
-                        for j in 0..6 {
-                            jt.push(2 * n6[i] + d, 2 * n6[j] + c, ke[d][c][i][j]);
-                        }
+                ke[d][d][i][j] += pt.w * (lap + adv);
+                if convection {
+                    for c in 0..2 {
+                        ke[d][c][i][j] += pt.w * pt.n[j] * gu[d][c] * pt.n[i];
                     }
                 }
             }
         }
     }
-    // boundary terms
-    let (et, ew) = edge_rule(4);
-    for (a, b, e, tag) in space.boundary_edges.iter().copied() {
-        if !boundary {
-            break;
-        }
-        let robin = tag.velocity_robin();
-        let traction = tag.kind == Boundary::Outflow && data.traction.is_some();
-        if !robin && !traction {
-            continue;
-        }
-        let (pa, pb) = (space.nodes[a], space.nodes[b]);
-        let len = crate::mesh::dist(pa, pb);
-        let n3 = [a, b, e];
-        let mut me = [[0.0; 3]; 3];
-        for (&s, &w) in et.iter().zip(&ew) {
-            let x = [pa[0] + s * (pb[0] - pa[0]), pa[1] + s * (pb[1] - pa[1])];
-            let phi = p2_edge_values(s);
-            let wl = w * len;
-            if robin {
-                let g = (data.robin)(&tag, a, b, s, x);
-                let mut uq = [0.0; 2];
-                for i in 0..3 {
-                    uq[0] += phi[i] * u[2 * n3[i]];
-                    uq[1] += phi[i] * u[2 * n3[i] + 1];
-                }
-                for i in 0..3 {
-                    for d in 0..2 {
-                        ru[2 * n3[i] + d] += wl / data.eps * (uq[d] - g[d]) * phi[i];
-                    }
-                    for j in 0..3 {
-                        me[i][j] += wl / data.eps * phi[i] * phi[j];
-                    }
-                }
-            }
-            if traction {
-                let h = (data.traction.unwrap())(x);
-                for i in 0..3 {
-                    for d in 0..2 {
-                        ru[2 * n3[i] + d] -= wl * h[d] * phi[i];
-                    }
-                }
-            }
-        }
-        if let (Some(jt), true) = (jac.as_mut(), robin) {
+}
+
+/// A boundary edge's part (nodes `n3`: its ends and midpoint): the Robin
+/// penalty `(u - g) / ε` where the velocity is prescribed weakly (and its
+/// Jacobian), the traction on the outflow.
+fn edge_terms(
+    space: &Space,
+    data: &FlowData,
+    (et, ew): &(Vec<f64>, Vec<f64>),
+    n3: [usize; 3],
+    tag: Tag,
+    u: &[f64],
+    r: &mut FlowResidual,
+) {
+    let [a, b, _] = n3;
+    let robin = tag.velocity_robin();
+    let traction = tag.kind == Boundary::Outflow && data.traction.is_some();
+    if !robin && !traction {
+        return;
+    }
+    let (pa, pb) = (space.nodes[a], space.nodes[b]);
+    let len = crate::mesh::dist(pa, pb);
+    let mut me = [[0.0; 3]; 3];
+    for (&s, &w) in et.iter().zip(ew) {
+        let x = [pa[0] + s * (pb[0] - pa[0]), pa[1] + s * (pb[1] - pa[1])];
+        let phi = p2_edge_values(s);
+        let wl = w * len;
+        if robin {
+            let g = (data.robin)(&tag, a, b, s, x);
+            let mut uq = [0.0; 2];
             for i in 0..3 {
+                uq[0] += phi[i] * u[2 * n3[i]];
+                uq[1] += phi[i] * u[2 * n3[i] + 1];
+            }
+            for i in 0..3 {
+                for d in 0..2 {
+                    r.ru[2 * n3[i] + d] += wl / data.eps * (uq[d] - g[d]) * phi[i];
+                }
                 for j in 0..3 {
-                    for d in 0..2 {
-                        jt.push(2 * n3[i] + d, 2 * n3[j] + d, me[i][j]);
-                    }
+                    me[i][j] += wl / data.eps * phi[i] * phi[j];
+                }
+            }
+        }
+        if traction {
+            let h = (data.traction.unwrap())(x);
+            for i in 0..3 {
+                for d in 0..2 {
+                    r.ru[2 * n3[i] + d] -= wl * h[d] * phi[i];
                 }
             }
         }
     }
-    FlowResidual { ru, rp, jac }
+    if let (Some(jt), true) = (r.jac.as_mut(), robin) {
+        for i in 0..3 {
+            for j in 0..3 {
+                for d in 0..2 {
+                    jt.push(2 * n3[i] + d, 2 * n3[j] + d, me[i][j]);
+                }
+            }
+        }
+    }
 }
 
 /// `G` on all velocity unknowns: `G[(i,d), k] = ∫ ψ_k ∂_d φ_i`.
