@@ -95,7 +95,11 @@ pub enum Method {
     Radi,
 }
 
-/// How a run starts, which algorithm it uses and what it checks besides.
+/// How a run starts, which algorithm it uses and what it checks besides,
+/// the method already chosen (its default, Newton-ADI, is the paper's
+/// algorithm; [`SolveOptions`] is the entry with `solve`'s defaults, which
+/// resolves `--method auto` into one of these with
+/// [`SolveOptions::start_for`]).
 #[derive(Clone, Debug)]
 pub struct StartOptions {
     pub initial: Initial,
@@ -239,6 +243,148 @@ pub struct SolveOutcome {
     /// spectra, shared by every λ, are in `setup_seconds` and
     /// `spectra.seconds`).
     pub seconds: f64,
+}
+
+/// Everything a solve of a bundle takes besides the bundle, with the
+/// defaults of `solve BUNDLE --out DIR`: the method `--method auto` chooses
+/// (RADI unless a K0 is given), λ = 1, the memory budget planned for the
+/// method, the Bernoulli start where a start from zero fails, the spectra
+/// on. Set the fields (or start from [`SolveOptions::default`] with `..`);
+/// [`solve`] runs it.
+#[derive(Clone, Debug)]
+pub struct SolveOptions {
+    /// The equation, tolerances, shifts and limits (`lambda` is replaced by
+    /// each of [`SolveOptions::lambdas`]).
+    pub riccati: NewtonOptions,
+    /// `None`: [`Method::auto`] (Newton-ADI when [`SolveOptions::k0`] is
+    /// given, or when the spectra are off and the bundle's K0 is the only
+    /// start; RADI otherwise).
+    pub method: Option<Method>,
+    pub initial: Initial,
+    pub spectrum: SpectrumOptions,
+    /// Skip every spectrum (and with it the Bernoulli start).
+    pub no_spectra: bool,
+    /// The output weights, solved in turn in one call (factorizations and
+    /// shifts shared).
+    pub lambdas: Vec<f64>,
+    /// `None`: [`MemoryBudget::planned`] for RADI,
+    /// [`MemoryBudget::planned_for_newton`] for Newton-ADI.
+    pub budget: Option<MemoryBudget>,
+    /// A feedback to start Newton-ADI from (`(m + mc) x n`, or `p x n` for
+    /// the filter); it makes the method Newton-ADI under `method: None`.
+    pub k0: Option<Mat<f64>>,
+    /// Use the bundle's `K0.mtx` for Newton-ADI on the control equation when
+    /// `k0` is not given (`solve` does, unless `--no-k0`).
+    pub bundle_k0: bool,
+}
+
+impl Default for SolveOptions {
+    fn default() -> Self {
+        SolveOptions {
+            riccati: NewtonOptions::default(),
+            method: None,
+            initial: Initial::Bernoulli,
+            spectrum: SpectrumOptions::default(),
+            no_spectra: false,
+            lambdas: vec![1.0],
+            budget: None,
+            k0: None,
+            bundle_k0: true,
+        }
+    }
+}
+
+impl SolveOptions {
+    /// The method of a solve of `b` ([`SolveOptions::method`]).
+    pub fn method_for(&self, b: &Bundle) -> Method {
+        self.method.unwrap_or_else(|| {
+            Method::auto(
+                self.k0.is_some(),
+                self.no_spectra && self.bundle_k0 && b.k0.is_some(),
+            )
+        })
+    }
+
+    /// The memory budget of a solve of `b` ([`SolveOptions::budget`]).
+    pub fn budget_for(&self, b: &Bundle) -> MemoryBudget {
+        if let Some(budget) = self.budget {
+            return budget;
+        }
+        match self.method_for(b) {
+            Method::Radi => MemoryBudget::planned(),
+            Method::Newton => {
+                let shifts = match &self.riccati.shifts {
+                    newton::ShiftSource::Penzl { l0, .. } => *l0,
+                    newton::ShiftSource::Given(q) => q.len(),
+                    newton::ShiftSource::Projection => DEFAULT_NUM_SHIFTS,
+                };
+                MemoryBudget::planned_for_newton(shifts, self.spectrum.max_shifts)
+            }
+        }
+    }
+
+    /// The start of Newton-ADI on `b`: the given K0, else the bundle's (on
+    /// the control equation, with `bundle_k0`); none for RADI, which needs
+    /// the `X0` behind a `K0`.
+    pub fn k0_for<'a>(&'a self, b: &'a Bundle) -> Option<&'a Mat<f64>> {
+        if self.method_for(b) == Method::Radi {
+            return None;
+        }
+        self.k0.as_ref().or_else(|| {
+            (self.bundle_k0 && self.riccati.equation == Equation::Control)
+                .then_some(b.k0.as_ref())
+                .flatten()
+        })
+    }
+
+    /// The start, method and checks of a solve of `b`.
+    pub fn start_for(&self, b: &Bundle) -> StartOptions {
+        StartOptions {
+            initial: self.initial,
+            method: self.method_for(b),
+            spectrum: self.spectrum.clone(),
+            no_spectra: self.no_spectra,
+        }
+    }
+}
+
+/// Penzl's default number of shifts (`--num-shifts`), for the memory plan
+/// of Newton-ADI with projection shifts.
+const DEFAULT_NUM_SHIFTS: usize = 12;
+
+/// Solve the Riccati equation of `b` for each λ of `opts.lambdas`, as
+/// `solve` does: one outcome per λ, progress as [`Event`]s (an
+/// [`Event::Lambda`] before each λ).
+///
+/// ```
+/// use flowlqr::{bundle::Bundle, system::{solve, Method, SolveOptions}};
+/// # fn main() -> flowlqr::Result<()> {
+/// let b = Bundle::load("matrices/reactor-tiny".as_ref())?;
+/// let opts = SolveOptions::default();
+/// assert_eq!(opts.method_for(&b), Method::Radi); // `--method auto`
+/// let outs = solve(&b, &opts, &mut |_event| {})?; // one per λ
+/// let k = &outs[0].result.k; // what `solve BUNDLE --out DIR` writes as K.mtx
+/// assert_eq!((k.nrows(), k.ncols()), (2, b.sizes().n()));
+/// assert_eq!(outs[0].spectra.closed_loop_stable, Some(true));
+/// # Ok(())
+/// # }
+/// ```
+pub fn solve(
+    b: &Bundle,
+    opts: &SolveOptions,
+    events: &mut dyn FnMut(Event<'_>),
+) -> Result<Vec<SolveOutcome>> {
+    let events = std::cell::RefCell::new(events);
+    solve_bundle_many(
+        b,
+        opts.k0_for(b),
+        &opts.riccati,
+        &opts.start_for(b),
+        &opts.lambdas,
+        opts.budget_for(b),
+        &mut |l| (events.borrow_mut())(Event::Lambda(l)),
+        &mut |e| (events.borrow_mut())(e),
+    )
 }
 
 /// Run Newton-ADI on a bundle for each `λ` in `lambdas`, with one operator:

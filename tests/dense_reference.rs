@@ -114,14 +114,19 @@ fn unstable_flow_from_stabilizing_k0_matches() {
         initial: flowlqr::system::Initial::Zero,
         ..Default::default()
     };
-    let err = flowlqr::system::solve_bundle_many(
+    let err = flowlqr::system::solve(
         &b,
-        None,
-        &tight(Equation::Control, 10.0),
-        &zero,
-        &[10.0],
-        flowlqr::MemoryBudget::Bytes(1 << 30),
-        &mut |_| {},
+        &flowlqr::system::SolveOptions {
+            riccati: tight(Equation::Control, 10.0).clone(),
+            method: Some(zero.method),
+            initial: zero.initial,
+            spectrum: zero.spectrum.clone(),
+            no_spectra: zero.no_spectra,
+            lambdas: vec![10.0],
+            budget: Some(flowlqr::MemoryBudget::Bytes(1 << 30)),
+            k0: None,
+            bundle_k0: false,
+        },
         &mut |_| {},
     )
     .err()

@@ -8,7 +8,7 @@ use faer::{c64, Mat};
 use flowlqr::bundle::Bundle;
 use flowlqr::newton::{Equation, NewtonOptions};
 use flowlqr::spectrum::SpectrumOptions;
-use flowlqr::system::{bundle_spectrum, solve_bundle_many, SolveOutcome, StartOptions};
+use flowlqr::system::{bundle_spectrum, SolveOutcome, StartOptions};
 use std::path::Path;
 
 fn load(name: &str) -> Option<Bundle> {
@@ -16,14 +16,17 @@ fn load(name: &str) -> Option<Bundle> {
 }
 
 fn run(b: &Bundle, k0: Option<&Mat<f64>>, opts: &NewtonOptions) -> SolveOutcome {
-    let out = solve_bundle_many(
+    let out = flowlqr::system::solve(
         b,
-        k0,
-        opts,
-        &StartOptions::default(),
-        &[1.0],
-        flowlqr::MemoryBudget::Bytes(1 << 30),
-        &mut |_| {},
+        &flowlqr::system::SolveOptions {
+            riccati: opts.clone(),
+            method: Some(flowlqr::system::Method::Newton),
+            lambdas: vec![1.0],
+            budget: Some(flowlqr::MemoryBudget::Bytes(1 << 30)),
+            k0: k0.cloned(),
+            bundle_k0: false,
+            ..Default::default()
+        },
         &mut |_| {},
     )
     .unwrap()
@@ -170,14 +173,19 @@ fn radi_from_zero_reaches_newtons_gains() {
             ..Default::default()
         };
         let newton = run(b, k0.as_ref(), &opts);
-        let out = solve_bundle_many(
+        let out = flowlqr::system::solve(
             b,
-            None,
-            &opts,
-            &radi,
-            &[1.0],
-            flowlqr::MemoryBudget::Bytes(1 << 30),
-            &mut |_| {},
+            &flowlqr::system::SolveOptions {
+                riccati: opts.clone(),
+                method: Some(radi.method),
+                initial: radi.initial,
+                spectrum: radi.spectrum.clone(),
+                no_spectra: radi.no_spectra,
+                lambdas: vec![1.0],
+                budget: Some(flowlqr::MemoryBudget::Bytes(1 << 30)),
+                k0: None,
+                bundle_k0: false,
+            },
             &mut |_| {},
         )
         .unwrap()

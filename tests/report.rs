@@ -4,7 +4,7 @@
 use flowlqr::newton::NewtonOptions;
 use flowlqr::solve_report::{ReportContext, SolveReport};
 use flowlqr::synthetic::Synthetic;
-use flowlqr::system::{solve_bundle_many, Method, StartOptions};
+use flowlqr::system::{Method, StartOptions};
 use flowlqr::MemoryBudget;
 
 #[test]
@@ -17,14 +17,19 @@ fn a_library_solve_gets_the_report_solve_writes() {
             ..Default::default()
         };
         let budget = MemoryBudget::Bytes(1 << 30);
-        let out = solve_bundle_many(
+        let out = flowlqr::system::solve(
             &b,
-            None,
-            &opts,
-            &start,
-            &[1.0],
-            budget,
-            &mut |_| {},
+            &flowlqr::system::SolveOptions {
+                riccati: opts.clone(),
+                method: Some(start.method),
+                initial: start.initial,
+                spectrum: start.spectrum.clone(),
+                no_spectra: start.no_spectra,
+                lambdas: vec![1.0],
+                budget: Some(budget),
+                k0: None,
+                bundle_k0: false,
+            },
             &mut |_| {},
         )
         .unwrap()
@@ -119,14 +124,19 @@ fn the_summary_has_a_row_per_lambda() {
         ..Default::default()
     };
     let lambdas = [1.0, 100.0];
-    let outs = solve_bundle_many(
+    let outs = flowlqr::system::solve(
         &b,
-        None,
-        &opts,
-        &start,
-        &lambdas,
-        MemoryBudget::Bytes(1 << 30),
-        &mut |_| {},
+        &flowlqr::system::SolveOptions {
+            riccati: opts.clone(),
+            method: Some(start.method),
+            initial: start.initial,
+            spectrum: start.spectrum.clone(),
+            no_spectra: start.no_spectra,
+            lambdas: lambdas.to_vec(),
+            budget: Some(MemoryBudget::Bytes(1 << 30)),
+            k0: None,
+            bundle_k0: false,
+        },
         &mut |_| {},
     )
     .unwrap();

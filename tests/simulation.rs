@@ -166,14 +166,17 @@ fn re300_open_loop_grows_at_the_unstable_rate_and_the_feedback_damps_it() {
         residual_tol: Some(1e-10),
         ..Default::default()
     };
-    let k = flowlqr::system::solve_bundle_many(
+    let k = flowlqr::system::solve(
         &b,
-        None,
-        &opts,
-        &flowlqr::system::StartOptions::default(),
-        &[1.0],
-        flowlqr::MemoryBudget::Bytes(1 << 30),
-        &mut |_| {},
+        &flowlqr::system::SolveOptions {
+            riccati: opts.clone(),
+            method: Some(flowlqr::system::Method::Newton),
+            lambdas: vec![1.0],
+            budget: Some(flowlqr::MemoryBudget::Bytes(1 << 30)),
+            k0: None,
+            bundle_k0: false,
+            ..Default::default()
+        },
         &mut |_| {},
     )
     .unwrap()

@@ -8,7 +8,7 @@ use flowlqr::dense;
 use flowlqr::newton::{Equation, NewtonOptions};
 use flowlqr::spectrum::SpectrumOptions;
 use flowlqr::synthetic::Synthetic;
-use flowlqr::system::{bundle_spectrum, solve_bundle_many, Initial, StartOptions};
+use flowlqr::system::{bundle_spectrum, Initial, StartOptions};
 
 /// Eigenvalues of the projected pencil (Θ^T (A - B K) Θ, Θ^T M Θ).
 fn dense_eigs(b: &Bundle, k: Option<&Mat<f64>>) -> Vec<c64> {
@@ -190,14 +190,17 @@ fn bernoulli_start_reaches_the_dense_gain() {
         max_newton: 40,
         ..Default::default()
     };
-    let out = solve_bundle_many(
+    let out = flowlqr::system::solve(
         &b,
-        None,
-        &opts,
-        &StartOptions::default(),
-        &[1.0],
-        flowlqr::MemoryBudget::Bytes(1 << 30),
-        &mut |_| {},
+        &flowlqr::system::SolveOptions {
+            riccati: opts.clone(),
+            method: Some(flowlqr::system::Method::Newton),
+            lambdas: vec![1.0],
+            budget: Some(flowlqr::MemoryBudget::Bytes(1 << 30)),
+            k0: None,
+            bundle_k0: false,
+            ..Default::default()
+        },
         &mut |_| {},
     )
     .unwrap()
@@ -238,14 +241,17 @@ fn bernoulli_mirrors_only_the_unstable_eigenvalues() {
         max_newton: 1,
         ..Default::default()
     };
-    let out = solve_bundle_many(
+    let out = flowlqr::system::solve(
         &b,
-        None,
-        &opts,
-        &StartOptions::default(),
-        &[1.0],
-        flowlqr::MemoryBudget::Bytes(1 << 30),
-        &mut |_| {},
+        &flowlqr::system::SolveOptions {
+            riccati: opts.clone(),
+            method: Some(flowlqr::system::Method::Newton),
+            lambdas: vec![1.0],
+            budget: Some(flowlqr::MemoryBudget::Bytes(1 << 30)),
+            k0: None,
+            bundle_k0: false,
+            ..Default::default()
+        },
         &mut |_| {},
     )
     .unwrap()
@@ -280,14 +286,19 @@ fn initial_zero_refuses_an_unstable_open_loop_naming_the_eigenvalues() {
         initial: Initial::Zero,
         ..Default::default()
     };
-    let err = solve_bundle_many(
+    let err = flowlqr::system::solve(
         &b,
-        None,
-        &NewtonOptions::default(),
-        &start,
-        &[1.0],
-        flowlqr::MemoryBudget::Bytes(1 << 30),
-        &mut |_| {},
+        &flowlqr::system::SolveOptions {
+            riccati: NewtonOptions::default().clone(),
+            method: Some(start.method),
+            initial: start.initial,
+            spectrum: start.spectrum.clone(),
+            no_spectra: start.no_spectra,
+            lambdas: vec![1.0],
+            budget: Some(flowlqr::MemoryBudget::Bytes(1 << 30)),
+            k0: None,
+            bundle_k0: false,
+        },
         &mut |_| {},
     )
     .err()
@@ -318,14 +329,17 @@ fn filter_equation_from_bernoulli_matches_dense_dual() {
         max_newton: 40,
         ..Default::default()
     };
-    let out = solve_bundle_many(
+    let out = flowlqr::system::solve(
         &b,
-        None,
-        &opts,
-        &StartOptions::default(),
-        &[1.0],
-        flowlqr::MemoryBudget::Bytes(1 << 30),
-        &mut |_| {},
+        &flowlqr::system::SolveOptions {
+            riccati: opts.clone(),
+            method: Some(flowlqr::system::Method::Newton),
+            lambdas: vec![1.0],
+            budget: Some(flowlqr::MemoryBudget::Bytes(1 << 30)),
+            k0: None,
+            bundle_k0: false,
+            ..Default::default()
+        },
         &mut |_| {},
     )
     .unwrap()

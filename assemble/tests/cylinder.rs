@@ -14,8 +14,7 @@ use flowlqr::bundle::Bundle;
 use flowlqr::operator::Operator;
 use flowlqr::simulation::{rightmost_state, simulate, SimOptions};
 use flowlqr::system::{
-    input_matrix, output_matrix_t, solve_bundle_many, with_operator, Method, StartOptions,
-    WithOperator,
+    input_matrix, output_matrix_t, with_operator, Method, StartOptions, WithOperator,
 };
 use std::process::Command;
 
@@ -197,14 +196,19 @@ fn re100_wake_is_unstable_and_the_feedback_stabilizes_it() {
         method: Method::Radi,
         ..Default::default()
     };
-    let r = solve_bundle_many(
+    let r = flowlqr::system::solve(
         &b,
-        None,
-        &opts,
-        &start,
-        &[1.0],
-        flowlqr::MemoryBudget::Bytes(1 << 30),
-        &mut |_| {},
+        &flowlqr::system::SolveOptions {
+            riccati: opts.clone(),
+            method: Some(start.method),
+            initial: start.initial,
+            spectrum: start.spectrum.clone(),
+            no_spectra: start.no_spectra,
+            lambdas: vec![1.0],
+            budget: Some(flowlqr::MemoryBudget::Bytes(1 << 30)),
+            k0: None,
+            bundle_k0: false,
+        },
         &mut |_| {},
     )
     .unwrap()

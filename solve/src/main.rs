@@ -12,7 +12,7 @@ use flowlqr::plot::{log_figure, Series};
 use flowlqr::radi_shifts::RadiShiftRule;
 use flowlqr::solve_report::{ReportContext, SolveReport, SolveSummary};
 use flowlqr::spectrum::SpectrumOptions;
-use flowlqr::system::{solve_bundle_many, Initial, Method, SolveOutcome, StartOptions};
+use flowlqr::system::{Initial, Method, SolveOptions, SolveOutcome, StartOptions};
 use flowlqr::MemoryBudget;
 use flowlqr::{atomic, mtx, Error, Result};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
@@ -354,44 +354,17 @@ fn run(cli: &Cli) -> Result<i32> {
         .clone()
         .ok_or_else(|| Error::Input("--out DIR is required (except with --check)".into()))?;
     let equation = equation_of(cli.equation);
-    let k0 = initial_gain(cli, &b, equation)?;
-    let opts = newton_options(cli, equation)?;
-    let budget = match (&cli.memory_budget, method_of(cli, &b)) {
-        // Newton-ADI cycles a fixed list of Penzl shifts: room for all of
-        // them (a pair counting about 2.5), for q = 0 and for the complex
-        // shifts of the final check, so that the default never changes its
-        // shifts and a λ list never refactors them
-        (None, Method::Newton) => {
-            MemoryBudget::planned_for_newton(cli.num_shifts, cli.spectrum.spectrum_shifts)
-        }
-        (given, _) => memory_budget(given.as_deref())?,
-    };
+    let sopts = solve_options(cli, &b, equation, spectrum)?;
     faer::set_global_parallelism(match std::num::NonZeroUsize::new(cli.threads) {
         Some(t) if t.get() > 1 => faer::Par::rayon(t.get()),
         _ => faer::Par::Seq,
     });
     atomic::create_dir(&out_dir)?;
     clear_earlier_results(&out_dir, &cli.lambda, cli.quiet)?;
-    let start = StartOptions {
-        initial: match cli.initial {
-            InitialArg::Bernoulli => Initial::Bernoulli,
-            InitialArg::Zero => Initial::Zero,
-        },
-        method: method_of(cli, &b),
-        spectrum,
-        no_spectra: cli.no_spectra,
-    };
-    let progress = Progress::new(cli, method_of(cli, &b));
-    let outcomes = solve_bundle_many(
-        &b,
-        k0.as_ref(),
-        &opts,
-        &start,
-        &cli.lambda,
-        budget,
-        &mut |l| progress.lambda.set(l),
-        &mut |e| progress.event(e),
-    )?;
+    let method = sopts.method_for(&b);
+    let progress = Progress::new(cli, method);
+    let outcomes = flowlqr::system::solve(&b, &sopts, &mut |e| progress.event(e))?;
+    let (opts, start, budget) = (&sopts.riccati, &sopts.start_for(&b), sopts.budget_for(&b));
     progress.pb.finish_and_clear();
     let mut code = 0;
     let multi = cli.lambda.len() > 1;
@@ -545,27 +518,56 @@ pub(crate) fn equation_of(e: Eq) -> Equation {
 
 /// The initial gain as rows (K0, or L0^T for the filter): `--k0`, else the
 /// bundle's K0 (control only), none with `--no-k0`.
-fn initial_gain(cli: &Cli, b: &Bundle, equation: Equation) -> Result<Option<Mat<f64>>> {
+/// The library's options of the run from the command line: `--method`
+/// (auto: Newton-ADI when an option only it has was given), `--k0` (or the
+/// bundle's K0 unless `--no-k0`), `--memory-budget` (else the plan for the
+/// method), λ, the start and the spectra.
+fn solve_options(
+    cli: &Cli,
+    b: &Bundle,
+    equation: Equation,
+    spectrum: SpectrumOptions,
+) -> Result<SolveOptions> {
     let s = b.sizes();
     let rows = match equation {
         Equation::Control => s.inputs(),
         Equation::Filter => s.p,
     };
-    let radi = method_of(cli, b) == Method::Radi;
+    let k0 = match (&cli.k0, cli.no_k0) {
+        (Some(f), false) => Some(read_gain(f, "K0", rows, s.n())?),
+        _ => None,
+    };
+    let method = match cli.method {
+        MethodArg::Newton => Some(Method::Newton),
+        MethodArg::Radi => Some(Method::Radi),
+        MethodArg::Auto if !cli.newton_only.is_empty() => Some(Method::Newton),
+        MethodArg::Auto => None,
+    };
+    let budget = match &cli.memory_budget {
+        Some(given) => Some(memory_budget(Some(given))?),
+        None => None,
+    };
+    let opts = SolveOptions {
+        riccati: newton_options(cli, equation)?,
+        method,
+        initial: match cli.initial {
+            InitialArg::Bernoulli => Initial::Bernoulli,
+            InitialArg::Zero => Initial::Zero,
+        },
+        spectrum,
+        no_spectra: cli.no_spectra,
+        lambdas: cli.lambda.clone(),
+        budget,
+        k0,
+        bundle_k0: !cli.no_k0,
+    };
+    let radi = opts.method_for(b) == Method::Radi;
     if radi && b.k0.is_some() && !cli.no_k0 && !cli.quiet && equation == Equation::Control {
         flowlqr::say!(
             "note: RADI starts from zero (or, where that fails, a Bernoulli feedback), not from the bundle's K0 (it needs the X0 behind a K0); --method newton uses the K0"
         );
     }
-    Ok(if cli.no_k0 || radi {
-        None
-    } else if let Some(f) = &cli.k0 {
-        Some(read_gain(f, "K0", rows, s.n())?)
-    } else if equation == Equation::Control {
-        b.k0.clone()
-    } else {
-        None
-    })
+    Ok(opts)
 }
 
 /// Newton's options from the command line (λ: the first of the list).
@@ -685,6 +687,7 @@ impl Progress {
                 ));
             }
             Event::Note(n) => self.say(format!("λ = {l}: {n}")),
+            Event::Lambda(l) => self.lambda.set(l),
         }
     }
 }
@@ -984,20 +987,6 @@ const NEWTON_ONLY: [&str; 9] = [
     "no_line_search",
     "write_z",
 ];
-
-/// The method of a run: `--method`, with `auto` resolved (RADI by the
-/// benchmark of docs/benchmarks.md, unless the run asks for Newton's
-/// options, or its only start is the bundle's K0 because spectra are off).
-fn method_of(cli: &Cli, b: &Bundle) -> Method {
-    match cli.method {
-        MethodArg::Newton => Method::Newton,
-        MethodArg::Radi => Method::Radi,
-        MethodArg::Auto => Method::auto(
-            !cli.newton_only.is_empty(),
-            cli.no_spectra && b.k0.is_some() && !cli.no_k0,
-        ),
-    }
-}
 
 const RADI_RESIDUAL_TOL: f64 = flowlqr::radi::RESIDUAL_TOL;
 

@@ -85,6 +85,8 @@ pub enum Event<'a> {
     /// A decision of the run worth a line of its own (a start that failed
     /// and the one taken instead).
     Note(&'a str),
+    /// The run of this output weight λ begins ([`crate::system::solve`]).
+    Lambda(f64),
 }
 
 impl RiccatiResult {
