@@ -286,38 +286,9 @@ struct Cli {
     quiet: bool,
 }
 
-/// A gain from a Matrix Market file as rows (`rows` x `n`: K, or `L^T` for
-/// the filter; an `n` x `rows` file is transposed).
+/// A gain file (see [`flowlqr::format::gain::read`]).
 pub(crate) fn read_gain(f: &Path, name: &str, rows: usize, n: usize) -> Result<Mat<f64>> {
-    let limits = mtx::Limits {
-        max_rows: n,
-        max_cols: n,
-    };
-    let k = mtx::read_within(f, limits, &format!("the bundle has n = {n} states"))
-        .map_err(|e| e.for_matrix(name))?
-        .try_into_dense()
-        .map_err(|msg| Error::Matrix {
-            name: name.into(),
-            path: f.to_path_buf(),
-            msg,
-        })?;
-    let k = if k.nrows() == n && k.ncols() == rows && rows != n {
-        k.transpose().to_owned()
-    } else {
-        k
-    };
-    if k.nrows() != rows || k.ncols() != n {
-        return Err(Error::Matrix {
-            name: name.into(),
-            path: f.to_path_buf(),
-            msg: format!(
-                "is {} x {} but must be {rows} x {n} (rows: gains, columns: [z; c])",
-                k.nrows(),
-                k.ncols()
-            ),
-        });
-    }
-    Ok(k)
+    flowlqr::format::gain::read(f, name, rows, n)
 }
 
 fn fmt_lambda(l: f64) -> String {

@@ -301,17 +301,9 @@ fn free_scale(a: &Assembled) -> f64 {
     u2.sqrt().max(1.0)
 }
 
+/// The feedback `--k` (`m x n` as `solve` writes it, or `n x m`).
 fn read_k(f: &Path, rows: usize, n: usize) -> Result<Mat<f64>> {
-    let k = flowlqr::mtx::read(f)?.into_dense();
-    if k.nrows() != rows || k.ncols() != n {
-        return Err(Error::Input(format!(
-            "{}: the feedback must be {rows} x {n} (inputs x states of the bundle), got {} x {}",
-            f.display(),
-            k.nrows(),
-            k.ncols()
-        )));
-    }
-    Ok(k)
+    flowlqr::format::gain::read(f, "K", rows, n)
 }
 
 fn csv(samples: &[Sample], m: usize) -> String {
