@@ -7,7 +7,8 @@ use crate::dofs::Space;
 use flowlqr::sparse::Csc;
 use flowlqr::{Error, Result};
 
-/// Solve `a x = b` by sparse LU (faer).
+/// Solve `a x = b` by sparse LU (the engine by size: the multifrontal LU
+/// for large matrices, faer's below; see `flowlqr::factor::ShiftedPattern::new`).
 pub fn lu_solve(name: &str, a: &Csc, b: &[f64]) -> Result<Vec<f64>> {
     let pat = flowlqr::factor::ShiftedPattern::new(name, a.nrows, &[(0, 0, a)], &[])?;
     solve_with(&pat, b)
