@@ -8,8 +8,9 @@
 #   1. the external Re 300 data: from Feed0, from no K0 (Bernoulli), the filter
 #      equation from no initial gain;
 #   2. the reactor at level LEVEL (default `paper`, Set V; stable: only the
-#      final closed-loop check is paid), also with --lanes 1 (everything on
-#      one thread) for the ratio of the two lanes.
+#      final closed-loop check is paid), also with --lanes 1 (the shift-invert
+#      runs and Penzl's Arnoldi processes one after the other; the LU's own
+#      solves still use both cores) for the ratio of the two lanes.
 # With OLD_SOLVE=path/to/an/older/solve the default runs are repeated with
 # it, for "before and after" (its reports may lack the search region).
 # Usage: [OLD_SOLVE=...] scripts/bench_spectra.sh [LEVEL]
