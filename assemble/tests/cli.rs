@@ -1,21 +1,12 @@
 //! `assemble mesh` as users' scripts call it.
+mod common;
+
+use common::{assemble as run, manifest};
 use flowlqr::atomic::ScratchDir;
 use std::process::Command;
 
 fn tmp(tag: &str) -> ScratchDir {
     ScratchDir::new(&format!("assemble-cli-{tag}"))
-}
-
-fn run(args: &[&str]) -> (i32, String, String) {
-    let o = Command::new(env!("CARGO_BIN_EXE_assemble"))
-        .args(args)
-        .output()
-        .unwrap();
-    (
-        o.status.code().unwrap_or(-1),
-        String::from_utf8_lossy(&o.stdout).into_owned(),
-        String::from_utf8_lossy(&o.stderr).into_owned(),
-    )
 }
 
 #[test]
@@ -141,8 +132,7 @@ fn assemble_level_writes_a_bundle_that_solve_reads() {
         err.contains("steady") && err.contains("residual"),
         "no Newton log:\n{err}"
     );
-    let man: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(out.join("problem.json")).unwrap()).unwrap();
+    let man: serde_json::Value = manifest(&out);
     for k in [
         "drag",
         "lift",
@@ -229,10 +219,8 @@ fn a_users_msh_assembles_like_the_level_it_came_from() {
         "-q",
     ]);
     assert_eq!(code, 0, "{err}");
-    let ja: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(a.join("problem.json")).unwrap()).unwrap();
-    let jb: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(b.join("problem.json")).unwrap()).unwrap();
+    let ja: serde_json::Value = manifest(&a);
+    let jb: serde_json::Value = manifest(&b);
     for k in ["nv", "np", "nc", "m", "p"] {
         assert_eq!(ja[k], jb[k], "{k}");
     }
@@ -368,8 +356,7 @@ fn a_mesh_without_control_groups_gives_a_bundle_that_says_it_has_no_inputs() {
         err.contains("warning:") && err.contains("control1") && err.contains("m = 0"),
         "{err}"
     );
-    let man: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(out.join("problem.json")).unwrap()).unwrap();
+    let man: serde_json::Value = manifest(&out);
     assert!(man["warnings"][0].as_str().unwrap().contains("no inputs"));
     let b = flowlqr::bundle::Bundle::load(&out).unwrap();
     assert_eq!(b.sizes().m, 0);

@@ -5,6 +5,7 @@
 //! from no K0 stabilizes it, the linear simulation shows the open loop
 //! growing at the rate of its eigenvalue and the closed loop decaying.
 
+mod common;
 use assemble::cylinder::{self, Cylinder, CX, CY, R};
 use assemble::mesh::Boundary;
 use assemble::refinement::refine_by_rules_with;
@@ -19,14 +20,8 @@ use flowlqr::system::{
 use std::process::Command;
 
 fn assemble_cli(args: &[&str]) -> (i32, String) {
-    let o = Command::new(env!("CARGO_BIN_EXE_assemble"))
-        .args(args)
-        .output()
-        .unwrap();
-    (
-        o.status.code().unwrap_or(-1),
-        String::from_utf8_lossy(&o.stderr).into_owned(),
-    )
+    let (code, _, err) = common::assemble(args);
+    (code, err)
 }
 
 #[test]
@@ -106,8 +101,7 @@ fn dfg_2d1_through_the_command_line() {
         "--quiet",
     ]);
     assert_eq!(code, 0, "{err}");
-    let man: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(out.join("problem.json")).unwrap()).unwrap();
+    let man: serde_json::Value = common::manifest(&out);
     // c = 2 F / (U_mean^2 D), U_mean = 0.2, D = 0.1
     let scale = 2.0 / (0.2 * 0.2 * 0.1);
     let cd = man["drag"].as_f64().unwrap() * scale;

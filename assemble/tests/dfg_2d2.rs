@@ -11,16 +11,10 @@
 //! three, is 0.023 below its interval on this level, and the test asserts
 //! that deviation (at most 0.035 below the interval, none above) rather
 //! than the interval itself. About 3.5 minutes.
+mod common;
 use flowlqr::atomic::ScratchDir;
-use std::process::Command;
 
-fn assemble(args: &[&str]) {
-    let o = Command::new(env!("CARGO_BIN_EXE_assemble"))
-        .args(args)
-        .output()
-        .unwrap();
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-}
+use common::assemble_ok as assemble;
 
 #[test]
 fn schaefer_turek_2d2_strouhal_drag_and_lift() {

@@ -130,20 +130,17 @@ impl ShiftedPattern {
         mass: &[(usize, usize, &Csc)],
         ordering: Ordering,
     ) -> Result<Self> {
-        let (mut rr, mut cc, mut vb, mut vm) = (Vec::new(), Vec::new(), Vec::new(), Vec::new());
-        for (blocks, is_mass) in [(base, false), (mass, true)] {
-            for &(r0, c0, b) in blocks {
-                for j in 0..b.ncols {
-                    let (ri, vi) = b.col(j);
-                    for (&i, &x) in ri.iter().zip(vi) {
-                        rr.push(r0 + i);
-                        cc.push(c0 + j);
-                        vb.push(if is_mass { 0.0 } else { x });
-                        vm.push(if is_mass { x } else { 0.0 });
-                    }
-                }
-            }
-        }
+        // one pattern for both: the base's entries with zero mass, the
+        // mass's with zero base
+        let (mut rr, mut cc, mut vb) = crate::algebra::sparse::block_triplets(base);
+        let (rm, cm, mut vm) = crate::algebra::sparse::block_triplets(mass);
+        let nb = vb.len();
+        rr.extend(rm);
+        cc.extend(cm);
+        vb.resize(nb + vm.len(), 0.0);
+        let mut vm_full = vec![0.0; nb];
+        vm_full.append(&mut vm);
+        let vm = vm_full;
         let pb = Csc::from_triplets(n, n, &rr, &cc, &vb);
         let pm = Csc::from_triplets(n, n, &rr, &cc, &vm);
         debug_assert_eq!(pb.rowidx, pm.rowidx);

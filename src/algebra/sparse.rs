@@ -256,22 +256,7 @@ impl Csc {
 
     /// Place blocks into a larger matrix: `blocks` are (row offset, col offset, matrix).
     pub fn from_blocks(nrows: usize, ncols: usize, blocks: &[(usize, usize, &Csc)]) -> Csc {
-        let total: usize = blocks.iter().map(|b| b.2.nnz()).sum();
-        let (mut rr, mut cc, mut vv) = (
-            Vec::with_capacity(total),
-            Vec::with_capacity(total),
-            Vec::with_capacity(total),
-        );
-        for &(r0, c0, b) in blocks {
-            for j in 0..b.ncols {
-                let (ri, vi) = b.col(j);
-                for (&i, &x) in ri.iter().zip(vi) {
-                    rr.push(r0 + i);
-                    cc.push(c0 + j);
-                    vv.push(x);
-                }
-            }
-        }
+        let (rr, cc, vv) = block_triplets(blocks);
         Csc::from_triplets(nrows, ncols, &rr, &cc, &vv)
     }
 
@@ -401,6 +386,28 @@ pub fn vcat(a: MatRef<'_, f64>, b: MatRef<'_, f64>) -> Mat<f64> {
     c.as_mut().subrows_mut(0, a.nrows()).copy_from(a);
     c.as_mut().subrows_mut(a.nrows(), b.nrows()).copy_from(b);
     c
+}
+
+/// The entries of `blocks` (row offset, col offset, matrix) as triplets
+/// (rows, columns, values) of the larger matrix they are placed in.
+pub fn block_triplets(blocks: &[(usize, usize, &Csc)]) -> (Vec<usize>, Vec<usize>, Vec<f64>) {
+    let total: usize = blocks.iter().map(|b| b.2.nnz()).sum();
+    let (mut rr, mut cc, mut vv) = (
+        Vec::with_capacity(total),
+        Vec::with_capacity(total),
+        Vec::with_capacity(total),
+    );
+    for &(r0, c0, b) in blocks {
+        for j in 0..b.ncols {
+            let (ri, vi) = b.col(j);
+            for (&i, &x) in ri.iter().zip(vi) {
+                rr.push(r0 + i);
+                cc.push(c0 + j);
+                vv.push(x);
+            }
+        }
+    }
+    (rr, cc, vv)
 }
 
 #[cfg(test)]

@@ -45,3 +45,27 @@ pub fn square(kind: impl Fn(Side) -> Boundary) -> Mesh {
     )
     .unwrap()
 }
+
+/// `assemble ARGS`: exit code, stdout, stderr.
+pub fn assemble(args: &[&str]) -> (i32, String, String) {
+    let o = std::process::Command::new(env!("CARGO_BIN_EXE_assemble"))
+        .args(args)
+        .output()
+        .unwrap();
+    (
+        o.status.code().unwrap_or(-1),
+        String::from_utf8_lossy(&o.stdout).into_owned(),
+        String::from_utf8_lossy(&o.stderr).into_owned(),
+    )
+}
+
+/// `assemble ARGS`, which must succeed.
+pub fn assemble_ok(args: &[&str]) {
+    let (code, _, err) = assemble(args);
+    assert_eq!(code, 0, "{err}");
+}
+
+/// A bundle's `problem.json`.
+pub fn manifest(dir: &std::path::Path) -> serde_json::Value {
+    serde_json::from_str(&std::fs::read_to_string(dir.join("problem.json")).unwrap()).unwrap()
+}
