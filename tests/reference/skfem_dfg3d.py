@@ -11,7 +11,7 @@ bottom), the outputs the y-velocity at three wake points.
 
     Mz z' = Az z + G p + Bz u,  0 = G^T z,  y = Cz z
 
-Usage: skfem_dfg3d.py OUT_DIR [H=0.05] [RE=100]   (H: mesh size near the cylinder)
+Usage: skfem_dfg3d.py OUT_DIR [H=0.06] [RE=100]   (H: mesh size near the cylinder)
 """
 import json
 import os
@@ -62,7 +62,7 @@ def mesh(h, path):
 
 def main():
     out = sys.argv[1]
-    h = float(sys.argv[2]) if len(sys.argv) > 2 else 0.05
+    h = float(sys.argv[2]) if len(sys.argv) > 2 else 0.06
     re = float(sys.argv[3]) if len(sys.argv) > 3 else 100.0
     os.makedirs(out, exist_ok=True)
     m = mesh(h, f"{out}/mesh.msh")
@@ -73,13 +73,18 @@ def main():
     ev = ElementVector(ElementTetP2())
     bu = Basis(m, ev, intorder=4)
     bp = Basis(m, ElementTetP1(), intorder=4)
-    on_cyl = lambda x: np.abs(np.hypot(x[0] - CX, x[1] - CY) - R) < 1e-3 * R + 1e-9
+    # boundary facets by where their midpoints are (on the curved cylinder a
+    # facet's midpoint lies inside the circle, by about h^2 / R)
+    near_cyl = lambda x: np.hypot(x[0] - CX, x[1] - CY) < 1.5 * R
     walls = lambda x: (x[1] < 1e-9) | (x[1] > W - 1e-9) | (x[2] < 1e-9) | (x[2] > W - 1e-9)
     inflow = lambda x: x[0] < 1e-9
-    # Dirichlet: inflow, walls, cylinder (the cylinder strips carry the
-    # Robin control in the linearized model below; the base flow has no slip)
-    fixed_all = bu.get_dofs(lambda x: inflow(x) | walls(x) | on_cyl(x)).all()
-    fixed_lin = bu.get_dofs(lambda x: inflow(x) | walls(x)).all()
+    cyl_f = m.facets_satisfying(near_cyl, boundaries_only=True)
+    wall_f = m.facets_satisfying(lambda x: walls(x) & ~near_cyl(x), boundaries_only=True)
+    in_f = m.facets_satisfying(inflow, boundaries_only=True)
+    # Dirichlet: inflow, walls, cylinder for the base flow (no slip); the
+    # linearized model prescribes the velocity on the cylinder weakly (Robin)
+    fixed_all = bu.get_dofs(np.concatenate([in_f, wall_f, cyl_f])).all()
+    fixed_lin = bu.get_dofs(np.concatenate([in_f, wall_f])).all()
 
     @BilinearForm
     def mass(u, v, w):
@@ -101,7 +106,7 @@ def main():
     x0 = np.zeros(S.shape[0])
     dofs = bu.doflocs
     prof = 16 * u_peak * dofs[1] * (W - dofs[1]) * dofs[2] * (W - dofs[2]) / W**4
-    xin = bu.get_dofs(inflow).all(["u^1"])  # the x-component on the inflow
+    xin = bu.get_dofs(in_f).all(["u^1"])  # the x-component on the inflow
     x0[xin] = prof[xin]
     fixed_s = np.concatenate([fixed_all])
     sol = solve(*condense(S, np.zeros(S.shape[0]), x=x0, D=fixed_s))
@@ -118,7 +123,7 @@ def main():
 
     C = asm(convection, bu, wb=wi)
     # Robin penalty on the whole cylinder (velocity prescribed weakly there)
-    fb = FacetBasis(m, ev, facets=m.facets_satisfying(on_cyl), intorder=4)
+    fb = FacetBasis(m, ev, facets=cyl_f, intorder=4)
 
     @BilinearForm
     def robin(u, v, w):
