@@ -78,7 +78,20 @@ pub struct ShiftChooser {
     used: Vec<c64>,
     /// Shifts factorized before this run (an earlier λ): candidates for reuse.
     prior: Vec<c64>,
+    /// Per step taken: whether its shift was a reused one in place of the
+    /// proposal, and `||R||_F^2` of the residual factor it started from.
+    steps: Vec<(bool, f64)>,
 }
+
+/// Reused shifts that stall are given up: when each of the last
+/// `STALL_STEPS` steps took a reused shift in place of its proposal and the
+/// residual (`||R||_F^2`) fell by less than the factor `STALL_FALL` over
+/// them, the next step takes its own proposal (one new factorization). A
+/// cached shift near the proposal is cheap while it works; on advective 3-D
+/// spectra one kept being chosen for hundreds of steps at a few per cent
+/// each (docs/benchmarks.md, "3-D saddle points").
+const STALL_STEPS: usize = 3;
+const STALL_FALL: f64 = 0.5;
 
 impl ShiftChooser {
     /// `cycle`: Penzl's shifts (upper members of pairs, `Re < 0`): the rule
@@ -94,7 +107,16 @@ impl ShiftChooser {
             blocks: VecDeque::new(),
             used: Vec::new(),
             prior,
+            steps: Vec::new(),
         }
+    }
+
+    /// The last steps reused shifts without progress (see [`STALL_STEPS`]).
+    fn stalled(&self, now: f64) -> bool {
+        let n = self.steps.len();
+        n >= STALL_STEPS
+            && self.steps[n - STALL_STEPS..].iter().all(|s| s.0)
+            && now > STALL_FALL * self.steps[n - STALL_STEPS].1
     }
 
     /// The distinct shifts used, in order of first use.
@@ -139,9 +161,19 @@ impl ShiftChooser {
                 hamiltonian_shift(&space, bq, kt, r)
             }
         };
+        let now = r.squared_norm_l2();
         let q = match proposal {
-            Some(q) => self.reuse(q, op),
+            Some(q) if self.stalled(now) => {
+                self.steps.push((false, now));
+                q
+            }
+            Some(q) => {
+                let c = self.reuse(q, op);
+                self.steps.push((c != q, now));
+                c
+            }
             None => {
+                self.steps.push((false, now));
                 let q = self.cycle[self.next_in_cycle % self.cycle.len()];
                 self.next_in_cycle += 1;
                 q
