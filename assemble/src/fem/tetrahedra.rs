@@ -1,7 +1,8 @@
 //! Tetrahedra: the first layer of the 3-D assembly (issue "Three
 //! dimensions"). Quadrature in barycentric coordinates, the affine map of a
-//! tetrahedron, and the P1 (4-node) and P2 (10-node) Lagrange elements of
-//! Taylor-Hood P2-P1 and of the P1 concentration, with the same conventions as
+//! tetrahedron, and the P2 (10-node) Lagrange element of Taylor-Hood P2-P1
+//! (the P1 basis of pressure and concentration is the barycentric
+//! coordinates themselves, with [`TetGeometry::grad`]), with the same conventions as
 //! the 2-D [`crate::elements`] and [`crate::quadrature`]: weights summing to 1
 //! (multiply by the volume), barycentric points `[l0, l1, l2, l3]`.
 //!

@@ -1,0 +1,305 @@
+//! Taylor-Hood P2-P1 on a tetrahedral mesh (the second layer of the 3-D
+//! assembly): the mesh as vertices and positively oriented tetrahedra, a
+//! structured box mesh for tests, the P2 node numbering (vertices, then one
+//! node per edge), and the Stokes blocks — the viscous operator `ν ∫ ∇u : ∇v`
+//! on the 3 components of the P2 velocity, the mass, and the divergence
+//! `∫ q div u` against P1 — assembled with [`tetrahedra::tet14`], which
+//! integrates them exactly.
+
+use crate::assembly::Triplets;
+use crate::tetrahedra::{p2_grads, p2_values, tet14, TetGeometry, EDGES};
+use std::collections::HashMap;
+
+/// Vertices and tetrahedra (each positively oriented: `det [p1-p0, p2-p0,
+/// p3-p0] > 0`).
+#[derive(Clone, Debug)]
+pub struct TetMesh {
+    pub vertices: Vec<[f64; 3]>,
+    pub tets: Vec<[usize; 4]>,
+}
+
+impl TetMesh {
+    /// The box `[0, lx] x [0, ly] x [0, lz]` with `n[0] x n[1] x n[2]` cubes,
+    /// each cut into the six tetrahedra around its main diagonal (Kuhn's
+    /// subdivision: conforming across cubes).
+    pub fn cuboid(n: [usize; 3], len: [f64; 3]) -> TetMesh {
+        let id = |i: usize, j: usize, k: usize| (k * (n[1] + 1) + j) * (n[0] + 1) + i;
+        let mut vertices = Vec::new();
+        for k in 0..=n[2] {
+            for j in 0..=n[1] {
+                for i in 0..=n[0] {
+                    vertices.push([
+                        len[0] * i as f64 / n[0] as f64,
+                        len[1] * j as f64 / n[1] as f64,
+                        len[2] * k as f64 / n[2] as f64,
+                    ]);
+                }
+            }
+        }
+        let mut tets = Vec::new();
+        // the six paths from corner 000 to 111, one axis at a time
+        let perms = [
+            [0, 1, 2],
+            [0, 2, 1],
+            [1, 0, 2],
+            [1, 2, 0],
+            [2, 0, 1],
+            [2, 1, 0],
+        ];
+        for k in 0..n[2] {
+            for j in 0..n[1] {
+                for i in 0..n[0] {
+                    for p in perms {
+                        let mut c = [i, j, k];
+                        let mut t = [id(c[0], c[1], c[2]); 4];
+                        for (s, &axis) in p.iter().enumerate() {
+                            c[axis] += 1;
+                            t[s + 1] = id(c[0], c[1], c[2]);
+                        }
+                        tets.push(t);
+                    }
+                }
+            }
+        }
+        let mut m = TetMesh { vertices, tets };
+        m.orient();
+        m
+    }
+
+    /// Turn every negatively oriented tetrahedron.
+    pub fn orient(&mut self) {
+        for t in &mut self.tets {
+            let p = t.map(|v| self.vertices[v]);
+            let e = |k: usize| [p[k][0] - p[0][0], p[k][1] - p[0][1], p[k][2] - p[0][2]];
+            let (a, b, c) = (e(1), e(2), e(3));
+            let det = a[0] * (b[1] * c[2] - b[2] * c[1]) - a[1] * (b[0] * c[2] - b[2] * c[0])
+                + a[2] * (b[0] * c[1] - b[1] * c[0]);
+            if det < 0.0 {
+                t.swap(2, 3);
+            }
+        }
+    }
+}
+
+/// The P2 nodes of a tetrahedral mesh: the vertices (`0..nvert`), then one
+/// node per edge; per tetrahedron its ten nodes in the order of
+/// [`crate::tetrahedra::EDGES`].
+#[derive(Clone, Debug)]
+pub struct TetSpace {
+    pub mesh: TetMesh,
+    /// Coordinates of every P2 node.
+    pub nodes: Vec<[f64; 3]>,
+    /// The ten nodes of each tetrahedron.
+    pub p2: Vec<[usize; 10]>,
+}
+
+impl TetSpace {
+    pub fn new(mesh: TetMesh) -> TetSpace {
+        let mut nodes = mesh.vertices.clone();
+        let mut edge: HashMap<(usize, usize), usize> = HashMap::new();
+        let mut p2 = Vec::with_capacity(mesh.tets.len());
+        for t in &mesh.tets {
+            let mut n10 = [0usize; 10];
+            n10[..4].copy_from_slice(t);
+            for (e, &(i, j)) in EDGES.iter().enumerate() {
+                let (a, b) = (t[i].min(t[j]), t[i].max(t[j]));
+                let next = nodes.len();
+                let id = *edge.entry((a, b)).or_insert(next);
+                if id == next {
+                    let (pa, pb) = (mesh.vertices[a], mesh.vertices[b]);
+                    nodes.push([0, 1, 2].map(|d| 0.5 * (pa[d] + pb[d])));
+                }
+                n10[4 + e] = id;
+            }
+            p2.push(n10);
+        }
+        TetSpace { mesh, nodes, p2 }
+    }
+
+    /// P1 unknowns (the vertices).
+    pub fn nvert(&self) -> usize {
+        self.mesh.vertices.len()
+    }
+
+    /// P2 nodes.
+    pub fn nnodes(&self) -> usize {
+        self.nodes.len()
+    }
+
+    /// The geometry of tetrahedron `t`.
+    pub fn geometry(&self, t: usize) -> TetGeometry {
+        TetGeometry::new(self.mesh.tets[t].map(|v| self.mesh.vertices[v]))
+            .expect("a degenerate tetrahedron")
+    }
+}
+
+/// The Stokes blocks on all unknowns (velocity component `d` of node `i`
+/// is unknown `3 i + d`): `ν ∫ ∇u : ∇v` (`3 nnodes` square), the velocity
+/// mass, and `∫ q div u` (`nvert x 3 nnodes`, the transpose of `-G`).
+pub fn stokes_blocks(space: &TetSpace, nu: f64) -> (Triplets, Triplets, Triplets) {
+    let rule = tet14();
+    let nt = space.mesh.tets.len();
+    let (mut k, mut m, mut d) = (
+        Triplets::with_capacity(nt * 300),
+        Triplets::with_capacity(nt * 300),
+        Triplets::with_capacity(nt * 120),
+    );
+    for t in 0..nt {
+        let geo = space.geometry(t);
+        let n10 = space.p2[t];
+        let v4 = space.mesh.tets[t];
+        let mut ke = [[0.0; 10]; 10];
+        let mut me = [[0.0; 10]; 10];
+        let mut de = [[[0.0; 3]; 10]; 4]; // de[k][j][c] = ∫ ψ_k ∂_c φ_j
+        for (l, w) in rule.points.iter().zip(&rule.weights) {
+            let wv = w * geo.volume;
+            let (phi, dphi) = (p2_values(*l), p2_grads(*l, &geo.grad));
+            for i in 0..10 {
+                for j in 0..10 {
+                    let g: f64 = (0..3).map(|c| dphi[i][c] * dphi[j][c]).sum();
+                    ke[i][j] += wv * nu * g;
+                    me[i][j] += wv * phi[i] * phi[j];
+                }
+            }
+            for q in 0..4 {
+                for j in 0..10 {
+                    for c in 0..3 {
+                        de[q][j][c] += wv * l[q] * dphi[j][c];
+                    }
+                }
+            }
+        }
+        for i in 0..10 {
+            for j in 0..10 {
+                for c in 0..3 {
+                    k.push(3 * n10[i] + c, 3 * n10[j] + c, ke[i][j]);
+                    m.push(3 * n10[i] + c, 3 * n10[j] + c, me[i][j]);
+                }
+            }
+        }
+        for q in 0..4 {
+            for j in 0..10 {
+                for c in 0..3 {
+                    d.push(v4[q], 3 * n10[j] + c, de[q][j][c]);
+                }
+            }
+        }
+    }
+    (k, m, d)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use flowlqr::factor::ShiftedPattern;
+    use flowlqr::sparse::Csc;
+
+    #[test]
+    fn the_box_mesh_is_conforming_and_fills_the_box() {
+        let m = TetMesh::cuboid([2, 3, 2], [1.0, 1.5, 0.5]);
+        assert_eq!(m.tets.len(), 6 * 12);
+        let s = TetSpace::new(m);
+        let vol: f64 = (0..s.mesh.tets.len()).map(|t| s.geometry(t).volume).sum();
+        assert!((vol - 0.75).abs() < 1e-14);
+        // conforming: every interior face is shared by exactly two tetrahedra
+        let mut faces: HashMap<[usize; 3], usize> = HashMap::new();
+        for t in &s.mesh.tets {
+            for skip in 0..4 {
+                let mut f: Vec<usize> = (0..4).filter(|&k| k != skip).map(|k| t[k]).collect();
+                f.sort_unstable();
+                *faces.entry([f[0], f[1], f[2]]).or_default() += 1;
+            }
+        }
+        assert!(faces.values().all(|&c| c == 1 || c == 2));
+        // the boundary faces tile the box's surface: 2 triangles per square
+        let boundary = faces.values().filter(|&&c| c == 1).count();
+        assert_eq!(boundary, 2 * 2 * (2 * 3 + 3 * 2 + 2 * 2));
+        // P2 nodes: vertices + edges (Euler: V - E + F - T = 1)
+        let (v, t) = (s.nvert(), s.mesh.tets.len());
+        let e = s.nnodes() - v;
+        assert_eq!(v as i64 - e as i64 + faces.len() as i64 - t as i64, 1);
+    }
+
+    /// A quadratic Stokes flow, `u = (y (1 - y), 0, 0)`, `p = -2 ν x`
+    /// (`-ν Δu + ∇p = 0`, `div u = 0`), lies in P2-P1: with its values on the
+    /// boundary nodes and the pressure fixed at one vertex, the discrete
+    /// solution is exact to rounding. A wrong sign, a missing component or a
+    /// mis-numbered edge node shows at once.
+    #[test]
+    fn stokes_reproduces_a_quadratic_flow_to_rounding() {
+        assert!(quadratic_flow_error(0.7, 0.7) < 1e-10);
+        // the blocks assembled with another viscosity than the flow's: far off
+        assert!(quadratic_flow_error(0.7, 0.9) > 1e-3);
+    }
+
+    /// The largest nodal error of the discrete Stokes solution for the
+    /// quadratic flow of viscosity `nu`, the blocks assembled with `nu_asm`.
+    fn quadratic_flow_error(nu: f64, nu_asm: f64) -> f64 {
+        let s = TetSpace::new(TetMesh::cuboid([3, 2, 2], [1.5, 1.0, 1.0]));
+        let (k, _m, d) = stokes_blocks(&s, nu_asm);
+        let (nn, np) = (s.nnodes(), s.nvert());
+        let nu_all = 3 * nn;
+        let u_ex = |x: [f64; 3]| [x[1] * (1.0 - x[1]), 0.0, 0.0];
+        let p_ex = |x: [f64; 3]| -2.0 * nu * x[0];
+        let on_boundary = |x: [f64; 3]| {
+            (0..3).any(|c| x[c].abs() < 1e-12 || (x[c] - [1.5, 1.0, 1.0][c]).abs() < 1e-12)
+        };
+        // the saddle point [[K, -D^T], [-D, 0]] with Dirichlet rows replaced
+        let n = nu_all + np;
+        let fixed: Vec<bool> = (0..nu_all).map(|i| on_boundary(s.nodes[i / 3])).collect();
+        let mut t = Triplets::with_capacity(k.vals.len() + 2 * d.vals.len());
+        let mut rhs = vec![0.0; n];
+        for i in 0..nu_all {
+            if fixed[i] {
+                t.push(i, i, 1.0);
+                rhs[i] = u_ex(s.nodes[i / 3])[i % 3];
+            }
+        }
+        let pin = 0usize; // the pressure at vertex 0
+        for q in 0..k.vals.len() {
+            let (i, j, v) = (k.rows[q], k.cols[q], k.vals[q]);
+            if fixed[i] {
+                continue;
+            }
+            if fixed[j] {
+                rhs[i] -= v * u_ex(s.nodes[j / 3])[j % 3];
+            } else {
+                t.push(i, j, v);
+            }
+        }
+        for q in 0..d.vals.len() {
+            let (pr, j, v) = (d.rows[q], d.cols[q], d.vals[q]);
+            // momentum: + ∫ ∇p·v = -∫ p div v -> column of -D^T
+            if !fixed[j] {
+                if pr == pin {
+                    rhs[j] += v * p_ex(s.mesh.vertices[pin]);
+                } else {
+                    t.push(j, nu_all + pr, -v);
+                }
+            }
+            // continuity: -∫ q div u = 0
+            if pr != pin {
+                if fixed[j] {
+                    rhs[nu_all + pr] += v * u_ex(s.nodes[j / 3])[j % 3];
+                } else {
+                    t.push(nu_all + pr, j, -v);
+                }
+            }
+        }
+        t.push(nu_all + pin, nu_all + pin, 1.0);
+        rhs[nu_all + pin] = p_ex(s.mesh.vertices[pin]);
+        let a: Csc = t.csc(n, n);
+        let pat = ShiftedPattern::new("stokes 3-D", n, &[(0, 0, &a)], &[]).unwrap();
+        let lu = pat.factor(0.0f64).unwrap();
+        let mut x = faer::Mat::<f64>::from_fn(n, 1, |i, _| rhs[i]);
+        lu.solve_in_place(false, x.as_mut());
+        let mut err: f64 = 0.0;
+        for i in 0..nu_all {
+            err = err.max((x[(i, 0)] - u_ex(s.nodes[i / 3])[i % 3]).abs());
+        }
+        for v in 0..np {
+            err = err.max((x[(nu_all + v, 0)] - p_ex(s.mesh.vertices[v])).abs());
+        }
+        err
+    }
+}
