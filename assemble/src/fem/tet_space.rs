@@ -236,43 +236,76 @@ mod tests {
     /// quadratic flow of viscosity `nu`, the blocks assembled with `nu_asm`.
     fn quadratic_flow_error(nu: f64, nu_asm: f64) -> f64 {
         let s = TetSpace::new(TetMesh::cuboid([3, 2, 2], [1.5, 1.0, 1.0]));
-        let (k, _m, d) = stokes_blocks(&s, nu_asm);
-        let (nn, np) = (s.nnodes(), s.nvert());
-        let nu_all = 3 * nn;
         let u_ex = |x: [f64; 3]| [x[1] * (1.0 - x[1]), 0.0, 0.0];
         let p_ex = |x: [f64; 3]| -2.0 * nu * x[0];
-        let on_boundary = |x: [f64; 3]| {
-            (0..3).any(|c| x[c].abs() < 1e-12 || (x[c] - [1.5, 1.0, 1.0][c]).abs() < 1e-12)
-        };
-        // the saddle point [[K, -D^T], [-D, 0]] with Dirichlet rows replaced
+        let (u, p) = solve_stokes(
+            &s,
+            nu_asm,
+            [1.5, 1.0, 1.0],
+            &u_ex,
+            &|_| [0.0; 3],
+            p_ex(s.mesh.vertices[0]),
+        );
+        let mut err: f64 = 0.0;
+        for (i, x) in s.nodes.iter().enumerate() {
+            for c in 0..3 {
+                err = err.max((u[3 * i + c] - u_ex(*x)[c]).abs());
+            }
+        }
+        for (v, x) in s.mesh.vertices.iter().enumerate() {
+            err = err.max((p[v] - p_ex(*x)).abs());
+        }
+        err
+    }
+
+    /// The discrete Stokes problem `-ν Δu + ∇p = f`, `div u = 0` in the box
+    /// `[0, len]`, `u = u_bc` on its boundary nodes, the pressure at vertex 0
+    /// fixed to `p0`: the saddle point `[[K, -D^T], [-D, 0]]` with the
+    /// Dirichlet rows replaced, solved by the sparse LU. Returns the nodal
+    /// velocity (3 per node) and the vertex pressures.
+    fn solve_stokes(
+        s: &TetSpace,
+        nu: f64,
+        len: [f64; 3],
+        u_bc: &dyn Fn([f64; 3]) -> [f64; 3],
+        f: &dyn Fn([f64; 3]) -> [f64; 3],
+        p0: f64,
+    ) -> (Vec<f64>, Vec<f64>) {
+        let (k, _m, d) = stokes_blocks(s, nu);
+        let (nn, np) = (s.nnodes(), s.nvert());
+        let nu_all = 3 * nn;
         let n = nu_all + np;
+        let on_boundary =
+            |x: [f64; 3]| (0..3).any(|c| x[c].abs() < 1e-12 || (x[c] - len[c]).abs() < 1e-12);
         let fixed: Vec<bool> = (0..nu_all).map(|i| on_boundary(s.nodes[i / 3])).collect();
+        let bc = |j: usize| u_bc(s.nodes[j / 3])[j % 3];
+        let mut rhs = load(s, f);
+        rhs.resize(n, 0.0);
         let mut t = Triplets::with_capacity(k.vals.len() + 2 * d.vals.len());
-        let mut rhs = vec![0.0; n];
         for i in 0..nu_all {
             if fixed[i] {
                 t.push(i, i, 1.0);
-                rhs[i] = u_ex(s.nodes[i / 3])[i % 3];
+                rhs[i] = bc(i);
             }
         }
-        let pin = 0usize; // the pressure at vertex 0
+        let pin = 0usize;
         for q in 0..k.vals.len() {
             let (i, j, v) = (k.rows[q], k.cols[q], k.vals[q]);
             if fixed[i] {
                 continue;
             }
             if fixed[j] {
-                rhs[i] -= v * u_ex(s.nodes[j / 3])[j % 3];
+                rhs[i] -= v * bc(j);
             } else {
                 t.push(i, j, v);
             }
         }
         for q in 0..d.vals.len() {
             let (pr, j, v) = (d.rows[q], d.cols[q], d.vals[q]);
-            // momentum: + ∫ ∇p·v = -∫ p div v -> column of -D^T
+            // momentum: ∫ ∇p·v = -∫ p div v, the column of -D^T
             if !fixed[j] {
                 if pr == pin {
-                    rhs[j] += v * p_ex(s.mesh.vertices[pin]);
+                    rhs[j] += v * p0;
                 } else {
                     t.push(j, nu_all + pr, -v);
                 }
@@ -280,26 +313,154 @@ mod tests {
             // continuity: -∫ q div u = 0
             if pr != pin {
                 if fixed[j] {
-                    rhs[nu_all + pr] += v * u_ex(s.nodes[j / 3])[j % 3];
+                    rhs[nu_all + pr] += v * bc(j);
                 } else {
                     t.push(nu_all + pr, j, -v);
                 }
             }
         }
         t.push(nu_all + pin, nu_all + pin, 1.0);
-        rhs[nu_all + pin] = p_ex(s.mesh.vertices[pin]);
+        rhs[nu_all + pin] = p0;
         let a: Csc = t.csc(n, n);
         let pat = ShiftedPattern::new("stokes 3-D", n, &[(0, 0, &a)], &[]).unwrap();
         let lu = pat.factor(0.0f64).unwrap();
         let mut x = faer::Mat::<f64>::from_fn(n, 1, |i, _| rhs[i]);
         lu.solve_in_place(false, x.as_mut());
-        let mut err: f64 = 0.0;
-        for i in 0..nu_all {
-            err = err.max((x[(i, 0)] - u_ex(s.nodes[i / 3])[i % 3]).abs());
+        let u = (0..nu_all).map(|i| x[(i, 0)]).collect();
+        let p = (0..np).map(|v| x[(nu_all + v, 0)]).collect();
+        (u, p)
+    }
+
+    /// `∫ f · φ_i` for every velocity unknown.
+    fn load(s: &TetSpace, f: &dyn Fn([f64; 3]) -> [f64; 3]) -> Vec<f64> {
+        let rule = tet14();
+        let mut b = vec![0.0; 3 * s.nnodes()];
+        for t in 0..s.mesh.tets.len() {
+            let geo = s.geometry(t);
+            for (l, w) in rule.points.iter().zip(&rule.weights) {
+                let (phi, fx) = (p2_values(*l), f(geo.point(*l)));
+                for i in 0..10 {
+                    for c in 0..3 {
+                        b[3 * s.p2[t][i] + c] += w * geo.volume * fx[c] * phi[i];
+                    }
+                }
+            }
         }
-        for v in 0..np {
-            err = err.max((x[(nu_all + v, 0)] - p_ex(s.mesh.vertices[v])).abs());
+        b
+    }
+
+    /// Errors of a discrete solution: velocity in L2 and H1 (seminorm),
+    /// pressure in L2 modulo constants (the pressure of a flow with the
+    /// velocity given on the whole boundary is defined up to one), by the
+    /// 14-point rule on every tetrahedron.
+    fn errors(
+        s: &TetSpace,
+        u: &[f64],
+        p: &[f64],
+        u_ex: &dyn Fn([f64; 3]) -> [f64; 3],
+        du_ex: &dyn Fn([f64; 3]) -> [[f64; 3]; 3],
+        p_ex: &dyn Fn([f64; 3]) -> f64,
+    ) -> [f64; 3] {
+        let rule = tet14();
+        let ph_at = |t: usize, l: &[f64; 4]| -> f64 {
+            let v4 = s.mesh.tets[t];
+            (0..4).map(|k| p[v4[k]] * l[k]).sum()
+        };
+        // the mean of p_h - p, removed below
+        let (mut mean, mut vol) = (0.0, 0.0);
+        for t in 0..s.mesh.tets.len() {
+            let geo = s.geometry(t);
+            for (l, w) in rule.points.iter().zip(&rule.weights) {
+                mean += w * geo.volume * (ph_at(t, l) - p_ex(geo.point(*l)));
+                vol += w * geo.volume;
+            }
         }
-        err
+        let mean = mean / vol;
+        let mut e = [0.0; 3];
+        for t in 0..s.mesh.tets.len() {
+            let geo = s.geometry(t);
+            let n10 = s.p2[t];
+            for (l, w) in rule.points.iter().zip(&rule.weights) {
+                let x = geo.point(*l);
+                let (phi, dphi) = (p2_values(*l), p2_grads(*l, &geo.grad));
+                let wv = w * geo.volume;
+                let (ue, due) = (u_ex(x), du_ex(x));
+                for c in 0..3 {
+                    let uh: f64 = (0..10).map(|i| u[3 * n10[i] + c] * phi[i]).sum();
+                    e[0] += wv * (uh - ue[c]).powi(2);
+                    for dd in 0..3 {
+                        let g: f64 = (0..10).map(|i| u[3 * n10[i] + c] * dphi[i][dd]).sum();
+                        e[1] += wv * (g - due[c][dd]).powi(2);
+                    }
+                }
+                e[2] += wv * (ph_at(t, l) - p_ex(x) - mean).powi(2);
+            }
+        }
+        e.map(f64::sqrt)
+    }
+
+    /// The manufactured flow `u = curl ψ`, `ψ = (sin πy sin πz, sin πz sin πx,
+    /// sin πx sin πy)` (divergence-free, `Δu = -2π² u`), `p = cos πx cos πy
+    /// cos πz`, on the unit cube with 4, 8 cubes per side: P2-P1 converges at
+    /// its orders, velocity L2 3, H1 2, pressure L2 2 (rates above 2.6, 1.8,
+    /// 1.8 between the two meshes).
+    #[test]
+    fn p2_p1_converges_at_its_orders_on_a_manufactured_3d_flow() {
+        use std::f64::consts::PI;
+        let nu = 0.5;
+        let (sn, cs) = (|t: f64| (PI * t).sin(), |t: f64| (PI * t).cos());
+        let u_ex = |x: [f64; 3]| {
+            [
+                PI * sn(x[0]) * (cs(x[1]) - cs(x[2])),
+                PI * sn(x[1]) * (cs(x[2]) - cs(x[0])),
+                PI * sn(x[2]) * (cs(x[0]) - cs(x[1])),
+            ]
+        };
+        let du_ex = |x: [f64; 3]| {
+            let p2 = PI * PI;
+            [
+                [
+                    p2 * cs(x[0]) * (cs(x[1]) - cs(x[2])),
+                    -p2 * sn(x[0]) * sn(x[1]),
+                    p2 * sn(x[0]) * sn(x[2]),
+                ],
+                [
+                    p2 * sn(x[1]) * sn(x[0]),
+                    p2 * cs(x[1]) * (cs(x[2]) - cs(x[0])),
+                    -p2 * sn(x[1]) * sn(x[2]),
+                ],
+                [
+                    -p2 * sn(x[2]) * sn(x[0]),
+                    p2 * sn(x[2]) * sn(x[1]),
+                    p2 * cs(x[2]) * (cs(x[0]) - cs(x[1])),
+                ],
+            ]
+        };
+        let p_ex = |x: [f64; 3]| cs(x[0]) * cs(x[1]) * cs(x[2]);
+        let f = |x: [f64; 3]| {
+            let u = u_ex(x);
+            let gp = [
+                -PI * sn(x[0]) * cs(x[1]) * cs(x[2]),
+                -PI * cs(x[0]) * sn(x[1]) * cs(x[2]),
+                -PI * cs(x[0]) * cs(x[1]) * sn(x[2]),
+            ];
+            [0, 1, 2].map(|c| 2.0 * nu * PI * PI * u[c] + gp[c])
+        };
+        let run = |n: usize| {
+            let s = TetSpace::new(TetMesh::cuboid([n; 3], [1.0; 3]));
+            let (u, p) = solve_stokes(&s, nu, [1.0; 3], &u_ex, &f, p_ex(s.mesh.vertices[0]));
+            errors(&s, &u, &p, &u_ex, &du_ex, &p_ex)
+        };
+        // (the pressure is pre-asymptotic below 4 cubes per side: 0.133,
+        // 0.224, 0.109 at 2, 3, 4; then 0.038, 0.017 at 6, 8)
+        let (e4, e8) = (run(4), run(8));
+        let rates = [0, 1, 2].map(|k| (e4[k] / e8[k]).log2());
+        eprintln!("3-D P2-P1 errors n = 4: {e4:.3?}, n = 8: {e8:.3?}, rates {rates:.2?}");
+        assert!(
+            rates[0] > 2.6 && rates[1] > 1.8 && rates[2] > 1.8,
+            "{rates:?}"
+        );
+        // resolved at n = 8 (a wrong term would not be)
+        assert!(e8[0] < 0.01 && e8[1] < 0.5 && e8[2] < 0.05, "{e8:?}");
     }
 }
