@@ -188,6 +188,62 @@ pub fn stokes_blocks(space: &TetSpace, nu: f64) -> (Triplets, Triplets, Triplets
     (k, m, d)
 }
 
+/// The convective term of the Navier-Stokes residual, `∫ (u·∇)u · v` for
+/// every velocity unknown, and its Jacobian at `u`, `∫ ((w·∇)u + (u·∇)w) ·
+/// v` (the linearization of the seed paper's eq. 2.10 around `w = u`), with
+/// the 14-point rule (exact: degree 5). `u`: 3 values per P2 node.
+pub fn convection(space: &TetSpace, u: &[f64]) -> (Vec<f64>, Triplets) {
+    let rule = tet14();
+    let nt = space.mesh.tets.len();
+    let mut r = vec![0.0; 3 * space.nnodes()];
+    let mut jac = Triplets::with_capacity(nt * 900);
+    for t in 0..nt {
+        let geo = space.geometry(t);
+        let n10 = space.p2[t];
+        let mut je = [[[[0.0; 10]; 10]; 3]; 3]; // je[d][c][i][j]
+        for (l, w) in rule.points.iter().zip(&rule.weights) {
+            let wv = w * geo.volume;
+            let (phi, dphi) = (p2_values(*l), p2_grads(*l, &geo.grad));
+            let mut uu = [0.0; 3];
+            let mut gu = [[0.0; 3]; 3]; // gu[d][c] = ∂_c u_d
+            for j in 0..10 {
+                for d in 0..3 {
+                    let ud = u[3 * n10[j] + d];
+                    uu[d] += ud * phi[j];
+                    for c in 0..3 {
+                        gu[d][c] += ud * dphi[j][c];
+                    }
+                }
+            }
+            for i in 0..10 {
+                for d in 0..3 {
+                    let conv: f64 = (0..3).map(|c| uu[c] * gu[d][c]).sum();
+                    r[3 * n10[i] + d] += wv * conv * phi[i];
+                }
+                for j in 0..10 {
+                    let adv: f64 = (0..3).map(|c| uu[c] * dphi[j][c]).sum();
+                    for d in 0..3 {
+                        je[d][d][i][j] += wv * adv * phi[i];
+                        for c in 0..3 {
+                            je[d][c][i][j] += wv * phi[j] * gu[d][c] * phi[i];
+                        }
+                    }
+                }
+            }
+        }
+        for d in 0..3 {
+            for c in 0..3 {
+                for i in 0..10 {
+                    for j in 0..10 {
+                        jac.push(3 * n10[i] + d, 3 * n10[j] + c, je[d][c][i][j]);
+                    }
+                }
+            }
+        }
+    }
+    (r, jac)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -225,6 +281,56 @@ mod tests {
     /// boundary nodes and the pressure fixed at one vertex, the discrete
     /// solution is exact to rounding. A wrong sign, a missing component or a
     /// mis-numbered edge node shows at once.
+    /// The convective Jacobian against central differences of the residual
+    /// at a smooth non-polynomial field, and exactly: at the constant wind
+    /// `w = (a, 0, 0)`, applied to `v = (x, 0, 0)`, it is `∫ ((w·∇)v +
+    /// (v·∇)w)·φ_i = a ∫ φ_i` on the x-unknowns: `a` times the row sums of the
+    /// mass.
+    #[test]
+    fn convection_jacobian_matches_differences_and_exact_integrals() {
+        let s = TetSpace::new(TetMesh::cuboid([2, 2, 1], [1.0, 0.8, 0.5]));
+        let n = 3 * s.nnodes();
+        let field = |x: [f64; 3]| [(x[1] * 2.0).sin(), x[0] * x[2], (x[0] + x[1]).cos()];
+        let u: Vec<f64> = (0..n).map(|i| field(s.nodes[i / 3])[i % 3]).collect();
+        let (r0, jac) = convection(&s, &u);
+        let jc = jac.csc(n, n);
+        let dir: Vec<f64> = (0..n).map(|i| ((i * 7) % 11) as f64 / 11.0 - 0.5).collect();
+        let h = 1e-6;
+        let shifted = |sign: f64| -> Vec<f64> {
+            let v: Vec<f64> = u.iter().zip(&dir).map(|(a, b)| a + sign * h * b).collect();
+            convection(&s, &v).0
+        };
+        let (rp, rm) = (shifted(1.0), shifted(-1.0));
+        let dmat = faer::Mat::from_fn(n, 1, |i, _| dir[i]);
+        let jd = jc.mul(false, dmat.as_ref());
+        let mut worst: f64 = 0.0;
+        let scale = r0.iter().fold(0.0f64, |a, b| a.max(b.abs()));
+        for i in 0..n {
+            let fd = (rp[i] - rm[i]) / (2.0 * h);
+            worst = worst.max((fd - jd[(i, 0)]).abs());
+        }
+        assert!(
+            worst < 1e-7 * scale.max(1.0),
+            "Jacobian vs differences: {worst:e}"
+        );
+        // exact: the Jacobian at w = (a, 0, 0) applied to v = (x, 0, 0)
+        let a = 1.7;
+        let w: Vec<f64> = (0..n).map(|i| if i % 3 == 0 { a } else { 0.0 }).collect();
+        let (_, jw) = convection(&s, &w);
+        let v = faer::Mat::from_fn(
+            n,
+            1,
+            |i, _| if i % 3 == 0 { s.nodes[i / 3][0] } else { 0.0 },
+        );
+        let got = jw.csc(n, n).mul(false, v.as_ref());
+        let (_, mass, _) = stokes_blocks(&s, 1.0);
+        let ones = faer::Mat::from_fn(n, 1, |i, _| if i % 3 == 0 { 1.0 } else { 0.0 });
+        let want = mass.csc(n, n).mul(false, ones.as_ref());
+        for i in 0..n {
+            assert!((got[(i, 0)] - a * want[(i, 0)]).abs() < 1e-13, "row {i}");
+        }
+    }
+
     #[test]
     fn stokes_reproduces_a_quadratic_flow_to_rounding() {
         assert!(quadratic_flow_error(0.7, 0.7) < 1e-10);
