@@ -699,6 +699,14 @@ fn start(n: usize, seed: u64) -> Mat<c64> {
     Mat::from_fn(n, 1, |i, _| c64::new(r[(i, 0)], 0.0))
 }
 
+/// A disc whose radius is below this fraction of its distance from 0 is
+/// small: the axis near it holds eigenvalues close together (advective 3-D
+/// flows: radii of 3-4 at heights 40-90), and covering it disc by disc would
+/// take many runs; such a run goes on to [`SMALL_DISC_KRYLOV`] times the
+/// Krylov dimension, until its Ritz values there converge and it grows.
+const SMALL_DISC: f64 = 0.35;
+const SMALL_DISC_KRYLOV: usize = 2;
+
 /// One shift-invert Arnoldi run at `sigma` and its accepted eigenpairs (see
 /// [`ritz_pairs`]).
 fn shift_invert<O: Operator>(
@@ -709,7 +717,11 @@ fn shift_invert<O: Operator>(
     seed: u64,
 ) -> Result<(ShiftRun, Vec<Pair>)> {
     let n = cl.n();
-    let kmax = opts.krylov.min(n.saturating_sub(1)).max(1);
+    let kbase = opts.krylov.min(n.saturating_sub(1)).max(1);
+    // a disc small against its height may grow to twice the vectors
+    let kmax = (SMALL_DISC_KRYLOV * opts.krylov)
+        .min(n.saturating_sub(1))
+        .max(1);
     // one application puts the start vector on the manifold
     let v0 = apply_si(cl, sigma, start(n, seed).as_ref())?;
     let nrm = v0.col(0).norm_l2();
@@ -740,8 +752,17 @@ fn shift_invert<O: Operator>(
             k = j + 1;
             break;
         }
-        if j + 1 >= 20 && (j + 1) % 5 == 0 && j + 1 < kmax {
+        let at_base = j + 1 == kbase;
+        if (j + 1 >= 20 && (j + 1) % 5 == 0 && j + 1 < kmax) || (at_base && j + 1 < kmax) {
             let (_, now) = ritz_pairs(cl, sigma, &v, &h, j + 1, opts.tol, m_bound, false)?;
+            // a disc small against its height (many more runs would be
+            // needed to cover the axis there) keeps going to kmax: its Ritz
+            // values near the shift converge later, and then it grows
+            let small = now.radius < SMALL_DISC * sigma.norm();
+            if !small && j + 1 >= kbase {
+                k = j + 1;
+                break;
+            }
             let covers = |p: &Picture| {
                 left.is_some_and(|[a, b]| {
                     let run = ShiftRun {
@@ -755,7 +776,8 @@ fn shift_invert<O: Operator>(
                 })
             };
             if last.is_some_and(|before| {
-                now.settled(&before) || (now.accepted == before.accepted && covers(&now))
+                (now.settled(&before) && !small)
+                    || (now.accepted == before.accepted && covers(&now))
             }) {
                 k = j + 1;
                 break;
