@@ -16,7 +16,7 @@ pub mod flow;
 pub mod io;
 pub mod mesh;
 
-pub use fem::{assembly, dofs, elements, quadrature, tetrahedra};
+pub use fem::{assembly, dofs, elements, quadrature, tet_space, tetrahedra};
 pub use flow::{linearization, steady, transient};
-pub use io::{gmsh, output, vtu};
+pub use io::{gmsh, gmsh3d, output, vtu};
 pub use mesh::{cylinder, geometry, levels, numbering, refinement};

@@ -268,17 +268,19 @@ pub fn write(mesh: &Mesh, path: &Path, version: Version) -> Result<()> {
 
 // ---------------------------------------------------------------- reading
 
-struct Lines<'a> {
-    path: &'a Path,
-    it: std::iter::Enumerate<std::str::Lines<'a>>,
-    line: usize,
+/// The lines of a .msh file with the number of the current one, for
+/// errors that name it (also the 3-D reader's, [`crate::io::gmsh3d`]).
+pub(crate) struct Lines<'a> {
+    pub(crate) path: &'a Path,
+    pub(crate) it: std::iter::Enumerate<std::str::Lines<'a>>,
+    pub(crate) line: usize,
 }
 
 impl<'a> Lines<'a> {
-    fn err(&self, msg: impl Into<String>) -> Error {
+    pub(crate) fn err(&self, msg: impl Into<String>) -> Error {
         Error::parse(self.path, self.line, msg)
     }
-    fn unsupported(&self, msg: impl Into<String>) -> Error {
+    pub(crate) fn unsupported(&self, msg: impl Into<String>) -> Error {
         Error::Unsupported {
             path: self.path.to_path_buf(),
             line: self.line,
@@ -286,7 +288,7 @@ impl<'a> Lines<'a> {
         }
     }
     /// Next non-empty line (trimmed), or an error naming the section.
-    fn next(&mut self, what: &str) -> Result<&'a str> {
+    pub(crate) fn next(&mut self, what: &str) -> Result<&'a str> {
         for (i, l) in self.it.by_ref() {
             self.line = i + 1;
             let t = l.trim();
@@ -296,7 +298,7 @@ impl<'a> Lines<'a> {
         }
         Err(self.err(format!("unexpected end of file in {what}")))
     }
-    fn next_opt(&mut self) -> Option<&'a str> {
+    pub(crate) fn next_opt(&mut self) -> Option<&'a str> {
         for (i, l) in self.it.by_ref() {
             self.line = i + 1;
             let t = l.trim();
@@ -306,7 +308,7 @@ impl<'a> Lines<'a> {
         }
         None
     }
-    fn nums<T: std::str::FromStr>(&mut self, what: &str) -> Result<Vec<T>> {
+    pub(crate) fn nums<T: std::str::FromStr>(&mut self, what: &str) -> Result<Vec<T>> {
         let l = self.next(what)?;
         l.split_whitespace()
             .map(|w| {
@@ -315,7 +317,7 @@ impl<'a> Lines<'a> {
             })
             .collect()
     }
-    fn expect_end(&mut self, section: &str) -> Result<()> {
+    pub(crate) fn expect_end(&mut self, section: &str) -> Result<()> {
         let l = self.next(section)?;
         if l != format!("$End{section}") {
             return Err(self.err(format!("expected $End{section}, found `{l}`")));

@@ -2,6 +2,7 @@
 //! manifest, and the typed report of `assemble simulate`.
 
 pub mod gmsh;
+pub mod gmsh3d;
 pub mod output;
 pub mod simulation_report;
 pub mod vtu;
