@@ -5,7 +5,7 @@
 
 use crate::analysis::simulation::{SimOptions, Trajectory};
 use crate::format::bundle::Bundle;
-use crate::output::report;
+use crate::output::report::Header;
 use serde::Serialize;
 
 /// The time scheme `solve simulate` integrates with.
@@ -15,12 +15,8 @@ pub const SCHEME: &str =
 /// `simulation.json` of `solve simulate`.
 #[derive(Clone, Debug, Serialize)]
 pub struct SimulationReport {
-    pub tool: String,
-    pub version: String,
-    pub date: String,
-    /// The command line (empty for a library call unless set).
-    pub command: String,
-    pub bundle: String,
+    #[serde(flatten)]
+    pub header: Header,
     /// The gain file of the closed loop; `null`: the open loop only.
     pub feedback: Option<String>,
     pub scheme: &'static str,
@@ -103,11 +99,12 @@ impl SimulationReport {
         command: &str,
     ) -> SimulationReport {
         SimulationReport {
-            tool: "flowlqr solve simulate".into(),
-            version: env!("CARGO_PKG_VERSION").into(),
-            date: report::now_rfc3339(),
-            command: command.into(),
-            bundle: b.dir.display().to_string(),
+            header: Header::new(
+                "flowlqr solve simulate",
+                env!("CARGO_PKG_VERSION"),
+                command,
+                &b.dir,
+            ),
             feedback: feedback.map(|f| f.display().to_string()),
             scheme: SCHEME,
             options: SimulationOptions {

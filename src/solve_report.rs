@@ -6,7 +6,7 @@
 
 use crate::format::bundle::Bundle;
 use crate::operator::{MemoryBudget, OpStats};
-use crate::output::report;
+use crate::output::report::{self, Header};
 use crate::riccati::newton::{Equation, NewtonForm, NewtonOptions, NewtonStep, ShiftSource};
 use crate::riccati::radi::{RadiStep, RESIDUAL_TOL};
 use crate::riccati::shifts::ShiftInfo;
@@ -19,12 +19,8 @@ pub const RESIDUAL_DEFINITION: &str = "||Π~ R(X) Π~^T||_2 / ||λ Π~ C^T C Π~
 /// `report.json` of one λ.
 #[derive(Clone, Debug, Serialize)]
 pub struct SolveReport {
-    pub tool: String,
-    pub version: String,
-    pub date: String,
-    /// The command line (empty for a library call unless set).
-    pub command: String,
-    pub bundle: String,
+    #[serde(flatten)]
+    pub header: Header,
     pub sizes: Sizes,
     /// The operator and its LU engine.
     pub operator: String,
@@ -179,11 +175,12 @@ impl SolveReport {
         let adi_total = r.adi_steps_total();
         let peak = report::peak_rss_bytes();
         SolveReport {
-            tool: "flowlqr solve".into(),
-            version: env!("CARGO_PKG_VERSION").into(),
-            date: report::now_rfc3339(),
-            command: ctx.command.clone(),
-            bundle: b.dir.display().to_string(),
+            header: Header::new(
+                "flowlqr solve",
+                env!("CARGO_PKG_VERSION"),
+                &ctx.command,
+                &b.dir,
+            ),
             sizes: Sizes {
                 nv: s.nv,
                 np: s.np,

@@ -8,19 +8,15 @@ use crate::analysis::region::SearchRegion;
 use crate::analysis::spectrum::{Spectrum, SpectrumOptions};
 use crate::format::bundle::Bundle;
 use crate::operator::OpStats;
-use crate::output::report;
+use crate::output::report::Header;
 use crate::riccati::newton::Equation;
 use serde::Serialize;
 
 /// `spectrum.json`.
 #[derive(Clone, Debug, Serialize)]
 pub struct SpectrumReport {
-    pub tool: String,
-    pub version: String,
-    pub date: String,
-    /// The command line (empty for a library call unless set).
-    pub command: String,
-    pub bundle: String,
+    #[serde(flatten)]
+    pub header: Header,
     /// Which closed loop: `control` (`A - B K`) or `filter` (`A - L C`).
     pub equation: Equation,
     /// The gain file of the closed loop; `null`: the open loop.
@@ -76,11 +72,12 @@ impl SpectrumReport {
         let unstable = sp.describe_unstable();
         sp.truncate(count);
         SpectrumReport {
-            tool: "flowlqr solve spectrum".into(),
-            version: env!("CARGO_PKG_VERSION").into(),
-            date: report::now_rfc3339(),
-            command: command.into(),
-            bundle: b.dir.display().to_string(),
+            header: Header::new(
+                "flowlqr solve spectrum",
+                env!("CARGO_PKG_VERSION"),
+                command,
+                &b.dir,
+            ),
             equation,
             feedback: feedback.map(|f| f.display().to_string()),
             closed_loop_stable,

@@ -1,5 +1,6 @@
 //! Newton-ADI against an independent dense reference (explicit null-space
 //! basis of G~^T, Hamiltonian sign function) on small synthetic bundles.
+mod common;
 use faer::Mat;
 use flowlqr::bundle::Bundle;
 use flowlqr::dense;
@@ -110,24 +111,16 @@ fn unstable_flow_from_stabilizing_k0_matches() {
         "test problem must be unstable, max Re = {maxre}"
     );
     // without K0 and with --initial zero the solver refuses
-    let zero = flowlqr::system::StartOptions {
-        initial: flowlqr::system::Initial::Zero,
-        ..Default::default()
-    };
-    let err = flowlqr::system::solve(
+    let err = common::solve::solve_one(
         &b,
         &flowlqr::system::SolveOptions {
-            riccati: tight(Equation::Control, 10.0).clone(),
-            method: Some(zero.method),
-            initial: zero.initial,
-            spectrum: zero.spectrum.clone(),
-            no_spectra: zero.no_spectra,
+            initial: flowlqr::system::Initial::Zero,
             lambdas: vec![10.0],
-            budget: Some(flowlqr::MemoryBudget::Bytes(1 << 30)),
-            k0: None,
-            bundle_k0: false,
+            ..common::solve::options(
+                &tight(Equation::Control, 10.0),
+                flowlqr::system::Method::Newton,
+            )
         },
-        &mut |_| {},
     )
     .err()
     .expect("must refuse");

@@ -8,7 +8,7 @@ use faer::{c64, Mat};
 use flowlqr::bundle::Bundle;
 use flowlqr::newton::{Equation, NewtonOptions};
 use flowlqr::spectrum::SpectrumOptions;
-use flowlqr::system::{bundle_spectrum, SolveOutcome, StartOptions};
+use flowlqr::system::{bundle_spectrum, SolveOutcome};
 use std::path::Path;
 
 fn load(name: &str) -> Option<Bundle> {
@@ -16,21 +16,14 @@ fn load(name: &str) -> Option<Bundle> {
 }
 
 fn run(b: &Bundle, k0: Option<&Mat<f64>>, opts: &NewtonOptions) -> SolveOutcome {
-    let out = flowlqr::system::solve(
+    let out = common::solve::solve_one(
         b,
         &flowlqr::system::SolveOptions {
-            riccati: opts.clone(),
-            method: Some(flowlqr::system::Method::Newton),
-            lambdas: vec![1.0],
-            budget: Some(flowlqr::MemoryBudget::Bytes(1 << 30)),
             k0: k0.cloned(),
-            bundle_k0: false,
-            ..Default::default()
+            ..common::solve::options(&opts, flowlqr::system::Method::Newton)
         },
-        &mut |_| {},
     )
-    .unwrap()
-    .remove(0);
+    .unwrap();
     let r = &out.result;
     assert!(r.converged, "{}", r.why);
     let last = r.steps.last().unwrap();
@@ -157,10 +150,6 @@ fn radi_from_zero_reaches_newtons_gains() {
         return;
     };
     let b100 = load("nse-re100").unwrap();
-    let radi = StartOptions {
-        method: flowlqr::system::Method::Radi,
-        ..Default::default()
-    };
     for (b, equation, k0) in [
         (&b300, Equation::Control, b300.k0.clone()),
         (&b300, Equation::Filter, None),
@@ -173,23 +162,11 @@ fn radi_from_zero_reaches_newtons_gains() {
             ..Default::default()
         };
         let newton = run(b, k0.as_ref(), &opts);
-        let out = flowlqr::system::solve(
+        let out = common::solve::solve_one(
             b,
-            &flowlqr::system::SolveOptions {
-                riccati: opts.clone(),
-                method: Some(radi.method),
-                initial: radi.initial,
-                spectrum: radi.spectrum.clone(),
-                no_spectra: radi.no_spectra,
-                lambdas: vec![1.0],
-                budget: Some(flowlqr::MemoryBudget::Bytes(1 << 30)),
-                k0: None,
-                bundle_k0: false,
-            },
-            &mut |_| {},
+            &common::solve::options(&opts, flowlqr::system::Method::Radi),
         )
-        .unwrap()
-        .remove(0);
+        .unwrap();
         let r = &out.result;
         assert!(r.converged, "{}", r.why);
         let last = r.radi.last().unwrap();

@@ -1,6 +1,7 @@
 //! The typed report of a solve (`flowlqr::solve_report`): what a library
 //! caller gets is what `solve` writes as report.json, with the documented
 //! keys and values that follow from the outcome.
+mod common;
 use flowlqr::newton::NewtonOptions;
 use flowlqr::solve_report::{ReportContext, SolveReport};
 use flowlqr::synthetic::Synthetic;
@@ -17,23 +18,8 @@ fn a_library_solve_gets_the_report_solve_writes() {
             ..Default::default()
         };
         let budget = MemoryBudget::Bytes(1 << 30);
-        let out = flowlqr::system::solve(
-            &b,
-            &flowlqr::system::SolveOptions {
-                riccati: opts.clone(),
-                method: Some(start.method),
-                initial: start.initial,
-                spectrum: start.spectrum.clone(),
-                no_spectra: start.no_spectra,
-                lambdas: vec![1.0],
-                budget: Some(budget),
-                k0: None,
-                bundle_k0: false,
-            },
-            &mut |_| {},
-        )
-        .unwrap()
-        .remove(0);
+        let out =
+            common::solve::solve_one(&b, &common::solve::options(&opts, start.method)).unwrap();
         let rep = SolveReport::new(
             &b,
             &out,
@@ -127,15 +113,8 @@ fn the_summary_has_a_row_per_lambda() {
     let outs = flowlqr::system::solve(
         &b,
         &flowlqr::system::SolveOptions {
-            riccati: opts.clone(),
-            method: Some(start.method),
-            initial: start.initial,
-            spectrum: start.spectrum.clone(),
-            no_spectra: start.no_spectra,
             lambdas: lambdas.to_vec(),
-            budget: Some(MemoryBudget::Bytes(1 << 30)),
-            k0: None,
-            bundle_k0: false,
+            ..common::solve::options(&opts, start.method)
         },
         &mut |_| {},
     )

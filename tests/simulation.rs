@@ -166,21 +166,11 @@ fn re300_open_loop_grows_at_the_unstable_rate_and_the_feedback_damps_it() {
         residual_tol: Some(1e-10),
         ..Default::default()
     };
-    let k = flowlqr::system::solve(
+    let k = common::solve::solve_one(
         &b,
-        &flowlqr::system::SolveOptions {
-            riccati: opts.clone(),
-            method: Some(flowlqr::system::Method::Newton),
-            lambdas: vec![1.0],
-            budget: Some(flowlqr::MemoryBudget::Bytes(1 << 30)),
-            k0: None,
-            bundle_k0: false,
-            ..Default::default()
-        },
-        &mut |_| {},
+        &common::solve::options(&opts, flowlqr::system::Method::Newton),
     )
     .unwrap()
-    .remove(0)
     .result
     .k;
     struct Growth<'a>(&'a Bundle, Mat<f64>);

@@ -1,6 +1,7 @@
 //! Spectra of the closed-loop pencil against a dense generalized eigensolver
 //! of the projected pencil (explicit null-space basis of G~^T), and the
 //! Bernoulli start on unstable bundles against the dense Riccati reference.
+mod common;
 use faer::linalg::solvers::Solve;
 use faer::{c64, Mat};
 use flowlqr::bundle::Bundle;
@@ -8,7 +9,7 @@ use flowlqr::dense;
 use flowlqr::newton::{Equation, NewtonOptions};
 use flowlqr::spectrum::SpectrumOptions;
 use flowlqr::synthetic::Synthetic;
-use flowlqr::system::{bundle_spectrum, Initial, StartOptions};
+use flowlqr::system::{bundle_spectrum, Initial};
 
 /// Eigenvalues of the projected pencil (Θ^T (A - B K) Θ, Θ^T M Θ).
 fn dense_eigs(b: &Bundle, k: Option<&Mat<f64>>) -> Vec<c64> {
@@ -190,21 +191,11 @@ fn bernoulli_start_reaches_the_dense_gain() {
         max_newton: 40,
         ..Default::default()
     };
-    let out = flowlqr::system::solve(
+    let out = common::solve::solve_one(
         &b,
-        &flowlqr::system::SolveOptions {
-            riccati: opts.clone(),
-            method: Some(flowlqr::system::Method::Newton),
-            lambdas: vec![1.0],
-            budget: Some(flowlqr::MemoryBudget::Bytes(1 << 30)),
-            k0: None,
-            bundle_k0: false,
-            ..Default::default()
-        },
-        &mut |_| {},
+        &common::solve::options(&opts, flowlqr::system::Method::Newton),
     )
-    .unwrap()
-    .remove(0);
+    .unwrap();
     assert_eq!(out.initial.source, "bernoulli");
     // every unstable eigenvalue was mirrored
     assert_eq!(
@@ -241,21 +232,11 @@ fn bernoulli_mirrors_only_the_unstable_eigenvalues() {
         max_newton: 1,
         ..Default::default()
     };
-    let out = flowlqr::system::solve(
+    let out = common::solve::solve_one(
         &b,
-        &flowlqr::system::SolveOptions {
-            riccati: opts.clone(),
-            method: Some(flowlqr::system::Method::Newton),
-            lambdas: vec![1.0],
-            budget: Some(flowlqr::MemoryBudget::Bytes(1 << 30)),
-            k0: None,
-            bundle_k0: false,
-            ..Default::default()
-        },
-        &mut |_| {},
+        &common::solve::options(&opts, flowlqr::system::Method::Newton),
     )
-    .unwrap()
-    .remove(0);
+    .unwrap();
     // K0 itself, from the report's closed-loop spectrum: compare densely
     let open = dense_eigs(&b, None);
     let sp = out.spectra.initial.as_ref().unwrap();
@@ -282,24 +263,12 @@ fn bernoulli_mirrors_only_the_unstable_eigenvalues() {
 #[test]
 fn initial_zero_refuses_an_unstable_open_loop_naming_the_eigenvalues() {
     let b = unstable_coupled();
-    let start = StartOptions {
-        initial: Initial::Zero,
-        ..Default::default()
-    };
-    let err = flowlqr::system::solve(
+    let err = common::solve::solve_one(
         &b,
         &flowlqr::system::SolveOptions {
-            riccati: NewtonOptions::default().clone(),
-            method: Some(start.method),
-            initial: start.initial,
-            spectrum: start.spectrum.clone(),
-            no_spectra: start.no_spectra,
-            lambdas: vec![1.0],
-            budget: Some(flowlqr::MemoryBudget::Bytes(1 << 30)),
-            k0: None,
-            bundle_k0: false,
+            initial: Initial::Zero,
+            ..common::solve::options(&NewtonOptions::default(), flowlqr::system::Method::Newton)
         },
-        &mut |_| {},
     )
     .err()
     .expect("must refuse");
@@ -329,21 +298,11 @@ fn filter_equation_from_bernoulli_matches_dense_dual() {
         max_newton: 40,
         ..Default::default()
     };
-    let out = flowlqr::system::solve(
+    let out = common::solve::solve_one(
         &b,
-        &flowlqr::system::SolveOptions {
-            riccati: opts.clone(),
-            method: Some(flowlqr::system::Method::Newton),
-            lambdas: vec![1.0],
-            budget: Some(flowlqr::MemoryBudget::Bytes(1 << 30)),
-            k0: None,
-            bundle_k0: false,
-            ..Default::default()
-        },
-        &mut |_| {},
+        &common::solve::options(&opts, flowlqr::system::Method::Newton),
     )
-    .unwrap()
-    .remove(0);
+    .unwrap();
     assert_eq!(out.initial.source, "bernoulli");
     assert!(out.result.converged, "{}", out.result.why);
     let e = (&out.result.k - &lref).norm_l2() / lref.norm_l2();

@@ -14,9 +14,7 @@ use flowlqr::atomic::ScratchDir;
 use flowlqr::bundle::Bundle;
 use flowlqr::operator::Operator;
 use flowlqr::simulation::{rightmost_state, simulate, SimOptions};
-use flowlqr::system::{
-    input_matrix, output_matrix_t, with_operator, Method, StartOptions, WithOperator,
-};
+use flowlqr::system::{input_matrix, output_matrix_t, with_operator, Method, WithOperator};
 use std::process::Command;
 
 fn assemble_cli(args: &[&str]) -> (i32, String) {
@@ -186,22 +184,14 @@ fn re100_wake_is_unstable_and_the_feedback_stabilizes_it() {
         residual_tol: Some(1e-10),
         ..Default::default()
     };
-    let start = StartOptions {
-        method: Method::Radi,
-        ..Default::default()
-    };
     let r = flowlqr::system::solve(
         &b,
         &flowlqr::system::SolveOptions {
-            riccati: opts.clone(),
-            method: Some(start.method),
-            initial: start.initial,
-            spectrum: start.spectrum.clone(),
-            no_spectra: start.no_spectra,
-            lambdas: vec![1.0],
+            riccati: opts,
+            method: Some(Method::Radi),
             budget: Some(flowlqr::MemoryBudget::Bytes(1 << 30)),
-            k0: None,
             bundle_k0: false,
+            ..Default::default()
         },
         &mut |_| {},
     )

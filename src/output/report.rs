@@ -29,3 +29,31 @@ pub fn now_rfc3339() -> String {
 
 // the memory probes live in crate::machine; these paths stay
 pub use crate::machine::{peak_rss_bytes, rss_bytes, total_memory_bytes};
+
+/// What every report of a bundle begins with (flattened into its keys
+/// `tool`, `version`, `date`, `command`, `bundle`).
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct Header {
+    /// The program, e.g. `flowlqr solve spectrum`.
+    pub tool: String,
+    pub version: String,
+    /// When the report was made (RFC 3339, UTC).
+    pub date: String,
+    /// The command line (empty for a library call unless set).
+    pub command: String,
+    /// The bundle's directory.
+    pub bundle: String,
+}
+
+impl Header {
+    /// The header of `tool` (at `version`) run as `command` on `bundle`, now.
+    pub fn new(tool: &str, version: &str, command: &str, bundle: &std::path::Path) -> Header {
+        Header {
+            tool: tool.into(),
+            version: version.into(),
+            date: now_rfc3339(),
+            command: command.into(),
+            bundle: bundle.display().to_string(),
+        }
+    }
+}

@@ -1,3 +1,4 @@
 #![allow(dead_code)]
 pub mod external;
 pub mod radi_run;
+pub mod solve;

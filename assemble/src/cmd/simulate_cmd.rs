@@ -375,11 +375,12 @@ fn write_report(
         })
         .collect();
     let rep = NonlinearReport {
-        tool: "flowlqr assemble simulate".into(),
-        version: env!("CARGO_PKG_VERSION").into(),
-        date: flowlqr::report::now_rfc3339(),
-        command: std::env::args().collect::<Vec<_>>().join(" "),
-        bundle: b.dir.display().to_string(),
+        header: flowlqr::report::Header::new(
+            "flowlqr assemble simulate",
+            env!("CARGO_PKG_VERSION"),
+            &std::env::args().collect::<Vec<_>>().join(" "),
+            &b.dir,
+        ),
         feedback: a.k.as_ref().map(|f| f.display().to_string()),
         scheme: SCHEME,
         options: NonlinearOptions {

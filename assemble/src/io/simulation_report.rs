@@ -13,11 +13,8 @@ pub const SCHEME: &str = "BDF2 (BDF1 first step), Newton per step from the extra
 /// `simulation.json` of `assemble simulate`.
 #[derive(Clone, Debug, Serialize)]
 pub struct NonlinearReport {
-    pub tool: String,
-    pub version: String,
-    pub date: String,
-    pub command: String,
-    pub bundle: String,
+    #[serde(flatten)]
+    pub header: flowlqr::report::Header,
     /// The gain file of the closed loop; `null`: the open loop only.
     pub feedback: Option<String>,
     pub scheme: &'static str,
