@@ -316,7 +316,11 @@ impl SolveOptions {
                 let shifts = match &self.riccati.shifts {
                     newton::ShiftSource::Penzl { l0, .. } => *l0,
                     newton::ShiftSource::Given(q) => q.len(),
-                    newton::ShiftSource::Projection => DEFAULT_NUM_SHIFTS,
+                    // projection shifts: plan for as many as Penzl's default
+                    newton::ShiftSource::Projection => match NewtonOptions::default().shifts {
+                        newton::ShiftSource::Penzl { l0, .. } => l0,
+                        _ => 0,
+                    },
                 };
                 MemoryBudget::planned_for_newton(shifts, self.spectrum.max_shifts)
             }
@@ -347,10 +351,6 @@ impl SolveOptions {
         }
     }
 }
-
-/// Penzl's default number of shifts (`--num-shifts`), for the memory plan
-/// of Newton-ADI with projection shifts.
-const DEFAULT_NUM_SHIFTS: usize = 12;
 
 /// Solve the Riccati equation of `b` for each λ of `opts.lambdas`, as
 /// `solve` does: one outcome per λ, progress as [`Event`]s (an

@@ -369,6 +369,15 @@ fn node_xy(lines: &Lines, x: f64, y: f64, z: f64) -> Result<[f64; 2]> {
 }
 
 fn read_names(l: &mut Lines, raw: &mut Raw) -> Result<()> {
+    read_physical_names(l, &mut raw.names)
+}
+
+/// `$PhysicalNames` into `names` ((dimension, tag) -> name), also for the
+/// 3-D reader.
+pub(crate) fn read_physical_names(
+    l: &mut Lines,
+    names: &mut BTreeMap<(u32, u32), String>,
+) -> Result<()> {
     let n: Vec<usize> = l.nums("$PhysicalNames")?;
     let n = *n.first().ok_or_else(|| l.err("missing count"))?;
     for _ in 0..n {
@@ -379,7 +388,7 @@ fn read_names(l: &mut Lines, raw: &mut Raw) -> Result<()> {
         let name = it.next().map(|w| w.trim().trim_matches('"').to_string());
         match (dim, tag, name) {
             (Some(d), Some(t), Some(nm)) => {
-                raw.names.insert((d, t), nm);
+                names.insert((d, t), nm);
             }
             _ => return Err(l.err(format!("bad physical name line `{s}`"))),
         }
@@ -616,12 +625,9 @@ pub fn parse(path: &Path, text: &str) -> Result<Mesh> {
     Ok(parse_file(path, text)?.mesh)
 }
 
-fn parse_file(path: &Path, text: &str) -> Result<MshFile> {
-    let mut l = Lines {
-        path,
-        it: text.lines().enumerate(),
-        line: 0,
-    };
+/// `$MeshFormat`: whether the file is 4.1 (else 2.2); binary files and
+/// other versions are refused (also for the 3-D reader).
+pub(crate) fn read_format(l: &mut Lines) -> Result<bool> {
     let first = l.next("file")?;
     if first != "$MeshFormat" {
         return Err(l.err(format!("expected $MeshFormat, found `{first}`")));
@@ -644,6 +650,16 @@ fn parse_file(path: &Path, text: &str) -> Result<MshFile> {
         );
     }
     l.expect_end("MeshFormat")?;
+    Ok(v4)
+}
+
+fn parse_file(path: &Path, text: &str) -> Result<MshFile> {
+    let mut l = Lines {
+        path,
+        it: text.lines().enumerate(),
+        line: 0,
+    };
+    let v4 = read_format(&mut l)?;
     let mut raw = Raw::default();
     let mut entities = BTreeMap::new();
     while let Some(sec) = l.next_opt() {

@@ -8,10 +8,11 @@
 //! Errors are one line naming the file and the line: a binary file, an
 //! element type other than points, lines, triangles and tetrahedra, a face
 //! that is not on the boundary, a boundary face in no named group, a
-//! triangle in an unnamed group.
+//! triangle in an unnamed group, a degenerate tetrahedron.
 
 use crate::fem::tet_space::TetMesh;
-use crate::io::gmsh::Lines;
+use crate::fem::tetrahedra::TetGeometry;
+use crate::io::gmsh::{read_format, read_physical_names, Lines};
 use flowlqr::{Error, Result};
 use std::collections::{BTreeMap, HashMap};
 use std::path::Path;
@@ -47,48 +48,13 @@ pub fn parse(path: &Path, text: &str) -> Result<TetMeshFile> {
         it: text.lines().enumerate(),
         line: 0,
     };
-    if l.next("file")? != "$MeshFormat" {
-        return Err(l.err("expected $MeshFormat"));
-    }
-    let fmt: Vec<&str> = l.next("$MeshFormat")?.split_whitespace().collect();
-    let v4 = match fmt.first().copied() {
-        Some("4.1") => true,
-        Some("2.2") | Some("2.1") | Some("2") => false,
-        v => {
-            return Err(l.unsupported(format!(
-                "mesh format version {}; 2.2 and 4.1 are supported",
-                v.unwrap_or("(none)")
-            )))
-        }
-    };
-    if fmt.get(1) != Some(&"0") {
-        return Err(
-            l.unsupported("binary .msh; write ASCII (gmsh -format msh41 or msh22 without -bin)")
-        );
-    }
-    l.expect_end("MeshFormat")?;
+    let v4 = read_format(&mut l)?;
     let mut raw = Raw3::default();
     // 4.1: physical tags of each (dimension, entity)
     let mut entities: HashMap<(u32, u32), Vec<u32>> = HashMap::new();
     while let Some(sec) = l.next_opt() {
         match sec {
-            "$PhysicalNames" => {
-                let n: Vec<usize> = l.nums("$PhysicalNames")?;
-                for _ in 0..n.first().copied().unwrap_or(0) {
-                    let t = l.next("$PhysicalNames")?;
-                    let w: Vec<&str> = t.splitn(3, ' ').collect();
-                    let (Some(d), Some(tag), Some(name)) = (
-                        w.first().and_then(|x| x.parse().ok()),
-                        w.get(1).and_then(|x| x.parse().ok()),
-                        w.get(2),
-                    ) else {
-                        return Err(l.err("physical name: expected `dim tag \"name\"`"));
-                    };
-                    raw.names
-                        .insert((d, tag), name.trim_matches('"').to_string());
-                }
-                l.expect_end("PhysicalNames")?;
-            }
+            "$PhysicalNames" => read_physical_names(&mut l, &mut raw.names)?,
             "$Entities" if v4 => read_entities(&mut l, &mut entities)?,
             "$Nodes" if v4 => read_nodes_v4(&mut l, &mut raw)?,
             "$Elements" if v4 => read_elements_v4(&mut l, &mut raw, &entities)?,
@@ -249,6 +215,15 @@ fn build(path: &Path, raw: Raw3) -> Result<TetMeshFile> {
         vertices.push(coords[n]);
     }
     let tets: Vec<[usize; 4]> = raw.tets.iter().map(|(t, _)| t.map(|n| index[&n])).collect();
+    for (t, (_, line)) in tets.iter().zip(&raw.tets) {
+        if TetGeometry::new(t.map(|v| vertices[v])).is_none() {
+            return Err(Error::parse(
+                path,
+                *line,
+                "degenerate tetrahedron (zero volume)",
+            ));
+        }
+    }
     let mut mesh = TetMesh { vertices, tets };
     mesh.orient();
     // faces of exactly one tetrahedron: the boundary
@@ -369,6 +344,15 @@ mod tests {
         let quad = ONE_TET_41.replace("3 1 4 1\n5 1 2 3 4", "3 1 11 1\n5 1 2 3 4 1 1 1 1 1 1");
         let e = parse(Path::new("t.msh"), &quad).unwrap_err().to_string();
         assert!(e.contains("element type 11") && e.contains("t.msh"), "{e}");
+        // a flat tetrahedron (its fourth vertex in the plane of the others)
+        let flat_tet = ONE_TET_41.replace("0 0 1\n$EndNodes", "1 1 0\n$EndNodes");
+        let e = parse(Path::new("t.msh"), &flat_tet)
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("degenerate tetrahedron") && e.contains("t.msh:"),
+            "{e}"
+        );
         // a 2-D mesh
         let flat = "$MeshFormat\n2.2 0 8\n$EndMeshFormat\n$Nodes\n3\n1 0 0 0\n2 1 0 0\n3 0 1 0\n$EndNodes\n$Elements\n1\n1 2 2 0 1 1 2 3\n$EndElements\n";
         let e = parse(Path::new("t.msh"), flat).unwrap_err().to_string();
