@@ -13,20 +13,21 @@ bottom), the outputs the y-velocity at three wake points.
 
 Usage: skfem_dfg3d.py OUT_DIR [H=0.06] [RE=100]   (H: mesh size near the cylinder)
 """
-import json
 import os
 import sys
 
 import gmsh
 import meshio
 import numpy as np
-import scipy.io
 import scipy.sparse as sp
 import scipy.sparse.linalg as sla
 from skfem import (Basis, BilinearForm, ElementTetP1, ElementTetP2,
                    ElementVector, FacetBasis, LinearForm, MeshTet, asm, solve,
                    condense)
 from skfem.helpers import dot, grad, div
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+import ns_bundle  # noqa: E402
 
 L, W, CX, CY, R = 2.5, 0.41, 0.5, 0.2, 0.05
 
@@ -156,22 +157,8 @@ def main():
     if Cz.shape[0] == 9:
         Cz = Cz[3:6]
     Cz = Cz[:, free]
-    for name, a in [("Mz", Mz), ("Az", Az), ("G", G)]:
-        scipy.io.mmwrite(f"{out}/{name}.mtx", sp.csc_matrix(a))
-    for name, a in [("Bz", Bz), ("Cz", Cz)]:
-        scipy.io.mmwrite(f"{out}/{name}.mtx", np.asarray(a))
     os.remove(f"{out}/mesh.msh")
-    man = {
-        "format": "flowlqr-bundle", "version": 1,
-        "nv": int(Mz.shape[0]), "np": int(G.shape[1]), "nc": 0,
-        "m": 2, "mc": 0, "p": int(Cz.shape[0]),
-        "parameters": {"Re": re, "h": h},
-        "provenance": {"tool": "gmsh + scikit-fem", "version": "", "command": " ".join(sys.argv), "date": ""},
-        "description": "DFG 3-D channel, linearized at the Stokes flow, P2-P1 tetrahedra (scikit-fem)",
-    }
-    json.dump(man, open(f"{out}/problem.json", "w"), indent=2)
-    print(f"nv = {Mz.shape[0]}, np = {G.shape[1]}, p = {Cz.shape[0]}")
-
+    ns_bundle.write(out, Mz, Az, G, Bz, Cz, {"Re": re, "h": h}, "gmsh + scikit-fem", "DFG 3-D channel, linearized at the Stokes flow, P2-P1 tetrahedra (scikit-fem)")
 
 if __name__ == "__main__":
     main()

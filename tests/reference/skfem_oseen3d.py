@@ -10,16 +10,17 @@ y-velocity at points in the wake half) as outputs.
 
 Usage: skfem_oseen3d.py OUT_DIR [N=3] [RE=50]   (N: cells per unit length)
 """
-import json
 import os
 import sys
 
 import numpy as np
-import scipy.io
 import scipy.sparse as sp
 from skfem import (Basis, BilinearForm, ElementTetP1, ElementTetP2,
                    ElementVector, LinearForm, MeshTet, asm)
 from skfem.helpers import dot, grad, div
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+import ns_bundle  # noqa: E402
 
 
 def main():
@@ -86,22 +87,7 @@ def main():
     if Cz.shape[0] == 3 * 3:
         Cz = Cz[3:6]
     Cz = Cz[:, free]
-    os.makedirs(out, exist_ok=True)
-    for name, a in [("Mz", Mz), ("Az", Az), ("G", G)]:
-        scipy.io.mmwrite(f"{out}/{name}.mtx", sp.csc_matrix(a))
-    for name, a in [("Bz", Bz), ("Cz", Cz)]:
-        scipy.io.mmwrite(f"{out}/{name}.mtx", np.asarray(a))
-    man = {
-        "format": "flowlqr-bundle", "version": 1,
-        "nv": int(Mz.shape[0]), "np": int(G.shape[1]), "nc": 0,
-        "m": 2, "mc": 0, "p": int(Cz.shape[0]),
-        "parameters": {"Re": re, "cells_per_unit": n},
-        "provenance": {"tool": "scikit-fem", "version": "", "command": " ".join(sys.argv), "date": ""},
-        "description": "3-D Oseen channel, Taylor-Hood P2-P1 tetrahedra (scikit-fem)",
-    }
-    json.dump(man, open(f"{out}/problem.json", "w"), indent=2)
-    print(f"nv = {Mz.shape[0]}, np = {G.shape[1]}, p = {Cz.shape[0]}")
-
+    ns_bundle.write(out, Mz, Az, G, Bz, Cz, {"Re": re, "cells_per_unit": n}, "scikit-fem", "3-D Oseen channel, Taylor-Hood P2-P1 tetrahedra (scikit-fem)")
 
 if __name__ == "__main__":
     main()
