@@ -730,8 +730,9 @@ fn shift_invert<O: Operator>(
             "spectrum: the start vector vanished on the manifold".into(),
         ));
     }
-    let mut v = Mat::<c64>::zeros(n, kmax + 1);
-    let mut h = Mat::<c64>::zeros(kmax + 1, kmax);
+    // room for the common case; a small disc's run grows it to kmax
+    let mut v = Mat::<c64>::zeros(n, kbase + 1);
+    let mut h = Mat::<c64>::zeros(kbase + 1, kbase);
     for i in 0..n {
         v[(i, 0)] = v0[(i, 0)] / c64::new(nrm, 0.0);
     }
@@ -747,6 +748,11 @@ fn shift_invert<O: Operator>(
     let mut last: Option<Picture> = None;
     let mut k = kmax;
     for j in 0..kmax {
+        if j + 1 >= v.ncols() {
+            let zero = |_, _| c64::new(0.0, 0.0);
+            v.resize_with(n, kmax + 1, zero);
+            h.resize_with(kmax + 1, kmax, zero);
+        }
         let w = apply_si(cl, sigma, v.as_ref().subcols(j, 1))?;
         if arnoldi_step(&mut v, &mut h, j, w)? {
             k = j + 1;
