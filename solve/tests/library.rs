@@ -29,9 +29,11 @@ fn library_and_command_line_agree(tag: &str, extra: &[&str], opts: SolveOptions)
     let outs = flowlqr::system::solve(&b, &opts, &mut |_| {}).unwrap();
     let lib = &outs[0];
     assert_eq!(rep["method"], serde_json::json!(opts.method_for(&b)));
+    // the same memory plan (its bytes follow the factor size each process
+    // measures, with solve's counting allocator or without it here)
     assert_eq!(
-        rep["options"]["memory_budget_bytes"].as_u64(),
-        Some(lib.stats.factor_budget_bytes as u64),
+        rep["options"]["memory_budget"].as_str(),
+        Some(opts.budget_for(&b).describe().as_str()),
         "the same memory budget"
     );
     assert_eq!(rep["initial_feedback"]["source"], lib.initial.source);
