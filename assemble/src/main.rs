@@ -26,7 +26,7 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 
 mod cmd;
-use cmd::{assemble_cmd, mesh_cmd, simulate_cmd};
+use cmd::{assemble3_cmd, assemble_cmd, mesh_cmd, simulate_cmd};
 use mesh_cmd::MeshArgs;
 
 #[derive(Parser, Debug)]

@@ -1,6 +1,6 @@
 //! `assemble --level NAME --re RE --sc SC --out DIR`: the whole NAVIER side.
 
-use crate::mesh_cmd::GeometryKind;
+use crate::mesh_cmd::{Built, GeometryKind};
 use crate::AssembleArgs;
 use assemble::cylinder;
 use assemble::linearization::{assemble, Assembled, Params};
@@ -13,14 +13,21 @@ use std::time::Instant;
 
 pub fn run(a: &AssembleArgs) -> Result<()> {
     let (out, cylinder) = check_args(a)?;
+    let t = Instant::now();
+    let (mesh, level_name) = match crate::mesh_cmd::build_any(&a.source, !a.no_renumber)? {
+        Built::Plane(m, name) => (m, name),
+        Built::Space(d, name) => {
+            let channel = a.source.geometry == GeometryKind::Cylinder3d && a.source.mesh.is_none();
+            let t_mesh = t.elapsed().as_secs_f64();
+            return crate::assemble3_cmd::run(a, out, d, &name, channel, t_mesh);
+        }
+    };
     let params = params_of(a, cylinder);
     params.validate()?;
     let bar = progress(a.quiet);
     let mut timing = serde_json::Map::new();
-    let t_all = Instant::now();
-    let t = Instant::now();
+    let t_all = t;
     bar.set_prefix("mesh");
-    let (mesh, level_name) = crate::mesh_cmd::build(&a.source, !a.no_renumber)?;
     timing.insert("mesh".into(), serde_json::json!(t.elapsed().as_secs_f64()));
     if !a.quiet {
         bar.suspend(|| {
@@ -90,12 +97,18 @@ fn check_args(a: &AssembleArgs) -> Result<(&std::path::Path, bool)> {
         ));
     }
     let cylinder = a.source.geometry == GeometryKind::Cylinder && a.source.mesh.is_none();
+    let channel3 = a.source.geometry == GeometryKind::Cylinder3d && a.source.mesh.is_none();
     if cylinder && a.inflow_peak != 1.0 {
         return Err(Error::Input(
             "--inflow-peak: on the cylinder --re sets it (U_peak = 1.5 Re ν / D, ν = 1e-3, D = 0.1)".into(),
         ));
     }
-    if cylinder && !(a.re > 0.0 && a.re.is_finite()) {
+    if channel3 && a.inflow_peak != 1.0 {
+        return Err(Error::Input(
+            "--inflow-peak: in the 3-D channel --re sets it (U_peak = 9/4 Re ν / D, ν = 1e-3, D = 0.1)".into(),
+        ));
+    }
+    if (cylinder || channel3) && !(a.re > 0.0 && a.re.is_finite()) {
         return Err(Error::Input(format!("--re must be positive, got {}", a.re)));
     }
     Ok((out, cylinder))

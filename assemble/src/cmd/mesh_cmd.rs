@@ -71,6 +71,42 @@ pub enum GeometryKind {
     Reactor,
     /// The Schäfer-Turek channel with a cylinder (DFG benchmark; --re is U_mean D / ν with ν = 1e-3)
     Cylinder,
+    /// The DFG 3-D channel with a cylinder spanning it (3D-1Z/3D-2Z; --re is U_mean D / ν, U_mean = 4/9 U_peak)
+    Cylinder3d,
+}
+
+/// A mesh of either dimension, with its level name.
+pub enum Built {
+    Plane(Mesh, String),
+    Space(assemble::tet_domain::TetDomain, String),
+}
+
+/// Build the mesh the arguments describe, in the dimension of the built-in
+/// geometry or of the file (a file with tetrahedra is 3-D).
+pub fn build_any(src: &MeshSource, renumber: bool) -> Result<Built> {
+    if let Some(path) = src.mesh.as_deref() {
+        if assemble::gmsh3d::dimension_of(path)? == 3 {
+            if src.refine > 0 {
+                return Err(Error::Input(format!(
+                    "--refine: {} is a 3-D mesh; refinement is for triangle meshes (refine 3-D meshes in Gmsh)",
+                    path.display()
+                )));
+            }
+            let f = assemble::gmsh3d::read(path)?;
+            let d = assemble::tet_domain::TetDomain::from_file(path, f)?;
+            return Ok(Built::Space(d, path.display().to_string()));
+        }
+    } else if src.geometry == GeometryKind::Cylinder3d {
+        let l = src.level.as_deref().ok_or_else(|| {
+            Error::Input("assemble mesh: give --level NAME (see --list) or --mesh FILE.msh".into())
+        })?;
+        let lv = assemble::cylinder3d::level(l)?;
+        let d = assemble::cylinder3d::build(&lv, src.shape.controls)?;
+        let name = format!("cylinder3d {} ({} x {} layers)", lv.name, lv.section, lv.nz);
+        return Ok(Built::Space(d, name));
+    }
+    let (m, name) = build(src, renumber)?;
+    Ok(Built::Plane(m, name))
 }
 
 /// Where a mesh comes from: a level of a built-in geometry or a user's file.
@@ -187,6 +223,7 @@ pub fn run(a: &MeshArgs) -> Result<()> {
         let levels: &[levels::Level] = match a.source.geometry {
             GeometryKind::Reactor => &LEVELS,
             GeometryKind::Cylinder => &cylinder::LEVELS,
+            GeometryKind::Cylinder3d => return list3(),
         };
         for l in levels {
             out!(
@@ -223,7 +260,10 @@ pub fn run(a: &MeshArgs) -> Result<()> {
         flowlqr::atomic::check_writable(dir)?;
     }
     let t0 = Instant::now();
-    let (m, name) = build(&a.source, !a.no_renumber)?;
+    let (m, name) = match build_any(&a.source, !a.no_renumber)? {
+        Built::Plane(m, name) => (m, name),
+        Built::Space(d, name) => return run3(a, &d, &name, out_vtu, t0),
+    };
     let t_build = t0.elapsed().as_secs_f64();
     let t1 = Instant::now();
     match &a.out {
@@ -264,6 +304,77 @@ pub fn run(a: &MeshArgs) -> Result<()> {
         );
         out!("generations    0 .. {max_gen}");
         out!("bandwidth      {bw} (P1 vertex graph)");
+        out!(
+            "time           {:.3} s build, {:.3} s write; peak memory {:.1} MiB",
+            t_build,
+            t_write,
+            flowlqr::report::peak_rss_bytes().unwrap_or(0) as f64 / 1048576.0
+        );
+        if let Some(out) = &a.out {
+            out!("wrote          {}", out.display());
+        }
+    }
+    Ok(())
+}
+
+/// `assemble mesh --geometry cylinder3d --list`.
+fn list3() -> Result<()> {
+    out!("{:<8} {:>8} {:>7}  note", "level", "section", "layers");
+    for l in &assemble::cylinder3d::LEVELS {
+        out!("{:<8} {:>8} {:>7}  {}", l.name, l.section, l.nz, l.note);
+    }
+    out!("(SECTION/NZ: a 2-D cylinder level as the cross-section, NZ >= 2 layers in z)");
+    Ok(())
+}
+
+/// `assemble mesh` on a 3-D domain: write it and print its statistics.
+fn run3(
+    a: &MeshArgs,
+    d: &assemble::tet_domain::TetDomain,
+    name: &str,
+    out_vtu: bool,
+    t0: Instant,
+) -> Result<()> {
+    let t_build = t0.elapsed().as_secs_f64();
+    let t1 = Instant::now();
+    match &a.out {
+        Some(out) if out_vtu => assemble::vtu::write_tet_mesh(d, out)?,
+        Some(out) => {
+            if a.format != Version::V41 {
+                return Err(Error::Input(
+                    "--format 2.2: 3-D meshes are written as Gmsh 4.1".into(),
+                ));
+            }
+            assemble::gmsh3d::write(d, out)?
+        }
+        None => {}
+    }
+    if let Some(v) = &a.vtu {
+        assemble::vtu::write_tet_mesh(d, v)?;
+    }
+    let t_write = t1.elapsed().as_secs_f64();
+    let c = d.counts();
+    let vol = d.volume();
+    if a.json {
+        let j = serde_json::json!({
+            "level": name, "counts": c, "volume": vol, "controls": d.controls(),
+            "seconds": { "build": t_build, "write": t_write, "total": t0.elapsed().as_secs_f64() },
+            "peak_memory_bytes": flowlqr::report::peak_rss_bytes(),
+        });
+        out!("{}", serde_json::to_string_pretty(&j).unwrap());
+    } else if !a.quiet {
+        out!("level          {name}");
+        out!("vertices       {}", c.vertices);
+        out!("tetrahedra     {}", c.tetrahedra);
+        out!("edges          {}", c.edges);
+        out!("boundary faces {}", c.boundary_faces);
+        out!(
+            "P2 velocity    {} (all unknowns, 3 per node)",
+            c.p2_velocity
+        );
+        out!("P1 pressure    {} (np)", c.vertices);
+        out!("controls       {}", d.controls());
+        out!("volume         {vol:.6}");
         out!(
             "time           {:.3} s build, {:.3} s write; peak memory {:.1} MiB",
             t_build,

@@ -7,5 +7,6 @@ pub mod assembly;
 pub mod dofs;
 pub mod elements;
 pub mod quadrature;
+pub mod tet_flow;
 pub mod tet_space;
 pub mod tetrahedra;

@@ -91,6 +91,8 @@ pub struct TetSpace {
     pub nodes: Vec<[f64; 3]>,
     /// The ten nodes of each tetrahedron.
     pub p2: Vec<[usize; 10]>,
+    /// The node of each edge `(a, b)`, `a < b`.
+    pub edge_nodes: HashMap<(usize, usize), usize>,
 }
 
 impl TetSpace {
@@ -113,7 +115,17 @@ impl TetSpace {
             }
             p2.push(n10);
         }
-        TetSpace { mesh, nodes, p2 }
+        TetSpace {
+            mesh,
+            nodes,
+            p2,
+            edge_nodes: edge,
+        }
+    }
+
+    /// The P2 node of the edge between vertices `a` and `b`.
+    pub fn edge_node(&self, a: usize, b: usize) -> Option<usize> {
+        self.edge_nodes.get(&(a.min(b), a.max(b))).copied()
     }
 
     /// P1 unknowns (the vertices).

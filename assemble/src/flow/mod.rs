@@ -3,5 +3,8 @@
 //! nonlinear flow in time.
 
 pub mod linearization;
+pub mod linearization3d;
+pub mod profile3d;
 pub mod steady;
+pub mod steady3d;
 pub mod transient;

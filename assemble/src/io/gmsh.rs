@@ -841,7 +841,7 @@ fn line_groups(
 }
 
 /// `k` for a group named `controlK` (`K >= 1`, any case).
-fn control_number(name: &str) -> Option<u16> {
+pub(crate) fn control_number(name: &str) -> Option<u16> {
     name.to_ascii_lowercase()
         .strip_prefix("control")
         .and_then(|s| s.parse::<u16>().ok())

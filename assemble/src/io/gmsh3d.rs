@@ -13,6 +13,8 @@
 use crate::fem::tet_space::TetMesh;
 use crate::fem::tetrahedra::TetGeometry;
 use crate::io::gmsh::{read_format, read_physical_names, Lines};
+use crate::mesh::{Boundary, Tag};
+use crate::tet_domain::TetDomain;
 use flowlqr::{Error, Result};
 use std::collections::{BTreeMap, HashMap};
 use std::path::Path;
@@ -304,6 +306,135 @@ fn build(path: &Path, raw: Raw3) -> Result<TetMeshFile> {
     Ok(TetMeshFile { mesh, faces })
 }
 
+/// The dimension of the mesh in a .msh file: 3 if it has tetrahedra
+/// (element types 4 or 11), else 2; a file that cannot be read is an error.
+pub fn dimension_of(path: &Path) -> Result<usize> {
+    let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, "cannot read", e))?;
+    let v4 = text
+        .lines()
+        .skip_while(|l| l.trim() != "$MeshFormat")
+        .nth(1)
+        .is_some_and(|l| l.trim_start().starts_with('4'));
+    let mut lines = text.lines().skip_while(|l| l.trim() != "$Elements").skip(2);
+    let mut is_3d = false;
+    if v4 {
+        // blocks: `dim entity type count`, then count element lines
+        while let Some(l) = lines.next() {
+            let b: Vec<usize> = l
+                .split_whitespace()
+                .filter_map(|x| x.parse().ok())
+                .collect();
+            if l.trim() == "$EndElements" || b.len() < 4 {
+                break;
+            }
+            is_3d |= b[0] == 3;
+            for _ in 0..b[3] {
+                lines.next();
+            }
+        }
+    } else {
+        for l in lines {
+            if l.trim() == "$EndElements" {
+                break;
+            }
+            let ty = l.split_whitespace().nth(1);
+            is_3d |= matches!(ty, Some("4") | Some("11"));
+        }
+    }
+    Ok(if is_3d { 3 } else { 2 })
+}
+
+/// The physical tag of a boundary kind (1..4), of control patch k (10 + k)
+/// and of the volume (100) in the files [`write`] writes.
+fn physical_tag(t: &Tag) -> Vec<u32> {
+    let mut v = vec![t.kind.id()];
+    if let Some(k) = t.control {
+        v.push(10 + k as u32);
+    }
+    v
+}
+
+/// Write a tetrahedral domain as Gmsh 4.1 (ASCII): one surface entity per
+/// tag with its physical groups (`inflow`, `wall`, `outflow`, `obstacle`,
+/// `controlK`), the tetrahedra in one volume entity of the group `fluid`.
+/// [`read`] gives the same domain back; Gmsh and meshio read it.
+pub fn write(d: &TetDomain, path: &Path) -> Result<()> {
+    use std::fmt::Write as _;
+    let mut by_tag: BTreeMap<Tag, Vec<[usize; 3]>> = BTreeMap::new();
+    for (f, t) in &d.faces {
+        by_tag.entry(*t).or_default().push(*f);
+    }
+    let mut s = String::new();
+    let _ = writeln!(s, "$MeshFormat\n4.1 0 8\n$EndMeshFormat");
+    let kinds: Vec<Boundary> = Boundary::ALL
+        .into_iter()
+        .filter(|b| by_tag.keys().any(|t| t.kind == *b))
+        .collect();
+    let controls = d.controls();
+    let _ = writeln!(s, "$PhysicalNames\n{}", kinds.len() + controls + 1);
+    for b in &kinds {
+        let _ = writeln!(s, "2 {} \"{}\"", b.id(), b.name());
+    }
+    for k in 1..=controls {
+        let _ = writeln!(s, "2 {} \"control{k}\"", 10 + k);
+    }
+    let _ = writeln!(s, "3 100 \"fluid\"\n$EndPhysicalNames");
+    let (lo, hi) = d.mesh.vertices.iter().fold(
+        ([f64::INFINITY; 3], [f64::NEG_INFINITY; 3]),
+        |(mut lo, mut hi), p| {
+            for k in 0..3 {
+                lo[k] = lo[k].min(p[k]);
+                hi[k] = hi[k].max(p[k]);
+            }
+            (lo, hi)
+        },
+    );
+    let bbox = format!(
+        "{} {} {} {} {} {}",
+        lo[0], lo[1], lo[2], hi[0], hi[1], hi[2]
+    );
+    let _ = writeln!(s, "$Entities\n0 0 {} 1", by_tag.len());
+    for (e, t) in by_tag.keys().enumerate() {
+        let p = physical_tag(t);
+        let tags: Vec<String> = p.iter().map(|x| x.to_string()).collect();
+        let _ = writeln!(s, "{} {bbox} {} {} 0", e + 1, p.len(), tags.join(" "));
+    }
+    let _ = writeln!(s, "1 {bbox} 1 100 0\n$EndEntities");
+    let nv = d.mesh.vertices.len();
+    let _ = writeln!(s, "$Nodes\n1 {nv} 1 {nv}\n3 1 0 {nv}");
+    for v in 1..=nv {
+        let _ = writeln!(s, "{v}");
+    }
+    for p in &d.mesh.vertices {
+        let _ = writeln!(s, "{} {} {}", p[0], p[1], p[2]);
+    }
+    let _ = writeln!(s, "$EndNodes");
+    let total = d.faces.len() + d.mesh.tets.len();
+    let _ = writeln!(s, "$Elements\n{} {total} 1 {total}", by_tag.len() + 1);
+    let mut id = 1;
+    for (e, faces) in by_tag.values().enumerate() {
+        let _ = writeln!(s, "2 {} 2 {}", e + 1, faces.len());
+        for f in faces {
+            let _ = writeln!(s, "{id} {} {} {}", f[0] + 1, f[1] + 1, f[2] + 1);
+            id += 1;
+        }
+    }
+    let _ = writeln!(s, "3 1 4 {}", d.mesh.tets.len());
+    for t in &d.mesh.tets {
+        let _ = writeln!(
+            s,
+            "{id} {} {} {} {}",
+            t[0] + 1,
+            t[1] + 1,
+            t[2] + 1,
+            t[3] + 1
+        );
+        id += 1;
+    }
+    let _ = writeln!(s, "$EndElements");
+    flowlqr::atomic::write_bytes(path, s.as_bytes())
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -357,5 +488,19 @@ mod tests {
         let flat = "$MeshFormat\n2.2 0 8\n$EndMeshFormat\n$Nodes\n3\n1 0 0 0\n2 1 0 0\n3 0 1 0\n$EndNodes\n$Elements\n1\n1 2 2 0 1 1 2 3\n$EndElements\n";
         let e = parse(Path::new("t.msh"), flat).unwrap_err().to_string();
         assert!(e.contains("no tetrahedra"), "{e}");
+    }
+
+    #[test]
+    fn a_written_domain_reads_back_the_same() {
+        let d = crate::cylinder3d::build(&crate::cylinder3d::level("tiny").unwrap(), 2).unwrap();
+        let dir = std::env::temp_dir().join(format!("flowlqr-gmsh3d-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("c.msh");
+        write(&d, &path).unwrap();
+        let back = TetDomain::from_file(&path, read(&path).unwrap()).unwrap();
+        assert_eq!(back.mesh.vertices, d.mesh.vertices);
+        assert_eq!(back.mesh.tets, d.mesh.tets);
+        assert_eq!(back.faces, d.faces);
+        std::fs::remove_dir_all(&dir).ok();
     }
 }

@@ -4,5 +4,6 @@
 pub mod gmsh;
 pub mod gmsh3d;
 pub mod output;
+pub mod output3d;
 pub mod simulation_report;
 pub mod vtu;

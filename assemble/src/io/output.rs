@@ -79,7 +79,7 @@ pub fn write_fields(
         point_data.push((name, Data::Vector(x)));
     }
     Grid {
-        points: &s.nodes,
+        points: crate::vtu::Points::Plane(&s.nodes),
         cells,
         point_data,
         cell_data: cell_data.to_vec(),

@@ -9,12 +9,33 @@ use std::path::Path;
 pub const VTK_LINE: u8 = 3;
 pub const VTK_TRIANGLE: u8 = 5;
 pub const VTK_QUADRATIC_TRIANGLE: u8 = 22;
+pub const VTK_TETRA: u8 = 10;
+/// Ten nodes: the vertices, then the edges (0,1), (1,2), (0,2), (0,3),
+/// (1,3), (2,3) (the order of [`crate::tetrahedra::EDGES`]).
+pub const VTK_QUADRATIC_TETRA: u8 = 24;
+
+/// The points of a grid: in the plane (written with z = 0) or in space.
+#[derive(Clone, Copy)]
+pub enum Points<'a> {
+    Plane(&'a [[f64; 2]]),
+    Space(&'a [[f64; 3]]),
+}
+
+impl Points<'_> {
+    fn len(&self) -> usize {
+        match self {
+            Points::Plane(p) => p.len(),
+            Points::Space(p) => p.len(),
+        }
+    }
+}
 
 /// A data array on points or cells.
 #[derive(Clone, Copy)]
 pub enum Data<'a> {
     Scalar(&'a [f64]),
     Vector(&'a [[f64; 2]]),
+    Vector3(&'a [[f64; 3]]),
     Int(&'a [i32]),
 }
 
@@ -23,14 +44,15 @@ impl Data<'_> {
         match self {
             Data::Scalar(v) => v.len(),
             Data::Vector(v) => v.len(),
+            Data::Vector3(v) => v.len(),
             Data::Int(v) => v.len(),
         }
     }
 }
 
-/// An unstructured grid: points in the plane, cells of mixed type, data.
+/// An unstructured grid: points, cells of mixed type, data.
 pub struct Grid<'a> {
-    pub points: &'a [[f64; 2]],
+    pub points: Points<'a>,
     /// (VTK type, point indices)
     pub cells: Vec<(u8, Vec<usize>)>,
     pub point_data: Vec<(&'a str, Data<'a>)>,
@@ -55,6 +77,15 @@ fn write_array(w: &mut dyn Write, name: &str, d: &Data) -> std::io::Result<()> {
             )?;
             for x in *v {
                 writeln!(w, "{:e} {:e} 0", x[0], x[1])?;
+            }
+        }
+        Data::Vector3(v) => {
+            writeln!(
+                w,
+                "<DataArray type=\"Float64\" Name=\"{name}\" NumberOfComponents=\"3\" format=\"ascii\">"
+            )?;
+            for x in *v {
+                writeln!(w, "{:e} {:e} {:e}", x[0], x[1], x[2])?;
             }
         }
         Data::Int(v) => {
@@ -97,8 +128,17 @@ impl Grid<'_> {
                 w,
                 "<DataArray type=\"Float64\" NumberOfComponents=\"3\" format=\"ascii\">"
             )?;
-            for p in self.points {
-                writeln!(w, "{} {} 0", p[0], p[1])?;
+            match self.points {
+                Points::Plane(pts) => {
+                    for p in pts {
+                        writeln!(w, "{} {} 0", p[0], p[1])?;
+                    }
+                }
+                Points::Space(pts) => {
+                    for p in pts {
+                        writeln!(w, "{} {} {}", p[0], p[1], p[2])?;
+                    }
+                }
             }
             writeln!(w, "</DataArray>\n</Points>\n<Cells>")?;
             writeln!(
@@ -169,11 +209,43 @@ pub fn write_mesh(mesh: &Mesh, path: &Path) -> Result<()> {
             .map(|(_, t)| t.control.map(|c| c as i32).unwrap_or(0)),
     );
     Grid {
-        points: &mesh.vertices,
+        points: Points::Plane(&mesh.vertices),
         cells,
         point_data: vec![],
         cell_data: vec![
             ("generation", Data::Int(&generation)),
+            ("boundary", Data::Int(&boundary)),
+            ("control", Data::Int(&control)),
+        ],
+    }
+    .write(path)
+}
+
+/// A tetrahedral domain for ParaView: the tetrahedra and the boundary faces
+/// (as triangle cells), with `boundary` (1 inflow, 2 wall, 3 outflow,
+/// 4 obstacle, 0 on tetrahedra) and `control` (patch number or 0).
+pub fn write_tet_mesh(d: &crate::tet_domain::TetDomain, path: &Path) -> Result<()> {
+    let mut cells: Vec<(u8, Vec<usize>)> = d
+        .mesh
+        .tets
+        .iter()
+        .map(|t| (VTK_TETRA, t.to_vec()))
+        .collect();
+    cells.extend(d.faces.iter().map(|(f, _)| (VTK_TRIANGLE, f.to_vec())));
+    let nt = d.mesh.tets.len();
+    let mut boundary = vec![0i32; nt];
+    boundary.extend(d.faces.iter().map(|(_, t)| t.kind.id() as i32));
+    let mut control = vec![0i32; nt];
+    control.extend(
+        d.faces
+            .iter()
+            .map(|(_, t)| t.control.map_or(0, |c| c as i32)),
+    );
+    Grid {
+        points: Points::Space(&d.mesh.vertices),
+        cells,
+        point_data: vec![],
+        cell_data: vec![
             ("boundary", Data::Int(&boundary)),
             ("control", Data::Int(&control)),
         ],

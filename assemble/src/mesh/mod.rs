@@ -12,10 +12,12 @@
 //! numbering ([`numbering`]) live below this module.
 
 pub mod cylinder;
+pub mod cylinder3d;
 pub mod geometry;
 pub mod levels;
 pub mod numbering;
 pub mod refinement;
+pub mod tet_domain;
 
 use flowlqr::{Error, Result};
 use std::collections::HashMap;
