@@ -205,10 +205,19 @@ pub fn stokes_blocks(space: &TetSpace, nu: f64) -> (Triplets, Triplets, Triplets
 /// v` (the linearization of the seed paper's eq. 2.10 around `w = u`), with
 /// the 14-point rule (exact: degree 5). `u`: 3 values per P2 node.
 pub fn convection(space: &TetSpace, u: &[f64]) -> (Vec<f64>, Triplets) {
+    convection_parts(space, u, true)
+}
+
+/// The convective residual `∫ (u·∇)u · v` alone (for line searches).
+pub fn convection_residual(space: &TetSpace, u: &[f64]) -> Vec<f64> {
+    convection_parts(space, u, false).0
+}
+
+fn convection_parts(space: &TetSpace, u: &[f64], want_jac: bool) -> (Vec<f64>, Triplets) {
     let rule = tet14();
     let nt = space.mesh.tets.len();
     let mut r = vec![0.0; 3 * space.nnodes()];
-    let mut jac = Triplets::with_capacity(nt * 900);
+    let mut jac = Triplets::with_capacity(if want_jac { nt * 900 } else { 0 });
     for t in 0..nt {
         let geo = space.geometry(t);
         let n10 = space.p2[t];
@@ -232,6 +241,9 @@ pub fn convection(space: &TetSpace, u: &[f64]) -> (Vec<f64>, Triplets) {
                     let conv: f64 = (0..3).map(|c| uu[c] * gu[d][c]).sum();
                     r[3 * n10[i] + d] += wv * conv * phi[i];
                 }
+                if !want_jac {
+                    continue;
+                }
                 for j in 0..10 {
                     let adv: f64 = (0..3).map(|c| uu[c] * dphi[j][c]).sum();
                     for d in 0..3 {
@@ -242,6 +254,9 @@ pub fn convection(space: &TetSpace, u: &[f64]) -> (Vec<f64>, Triplets) {
                     }
                 }
             }
+        }
+        if !want_jac {
+            continue;
         }
         for d in 0..3 {
             for c in 0..3 {

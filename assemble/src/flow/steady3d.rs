@@ -11,7 +11,7 @@
 use crate::assembly::Triplets;
 use crate::fem::tet_flow::TetFlowSpace;
 use crate::steady::{lu_solve, mul, NewtonStep, SteadyFlow, SteadyOptions};
-use crate::tet_space::{convection, stokes_blocks};
+use crate::tet_space::{convection, convection_residual, stokes_blocks};
 use flowlqr::sparse::Csc;
 use flowlqr::{Error, Result};
 
@@ -77,7 +77,7 @@ impl FlowOperators {
             *v *= nu;
         }
         if convection_on {
-            let (c, _) = convection(&s.space, u);
+            let c = convection_residual(&s.space, u);
             for (r, c) in ru.iter_mut().zip(c) {
                 *r += c;
             }
