@@ -212,3 +212,45 @@ print(len(m.points), len(m.cells_dict["tetra"]), len(m.cells_dict["triangle"]))
     assert_eq!(lines[1][2], c["boundary_faces"].as_u64().unwrap() as f64);
     assert!(b.sizes().nv > 0);
 }
+
+/// The tiny 3-D wake at the Reynolds number of 3D-2Z (100): the open loop
+/// is unstable (the spectrum finds an eigenvalue with Re λ > 0), `solve`'s
+/// defaults stabilize it from no K0, and the closed loop is certified
+/// stable; the gain is a genuine feedback (nonzero, finite).
+#[test]
+fn the_tiny_3d_wake_at_re_100_is_unstable_and_stabilized_from_no_k0() {
+    let d = ScratchDir::new("assemble3d-wake");
+    let out = d.join("b");
+    let (code, _, err) = assemble(&[
+        "--geometry",
+        "cylinder3d",
+        "--level",
+        "tiny",
+        "--re",
+        "100",
+        "--out",
+        out.to_str().unwrap(),
+        "--quiet",
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let b = Bundle::load(&out).unwrap();
+    let opts = flowlqr::system::SolveOptions::default();
+    let run = flowlqr::system::solve(&b, &opts, &mut |_| {})
+        .unwrap()
+        .remove(0);
+    let open = run
+        .spectra
+        .open_loop
+        .as_ref()
+        .expect("the open loop's spectrum");
+    let unstable: Vec<_> = open.eigenvalues.iter().filter(|e| e.re > 0.0).collect();
+    eprintln!(
+        "tiny 3-D wake, Re 100: unstable open-loop eigenvalues {:?}",
+        unstable.iter().map(|e| (e.re, e.im)).collect::<Vec<_>>()
+    );
+    assert!(!unstable.is_empty() && open.verdict == Some(false));
+    assert!(run.result.converged, "{}", run.result.why);
+    assert_eq!(run.spectra.closed_loop_stable, Some(true));
+    let k = &run.result.k;
+    assert!(k.norm_l2() > 0.0 && k.norm_l2().is_finite());
+}

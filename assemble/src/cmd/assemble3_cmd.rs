@@ -177,12 +177,19 @@ fn summary(out: &Path, asm: &Assembled3, channel: bool, re: f64, t_write: f64) {
         f[2]
     );
     if channel {
+        let reference = if re == 20.0 {
+            format!(
+                " (3D-1Z; reference c_D = {}, c_L = {})",
+                cylinder3d::CD_3D1Z,
+                cylinder3d::CL_3D1Z
+            )
+        } else {
+            String::new()
+        };
         flowlqr::say!(
-            "c_D = {:.5}, c_L = {:.5} (3D-1Z, Re 20, reference: c_D = {}, c_L = {})",
+            "c_D = {:.5}, c_L = {:.5}{reference}",
             cylinder3d::coefficient(f[0], re),
             cylinder3d::coefficient(f[1], re),
-            cylinder3d::CD_3D1Z,
-            cylinder3d::CL_3D1Z
         );
     }
     flowlqr::say!(

@@ -102,7 +102,12 @@ pub fn build_any(src: &MeshSource, renumber: bool) -> Result<Built> {
         })?;
         let lv = assemble::cylinder3d::level(l)?;
         let d = assemble::cylinder3d::build(&lv, src.shape.controls)?;
-        let name = format!("cylinder3d {} ({} x {} layers)", lv.name, lv.section, lv.nz);
+        let name = format!(
+            "cylinder3d {} (section {} x {} layers)",
+            lv.name,
+            lv.section_name(),
+            lv.nz
+        );
         return Ok(Built::Space(d, name));
     }
     let (m, name) = build(src, renumber)?;
@@ -212,6 +217,9 @@ pub fn build(src: &MeshSource, renumber: bool) -> Result<(Mesh, String)> {
 }
 
 pub fn run(a: &MeshArgs) -> Result<()> {
+    if a.list && a.source.geometry == GeometryKind::Cylinder3d {
+        return list3();
+    }
     if a.list {
         out!(
             "{:<8} {:>6} {:>7} {:>8}  note",
@@ -321,9 +329,15 @@ pub fn run(a: &MeshArgs) -> Result<()> {
 fn list3() -> Result<()> {
     out!("{:<8} {:>8} {:>7}  note", "level", "section", "layers");
     for l in &assemble::cylinder3d::LEVELS {
-        out!("{:<8} {:>8} {:>7}  {}", l.name, l.section, l.nz, l.note);
+        out!(
+            "{:<8} {:>8} {:>7}  {}",
+            l.name,
+            l.section_name(),
+            l.nz,
+            l.note
+        );
     }
-    out!("(SECTION/NZ: a 2-D cylinder level as the cross-section, NZ >= 2 layers in z)");
+    out!("(G/W/C/NZ for others: the cross-section's bisections everywhere, in the wake, at the cylinder, and NZ >= 2 layers in z)");
     Ok(())
 }
 

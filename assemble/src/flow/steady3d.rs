@@ -165,6 +165,8 @@ fn newton(
 ) -> Result<(bool, f64)> {
     let nf = s.vel_free_list.len();
     let mut last = f64::INFINITY;
+    // the residuals of the last four steps
+    let mut window = [f64::INFINITY; 4];
     for it in 0..=opts.max_newton {
         let (ru, rp) = ops.residual(s, nu, conv, true, u, p);
         let norm = free_norm(s, &ru, &rp);
@@ -182,9 +184,15 @@ fn newton(
         if norm <= target {
             return Ok((true, norm));
         }
+        // diverging, or stagnating (four steps without halving the residual):
+        // continuation in Re does better than more steps (each is an LU)
         if it == opts.max_newton || (it >= 3 && norm > 10.0 * last) {
             return Ok((false, norm));
         }
+        if it >= 4 && norm > 0.5 * window[it % 4] {
+            return Ok((false, norm));
+        }
+        window[it % 4] = norm;
         last = norm;
         let a = newton_matrix(s, &ops.jacobian(s, nu, conv, u), &ops.g_triplets);
         let mut rhs: Vec<f64> = s.vel_free_list.iter().map(|&i| -ru[i]).collect();

@@ -12,8 +12,8 @@
 //! state is unstable.
 //!
 //! **The mesh** is the 2-D cylinder mesh of [`crate::cylinder`] (the O-grid
-//! around the cylinder, refined by bisection with every new boundary vertex
-//! on the circle), moved to the 3-D channel (x ↦ 4x left of the O-grid's
+//! around the cylinder, refined by bisection in the wake and at the
+//! cylinder with every new boundary vertex on the circle), moved to the 3-D channel (x ↦ 4x left of the O-grid's
 //! square, x + 0.3 from it on, so the cylinder's centre goes from 0.2 to
 //! 0.5 and the channel from 2.2 to 2.5) and extruded over `nz` layers in
 //! z; each prism is cut into three tetrahedra by the rule of the sorted
@@ -60,12 +60,13 @@ pub fn coefficient(force: f64, re: f64) -> f64 {
     2.0 * force / (u_mean * u_mean * 2.0 * R * H)
 }
 
-/// A level: the 2-D cross-section's level and the layers in z.
+/// A level: the 2-D cross-section's bisection counts (global, wake,
+/// cylinder, as the 2-D cylinder's levels) and the layers in z.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Level3 {
     pub name: &'static str,
-    /// A level of [`crate::cylinder::LEVELS`].
-    pub section: &'static str,
+    /// Bisections of the cross-section: everywhere, in the wake, at the cylinder.
+    pub section: [u32; 3],
     pub nz: usize,
     pub note: &'static str,
 }
@@ -74,32 +75,40 @@ pub struct Level3 {
 pub const LEVELS: [Level3; 4] = [
     Level3 {
         name: "tiny",
-        section: "coarse",
+        section: [0, 2, 2],
         nz: 2,
         note: "tests and CI (seconds)",
     },
     Level3 {
         name: "coarse",
-        section: "coarse",
+        section: [0, 2, 2],
         nz: 6,
         note: "3D-1Z's c_D within 1 %",
     },
     Level3 {
         name: "small",
-        section: "tiny",
+        section: [1, 3, 4],
         nz: 6,
         note: "the 3-D wake, a few minutes",
     },
     Level3 {
         name: "medium",
-        section: "tiny",
+        section: [1, 3, 4],
         nz: 12,
         note: "the largest this machine's 24 GiB solve",
     },
 ];
 
-/// A level by name, or `SECTION/NZ` (a 2-D cylinder level and a layer count,
-/// such as `small/8`).
+impl Level3 {
+    /// The cross-section's counts as `G/W/C`.
+    pub fn section_name(&self) -> String {
+        let [g, w, c] = self.section;
+        format!("{g}/{w}/{c}")
+    }
+}
+
+/// A level by name, or `G/W/C/NZ` (the cross-section's bisection counts and
+/// the layers in z, such as `1/3/4/8`).
 pub fn level(name: &str) -> Result<Level3> {
     if let Some(l) = LEVELS.iter().find(|l| l.name.eq_ignore_ascii_case(name)) {
         return Ok(*l);
@@ -107,27 +116,35 @@ pub fn level(name: &str) -> Result<Level3> {
     let names: Vec<_> = LEVELS.iter().map(|l| l.name).collect();
     let bad = || {
         Error::Input(format!(
-            "unknown cylinder3d level `{name}`; levels are {} or SECTION/NZ (a 2-D cylinder level and at least 2 layers in z, such as small/8)",
+            "unknown cylinder3d level `{name}`; levels are {} or G/W/C/NZ (the cross-section's bisections: global, wake, cylinder; and at least 2 layers in z, such as 1/3/4/8)",
             names.join(", ")
         ))
     };
-    let (sec, nz) = name.split_once('/').ok_or_else(bad)?;
-    let nz: usize = nz.parse().ok().filter(|&n| n >= 2).ok_or_else(bad)?;
-    let sec = cylinder::LEVELS
-        .iter()
-        .find(|l| l.name.eq_ignore_ascii_case(sec))
-        .ok_or_else(bad)?;
+    let v: Vec<usize> = name
+        .split('/')
+        .map(|x| x.parse().map_err(|_| bad()))
+        .collect::<Result<_>>()?;
+    if v.len() != 4 || v[3] < 2 || v[..3].iter().any(|&k| k > 12) {
+        return Err(bad());
+    }
     Ok(Level3 {
         name: "custom",
-        section: sec.name,
-        nz,
+        section: [v[0] as u32, v[1] as u32, v[2] as u32],
+        nz: v[3],
         note: "",
     })
 }
 
 /// The 2-D cross-section of a level, in the 3-D channel's x.
 pub fn section(lv: &Level3, controls: usize) -> Result<Mesh> {
-    let sec = cylinder::level(lv.section)?;
+    let [global, outflow, obstacle] = lv.section;
+    let sec = crate::levels::Level {
+        name: "section",
+        global,
+        outflow,
+        obstacle,
+        note: "",
+    };
     let c = Cylinder {
         controls,
         nx_left: 6,
@@ -294,6 +311,8 @@ mod tests {
         let f = CD_3D1Z * 0.04 * 0.1 * 0.41 / 2.0;
         assert!((coefficient(f, 20.0) - CD_3D1Z).abs() < 1e-12);
         assert!(level("nope").is_err());
-        assert_eq!(level("small/3").unwrap().nz, 3);
+        assert!(level("1/2/3/1").is_err());
+        assert_eq!(level("1/2/3/5").unwrap().section, [1, 2, 3]);
+        assert_eq!(level("1/2/3/5").unwrap().nz, 5);
     }
 }
