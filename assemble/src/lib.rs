@@ -17,6 +17,8 @@ pub mod io;
 pub mod mesh;
 
 pub use fem::{assembly, dofs, elements, quadrature, tet_flow, tet_space, tetrahedra};
-pub use flow::{linearization, linearization3d, profile3d, steady, steady3d, transient};
+pub use flow::{
+    linearization, linearization3d, profile3d, steady, steady3d, transient, transient3d,
+};
 pub use io::{gmsh, gmsh3d, output, output3d, vtu};
 pub use mesh::{cylinder, cylinder3d, geometry, levels, numbering, refinement, tet_domain};

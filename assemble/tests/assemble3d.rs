@@ -85,6 +85,19 @@ fn a_users_tetrahedral_mesh_gives_a_bundle_whose_k_is_the_dense_reference() {
     assert_eq!(p["inflow_patches"]["rectangles"], 1);
     // the flux through the obstacle is into it (c = 0 there, h_in = 1 upstream)
     assert!(p["q"].as_f64().unwrap() < 0.0, "{}", p["q"]);
+    // the nonlinear simulation says it is 2-D only, in one line, exit 2
+    let (code, _, err) = assemble(&[
+        "simulate",
+        out.to_str().unwrap(),
+        "--out",
+        d.join("sim").to_str().unwrap(),
+    ]);
+    assert_eq!(code, 2, "{err}");
+    assert!(
+        err.contains("a 3-D bundle") && err.contains("solve simulate"),
+        "{err}"
+    );
+    assert!(!d.join("sim").exists());
     let b = Bundle::load(&out).unwrap();
     let s = b.sizes();
     assert!(s.nv > 200 && s.nc > 20 && s.np == 63, "{s:?}");
@@ -253,4 +266,83 @@ fn the_tiny_3d_wake_at_re_100_is_unstable_and_stabilized_from_no_k0() {
     assert_eq!(run.spectra.closed_loop_stable, Some(true));
     let k = &run.result.k;
     assert!(k.norm_l2() > 0.0 && k.norm_l2().is_finite());
+}
+
+/// The nonlinear 3-D flow (`assemble simulate`) from the steady state plus a
+/// small perturbation along the rightmost eigenvector follows the
+/// linearization: after one period `T = 2π / Im λ` of the unstable pair the
+/// deviation is `e^{Re λ T}` times the initial one, so its energy grows by
+/// `e^{2 Re λ T}`, with λ as BDF2 with 33 steps per period sees it (its
+/// principal root; 0.300 against Re λ = 0.313), to a few per cent (the
+/// first step's BDF1 and the phase after one numerical period; with 66
+/// steps the rate is 0.3083 and the Richardson value of the two 0.3136).
+#[test]
+fn the_nonlinear_3d_wake_grows_at_the_rate_of_its_unstable_pair() {
+    let d = ScratchDir::new("assemble3d-nonlinear");
+    let out = d.join("b");
+    let (code, _, err) = assemble(&[
+        "--geometry",
+        "cylinder3d",
+        "--level",
+        "tiny",
+        "--re",
+        "100",
+        "--out",
+        out.to_str().unwrap(),
+        "--quiet",
+    ]);
+    assert_eq!(code, 0, "{err}");
+    // the pair: the eigenvalue the simulation perturbs along (one step to learn it)
+    let sim = d.join("sim");
+    let simulate = |t_end: f64, dt: f64| {
+        let (code, _, err) = assemble(&[
+            "simulate",
+            out.to_str().unwrap(),
+            "--out",
+            sim.to_str().unwrap(),
+            "--t-end",
+            &format!("{t_end}"),
+            "--dt",
+            &format!("{dt}"),
+            "--perturb",
+            "1e-4",
+            "--quiet",
+        ]);
+        assert_eq!(code, 0, "{err}");
+        let rep: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(sim.join("simulation.json")).unwrap())
+                .unwrap();
+        let l = &rep["perturbation"]["eigenvalue"];
+        (l[0].as_f64().unwrap(), l[1].as_f64().unwrap())
+    };
+    let (re, im) = simulate(0.01, 0.01);
+    assert!(
+        re > 0.0 && im.abs() > 0.1,
+        "the rightmost eigenvalue {re} {im}"
+    );
+    let period = 2.0 * std::f64::consts::PI / im.abs();
+    simulate(period, period / 33.0);
+    let csv = std::fs::read_to_string(sim.join("open.csv")).unwrap();
+    let rows: Vec<Vec<f64>> = csv
+        .lines()
+        .skip(1)
+        .map(|r| r.split(',').map(|x| x.parse().unwrap()).collect())
+        .collect();
+    let (e0, e1) = (rows[0][1], rows.last().unwrap()[1]);
+    let rate = (e1 / e0).ln() / (2.0 * period);
+    // what BDF2 makes of λ: the principal root z of (3/2 - h λ) z^2 - 2 z + 1/2 = 0,
+    // growth Re(ln z) / h (0.300 for 33 steps, against Re λ = 0.313)
+    let (h, lam) = (period / 33.0, faer::c64::new(re, im));
+    let a = faer::c64::new(1.5, 0.0) - lam * h;
+    let disc = (faer::c64::new(4.0, 0.0) - a * 2.0).sqrt();
+    let z = [
+        (faer::c64::new(2.0, 0.0) + disc) / (a * 2.0),
+        (faer::c64::new(2.0, 0.0) - disc) / (a * 2.0),
+    ]
+    .into_iter()
+    .max_by(|p, q| p.norm().total_cmp(&q.norm()))
+    .unwrap();
+    let bdf2 = z.norm().ln() / h;
+    eprintln!("nonlinear 3-D wake: energy {e0:.3e} -> {e1:.3e} over T = {period:.3}: rate {rate:.4}; BDF2 of the pair {bdf2:.4}, Re λ = {re:.4}");
+    assert!((rate - bdf2).abs() < 0.04 * bdf2, "{rate} vs {bdf2}");
 }

@@ -10,7 +10,11 @@ use assemble::io::simulation_report::{
     NonlinearOptions, NonlinearReport, NonlinearRun, Perturbation, Total, SCHEME,
 };
 use assemble::linearization::Assembled;
-use assemble::transient::{reassemble, Sample, State, Transient, TransientOptions};
+use assemble::linearization3d::Assembled3;
+use assemble::transient::{
+    reassemble, FlowModel, Model2, Sample, State, Transient, TransientOptions,
+};
+use assemble::transient3d::{reassemble3, Model3};
 use clap::Args;
 use faer::Mat;
 use flowlqr::bundle::Bundle;
@@ -85,8 +89,9 @@ pub fn run(a: &SimulateArgs) -> Result<()> {
         "{}: steady state again from mesh.msh and problem.json",
         b.dir.display()
     ));
-    let asm = reassemble(&b, &mut |_| {})?;
-    let tr = Transient::new(&asm);
+    let problem = Problem::load(&b)?;
+    let model = problem.model()?;
+    let tr = Transient::new(model.as_ref());
     let xw_norm = tr.steady_norm();
     let (x0, eigenvalue) = initial_state(a, &b, &tr)?;
     if let Some(l) = eigenvalue {
@@ -101,7 +106,7 @@ pub fn run(a: &SimulateArgs) -> Result<()> {
         t_end: a.t_end,
         dt: a.dt,
         max_newton: a.max_newton,
-        newton_tol: 1e-10 * free_scale(&asm),
+        newton_tol: 1e-10 * problem.free_scale(),
     };
     let mut runs = vec![("open", None)];
     if let Some(k) = &k {
@@ -115,7 +120,7 @@ pub fn run(a: &SimulateArgs) -> Result<()> {
         let at = |i: usize| pb.set_position(r as u64 * steps + i as u64);
         results.push(run_one(
             a,
-            &asm,
+            &problem,
             &tr,
             name,
             &x0,
@@ -203,7 +208,7 @@ fn progress(quiet: bool, steps: u64) -> ProgressBar {
 #[allow(clippy::too_many_arguments)]
 fn run_one(
     a: &SimulateArgs,
-    asm: &Assembled,
+    problem: &Problem,
     tr: &Transient<'_>,
     name: &str,
     x0: &State,
@@ -219,7 +224,7 @@ fn run_one(
     let outcome = tr.run(x0, k, opts, &mut |smp, st| {
         if a.vtu_every > 0 && i % a.vtu_every == 0 {
             let f = format!("{name}_{:05}.vtu", i);
-            write_vtu(asm, st, &a.out.join(&f))?;
+            problem.write_vtu(st, &a.out.join(&f))?;
             snaps.push((smp.t, f));
         }
         samples.push(smp.clone());
@@ -295,10 +300,63 @@ fn remove_old_snapshots(dir: &Path) -> Result<()> {
     Ok(())
 }
 
-/// A size of the steady residual's free rows, for the Newton tolerance.
-fn free_scale(a: &Assembled) -> f64 {
-    let u2: f64 = a.flow.u.iter().map(|v| v * v).sum();
-    u2.sqrt().max(1.0)
+/// The problem behind the bundle, assembled again on its mesh: on
+/// triangles or on tetrahedra (`problem.json`'s `dimension`).
+enum Problem {
+    Plane(Assembled),
+    Space(Assembled3),
+}
+
+impl Problem {
+    fn load(b: &Bundle) -> Result<Problem> {
+        let dim = b.manifest.extra.get("dimension").and_then(|v| v.as_u64());
+        Ok(if dim == Some(3) {
+            Problem::Space(reassemble3(b, &mut |_| {})?)
+        } else {
+            Problem::Plane(reassemble(b, &mut |_| {})?)
+        })
+    }
+
+    fn model(&self) -> Result<Box<dyn FlowModel + '_>> {
+        Ok(match self {
+            Problem::Plane(a) => Box::new(Model2::new(a)),
+            Problem::Space(a) => Box::new(Model3::new(a)?),
+        })
+    }
+
+    /// A size of the steady residual's free rows, for the Newton tolerance.
+    fn free_scale(&self) -> f64 {
+        let u = match self {
+            Problem::Plane(a) => &a.flow.u,
+            Problem::Space(a) => &a.flow.u,
+        };
+        u.iter().map(|v| v * v).sum::<f64>().sqrt().max(1.0)
+    }
+
+    /// Velocity, pressure, concentration and the velocity deviation on the
+    /// P2 nodes (quadratic triangles or tetrahedra).
+    fn write_vtu(&self, st: &State, path: &Path) -> Result<()> {
+        let dev = |w: &[f64]| -> Vec<f64> { st.u.iter().zip(w).map(|(x, y)| x - y).collect() };
+        match self {
+            Problem::Plane(a) => assemble::output::write_fields(
+                &a.space,
+                &st.u,
+                &st.p,
+                &st.c,
+                Some(("deviation", &dev(&a.flow.u))),
+                &[],
+                path,
+            ),
+            Problem::Space(a) => assemble::output3d::write_fields3(
+                &a.space,
+                &st.u,
+                &st.p,
+                &st.c,
+                Some(("deviation", &dev(&a.flow.u))),
+                path,
+            ),
+        }
+    }
 }
 
 /// The feedback `--k` (`m x n` as `solve` writes it, or `n x m`).
@@ -334,20 +392,6 @@ fn pvd(snaps: &[(f64, String)]) -> String {
     }
     s += "  </Collection>\n</VTKFile>\n";
     s
-}
-
-/// Velocity, pressure, concentration and the velocity deviation on the P2 nodes.
-fn write_vtu(a: &Assembled, st: &State, path: &Path) -> Result<()> {
-    let dev: Vec<f64> = st.u.iter().zip(&a.flow.u).map(|(x, y)| x - y).collect();
-    assemble::output::write_fields(
-        &a.space,
-        &st.u,
-        &st.p,
-        &st.c,
-        Some(("deviation", &dev)),
-        &[],
-        path,
-    )
 }
 
 fn write_report(

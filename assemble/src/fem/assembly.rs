@@ -27,7 +27,7 @@ use crate::quadrature::{edge_rule, radon7, Rule};
 use flowlqr::sparse::Csc;
 
 /// Coordinate-format accumulator (duplicates are summed on conversion).
-#[derive(Default)]
+#[derive(Clone, Default)]
 pub struct Triplets {
     pub rows: Vec<usize>,
     pub cols: Vec<usize>,

@@ -79,20 +79,7 @@ pub fn assemble3(
     let space = TetFlowSpace::new(domain)?;
     check_boundary(&space, outputs)?;
     let t0 = std::time::Instant::now();
-    let inflow = Profile3::new(
-        &space,
-        |t| t.kind == Boundary::Inflow,
-        params.inflow_peak,
-        "inflow",
-    )?;
-    let robin_load = space.face_load(Tag::velocity_robin, &|f, l, x| {
-        if space.faces[f].tag.kind == Boundary::Inflow {
-            inflow.at(&space, f, l, x).map(|v| v / params.penalty)
-        } else {
-            [0.0; 3]
-        }
-    });
-    let ops = FlowOperators::new(&space, params.penalty, robin_load);
+    let (ops, inflow) = flow_operators(&space, params)?;
     let ubc = inflow.nodal(&space);
     let flow = solve_flow(&space, &ops, params.nu(), &ubc, &params.steady, log)?;
     let (cw, conc_r, conc_residual) = solve_concentration(
@@ -172,18 +159,42 @@ fn linearize(
     })
 }
 
+/// The flow operators with the steady Robin data (the inflow profile on
+/// control patches of the inflow, zero on the others), and the inflow profile.
+pub fn flow_operators(s: &TetFlowSpace, params: &Params) -> Result<(FlowOperators, Profile3)> {
+    let inflow = Profile3::new(
+        s,
+        |t| t.kind == Boundary::Inflow,
+        params.inflow_peak,
+        "inflow",
+    )?;
+    let robin_load = s.face_load(Tag::velocity_robin, &|f, l, x| {
+        if s.faces[f].tag.kind == Boundary::Inflow {
+            inflow.at(s, f, l, x).map(|v| v / params.penalty)
+        } else {
+            [0.0; 3]
+        }
+    });
+    Ok((FlowOperators::new(s, params.penalty, robin_load), inflow))
+}
+
+/// `(1/ε) ∫_Γc,k g_k · φ_i` for each control patch k (full velocity vectors).
+pub fn control_loads(s: &TetFlowSpace, eps: f64, controls: usize) -> Result<Vec<Vec<f64>>> {
+    (0..controls)
+        .map(|k| {
+            let on = move |t: &Tag| t.control == Some(k as u16 + 1);
+            let prof = Profile3::new(s, on, 1.0, &format!("control{}", k + 1))?;
+            Ok(s.face_load(on, &|f, l, x| prof.at(s, f, l, x).map(|v| v / eps)))
+        })
+        .collect()
+}
+
 /// `Bz[:, k] = (1/ε) ∫_Γc,k g_k · φ_i` on the free velocity unknowns.
 fn control_columns(s: &TetFlowSpace, eps: f64, controls: usize) -> Result<Mat<f64>> {
-    let mut bz = Mat::<f64>::zeros(s.vel_free_list.len(), controls);
-    for k in 0..controls {
-        let on = move |t: &Tag| t.control == Some(k as u16 + 1);
-        let prof = Profile3::new(s, on, 1.0, &format!("control{}", k + 1))?;
-        let col = s.face_load(on, &|f, l, x| prof.at(s, f, l, x).map(|v| v / eps));
-        for (i, &full) in s.vel_free_list.iter().enumerate() {
-            bz[(i, k)] = col[full];
-        }
-    }
-    Ok(bz)
+    let cols = control_loads(s, eps, controls)?;
+    Ok(Mat::from_fn(s.vel_free_list.len(), controls, |i, k| {
+        cols[k][s.vel_free_list[i]]
+    }))
 }
 
 /// The forces on the obstacle from the volume terms of the residual.
@@ -230,7 +241,7 @@ fn flux_rows(
 }
 
 /// q: the Γ_r entries of the transport residual `a_c(c_w, ψ_i)`, over κ.
-fn flux_value(s: &TetFlowSpace, conc_r: &[f64], kappa: f64) -> f64 {
+pub fn flux_value(s: &TetFlowSpace, conc_r: &[f64], kappa: f64) -> f64 {
     let (gr, _) = s.face_vertices_and_nodes(|t| t.kind == Boundary::Obstacle);
     gr.iter().map(|&v| conc_r[v]).sum::<f64>() / kappa
 }

@@ -8,3 +8,4 @@ pub mod profile3d;
 pub mod steady;
 pub mod steady3d;
 pub mod transient;
+pub mod transient3d;

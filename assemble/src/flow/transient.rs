@@ -34,9 +34,10 @@ use crate::assembly::{
 };
 use crate::linearization::{flux, Assembled, ReactorData};
 use crate::mesh::{Boundary, Tag};
-use crate::steady::{free_norm, mul, newton_matrix};
+use crate::steady::mul;
 use faer::linalg::solvers::Solve;
 use faer::Mat;
+use flowlqr::sparse::Csc;
 use flowlqr::{Error, Result};
 
 /// Time grid and what to record.
@@ -75,19 +76,209 @@ pub struct State {
     pub c: Vec<f64>,
 }
 
-/// The time-dependent problem of an assembled bundle.
-pub struct Transient<'a> {
+/// What the time stepper needs of a discretized flow, on triangles or on
+/// tetrahedra (full vectors: `dim` velocity components per P2 node, fixed
+/// values included; P1 pressure and concentration on the vertices): the
+/// residual with the Robin data of given controls, the volume terms for the
+/// forces, the transport operators, the flux output, the numbering.
+pub trait FlowModel {
+    /// Velocity components per node (2 or 3).
+    fn dim(&self) -> usize;
+    /// The steady state.
+    fn steady(&self) -> State;
+    fn vel_free(&self) -> &[usize];
+    fn vel_free_list(&self) -> &[usize];
+    fn conc_free(&self) -> &[usize];
+    fn conc_free_list(&self) -> &[usize];
+    /// P1 unknowns (pressure; concentration before boundary conditions).
+    fn nvert(&self) -> usize;
+    /// The bundle's `Mz`, `Mc` (free unknowns) and its number of inputs.
+    fn mz(&self) -> &Csc;
+    fn mc(&self) -> &Csc;
+    fn inputs(&self) -> usize;
+    /// The velocity mass and `G` on all unknowns.
+    fn velocity_mass(&self) -> Triplets;
+    fn gradient(&self) -> Triplets;
+    /// `R_u`, `R_p` at (u, p) with the controls `ctrl` in the Robin data,
+    /// and `∂R_u/∂u` if asked.
+    fn residual(
+        &self,
+        u: &[f64],
+        p: &[f64],
+        ctrl: &[f64],
+        jacobian: bool,
+    ) -> (Vec<f64>, Vec<f64>, Option<Triplets>);
+    /// The volume terms of `R_u` (no Robin terms): minus it, tested with
+    /// the body's nodes, is the force on the body.
+    fn volume_residual(&self, u: &[f64], p: &[f64]) -> Vec<f64>;
+    /// The P1 mass and transport operator with the wind `u`.
+    fn concentration_operators(&self, u: &[f64]) -> (Triplets, Triplets);
+    /// The P2 nodes of the body (Γ_r, control patches on it included).
+    fn body(&self) -> Vec<usize>;
+    /// The output functional (flux of the species through Γ_r).
+    fn flux(&self, u: &[f64], c: &[f64]) -> f64;
+}
+
+/// The 2-D problem of a bundle assembled on triangles.
+pub struct Model2<'a> {
     pub a: &'a Assembled,
     rd: ReactorData,
+}
+
+impl<'a> Model2<'a> {
+    pub fn new(a: &'a Assembled) -> Model2<'a> {
+        Model2 {
+            rd: ReactorData::new(&a.space, &a.params),
+            a,
+        }
+    }
+
+    /// Robin data: the steady boundary values plus `Σ ctrl_k g_k` on the
+    /// control segments (the profiles of `Bz`).
+    fn robin_with<'b>(
+        &'b self,
+        ctrl: &'b [f64],
+    ) -> impl Fn(&Tag, usize, usize, f64, [f64; 2]) -> [f64; 2] + 'b {
+        let m = &self.a.space.mesh;
+        move |t: &Tag, a: usize, b: usize, s: f64, _x: [f64; 2]| {
+            let mut g = self.rd.robin(m, t, a, b, s);
+            if let Some(k) = t.control {
+                let p = self.rd.controls[k as usize - 1].at(m, a, b, s);
+                let v = ctrl.get(k as usize - 1).copied().unwrap_or(0.0);
+                g[0] += v * p[0];
+                g[1] += v * p[1];
+            }
+            g
+        }
+    }
+
+    fn flow_data<'b>(
+        &'b self,
+        robin: &'b dyn Fn(&Tag, usize, usize, f64, [f64; 2]) -> [f64; 2],
+    ) -> FlowData<'b> {
+        FlowData {
+            nu: self.a.params.nu(),
+            eps: self.a.params.penalty,
+            convection: true,
+            robin,
+            force: None,
+            traction: None,
+        }
+    }
+}
+
+impl FlowModel for Model2<'_> {
+    fn dim(&self) -> usize {
+        2
+    }
+    fn steady(&self) -> State {
+        State {
+            u: self.a.flow.u.clone(),
+            p: self.a.flow.p.clone(),
+            c: self.a.cw.clone(),
+        }
+    }
+    fn vel_free(&self) -> &[usize] {
+        &self.a.space.vel_free
+    }
+    fn vel_free_list(&self) -> &[usize] {
+        &self.a.space.vel_free_list
+    }
+    fn conc_free(&self) -> &[usize] {
+        &self.a.space.conc_free
+    }
+    fn conc_free_list(&self) -> &[usize] {
+        &self.a.space.conc_free_list
+    }
+    fn nvert(&self) -> usize {
+        self.a.space.nvert()
+    }
+    fn mz(&self) -> &Csc {
+        &self.a.mz
+    }
+    fn mc(&self) -> &Csc {
+        &self.a.mc
+    }
+    fn inputs(&self) -> usize {
+        self.a.bz.ncols()
+    }
+    fn velocity_mass(&self) -> Triplets {
+        velocity_mass(&self.a.space)
+    }
+    fn gradient(&self) -> Triplets {
+        gradient(&self.a.space)
+    }
+    fn residual(
+        &self,
+        u: &[f64],
+        p: &[f64],
+        ctrl: &[f64],
+        jacobian: bool,
+    ) -> (Vec<f64>, Vec<f64>, Option<Triplets>) {
+        let robin = self.robin_with(ctrl);
+        let data = self.flow_data(&robin);
+        let r = flow_residual(&self.a.space, &data, u, p, jacobian);
+        (r.ru, r.rp, r.jac)
+    }
+    fn volume_residual(&self, u: &[f64], p: &[f64]) -> Vec<f64> {
+        let zero = vec![0.0; self.inputs()];
+        let robin = self.robin_with(&zero);
+        let data = self.flow_data(&robin);
+        volume_residual(&self.a.space, &data, u, p).ru
+    }
+    fn concentration_operators(&self, u: &[f64]) -> (Triplets, Triplets) {
+        concentration_operators(&self.a.space, self.a.params.kappa(), u)
+    }
+    fn body(&self) -> Vec<usize> {
+        body_nodes(&self.a.space)
+    }
+    fn flux(&self, u: &[f64], c: &[f64]) -> f64 {
+        flux(&self.a.space, self.a.params.kappa(), u, c)
+    }
+}
+
+/// The time-dependent problem of a flow model.
+pub struct Transient<'a> {
+    pub model: &'a dyn FlowModel,
     m_full: Triplets,
-    m_csc: flowlqr::sparse::Csc,
+    m_csc: Csc,
     g: Triplets,
-    kappa: f64,
     /// The P2 nodes of the body (Γ_r), where drag and lift are tested.
     body: Vec<usize>,
     /// Symbolic LUs of the step matrices (the pattern stays, the values change).
     flow_lu: SymbolicCache,
     conc_lu: SymbolicCache,
+}
+
+/// `sqrt(Σ ru_i^2 + Σ rp^2)` over the free velocity rows and the pressure rows.
+fn free_norm(model: &dyn FlowModel, ru: &[f64], rp: &[f64]) -> f64 {
+    (model
+        .vel_free_list()
+        .iter()
+        .map(|&i| ru[i] * ru[i])
+        .sum::<f64>()
+        + rp.iter().map(|v| v * v).sum::<f64>())
+    .sqrt()
+}
+
+/// `[[J_ff, -G_f], [-G_f^T, 0]]` on the free unknowns.
+fn newton_matrix(model: &dyn FlowModel, jac: &Triplets, g: &Triplets) -> Csc {
+    let (vf, nf, np) = (model.vel_free(), model.vel_free_list().len(), model.nvert());
+    let mut t = Triplets::with_capacity(jac.vals.len() + 2 * g.vals.len());
+    for k in 0..jac.vals.len() {
+        let (i, j) = (vf[jac.rows[k]], vf[jac.cols[k]]);
+        if i != usize::MAX && j != usize::MAX {
+            t.push(i, j, jac.vals[k]);
+        }
+    }
+    for k in 0..g.vals.len() {
+        let i = vf[g.rows[k]];
+        if i != usize::MAX {
+            t.push(i, nf + g.cols[k], -g.vals[k]);
+            t.push(nf + g.cols[k], i, -g.vals[k]);
+        }
+    }
+    t.csc(nf + np, nf + np)
 }
 
 /// A sparse LU whose symbolic part is computed once for a fixed pattern.
@@ -175,110 +366,94 @@ impl Feedback<'_> {
 }
 
 impl<'a> Transient<'a> {
-    pub fn new(a: &'a Assembled) -> Self {
-        let s = &a.space;
-        let m_full = velocity_mass(s);
-        let n2 = 2 * s.nnodes();
-        let m_csc = m_full.csc(n2, n2);
+    pub fn new(model: &'a dyn FlowModel) -> Self {
+        let m_full = model.velocity_mass();
+        let n = model.vel_free().len();
+        let m_csc = m_full.csc(n, n);
         Transient {
-            rd: ReactorData::new(s, &a.params),
+            g: model.gradient(),
+            body: model.body(),
             m_full,
             m_csc,
-            g: gradient(s),
-            kappa: a.params.kappa(),
-            body: body_nodes(s),
             flow_lu: SymbolicCache::default(),
             conc_lu: SymbolicCache::default(),
-            a,
+            model,
         }
     }
 
     /// The steady state.
     pub fn steady(&self) -> State {
-        State {
-            u: self.a.flow.u.clone(),
-            p: self.a.flow.p.clone(),
-            c: self.a.cw.clone(),
-        }
+        self.model.steady()
     }
 
     /// The steady state plus `x` (bundle ordering: free velocity, then free
     /// concentration unknowns).
     pub fn perturbed(&self, x: &[f64]) -> State {
-        let s = &self.a.space;
         let mut st = self.steady();
-        for (k, &i) in s.vel_free_list.iter().enumerate() {
+        let vl = self.model.vel_free_list();
+        for (k, &i) in vl.iter().enumerate() {
             st.u[i] += x[k];
         }
-        let nvf = s.vel_free_list.len();
-        for (k, &v) in s.conc_free_list.iter().enumerate() {
-            st.c[v] += x[nvf + k];
+        for (k, &v) in self.model.conc_free_list().iter().enumerate() {
+            st.c[v] += x[vl.len() + k];
         }
         st
     }
 
     /// `x - x_w` in the bundle's ordering.
     pub fn deviation(&self, st: &State) -> Vec<f64> {
-        let s = &self.a.space;
-        let mut x: Vec<f64> = s
-            .vel_free_list
+        let w = self.steady();
+        let mut x: Vec<f64> = self
+            .model
+            .vel_free_list()
             .iter()
-            .map(|&i| st.u[i] - self.a.flow.u[i])
+            .map(|&i| st.u[i] - w.u[i])
             .collect();
-        x.extend(s.conc_free_list.iter().map(|&v| st.c[v] - self.a.cw[v]));
+        x.extend(
+            self.model
+                .conc_free_list()
+                .iter()
+                .map(|&v| st.c[v] - w.c[v]),
+        );
         x
     }
 
     /// `||x_w||_M`, the size of the steady state (free unknowns).
     pub fn steady_norm(&self) -> f64 {
+        let w = self.steady();
         let zero = State {
-            u: vec![0.0; self.a.flow.u.len()],
-            p: vec![0.0; self.a.flow.p.len()],
-            c: vec![0.0; self.a.cw.len()],
+            u: vec![0.0; w.u.len()],
+            p: vec![0.0; w.p.len()],
+            c: vec![0.0; w.c.len()],
         };
         self.energy(&self.deviation(&zero)).sqrt()
     }
 
     /// `(x - x_w)^T M (x - x_w)`.
     pub fn energy(&self, x: &[f64]) -> f64 {
-        let nvf = self.a.mz.nrows;
+        let nvf = self.model.mz().nrows;
         let xz = Mat::from_fn(nvf, 1, |i, _| x[i]);
         let xc = Mat::from_fn(x.len() - nvf, 1, |i, _| x[nvf + i]);
-        let ez = (xz.transpose() * self.a.mz.mul(false, xz.as_ref()))[(0, 0)];
+        let ez = (xz.transpose() * self.model.mz().mul(false, xz.as_ref()))[(0, 0)];
         let ec = if xc.nrows() > 0 {
-            (xc.transpose() * self.a.mc.mul(false, xc.as_ref()))[(0, 0)]
+            (xc.transpose() * self.model.mc().mul(false, xc.as_ref()))[(0, 0)]
         } else {
             0.0
         };
         ez + ec
     }
 
-    /// The flow data with the Robin data `robin` (controls included).
-    fn flow_data<'b>(
-        &'b self,
-        robin: &'b dyn Fn(&Tag, usize, usize, f64, [f64; 2]) -> [f64; 2],
-    ) -> FlowData<'b> {
-        FlowData {
-            nu: self.a.params.nu(),
-            eps: self.a.params.penalty,
-            convection: true,
-            robin,
-            force: None,
-            traction: None,
-        }
-    }
-
     /// Drag, lift (with the inertia `M u_t` of the fluid) and the flux.
-    fn outputs(&self, data: &FlowData, st: &State, ut: &[f64]) -> (f64, f64, f64) {
-        let s = &self.a.space;
-        let r = volume_residual(s, data, &st.u, &st.p).ru;
+    fn outputs(&self, st: &State, ut: &[f64]) -> (f64, f64, f64) {
+        let r = self.model.volume_residual(&st.u, &st.p);
         let mut_ = mul(&self.m_csc, ut);
+        let d = self.model.dim();
         let (mut fx, mut fy) = (0.0, 0.0);
         for &n in &self.body {
-            fx -= r[2 * n] + mut_[2 * n];
-            fy -= r[2 * n + 1] + mut_[2 * n + 1];
+            fx -= r[d * n] + mut_[d * n];
+            fy -= r[d * n + 1] + mut_[d * n + 1];
         }
-        (fx, fy, flux(s, self.kappa, &st.u, &st.c))
+        (fx, fy, self.model.flux(&st.u, &st.c))
     }
 
     /// Integrate from `x0` with the feedback `k` (rows: the bundle's inputs;
@@ -299,7 +474,7 @@ impl<'a> Transient<'a> {
         }
         let steps = (opts.t_end / opts.dt).round().max(1.0) as usize;
         let h = opts.t_end / steps as f64;
-        let m = self.a.bz.ncols();
+        let m = self.model.inputs();
         let fb = k.map(|k| Feedback {
             k,
             f: self.control_derivative(m),
@@ -311,9 +486,7 @@ impl<'a> Transient<'a> {
         };
         let zero_ut = vec![0.0; cur.u.len()];
         {
-            let robin = self.robin_with(&ctrl);
-            let data = self.flow_data(&robin);
-            let (drag, lift, q) = self.outputs(&data, &cur, &zero_ut);
+            let (drag, lift, q) = self.outputs(&cur, &zero_ut);
             let x = self.deviation(&cur);
             record(
                 &Sample {
@@ -347,8 +520,6 @@ impl<'a> Transient<'a> {
                 step as f64 * h,
             )?;
             ctrl = applied;
-            let robin = self.robin_with(&ctrl);
-            let data = self.flow_data(&robin);
             let mut next = next;
             next.c = self.concentration_step(&next.u, &cur.c, &prev.c, h, bdf2)?;
             let ut: Vec<f64> = (0..next.u.len())
@@ -360,7 +531,7 @@ impl<'a> Transient<'a> {
                     }
                 })
                 .collect();
-            let (drag, lift, q) = self.outputs(&data, &next, &ut);
+            let (drag, lift, q) = self.outputs(&next, &ut);
             let x = self.deviation(&next);
             let e = self.energy(&x);
             if !e.is_finite() {
@@ -386,47 +557,25 @@ impl<'a> Transient<'a> {
         Ok(())
     }
 
-    /// Robin data: the steady boundary values plus `Σ ctrl_k g_k` on the
-    /// control segments (the profiles of `Bz`).
-    fn robin_with<'b>(
-        &'b self,
-        ctrl: &'b [f64],
-    ) -> impl Fn(&Tag, usize, usize, f64, [f64; 2]) -> [f64; 2] + 'b {
-        let m = &self.a.space.mesh;
-        move |t: &Tag, a: usize, b: usize, s: f64, _x: [f64; 2]| {
-            let mut g = self.rd.robin(m, t, a, b, s);
-            if let Some(k) = t.control {
-                let p = self.rd.controls[k as usize - 1].at(m, a, b, s);
-                let v = ctrl.get(k as usize - 1).copied().unwrap_or(0.0);
-                g[0] += v * p[0];
-                g[1] += v * p[1];
-            }
-            g
-        }
-    }
-
     /// `F = ∂R/∂u` on the Newton unknowns (free velocity rows, then the
     /// pressure rows): the residual is affine in the Robin data, so column
     /// `j` is `R(x_w; e_j) - R(x_w; 0)`.
     fn control_derivative(&self, m: usize) -> Mat<f64> {
-        let s = &self.a.space;
-        let nf = s.vel_free_list.len();
-        let at = |ctrl: &[f64]| {
-            let robin = self.robin_with(ctrl);
-            let data = self.flow_data(&robin);
-            flow_residual(s, &data, &self.a.flow.u, &self.a.flow.p, false)
-        };
+        let (vl, np) = (self.model.vel_free_list(), self.model.nvert());
+        let nf = vl.len();
+        let w = self.steady();
+        let at = |ctrl: &[f64]| self.model.residual(&w.u, &w.p, ctrl, false);
         let base = at(&vec![0.0; m]);
-        let mut f = Mat::zeros(nf + s.nvert(), m);
+        let mut f = Mat::zeros(nf + np, m);
         for j in 0..m {
             let mut e = vec![0.0; m];
             e[j] = 1.0;
             let r = at(&e);
-            for (k, &i) in s.vel_free_list.iter().enumerate() {
-                f[(k, j)] = r.ru[i] - base.ru[i];
+            for (k, &i) in vl.iter().enumerate() {
+                f[(k, j)] = r.0[i] - base.0[i];
             }
-            for k in 0..s.nvert() {
-                f[(nf + k, j)] = r.rp[k] - base.rp[k];
+            for k in 0..np {
+                f[(nf + k, j)] = r.1[k] - base.1[k];
             }
         }
         f
@@ -447,14 +596,14 @@ impl<'a> Transient<'a> {
         opts: &TransientOptions,
         t: f64,
     ) -> Result<(State, usize, Vec<f64>)> {
-        let m = self.a.bz.ncols();
+        let m = self.model.inputs();
         // the concentration part of the feedback: at the extrapolation
         let c_at = guess.clone();
         let controls = |st: &State| match fb {
             Some(fb) => fb.controls(self, st, &c_at),
             None => vec![0.0; m],
         };
-        let s = &self.a.space;
+        let model = self.model;
         let (alpha, hist): (f64, Vec<f64>) = if bdf2 {
             (
                 1.5,
@@ -465,21 +614,20 @@ impl<'a> Transient<'a> {
         } else {
             (1.0, cur.u.clone())
         };
-        let nf = s.vel_free_list.len();
+        let (vl, np) = (model.vel_free_list(), model.nvert());
+        let nf = vl.len();
         let mut st = guess;
         let mut it = 0;
         loop {
             let ctrl = controls(&st);
-            let robin = self.robin_with(&ctrl);
-            let data = &self.flow_data(&robin);
-            let r = flow_residual(s, data, &st.u, &st.p, false);
+            let (ru0, rp, _) = model.residual(&st.u, &st.p, &ctrl, false);
             // + M (α u - hist) / h
             let du: Vec<f64> = (0..st.u.len())
                 .map(|i| (alpha * st.u[i] - hist[i]) / h)
                 .collect();
             let mdu = mul(&self.m_csc, &du);
-            let ru: Vec<f64> = r.ru.iter().zip(&mdu).map(|(a, b)| a + b).collect();
-            let norm = free_norm(s, &ru, &r.rp);
+            let ru: Vec<f64> = ru0.iter().zip(&mdu).map(|(a, b)| a + b).collect();
+            let norm = free_norm(model, &ru, &rp);
             if norm <= opts.newton_tol || it >= opts.max_newton {
                 if it >= opts.max_newton && norm > 1e3 * opts.newton_tol.max(1e-12) {
                     return Err(Error::Numerical(format!(
@@ -489,8 +637,9 @@ impl<'a> Transient<'a> {
                 return Ok((st, it, ctrl.clone()));
             }
             // the Jacobian only when Newton iterates (the residual alone decides)
-            let mut jac = flow_residual(s, data, &st.u, &st.p, true)
-                .jac
+            let mut jac = model
+                .residual(&st.u, &st.p, &ctrl, true)
+                .2
                 .expect("asked for the Jacobian");
             for k in 0..self.m_full.vals.len() {
                 jac.push(
@@ -499,12 +648,12 @@ impl<'a> Transient<'a> {
                     alpha / h * self.m_full.vals[k],
                 );
             }
-            let a = newton_matrix(s, &jac, &self.g);
-            let mut rhs = vec![0.0; nf + s.nvert()];
-            for (k, &i) in s.vel_free_list.iter().enumerate() {
+            let a = newton_matrix(model, &jac, &self.g);
+            let mut rhs = vec![0.0; nf + np];
+            for (k, &i) in vl.iter().enumerate() {
                 rhs[k] = -ru[i];
             }
-            for (k, v) in r.rp.iter().enumerate() {
+            for (k, v) in rp.iter().enumerate() {
                 rhs[nf + k] = -v;
             }
             let name = "time step Navier-Stokes Jacobian";
@@ -523,10 +672,10 @@ impl<'a> Transient<'a> {
                     fb.woodbury(nf, &jinv)?
                 }
             };
-            for (k, &i) in s.vel_free_list.iter().enumerate() {
+            for (k, &i) in vl.iter().enumerate() {
                 st.u[i] += dx[k];
             }
-            for k in 0..s.nvert() {
+            for k in 0..np {
                 st.p[k] += dx[nf + k];
             }
             it += 1;
@@ -543,8 +692,8 @@ impl<'a> Transient<'a> {
         h: f64,
         bdf2: bool,
     ) -> Result<Vec<f64>> {
-        let s = &self.a.space;
-        let nf = s.conc_free_list.len();
+        let (cl, cf) = (self.model.conc_free_list(), self.model.conc_free());
+        let nf = cl.len();
         if nf == 0 {
             return Ok(c.to_vec());
         }
@@ -556,17 +705,13 @@ impl<'a> Transient<'a> {
         } else {
             (1.0, c.to_vec())
         };
-        let (mass, op) = concentration_operators(s, self.kappa, u);
-        let nv = s.nvert();
+        let (mass, op) = self.model.concentration_operators(u);
+        let nv = self.model.nvert();
         let (mc, ac) = (mass.csc(nv, nv), op.csc(nv, nv));
         // residual at c (fixed values already right): r = Mc (α c - hist)/h + A c
         let d: Vec<f64> = (0..nv).map(|i| (alpha * c[i] - hist[i]) / h).collect();
         let (md, acv) = (mul(&mc, &d), mul(&ac, c));
-        let rhs: Vec<f64> = s
-            .conc_free_list
-            .iter()
-            .map(|&v| -(md[v] + acv[v]))
-            .collect();
+        let rhs: Vec<f64> = cl.iter().map(|&v| -(md[v] + acv[v])).collect();
         let mut t = Triplets::with_capacity(mass.vals.len() + op.vals.len());
         for k in 0..mass.vals.len() {
             t.push(mass.rows[k], mass.cols[k], alpha / h * mass.vals[k]);
@@ -574,12 +719,12 @@ impl<'a> Transient<'a> {
         for k in 0..op.vals.len() {
             t.push(op.rows[k], op.cols[k], op.vals[k]);
         }
-        let a = t.restrict(&s.conc_free, &s.conc_free, nf, nf);
+        let a = t.restrict(cf, cf, nf, nf);
         let dc = self
             .conc_lu
             .solve("time step concentration matrix", &a, &rhs)?;
         let mut out = c.to_vec();
-        for (k, &v) in s.conc_free_list.iter().enumerate() {
+        for (k, &v) in cl.iter().enumerate() {
             out[v] += dc[k];
         }
         Ok(out)
