@@ -3,7 +3,8 @@
 //! faer's LU with COLAMD, and faer's supernodal LU with AMD orderings of the
 //! pattern of A^T A (the general LU of `solve` from 20 000 unknowns) and of A + A^T,
 //! and the multifrontal LU on `A + A^T` (what `solve` uses).
-//! Usage: cargo run --release --example lu_ordering -- BUNDLE [colamd|ata|amd|mf]
+//! Usage: cargo run --release --example lu_ordering -- BUNDLE [colamd|ata|amd|mf|mf-amd|mf-nd]
+//! (`mf` chooses between AMD and METIS by the smaller factor; `mf-amd`, `mf-nd` force one)
 //! (one variant per process measures its memory growth cleanly).
 use faer::Mat;
 use flowlqr::bundle::Bundle;
@@ -41,12 +42,15 @@ fn main() {
         ("ata", Ordering::AmdAta),
         ("amd", Ordering::AmdSym),
         ("mf", Ordering::Multifrontal),
+        ("mf-amd", Ordering::MultifrontalAmd),
+        ("mf-nd", Ordering::MultifrontalNd),
     ] {
         if only.as_deref().is_some_and(|o| o != name) {
             continue;
         }
         let t = Instant::now();
         let pat = ShiftedPattern::with_ordering(name, n, &base, &mass, ordering).unwrap();
+        let engine_before = pat.engine();
         let ts = t.elapsed().as_secs_f64();
         let r0 = rss();
         let t = Instant::now();
@@ -58,8 +62,9 @@ fn main() {
         lu.solve_in_place(false, x.as_mut());
         let tsol = t.elapsed().as_secs_f64();
         println!(
-            "{name:>6} ({ordering:?}): ordering + symbolic {ts:.2} s, numeric {tn:.2} s, \
-             solve {tsol:.3} s, memory +{grown:.0} MiB, |x| {:.6e}",
+            "{name:>6} ({ordering:?}, {}): ordering + symbolic {ts:.2} s, numeric {tn:.2} s, \
+             solve {tsol:.3} s, memory +{grown:.0} MiB, |x| {:.6e} [{engine_before}]",
+            pat.engine(),
             x.norm_l2()
         );
     }

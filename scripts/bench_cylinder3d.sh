@@ -14,8 +14,8 @@ levels=("$@"); [ ${#levels[@]} -eq 0 ] && levels=(tiny coarse)
 tmp=$(mktemp -d); trap 'rm -rf "$tmp"' EXIT
 echo "Measured $(date -u +%F) on commit $(git rev-parse --short HEAD) at Re $re (\`scripts/bench_cylinder3d.sh $re ${levels[*]}\`, one run each):"
 echo
-echo "| level | n (nv + np + nc) | Newton steps | assembly s | assembly GiB | c_D | open loop rightmost | solve s | solve GiB | RADI steps | factorizations | spectra share | verdict |"
-echo "| --- | ---: | ---: | ---: | ---: | ---: | --- | ---: | ---: | ---: | ---: | ---: | --- |"
+echo "| level | n (nv + np + nc) | Newton steps | assembly s | assembly GiB | c_D | open loop rightmost | start | solve s | solve GiB | RADI steps | factorizations | spectra share | verdict |"
+echo "| --- | ---: | ---: | ---: | ---: | ---: | --- | --- | ---: | ---: | ---: | ---: | ---: | --- |"
 for l in "${levels[@]}"; do
   b="$tmp/b"; k="$tmp/k"; rm -rf "$b" "$k"
   /usr/bin/time -f "%M" -o "$tmp/rss_a" target/release/assemble --geometry cylinder3d --level "$l" --re "$re" --out "$b" --quiet > /dev/null 2>&1
@@ -31,8 +31,9 @@ s = r["seconds"]; c = r["counts"]
 ol = (r.get("spectra") or {}).get("open_loop") or {}
 eig = (ol.get("eigenvalues") or [{}])[0]
 right = f"{eig.get('re', float('nan')):.3f} ± {abs(eig.get('im', 0.0)):.3f}i" if eig else "-"
+start = (r.get("initial_feedback") or {}).get("source", "zero")
 print(f"| {l} | {n:,} | {steps} | {p['seconds']['total']:.0f} | {gib(rss_a):.2f} | "
-      f"{p['coefficients']['c_D']:.4f} | {right} | {s['total']:.0f} | {gib(rss_s):.2f} | "
+      f"{p['coefficients']['c_D']:.4f} | {right} | {start} | {s['total']:.0f} | {gib(rss_s):.2f} | "
       f"{r['iterations']} | {c['factorizations_real']} + {c['factorizations_complex']} complex | "
       f"{100 * s['spectra'] / s['total']:.0f} % | {r['closed_loop_verdict']} |".replace(",", " "))
 PY

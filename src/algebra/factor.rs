@@ -43,9 +43,14 @@ pub enum Ordering {
     /// faer's supernodal LU with an AMD ordering of `A + A^T` (for
     /// comparison only: much more fill with this LU).
     AmdSym,
-    /// The multifrontal LU on the pattern `A + A^T` with AMD, falling back
-    /// to the general LU of the pattern's size where it fails.
+    /// The multifrontal LU on the pattern `A + A^T`, its ordering AMD or
+    /// METIS's nested dissection by the smaller factor, falling back to the
+    /// general LU of the pattern's size where it fails.
     Multifrontal,
+    /// The multifrontal LU with AMD (for comparison).
+    MultifrontalAmd,
+    /// The multifrontal LU with METIS's nested dissection (for comparison).
+    MultifrontalNd,
 }
 
 /// Patterns of at least this order get the multifrontal LU; below it faer's
@@ -75,6 +80,7 @@ enum Symbolic {
         zero_diagonal: Vec<bool>,
         stage: AtomicUsize,
         failures: AtomicUsize,
+        choice: multifrontal::Choice,
     },
     Faer(SymbolicLu<usize>),
     Supernodal {
@@ -145,7 +151,9 @@ impl ShiftedPattern {
         let pm = Csc::from_triplets(n, n, &rr, &cc, &vm);
         debug_assert_eq!(pb.rowidx, pm.rowidx);
         let ordering = match ordering {
-            Ordering::Multifrontal if pattern_symmetry(&pb) < SYMMETRIC_PATTERN_MIN => {
+            Ordering::Multifrontal | Ordering::MultifrontalAmd | Ordering::MultifrontalNd
+                if pattern_symmetry(&pb) < SYMMETRIC_PATTERN_MIN =>
+            {
                 general_ordering(n)
             }
             o => o,
@@ -258,6 +266,7 @@ impl ShiftedPattern {
                 zero_diagonal,
                 stage,
                 failures,
+                choice,
             } => loop {
                 let at = stage.load(AtomicOrdering::Relaxed);
                 let mf = match at {
@@ -266,7 +275,12 @@ impl ShiftedPattern {
                         .get_or_init(|| {
                             let any = zero_diagonal.iter().any(|&z| z);
                             any.then(|| {
-                                multifrontal::Symbolic::new(&self.pat, Some(zero_diagonal)).ok()
+                                multifrontal::Symbolic::with_choice(
+                                    &self.pat,
+                                    Some(zero_diagonal),
+                                    *choice,
+                                )
+                                .ok()
                             })
                             .flatten()
                             .map(Arc::new)
@@ -353,11 +367,24 @@ impl ShiftedPattern {
     /// The engine this pattern factors with.
     pub fn engine(&self) -> &'static str {
         match &self.symbolic {
-            Symbolic::Multifrontal { stage, .. } => match stage.load(AtomicOrdering::Relaxed) {
-                0 => "multifrontal LU on A + A^T (AMD)",
-                1 => "multifrontal LU on A + A^T (AMD, zero diagonals paired)",
-                _ => "general LU (the multifrontal one failed)",
-            },
+            Symbolic::Multifrontal {
+                stage,
+                plain,
+                paired,
+                ..
+            } => {
+                let at = stage.load(AtomicOrdering::Relaxed);
+                let paired_ordering = paired.get().and_then(|p| p.as_ref()).map(|p| p.ordering());
+                match (at, plain.ordering(), paired_ordering) {
+                    (0, "METIS", _) => "multifrontal LU on A + A^T (METIS nested dissection)",
+                    (0, _, _) => "multifrontal LU on A + A^T (AMD)",
+                    (1, _, Some("METIS")) => {
+                        "multifrontal LU on A + A^T (METIS nested dissection, zero diagonals paired)"
+                    }
+                    (1, _, _) => "multifrontal LU on A + A^T (AMD, zero diagonals paired)",
+                    _ => "general LU (the multifrontal one failed)",
+                }
+            }
             Symbolic::Faer(_) => "faer LU (COLAMD)",
             Symbolic::Supernodal { .. } => "faer supernodal LU (AMD of A^T A)",
         }
@@ -400,17 +427,25 @@ fn general_symbolic(
     zero_diagonal: &[bool],
 ) -> std::result::Result<Symbolic, String> {
     Ok(match ordering {
-        Ordering::Multifrontal => match multifrontal::Symbolic::new(pb, None) {
-            Ok(mf) => Symbolic::Multifrontal {
-                plain: Arc::new(mf),
-                paired: OnceLock::new(),
-                general: OnceLock::new(),
-                zero_diagonal: zero_diagonal.to_vec(),
-                stage: AtomicUsize::new(0),
-                failures: AtomicUsize::new(0),
-            },
-            Err(_) => general_symbolic(pb, general_ordering(pb.nrows), zero_diagonal)?,
-        },
+        Ordering::Multifrontal | Ordering::MultifrontalAmd | Ordering::MultifrontalNd => {
+            let choice = match ordering {
+                Ordering::MultifrontalAmd => multifrontal::Choice::Amd,
+                Ordering::MultifrontalNd => multifrontal::Choice::NestedDissection,
+                _ => multifrontal::Choice::Auto,
+            };
+            match multifrontal::Symbolic::with_choice(pb, None, choice) {
+                Ok(mf) => Symbolic::Multifrontal {
+                    plain: Arc::new(mf),
+                    paired: OnceLock::new(),
+                    general: OnceLock::new(),
+                    zero_diagonal: zero_diagonal.to_vec(),
+                    stage: AtomicUsize::new(0),
+                    failures: AtomicUsize::new(0),
+                    choice,
+                },
+                Err(_) => general_symbolic(pb, general_ordering(pb.nrows), zero_diagonal)?,
+            }
+        }
         Ordering::Colamd => {
             Symbolic::Faer(SymbolicLu::try_new(pb.symbolic()).map_err(|e| format!("{e:?}"))?)
         }

@@ -83,6 +83,8 @@ pub struct Symbolic {
     solving: std::sync::atomic::AtomicUsize,
     /// Storage of dropped factorizations and workspaces, for the next one.
     pool: Arc<Pool>,
+    /// The fill-reducing ordering chosen (`AMD`, `METIS`).
+    ordering: &'static str,
 }
 
 impl Symbolic {
@@ -92,6 +94,15 @@ impl Symbolic {
     /// ordering that puts each such unknown after a neighbour, see
     /// [`paired_ordering`].
     pub fn new(a: &Csc, zero_diagonal: Option<&[bool]>) -> Result<Symbolic, String> {
+        Symbolic::with_choice(a, zero_diagonal, Choice::Auto)
+    }
+
+    /// [`Symbolic::new`] with the ordering `choice`.
+    pub fn with_choice(
+        a: &Csc,
+        zero_diagonal: Option<&[bool]>,
+        choice: Choice,
+    ) -> Result<Symbolic, String> {
         let n = a.nrows;
         if a.ncols != n || n == 0 || zero_diagonal.is_some_and(|z| z.len() != n) {
             return Err(format!(
@@ -99,7 +110,7 @@ impl Symbolic {
                 a.nrows, a.ncols
             ));
         }
-        let st = Structure::of(a, zero_diagonal)?;
+        let st = Structure::of(a, zero_diagonal, choice)?;
         let ns = st.begin.len() - 1;
         let mut sn_of = vec![0usize; n];
         for s in 0..ns {
@@ -121,6 +132,7 @@ impl Symbolic {
             begin,
             rows_ptr,
             rows,
+            ordering,
         } = st;
         Ok(Symbolic {
             split,
@@ -143,7 +155,14 @@ impl Symbolic {
             post,
             stack_len,
             pool: Arc::new(Pool::default()),
+            ordering,
         })
+    }
+
+    /// The fill-reducing ordering of this structure: `AMD` or `METIS`
+    /// (nested dissection).
+    pub fn ordering(&self) -> &'static str {
+        self.ordering
     }
 
     fn n_supernodes(&self) -> usize {
@@ -596,19 +615,106 @@ struct Structure {
     begin: Vec<usize>,
     rows_ptr: Vec<usize>,
     rows: Vec<usize>,
+    /// The ordering's name (`AMD`, `METIS`).
+    ordering: &'static str,
+}
+
+/// The ordering `(fwd, inv, name)` of `choice` (`None`: METIS is not built
+/// in or refused the graph), paired where `zero_diagonal` says.
+fn ordering_of(
+    upper: &Csc,
+    zero_diagonal: Option<&[bool]>,
+    choice: Choice,
+) -> Option<(Vec<usize>, Vec<usize>, &'static str)> {
+    let nd = choice == Choice::NestedDissection;
+    let order = |g: &Csc| -> Option<(Vec<usize>, Vec<usize>)> {
+        if nd {
+            nested_dissection(g)
+        } else {
+            Some(crate::algebra::ordering::amd_sym(g))
+        }
+    };
+    let (f, i) = match zero_diagonal {
+        Some(z) => paired_ordering(upper, z, &order)?,
+        None => order(upper)?,
+    };
+    Some((f, i, if nd { "METIS" } else { "AMD" }))
+}
+
+#[cfg(feature = "metis")]
+fn nested_dissection(g: &Csc) -> Option<(Vec<usize>, Vec<usize>)> {
+    crate::algebra::ordering::nd_sym(g)
+}
+
+#[cfg(not(feature = "metis"))]
+fn nested_dissection(_: &Csc) -> Option<(Vec<usize>, Vec<usize>)> {
+    None
+}
+
+/// Which fill-reducing ordering of `A + A^T` the multifrontal LU uses.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Choice {
+    /// Both where METIS is built in (the default feature `metis`), the one
+    /// whose symbolic factor is smaller; AMD otherwise.
+    Auto,
+    /// Approximate minimum degree.
+    Amd,
+    /// METIS's nested dissection (AMD where the feature is off).
+    NestedDissection,
 }
 
 impl Structure {
-    /// The AMD ordering of `A + A^T` (or, with `zero_diagonal`, the one that
-    /// puts each such unknown after a neighbour, see [`paired_ordering`])
-    /// and faer's supernodal symbolic Cholesky of it, relaxed supernodes.
-    fn of(a: &Csc, zero_diagonal: Option<&[bool]>) -> Result<Structure, String> {
-        let n = a.nrows;
+    /// The ordering of `A + A^T` by `choice` (with `zero_diagonal`, of the
+    /// graph that pairs each such unknown with a neighbour, see
+    /// [`paired_ordering`]) and faer's supernodal symbolic Cholesky of it,
+    /// relaxed supernodes; with [`Choice::Auto`] the candidate whose factor
+    /// holds fewer entries (a measurement of each: the symbolic analysis is
+    /// cheap against the numeric factorizations that follow).
+    fn of(a: &Csc, zero_diagonal: Option<&[bool]>, choice: Choice) -> Result<Structure, String> {
         let upper = symmetric_upper_pattern(a);
-        let (pf, pi) = match zero_diagonal {
-            Some(z) => paired_ordering(&upper, z),
-            None => crate::algebra::ordering::amd_sym(&upper),
+        let candidates: &[Choice] = match choice {
+            Choice::Auto if cfg!(feature = "metis") => &[Choice::Amd, Choice::NestedDissection],
+            Choice::Auto | Choice::Amd => &[Choice::Amd],
+            Choice::NestedDissection => &[Choice::NestedDissection],
         };
+        let mut best: Option<Structure> = None;
+        for &c in candidates {
+            let Some((pf, pi, name)) = ordering_of(&upper, zero_diagonal, c) else {
+                continue;
+            };
+            let st = Structure::with_ordering(&upper, &pf, &pi, name)?;
+            if best.as_ref().is_none_or(|b| st.entries() < b.entries()) {
+                best = Some(st);
+            }
+        }
+        match best {
+            Some(b) => Ok(b),
+            None => {
+                let (pf, pi, name) =
+                    ordering_of(&upper, zero_diagonal, Choice::Amd).ok_or("no ordering")?;
+                Structure::with_ordering(&upper, &pf, &pi, name)
+            }
+        }
+    }
+
+    /// Entries of the `L` and `U` blocks of the supernodes (the factor's size).
+    fn entries(&self) -> usize {
+        (0..self.begin.len() - 1)
+            .map(|s| {
+                let (k, r) = (self.cols(s), self.rows_below(s));
+                k * (k + r) + k * r
+            })
+            .sum()
+    }
+
+    /// faer's supernodal symbolic Cholesky of `upper` in the ordering `(pf, pi)`.
+    fn with_ordering(
+        upper: &Csc,
+        pf: &[usize],
+        pi: &[usize],
+        ordering: &'static str,
+    ) -> Result<Structure, String> {
+        let n = upper.nrows;
         let params = CholeskySymbolicParams {
             // (FORCE_SUPERNODAL still gives a simplicial structure where the
             // factorization has no flops, e.g. a diagonal matrix)
@@ -618,7 +724,7 @@ impl Structure {
         let sym = factorize_symbolic_cholesky(
             upper.symbolic(),
             Side::Upper,
-            SymmetricOrdering::Custom(faer::perm::PermRef::new_checked(&pf, &pi, n)),
+            SymmetricOrdering::Custom(faer::perm::PermRef::new_checked(pf, pi, n)),
             params,
         )
         .map_err(|e| format!("symbolic analysis failed: {e:?}"))?;
@@ -643,6 +749,7 @@ impl Structure {
             begin,
             rows_ptr,
             rows,
+            ordering,
         })
     }
 
@@ -1093,7 +1200,11 @@ impl<T: Scalar> Numeric<T> {
 /// would eliminate the pressures of a marker-and-cell grid first (fewer
 /// neighbours than the velocities), each on a zero pivot. `(fwd, inv)`
 /// with `fwd[i]` eliminated `i`-th.
-fn paired_ordering(upper: &Csc, zero_diagonal: &[bool]) -> (Vec<usize>, Vec<usize>) {
+fn paired_ordering(
+    upper: &Csc,
+    zero_diagonal: &[bool],
+    order: &dyn Fn(&Csc) -> Option<(Vec<usize>, Vec<usize>)>,
+) -> Option<(Vec<usize>, Vec<usize>)> {
     let n = upper.nrows;
     // the full symmetric pattern, for the neighbours of each unknown
     let full = {
@@ -1143,7 +1254,7 @@ fn paired_ordering(upper: &Csc, zero_diagonal: &[bool]) -> (Vec<usize>, Vec<usiz
     let nn = members.len();
     let ones = vec![1.0; rr.len()];
     let compressed = Csc::from_triplets(nn, nn, &rr, &cc, &ones);
-    let (cfwd, _) = crate::algebra::ordering::amd_sym(&compressed);
+    let (cfwd, _) = order(&compressed)?;
     let mut fwd = Vec::with_capacity(n);
     for c in cfwd {
         let (first, second) = members[c];
@@ -1154,7 +1265,7 @@ fn paired_ordering(upper: &Csc, zero_diagonal: &[bool]) -> (Vec<usize>, Vec<usiz
     for (i, &f) in fwd.iter().enumerate() {
         inv[f] = i;
     }
-    (fwd, inv)
+    Some((fwd, inv))
 }
 
 /// The pattern of `A + A^T`, upper triangle (values 1).
@@ -1335,6 +1446,36 @@ mod tests {
     /// A nonsymmetric matrix on the pattern of an `nx x ny` grid Laplacian
     /// (the first `nu` unknowns) with a zero-diagonal block coupled to it,
     /// and `nu`.
+    /// Both orderings factor the saddle point to the dense LU's accuracy;
+    /// the automatic choice is the one with the smaller factor; on a 2-D grid
+    /// of 61 x 61 nested dissection stores fewer entries than AMD (the
+    /// asymptotic `n log n` against AMD's larger fill on grids).
+    #[cfg(feature = "metis")]
+    #[test]
+    fn the_automatic_ordering_is_the_one_with_the_smaller_factor() {
+        let (a, nu) = saddle_like(61, 61);
+        let zero: Vec<bool> = (0..a.nrows).map(|j| j >= nu).collect();
+        let b = Mat::<f64>::from_fn(a.nrows, 1, |i, _| ((i * 7) % 11) as f64 - 5.0);
+        let mut len = Vec::new();
+        for choice in [Choice::Amd, Choice::NestedDissection, Choice::Auto] {
+            let sym = Symbolic::with_choice(&a, Some(&zero), choice).unwrap();
+            let num = sym.factor(&a.vals).unwrap();
+            assert!(num.backward_error(&sym, &a, &a.vals) < 1e-14, "{choice:?}");
+            let mut x = b.clone();
+            sym.solve_in_place(&num, false, x.as_mut());
+            let r = a.mul(false, x.as_ref()) - &b;
+            assert!(r.norm_l2() < 1e-12 * b.norm_l2(), "{choice:?}");
+            len.push((sym.factor_len(), sym.ordering()));
+        }
+        eprintln!(
+            "factor entries: AMD {}, METIS {}, auto {} ({})",
+            len[0].0, len[1].0, len[2].0, len[2].1
+        );
+        assert_eq!((len[0].1, len[1].1), ("AMD", "METIS"));
+        assert_eq!(len[2].0, len[0].0.min(len[1].0));
+        assert!(len[1].0 < len[0].0, "{len:?}");
+    }
+
     fn saddle_like(nx: usize, ny: usize) -> (Csc, usize) {
         let nu = nx * ny;
         let np = (nx / 2) * (ny / 2);

@@ -78,6 +78,71 @@ pub fn amd_sym(ata: &Csc) -> (Vec<usize>, Vec<usize>) {
     (fwd, inv)
 }
 
+/// Nested dissection of a symmetric pattern (either triangle or both; the
+/// diagonal is ignored) by METIS's `METIS_NodeND` (multilevel node
+/// bisection, minimum degree on the small parts), `(fwd, inv)` with `fwd[i]`
+/// eliminated `i`-th. `None` where METIS refuses the graph (then AMD serves).
+#[cfg(feature = "metis")]
+pub fn nd_sym(pattern: &Csc) -> Option<(Vec<usize>, Vec<usize>)> {
+    use metis_sys::idx_t;
+    let n = pattern.nrows;
+    if n == 0 || n > idx_t::MAX as usize {
+        return None;
+    }
+    // the adjacency lists of the full symmetric graph, no self loops
+    let mut adj: Vec<Vec<idx_t>> = vec![Vec::new(); n];
+    for j in 0..n {
+        for &i in pattern.col(j).0 {
+            if i != j {
+                adj[i].push(j as idx_t);
+                adj[j].push(i as idx_t);
+            }
+        }
+    }
+    let mut xadj: Vec<idx_t> = Vec::with_capacity(n + 1);
+    let mut adjncy: Vec<idx_t> = Vec::new();
+    xadj.push(0);
+    for a in &mut adj {
+        a.sort_unstable();
+        a.dedup();
+        adjncy.extend_from_slice(a);
+        if adjncy.len() > idx_t::MAX as usize {
+            return None;
+        }
+        xadj.push(adjncy.len() as idx_t);
+    }
+    drop(adj);
+    let mut nv = n as idx_t;
+    let mut options = vec![0 as idx_t; metis_sys::METIS_NOPTIONS as usize];
+    let (mut perm, mut iperm) = (vec![0 as idx_t; n], vec![0 as idx_t; n]);
+    // SAFETY: every pointer is to a live buffer of the length METIS reads
+    // (nvtxs + 1 offsets, xadj[n] neighbours, NOPTIONS options, n entries of
+    // perm and iperm); vwgt is null (unit weights), which METIS accepts.
+    let status = unsafe {
+        metis_sys::METIS_SetDefaultOptions(options.as_mut_ptr());
+        metis_sys::METIS_NodeND(
+            &mut nv,
+            xadj.as_mut_ptr(),
+            adjncy.as_mut_ptr(),
+            std::ptr::null_mut(),
+            options.as_mut_ptr(),
+            perm.as_mut_ptr(),
+            iperm.as_mut_ptr(),
+        )
+    };
+    if status != metis_sys::rstatus_et_METIS_OK {
+        return None;
+    }
+    // METIS: row i of the permuted matrix is row perm[i] of the original
+    // (our fwd), and iperm is its inverse (our inv)
+    let fwd: Vec<usize> = perm.iter().map(|&p| p as usize).collect();
+    let inv: Vec<usize> = iperm.iter().map(|&p| p as usize).collect();
+    if fwd.iter().any(|&f| f >= n) || (0..n).any(|k| inv.get(fwd[k]) != Some(&k)) {
+        return None;
+    }
+    Some((fwd, inv))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -114,6 +179,38 @@ mod tests {
         let (fwd, inv) = amd_ata(&a);
         for i in 0..5 {
             assert_eq!(inv[fwd[i]], i);
+        }
+    }
+
+    #[cfg(feature = "metis")]
+    #[test]
+    fn nested_dissection_is_a_permutation() {
+        // the 5-point Laplacian's pattern on a 31 x 31 grid
+        let m = 31;
+        let id = |i: usize, j: usize| i * m + j;
+        let (mut rr, mut cc) = (Vec::new(), Vec::new());
+        for i in 0..m {
+            for j in 0..m {
+                rr.push(id(i, j));
+                cc.push(id(i, j));
+                if i + 1 < m {
+                    rr.push(id(i, j));
+                    cc.push(id(i + 1, j));
+                }
+                if j + 1 < m {
+                    rr.push(id(i, j));
+                    cc.push(id(i, j + 1));
+                }
+            }
+        }
+        let ones = vec![1.0; rr.len()];
+        let a = Csc::from_triplets(m * m, m * m, &rr, &cc, &ones);
+        let (fwd, inv) = nd_sym(&a).unwrap();
+        let mut seen = vec![false; m * m];
+        for (k, &v) in fwd.iter().enumerate() {
+            assert!(!seen[v]);
+            seen[v] = true;
+            assert_eq!(inv[v], k);
         }
     }
 }
