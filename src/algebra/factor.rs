@@ -5,7 +5,8 @@
 //! Engines: for (nearly) structurally symmetric patterns, as every matrix of
 //! a finite-element bundle is, the multifrontal LU on the pattern `A + A^T`
 //! of [`crate::algebra::multifrontal`] (Cholesky-like fill, pivoting inside
-//! each front), each factorization checked by the backward error of one
+//! each front; AMD first, and where a saddle point needs its zero diagonals
+//! paired, AMD or METIS's nested dissection by the smaller factor), each factorization checked by the backward error of one
 //! solve and replaced by a general LU where that check or a pivot fails.
 //! The general LUs: faer's LU with its COLAMD ordering (which also picks a
 //! simplicial factorization for very sparse patterns), and, for patterns of
@@ -433,7 +434,17 @@ fn general_symbolic(
                 Ordering::MultifrontalNd => multifrontal::Choice::NestedDissection,
                 _ => multifrontal::Choice::Auto,
             };
-            match multifrontal::Symbolic::with_choice(pb, None, choice) {
+            // the plain analysis of a saddle point: AMD (METIS's order puts
+            // pressures on zero pivots and its paired one is larger where AMD's
+            // plain one works, e.g. the reactor's fine level: 356 against 161
+            // MiB); the choice is made where the pairing is (stage 1)
+            let plain_choice =
+                if choice == multifrontal::Choice::Auto && zero_diagonal.contains(&true) {
+                    multifrontal::Choice::Amd
+                } else {
+                    choice
+                };
+            match multifrontal::Symbolic::with_choice(pb, None, plain_choice) {
                 Ok(mf) => Symbolic::Multifrontal {
                     plain: Arc::new(mf),
                     paired: OnceLock::new(),

@@ -3,9 +3,10 @@
 //! whose pattern is (nearly) symmetric, as the shifted saddle points
 //! `[[Az^T + q Mz, G], [G^T, 0]]` of the Taylor-Hood discretization are.
 //!
-//! The structure is that of the Cholesky factor of `P (A + A^T) P^T` with an
-//! AMD ordering `P` (faer's supernodal symbolic Cholesky, with its relaxed
-//! supernodes), so `L` and `U^T` share it and the fill is that of a
+//! The structure is that of the Cholesky factor of `P (A + A^T) P^T` with a
+//! fill-reducing ordering `P`, AMD or METIS's nested dissection, whichever
+//! gives the smaller factor ([`Choice`]; faer's supernodal symbolic
+//! Cholesky, with its relaxed supernodes), so `L` and `U^T` share it and the fill is that of a
 //! Cholesky factor: on the reactor's saddle point (n = 39 056) about a fifth
 //! of the fill of a general LU, whose structure must allow for any row
 //! interchange and follows `A^T A`. Each supernode's front is a dense matrix
@@ -89,7 +90,7 @@ pub struct Symbolic {
 
 impl Symbolic {
     /// The structure for the pattern of `a` (its values are not read), with
-    /// the AMD ordering of `A + A^T`; with `zero_diagonal` (`[j]`: column `j`
+    /// the smaller-factor ordering of `A + A^T` ([`Choice::Auto`]); with `zero_diagonal` (`[j]`: column `j`
     /// has no diagonal entry to pivot on, a pressure of a saddle point) the
     /// ordering that puts each such unknown after a neighbour, see
     /// [`paired_ordering`].
