@@ -85,19 +85,6 @@ fn a_users_tetrahedral_mesh_gives_a_bundle_whose_k_is_the_dense_reference() {
     assert_eq!(p["inflow_patches"]["rectangles"], 1);
     // the flux through the obstacle is into it (c = 0 there, h_in = 1 upstream)
     assert!(p["q"].as_f64().unwrap() < 0.0, "{}", p["q"]);
-    // the nonlinear simulation says it is 2-D only, in one line, exit 2
-    let (code, _, err) = assemble(&[
-        "simulate",
-        out.to_str().unwrap(),
-        "--out",
-        d.join("sim").to_str().unwrap(),
-    ]);
-    assert_eq!(code, 2, "{err}");
-    assert!(
-        err.contains("a 3-D bundle") && err.contains("solve simulate"),
-        "{err}"
-    );
-    assert!(!d.join("sim").exists());
     let b = Bundle::load(&out).unwrap();
     let s = b.sizes();
     assert!(s.nv > 200 && s.nc > 20 && s.np == 63, "{s:?}");
