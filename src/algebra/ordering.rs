@@ -115,11 +115,17 @@ pub fn nd_sym(pattern: &Csc) -> Option<(Vec<usize>, Vec<usize>)> {
     let mut nv = n as idx_t;
     let mut options = vec![0 as idx_t; metis_sys::METIS_NOPTIONS as usize];
     let (mut perm, mut iperm) = (vec![0 as idx_t; n], vec![0 as idx_t; n]);
+    // METIS's random numbers live in a global state of its C library: one
+    // call at a time, each from the same seed, so that an ordering (and the
+    // choice between AMD and METIS) is the same in every run and thread
+    static METIS: std::sync::Mutex<()> = std::sync::Mutex::new(());
+    let _one_at_a_time = METIS.lock().unwrap_or_else(|e| e.into_inner());
     // SAFETY: every pointer is to a live buffer of the length METIS reads
     // (nvtxs + 1 offsets, xadj[n] neighbours, NOPTIONS options, n entries of
     // perm and iperm); vwgt is null (unit weights), which METIS accepts.
     let status = unsafe {
         metis_sys::METIS_SetDefaultOptions(options.as_mut_ptr());
+        options[metis_sys::moptions_et_METIS_OPTION_SEED as usize] = 20_261_220;
         metis_sys::METIS_NodeND(
             &mut nv,
             xadj.as_mut_ptr(),
