@@ -69,18 +69,16 @@ pub fn run(
     if channel {
         channel_parameters(&mut man, a.re, &asm);
     }
-    let seconds = serde_json::json!({
-        "mesh": t_mesh, "steady": asm.time_steady,
-        "linearization": asm.time_linearization, "writing": t_write,
-        "total": t_mesh + t_all.elapsed().as_secs_f64(),
-    });
-    man.extra.insert("seconds".into(), seconds.clone());
-    man.extra.insert("timing_s".into(), seconds);
-    let peak = flowlqr::report::peak_rss_bytes();
-    man.extra
-        .insert("peak_memory_bytes".into(), serde_json::json!(peak));
-    man.extra
-        .insert("peak_rss_bytes".into(), serde_json::json!(peak));
+    let mut timing = serde_json::Map::new();
+    for (k, v) in [
+        ("mesh", t_mesh),
+        ("steady", asm.time_steady),
+        ("linearization", asm.time_linearization),
+        ("writing", t_write),
+    ] {
+        timing.insert(k.into(), serde_json::json!(v));
+    }
+    crate::assemble_cmd::record_timing(&mut man, &timing, t_mesh + t_all.elapsed().as_secs_f64());
     flowlqr::atomic::write_bytes(&out.join("problem.json"), man.to_json().as_bytes())?;
     if !a.quiet {
         summary(out, &asm, channel, a.re, t_write);

@@ -232,7 +232,7 @@ fn cylinder_parameters(man: &mut Manifest, re: f64) {
 /// Times and memory in the manifest: `timing_s` and `peak_rss_bytes` (kept
 /// for scripts that read them) and, in the vocabulary of solve's reports,
 /// `seconds` (with the `total`) and `peak_memory_bytes`.
-fn record_timing(
+pub(crate) fn record_timing(
     man: &mut Manifest,
     timing: &serde_json::Map<String, serde_json::Value>,
     total: f64,

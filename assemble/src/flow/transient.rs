@@ -761,6 +761,15 @@ pub fn reassemble(
     b: &flowlqr::bundle::Bundle,
     log: &mut dyn FnMut(&crate::steady::NewtonStep),
 ) -> Result<Assembled> {
+    let mesh = crate::gmsh::read_file(&bundle_mesh_file(b)?)?.mesh;
+    let params = bundle_params(b, "cylinder")?;
+    let a = crate::linearization::assemble(mesh, &params, log)?;
+    check_same_bundle(b, &a.mz, a.bz.ncols())?;
+    Ok(a)
+}
+
+/// `mesh.msh` of a bundle written by `assemble` (an error where it is not).
+pub(crate) fn bundle_mesh_file(b: &flowlqr::bundle::Bundle) -> Result<std::path::PathBuf> {
     let mesh_file = b.dir.join("mesh.msh");
     if !mesh_file.is_file() {
         return Err(Error::Input(format!(
@@ -768,7 +777,15 @@ pub fn reassemble(
             b.dir.display()
         )));
     }
-    let mesh = crate::gmsh::read_file(&mesh_file)?.mesh;
+    Ok(mesh_file)
+}
+
+/// The physical parameters in `problem.json`; a built-in `geometry` (whose
+/// `Re` is the benchmark's) takes `1/ν` from its `nu`.
+pub(crate) fn bundle_params(
+    b: &flowlqr::bundle::Bundle,
+    geometry: &str,
+) -> Result<crate::linearization::Params> {
     let par = &b.manifest.parameters;
     let get = |k: &str| -> Result<f64> {
         par.get(k).and_then(|v| v.as_f64()).ok_or_else(|| {
@@ -778,9 +795,9 @@ pub fn reassemble(
             ))
         })
     };
-    let cylinder = par.get("geometry").and_then(|v| v.as_str()) == Some("cylinder");
-    let params = crate::linearization::Params {
-        re: if cylinder {
+    let built_in = par.get("geometry").and_then(|v| v.as_str()) == Some(geometry);
+    Ok(crate::linearization::Params {
+        re: if built_in {
             1.0 / get("nu")?
         } else {
             get("Re")?
@@ -790,19 +807,26 @@ pub fn reassemble(
         inflow_peak: get("inflow_peak")?,
         h_in: get("h_in")?,
         steady: Default::default(),
-    };
-    let a = crate::linearization::assemble(mesh, &params, log)?;
-    let same = a.mz.nrows == b.mz.nrows
-        && a.mz.nnz() == b.mz.nnz()
-        && a.mz.add_scaled(1.0, &b.mz, -1.0).max_abs() <= 1e-12 * b.mz.max_abs().max(1e-300)
-        && a.bz.ncols() == b.bz.ncols();
+    })
+}
+
+/// The assembly again gives the bundle's `Mz` and its number of inputs.
+pub(crate) fn check_same_bundle(
+    b: &flowlqr::bundle::Bundle,
+    mz: &Csc,
+    inputs: usize,
+) -> Result<()> {
+    let same = mz.nrows == b.mz.nrows
+        && mz.nnz() == b.mz.nnz()
+        && mz.add_scaled(1.0, &b.mz, -1.0).max_abs() <= 1e-12 * b.mz.max_abs().max(1e-300)
+        && inputs == b.bz.ncols();
     if !same {
         return Err(Error::Input(format!(
             "{}: the mesh and parameters in the bundle do not give back its Mz and Bz (was it edited, or written by another tool?)",
             b.dir.display()
         )));
     }
-    Ok(a)
+    Ok(())
 }
 
 /// Periodic behaviour of a run's forces over its last `fraction` of time:

@@ -10,7 +10,7 @@ use crate::steady::mul;
 use crate::steady3d::FlowOperators;
 use crate::transient::{FlowModel, State};
 use flowlqr::sparse::Csc;
-use flowlqr::{Error, Result};
+use flowlqr::Result;
 
 /// The 3-D problem of a bundle assembled on tetrahedra.
 pub struct Model3<'a> {
@@ -118,37 +118,16 @@ pub fn reassemble3(
     b: &flowlqr::bundle::Bundle,
     log: &mut dyn FnMut(&crate::steady::NewtonStep),
 ) -> Result<Assembled3> {
-    let mesh_file = b.dir.join("mesh.msh");
-    if !mesh_file.is_file() {
-        return Err(Error::Input(format!(
-            "{}: no mesh.msh: `assemble simulate` needs a bundle written by `assemble` (its mesh, parameters and steady state)",
-            b.dir.display()
-        )));
-    }
+    let mesh_file = crate::transient::bundle_mesh_file(b)?;
     let domain =
         crate::tet_domain::TetDomain::from_file(&mesh_file, crate::gmsh3d::read(&mesh_file)?)?;
-    let par = &b.manifest.parameters;
-    let get = |k: &str| -> Result<f64> {
-        par.get(k).and_then(|v| v.as_f64()).ok_or_else(|| {
-            Error::Input(format!(
-                "{}: parameters.{k} missing in problem.json: `assemble simulate` needs a bundle written by `assemble`",
-                b.dir.display()
-            ))
-        })
-    };
-    let channel = par.get("geometry").and_then(|v| v.as_str()) == Some("cylinder3d");
-    let params = crate::linearization::Params {
-        re: if channel {
-            1.0 / get("nu")?
-        } else {
-            get("Re")?
-        },
-        sc: get("Sc")?,
-        penalty: get("penalty")?,
-        inflow_peak: get("inflow_peak")?,
-        h_in: get("h_in")?,
-        steady: Default::default(),
-    };
+    let params = crate::transient::bundle_params(b, "cylinder3d")?;
+    let channel = b
+        .manifest
+        .parameters
+        .get("geometry")
+        .and_then(|v| v.as_str())
+        == Some("cylinder3d");
     let outputs = if channel {
         Outputs3::Probes {
             points: crate::cylinder3d::PROBES.to_vec(),
@@ -158,15 +137,6 @@ pub fn reassemble3(
         Outputs3::Flux
     };
     let a = assemble3(domain, &params, &outputs, log)?;
-    let same = a.mz.nrows == b.mz.nrows
-        && a.mz.nnz() == b.mz.nnz()
-        && a.mz.add_scaled(1.0, &b.mz, -1.0).max_abs() <= 1e-12 * b.mz.max_abs().max(1e-300)
-        && a.bz.ncols() == b.bz.ncols();
-    if !same {
-        return Err(Error::Input(format!(
-            "{}: the mesh and parameters in the bundle do not give back its Mz and Bz (was it edited, or written by another tool?)",
-            b.dir.display()
-        )));
-    }
+    crate::transient::check_same_bundle(b, &a.mz, a.bz.ncols())?;
     Ok(a)
 }
