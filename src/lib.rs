@@ -41,6 +41,8 @@ pub mod spectrum_report;
 pub mod system;
 
 pub use algebra::{allocated, factor, lowrank, multifrontal, ordering, sparse};
+#[cfg(feature = "mumps")]
+pub use algebra::mumps;
 pub use analysis::{cover, region, simulation, spectrum};
 pub use error::{Error, Result};
 pub use format::{atomic, bundle, mtx};

@@ -20,6 +20,7 @@ use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::time::Instant;
 
+mod distributed;
 mod simulate_cmd;
 mod spectrum_cmd;
 use solve::study;
@@ -172,6 +173,8 @@ struct Top {
     command: Option<Command>,
     #[command(flatten)]
     solve: Cli,
+    #[command(flatten)]
+    lu: distributed::LuArgs,
 }
 
 #[derive(clap::Subcommand, Debug)]
@@ -959,6 +962,13 @@ const NEWTON_ONLY: [&str; 9] = [
     "write_z",
 ];
 
+/// A command-line error (or --help, --version): printed, and its exit code
+/// returned, so that main can still release the MPI ranks.
+fn clap_exit(e: clap::Error) -> ExitCode {
+    let _ = e.print();
+    ExitCode::from(e.exit_code() as u8)
+}
+
 const RADI_RESIDUAL_TOL: f64 = flowlqr::radi::RESIDUAL_TOL;
 
 /// Counts the bytes each thread holds, so that factorizations are sized
@@ -968,12 +978,31 @@ static ALLOC: flowlqr::allocated::CountingAllocator = flowlqr::allocated::Counti
 
 fn main() -> ExitCode {
     ALLOC.activate();
+    match distributed::start() {
+        distributed::Start::Run => {}
+        distributed::Start::WorkerDone => return ExitCode::SUCCESS,
+        distributed::Start::Fail(code) => return ExitCode::from(code),
+    }
+    let code = run_main();
+    distributed::finish();
+    code
+}
+
+/// Parse, choose the engine, run the command.
+fn run_main() -> ExitCode {
     use clap::{CommandFactory, FromArgMatches};
-    let matches = Top::command().get_matches();
+    let matches = match Top::command().try_get_matches() {
+        Ok(m) => m,
+        Err(e) => return clap_exit(e),
+    };
     let mut top = match Top::from_arg_matches(&matches) {
         Ok(t) => t,
-        Err(e) => e.exit(),
+        Err(e) => return clap_exit(e),
     };
+    if let Err(e) = distributed::select(&top.lu) {
+        flowlqr::say!("error: {e}");
+        return ExitCode::from(e.exit_code() as u8);
+    }
     top.solve.newton_only = NEWTON_ONLY
         .iter()
         .copied()

@@ -52,7 +52,54 @@ pub enum Ordering {
     MultifrontalAmd,
     /// The multifrontal LU with METIS's nested dissection (for comparison).
     MultifrontalNd,
+    /// MUMPS over MPI (feature `mumps`; see [`crate::algebra::mumps`]).
+    Mumps,
 }
+
+/// The LU engine of the shifted solves, as `solve --lu` names it.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum LuEngine {
+    /// The default: the multifrontal LU from [`MULTIFRONTAL_MIN_N`] unknowns
+    /// on (falling back to the general LU where it fails), faer's LU below.
+    Multifrontal,
+    /// faer's general LUs only (COLAMD, or AMD of `A^T A` from
+    /// [`AMD_ATA_MIN_N`] unknowns on).
+    Faer,
+    /// MUMPS over MPI for every pattern (feature `mumps`, started by
+    /// [`crate::algebra::mumps::start`]).
+    Mumps,
+}
+
+/// The engine of the process: MUMPS's MPI session is the process's, so the
+/// choice is made once, by the binary, before any operator is built.
+static ENGINE: OnceLock<LuEngine> = OnceLock::new();
+
+/// Choose the LU engine for every pattern this process builds from now on
+/// (once; a second, different choice is refused). `Mumps` needs the
+/// feature and a started back end.
+pub fn select_engine(engine: LuEngine) -> std::result::Result<(), String> {
+    if engine == LuEngine::Mumps {
+        #[cfg(not(feature = "mumps"))]
+        return Err(MUMPS_MISSING.into());
+        #[cfg(feature = "mumps")]
+        if crate::algebra::mumps::ranks().is_none() {
+            return Err("--lu mumps: the MUMPS back end is not started".into());
+        }
+    }
+    let chosen = *ENGINE.get_or_init(|| engine);
+    if chosen != engine {
+        return Err(format!("the LU engine is already {chosen:?}"));
+    }
+    Ok(())
+}
+
+/// The engine chosen (the default where none was).
+pub fn engine_in_use() -> LuEngine {
+    ENGINE.get().copied().unwrap_or(LuEngine::Multifrontal)
+}
+
+/// What a build without the MUMPS back end says to `--lu mumps`.
+pub const MUMPS_MISSING: &str = "--lu mumps needs a build with the MUMPS back end: cargo build --release -p solve --features mumps (with MUMPS and MPI installed, see docs/distributed.md)";
 
 /// Patterns of at least this order get the multifrontal LU; below it faer's
 /// LU solves faster (Newton-ADI on the Re 300 data, n = 3 595: 2.9 s of
@@ -84,6 +131,8 @@ enum Symbolic {
         choice: multifrontal::Choice,
     },
     Faer(SymbolicLu<usize>),
+    #[cfg(feature = "mumps")]
+    Mumps(Arc<crate::algebra::mumps::Pattern>),
     Supernodal {
         /// column permutation (forward, inverse)
         perm: Arc<(Vec<usize>, Vec<usize>)>,
@@ -121,10 +170,11 @@ impl ShiftedPattern {
         base: &[(usize, usize, &Csc)],
         mass: &[(usize, usize, &Csc)],
     ) -> Result<Self> {
-        let ordering = if n >= MULTIFRONTAL_MIN_N {
-            Ordering::Multifrontal
-        } else {
-            general_ordering(n)
+        let ordering = match engine_in_use() {
+            LuEngine::Mumps => Ordering::Mumps,
+            LuEngine::Faer => general_ordering(n),
+            LuEngine::Multifrontal if n >= MULTIFRONTAL_MIN_N => Ordering::Multifrontal,
+            LuEngine::Multifrontal => general_ordering(n),
         };
         Self::with_ordering(name, n, base, mass, ordering)
     }
@@ -213,10 +263,14 @@ impl ShiftedPattern {
         crate::machine::allocated::warm_thread();
         let held_before = crate::machine::allocated::thread_net();
         let failed = |e: String| {
-            Error::Numerical(format!(
-                "{}: LU factorization failed (singular matrix?): {e}",
-                self.name
-            ))
+            if matches!(self.symbolic, Symbolic::Faer(_) | Symbolic::Supernodal { .. } | Symbolic::Multifrontal { .. }) {
+                Error::Numerical(format!(
+                    "{}: LU factorization failed (singular matrix?): {e}",
+                    self.name
+                ))
+            } else {
+                Error::Numerical(format!("{} at the shift q = {q:?}: {e}", self.name))
+            }
         };
         let lu = self.numeric(&self.symbolic, &vals).map_err(failed)?;
         let after = crate::machine::rss_bytes().unwrap_or(0);
@@ -237,6 +291,9 @@ impl ShiftedPattern {
             // known exactly (and its storage may come from a dropped
             // factorization, which the allocator would not count)
             (Engine::Multifrontal { sym, .. }, _) => sym.factor_bytes(T::BYTES),
+            // MUMPS's own figure (the rank holding the most)
+            #[cfg(feature = "mumps")]
+            (Engine::Mumps(l), _) => l.bytes,
             (_, Some(b)) => b.max(floor),
             (_, None) => {
                 let mut seen = self.measured.lock().unwrap_or_else(|e| e.into_inner());
@@ -312,6 +369,8 @@ impl ShiftedPattern {
                 }
                 stage.fetch_max(at + 1, AtomicOrdering::Relaxed);
             },
+            #[cfg(feature = "mumps")]
+            Symbolic::Mumps(p) => Engine::Mumps(p.factor(vals)?),
             Symbolic::Faer(sym) => Engine::Faer(
                 Lu::try_new_with_symbolic(sym.clone(), self.pat.faer_view(vals))
                     .map_err(|e| format!("{e:?}"))?,
@@ -366,7 +425,7 @@ impl ShiftedPattern {
     }
 
     /// The engine this pattern factors with.
-    pub fn engine(&self) -> &'static str {
+    pub fn engine(&self) -> String {
         match &self.symbolic {
             Symbolic::Multifrontal {
                 stage,
@@ -385,9 +444,12 @@ impl ShiftedPattern {
                     (1, _, _) => "multifrontal LU on A + A^T (AMD, zero diagonals paired)",
                     _ => "general LU (the multifrontal one failed)",
                 }
+                .into()
             }
-            Symbolic::Faer(_) => "faer LU (COLAMD)",
-            Symbolic::Supernodal { .. } => "faer supernodal LU (AMD of A^T A)",
+            #[cfg(feature = "mumps")]
+            Symbolic::Mumps(_) => crate::algebra::mumps::describe(),
+            Symbolic::Faer(_) => "faer LU (COLAMD)".into(),
+            Symbolic::Supernodal { .. } => "faer supernodal LU (AMD of A^T A)".into(),
         }
     }
 }
@@ -457,6 +519,10 @@ fn general_symbolic(
                 Err(_) => general_symbolic(pb, general_ordering(pb.nrows), zero_diagonal)?,
             }
         }
+        #[cfg(feature = "mumps")]
+        Ordering::Mumps => Symbolic::Mumps(Arc::new(crate::algebra::mumps::Pattern::new(pb)?)),
+        #[cfg(not(feature = "mumps"))]
+        Ordering::Mumps => return Err(MUMPS_MISSING.into()),
         Ordering::Colamd => {
             Symbolic::Faer(SymbolicLu::try_new(pb.symbolic()).map_err(|e| format!("{e:?}"))?)
         }
@@ -559,6 +625,8 @@ enum Engine<T: Scalar> {
         sym: Arc<multifrontal::Symbolic>,
     },
     Faer(Lu<usize, T>),
+    #[cfg(feature = "mumps")]
+    Mumps(crate::algebra::mumps::Lu<T>),
     Supernodal {
         lu: SupernodalLu<usize, T>,
         row_perm: (Vec<usize>, Vec<usize>),
@@ -581,6 +649,8 @@ impl<T: Scalar> SparseLu<T> {
         debug_assert_eq!(rhs.nrows(), self.n);
         match &self.lu {
             Engine::Multifrontal { num, sym } => sym.solve_in_place(num, transpose, rhs),
+            #[cfg(feature = "mumps")]
+            Engine::Mumps(lu) => lu.solve_in_place(transpose, rhs),
             Engine::Faer(lu) => {
                 if transpose {
                     lu.solve_transpose_in_place_with_conj(Conj::No, rhs);

@@ -8,6 +8,8 @@ pub mod factor;
 pub mod krylov;
 pub mod lowrank;
 pub mod multifrontal;
+#[cfg(feature = "mumps")]
+pub mod mumps;
 pub mod ordering;
 pub mod scalar;
 pub mod sparse;
