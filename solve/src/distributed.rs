@@ -24,6 +24,11 @@ pub(crate) struct LuArgs {
     /// is retried with twice as much, up to 4 times
     #[arg(long, value_name = "PERCENT", global = true)]
     pub mumps_workspace: Option<i32>,
+    /// MUMPS: at most this many MB (10^6 bytes) of working memory per rank
+    /// (ICNTL(23)); a factorization that needs more ends with the size it
+    /// needs
+    #[arg(long, value_name = "MB", global = true)]
+    pub mumps_memory: Option<i32>,
 }
 
 #[derive(clap::ValueEnum, Clone, Copy, Debug, PartialEq, Eq)]
@@ -97,8 +102,8 @@ pub(crate) fn start() -> Start {
 pub(crate) fn select(lu: &LuArgs) -> flowlqr::Result<()> {
     use flowlqr::factor::{select_engine, LuEngine};
     let input = |e: String| flowlqr::Error::Input(e);
-    if lu.lu != LuArg::Mumps && (lu.mumps_ooc.is_some() || lu.mumps_workspace.is_some()) {
-        return Err(input("--mumps-ooc and --mumps-workspace need --lu mumps".into()));
+    if lu.lu != LuArg::Mumps && (lu.mumps_ooc.is_some() || lu.mumps_workspace.is_some() || lu.mumps_memory.is_some()) {
+        return Err(input("--mumps-ooc, --mumps-workspace and --mumps-memory need --lu mumps".into()));
     }
     match lu.lu {
         LuArg::Multifrontal => select_engine(LuEngine::Multifrontal).map_err(input),
@@ -126,9 +131,13 @@ pub(crate) fn select(lu: &LuArgs) -> flowlqr::Result<()> {
                 if let Some(p) = lu.mumps_workspace.filter(|&p| p < 0) {
                     return Err(input(format!("--mumps-workspace {p}: a per cent >= 0")));
                 }
+                if let Some(m) = lu.mumps_memory.filter(|&m| m < 1) {
+                    return Err(input(format!("--mumps-memory {m}: a size in MB >= 1")));
+                }
                 flowlqr::mumps::configure(flowlqr::mumps::Config {
                     ooc_dir,
                     workspace_percent: lu.mumps_workspace,
+                    memory_mb: lu.mumps_memory,
                 });
             }
             select_engine(LuEngine::Mumps).map_err(input)

@@ -75,6 +75,9 @@ pub struct Config {
     /// workspace is retried with twice as much, up to [`WORKSPACE_RETRIES`]
     /// times.
     pub workspace_percent: Option<i32>,
+    /// At most this many MB (10^6 bytes) of working memory per rank
+    /// (`ICNTL(23)`; MUMPS's own estimate where `None`).
+    pub memory_mb: Option<i32>,
 }
 
 /// How often a factorization whose workspace was too small is retried
@@ -254,18 +257,25 @@ impl Status {
 
     /// A one-line description of a failed call (`INFOG(1) < 0`), with what
     /// to change.
-    fn error(&self, step: &str) -> String {
+    /// `entry`: bytes of one matrix entry (8 real, 16 complex), MUMPS's
+    /// unit of workspace sizes.
+    fn error(&self, step: &str, entry: usize) -> String {
         let (code, info2) = (self.infog[0], self.infog[1]);
+        // a size in entries: INFO(2), or -INFO(2) millions of them
+        let size = |v: c_int| {
+            let entries = if v < 0 { -(v as f64) * 1e6 } else { v as f64 };
+            format!("{:.1} MB", entries * entry as f64 / 1e6)
+        };
         let what = match code {
             -5 | -13 => format!(
                 "not enough memory: MUMPS could not allocate {} (give the run more memory, more ranks, or --mumps-ooc DIR)",
-                if info2 < 0 {
-                    format!("{:.0} MB", -(info2 as f64))
-                } else {
-                    format!("{info2} entries")
-                }
+                size(info2)
             ),
             -6 | -10 => "the matrix is singular (structurally or numerically): a shift on an eigenvalue, or a bundle whose G lacks full column rank".into(),
+            -19 => format!(
+                "the working memory per rank allowed (--mumps-memory) is too small: MUMPS needs {} more on a rank (allow more, use more ranks, or --mumps-ooc DIR)",
+                size(info2)
+            ),
             -7 => "MUMPS could not allocate an integer array (give the run more memory)".into(),
             -8 | -9 | -14 | -15 | -17 | -20 => format!(
                 "MUMPS's workspace was too small (INFOG(1) = {code}, INFOG(2) = {info2}) after {WORKSPACE_RETRIES} retries with twice the relaxation each; give --mumps-workspace more per cent"
@@ -286,20 +296,28 @@ impl Status {
     }
 }
 
-/// One MUMPS instance on all ranks, holding one factorization.
+/// One MUMPS instance on all ranks, holding one factorization; freed by
+/// [`Ids::release`] under the lock (never by a Drop that would take the lock
+/// again).
 struct Instance {
     id: c_int,
 }
 
-impl Drop for Instance {
+impl Ids {
+    /// Free the instance on all ranks (the caller holds the lock).
+    fn release(&mut self, inst: &Instance) {
+        if !FINISHED.load(Ordering::SeqCst) {
+            // SAFETY: the instance exists on all ranks; under the lock.
+            unsafe { flq_free(inst.id) };
+            self.free.push(inst.id);
+        }
+    }
+}
+
+impl<T: Scalar> Drop for Lu<T> {
     fn drop(&mut self) {
         if let Ok(s) = session() {
-            let mut ids = s.calls.lock().unwrap_or_else(|e| e.into_inner());
-            if !FINISHED.load(Ordering::SeqCst) {
-                // SAFETY: the instance exists on all ranks.
-                unsafe { flq_free(self.id) };
-                ids.free.push(self.id);
-            }
+            s.calls.lock().unwrap_or_else(|e| e.into_inner()).release(&self.inst);
         }
     }
 }
@@ -338,6 +356,9 @@ fn controls(id: c_int, config: &Config) -> ([c_int; 60], [f64; 15]) {
     icntl[20] = 0; // ICNTL(21): centralized solution
     if let Some(p) = config.workspace_percent {
         icntl[13] = p;
+    }
+    if let Some(mb) = config.memory_mb {
+        icntl[22] = mb;
     }
     if config.ooc_dir.is_some() {
         icntl[21] = 1; // ICNTL(22): out-of-core
@@ -394,8 +415,13 @@ impl Pattern {
         // SAFETY: rank 0 under the lock; the other ranks follow the broadcast.
         let code = unsafe { flq_new(id, complex as c_int) };
         let inst = Instance { id };
+        let failed = |ids: &mut Ids, step: &str| {
+            let e = Status::of(id).error(step, T::BYTES);
+            ids.release(&inst);
+            Err(e)
+        };
         if code < 0 {
-            return Err(Status::of(id).error("initialization"));
+            return failed(&mut ids, "initialization");
         }
         if s.version.get().is_none() {
             let mut buf = [0 as c_char; 40];
@@ -432,7 +458,7 @@ impl Pattern {
         let t = std::time::Instant::now();
         // SAFETY: as above.
         if unsafe { flq_job(id, 1, icntl.as_ptr(), cntl.as_ptr(), ooc.as_ptr()) } < 0 {
-            return Err(Status::of(id).error("analysis"));
+            return failed(&mut ids, "analysis");
         }
         let analysis = t.elapsed().as_secs_f64();
         if self.perm.get().is_none() {
@@ -452,13 +478,12 @@ impl Pattern {
             if code >= 0 {
                 break;
             }
-            let st = Status::of(id);
-            if st.workspace_too_small() && tries < WORKSPACE_RETRIES {
+            if Status::of(id).workspace_too_small() && tries < WORKSPACE_RETRIES {
                 tries += 1;
                 icntl[13] = (icntl[13].max(5)) * 2;
                 continue;
             }
-            return Err(st.error("factorization"));
+            return failed(&mut ids, "factorization");
         }
         let numeric = t.elapsed().as_secs_f64();
         let st = Status::of(id);
@@ -519,7 +544,7 @@ impl<T: Scalar> Lu<T> {
             flq_job(id, 3, icntl.as_ptr(), cntl.as_ptr(), ooc.as_ptr())
         };
         if code < 0 {
-            let e = Status::of(id).error("solve");
+            let e = Status::of(id).error("solve", T::BYTES);
             drop(ids);
             return fail(&mut rhs, e);
         }
@@ -545,9 +570,11 @@ pub fn analysis_estimate<T: Scalar>(a: &Csc, vals: &[T]) -> Result<(usize, usize
     let id = ids.take();
     // SAFETY: as in Pattern::factor.
     let code = unsafe { flq_new(id, (T::BYTES == 16) as c_int) };
-    let _inst = Instance { id };
+    let inst = Instance { id };
     if code < 0 {
-        return Err(Status::of(id).error("initialization"));
+        let e = Status::of(id).error("initialization", T::BYTES);
+        ids.release(&inst);
+        return Err(e);
     }
     let mut vals = vals.to_vec();
     let (icntl, cntl) = controls(id, &config);
@@ -566,9 +593,10 @@ pub fn analysis_estimate<T: Scalar>(a: &Csc, vals: &[T]) -> Result<(usize, usize
         flq_job(id, 1, icntl.as_ptr(), cntl.as_ptr(), ooc.as_ptr())
     };
     let st = Status::of(id);
+    ids.release(&inst);
     drop(ids);
     if code < 0 {
-        return Err(st.error("analysis"));
+        return Err(st.error("analysis", T::BYTES));
     }
     let mb = |v: c_int| (Status::megabytes(v) * 1e6) as usize;
     let entries = if st.infog[19] < 0 {

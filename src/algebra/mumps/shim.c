@@ -18,6 +18,7 @@
 #include <zmumps_c.h>
 #include <stdlib.h>
 #include <string.h>
+#include <time.h>
 
 enum { OP_QUIT = 0, OP_NEW = 1, OP_JOB = 2, OP_FREE = 3 };
 
@@ -53,7 +54,25 @@ static Slot *slot(int id) {
 #define D(s) ((DMUMPS_STRUC_C *)(s))
 #define Z(s) ((ZMUMPS_STRUC_C *)(s))
 
-static void broadcast(Cmd *c) { MPI_Bcast(c, (int)sizeof(Cmd), MPI_BYTE, 0, MPI_COMM_WORLD); }
+/* The announcement of a call: a nonblocking broadcast waited for with a
+ * backoff, so that a rank waiting for rank 0 (which runs the algorithm
+ * between calls) sleeps instead of spinning on a core rank 0 needs: first
+ * polls, then sleeps growing from 20 us to 1 ms. */
+static void broadcast(Cmd *c) {
+    MPI_Request req;
+    int done = 0;
+    long pause_ns = 20000;
+    int polls = 0;
+    MPI_Ibcast(c, (int)sizeof(Cmd), MPI_BYTE, 0, MPI_COMM_WORLD, &req);
+    for (;;) {
+        MPI_Test(&req, &done, MPI_STATUS_IGNORE);
+        if (done) break;
+        if (++polls < 200) continue;
+        struct timespec ts = {0, pause_ns};
+        nanosleep(&ts, NULL);
+        if (pause_ns < 1000000) pause_ns *= 2;
+    }
+}
 
 /* Run one command on this rank; returns INFOG(1) (0 for QUIT/FREE). */
 static int execute(const Cmd *c) {
