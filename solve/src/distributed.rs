@@ -150,3 +150,38 @@ pub(crate) fn finish() {
     #[cfg(feature = "mumps")]
     flowlqr::mumps::finish();
 }
+
+/// How `solve study` starts its `solve` runs: with this command line's engine
+/// options; on several MPI ranks each run gets them under `mpirun -n RANKS`
+/// (`MPIRUN` names another launcher), and this process's own ranks are
+/// released first, so that the runs have the machine's cores.
+pub(crate) fn study_launch(lu: &LuArgs) -> solve::study::Launch {
+    let mut solve_args = Vec::new();
+    match lu.lu {
+        LuArg::Multifrontal => {}
+        LuArg::Faer => solve_args.extend(["--lu".to_string(), "faer".into()]),
+        LuArg::Mumps => {
+            solve_args.extend(["--lu".to_string(), "mumps".into()]);
+            if let Some(d) = &lu.mumps_ooc {
+                solve_args.extend(["--mumps-ooc".to_string(), d.display().to_string()]);
+            }
+            if let Some(p) = lu.mumps_workspace {
+                solve_args.extend(["--mumps-workspace".to_string(), p.to_string()]);
+            }
+            if let Some(m) = lu.mumps_memory {
+                solve_args.extend(["--mumps-memory".to_string(), m.to_string()]);
+            }
+        }
+    }
+    #[allow(unused_mut)]
+    let mut mpi = None;
+    #[cfg(feature = "mumps")]
+    if lu.lu == LuArg::Mumps {
+        if let Some(r) = flowlqr::mumps::ranks().filter(|&r| r > 1) {
+            finish();
+            let mpirun = std::env::var_os("MPIRUN").unwrap_or_else(|| "mpirun".into());
+            mpi = Some((PathBuf::from(mpirun), r));
+        }
+    }
+    solve::study::Launch { mpi, solve_args }
+}

@@ -1029,6 +1029,7 @@ fn run_main() -> ExitCode {
             s.quiet,
             s.render_only,
             s.jobs as usize,
+            distributed::study_launch(&top.lu),
         ),
         Some(Command::Spectrum(s)) => spectrum_cmd::run(s),
         Some(Command::Simulate(s)) => simulate_cmd::run(s),

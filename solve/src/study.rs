@@ -180,7 +180,11 @@ fn run(prog: &Path, args: &[String], quiet: bool) -> Result<(i32, f64)> {
         );
     }
     let t = Instant::now();
-    let out = Command::new(prog)
+    let mut cmd = Command::new(prog);
+    for k in launcher_variables() {
+        cmd.env_remove(k);
+    }
+    let out = cmd
         .args(args)
         .output()
         .map_err(|e| Error::io(prog, "cannot run", e))?;
@@ -538,6 +542,53 @@ struct Job {
     args: Vec<String>,
 }
 
+/// How the study's `solve` runs are launched: with the engine options of
+/// the study's own command line (`--lu mumps ...`), and, where the study runs
+/// on several MPI ranks, each under `mpirun -n RANKS` (the study's own ranks
+/// are released first: a run's ranks are its own).
+#[derive(Clone, Debug, Default)]
+pub struct Launch {
+    /// `(mpirun, ranks)` for every `solve` run.
+    pub mpi: Option<(PathBuf, usize)>,
+    /// Appended to every `solve` call (e.g. `--lu mumps`).
+    pub solve_args: Vec<String>,
+}
+
+impl Launch {
+    fn solve_job(&self, solve: &Path, mut args: Vec<String>) -> Job {
+        args.extend(self.solve_args.iter().cloned());
+        match &self.mpi {
+            Some((mpirun, ranks)) => {
+                let mut a = vec!["-n".to_string(), ranks.to_string(), solve.display().to_string()];
+                a.extend(args);
+                Job {
+                    prog: mpirun.clone(),
+                    args: a,
+                }
+            }
+            None => Job {
+                prog: solve.to_path_buf(),
+                args,
+            },
+        }
+    }
+}
+
+/// The variables an MPI launcher gave this process, which a program it
+/// starts must not inherit (it would take itself for one of this job's
+/// ranks); the user's own Open MPI settings for running as root stay.
+fn launcher_variables() -> Vec<String> {
+    std::env::vars()
+        .map(|(k, _)| k)
+        .filter(|k| {
+            ["OMPI_", "PMIX_", "PMI_", "OPAL_", "HYDRA_", "MPI_LOCALNRANKS", "MPI_LOCALRANKID"]
+                .iter()
+                .any(|p| k.starts_with(p))
+                && !k.starts_with("OMPI_ALLOW_RUN_AS_ROOT")
+        })
+        .collect()
+}
+
 /// Run `jobs`, at most `parallel` at a time (each a separate process);
 /// their (exit code, seconds) in order. The first failure is returned once
 /// the jobs under way have ended (none is started after it).
@@ -576,6 +627,7 @@ struct Runner {
     parallel: usize,
     render_only: bool,
     quiet: bool,
+    launch: Launch,
 }
 
 impl Runner {
@@ -608,7 +660,8 @@ struct Outcome {
 /// Run the study `path` into `out` and write its page (`page`, default
 /// `out/results.md`) and `study.json`. `jobs`: how many programs run at a
 /// time; the λ-reuse comparison (the reuse set's one call and its separate
-/// runs) always runs alone, so that its times compare.
+/// runs) always runs alone, so that its times compare. `launch`: how each
+/// `solve` run starts (engine options, `mpirun`).
 pub fn run_study(
     path: &Path,
     out: &Path,
@@ -616,6 +669,7 @@ pub fn run_study(
     quiet: bool,
     render_only: bool,
     jobs: usize,
+    launch: Launch,
 ) -> Result<i32> {
     let study = Study::read(path)?;
     atomic::check_writable(out)?;
@@ -635,6 +689,7 @@ pub fn run_study(
         parallel: jobs.max(1),
         render_only,
         quiet,
+        launch,
     };
     atomic::create_dir(out)?;
     let t_all = Instant::now();
@@ -707,9 +762,10 @@ fn run_all(
     let at = Layout { out };
     let solve =
         std::env::current_exe().map_err(|e| Error::Input(format!("cannot locate solve: {e}")))?;
-    let job = |bundle: &str, dir: &Path, lambdas: &str, tol: f64| Job {
-        prog: solve.clone(),
-        args: study.solve_call(&at.bundle(bundle), dir, lambdas, tol),
+    let job = |bundle: &str, dir: &Path, lambdas: &str, tol: f64| {
+        runner
+            .launch
+            .solve_job(&solve, study.solve_call(&at.bundle(bundle), dir, lambdas, tol))
     };
     let lam_list = study
         .lambdas

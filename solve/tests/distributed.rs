@@ -31,9 +31,10 @@ fn lu_mumps_without_the_feature_says_how_to_build_it() {
     assert_eq!(err.trim().lines().count(), 1, "{err}");
     assert!(err.contains("--features mumps"), "{err}");
     assert!(!out.join("K.mtx").exists());
+    // (.ci/run runs the MUMPS tests in a second build with the feature)
     eprintln!(
-        "NOTICE: the MUMPS tests are skipped: this build has no feature mumps \
-         (cargo test --release -p solve --features mumps --test distributed)"
+        "NOTICE: the MUMPS back end's tests need the feature: \
+         cargo test --release -p solve --features mumps --test distributed"
     );
 }
 
@@ -108,7 +109,9 @@ mod with_mumps {
 
     fn have_mpi() -> bool {
         if mpirun().is_none() {
-            eprintln!("NOTICE: skipped: no mpirun on this machine (Debian: apt-get install openmpi-bin libopenmpi-dev)");
+            flowlqr::reference::skip_notice(
+                "the MUMPS back end's tests: no mpirun on this machine (Debian: apt-get install openmpi-bin libopenmpi-dev)",
+            );
             return false;
         }
         true
@@ -189,6 +192,42 @@ mod with_mumps {
                 }
             }
         }
+    }
+
+    /// The external NAVIER data at Re 300 (unstable; Newton-ADI from the
+    /// bundle's K0 = Feed0): K on 2 ranks equals the default engine's to
+    /// 1e-8 (skipped with a notice where ../shared/data is absent). Not
+    /// 1e-10: this Riccati solution is ill-conditioned, both runs end at a
+    /// normalized residual of 7e-16 and still differ by 2.3e-9, as much as
+    /// the default engine with 12 and with 14 shifts does (2.2e-9, measured
+    /// 2026-12-20).
+    #[test]
+    fn navier_re300_newton_from_feed0_on_two_ranks() {
+        if !have_mpi() {
+            return;
+        }
+        if !root().join("../shared/data/nse-cylinder-lvl1/re300_A.mtx").exists() {
+            flowlqr::reference::skip_notice(
+                "MUMPS on the NAVIER Re 300 data (solve/tests/distributed.rs): ../shared/data is absent",
+            );
+            return;
+        }
+        let d = tmp("mumps-re300");
+        let tight = ["--newton-tol", "1e-13", "--adi-tol", "1e-13"];
+        let (a, b) = (d.join("default"), d.join("mumps"));
+        let common_args = ["matrices/nse-re300", "--quiet", "--method", "newton"];
+        let (code, err) =
+            common::solve(&[&common_args[..], &tight, &["--out", a.to_str().unwrap()]].concat());
+        assert_eq!(code, 0, "{err}");
+        let (code, err) = mpi_solve(
+            2,
+            &[&common_args[..], &tight, &["--out", b.to_str().unwrap(), "--lu", "mumps"]].concat(),
+            LIMIT,
+        );
+        assert_eq!(code, 0, "{err}");
+        let r = rel(&gain(&b, "control"), &gain(&a, "control"));
+        eprintln!("NAVIER Re 300, Newton-ADI from Feed0, 2 ranks: against the default engine {r:.2e}");
+        assert!(r < 1e-8, "{r:.2e}");
     }
 
     /// The dense reference gain (control K, or filter L as p x n rows: as the
@@ -273,6 +312,49 @@ mod with_mumps {
                 .fold(0.0f64, |m, (x, y)| m.max((x - y).abs()));
             assert!(worst <= 1e-10 * scale, "{f}: {worst:.2e} of {scale:.2e}");
         }
+    }
+
+    /// `solve study` on 2 ranks: each of its solves runs on MUMPS over the 2
+    /// ranks (its own mpirun), and the study's K equals a default study's.
+    #[test]
+    fn a_study_on_two_ranks_solves_on_mumps() {
+        if !have_mpi() {
+            return;
+        }
+        let d = tmp("mumps-study");
+        let file = d.join("study.json");
+        std::fs::write(
+            &file,
+            r#"{"title": "one set", "level": "tiny", "sets": [{"name": "V", "re": 10, "sc": 10}], "lambdas": [1]}"#,
+        )
+        .unwrap();
+        let (a, b) = (d.join("default"), d.join("mumps"));
+        let (code, err) = common::solve(&["study", file.to_str().unwrap(), "--out", a.to_str().unwrap(), "--quiet"]);
+        assert_eq!(code, 0, "{err}");
+        let (code, err) = mpi_solve(
+            2,
+            &["study", file.to_str().unwrap(), "--out", b.to_str().unwrap(), "--quiet", "--lu", "mumps"],
+            LIMIT,
+        );
+        assert_eq!(code, 0, "{err}");
+        let find = |root: &Path| -> PathBuf {
+            let mut todo = vec![root.to_path_buf()];
+            while let Some(p) = todo.pop() {
+                for e in std::fs::read_dir(&p).unwrap().flatten() {
+                    if e.path().is_dir() {
+                        todo.push(e.path());
+                    } else if e.file_name() == "K.mtx" {
+                        return p;
+                    }
+                }
+            }
+            panic!("no K.mtx under {}", root.display())
+        };
+        let (ka, kb) = (find(&a), find(&b));
+        let op = common::json(&kb.join("report.json"))["operator"].as_str().unwrap().to_string();
+        assert!(op.contains("MUMPS") && op.contains("(2 ranks)"), "{op}");
+        let r = rel(&gain(&kb, "control"), &gain(&ka, "control"));
+        assert!(r < 1e-10, "{r:.2e}");
     }
 
     /// A singular shifted matrix (G with a zero column) and a working memory
