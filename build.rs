@@ -24,7 +24,9 @@ mod mumps {
         let mpicc = std::env::var("MPICC").unwrap_or_else(|_| "mpicc".into());
         let run = |args: &[&str]| -> Option<String> {
             let out = Command::new(&mpicc).args(args).output().ok()?;
-            out.status.success().then(|| String::from_utf8_lossy(&out.stdout).into_owned())
+            out.status
+                .success()
+                .then(|| String::from_utf8_lossy(&out.stdout).into_owned())
         };
         let compile = run(&["--showme:compile"]).or_else(|| run(&["-compile-info"]));
         let link = run(&["--showme:link"]).or_else(|| run(&["-link-info"]));

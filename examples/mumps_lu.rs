@@ -21,6 +21,10 @@ fn main() {
         flowlqr::mumps::Role::Worker => return,
         flowlqr::mumps::Role::Host { ranks } => ranks,
     };
+    flowlqr::mumps::configure(flowlqr::mumps::Config {
+        icntl: flowlqr::mumps::icntl_from_env().unwrap(),
+        ..Default::default()
+    });
     let path = std::env::args().nth(1).expect("bundle");
     let mode = std::env::args().nth(2).unwrap_or_else(|| "mumps".into());
     let b = Bundle::load(std::path::Path::new(&path)).unwrap();
@@ -59,8 +63,12 @@ fn main() {
             }
         }
         "mumps" | "mf" => {
-            select_engine(if mode == "mumps" { LuEngine::Mumps } else { LuEngine::Multifrontal })
-                .unwrap();
+            select_engine(if mode == "mumps" {
+                LuEngine::Mumps
+            } else {
+                LuEngine::Multifrontal
+            })
+            .unwrap();
             let pat = ShiftedPattern::new("saddle point", n, &base, &mass).unwrap();
             measure(&pat, -1.0f64, "real", ranks, &mode);
             measure(&pat, c64::new(-1.0, 10.0), "complex", ranks, &mode);
@@ -75,7 +83,8 @@ fn measure<T: Scalar>(pat: &ShiftedPattern, q: T, kind: &str, ranks: usize, mode
     let t = Instant::now();
     let lu = pat.factor(q).unwrap();
     let total = t.elapsed().as_secs_f64();
-    let rhs = |k: usize| Mat::<T>::from_fn(n, k, |i, j| T::from_f64(((i + 3 * j) % 7) as f64 - 3.0));
+    let rhs =
+        |k: usize| Mat::<T>::from_fn(n, k, |i, j| T::from_f64(((i + 3 * j) % 7) as f64 - 3.0));
     let (mut x1, mut x16) = (rhs(1), rhs(16));
     let t = Instant::now();
     lu.solve_in_place(false, x1.as_mut());

@@ -40,9 +40,9 @@ pub mod solve_report;
 pub mod spectrum_report;
 pub mod system;
 
-pub use algebra::{allocated, factor, lowrank, multifrontal, ordering, sparse};
 #[cfg(feature = "mumps")]
 pub use algebra::mumps;
+pub use algebra::{allocated, factor, lowrank, multifrontal, ordering, sparse};
 pub use analysis::{cover, region, simulation, spectrum};
 pub use error::{Error, Result};
 pub use format::{atomic, bundle, mtx};

@@ -48,9 +48,14 @@ fn asks_for_mumps() -> bool {
 /// The number of ranks an MPI launcher started this process among (Open MPI,
 /// MPICH, Slurm), where it tells.
 fn launched_ranks() -> Option<usize> {
-    ["OMPI_COMM_WORLD_SIZE", "PMI_SIZE", "PMIX_SIZE", "MPI_LOCALNRANKS"]
-        .iter()
-        .find_map(|v| std::env::var(v).ok()?.parse().ok())
+    [
+        "OMPI_COMM_WORLD_SIZE",
+        "PMI_SIZE",
+        "PMIX_SIZE",
+        "MPI_LOCALNRANKS",
+    ]
+    .iter()
+    .find_map(|v| std::env::var(v).ok()?.parse().ok())
 }
 
 /// What main does next.
@@ -58,6 +63,7 @@ pub(crate) enum Start {
     /// Run the command (this is rank 0, or there is no MPI).
     Run,
     /// This rank served MUMPS and is done: exit 0.
+    #[cfg_attr(not(feature = "mumps"), allow(dead_code))]
     WorkerDone,
     /// Exit with this code after the message was printed.
     Fail(u8),
@@ -102,8 +108,12 @@ pub(crate) fn start() -> Start {
 pub(crate) fn select(lu: &LuArgs) -> flowlqr::Result<()> {
     use flowlqr::factor::{select_engine, LuEngine};
     let input = |e: String| flowlqr::Error::Input(e);
-    if lu.lu != LuArg::Mumps && (lu.mumps_ooc.is_some() || lu.mumps_workspace.is_some() || lu.mumps_memory.is_some()) {
-        return Err(input("--mumps-ooc, --mumps-workspace and --mumps-memory need --lu mumps".into()));
+    if lu.lu != LuArg::Mumps
+        && (lu.mumps_ooc.is_some() || lu.mumps_workspace.is_some() || lu.mumps_memory.is_some())
+    {
+        return Err(input(
+            "--mumps-ooc, --mumps-workspace and --mumps-memory need --lu mumps".into(),
+        ));
     }
     match lu.lu {
         LuArg::Multifrontal => select_engine(LuEngine::Multifrontal).map_err(input),
@@ -138,6 +148,7 @@ pub(crate) fn select(lu: &LuArgs) -> flowlqr::Result<()> {
                     ooc_dir,
                     workspace_percent: lu.mumps_workspace,
                     memory_mb: lu.mumps_memory,
+                    icntl: flowlqr::mumps::icntl_from_env().map_err(input)?,
                 });
             }
             select_engine(LuEngine::Mumps).map_err(input)

@@ -559,7 +559,11 @@ impl Launch {
         args.extend(self.solve_args.iter().cloned());
         match &self.mpi {
             Some((mpirun, ranks)) => {
-                let mut a = vec!["-n".to_string(), ranks.to_string(), solve.display().to_string()];
+                let mut a = vec![
+                    "-n".to_string(),
+                    ranks.to_string(),
+                    solve.display().to_string(),
+                ];
                 a.extend(args);
                 Job {
                     prog: mpirun.clone(),
@@ -581,9 +585,17 @@ fn launcher_variables() -> Vec<String> {
     std::env::vars()
         .map(|(k, _)| k)
         .filter(|k| {
-            ["OMPI_", "PMIX_", "PMI_", "OPAL_", "HYDRA_", "MPI_LOCALNRANKS", "MPI_LOCALRANKID"]
-                .iter()
-                .any(|p| k.starts_with(p))
+            [
+                "OMPI_",
+                "PMIX_",
+                "PMI_",
+                "OPAL_",
+                "HYDRA_",
+                "MPI_LOCALNRANKS",
+                "MPI_LOCALRANKID",
+            ]
+            .iter()
+            .any(|p| k.starts_with(p))
                 && !k.starts_with("OMPI_ALLOW_RUN_AS_ROOT")
         })
         .collect()
@@ -763,9 +775,10 @@ fn run_all(
     let solve =
         std::env::current_exe().map_err(|e| Error::Input(format!("cannot locate solve: {e}")))?;
     let job = |bundle: &str, dir: &Path, lambdas: &str, tol: f64| {
-        runner
-            .launch
-            .solve_job(&solve, study.solve_call(&at.bundle(bundle), dir, lambdas, tol))
+        runner.launch.solve_job(
+            &solve,
+            study.solve_call(&at.bundle(bundle), dir, lambdas, tol),
+        )
     };
     let lam_list = study
         .lambdas

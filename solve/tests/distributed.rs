@@ -60,7 +60,12 @@ fn mpi_solve(ranks: usize, args: &[&str], limit: Duration) -> (i32, String) {
         if let Some(status) = child.try_wait().unwrap() {
             let mut err = String::new();
             use std::io::Read;
-            child.stderr.take().unwrap().read_to_string(&mut err).unwrap();
+            child
+                .stderr
+                .take()
+                .unwrap()
+                .read_to_string(&mut err)
+                .unwrap();
             return (status.code().unwrap_or(-1), err);
         }
         if t.elapsed() > limit {
@@ -119,7 +124,11 @@ mod with_mumps {
 
     /// The gain a run wrote.
     fn gain(dir: &Path, equation: &str) -> faer::Mat<f64> {
-        read_dense(&dir.join(if equation == "control" { "K.mtx" } else { "L.mtx" }))
+        read_dense(&dir.join(if equation == "control" {
+            "K.mtx"
+        } else {
+            "L.mtx"
+        }))
     }
 
     /// K (control and filter, RADI and Newton-ADI) on MUMPS with 1, 2, 3
@@ -139,7 +148,14 @@ mod with_mumps {
                     let tight: &[&str] = if method == "radi" {
                         &["--residual-tol", "1e-13"]
                     } else {
-                        &["--newton-tol", "1e-13", "--adi-tol", "1e-13", "--residual-tol", "1e-13"]
+                        &[
+                            "--newton-tol",
+                            "1e-13",
+                            "--adi-tol",
+                            "1e-13",
+                            "--residual-tol",
+                            "1e-13",
+                        ]
                     };
                     let tag = format!("{}-{equation}-{method}", bundle.replace('/', "_"));
                     let base = d.join(format!("{tag}-default"));
@@ -179,7 +195,10 @@ mod with_mumps {
                         eprintln!(
                             "{tag}, {ranks} rank(s): against the default engine {to_default:.2e}, against dense {to_dense:.2e}"
                         );
-                        assert!(to_default < 1e-10, "{tag} on {ranks} ranks: {to_default:.2e}");
+                        assert!(
+                            to_default < 1e-10,
+                            "{tag} on {ranks} ranks: {to_default:.2e}"
+                        );
                         assert!(to_dense < 1e-8, "{tag} on {ranks} ranks: {to_dense:.2e}");
                         let r = common::json(&out.join("report.json"));
                         let op = r["operator"].as_str().unwrap();
@@ -206,7 +225,10 @@ mod with_mumps {
         if !have_mpi() {
             return;
         }
-        if !root().join("../shared/data/nse-cylinder-lvl1/re300_A.mtx").exists() {
+        if !root()
+            .join("../shared/data/nse-cylinder-lvl1/re300_A.mtx")
+            .exists()
+        {
             flowlqr::reference::skip_notice(
                 "MUMPS on the NAVIER Re 300 data (solve/tests/distributed.rs): ../shared/data is absent",
             );
@@ -221,12 +243,19 @@ mod with_mumps {
         assert_eq!(code, 0, "{err}");
         let (code, err) = mpi_solve(
             2,
-            &[&common_args[..], &tight, &["--out", b.to_str().unwrap(), "--lu", "mumps"]].concat(),
+            &[
+                &common_args[..],
+                &tight,
+                &["--out", b.to_str().unwrap(), "--lu", "mumps"],
+            ]
+            .concat(),
             LIMIT,
         );
         assert_eq!(code, 0, "{err}");
         let r = rel(&gain(&b, "control"), &gain(&a, "control"));
-        eprintln!("NAVIER Re 300, Newton-ADI from Feed0, 2 ranks: against the default engine {r:.2e}");
+        eprintln!(
+            "NAVIER Re 300, Newton-ADI from Feed0, 2 ranks: against the default engine {r:.2e}"
+        );
         assert!(r < 1e-8, "{r:.2e}");
     }
 
@@ -271,10 +300,21 @@ mod with_mumps {
         };
         let (a, b) = (d.join("s-default"), d.join("s-mumps"));
         let (a_s, b_s) = (a.to_str().unwrap(), b.to_str().unwrap());
-        let args = ["spectrum", "matrices/reactor-tiny", "--k", k, "--count", "6"];
+        let args = [
+            "spectrum",
+            "matrices/reactor-tiny",
+            "--k",
+            k,
+            "--count",
+            "6",
+        ];
         let (code, err) = common::solve(&[&args[..], &["--out", a_s]].concat());
         assert!(code == 0, "{err}");
-        let (code, err) = mpi_solve(2, &[&args[..], &["--out", b_s, "--lu", "mumps"]].concat(), LIMIT);
+        let (code, err) = mpi_solve(
+            2,
+            &[&args[..], &["--out", b_s, "--lu", "mumps"]].concat(),
+            LIMIT,
+        );
         assert!(code == 0, "{err}");
         let (ea, eb) = (eig(&a), eig(&b));
         assert!(ea.len() >= 6 && ea.len() == eb.len(), "{ea:?} {eb:?}");
@@ -287,10 +327,22 @@ mod with_mumps {
         }
         let (a, b) = (d.join("t-default"), d.join("t-mumps"));
         let (a_s, b_s) = (a.to_str().unwrap(), b.to_str().unwrap());
-        let args = ["simulate", "matrices/reactor-tiny", "--k", k, "--t-end", "2", "--quiet"];
+        let args = [
+            "simulate",
+            "matrices/reactor-tiny",
+            "--k",
+            k,
+            "--t-end",
+            "2",
+            "--quiet",
+        ];
         let (code, err) = common::solve(&[&args[..], &["--out", a_s]].concat());
         assert!(code == 0, "{err}");
-        let (code, err) = mpi_solve(2, &[&args[..], &["--out", b_s, "--lu", "mumps"]].concat(), LIMIT);
+        let (code, err) = mpi_solve(
+            2,
+            &[&args[..], &["--out", b_s, "--lu", "mumps"]].concat(),
+            LIMIT,
+        );
         assert!(code == 0, "{err}");
         for f in ["open.csv", "closed.csv"] {
             let read = |p: PathBuf| -> Vec<Vec<f64>> {
@@ -329,11 +381,25 @@ mod with_mumps {
         )
         .unwrap();
         let (a, b) = (d.join("default"), d.join("mumps"));
-        let (code, err) = common::solve(&["study", file.to_str().unwrap(), "--out", a.to_str().unwrap(), "--quiet"]);
+        let (code, err) = common::solve(&[
+            "study",
+            file.to_str().unwrap(),
+            "--out",
+            a.to_str().unwrap(),
+            "--quiet",
+        ]);
         assert_eq!(code, 0, "{err}");
         let (code, err) = mpi_solve(
             2,
-            &["study", file.to_str().unwrap(), "--out", b.to_str().unwrap(), "--quiet", "--lu", "mumps"],
+            &[
+                "study",
+                file.to_str().unwrap(),
+                "--out",
+                b.to_str().unwrap(),
+                "--quiet",
+                "--lu",
+                "mumps",
+            ],
             LIMIT,
         );
         assert_eq!(code, 0, "{err}");
@@ -351,10 +417,56 @@ mod with_mumps {
             panic!("no K.mtx under {}", root.display())
         };
         let (ka, kb) = (find(&a), find(&b));
-        let op = common::json(&kb.join("report.json"))["operator"].as_str().unwrap().to_string();
+        let op = common::json(&kb.join("report.json"))["operator"]
+            .as_str()
+            .unwrap()
+            .to_string();
         assert!(op.contains("MUMPS") && op.contains("(2 ranks)"), "{op}");
         let r = rel(&gain(&kb, "control"), &gain(&ka, "control"));
         assert!(r < 1e-10, "{r:.2e}");
+    }
+
+    /// Out-of-core factors (`--mumps-ooc DIR`) give the same K, and MUMPS
+    /// removes its files when the run ends.
+    #[test]
+    fn out_of_core_factors_give_the_same_gain() {
+        if !have_mpi() {
+            return;
+        }
+        let d = tmp("mumps-ooc");
+        let (a, b, ooc) = (d.join("in-core"), d.join("ooc"), d.join("factors"));
+        let args = ["matrices/reactor-tiny", "--quiet", "--lu", "mumps", "--out"];
+        let (code, err) = mpi_solve(2, &[&args[..], &[a.to_str().unwrap()]].concat(), LIMIT);
+        assert_eq!(code, 0, "{err}");
+        let (code, err) = mpi_solve(
+            2,
+            &[
+                &args[..],
+                &[b.to_str().unwrap(), "--mumps-ooc", ooc.to_str().unwrap()],
+            ]
+            .concat(),
+            LIMIT,
+        );
+        assert_eq!(code, 0, "{err}");
+        let r = rel(&gain(&b, "control"), &gain(&a, "control"));
+        assert!(r < 1e-12, "{r:.2e}");
+        assert!(ooc.is_dir());
+        assert_eq!(
+            std::fs::read_dir(&ooc).unwrap().count(),
+            0,
+            "files left in {}",
+            ooc.display()
+        );
+        // the MUMPS options without --lu mumps are refused
+        let (code, err) = common::solve(&[
+            "matrices/reactor-tiny",
+            "--out",
+            d.join("x").to_str().unwrap(),
+            "--mumps-ooc",
+            ooc.to_str().unwrap(),
+        ]);
+        assert_eq!(code, 2, "{err}");
+        assert!(err.contains("need --lu mumps"), "{err}");
     }
 
     /// A singular shifted matrix (G with a zero column) and a working memory
@@ -377,7 +489,14 @@ mod with_mumps {
         let out = d.join("k1");
         let (code, err) = mpi_solve(
             2,
-            &[bad.to_str().unwrap(), "--quiet", "--out", out.to_str().unwrap(), "--lu", "mumps"],
+            &[
+                bad.to_str().unwrap(),
+                "--quiet",
+                "--out",
+                out.to_str().unwrap(),
+                "--lu",
+                "mumps",
+            ],
             LIMIT,
         );
         let line = err.lines().find(|l| l.starts_with("error:")).unwrap_or("");
@@ -403,7 +522,10 @@ mod with_mumps {
         );
         let line = err.lines().find(|l| l.starts_with("error:")).unwrap_or("");
         assert_eq!(code, 1, "{err}");
-        assert!(line.contains("--mumps-memory") && line.contains("MB"), "{err}");
+        assert!(
+            line.contains("--mumps-memory") && line.contains("MB"),
+            "{err}"
+        );
         assert!(line.contains("saddle point"), "{err}");
         assert!(!out.join("K.mtx").exists());
     }
@@ -440,12 +562,21 @@ mod with_mumps {
             if let Some(p) = find_rank(child.id(), 1) {
                 break p;
             }
-            assert!(t.elapsed() < Duration::from_secs(60), "rank 1 never started");
+            assert!(
+                t.elapsed() < Duration::from_secs(60),
+                "rank 1 never started"
+            );
             std::thread::sleep(Duration::from_millis(100));
         };
         std::thread::sleep(Duration::from_secs(3));
-        assert!(child.try_wait().unwrap().is_none(), "the run ended before the kill");
-        Command::new("kill").args(["-9", &victim.to_string()]).status().unwrap();
+        assert!(
+            child.try_wait().unwrap().is_none(),
+            "the run ended before the kill"
+        );
+        Command::new("kill")
+            .args(["-9", &victim.to_string()])
+            .status()
+            .unwrap();
         let t = Instant::now();
         let status = loop {
             if let Some(s) = child.try_wait().unwrap() {
@@ -459,9 +590,19 @@ mod with_mumps {
         };
         let mut err = String::new();
         use std::io::Read;
-        child.stderr.take().unwrap().read_to_string(&mut err).unwrap();
+        child
+            .stderr
+            .take()
+            .unwrap()
+            .read_to_string(&mut err)
+            .unwrap();
         assert!(!status.success(), "{err}");
-        assert!(err.to_lowercase().contains("signal") || err.contains("killed") || err.contains("exited"), "{err}");
+        assert!(
+            err.to_lowercase().contains("signal")
+                || err.contains("killed")
+                || err.contains("exited"),
+            "{err}"
+        );
         assert!(!out.join("K.mtx").exists());
     }
 
@@ -472,7 +613,10 @@ mod with_mumps {
         let mut todo = vec![parent];
         while let Some(p) = todo.pop() {
             let children = std::fs::read_to_string(format!("/proc/{p}/task/{p}/children")).ok()?;
-            for c in children.split_whitespace().filter_map(|c| c.parse::<u32>().ok()) {
+            for c in children
+                .split_whitespace()
+                .filter_map(|c| c.parse::<u32>().ok())
+            {
                 if let Ok(env) = std::fs::read(format!("/proc/{c}/environ")) {
                     if env.split(|&b| b == 0).any(|v| v == want.as_bytes()) {
                         return Some(c);
@@ -495,7 +639,12 @@ mod with_mumps {
         let out = d.join("k");
         let (code, err) = mpi_solve(
             2,
-            &["matrices/reactor-tiny", "--quiet", "--out", out.to_str().unwrap()],
+            &[
+                "matrices/reactor-tiny",
+                "--quiet",
+                "--out",
+                out.to_str().unwrap(),
+            ],
             LIMIT,
         );
         assert_eq!(code, 2, "{err}");

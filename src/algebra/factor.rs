@@ -263,7 +263,10 @@ impl ShiftedPattern {
         crate::machine::allocated::warm_thread();
         let held_before = crate::machine::allocated::thread_net();
         let failed = |e: String| {
-            if matches!(self.symbolic, Symbolic::Faer(_) | Symbolic::Supernodal { .. } | Symbolic::Multifrontal { .. }) {
+            if matches!(
+                self.symbolic,
+                Symbolic::Faer(_) | Symbolic::Supernodal { .. } | Symbolic::Multifrontal { .. }
+            ) {
                 Error::Numerical(format!(
                     "{}: LU factorization failed (singular matrix?): {e}",
                     self.name

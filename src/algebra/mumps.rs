@@ -38,8 +38,13 @@ extern "C" {
     fn flq_new(id: c_int, complex: c_int) -> c_int;
     fn flq_free(id: c_int);
     fn flq_get_control(id: c_int, icntl: *mut c_int, cntl: *mut f64);
-    fn flq_job(id: c_int, job: c_int, icntl: *const c_int, cntl: *const f64, ooc: *const c_char)
-        -> c_int;
+    fn flq_job(
+        id: c_int,
+        job: c_int,
+        icntl: *const c_int,
+        cntl: *const f64,
+        ooc: *const c_char,
+    ) -> c_int;
     fn flq_set_matrix(
         id: c_int,
         n: c_int,
@@ -78,6 +83,38 @@ pub struct Config {
     /// At most this many MB (10^6 bytes) of working memory per rank
     /// (`ICNTL(23)`; MUMPS's own estimate where `None`).
     pub memory_mb: Option<i32>,
+    /// Further MUMPS controls `(i, value)`: `ICNTL(i) = value`, applied last
+    /// (`FLOWLQR_MUMPS_ICNTL="7=5,14=40"`, see [`icntl_from_env`]).
+    pub icntl: Vec<(usize, i32)>,
+}
+
+/// The controls of `FLOWLQR_MUMPS_ICNTL` (`i=value` pairs separated by
+/// commas, `1 <= i <= 60`), for experiments with MUMPS's own options (its
+/// ordering `ICNTL(7)`, the analysis `ICNTL(28)`, ...). Those that steer
+/// MUMPS's input and output (`ICNTL(5)`, `(18)`, `(20)`, `(21)`) and its
+/// printing (`(1)`-`(4)`) are refused.
+pub fn icntl_from_env() -> Result<Vec<(usize, i32)>, String> {
+    let Ok(s) = std::env::var("FLOWLQR_MUMPS_ICNTL") else {
+        return Ok(Vec::new());
+    };
+    s.split(',')
+        .filter(|p| !p.trim().is_empty())
+        .map(|p| {
+            let bad = || format!("FLOWLQR_MUMPS_ICNTL: cannot read '{p}' (i=value, 1 <= i <= 60)");
+            let (i, v) = p.split_once('=').ok_or_else(bad)?;
+            let i: usize = i.trim().parse().map_err(|_| bad())?;
+            let v: i32 = v.trim().parse().map_err(|_| bad())?;
+            if !(1..=60).contains(&i) {
+                return Err(bad());
+            }
+            if matches!(i, 1..=5 | 18 | 20 | 21) {
+                return Err(format!(
+                    "FLOWLQR_MUMPS_ICNTL: ICNTL({i}) is set by flowlqr (input, output and printing)"
+                ));
+            }
+            Ok((i, v))
+        })
+        .collect()
 }
 
 /// How often a factorization whose workspace was too small is retried
@@ -283,9 +320,9 @@ impl Status {
             -11 | -12 => "internal workspace for the solve too small".into(),
             -16 => format!("N is out of range (INFOG(2) = {info2})"),
             -22 => "an array given to MUMPS was not associated (a bug: please report it)".into(),
-            -36 | -37 | -38 | -39 => format!("no factors kept in this MUMPS instance (INFOG(1) = {code})"),
+            -39..=-36 => format!("no factors kept in this MUMPS instance (INFOG(1) = {code})"),
             -90 | -91 => "out-of-core: a file of the factors could not be opened or written in --mumps-ooc DIR".into(),
-            _ if code <= -40 && code >= -60 => format!("MUMPS error {code} (INFOG(2) = {info2}) in its ordering or analysis (see the MUMPS users' guide, section 'Error diagnostics')"),
+            _ if (-60..=-40).contains(&code) => format!("MUMPS error {code} (INFOG(2) = {info2}) in its ordering or analysis (see the MUMPS users' guide, section 'Error diagnostics')"),
             _ => format!("MUMPS error {code} (INFOG(2) = {info2}; see the MUMPS users' guide, section 'Error diagnostics')"),
         };
         format!("MUMPS {step}: {what}")
@@ -317,7 +354,10 @@ impl Ids {
 impl<T: Scalar> Drop for Lu<T> {
     fn drop(&mut self) {
         if let Ok(s) = session() {
-            s.calls.lock().unwrap_or_else(|e| e.into_inner()).release(&self.inst);
+            s.calls
+                .lock()
+                .unwrap_or_else(|e| e.into_inner())
+                .release(&self.inst);
         }
     }
 }
@@ -363,6 +403,9 @@ fn controls(id: c_int, config: &Config) -> ([c_int; 60], [f64; 15]) {
     if config.ooc_dir.is_some() {
         icntl[21] = 1; // ICNTL(22): out-of-core
     }
+    for &(i, v) in &config.icntl {
+        icntl[i - 1] = v;
+    }
     (icntl, cntl)
 }
 
@@ -384,7 +427,10 @@ impl Pattern {
     pub fn new(a: &Csc) -> Result<Pattern, String> {
         session()?;
         if a.nrows > c_int::MAX as usize {
-            return Err(format!("n = {} is too large for MUMPS's 32-bit integers", a.nrows));
+            return Err(format!(
+                "n = {} is too large for MUMPS's 32-bit integers",
+                a.nrows
+            ));
         }
         let (mut irn, mut jcn) = (Vec::with_capacity(a.nnz()), Vec::with_capacity(a.nnz()));
         for j in 0..a.ncols {
@@ -452,7 +498,8 @@ impl Pattern {
                 coords.0.as_ptr() as *mut c_int,
                 coords.1.as_ptr() as *mut c_int,
                 vals.as_mut_ptr() as *mut f64,
-                perm.as_mut().map_or(std::ptr::null_mut(), |p| p.as_mut_ptr()),
+                perm.as_mut()
+                    .map_or(std::ptr::null_mut(), |p| p.as_mut_ptr()),
             );
         }
         let t = std::time::Instant::now();
