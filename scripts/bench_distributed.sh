@@ -11,7 +11,7 @@
 # Needs a build with --features mumps and MPI (docs/distributed.md).
 # Usage: scripts/bench_distributed.sh [LEVEL ...]   (reactor levels; default paper fine finer)
 #   WHOLE="paper fine"   levels whose whole default solve is run on each engine
-#   LEVEL3D=coarse       the built-in 3-D channel's level (Re 100); LEVEL3D= skips it
+#   LEVEL3D="coarse"     the built-in 3-D channel's levels (Re 100); LEVEL3D= skips them
 set -euo pipefail
 cd "$(dirname "$0")/.."
 command -v mpirun > /dev/null || { echo "NOTICE: needs MPI's mpirun (apt-get install openmpi-bin libopenmpi-dev libmumps-dev)"; exit 0; }
@@ -29,10 +29,10 @@ for l in "${levels[@]}"; do
   [ -f "$tmp/reactor-$l/problem.json" ] || target/release/assemble --level "$l" --out "$tmp/reactor-$l" --quiet
   bundles+=("reactor-$l")
 done
-if [ -n "$level3d" ]; then
-  [ -f "$tmp/cyl3d-$level3d/problem.json" ] || target/release/assemble --geometry cylinder3d --level "$level3d" --re 100 --out "$tmp/cyl3d-$level3d" --quiet
-  bundles+=("cyl3d-$level3d")
-fi
+for l in $level3d; do
+  [ -f "$tmp/cyl3d-$l/problem.json" ] || target/release/assemble --geometry cylinder3d --level "$l" --re 100 --out "$tmp/cyl3d-$l" --quiet
+  bundles+=("cyl3d-$l")
+done
 echo "Measured $(date -u +%F) on commit $(git rev-parse --short HEAD) (\`scripts/bench_distributed.sh\`, one run each; MB = 10^6 bytes):"
 echo
 echo "| bundle | n | shift | engine | ranks | factor s | solve 1 col s | solve 16 col s | factor MB per rank |"
@@ -82,15 +82,15 @@ print(f"| {b} | {eng} | {r} | {s['total']:.1f} | {s['factorizations']:.1f} | {s[
 PY
   done
 done
-if [ -n "$level3d" ]; then
+for l in $level3d; do
   echo
-  echo "MUMPS's estimates from its analysis alone (no factorization), cyl3d-$level3d, the saddle point at q = -1:"
+  echo "MUMPS's estimates from its analysis alone (no factorization), cyl3d-$l, the saddle point at q = -1:"
   echo
   echo "| ranks | real: factor MB per rank (max) | real: all ranks | complex: per rank | complex: all ranks | per rank / one rank's |"
   echo "| ---: | ---: | ---: | ---: | ---: | ---: |"
   one=""
   for r in 1 2 4 8 16; do
-    mapfile -t out < <(mpirun -n $r $ex "$tmp/cyl3d-$level3d" analysis | grep "^estimate")
+    mapfile -t out < <(mpirun -n $r $ex "$tmp/cyl3d-$l" analysis | grep "^estimate")
     line=$(python3 - "$r" "${out[@]}" <<'PY'
 import sys
 r = sys.argv[1]; re_, co = sys.argv[2].split(), sys.argv[3].split()
@@ -101,4 +101,4 @@ PY
     [ -z "$one" ] && one=$2
     python3 -c "import sys; r,a,b,c,d,o=sys.argv[1:7]; print(f'| {r} | {float(a):.0f} | {float(b):.0f} | {float(c):.0f} | {float(d):.0f} | {float(a)/float(o):.2f} |')" "$@" "$one"
   done
-fi
+done
