@@ -28,6 +28,7 @@
 
 pub mod algebra;
 pub mod analysis;
+pub mod controller;
 pub mod error;
 pub mod format;
 pub mod machine;

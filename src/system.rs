@@ -423,6 +423,34 @@ pub fn solve_bundle_many(
     )
 }
 
+/// Solve one equation of `b` (`opts.equation`, weight `opts.lambda`) on an
+/// operator already built, as [`solve_bundle_many`] does for one λ: `solve
+/// controller` solves the control and the filter equation on one operator,
+/// so that the shifted factorizations serve both (the filter's solves are
+/// the transposed ones).
+pub fn solve_on<O: Operator>(
+    op: &O,
+    b: &Bundle,
+    k0: Option<&Mat<f64>>,
+    opts: &NewtonOptions,
+    start: &StartOptions,
+    events: &mut dyn FnMut(Event<'_>),
+) -> Result<SolveOutcome> {
+    let (bq, cq) = gain_blocks(b, opts.equation);
+    let lambdas = [opts.lambda];
+    let run = Run {
+        bq: &bq,
+        cq: &cq,
+        k0,
+        opts,
+        start,
+        lambdas: &lambdas,
+        open_region: std::sync::OnceLock::new(),
+    };
+    let mut outs = run.all(op, 0.0, &mut |_| {}, events)?;
+    Ok(outs.remove(0))
+}
+
 /// `(Bq, Cq)` of an equation: `(B, C^T)` for control, `(C^T, B)` for the
 /// filter (eq. 2.12).
 pub fn gain_blocks(b: &Bundle, equation: Equation) -> (Mat<f64>, Mat<f64>) {

@@ -20,6 +20,7 @@ use std::path::{Path, PathBuf};
 use std::process::ExitCode;
 use std::time::Instant;
 
+mod controller_cmd;
 mod distributed;
 mod simulate_cmd;
 mod spectrum_cmd;
@@ -60,7 +61,7 @@ enum RadiShiftsArg {
 }
 
 #[derive(Clone, Copy, Debug, ValueEnum)]
-enum InitialArg {
+pub(crate) enum InitialArg {
     /// Start from zero; where that fails (an unstable open loop), from the Bernoulli feedback that mirrors the unstable eigenvalues found (for Newton-ADI, a RADI feedback where that is not enough)
     Bernoulli,
     /// Start from zero; refuse an unstable open loop
@@ -183,6 +184,8 @@ enum Command {
     Study(StudyCli),
     /// Rightmost finite eigenvalues of a bundle's pencil on the hidden manifold (open loop, or closed loop with --k)
     Spectrum(spectrum_cmd::SpectrumCli),
+    /// The LQG compensator from measurements: both Riccati equations, the LQG characteristic values and the reduced controller by LQG balanced truncation (Ak.mtx, Bk.mtx, Ck.mtx, K.mtx, L.mtx, controller.json), with the verdict of plant + controller
+    Controller(controller_cmd::ControllerCli),
     /// The linearized system in time (Crank-Nicolson on the index-2 DAE), open loop and with --k closed loop: open.csv, closed.csv, simulation.json, simulation.svg
     Simulate(simulate_cmd::SimulateCli),
 }
@@ -1033,6 +1036,7 @@ fn run_main() -> ExitCode {
         ),
         Some(Command::Spectrum(s)) => spectrum_cmd::run(s),
         Some(Command::Simulate(s)) => simulate_cmd::run(s),
+        Some(Command::Controller(c)) => controller_cmd::run(c),
         None => run(&top.solve),
     };
     match res {
