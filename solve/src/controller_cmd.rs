@@ -44,8 +44,11 @@ pub(crate) struct ControllerCli {
     #[arg(long, default_value_t = 1.0)]
     noise: f64,
     /// Newton stops when ||K_m - K_{m-1}||_F / ||K_m||_F < T (both equations)
-    #[arg(long, default_value_t = 1e-10)]
+    #[arg(long, default_value_t = 1e-8)]
     newton_tol: f64,
+    /// Newton also stops when the normalized Riccati residual is below T (both equations)
+    #[arg(long, default_value_t = 1e-11)]
+    residual_tol: f64,
     /// ADI stops when its residual, relative to the initial one, is below T (every Newton step: the factors are those of the last step)
     #[arg(long, default_value_t = 1e-11)]
     adi_tol: f64,
@@ -91,7 +94,11 @@ pub(crate) fn run(cli: &ControllerCli) -> Result<i32> {
     let b = Bundle::load(&cli.bundle)?;
     if !cli.quiet {
         flowlqr::say_raw!("{}", b.summary());
-        flowlqr::say!("controller: the control equation (λ = {}), then the filter equation (W = {})", cli.lambda, cli.noise);
+        flowlqr::say!(
+            "controller: the control equation (λ = {}), then the filter equation (W = {})",
+            cli.lambda,
+            cli.noise
+        );
     }
     let quiet = cli.quiet;
     let out = design(&b, &opts, &mut |e| {
@@ -129,7 +136,11 @@ pub(crate) fn run(cli: &ControllerCli) -> Result<i32> {
             out.filter.result.why
         );
     }
-    Ok(if converged && verdict != Some(false) { 0 } else { 1 })
+    Ok(if converged && verdict != Some(false) {
+        0
+    } else {
+        1
+    })
 }
 
 fn options(cli: &ControllerCli) -> Result<ControllerOptions> {
@@ -138,13 +149,16 @@ fn options(cli: &ControllerCli) -> Result<ControllerOptions> {
         if v > 0.0 && v.is_finite() {
             Ok(())
         } else {
-            Err(Error::Input(format!("--{name} must be a positive number, got {v}")))
+            Err(Error::Input(format!(
+                "--{name} must be a positive number, got {v}"
+            )))
         }
     };
     positive(cli.lambda, "lambda")?;
     positive(cli.noise, "noise")?;
     positive(cli.newton_tol, "newton-tol")?;
     positive(cli.adi_tol, "adi-tol")?;
+    positive(cli.residual_tol, "residual-tol")?;
     let order = match (cli.order, cli.tol) {
         (Some(0), _) => return Err(Error::Input("--order must be at least 1".into())),
         (Some(r), _) => Order::Fixed(r),
@@ -155,12 +169,17 @@ fn options(cli: &ControllerCli) -> Result<ControllerOptions> {
     let base = NewtonOptions::default();
     let shifts = match base.shifts.clone() {
         ShiftSource::Penzl { l0, .. } if cli.num_shifts == l0 => base.shifts.clone(),
-        ShiftSource::Penzl { kp, km, .. } => ShiftSource::Penzl { l0: cli.num_shifts, kp, km },
+        ShiftSource::Penzl { kp, km, .. } => ShiftSource::Penzl {
+            l0: cli.num_shifts,
+            kp,
+            km,
+        },
         s => s,
     };
     Ok(ControllerOptions {
         riccati: NewtonOptions {
             newton_tol: cli.newton_tol,
+            residual_tol: Some(cli.residual_tol),
             adi_tol: cli.adi_tol,
             max_newton: cli.max_newton,
             max_adi: cli.max_adi,
@@ -196,21 +215,40 @@ fn summary(o: &SolveOutcome) -> Value {
         "final_residual": r.steps.last().map(|s| s.residual),
         "solution_rank": r.z.as_ref().map(|z| z.ncols()),
         "closed_loop_stable": o.spectra.closed_loop_stable,
+        "initial": o.initial,
         "seconds": o.seconds,
     })
 }
 
-fn write_outputs(cli: &ControllerCli, b: &Bundle, out: &ControllerOutcome, total: f64) -> Result<()> {
+fn write_outputs(
+    cli: &ControllerCli,
+    b: &Bundle,
+    out: &ControllerOutcome,
+    total: f64,
+) -> Result<()> {
     let dir = &cli.out;
     atomic::create_dir(dir)?;
     let r = &out.reduced;
-    let comment = |what: &str| format!("{what} of the reduced LQG controller, order {} (solve controller)", r.order);
+    let comment = |what: &str| {
+        format!(
+            "{what} of the reduced LQG controller, order {} (solve controller)",
+            r.order
+        )
+    };
     mtx::write_dense(&dir.join("Ak.mtx"), r.ak.as_ref(), &comment("Ak"))?;
     mtx::write_dense(&dir.join("Bk.mtx"), r.bk.as_ref(), &comment("Bk"))?;
     mtx::write_dense(&dir.join("Ck.mtx"), r.ck.as_ref(), &comment("Ck"))?;
-    mtx::write_dense(&dir.join("K.mtx"), out.control.result.k.as_ref(), "full-order LQR gain K (m x n), u = -K x")?;
+    mtx::write_dense(
+        &dir.join("K.mtx"),
+        out.control.result.k.as_ref(),
+        "full-order LQR gain K (m x n), u = -K x",
+    )?;
     let l = out.filter.result.k.transpose().to_owned();
-    mtx::write_dense(&dir.join("L.mtx"), l.as_ref(), "full-order filter gain L (n x p)")?;
+    mtx::write_dense(
+        &dir.join("L.mtx"),
+        l.as_ref(),
+        "full-order filter gain L (n x p)",
+    )?;
     let sp = &out.closed_loop;
     let mut rightmost = sp.clone();
     rightmost.truncate(10);
@@ -241,6 +279,7 @@ fn write_outputs(cli: &ControllerCli, b: &Bundle, out: &ControllerOutcome, total
             "order": cli.order,
             "tol": cli.tol.or(cli.order.is_none().then_some(flowlqr::controller::design::DEFAULT_TOL)),
             "newton_tol": cli.newton_tol,
+            "residual_tol": cli.residual_tol,
             "adi_tol": cli.adi_tol,
             "num_shifts": cli.num_shifts,
         },
@@ -261,11 +300,23 @@ fn write_outputs(cli: &ControllerCli, b: &Bundle, out: &ControllerOutcome, total
     atomic::write_bytes(&dir.join("controller.json"), text.as_bytes())?;
     let kept = Series {
         label: format!("kept (order {})", r.order),
-        points: r.sigma.iter().take(r.order).enumerate().map(|(i, &v)| ((i + 1) as f64, v)).collect(),
+        points: r
+            .sigma
+            .iter()
+            .take(r.order)
+            .enumerate()
+            .map(|(i, &v)| ((i + 1) as f64, v))
+            .collect(),
     };
     let dropped = Series {
         label: "truncated".into(),
-        points: r.sigma.iter().enumerate().skip(r.order).map(|(i, &v)| ((i + 1) as f64, v)).collect(),
+        points: r
+            .sigma
+            .iter()
+            .enumerate()
+            .skip(r.order)
+            .map(|(i, &v)| ((i + 1) as f64, v))
+            .collect(),
     };
     let fig = log_figure(
         &format!("LQG characteristic values, {}", b.dir.display()),

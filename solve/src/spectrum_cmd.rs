@@ -26,6 +26,9 @@ pub(crate) struct SpectrumCli {
     /// Feedback: K ((m+mc) x n) for control, L (n x p, or p x n) for the filter; without it the open loop
     #[arg(long)]
     k: Option<PathBuf>,
+    /// A dynamic controller's directory (Ak.mtx, Bk.mtx, Ck.mtx, as `solve controller` writes it): the spectrum of plant + controller
+    #[arg(long, conflicts_with_all = ["k", "equation"])]
+    controller: Option<PathBuf>,
     /// Which closed loop: A - B K (control) or A - L C (filter)
     #[arg(long, value_enum, default_value_t = Eq::Control)]
     equation: Eq,
@@ -85,12 +88,22 @@ pub(crate) fn run(cli: &SpectrumCli) -> Result<i32> {
             s.n() - s.np
         );
     }
-    let (full, stats) = bundle_spectrum(&b, k.as_ref(), equation, &opts, budget)?;
+    let (full, stats) = match &cli.controller {
+        Some(dir) => {
+            let files = flowlqr::controller::files::ControllerFiles::load(dir, s.inputs(), s.p)?;
+            flowlqr::controller::design::bundle_controller_spectrum(&b, &files, &opts, budget)?
+        }
+        None => bundle_spectrum(&b, k.as_ref(), equation, &opts, budget)?,
+    };
     let verdict = full.verdict;
     let unstable = full.describe_unstable();
     let mut sp = full.clone();
     sp.truncate(cli.count);
     let what = match (&cli.k, equation) {
+        _ if cli.controller.is_some() => format!(
+            "plant + controller {}",
+            cli.controller.as_ref().unwrap().display()
+        ),
         (None, _) => "open loop".to_string(),
         (Some(f), Equation::Control) => format!("A - B K, K = {}", f.display()),
         (Some(f), Equation::Filter) => format!("A - L C, L = {}", f.display()),

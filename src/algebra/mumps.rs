@@ -394,12 +394,12 @@ fn controls(id: c_int, config: &Config) -> ([c_int; 60], [f64; 15]) {
     icntl[17] = 0; // ICNTL(18): centralized matrix on the host
     icntl[19] = 0; // ICNTL(20): dense RHS
     icntl[20] = 0; // ICNTL(21): centralized solution
-    // ICNTL(6) = 0: no maximum-transversal column permutation. The saddle
-    // points' pattern is symmetric and their zero diagonals are left to
-    // MUMPS's delayed pivoting; the permutation MUMPS's automatic choice
-    // applies made the 3-D factors larger and worse spread over ranks (DFG
-    // 3-D coarse, n = 70 009: 818 against 848 MB on one rank, 149 against
-    // 198 MB per rank on 8, measured 2026-12-20)
+                   // ICNTL(6) = 0: no maximum-transversal column permutation. The saddle
+                   // points' pattern is symmetric and their zero diagonals are left to
+                   // MUMPS's delayed pivoting; the permutation MUMPS's automatic choice
+                   // applies made the 3-D factors larger and worse spread over ranks (DFG
+                   // 3-D coarse, n = 70 009: 818 against 848 MB on one rank, 149 against
+                   // 198 MB per rank on 8, measured 2026-12-20)
     icntl[5] = 0;
     if let Some(p) = config.workspace_percent {
         icntl[13] = p;

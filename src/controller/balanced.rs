@@ -36,7 +36,7 @@ use faer::Mat;
 
 /// Values below this fraction of the largest are not resolved by the
 /// factors (rounding of the products that form them).
-pub const RESOLVED: f64 = 1e-13;
+pub const RESOLVED: f64 = 1e-10;
 
 /// How the order is chosen.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -51,6 +51,11 @@ pub enum Order {
 /// The reduced LQG controller `xk' = ak xk + bk y`, `u = ck xk`.
 #[derive(Clone, Debug)]
 pub struct Reduced {
+    /// The reduced plant `Ar = W^T A T`, `Br = W^T B`, `Cr = C T` (its
+    /// control and filter Riccati solutions are `diag(σ_1..σ_r)`).
+    pub ar: Mat<f64>,
+    pub br: Mat<f64>,
+    pub cr: Mat<f64>,
     pub ak: Mat<f64>,
     pub bk: Mat<f64>,
     pub ck: Mat<f64>,
@@ -71,7 +76,11 @@ pub fn characteristic_values(
 ) -> Result<(Vec<f64>, Mat<f64>, Mat<f64>)> {
     let s = zc.transpose() * mzf;
     if s.nrows() == 0 || s.ncols() == 0 {
-        return Ok((Vec::new(), Mat::zeros(zc.nrows(), 0), Mat::zeros(mzf.nrows(), 0)));
+        return Ok((
+            Vec::new(),
+            Mat::zeros(zc.nrows(), 0),
+            Mat::zeros(mzf.nrows(), 0),
+        ));
     }
     let svd = s
         .thin_svd()
@@ -84,7 +93,11 @@ pub fn characteristic_values(
         .take_while(|&v| first > 0.0 && v > RESOLVED * first)
         .collect();
     let r = sigma.len();
-    Ok((sigma, svd.U().subcols(0, r).to_owned(), svd.V().subcols(0, r).to_owned()))
+    Ok((
+        sigma,
+        svd.U().subcols(0, r).to_owned(),
+        svd.V().subcols(0, r).to_owned(),
+    ))
 }
 
 /// The order `order` picks among the values `sigma` (descending).
@@ -165,6 +178,9 @@ pub fn reduce(
     let first = sigma[0];
     let tail = sigma[r..].iter().sum::<f64>() / first;
     Ok(Reduced {
+        ar,
+        br,
+        cr,
         ak,
         bk: lr,
         ck: -kr,

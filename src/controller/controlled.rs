@@ -69,7 +69,14 @@ impl<'a, O: Operator> ControlledPlant<'a, O> {
                 ck.ncols()
             )));
         }
-        Ok(ControlledPlant { op, b, ct, ak, bk, ck })
+        Ok(ControlledPlant {
+            op,
+            b,
+            ct,
+            ak,
+            bk,
+            ck,
+        })
     }
 
     /// The controller's order `r`.
@@ -96,7 +103,13 @@ impl<'a, O: Operator> ControlledPlant<'a, O> {
         // the blocks of op(Acl): [[op(A), U Hc], [Hr V^T, op(Ak)]] with
         // N: U = B, V = C^T, Hc = Ck, Hr = Bk;  T: U = C^T, V = B, Hc = Bk^T, Hr = Ck^T
         let (u, v, hc, hr, akop) = match trans {
-            Trans::N => (&self.b, &self.ct, self.ck.clone(), self.bk.clone(), self.ak.clone()),
+            Trans::N => (
+                &self.b,
+                &self.ct,
+                self.ck.clone(),
+                self.bk.clone(),
+                self.ak.clone(),
+            ),
             Trans::T => (
                 &self.ct,
                 &self.b,
@@ -126,7 +139,8 @@ impl<'a, O: Operator> ControlledPlant<'a, O> {
         out.as_mut().subrows_mut(n, r).copy_from(&xk);
         if !crate::algebra::scalar::all_finite(&out) {
             return Err(Error::Numerical(
-                "plant + controller: the shifted closed-loop matrix is singular at this shift".into(),
+                "plant + controller: the shifted closed-loop matrix is singular at this shift"
+                    .into(),
             ));
         }
         Ok(out)
@@ -155,7 +169,8 @@ impl<O: Operator> Operator for ControlledPlant<'_, O> {
             }
             Trans::T => {
                 let top = self.op.mul_a(Trans::T, xp) + &self.ct * (self.bk.transpose() * xk);
-                let bot = self.ck.transpose() * (self.b.transpose() * xp) + self.ak.transpose() * xk;
+                let bot =
+                    self.ck.transpose() * (self.b.transpose() * xp) + self.ak.transpose() * xk;
                 y.as_mut().subrows_mut(0, n).copy_from(&top);
                 y.as_mut().subrows_mut(n, r).copy_from(&bot);
             }
@@ -210,7 +225,11 @@ impl<O: Operator> Operator for ControlledPlant<'_, O> {
     }
 
     fn describe(&self) -> String {
-        format!("{} with a controller of order {}", self.op.describe(), self.order())
+        format!(
+            "{} with a controller of order {}",
+            self.op.describe(),
+            self.order()
+        )
     }
 
     fn factorizations(&self) -> Option<&dyn FactorizationCache> {

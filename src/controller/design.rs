@@ -143,7 +143,13 @@ impl WithOperator for Design<'_, '_> {
             filter,
             reduced,
             closed_loop,
-            seconds: [setup_seconds, t_control, t_filter, t_reduce, t.elapsed().as_secs_f64()],
+            seconds: [
+                setup_seconds,
+                t_control,
+                t_filter,
+                t_reduce,
+                t.elapsed().as_secs_f64(),
+            ],
         })
     }
 }
@@ -173,7 +179,9 @@ fn solve_equation<O: Operator>(
         spectrum: opts.spectrum.clone(),
         no_spectra: false,
     };
-    let k0 = (equation == Equation::Control).then_some(b.k0.as_ref()).flatten();
+    let k0 = (equation == Equation::Control)
+        .then_some(b.k0.as_ref())
+        .flatten();
     system::solve_on(op, b, k0, &riccati, &start, events)
 }
 

@@ -29,13 +29,15 @@ impl ControllerFiles {
         };
         let (ak, bk, ck) = (read("Ak.mtx")?, read("Bk.mtx")?, read("Ck.mtx")?);
         let r = ak.nrows();
-        let bad = |name: &str, got: (usize, usize), want: (usize, usize)| Error::Matrix {
+        let bad = |name: &str, got: (usize, usize), want: (usize, usize)| {
+            Error::Matrix {
             name: name.into(),
             path: dir.join(format!("{name}.mtx")),
             msg: format!(
                 "is {} x {}, the controller needs {} x {} (order {r}, the bundle has {m} inputs and {p} outputs)",
                 got.0, got.1, want.0, want.1
             ),
+        }
         };
         if ak.ncols() != r {
             return Err(bad("Ak", (ak.nrows(), ak.ncols()), (r, r)));

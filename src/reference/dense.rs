@@ -163,6 +163,20 @@ pub fn reference_gain(
     cq: &Mat<f64>,
     lambda: f64,
 ) -> Result<Mat<f64>> {
+    let x = reference_solution(m, a, gt, bq, cq, lambda)?;
+    Ok(bq.transpose() * &x * m)
+}
+
+/// The stabilizing solution `X = Θ X~ Θ^T` (n x n) of the same projected
+/// ARE (see [`reference_gain`]).
+pub fn reference_solution(
+    m: &Mat<f64>,
+    a: &Mat<f64>,
+    gt: &Mat<f64>,
+    bq: &Mat<f64>,
+    cq: &Mat<f64>,
+    lambda: f64,
+) -> Result<Mat<f64>> {
     let th = null_basis(gt)?;
     let mp = th.transpose() * m * &th;
     let ap = th.transpose() * a * &th;
@@ -176,8 +190,7 @@ pub fn reference_gain(
     // X~ = Mp^-1 P Mp^-1
     let mpi = lu.inverse();
     let xt = &mpi * &p * &mpi;
-    let x = &th * &xt * th.transpose();
-    Ok(bq.transpose() * &x * m)
+    Ok(&th * &xt * th.transpose())
 }
 
 /// `exp(a)` by scaling and squaring with a Taylor polynomial of degree 20

@@ -96,10 +96,20 @@ pub fn lradi<O: Operator>(
     };
     let res0 = resnorm(&w);
     let mut res = Vec::new();
-    let mut z: Option<Mat<f64>> = if opts.keep_z {
-        Some(Mat::zeros(n, 0))
-    } else {
-        None
+    // the kept factor's blocks, joined once at the end (appending to one
+    // matrix step by step copied it whole every step: quadratic)
+    let mut z: Option<Vec<Mat<f64>>> = if opts.keep_z { Some(Vec::new()) } else { None };
+    let join_z = |z: Option<Vec<Mat<f64>>>| {
+        z.map(|blocks| {
+            let cols: usize = blocks.iter().map(|b| b.ncols()).sum();
+            let mut out = Mat::zeros(n, cols);
+            let mut at = 0;
+            for b in &blocks {
+                out.as_mut().subcols_mut(at, b.ncols()).copy_from(b);
+                at += b.ncols();
+            }
+            out
+        })
     };
     let mut used = Vec::new();
     if res0 == 0.0 {
@@ -109,7 +119,7 @@ pub fn lradi<O: Operator>(
             res,
             converged: true,
             why: String::new(),
-            z,
+            z: join_z(z),
             used,
         });
     }
@@ -175,7 +185,7 @@ pub fn lradi<O: Operator>(
         res,
         converged,
         why,
-        z,
+        z: join_z(z),
         used,
     })
 }
@@ -185,7 +195,7 @@ pub fn lradi<O: Operator>(
 /// complex pair), and `Z_i` appended to `z` when it is kept.
 fn add_to_gain(
     kt: &mut Mat<f64>,
-    z: &mut Option<Mat<f64>>,
+    z: &mut Option<Vec<Mat<f64>>>,
     block: &Block,
     bq: &Mat<f64>,
     signs: Option<&[f64]>,
@@ -201,7 +211,7 @@ fn add_to_gain(
     }
     *kt += &block.mz * &zb;
     if let Some(zz) = z.as_mut() {
-        *zz = hcat(zz.as_ref(), block.z.as_ref());
+        zz.push(block.z.clone());
     }
 }
 
