@@ -36,6 +36,9 @@ pub(crate) struct SimulateCli {
     /// Feedback K ((m+mc) x n, as `solve` writes it): also simulate the closed loop u = -K x
     #[arg(long)]
     k: Option<PathBuf>,
+    /// A dynamic controller's directory (Ak.mtx, Bk.mtx, Ck.mtx, as `solve controller` writes it): the closed loop reads only y = C x; closed.csv gets its state norm |xk| as a last column
+    #[arg(long, conflicts_with = "k")]
+    controller: Option<PathBuf>,
     /// End time (time units of the bundle)
     #[arg(long, default_value_t = 20.0)]
     t_end: f64,
@@ -86,6 +89,14 @@ pub(crate) fn run(cli: &SimulateCli) -> Result<i32> {
         Some(f) => Some(read_gain(f, "K", s.inputs(), s.n())?),
         None => None,
     };
+    let controller = match &cli.controller {
+        Some(d) => Some(flowlqr::controller::files::ControllerFiles::load(
+            d,
+            s.inputs(),
+            s.p,
+        )?),
+        None => None,
+    };
     let x_file = match &start {
         Start::File(f) => Some(read_state(f, s.n())?),
         _ => None,
@@ -95,6 +106,7 @@ pub(crate) fn run(cli: &SimulateCli) -> Result<i32> {
         b: input_matrix(&b),
         ct: output_matrix_t(&b),
         k,
+        controller,
         start,
         x_file,
         opts: opts.clone(),
@@ -145,6 +157,7 @@ struct Simulate {
     b: Mat<f64>,
     ct: Mat<f64>,
     k: Option<Mat<f64>>,
+    controller: Option<flowlqr::controller::files::ControllerFiles>,
     start: Start,
     x_file: Option<Mat<f64>>,
     opts: SimOptions,
@@ -169,7 +182,11 @@ impl WithOperator for Simulate {
         let (x0, eigenvalue, projected_off, what) = initial_state(op, &self)?;
         let x0_seconds = t.elapsed().as_secs_f64();
         let steps = (self.opts.t_end / self.opts.dt).round().max(1.0) as u64;
-        let runs = if self.k.is_some() { 2 } else { 1 };
+        let runs = if self.k.is_some() || self.controller.is_some() {
+            2
+        } else {
+            1
+        };
         let pb = if self.quiet {
             ProgressBar::hidden()
         } else {
@@ -198,7 +215,23 @@ impl WithOperator for Simulate {
                     &mut |f| pb.set_position(steps + (f * steps as f64) as u64),
                 )?)
             }
-            None => None,
+            None => match &self.controller {
+                Some(c) => {
+                    pb.set_message("controller");
+                    Some(simulation::simulate_with_controller(
+                        op,
+                        &self.b,
+                        &self.ct,
+                        &c.ak,
+                        &c.bk,
+                        &c.ck,
+                        &x0,
+                        &self.opts,
+                        &mut |f| pb.set_position(steps + (f * steps as f64) as u64),
+                    )?)
+                }
+                None => None,
+            },
         };
         pb.finish_and_clear();
         Ok(Outcome {
@@ -236,11 +269,16 @@ fn initial_state<O: Operator>(
     }
 }
 
-/// `t,energy,u_norm,y1,...,yp`, one row per kept step.
+/// `t,energy,u_norm,y1,...,yp` (and `xk_norm` with a dynamic controller),
+/// one row per kept step.
 fn csv(tr: &Trajectory, p: usize) -> String {
     let mut s = String::from("t,energy,u_norm");
     for i in 1..=p {
         s += &format!(",y{i}");
+    }
+    let with_xk = !tr.controller_norm.is_empty();
+    if with_xk {
+        s += ",xk_norm";
     }
     s.push('\n');
     for i in 0..tr.t.len() {
@@ -250,6 +288,9 @@ fn csv(tr: &Trajectory, p: usize) -> String {
         );
         for y in &tr.y[i] {
             s += &format!(",{y:.10e}");
+        }
+        if with_xk {
+            s += &format!(",{:.10e}", tr.controller_norm[i]);
         }
         s.push('\n');
     }
@@ -286,7 +327,7 @@ fn write_outputs(
     let command = std::env::args().collect::<Vec<_>>().join(" ");
     let rep = SimulationReport::new(
         b,
-        cli.k.as_deref(),
+        cli.k.as_deref().or(cli.controller.as_deref()),
         opts,
         &cli.x0,
         x0,

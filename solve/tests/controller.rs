@@ -268,6 +268,91 @@ fn controller_against_the_dense_reference() {
     assert!(err.contains("Bk.mtx"), "{err}");
 }
 
+/// `solve simulate --controller`: plant + controller in time against the
+/// dense exponential of the projected closed loop (the trapezoidal rule's
+/// error is O(h^2)), and the controller's state in the last column.
+#[test]
+fn linear_simulation_with_the_controller_against_the_dense_exponential() {
+    let d = tmp("controller-sim");
+    let bundle = "matrices/synthetic-coupled";
+    let ctl = d.join("ctl");
+    let (code, err) = common::solve(&[
+        "controller",
+        bundle,
+        "--out",
+        ctl.to_str().unwrap(),
+        "--order",
+        "4",
+        "--quiet",
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let b = Bundle::load(&root().join(bundle)).unwrap();
+    let p = projected(&b);
+    // an initial state on the manifold: x0 = Θ z
+    let nth = p.th.ncols();
+    let z = Mat::from_fn(nth, 1, |i, _| ((i * 7919 % 97) as f64 / 97.0) - 0.5);
+    let x0 = &p.th * &z;
+    let x0_file = d.join("x0.mtx");
+    flowlqr::mtx::write_dense(&x0_file, x0.as_ref(), "x0").unwrap();
+    let sim = d.join("sim");
+    let (code, err) = common::solve(&[
+        "simulate",
+        bundle,
+        "--controller",
+        ctl.to_str().unwrap(),
+        "--x0",
+        x0_file.to_str().unwrap(),
+        "--t-end",
+        "1",
+        "--dt",
+        "0.005",
+        "--quiet",
+        "--out",
+        sim.to_str().unwrap(),
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let text = std::fs::read_to_string(sim.join("closed.csv")).unwrap();
+    let header = text.lines().next().unwrap();
+    assert!(header.ends_with(",xk_norm"), "{header}");
+    let last: Vec<f64> = text
+        .lines()
+        .last()
+        .unwrap()
+        .split(',')
+        .map(|v| v.parse().unwrap())
+        .collect();
+    let (energy, xk_norm) = (last[1], *last.last().unwrap());
+    // dense: d/dt [z; xk] = Mcl^-1 Acl [z; xk]
+    let (ak, bk, ck) = (
+        read(&ctl, "Ak.mtx"),
+        read(&ctl, "Bk.mtx"),
+        read(&ctl, "Ck.mtx"),
+    );
+    let (acl, mcl) = with_controller(&p, &ak, &bk, &ck);
+    let f = mcl.partial_piv_lu().solve(&acl);
+    let e = dense::expm(&f);
+    let mut s0 = Mat::zeros(nth + 4, 1);
+    s0.as_mut().subrows_mut(0, nth).copy_from(&z);
+    let s1 = &e * &s0;
+    let z1 = s1.as_ref().subrows(0, nth).to_owned();
+    // (solve simulate scales the initial state to x0^T M x0 = 1)
+    let e0 = (z.transpose() * &p.mp * &z)[(0, 0)];
+    let want_energy = (z1.transpose() * &p.mp * &z1)[(0, 0)] / e0;
+    let want_xk = s1.as_ref().subrows(nth, 4).norm_l2() / e0.sqrt();
+    eprintln!(
+        "energy {energy:.10e} against {want_energy:.10e}; |xk| {xk_norm:.6e} against {want_xk:.6e}"
+    );
+    assert!(
+        (energy - want_energy).abs() <= 1e-4 * want_energy,
+        "{energy} against {want_energy}"
+    );
+    assert!(
+        (xk_norm - want_xk).abs() <= 1e-3 * want_xk + 1e-12,
+        "{xk_norm} against {want_xk}"
+    );
+    assert!(want_xk > 0.0);
+}
+
 /// The largest singular value of a complex matrix.
 fn norm2(a: &Mat<c64>) -> f64 {
     a.singular_values().unwrap().into_iter().fold(0.0, f64::max)

@@ -51,6 +51,9 @@ pub struct Trajectory {
     pub growth_rate: f64,
     pub steps: usize,
     pub seconds: f64,
+    /// `|xk|` of a dynamic controller's state at `t[i]` (empty without one).
+    #[serde(skip)]
+    pub controller_norm: Vec<f64>,
 }
 
 /// Check the options before any work.
@@ -183,6 +186,7 @@ pub fn simulate<O: Operator>(
         growth_rate: f64::NAN,
         steps,
         seconds: 0.0,
+        controller_norm: Vec::new(),
     };
     let mut all: Vec<(f64, f64)> = Vec::with_capacity(steps + 1);
     let mut mx = cl.op.mul_m(x.as_ref());
@@ -209,6 +213,86 @@ pub fn simulate<O: Operator>(
         let rhs = (&mx + cl.mul_a(x.as_ref()) * faer::Scale(0.5 * h)) * faer::Scale(-2.0 / h);
         x = cl.solve_real(q, rhs.as_ref())?;
         mx = cl.op.mul_m(x.as_ref());
+        progress((i + 1) as f64 / steps as f64);
+    }
+    traj.growth_rate = growth_rate(&all);
+    traj.seconds = t0.elapsed().as_secs_f64();
+    Ok(traj)
+}
+
+/// Integrate plant + dynamic controller (`xk' = ak xk + bk y`, `u = ck xk`,
+/// `y = C x`; see [`crate::controller::controlled`]) from `x0` (plant, on
+/// the manifold) and `xk = 0`, by the same trapezoidal rule on the coupled
+/// system: each step one solve with the plant's factorization at `q = -2/h`
+/// and the controller block eliminated, so the coupling is implicit and the
+/// scheme stays A-stable for the whole loop. The energy is the plant's `x^T
+/// M x`; `u_norm` is `|ck xk|` and `controller_norm` `|xk|`.
+#[allow(clippy::too_many_arguments)]
+pub fn simulate_with_controller<O: Operator>(
+    op: &O,
+    b: &Mat<f64>,
+    ct: &Mat<f64>,
+    ak: &Mat<f64>,
+    bk: &Mat<f64>,
+    ck: &Mat<f64>,
+    x0: &Mat<f64>,
+    opts: &SimOptions,
+    progress: &mut dyn FnMut(f64),
+) -> Result<Trajectory> {
+    use crate::controller::controlled::ControlledPlant;
+    check(opts)?;
+    let t0 = Instant::now();
+    let cp = ControlledPlant::new(
+        op,
+        b.clone(),
+        ct.clone(),
+        ak.clone(),
+        bk.clone(),
+        ck.clone(),
+    )?;
+    let (n, r) = (op.n(), ak.nrows());
+    let steps = (opts.t_end / opts.dt).round().max(1.0) as usize;
+    let h = opts.t_end / steps as f64;
+    let q = -2.0 / h;
+    let cl = ClosedLoop::new(&cp, Trans::N, None, Mat::zeros(n + r, 1));
+    let mut x = Mat::zeros(n + r, 1);
+    x.as_mut().subrows_mut(0, n).copy_from(x0);
+    let mut traj = Trajectory {
+        t: Vec::new(),
+        energy: Vec::new(),
+        u_norm: Vec::new(),
+        y: Vec::new(),
+        growth_rate: f64::NAN,
+        steps,
+        seconds: 0.0,
+        controller_norm: Vec::new(),
+    };
+    let mut all: Vec<(f64, f64)> = Vec::with_capacity(steps + 1);
+    let mut mx = cp.mul_m(x.as_ref());
+    for i in 0..=steps {
+        let t = i as f64 * h;
+        let (xp, xk) = (x.as_ref().subrows(0, n), x.as_ref().subrows(n, r));
+        let e = (xp.transpose() * mx.as_ref().subrows(0, n))[(0, 0)];
+        if !e.is_finite() {
+            return Err(Error::Numerical(format!(
+                "the simulation blew up at t = {t:.4} (energy not finite)"
+            )));
+        }
+        all.push((t, e));
+        if i % opts.every == 0 || i == steps {
+            traj.t.push(t);
+            traj.energy.push(e);
+            traj.u_norm.push((ck * xk).norm_l2());
+            traj.controller_norm.push(xk.norm_l2());
+            let y = ct.transpose() * xp;
+            traj.y.push((0..y.nrows()).map(|r| y[(r, 0)]).collect());
+        }
+        if i == steps {
+            break;
+        }
+        let rhs = (&mx + cl.mul_a(x.as_ref()) * faer::Scale(0.5 * h)) * faer::Scale(-2.0 / h);
+        x = cl.solve_real(q, rhs.as_ref())?;
+        mx = cp.mul_m(x.as_ref());
         progress((i + 1) as f64 / steps as f64);
     }
     traj.growth_rate = growth_rate(&all);

@@ -12,7 +12,8 @@ use assemble::io::simulation_report::{
 use assemble::linearization::Assembled;
 use assemble::linearization3d::Assembled3;
 use assemble::transient::{
-    reassemble, FlowModel, Model2, Sample, State, Transient, TransientOptions,
+    reassemble, DynamicController, FlowModel, Law, Model2, Sample, State, Transient,
+    TransientOptions,
 };
 use assemble::transient3d::{reassemble3, Model3};
 use clap::Args;
@@ -36,6 +37,9 @@ pub struct SimulateArgs {
     /// Feedback K ((m) x n, as `solve` writes it): also the closed loop u(t) = -K (x(t) - x_w)
     #[arg(long)]
     k: Option<PathBuf>,
+    /// A dynamic controller's directory (Ak.mtx, Bk.mtx, Ck.mtx, as `solve controller` writes it): the closed loop reads only the outputs y = C (x - x_w); its state follows the flow's BDF2, eliminated from each step (closed.csv gets xk_norm)
+    #[arg(long, conflicts_with = "k")]
+    controller: Option<PathBuf>,
     /// End time (time units of the bundle)
     #[arg(long, default_value_t = 5.0)]
     t_end: f64,
@@ -78,6 +82,18 @@ pub fn run(a: &SimulateArgs) -> Result<()> {
         Some(f) => Some(read_k(f, s.inputs(), s.n())?),
         None => None,
     };
+    let controller = match &a.controller {
+        Some(d) => {
+            let f = flowlqr::controller::files::ControllerFiles::load(d, s.inputs(), s.p)?;
+            Some(DynamicController {
+                ak: f.ak,
+                bk: f.bk,
+                ck: f.ck,
+                ct: flowlqr::system::output_matrix_t(&b),
+            })
+        }
+        None => None,
+    };
     atomic::create_dir(&a.out)?;
     remove_old_snapshots(&a.out)?;
     let say = |m: String| {
@@ -108,9 +124,12 @@ pub fn run(a: &SimulateArgs) -> Result<()> {
         max_newton: a.max_newton,
         newton_tol: 1e-10 * problem.free_scale(),
     };
-    let mut runs = vec![("open", None)];
+    let mut runs = vec![("open", Law::Open)];
     if let Some(k) = &k {
-        runs.push(("closed", Some(k)));
+        runs.push(("closed", Law::Static(k)));
+    }
+    if let Some(c) = &controller {
+        runs.push(("closed", Law::Dynamic(c)));
     }
     let steps = (a.t_end / a.dt).round().max(1.0) as u64;
     let pb = progress(a.quiet, steps * runs.len() as u64);
@@ -131,7 +150,7 @@ pub fn run(a: &SimulateArgs) -> Result<()> {
         )?);
     }
     pb.finish_and_clear();
-    if k.is_none() && a.out.join("closed.csv").exists() {
+    if k.is_none() && controller.is_none() && a.out.join("closed.csv").exists() {
         let _ = std::fs::remove_file(a.out.join("closed.csv"));
     }
     write_report(
@@ -212,7 +231,7 @@ fn run_one(
     tr: &Transient<'_>,
     name: &str,
     x0: &State,
-    k: Option<&Mat<f64>>,
+    law: Law<'_>,
     opts: &TransientOptions,
     inputs: usize,
     at: &dyn Fn(usize),
@@ -221,7 +240,7 @@ fn run_one(
     let mut samples: Vec<Sample> = Vec::new();
     let mut snaps: Vec<(f64, String)> = Vec::new();
     let mut i = 0usize;
-    let outcome = tr.run(x0, k, opts, &mut |smp, st| {
+    let outcome = tr.run_law(x0, law, opts, &mut |smp, st| {
         if a.vtu_every > 0 && i % a.vtu_every == 0 {
             let f = format!("{name}_{:05}.vtu", i);
             problem.write_vtu(st, &a.out.join(&f))?;
@@ -369,6 +388,10 @@ fn csv(samples: &[Sample], m: usize) -> String {
     for i in 1..=m {
         s += &format!(",u{i}");
     }
+    let with_xk = samples.first().is_some_and(|p| p.xk_norm.is_some());
+    if with_xk {
+        s += ",xk_norm";
+    }
     s.push('\n');
     for p in samples {
         s += &format!(
@@ -377,6 +400,9 @@ fn csv(samples: &[Sample], m: usize) -> String {
         );
         for u in &p.u {
             s += &format!(",{u:.10e}");
+        }
+        if with_xk {
+            s += &format!(",{:.10e}", p.xk_norm.unwrap_or(f64::NAN));
         }
         s.push('\n');
     }
@@ -425,7 +451,11 @@ fn write_report(
             &std::env::args().collect::<Vec<_>>().join(" "),
             &b.dir,
         ),
-        feedback: a.k.as_ref().map(|f| f.display().to_string()),
+        feedback: a
+            .k
+            .as_ref()
+            .or(a.controller.as_ref())
+            .map(|f| f.display().to_string()),
         scheme: SCHEME,
         options: NonlinearOptions {
             t_end: a.t_end,

@@ -66,6 +66,60 @@ pub struct Sample {
     pub u: Vec<f64>,
     /// Newton iterations of the step.
     pub newton: usize,
+    /// `|xk|` of a dynamic controller's state (none without one).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub xk_norm: Option<f64>,
+}
+
+/// A dynamic output-feedback controller `xk' = ak xk + bk y`, `u = ck xk`
+/// reading `y = C (x - x_w)` (`ct`: the bundle's `C^T`, n x p), as `solve
+/// controller` writes it. Its state follows the flow's scheme (BDF2, BDF1 at
+/// the first step) and is eliminated from each step: with `S = (α/h) I - ak`
+/// (`α` = 1.5, or 1 for BDF1) and the history `xh` (`(2 xk^k - xk^(k-1)/2) /
+/// h`, or `xk^k / h`), `xk^(k+1) = S^-1 (xh + bk y^(k+1))`, so the control
+/// of the new level is `u = ck S^-1 xh - K_e (x - x_w)` with `K_e = -ck S^-1
+/// bk C`: an affine feedback of the new state, implicit in Newton as `--k`
+/// is (module docs), so plant and controller are one BDF2 step and the
+/// closed loop keeps the time steps of the open loop.
+#[derive(Clone, Debug)]
+pub struct DynamicController {
+    pub ak: Mat<f64>,
+    pub bk: Mat<f64>,
+    pub ck: Mat<f64>,
+    pub ct: Mat<f64>,
+}
+
+/// The control law of a run.
+#[derive(Clone, Copy, Debug)]
+pub enum Law<'a> {
+    /// No control.
+    Open,
+    /// `u = -K (x - x_w)`.
+    Static(&'a Mat<f64>),
+    /// A dynamic controller reading the outputs.
+    Dynamic(&'a DynamicController),
+}
+
+impl DynamicController {
+    /// `(K_e, offset, S^-1)` of a step (see the type's docs).
+    fn step_law(
+        &self,
+        alpha: f64,
+        h: f64,
+        xh: &Mat<f64>,
+    ) -> Result<(Mat<f64>, Vec<f64>, Mat<f64>)> {
+        let r = self.ak.nrows();
+        let s = Mat::<f64>::identity(r, r) * faer::Scale(alpha / h) - &self.ak;
+        let sinv = s.partial_piv_lu().solve(Mat::<f64>::identity(r, r));
+        if sinv.col_iter().any(|c| c.iter().any(|v| !v.is_finite())) {
+            return Err(Error::Numerical(
+                "the controller's step matrix (α/h) I - Ak is singular: change --dt".into(),
+            ));
+        }
+        let ke = -(&self.ck * (&sinv * &self.bk)) * self.ct.transpose();
+        let off = &self.ck * (&sinv * xh);
+        Ok((ke, (0..off.nrows()).map(|i| off[(i, 0)]).collect(), sinv))
+    }
 }
 
 /// The state of the flow at one time (full vectors: fixed values included).
@@ -321,14 +375,16 @@ impl SymbolicCache {
 
 /// The feedback `u = -K (x - x_w)` of a closed-loop run, in the unknowns of
 /// the step's Newton system (free velocity, then pressure).
-struct Feedback<'k> {
-    k: &'k Mat<f64>,
+struct Feedback {
+    k: Mat<f64>,
+    /// The affine part of the control (a dynamic controller's history).
+    offset: Vec<f64>,
     /// `F = ∂R/∂u`: the residual's derivative in the controls, on the
     /// Newton unknowns' rows (the residual is affine in the Robin data).
     f: Mat<f64>,
 }
 
-impl Feedback<'_> {
+impl Feedback {
     /// The controls at the velocity of `st` and the concentration of `c_at`.
     fn controls(&self, tr: &Transient, st: &State, c_at: &State) -> Vec<f64> {
         let mixed = State {
@@ -338,7 +394,10 @@ impl Feedback<'_> {
         };
         let x = tr.deviation(&mixed);
         (0..self.k.nrows())
-            .map(|i| -(0..x.len()).map(|j| self.k[(i, j)] * x[j]).sum::<f64>())
+            .map(|i| {
+                self.offset.get(i).copied().unwrap_or(0.0)
+                    - (0..x.len()).map(|j| self.k[(i, j)] * x[j]).sum::<f64>()
+            })
             .collect()
     }
 
@@ -466,6 +525,21 @@ impl<'a> Transient<'a> {
         opts: &TransientOptions,
         record: &mut dyn FnMut(&Sample, &State) -> Result<()>,
     ) -> Result<()> {
+        let law = match k {
+            Some(k) => Law::Static(k),
+            None => Law::Open,
+        };
+        self.run_law(x0, law, opts, record)
+    }
+
+    /// [`Transient::run`] with any control law (a dynamic controller too).
+    pub fn run_law(
+        &self,
+        x0: &State,
+        law: Law<'_>,
+        opts: &TransientOptions,
+        record: &mut dyn FnMut(&Sample, &State) -> Result<()>,
+    ) -> Result<()> {
         if !(opts.dt > 0.0 && opts.t_end > 0.0 && opts.dt.is_finite() && opts.t_end.is_finite()) {
             return Err(Error::Input(format!(
                 "--dt and --t-end must be positive, got {} and {}",
@@ -475,15 +549,34 @@ impl<'a> Transient<'a> {
         let steps = (opts.t_end / opts.dt).round().max(1.0) as usize;
         let h = opts.t_end / steps as f64;
         let m = self.model.inputs();
-        let fb = k.map(|k| Feedback {
-            k,
-            f: self.control_derivative(m),
-        });
-        let (mut prev, mut cur) = (x0.clone(), x0.clone());
-        let mut ctrl = match &fb {
-            Some(fb) => fb.controls(self, &cur, &cur),
-            None => vec![0.0; m],
+        let f = match law {
+            Law::Open => None,
+            _ => Some(self.control_derivative(m)),
         };
+        let mut fb = match (law, &f) {
+            (Law::Static(k), Some(f)) => Some(Feedback {
+                k: k.clone(),
+                offset: Vec::new(),
+                f: f.clone(),
+            }),
+            _ => None,
+        };
+        // a dynamic controller's state, now and one step back
+        let r = match law {
+            Law::Dynamic(c) => c.ak.nrows(),
+            _ => 0,
+        };
+        let (mut xk, mut xk_prev) = (Mat::<f64>::zeros(r, 1), Mat::<f64>::zeros(r, 1));
+        let (mut prev, mut cur) = (x0.clone(), x0.clone());
+        let mut ctrl = match (&fb, law) {
+            (Some(fb), _) => fb.controls(self, &cur, &cur),
+            (None, Law::Dynamic(c)) => {
+                let u = &c.ck * &xk;
+                (0..m).map(|i| u[(i, 0)]).collect()
+            }
+            _ => vec![0.0; m],
+        };
+        let xk_norm = |xk: &Mat<f64>| matches!(law, Law::Dynamic(_)).then(|| xk.norm_l2());
         let zero_ut = vec![0.0; cur.u.len()];
         {
             let (drag, lift, q) = self.outputs(&cur, &zero_ut);
@@ -497,6 +590,7 @@ impl<'a> Transient<'a> {
                     q,
                     u: ctrl.clone(),
                     newton: 0,
+                    xk_norm: xk_norm(&xk),
                 },
                 &cur,
             )?;
@@ -509,6 +603,23 @@ impl<'a> Transient<'a> {
             } else {
                 cur.clone()
             };
+            // a dynamic controller: this step's affine feedback
+            let mut step_sinv = None;
+            if let (Law::Dynamic(c), Some(f)) = (law, &f) {
+                let (alpha, xh) = if bdf2 {
+                    (1.5, (&xk * 2.0 - &xk_prev * 0.5) * faer::Scale(1.0 / h))
+                } else {
+                    (1.0, &xk * faer::Scale(1.0 / h))
+                };
+                let (ke, offset, sinv) = c.step_law(alpha, h, &xh)?;
+                fb = Some(Feedback {
+                    k: ke,
+                    offset,
+                    f: f.clone(),
+                });
+                step_sinv = Some((sinv, xh));
+            }
+            let c_guess = guess.c.clone();
             let (next, newton, applied) = self.flow_step(
                 fb.as_ref(),
                 &cur,
@@ -520,6 +631,20 @@ impl<'a> Transient<'a> {
                 step as f64 * h,
             )?;
             ctrl = applied;
+            if let (Law::Dynamic(c), Some((sinv, xh))) = (law, step_sinv) {
+                // the controller's new state from the outputs the control saw
+                // (new velocity, extrapolated concentration)
+                let mixed = State {
+                    u: next.u.clone(),
+                    p: next.p.clone(),
+                    c: c_guess,
+                };
+                let x = self.deviation(&mixed);
+                let xm = Mat::from_fn(x.len(), 1, |i, _| x[i]);
+                let y = c.ct.transpose() * &xm;
+                let new = &sinv * (&xh + &c.bk * &y);
+                xk_prev = std::mem::replace(&mut xk, new);
+            }
             let mut next = next;
             next.c = self.concentration_step(&next.u, &cur.c, &prev.c, h, bdf2)?;
             let ut: Vec<f64> = (0..next.u.len())
@@ -549,6 +674,7 @@ impl<'a> Transient<'a> {
                     q,
                     u: ctrl.clone(),
                     newton,
+                    xk_norm: xk_norm(&xk),
                 },
                 &next,
             )?;
