@@ -1013,6 +1013,7 @@ mod tests {
                     q: 0.0,
                     u: vec![],
                     newton: 0,
+                    xk_norm: None,
                 }
             })
             .collect();
