@@ -163,10 +163,6 @@ pub fn simulate<O: Operator>(
     progress: &mut dyn FnMut(f64),
 ) -> Result<Trajectory> {
     check(opts)?;
-    let t0 = Instant::now();
-    let steps = (opts.t_end / opts.dt).round().max(1.0) as usize;
-    let h = opts.t_end / steps as f64;
-    let q = -2.0 / h;
     // A - B K as op(A) - U V^T with U = B, V = K^T
     let cl = ClosedLoop::new(
         op,
@@ -177,7 +173,36 @@ pub fn simulate<O: Operator>(
             None => Mat::zeros(b.nrows(), b.ncols()),
         },
     );
-    let mut x = x0.clone();
+    trapezoidal(&cl, x0.clone(), opts, progress, &|x, mx| Observed {
+        energy: (x.transpose() * mx)[(0, 0)],
+        u_norm: k.map_or(0.0, |k| (k * x).norm_l2()),
+        y: ct.transpose() * x,
+        xk_norm: None,
+    })
+}
+
+/// What a run records of a state.
+struct Observed {
+    energy: f64,
+    u_norm: f64,
+    y: Mat<f64>,
+    xk_norm: Option<f64>,
+}
+
+/// The trapezoidal rule on `cl` from `x0` (module docs): every step one
+/// constrained solve at `q = -2/h`; `observe(x, M x)` says what to record.
+fn trapezoidal<O: Operator>(
+    cl: &ClosedLoop<'_, O>,
+    x0: Mat<f64>,
+    opts: &SimOptions,
+    progress: &mut dyn FnMut(f64),
+    observe: &dyn Fn(&Mat<f64>, &Mat<f64>) -> Observed,
+) -> Result<Trajectory> {
+    let t0 = Instant::now();
+    let steps = (opts.t_end / opts.dt).round().max(1.0) as usize;
+    let h = opts.t_end / steps as f64;
+    let q = -2.0 / h;
+    let mut x = x0;
     let mut traj = Trajectory {
         t: Vec::new(),
         energy: Vec::new(),
@@ -192,19 +217,21 @@ pub fn simulate<O: Operator>(
     let mut mx = cl.op.mul_m(x.as_ref());
     for i in 0..=steps {
         let t = i as f64 * h;
-        let e = (x.transpose() * &mx)[(0, 0)];
-        if !e.is_finite() {
+        let o = observe(&x, &mx);
+        if !o.energy.is_finite() {
             return Err(Error::Numerical(format!(
                 "the simulation blew up at t = {t:.4} (energy not finite)"
             )));
         }
-        all.push((t, e));
+        all.push((t, o.energy));
         if i % opts.every == 0 || i == steps {
             traj.t.push(t);
-            traj.energy.push(e);
-            traj.u_norm.push(k.map_or(0.0, |k| (k * &x).norm_l2()));
-            let y = ct.transpose() * &x;
-            traj.y.push((0..y.nrows()).map(|r| y[(r, 0)]).collect());
+            traj.energy.push(o.energy);
+            traj.u_norm.push(o.u_norm);
+            traj.y.push((0..o.y.nrows()).map(|r| o.y[(r, 0)]).collect());
+            if let Some(v) = o.xk_norm {
+                traj.controller_norm.push(v);
+            }
         }
         if i == steps {
             break;
@@ -241,7 +268,6 @@ pub fn simulate_with_controller<O: Operator>(
 ) -> Result<Trajectory> {
     use crate::controller::controlled::ControlledPlant;
     check(opts)?;
-    let t0 = Instant::now();
     let cp = ControlledPlant::new(
         op,
         b.clone(),
@@ -251,53 +277,18 @@ pub fn simulate_with_controller<O: Operator>(
         ck.clone(),
     )?;
     let (n, r) = (op.n(), ak.nrows());
-    let steps = (opts.t_end / opts.dt).round().max(1.0) as usize;
-    let h = opts.t_end / steps as f64;
-    let q = -2.0 / h;
     let cl = ClosedLoop::new(&cp, Trans::N, None, Mat::zeros(n + r, 1));
     let mut x = Mat::zeros(n + r, 1);
     x.as_mut().subrows_mut(0, n).copy_from(x0);
-    let mut traj = Trajectory {
-        t: Vec::new(),
-        energy: Vec::new(),
-        u_norm: Vec::new(),
-        y: Vec::new(),
-        growth_rate: f64::NAN,
-        steps,
-        seconds: 0.0,
-        controller_norm: Vec::new(),
-    };
-    let mut all: Vec<(f64, f64)> = Vec::with_capacity(steps + 1);
-    let mut mx = cp.mul_m(x.as_ref());
-    for i in 0..=steps {
-        let t = i as f64 * h;
+    trapezoidal(&cl, x, opts, progress, &|x, mx| {
         let (xp, xk) = (x.as_ref().subrows(0, n), x.as_ref().subrows(n, r));
-        let e = (xp.transpose() * mx.as_ref().subrows(0, n))[(0, 0)];
-        if !e.is_finite() {
-            return Err(Error::Numerical(format!(
-                "the simulation blew up at t = {t:.4} (energy not finite)"
-            )));
+        Observed {
+            energy: (xp.transpose() * mx.as_ref().subrows(0, n))[(0, 0)],
+            u_norm: (ck * xk).norm_l2(),
+            y: ct.transpose() * xp,
+            xk_norm: Some(xk.norm_l2()),
         }
-        all.push((t, e));
-        if i % opts.every == 0 || i == steps {
-            traj.t.push(t);
-            traj.energy.push(e);
-            traj.u_norm.push((ck * xk).norm_l2());
-            traj.controller_norm.push(xk.norm_l2());
-            let y = ct.transpose() * xp;
-            traj.y.push((0..y.nrows()).map(|r| y[(r, 0)]).collect());
-        }
-        if i == steps {
-            break;
-        }
-        let rhs = (&mx + cl.mul_a(x.as_ref()) * faer::Scale(0.5 * h)) * faer::Scale(-2.0 / h);
-        x = cl.solve_real(q, rhs.as_ref())?;
-        mx = cp.mul_m(x.as_ref());
-        progress((i + 1) as f64 / steps as f64);
-    }
-    traj.growth_rate = growth_rate(&all);
-    traj.seconds = t0.elapsed().as_secs_f64();
-    Ok(traj)
+    })
 }
 
 /// Least-squares slope of `ln(e) / 2` against `t` over the second half.
