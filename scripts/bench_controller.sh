@@ -2,7 +2,7 @@
 # `solve controller` against `solve` alone: time and peak memory on the
 # NAVIER Re 300 data (where ../shared/data is), the reactor's Set V (Re 10,
 # Sc 10) and the 2-D cylinder wake at Re 100; per bundle the smallest order
-# (of 2, 4, 8, 12, 16, 20) whose plant + controller is certified stable, and the
+# (of 2, 4, 8, 12, 16, 20, 40) whose plant + controller is certified stable, and the
 # closed loop's decay rate (its rightmost real part) against the full state
 # feedback's (A - B K). Prints a markdown table with the date and the commit.
 # Usage: scripts/bench_controller.sh [LEVEL]   (reactor and cylinder level, default tiny)
@@ -26,7 +26,7 @@ for b in "${bundles[@]}"; do
   read -r ts ms < <(peak target/release/solve "$b" --out "$tmp/k-$name" --quiet)
   read -r tc mc < <(peak target/release/solve controller "$b" --out "$tmp/c-$name" --quiet)
   smallest=""; its=""
-  for r in 2 4 8 12 16 20; do
+  for r in 2 4 8 12 16 20 40; do
     target/release/solve controller "$b" --out "$tmp/r-$name-$r" --order "$r" --quiet > /dev/null 2>&1 || true
     v=$(python3 -c "import json,sys; r=json.load(open(sys.argv[1])); print(r['closed_loop_stable'], r['closed_loop']['rightmost'][0][0])" "$tmp/r-$name-$r/controller.json" 2>/dev/null || echo "None nan")
     if [ "${v%% *}" = True ]; then smallest=$r; its=${v#* }; break; fi

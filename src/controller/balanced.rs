@@ -121,14 +121,14 @@ pub fn choose_order(sigma: &[f64], order: Order) -> usize {
 /// Meyer's bound `2 Σ_{i > r} σ~_i / sqrt(1 + σ~_i^2)` of the normalized
 /// values `σ~ = σ / √w` (`λ = W = w`).
 pub fn error_bound(sigma: &[f64], order: usize, w: f64) -> f64 {
-    sigma
+    0.0 + sigma
         .iter()
         .skip(order)
         .map(|s| {
             let t = s / w.sqrt();
             2.0 * t / (1.0 + t * t).sqrt()
         })
-        .sum()
+        .sum::<f64>()
 }
 
 /// The plant's products the reduction needs, on `n`-vectors.
@@ -176,7 +176,8 @@ pub fn reduce(
     let lr = &sig * cr.transpose();
     let ak = &ar - &br * &kr - &lr * &cr;
     let first = sigma[0];
-    let tail = sigma[r..].iter().sum::<f64>() / first;
+    // (0.0 + : an empty float sum is -0.0)
+    let tail = (0.0 + sigma[r..].iter().sum::<f64>()) / first;
     Ok(Reduced {
         ar,
         br,
