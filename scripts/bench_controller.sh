@@ -39,9 +39,7 @@ c = json.load(open(cj)); s = json.load(open(sj))
 p = json.load(open(b + "/problem.json")); n = p["nv"] + p.get("nc", 0)
 kre = s["spectrum"]["eigenvalues"][0]["re"]
 gib = lambda kb: int(kb) / 2**20
-print(f"| {name} | {n:,} | {float(ts):.1f} s, {gib(ms):.2f} | {float(tc):.1f} s, {gib(mc):.2f} | {float(tc)/float(ts):.1f} | "
-      f"{len(c['characteristic_values'])} | {smallest} | {float(its):.3f} | {kre:.3f} |".replace(",", " ", 1) if False else
-      f"| {name} | {n} | {float(ts):.1f} s, {gib(ms):.2f} | {float(tc):.1f} s, {gib(mc):.2f} | {float(tc)/float(ts):.1f} | "
+print(f"| {name} | {n} | {float(ts):.1f} s, {gib(ms):.2f} | {float(tc):.1f} s, {gib(mc):.2f} | {float(tc)/float(ts):.1f} | "
       f"{len(c['characteristic_values'])} | {smallest} | {float(its):.3f} | {kre:.3f} |")
 PY
 done

@@ -394,7 +394,7 @@ fn reduced_orders_obey_the_bound_and_converge() {
             let xr = fr.partial_piv_lu().solve(c(&red.br));
             let n_red = c(&red.cr) * &xr;
             let m_red = Mat::<c64>::identity(m, nin) - c(&kr) * &xr;
-            let (pn, _) = (n_full.nrows(), 0);
+            let pn = n_full.nrows();
             let mut diff = Mat::<c64>::zeros(pn + m, nin);
             diff.as_mut()
                 .subrows_mut(0, pn)

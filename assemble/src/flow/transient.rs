@@ -424,6 +424,121 @@ impl Feedback {
     }
 }
 
+/// `u_t` of the new level by the step's formula (BDF2, or BDF1 at the first step).
+fn velocity_rate(next: &State, cur: &State, prev: &State, h: f64, bdf2: bool) -> Vec<f64> {
+    (0..next.u.len())
+        .map(|i| {
+            if bdf2 {
+                (3.0 * next.u[i] - 4.0 * cur.u[i] + prev.u[i]) / (2.0 * h)
+            } else {
+                (next.u[i] - cur.u[i]) / h
+            }
+        })
+        .collect()
+}
+
+/// The control law of a run as the steps use it: the feedback of the step's
+/// Newton (fixed for `--k`, renewed each step for a dynamic controller, see
+/// [`DynamicController`]) and the controller's state.
+struct Controls<'c> {
+    law: Law<'c>,
+    fb: Option<Feedback>,
+    /// A dynamic controller's state, now and one step back.
+    xk: Mat<f64>,
+    xk_prev: Mat<f64>,
+    /// The step's `S^-1` and history, between `prepare` and `advance`.
+    pending: Option<(Mat<f64>, Mat<f64>)>,
+}
+
+impl<'c> Controls<'c> {
+    fn new(tr: &Transient, law: Law<'c>) -> Self {
+        let m = tr.model.inputs();
+        let fb = match law {
+            Law::Open => None,
+            Law::Static(k) => Some(Feedback {
+                k: k.clone(),
+                offset: Vec::new(),
+                f: tr.control_derivative(m),
+            }),
+            Law::Dynamic(_) => Some(Feedback {
+                k: Mat::zeros(m, 0),
+                offset: Vec::new(),
+                f: tr.control_derivative(m),
+            }),
+        };
+        let r = match law {
+            Law::Dynamic(c) => c.ak.nrows(),
+            _ => 0,
+        };
+        Controls {
+            law,
+            fb,
+            xk: Mat::zeros(r, 1),
+            xk_prev: Mat::zeros(r, 1),
+            pending: None,
+        }
+    }
+
+    /// The controls at the initial state.
+    fn initial(&self, tr: &Transient, x0: &State) -> Vec<f64> {
+        let m = tr.model.inputs();
+        match (self.law, &self.fb) {
+            (Law::Static(_), Some(fb)) => fb.controls(tr, x0, x0),
+            (Law::Dynamic(c), _) => {
+                let u = &c.ck * &self.xk;
+                (0..m).map(|i| u[(i, 0)]).collect()
+            }
+            _ => vec![0.0; m],
+        }
+    }
+
+    /// A dynamic controller: this step's affine feedback.
+    fn prepare(&mut self, bdf2: bool, h: f64) -> Result<()> {
+        let (Law::Dynamic(c), Some(fb)) = (self.law, self.fb.as_mut()) else {
+            return Ok(());
+        };
+        let (alpha, xh) = if bdf2 {
+            (
+                1.5,
+                (&self.xk * 2.0 - &self.xk_prev * 0.5) * faer::Scale(1.0 / h),
+            )
+        } else {
+            (1.0, &self.xk * faer::Scale(1.0 / h))
+        };
+        let (ke, offset, sinv) = c.step_law(alpha, h, &xh)?;
+        fb.k = ke;
+        fb.offset = offset;
+        self.pending = Some((sinv, xh));
+        Ok(())
+    }
+
+    fn feedback(&self) -> Option<&Feedback> {
+        self.fb.as_ref()
+    }
+
+    /// A dynamic controller's new state from the outputs the control saw
+    /// (the new velocity, the extrapolated concentration `c_guess`).
+    fn advance(&mut self, tr: &Transient, next: &State, c_guess: Vec<f64>) {
+        let (Law::Dynamic(c), Some((sinv, xh))) = (self.law, self.pending.take()) else {
+            return;
+        };
+        let mixed = State {
+            u: next.u.clone(),
+            p: next.p.clone(),
+            c: c_guess,
+        };
+        let x = tr.deviation(&mixed);
+        let xm = Mat::from_fn(x.len(), 1, |i, _| x[i]);
+        let y = c.ct.transpose() * &xm;
+        let new = &sinv * (&xh + &c.bk * &y);
+        self.xk_prev = std::mem::replace(&mut self.xk, new);
+    }
+
+    fn xk_norm(&self) -> Option<f64> {
+        matches!(self.law, Law::Dynamic(_)).then(|| self.xk.norm_l2())
+    }
+}
+
 impl<'a> Transient<'a> {
     pub fn new(model: &'a dyn FlowModel) -> Self {
         let m_full = model.velocity_mass();
@@ -548,53 +663,14 @@ impl<'a> Transient<'a> {
         }
         let steps = (opts.t_end / opts.dt).round().max(1.0) as usize;
         let h = opts.t_end / steps as f64;
-        let m = self.model.inputs();
-        let f = match law {
-            Law::Open => None,
-            _ => Some(self.control_derivative(m)),
-        };
-        let mut fb = match (law, &f) {
-            (Law::Static(k), Some(f)) => Some(Feedback {
-                k: k.clone(),
-                offset: Vec::new(),
-                f: f.clone(),
-            }),
-            _ => None,
-        };
-        // a dynamic controller's state, now and one step back
-        let r = match law {
-            Law::Dynamic(c) => c.ak.nrows(),
-            _ => 0,
-        };
-        let (mut xk, mut xk_prev) = (Mat::<f64>::zeros(r, 1), Mat::<f64>::zeros(r, 1));
+        let mut controls = Controls::new(self, law);
         let (mut prev, mut cur) = (x0.clone(), x0.clone());
-        let mut ctrl = match (&fb, law) {
-            (Some(fb), _) => fb.controls(self, &cur, &cur),
-            (None, Law::Dynamic(c)) => {
-                let u = &c.ck * &xk;
-                (0..m).map(|i| u[(i, 0)]).collect()
-            }
-            _ => vec![0.0; m],
-        };
-        let xk_norm = |xk: &Mat<f64>| matches!(law, Law::Dynamic(_)).then(|| xk.norm_l2());
         let zero_ut = vec![0.0; cur.u.len()];
-        {
-            let (drag, lift, q) = self.outputs(&cur, &zero_ut);
-            let x = self.deviation(&cur);
-            record(
-                &Sample {
-                    t: 0.0,
-                    energy: self.energy(&x),
-                    drag,
-                    lift,
-                    q,
-                    u: ctrl.clone(),
-                    newton: 0,
-                    xk_norm: xk_norm(&xk),
-                },
-                &cur,
-            )?;
-        }
+        let ctrl = controls.initial(self, &cur);
+        record(
+            &self.sample(0.0, &cur, &zero_ut, ctrl, 0, controls.xk_norm())?,
+            &cur,
+        )?;
         for step in 1..=steps {
             let bdf2 = step > 1;
             // extrapolated state: the start of Newton and the feedback's input
@@ -603,84 +679,52 @@ impl<'a> Transient<'a> {
             } else {
                 cur.clone()
             };
-            // a dynamic controller: this step's affine feedback
-            let mut step_sinv = None;
-            if let (Law::Dynamic(c), Some(f)) = (law, &f) {
-                let (alpha, xh) = if bdf2 {
-                    (1.5, (&xk * 2.0 - &xk_prev * 0.5) * faer::Scale(1.0 / h))
-                } else {
-                    (1.0, &xk * faer::Scale(1.0 / h))
-                };
-                let (ke, offset, sinv) = c.step_law(alpha, h, &xh)?;
-                fb = Some(Feedback {
-                    k: ke,
-                    offset,
-                    f: f.clone(),
-                });
-                step_sinv = Some((sinv, xh));
-            }
+            controls.prepare(bdf2, h)?;
             let c_guess = guess.c.clone();
-            let (next, newton, applied) = self.flow_step(
-                fb.as_ref(),
-                &cur,
-                &prev,
-                guess,
-                h,
-                bdf2,
-                opts,
-                step as f64 * h,
-            )?;
-            ctrl = applied;
-            if let (Law::Dynamic(c), Some((sinv, xh))) = (law, step_sinv) {
-                // the controller's new state from the outputs the control saw
-                // (new velocity, extrapolated concentration)
-                let mixed = State {
-                    u: next.u.clone(),
-                    p: next.p.clone(),
-                    c: c_guess,
-                };
-                let x = self.deviation(&mixed);
-                let xm = Mat::from_fn(x.len(), 1, |i, _| x[i]);
-                let y = c.ct.transpose() * &xm;
-                let new = &sinv * (&xh + &c.bk * &y);
-                xk_prev = std::mem::replace(&mut xk, new);
-            }
-            let mut next = next;
+            let t = step as f64 * h;
+            let (mut next, newton, ctrl) =
+                self.flow_step(controls.feedback(), &cur, &prev, guess, h, bdf2, opts, t)?;
+            controls.advance(self, &next, c_guess);
             next.c = self.concentration_step(&next.u, &cur.c, &prev.c, h, bdf2)?;
-            let ut: Vec<f64> = (0..next.u.len())
-                .map(|i| {
-                    if bdf2 {
-                        (3.0 * next.u[i] - 4.0 * cur.u[i] + prev.u[i]) / (2.0 * h)
-                    } else {
-                        (next.u[i] - cur.u[i]) / h
-                    }
-                })
-                .collect();
-            let (drag, lift, q) = self.outputs(&next, &ut);
-            let x = self.deviation(&next);
-            let e = self.energy(&x);
-            if !e.is_finite() {
-                return Err(Error::Numerical(format!(
-                    "the nonlinear simulation blew up at t = {:.4}",
-                    step as f64 * h
-                )));
-            }
+            let ut = velocity_rate(&next, &cur, &prev, h, bdf2);
             record(
-                &Sample {
-                    t: step as f64 * h,
-                    energy: e,
-                    drag,
-                    lift,
-                    q,
-                    u: ctrl.clone(),
-                    newton,
-                    xk_norm: xk_norm(&xk),
-                },
+                &self.sample(t, &next, &ut, ctrl, newton, controls.xk_norm())?,
                 &next,
             )?;
             prev = std::mem::replace(&mut cur, next);
         }
         Ok(())
+    }
+
+    /// The record of one time: energy of the deviation, forces, output
+    /// functional, the controls applied (an error when the energy is not
+    /// finite: the run blew up).
+    fn sample(
+        &self,
+        t: f64,
+        st: &State,
+        ut: &[f64],
+        u: Vec<f64>,
+        newton: usize,
+        xk_norm: Option<f64>,
+    ) -> Result<Sample> {
+        let (drag, lift, q) = self.outputs(st, ut);
+        let energy = self.energy(&self.deviation(st));
+        if !energy.is_finite() {
+            return Err(Error::Numerical(format!(
+                "the nonlinear simulation blew up at t = {t:.4}"
+            )));
+        }
+        Ok(Sample {
+            t,
+            energy,
+            drag,
+            lift,
+            q,
+            u,
+            newton,
+            xk_norm,
+        })
     }
 
     /// `F = ∂R/∂u` on the Newton unknowns (free velocity rows, then the
