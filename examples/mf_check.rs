@@ -26,7 +26,13 @@ fn main() {
         ],
     );
     let t = Instant::now();
-    let sym = flowlqr::multifrontal::Symbolic::new(&a, None).unwrap();
+    // the pressures have no diagonal: the pairing ordering where the plain
+    // one fails (3-D saddle points)
+    let zero: Vec<bool> = (0..n).map(|j| j >= nv).collect();
+    let sym = flowlqr::multifrontal::Symbolic::new(&a, None)
+        .and_then(|s| s.factor(&a.vals).map(|_| s))
+        .or_else(|_| flowlqr::multifrontal::Symbolic::new(&a, Some(&zero)))
+        .unwrap();
     println!(
         "symbolic {:.3} s, factor values {} ({:.0} MiB real)",
         t.elapsed().as_secs_f64(),
@@ -51,7 +57,7 @@ fn main() {
             x.norm_l2()
         );
     }
-    for nc in [1usize, 2, 3, 10] {
+    for nc in [1usize, 2, 3, 4, 10] {
         let rhs = Mat::<f64>::from_fn(n, nc, |i, j| ((i * (j + 1)) % 7) as f64 - 3.0);
         let (plain, trans) = (
             best(|| sym.solve_in_place(&num, false, rhs.clone().as_mut())),
@@ -74,7 +80,7 @@ fn main() {
         "complex backward error {:.2e}",
         numc.backward_error(&sym, &a, &av)
     );
-    for nc in [1usize, 2] {
+    for nc in [1usize, 2, 4, 8] {
         let rhs = Mat::<faer::c64>::from_fn(n, nc, |i, j| {
             faer::c64::new(((i * (j + 1)) % 7) as f64 - 3.0, (i % 5) as f64)
         });
@@ -82,10 +88,18 @@ fn main() {
             best(|| sym.solve_in_place(&numc, false, rhs.clone().as_mut())),
             best(|| sym.solve_in_place(&numc, true, rhs.clone().as_mut())),
         );
+        // the same columns one solve each
+        let single = best(|| {
+            for c in 0..nc {
+                let mut x = rhs.as_ref().subcols(c, 1).to_owned();
+                sym.solve_in_place(&numc, false, x.as_mut());
+            }
+        });
         println!(
-            "complex {nc} columns: {:.2} ms, transposed {:.2} ms (best of 15)",
+            "complex {nc} columns: {:.2} ms, transposed {:.2} ms, one solve per column {:.2} ms (best of 15)",
             plain * 1e3,
-            trans * 1e3
+            trans * 1e3,
+            single * 1e3
         );
     }
 }

@@ -15,10 +15,11 @@
 //! the structure never changes, and the Schur complement goes to the parent
 //! front.
 //!
-//! A solve goes over two cores ([`Symbolic::solve_in_place`]): an even
-//! number of columns half on each; an odd one along a cut of the supernodal
-//! tree (`TreeSplit`) into two sets of whole subtrees, one per core, and
-//! the top above them after. On one core the solve follows the same cut, so
+//! A solve goes over two cores ([`Symbolic::solve_in_place`]): many
+//! columns half on each; a few (one, most often) along a cut of the
+//! supernodal tree (`TreeSplit`) into two sets of whole subtrees, one per
+//! core, and the top above them after. Each supernode's blocks are read once
+//! per group of up to four columns (`GROUP`), held interleaved. On one core the solve follows the same cut, so
 //! the result does not depend on the cores it got.
 //!
 //! Pivoting restricted to a front is not always stable (a zero pressure
@@ -306,8 +307,9 @@ impl Symbolic {
     /// per solve; the rows below each diagonal block are gathered once per
     /// column and supernode, so the inner loops run over contiguous memory.
     /// A large system's solve goes over two cores when no other solve with
-    /// these factors is under way: an even number of columns half on each,
-    /// an odd one along the tree's cut (see the module docs). (A solve is a
+    /// these factors is under way: from two full groups of columns
+    /// ([`GROUP`]) on, half the columns on each, fewer along the tree's cut
+    /// (see the module docs). (A solve is a
     /// chain of short loops over small supernodes; one core's share of the
     /// machine's caches and memory does not limit it, two cores halve it.)
     pub fn solve_in_place<T: Scalar>(
@@ -335,12 +337,12 @@ impl Symbolic {
         // every way gives the same numbers to the last bit (the columns are
         // independent, and one core follows the cut as two would)
         match &self.split {
-            // an odd number of columns (one, say): the two parts of the
-            // tree on the two cores, all columns each
-            Some(split) if parallel && nc % 2 == 1 => {
+            // fewer columns than two full groups: the two parts of the
+            // tree on the two cores, all columns each (grouped)
+            Some(split) if parallel && nc < 2 * GROUP => {
                 self.solve_cut(num, transpose, &mut w, split, true)
             }
-            // an even number: half the columns on each core
+            // more: half the columns on each core
             _ if parallel && nc >= 2 => {
                 let (first, second) = w.split_at_mut(nc / 2 * n);
                 std::thread::scope(|scope| {
@@ -467,26 +469,55 @@ impl Symbolic {
     fn solve_workspace<T: Scalar>(&self) -> SolveWorkspace<T> {
         let zero = T::from_f64(0.0);
         SolveWorkspace {
-            tmp: vec![zero; self.max_cols],
-            gathered: vec![zero; self.max_front],
+            tmp: vec![zero; self.max_cols * GROUP],
+            gathered: vec![zero; self.max_front * GROUP],
         }
     }
 
     /// The blocks of supernode `s`: its first column, `k`, its rows below,
     /// `[L11 \ U11; L21]` and `U12`.
-    fn blocks<'a, T: Scalar>(
-        &'a self,
-        num: &'a Numeric<T>,
-        s: usize,
-    ) -> (usize, usize, &'a [usize], &'a [T], &'a [T]) {
+    fn blocks<'a, T: Scalar>(&'a self, num: &'a Numeric<T>, s: usize) -> Block<'a, T> {
         let (b, e) = (self.begin[s], self.begin[s + 1]);
-        (
+        let rows = self.rows_of(s);
+        Block {
             b,
-            e - b,
-            self.rows_of(s),
-            &num.l[self.l_ptr[s]..self.l_ptr[s + 1]],
-            &num.u[self.u_ptr[s]..self.u_ptr[s + 1]],
-        )
+            k: e - b,
+            f: e - b + rows.len(),
+            rows,
+            ls: &num.l[self.l_ptr[s]..self.l_ptr[s + 1]],
+            us: &num.u[self.u_ptr[s]..self.u_ptr[s + 1]],
+            piv: &num.piv[b..e],
+        }
+    }
+
+    /// `kernel` on supernode after supernode of `nodes` (in the given
+    /// order), each time for all columns of `w` (`n` entries each) in
+    /// groups of up to [`GROUP`], so that a supernode's blocks are read once
+    /// per group of columns.
+    fn by_groups<T: Scalar>(
+        &self,
+        num: &Numeric<T>,
+        w: &mut [T],
+        ws: &mut SolveWorkspace<T>,
+        nodes: impl Iterator<Item = usize>,
+        kernel: GroupKernels<T>,
+    ) {
+        let nc = w.len() / self.n;
+        for s in nodes {
+            let blk = self.blocks(num, s);
+            let mut c0 = 0;
+            while c0 < nc {
+                let width = (nc - c0).min(GROUP);
+                let cols = Cols { n: self.n, c0 };
+                match width {
+                    4 => (kernel.four)(&blk, w, cols, ws),
+                    3 => (kernel.three)(&blk, w, cols, ws),
+                    2 => (kernel.two)(&blk, w, cols, ws),
+                    _ => (kernel.one)(&blk, w, cols, ws),
+                }
+                c0 += width;
+            }
+        }
     }
 
     /// Forward substitution with the pivot rows, `w <- L^-1 Π w`, for each
@@ -499,26 +530,7 @@ impl Symbolic {
         ws: &mut SolveWorkspace<T>,
         nodes: &[usize],
     ) {
-        for &s in nodes {
-            let (b, k, rows, ls, _) = self.blocks(num, s);
-            let (r, f) = (rows.len(), k + rows.len());
-            for w in w.chunks_exact_mut(self.n) {
-                let y = &mut ws.tmp[..k];
-                for i in 0..k {
-                    y[i] = w[b + num.piv[b + i]];
-                }
-                for j in 0..k {
-                    let yj = y[j];
-                    axpy_neg(&mut y[j + 1..k], yj, &ls[j * f + j + 1..j * f + k]);
-                }
-                update_rows(w, rows, &mut ws.gathered[..r], |g| {
-                    for j in 0..k {
-                        axpy_neg(g, y[j], &ls[j * f + k..(j + 1) * f]);
-                    }
-                });
-                w[b..b + k].copy_from_slice(y);
-            }
-        }
+        self.by_groups(num, w, ws, nodes.iter().copied(), kernels!(group_l));
     }
 
     /// Back substitution, `w <- U^-1 w`, for each column, over `nodes`
@@ -530,24 +542,7 @@ impl Symbolic {
         ws: &mut SolveWorkspace<T>,
         nodes: &[usize],
     ) {
-        for &s in nodes.iter().rev() {
-            let (b, k, rows, ls, us) = self.blocks(num, s);
-            let (r, f) = (rows.len(), k + rows.len());
-            for w in w.chunks_exact_mut(self.n) {
-                let g = gather(w, rows, &mut ws.gathered[..r]);
-                let x = &mut w[b..b + k];
-                if r > 0 {
-                    for (i, xi) in x.iter_mut().enumerate() {
-                        *xi = *xi - dot(&us[i * r..(i + 1) * r], g);
-                    }
-                }
-                for j in (0..k).rev() {
-                    let xj = x[j] / ls[j * f + j];
-                    x[j] = xj;
-                    axpy_neg(&mut x[..j], xj, &ls[j * f..j * f + j]);
-                }
-            }
-        }
+        self.by_groups(num, w, ws, nodes.iter().rev().copied(), kernels!(group_u));
     }
 
     /// `w <- U^-T w`, for each column, over `nodes` (as [`Self::solve_l`]).
@@ -558,24 +553,7 @@ impl Symbolic {
         ws: &mut SolveWorkspace<T>,
         nodes: &[usize],
     ) {
-        for &s in nodes {
-            let (b, k, rows, ls, us) = self.blocks(num, s);
-            let (r, f) = (rows.len(), k + rows.len());
-            for w in w.chunks_exact_mut(self.n) {
-                let y = &mut ws.tmp[..k];
-                y.copy_from_slice(&w[b..b + k]);
-                for j in 0..k {
-                    let acc = y[j] - dot(&ls[j * f..j * f + j], &y[..j]);
-                    y[j] = acc / ls[j * f + j];
-                }
-                w[b..b + k].copy_from_slice(y);
-                update_rows(w, rows, &mut ws.gathered[..r], |g| {
-                    for (i, &yi) in y.iter().enumerate() {
-                        axpy_neg(g, yi, &us[i * r..(i + 1) * r]);
-                    }
-                });
-            }
-        }
+        self.by_groups(num, w, ws, nodes.iter().copied(), kernels!(group_ut));
     }
 
     /// `w <- Π^T L^-T w`, for each column, over `nodes` (as
@@ -587,24 +565,220 @@ impl Symbolic {
         ws: &mut SolveWorkspace<T>,
         nodes: &[usize],
     ) {
-        for &s in nodes.iter().rev() {
-            let (b, k, rows, ls, _) = self.blocks(num, s);
-            let (r, f) = (rows.len(), k + rows.len());
-            for w in w.chunks_exact_mut(self.n) {
-                let g = gather(w, rows, &mut ws.gathered[..r]);
-                let v = &mut ws.tmp[..k];
-                v.copy_from_slice(&w[b..b + k]);
-                for j in (0..k).rev() {
-                    let col = &ls[j * f..(j + 1) * f];
-                    let acc = v[j] - dot(&col[k..], g) - dot(&col[j + 1..k], &v[j + 1..k]);
-                    v[j] = acc;
-                }
-                for i in 0..k {
-                    w[b + num.piv[b + i]] = v[i];
-                }
+        self.by_groups(num, w, ws, nodes.iter().rev().copied(), kernels!(group_lt));
+    }
+}
+
+/// Columns of a solve taken together: each supernode's blocks are read once
+/// for this many right-hand sides (held interleaved, row by row, in the
+/// workspace), so the inner loops do `GROUP` multiply-adds per entry of the
+/// factor loaded. Every column's arithmetic is the same in any group (the
+/// results do not depend on how many columns a solve has).
+const GROUP: usize = 4;
+
+/// One supernode's part of the factors ([`Symbolic::blocks`]).
+struct Block<'a, T> {
+    /// First column, number of columns, front rows (`k + rows.len()`).
+    b: usize,
+    k: usize,
+    f: usize,
+    /// Rows below the diagonal block.
+    rows: &'a [usize],
+    /// `[L11 \ U11; L21]` (`f x k`, column-major) and `U12` (`k x r`,
+    /// row-major).
+    ls: &'a [T],
+    us: &'a [T],
+    /// The pivot rows of its columns (front positions).
+    piv: &'a [usize],
+}
+
+/// Where a group's columns are in the work array: column `c0 + c` at
+/// `w[(c0 + c) n..]`.
+#[derive(Clone, Copy)]
+struct Cols {
+    n: usize,
+    c0: usize,
+}
+
+impl Cols {
+    #[inline(always)]
+    fn at(&self, c: usize, i: usize) -> usize {
+        (self.c0 + c) * self.n + i
+    }
+}
+
+/// A group kernel of one pass, per group width.
+type GroupKernel<T> = fn(&Block<'_, T>, &mut [T], Cols, &mut SolveWorkspace<T>);
+
+struct GroupKernels<T> {
+    one: GroupKernel<T>,
+    two: GroupKernel<T>,
+    three: GroupKernel<T>,
+    four: GroupKernel<T>,
+}
+
+/// The kernels of `$f` for group widths 1 to 4.
+macro_rules! kernels {
+    ($f:ident) => {
+        GroupKernels {
+            one: $f::<T, 1>,
+            two: $f::<T, 2>,
+            three: $f::<T, 3>,
+            four: $f::<T, 4>,
+        }
+    };
+}
+use kernels;
+
+/// `out[t NC + c] <- w[col c][idx[t]]` for the group's columns.
+#[inline(always)]
+fn gather_il<T: Scalar, const NC: usize>(w: &[T], cols: Cols, idx: impl Iterator<Item = usize>, out: &mut [T]) {
+    for (t, i) in idx.enumerate() {
+        for c in 0..NC {
+            out[t * NC + c] = w[cols.at(c, i)];
+        }
+    }
+}
+
+/// `w[col c][idx[t]] <- from[t NC + c]`.
+#[inline(always)]
+fn scatter_il<T: Scalar, const NC: usize>(w: &mut [T], cols: Cols, idx: impl Iterator<Item = usize>, from: &[T]) {
+    for (t, i) in idx.enumerate() {
+        for c in 0..NC {
+            w[cols.at(c, i)] = from[t * NC + c];
+        }
+    }
+}
+
+/// `y[t][c] -= x[c] a[t]` for the interleaved rows of `y` (`a.len()` rows).
+#[inline(always)]
+fn axpy_neg_il<T: Scalar, const NC: usize>(y: &mut [T], x: [T; NC], a: &[T]) {
+    for (yt, &at) in y.chunks_exact_mut(NC).zip(a) {
+        for c in 0..NC {
+            yt[c] = yt[c] - x[c] * at;
+        }
+    }
+}
+
+/// `sum_t a[t] b[t][c]` per column `c` of the interleaved `b` (`a.len()`
+/// rows), with four partial sums (the same numbers for any `NC`).
+#[inline(always)]
+fn dot_il<T: Scalar, const NC: usize>(a: &[T], b: &[T]) -> [T; NC] {
+    let zero = T::from_f64(0.0);
+    let mut acc = [[zero; NC]; 4];
+    let m4 = a.len() / 4 * 4;
+    for t in (0..m4).step_by(4) {
+        for p in 0..4 {
+            let at = a[t + p];
+            let bt = &b[(t + p) * NC..(t + p + 1) * NC];
+            for c in 0..NC {
+                acc[p][c] += at * bt[c];
             }
         }
     }
+    let mut sum = [zero; NC];
+    for c in 0..NC {
+        sum[c] = (acc[0][c] + acc[1][c]) + (acc[2][c] + acc[3][c]);
+    }
+    for t in m4..a.len() {
+        let at = a[t];
+        for c in 0..NC {
+            sum[c] += at * b[t * NC + c];
+        }
+    }
+    sum
+}
+
+/// Row `t` of the interleaved `y` as an array.
+#[inline(always)]
+fn row<T: Scalar, const NC: usize>(y: &[T], t: usize) -> [T; NC] {
+    std::array::from_fn(|c| y[t * NC + c])
+}
+
+/// [`Symbolic::solve_l`] on one supernode for `NC` columns.
+fn group_l<T: Scalar, const NC: usize>(blk: &Block<'_, T>, w: &mut [T], cols: Cols, ws: &mut SolveWorkspace<T>) {
+    let (b, k, f, r) = (blk.b, blk.k, blk.f, blk.rows.len());
+    let y = &mut ws.tmp[..k * NC];
+    gather_il::<T, NC>(w, cols, blk.piv.iter().map(|&p| b + p), y);
+    for j in 0..k {
+        let yj = row::<T, NC>(y, j);
+        axpy_neg_il::<T, NC>(&mut y[(j + 1) * NC..], yj, &blk.ls[j * f + j + 1..j * f + k]);
+    }
+    if r > 0 {
+        let g = &mut ws.gathered[..r * NC];
+        gather_il::<T, NC>(w, cols, blk.rows.iter().copied(), g);
+        for j in 0..k {
+            axpy_neg_il::<T, NC>(g, row::<T, NC>(y, j), &blk.ls[j * f + k..(j + 1) * f]);
+        }
+        scatter_il::<T, NC>(w, cols, blk.rows.iter().copied(), g);
+    }
+    scatter_il::<T, NC>(w, cols, b..b + k, y);
+}
+
+/// [`Symbolic::solve_u`] on one supernode for `NC` columns.
+fn group_u<T: Scalar, const NC: usize>(blk: &Block<'_, T>, w: &mut [T], cols: Cols, ws: &mut SolveWorkspace<T>) {
+    let (b, k, f, r) = (blk.b, blk.k, blk.f, blk.rows.len());
+    let x = &mut ws.tmp[..k * NC];
+    gather_il::<T, NC>(w, cols, b..b + k, x);
+    if r > 0 {
+        let g = &mut ws.gathered[..r * NC];
+        gather_il::<T, NC>(w, cols, blk.rows.iter().copied(), g);
+        for i in 0..k {
+            let d = dot_il::<T, NC>(&blk.us[i * r..(i + 1) * r], g);
+            for c in 0..NC {
+                x[i * NC + c] = x[i * NC + c] - d[c];
+            }
+        }
+    }
+    for j in (0..k).rev() {
+        let pivot = blk.ls[j * f + j];
+        let xj: [T; NC] = std::array::from_fn(|c| x[j * NC + c] / pivot);
+        x[j * NC..(j + 1) * NC].copy_from_slice(&xj);
+        axpy_neg_il::<T, NC>(&mut x[..j * NC], xj, &blk.ls[j * f..j * f + j]);
+    }
+    scatter_il::<T, NC>(w, cols, b..b + k, x);
+}
+
+/// [`Symbolic::solve_ut`] on one supernode for `NC` columns.
+fn group_ut<T: Scalar, const NC: usize>(blk: &Block<'_, T>, w: &mut [T], cols: Cols, ws: &mut SolveWorkspace<T>) {
+    let (b, k, f, r) = (blk.b, blk.k, blk.f, blk.rows.len());
+    let y = &mut ws.tmp[..k * NC];
+    gather_il::<T, NC>(w, cols, b..b + k, y);
+    for j in 0..k {
+        let d = dot_il::<T, NC>(&blk.ls[j * f..j * f + j], &y[..j * NC]);
+        let pivot = blk.ls[j * f + j];
+        for c in 0..NC {
+            let acc = y[j * NC + c] - d[c];
+            y[j * NC + c] = acc / pivot;
+        }
+    }
+    scatter_il::<T, NC>(w, cols, b..b + k, y);
+    if r > 0 {
+        let g = &mut ws.gathered[..r * NC];
+        gather_il::<T, NC>(w, cols, blk.rows.iter().copied(), g);
+        for i in 0..k {
+            axpy_neg_il::<T, NC>(g, row::<T, NC>(y, i), &blk.us[i * r..(i + 1) * r]);
+        }
+        scatter_il::<T, NC>(w, cols, blk.rows.iter().copied(), g);
+    }
+}
+
+/// [`Symbolic::solve_lt`] on one supernode for `NC` columns.
+fn group_lt<T: Scalar, const NC: usize>(blk: &Block<'_, T>, w: &mut [T], cols: Cols, ws: &mut SolveWorkspace<T>) {
+    let (b, k, f, r) = (blk.b, blk.k, blk.f, blk.rows.len());
+    let g = &mut ws.gathered[..r * NC];
+    gather_il::<T, NC>(w, cols, blk.rows.iter().copied(), g);
+    let v = &mut ws.tmp[..k * NC];
+    gather_il::<T, NC>(w, cols, b..b + k, v);
+    for j in (0..k).rev() {
+        let col = &blk.ls[j * f..(j + 1) * f];
+        let dg = dot_il::<T, NC>(&col[k..], g);
+        let dv = dot_il::<T, NC>(&col[j + 1..k], &v[(j + 1) * NC..]);
+        for c in 0..NC {
+            v[j * NC + c] = v[j * NC + c] - dg[c] - dv[c];
+        }
+    }
+    scatter_il::<T, NC>(w, cols, blk.piv.iter().map(|&p| b + p), v);
 }
 
 /// The supernodal structure of a pattern: the ordering (`fwd`, `inv`), each
@@ -873,27 +1047,7 @@ impl Structure {
     }
 }
 
-/// `g <- w[rows]`.
-#[inline(always)]
-fn gather<'a, T: Scalar>(w: &[T], rows: &[usize], g: &'a mut [T]) -> &'a mut [T] {
-    for (gt, &row) in g.iter_mut().zip(rows) {
-        *gt = w[row];
-    }
-    g
-}
 
-/// `w[rows] <- update(w[rows])`, the rows gathered into `g` and scattered
-/// back (nothing when there are none).
-#[inline(always)]
-fn update_rows<T: Scalar>(w: &mut [T], rows: &[usize], g: &mut [T], update: impl FnOnce(&mut [T])) {
-    if rows.is_empty() {
-        return;
-    }
-    update(gather(w, rows, g));
-    for (gt, &row) in g.iter().zip(rows) {
-        w[row] = *gt;
-    }
-}
 
 /// One pass of a triangular solve over some supernodes.
 type Pass<T> = fn(&Symbolic, &Numeric<T>, &mut [T], &mut SolveWorkspace<T>, &[usize]);
@@ -1028,33 +1182,7 @@ impl TreeSplit {
     }
 }
 
-/// `a . b` (plain, no conjugation) with four partial sums, so that the
-/// compiler may vectorize it.
-#[inline(always)]
-fn dot<T: Scalar>(a: &[T], b: &[T]) -> T {
-    let zero = T::from_f64(0.0);
-    let mut acc = [zero; 4];
-    let (a4, ar) = a.split_at(a.len() / 4 * 4);
-    let (b4, br) = b[..a.len()].split_at(a4.len());
-    for (x, y) in a4.chunks_exact(4).zip(b4.chunks_exact(4)) {
-        for i in 0..4 {
-            acc[i] += x[i] * y[i];
-        }
-    }
-    let mut sum = (acc[0] + acc[1]) + (acc[2] + acc[3]);
-    for (&x, &y) in ar.iter().zip(br) {
-        sum += x * y;
-    }
-    sum
-}
 
-/// `y -= a x` (short rows of the row-major work array).
-#[inline(always)]
-fn axpy_neg<T: Scalar>(y: &mut [T], a: T, x: &[T]) {
-    for (yi, &xi) in y.iter_mut().zip(x) {
-        *yi = *yi - a * xi;
-    }
-}
 
 /// A postorder of the forest given by `parent` (`usize::MAX`: a root) and
 /// its children lists.
@@ -1441,6 +1569,69 @@ mod tests {
                 "complex, transpose {transpose}: {:.1e}",
                 r.norm_l2()
             );
+        }
+    }
+
+    /// Columns solved together in groups (4 + 3 of 7, real and complex,
+    /// plain and transposed) get each the numbers it gets alone, to the last
+    /// bit, and those agree with the dense LU.
+    #[test]
+    fn grouped_columns_equal_single_ones() {
+        let (a, nu) = saddle_like(17, 13);
+        let n = a.nrows;
+        let zero: Vec<bool> = (0..n).map(|j| j >= nu).collect();
+        let sym = Symbolic::new(&a, Some(&zero)).unwrap();
+        let num = sym.factor(&a.vals).unwrap();
+        let dense = a.to_dense();
+        use faer::linalg::solvers::Solve;
+        let nc = 7;
+        let b = Mat::<f64>::from_fn(n, nc, |i, j| ((i * 5 + j * 11) % 13) as f64 - 6.0);
+        for transpose in [false, true] {
+            let mut x = b.clone();
+            sym.solve_in_place(&num, transpose, x.as_mut());
+            for c in 0..nc {
+                let mut one = b.as_ref().subcols(c, 1).to_owned();
+                sym.solve_in_place(&num, transpose, one.as_mut());
+                assert!(
+                    (0..n).all(|i| one[(i, 0)] == x[(i, c)]),
+                    "column {c}, transpose {transpose}: grouped differs from alone"
+                );
+            }
+            let want = if transpose {
+                dense.transpose().to_owned().partial_piv_lu().solve(&b)
+            } else {
+                dense.partial_piv_lu().solve(&b)
+            };
+            let d = (&x - &want).norm_l2() / want.norm_l2();
+            assert!(d < 1e-12, "transpose {transpose}: {d:.1e}");
+        }
+        let vc: Vec<c64> = a.vals.iter().enumerate().map(|(k, &v)| c64::new(v, 0.1 * (k % 3) as f64)).collect();
+        let numc = sym.factor(&vc).unwrap();
+        let bc = Mat::<c64>::from_fn(n, 5, |i, j| c64::new((i % 7) as f64 - 3.0, (j + i % 2) as f64));
+        for transpose in [false, true] {
+            let mut x = bc.clone();
+            sym.solve_in_place(&numc, transpose, x.as_mut());
+            for c in 0..5 {
+                let mut one = bc.as_ref().subcols(c, 1).to_owned();
+                sym.solve_in_place(&numc, transpose, one.as_mut());
+                assert!(
+                    (0..n).all(|i| one[(i, 0)] == x[(i, c)]),
+                    "complex column {c}, transpose {transpose}: grouped differs from alone"
+                );
+            }
+            // the residual in the complex matrix
+            let mut r = bc.clone();
+            for j in 0..n {
+                let (ri, _) = a.col(j);
+                for (k, &i) in (a.colptr[j]..).zip(ri) {
+                    let (row, col) = if transpose { (j, i) } else { (i, j) };
+                    for c in 0..5 {
+                        let sub = vc[k] * x[(col, c)];
+                        r[(row, c)] -= sub;
+                    }
+                }
+            }
+            assert!(r.norm_l2() < 1e-12 * bc.norm_l2(), "complex residual {:.1e}", r.norm_l2());
         }
     }
 
