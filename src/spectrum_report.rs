@@ -46,6 +46,11 @@ pub struct SpectrumReportOptions {
     /// `--omega-max` when given; `null`: the region derived from the pencil.
     pub omega_max: Option<f64>,
     pub max_shifts: usize,
+    /// `--spectrum-off-axis`.
+    pub max_off_axis: usize,
+    /// `--spectrum-offset`: how far right of the axis the walk's shifts go,
+    /// in the chords they are expected to certify.
+    pub offset: f64,
     pub krylov: usize,
     pub tol: f64,
     /// `--spectrum-shift` points, `[re, im]`.
@@ -90,6 +95,8 @@ impl SpectrumReport {
             options: SpectrumReportOptions {
                 omega_max: opts.omega_max,
                 max_shifts: opts.max_shifts,
+                max_off_axis: opts.max_off_axis,
+                offset: opts.offset,
                 krylov: opts.krylov,
                 tol: opts.tol,
                 extra_shifts: opts.extra_shifts.iter().map(|q| [q.re, q.im]).collect(),

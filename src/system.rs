@@ -637,21 +637,31 @@ impl Run<'_> {
         spectrum::rightmost(&mut cl, &opts)
     }
 
-    /// The search region of the closed loop of a Riccati solution with the
-    /// normalized residual `res` at λ: the open loop's region (computed
-    /// once) widened by [`region::riccati_margin`]. `None` (the closed loop's
-    /// own numerical range then) where the residual is unknown or the
-    /// margin does not give a smaller region.
+    /// The search region of the closed loop of a Riccati solution: the open
+    /// loop's region (computed once) widened by [`region::riccati_margin`],
+    /// from the low-rank residual the method kept or, without it, from the
+    /// normalized residual `res` at λ ([`region::riccati_margin_of_norm`]).
+    /// `None` (the closed loop's own numerical range then) where the
+    /// residual is unknown or the margin does not give a smaller region.
     fn riccati_region<O: Operator>(
         &self,
         op: &O,
         lambda: f64,
-        res: Option<f64>,
+        result: &NewtonResult,
     ) -> Result<Option<SearchRegion>> {
-        let Some(res) = res.filter(|r| r.is_finite() && *r >= 0.0) else {
-            return Ok(None);
-        };
         if self.start.spectrum.omega_max.is_some() {
+            return Ok(None);
+        }
+        let eps = match (&result.residual, result.final_residual()) {
+            (Some(r), _) => region::riccati_margin(op, self.bq.as_ref(), r)?,
+            (None, Some(res)) if res.is_finite() && res >= 0.0 => {
+                let pcq = op.project(self.cq.as_ref())? * lambda.sqrt();
+                let cnorm = crate::algebra::sparse::norm2(pcq.as_ref()).powi(2);
+                region::riccati_margin_of_norm(op, self.bq.as_ref(), res * cnorm)?
+            }
+            _ => return Ok(None),
+        };
+        if !eps.is_finite() {
             return Ok(None);
         }
         let open = match self.open_region.get() {
@@ -663,12 +673,7 @@ impl Run<'_> {
                 r
             }
         };
-        let pcq = op.project(self.cq.as_ref())? * lambda.sqrt();
-        let cnorm = crate::algebra::sparse::norm2(pcq.as_ref()).powi(2);
-        let eps = region::riccati_margin(op, self.bq.as_ref(), res * cnorm)?;
-        Ok(eps
-            .is_finite()
-            .then(|| open.widened(eps, "open loop + Riccati margin")))
+        Ok(Some(open.widened(eps, "open loop + Riccati margin")))
     }
 
     /// The initial gain: the given one (refused unless its closed loop is
@@ -909,8 +914,7 @@ impl Run<'_> {
         let stats = op.stats().since(&before);
         if !self.start.no_spectra {
             let (t, before) = (Instant::now(), op.stats());
-            let res = result.final_residual();
-            let known = self.riccati_region(op, lambda, res)?;
+            let known = self.riccati_region(op, lambda, &result)?;
             let sp = self.spectrum_in(op, Some(&result.k), false, known)?;
             spectra.closed_loop_stable = sp.verdict;
             spectra.final_ = Some(sp);
@@ -991,6 +995,8 @@ impl Run<'_> {
         );
         if carry.optimistic && self.failed_from_zero(&run, spectra.closed_loop_stable) {
             carry.optimistic = false;
+            // the shifts of a run that failed are no guide for the next one
+            carry.radi_shifts.clear();
             events(Event::Note(&format!(
                 "{} from zero failed: {}; the open loop's spectrum decides the start",
                 self.start.method.name(),

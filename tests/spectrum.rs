@@ -341,9 +341,12 @@ fn the_region_right_of_the_axis_is_covered_before_a_verdict() {
         }
         .bundle()
     };
-    let run = |b: &Bundle, max_off_axis: usize| {
+    // the walk on the axis itself (`offset: 0`, the placement before
+    // 2026-12-22): its discs reach little into the right half plane
+    let run_at = |b: &Bundle, max_off_axis: usize, offset: f64| {
         let opts = SpectrumOptions {
             max_off_axis,
+            offset,
             lanes: 1,
             ..Default::default()
         };
@@ -357,6 +360,7 @@ fn the_region_right_of_the_axis_is_covered_before_a_verdict() {
         .unwrap()
         .0
     };
+    let run = |b: &Bundle, max_off_axis: usize| run_at(b, max_off_axis, 0.0);
     // stable: the far pair at -15 ± 2i
     let b = pencil((-15.0, 2.0));
     assert!(dense_eigs(&b, None)[0].re < 0.0);
@@ -397,4 +401,98 @@ fn the_region_right_of_the_axis_is_covered_before_a_verdict() {
     assert_eq!(seen.verdict, Some(false));
     let top = seen.rightmost().unwrap().value();
     assert!((top - c64::new(15.0, 2.0)).norm() < 1e-6, "{top}");
+    // the default walk, right of the axis, on both pencils: the same
+    // verdicts, the far pair found
+    for (far, verdict) in [((-15.0, 2.0), Some(true)), ((15.0, 2.0), Some(false))] {
+        let b = pencil(far);
+        let seen = run_at(&b, 8, flowlqr::spectrum::OFFSET);
+        assert!(seen.uncovered.is_empty() && seen.gaps.is_empty(), "{}", seen.describe_gaps());
+        assert_eq!(seen.verdict, verdict, "far pair {far:?}");
+        if verdict == Some(false) {
+            let top = seen.rightmost().unwrap().value();
+            assert!((top - c64::new(15.0, 2.0)).norm() < 1e-6, "{top}");
+        }
+    }
+}
+
+/// The Riccati margin's `ρ = max x^H R x / x^H M x` on the manifold, from
+/// the low-rank residual and one constrained mass solve
+/// ([`flowlqr::region::residual_mass_top`]), against the dense generalized
+/// eigenvalue of `(Θ^T R_+ Θ, Θ^T M Θ)` (`R_+` the positive part of `R`,
+/// from a dense eigendecomposition); it bounds the top of `(Θ^T R Θ,
+/// Θ^T M Θ)` and stays below the norm bound `||R_+||_2 / λ_min(Θ^T M Θ)` it
+/// replaces. The residual has weights of both signs: taking `|s|` for
+/// `s_+` or dropping the mass solve would miss the dense value.
+#[test]
+fn riccati_margin_is_the_pencil_top_of_the_residual_on_the_manifold() {
+    use flowlqr::lowrank::SymLowRank;
+    use flowlqr::operator::Operator;
+    let b = flowlqr::spectral::Spectral::slow_cluster_with_unstable_pair().bundle();
+    let op = flowlqr::saddle::SaddlePointOperator::new(
+        b.mz.clone(),
+        b.az.clone(),
+        b.g.clone().unwrap(),
+        b.mc.clone(),
+        b.ac.clone(),
+        b.rw.clone(),
+        flowlqr::MemoryBudget::Bytes(1 << 28),
+    )
+    .unwrap();
+    let n = op.n();
+    let f = Mat::from_fn(n, 3, |i, j| {
+        (((i * 7 + j * 13 + i * i * (j + 1)) % 23) as f64 - 11.0) / 11.0
+    });
+    let pf = op.project(f.as_ref()).unwrap();
+    let r = SymLowRank::weighted(pf.as_ref(), &[2.0, -1.5, 0.5]);
+    let rho = flowlqr::region::residual_mass_top(&op, &r).unwrap();
+
+    let (m, _, gt) = dense::dense_system(&b);
+    assert_eq!(m.nrows(), n);
+    let th = dense::null_basis(&gt).unwrap();
+    let rd = &r.u * Mat::from_fn(r.s.len(), r.s.len(), |i, j| if i == j { r.s[i] } else { 0.0 })
+        * r.u.transpose();
+    let e = rd.self_adjoint_eigen(faer::Side::Lower).unwrap();
+    let (s, u) = (e.S(), e.U());
+    let rplus = Mat::from_fn(n, n, |i, j| {
+        (0..n).map(|k| s[k].max(0.0) * u[(i, k)] * u[(j, k)]).sum::<f64>()
+    });
+    let mp = th.transpose() * &m * &th;
+    let top = |x: &Mat<f64>| -> f64 {
+        let f = mp.partial_piv_lu().solve(th.transpose() * x * &th);
+        f.eigenvalues()
+            .unwrap()
+            .iter()
+            .map(|z: &c64| z.re)
+            .fold(f64::NEG_INFINITY, f64::max)
+    };
+    let (dense_plus, dense_r) = (top(&rplus), top(&rd));
+    assert!(
+        (rho - dense_plus).abs() <= 1e-9 * dense_plus,
+        "rho {rho:e} against the dense {dense_plus:e}"
+    );
+    assert!(dense_r > 0.0 && rho >= dense_r * (1.0 - 1e-9), "{rho:e} < {dense_r:e}");
+    let lmin = mp
+        .self_adjoint_eigenvalues(faer::Side::Lower)
+        .unwrap()
+        .into_iter()
+        .fold(f64::INFINITY, f64::min);
+    let plus_norm = (0..n).map(|k| s[k]).fold(0.0, f64::max);
+    assert!(rho <= plus_norm / lmin * (1.0 + 1e-9), "{rho:e} > {:e}", plus_norm / lmin);
+    // the margin on top: the input's M^-1/2 norm times sqrt(rho)
+    let eps = flowlqr::region::riccati_margin(&op, flowlqr::system::input_matrix(&b).as_ref(), &r)
+        .unwrap();
+    let bq = flowlqr::system::input_matrix(&b);
+    let bt = th.transpose() * &bq;
+    let gb = bt.transpose() * mp.partial_piv_lu().solve(&bt);
+    let bnorm = gb
+        .self_adjoint_eigenvalues(faer::Side::Lower)
+        .unwrap()
+        .into_iter()
+        .fold(0.0, f64::max)
+        .sqrt();
+    assert!(
+        (eps - bnorm * dense_plus.sqrt()).abs() <= 1e-8 * eps,
+        "{eps:e} against {:e}",
+        bnorm * dense_plus.sqrt()
+    );
 }

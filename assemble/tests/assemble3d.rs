@@ -215,8 +215,9 @@ print(len(m.points), len(m.cells_dict["tetra"]), len(m.cells_dict["triangle"]))
 
 /// The tiny 3-D wake at the Reynolds number of 3D-2Z (100): the open loop
 /// is unstable (the spectrum finds an eigenvalue with Re λ > 0), `solve`'s
-/// defaults stabilize it from no K0, and the closed loop is certified
-/// stable; the gain is a genuine feedback (nonzero, finite).
+/// defaults stabilize it from no K0 (RADI from zero, its Ritz values having
+/// seen the unstable pair), and the closed loop is certified stable; the
+/// gain is a genuine feedback (nonzero, finite).
 #[test]
 fn the_tiny_3d_wake_at_re_100_is_unstable_and_stabilized_from_no_k0() {
     let d = ScratchDir::new("assemble3d-wake");
@@ -238,11 +239,17 @@ fn the_tiny_3d_wake_at_re_100_is_unstable_and_stabilized_from_no_k0() {
     let run = flowlqr::system::solve(&b, &opts, &mut |_| {})
         .unwrap()
         .remove(0);
-    let open = run
-        .spectra
-        .open_loop
-        .as_ref()
-        .expect("the open loop's spectrum");
+    // RADI runs from zero (it needs no stabilizing start), so the solve has
+    // no open-loop spectrum of its own: `solve spectrum`'s
+    let (open, _) = flowlqr::system::bundle_spectrum(
+        &b,
+        None,
+        flowlqr::newton::Equation::Control,
+        &flowlqr::spectrum::SpectrumOptions::default(),
+        flowlqr::MemoryBudget::Bytes(1 << 30),
+    )
+    .unwrap();
+    let open = &open;
     let unstable: Vec<_> = open.eigenvalues.iter().filter(|e| e.re > 0.0).collect();
     eprintln!(
         "tiny 3-D wake, Re 100: unstable open-loop eigenvalues {:?}",
@@ -250,6 +257,8 @@ fn the_tiny_3d_wake_at_re_100_is_unstable_and_stabilized_from_no_k0() {
     );
     assert!(!unstable.is_empty() && open.verdict == Some(false));
     assert!(run.result.converged, "{}", run.result.why);
+    assert_eq!(run.initial.source, "zero");
+    assert!(!run.result.shift_info.unstable.is_empty());
     assert_eq!(run.spectra.closed_loop_stable, Some(true));
     let k = &run.result.k;
     assert!(k.norm_l2() > 0.0 && k.norm_l2().is_finite());

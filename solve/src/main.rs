@@ -74,7 +74,7 @@ pub(crate) struct SpectrumArgs {
     /// Shift-invert shifts cover the imaginary axis from 0 to this frequency (time units of the bundle) [default: a bound on |Im λ| for Re λ >= 0 from the numerical range of the pencil on the hidden manifold, per spectrum]
     #[arg(long, allow_negative_numbers = true)]
     omega_max: Option<f64>,
-    /// At most this many shifts on the imaginary axis, the first pass and those that fill its gaps (each a factorization)
+    /// At most this many shifts along the imaginary axis (centred right of it), the first pass and those that fill its gaps (each a factorization)
     #[arg(long, default_value_t = 24)]
     spectrum_shifts: usize,
     /// At most this many shifts off the axis, where the discs along it leave a part of the search region right of it uncovered (each a complex factorization)
@@ -83,6 +83,9 @@ pub(crate) struct SpectrumArgs {
     /// Krylov dimension per shift
     #[arg(long, default_value_t = 30)]
     spectrum_krylov: usize,
+    /// How far right of the imaginary axis the shifts that walk up it go, in axis chords they are expected to certify (0: on the axis, as before 2026-12-22)
+    #[arg(long, default_value_t = flowlqr::spectrum::OFFSET)]
+    spectrum_offset: f64,
     /// Extra shift `re,im` (or `re`) near an eigenvalue the default shifts may miss; repeatable
     #[arg(long = "spectrum-shift", value_name = "RE,IM")]
     spectrum_shift: Vec<String>,
@@ -106,6 +109,12 @@ impl SpectrumArgs {
         }
         if self.spectrum_krylov < 2 {
             return Err(Error::Input("--spectrum-krylov must be at least 2".into()));
+        }
+        if !(self.spectrum_offset >= 0.0 && self.spectrum_offset <= 10.0) {
+            return Err(Error::Input(format!(
+                "--spectrum-offset must be in [0, 10], got {}",
+                self.spectrum_offset
+            )));
         }
         if !(self.spectrum_tol > 0.0 && self.spectrum_tol < 1.0) {
             return Err(Error::Input(format!(
@@ -131,6 +140,7 @@ impl SpectrumArgs {
             omega_max: self.omega_max,
             max_shifts: self.spectrum_shifts,
             max_off_axis: self.spectrum_off_axis,
+            offset: self.spectrum_offset,
             region: Default::default(),
             known_region: None,
             extra_shifts: extra,

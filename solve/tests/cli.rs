@@ -222,7 +222,10 @@ fn unstable_open_loop_bernoulli_start_initial_zero_and_a_bad_k0() {
     assert!(t.elapsed().as_secs_f64() < 10.0);
     assert!(!d.join("z/K.mtx").exists() && !d.join("z/report.json").exists());
     // by default RADI: from zero its shifts see the unstable Ritz values,
-    // so it starts from the Bernoulli feedback, and the console says so
+    // and it runs from zero all the same (it needs no stabilizing start),
+    // their mirror images among its first shifts; with ten unstable pairs
+    // it diverges, and the Bernoulli feedback of the open loop's spectrum
+    // starts it again; the console says all of it
     let (code, err) = solve(&[
         bundle.to_str().unwrap(),
         "--out",
@@ -235,7 +238,12 @@ fn unstable_open_loop_bernoulli_start_initial_zero_and_a_bad_k0() {
     assert_eq!(rep["initial_feedback"]["source"], "bernoulli");
     assert_eq!(rep["closed_loop_stable"], true);
     assert!(
-        err.contains("λ = 1: RADI from zero failed: the open loop is unstable"),
+        err.contains("λ = 1: the open loop's Ritz values show it unstable (")
+            && err.contains("RADI runs from zero"),
+        "{err}"
+    );
+    assert!(
+        err.contains("λ = 1: RADI from zero failed: RADI diverged"),
         "{err}"
     );
     assert!(
@@ -273,6 +281,16 @@ fn unstable_open_loop_bernoulli_start_initial_zero_and_a_bad_k0() {
             .unwrap()
             < 0.0
     );
+    // RADI from zero and Newton-ADI from the Bernoulli feedback: the same
+    // stabilizing solution by two independent ways
+    let k = |dir: &str| {
+        flowlqr::mtx::read(&d.join(dir).join("K.mtx"))
+            .unwrap()
+            .into_dense()
+    };
+    let (kr, kn) = (k("r"), k("o"));
+    let e = (&kr - &kn).norm_l2() / kn.norm_l2();
+    assert!(e < 1e-6, "K of RADI from zero vs Newton-ADI from Bernoulli: {e:.2e}");
     // K0 = 0 given explicitly does not stabilize: the eigenvalues that stay
     let k0 = faer::Mat::<f64>::zeros(2, b.sizes().n());
     flowlqr::mtx::write_dense(&d.join("k0.mtx"), k0.as_ref(), "").unwrap();

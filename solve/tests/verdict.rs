@@ -176,9 +176,9 @@ fn initial_zero_on_an_unstable_open_loop_is_refused() {
 /// eigenvalues `-conj(λ)` exactly, so Penzl's and RADI's shifts land on them,
 /// where `A^T + q M` of the open loop (which the Woodbury solves factor) is
 /// singular. A dense cluster of slow transport modes, and the unstable pair
-/// alone in the flow: RADI (the default, from the Bernoulli K0 here) and
-/// Newton-ADI with its options both reach the dense reference, each from
-/// the Bernoulli K0 and without a fallback.
+/// alone in the flow: RADI (the default, from zero: it needs no stabilizing
+/// start) and Newton-ADI with its options (from the Bernoulli K0) both reach
+/// the dense reference without a fallback.
 #[test]
 fn bernoulli_start_reaches_the_reference_with_both_methods() {
     let d = ScratchDir::new("flowlqr-verdict-bernoulli");
@@ -218,10 +218,14 @@ fn bernoulli_start_reaches_the_reference_with_both_methods() {
         let (code, err) = solve(&args);
         assert_eq!(code, 0, "{name}: {err}");
         let rep = json(&out.join("report.json"));
-        assert_eq!(
-            rep["initial_feedback"]["source"], "bernoulli",
-            "{name}: {rep}"
-        );
+        // RADI needs no stabilizing start: from zero, the mirrored unstable
+        // Ritz values among its first shifts; Newton-ADI from the Bernoulli K0
+        let start = if name == "defaults" { "zero" } else { "bernoulli" };
+        assert_eq!(rep["initial_feedback"]["source"], start, "{name}: {rep}");
+        if name == "defaults" {
+            let seen = rep["ritz_values"]["unstable"].as_array().unwrap();
+            assert!(!seen.is_empty(), "the open loop's Ritz values show the pair");
+        }
         assert_eq!(rep["closed_loop_verdict"], "stable", "{name}");
         let e = k_error(&out, &kref);
         assert!(e < 1e-8, "{name}: K error {e:.2e}");

@@ -32,6 +32,7 @@
 //! its unstable eigenvalues, if any, lie within a small distance `ε` of the
 //! open loop's numerical range ([`SearchRegion::widened`]).
 
+use crate::algebra::lowrank::SymLowRank;
 use crate::error::{Error, Result};
 use crate::operator::closed_loop::ClosedLoop;
 use crate::operator::{join, split, Operator};
@@ -307,8 +308,10 @@ fn top_of<O: Operator>(
         let a = 0.1 * nw / nr.max(1e-300);
         v0 = Mat::from_fn(n, 1, |i, _| w[(i, 0)] + v0[(i, 0)] * a);
     }
-    let mut v: Vec<Mat<c64>> = Vec::with_capacity(kmax + 1);
-    let mut mv: Vec<Mat<c64>> = Vec::with_capacity(kmax + 1);
+    // the Lanczos vectors and their M-images as the columns of two blocks
+    // (the reorthogonalization is then two products per pass)
+    let mut v = Mat::<c64>::zeros(n, kmax + 1);
+    let mut mv = Mat::<c64>::zeros(n, kmax + 1);
     let normalize = |x: Mat<c64>, mx: Mat<c64>| -> Option<(Mat<c64>, Mat<c64>, f64)> {
         let nn = inner(&x, &mx).re.max(0.0).sqrt();
         (nn > 0.0 && nn.is_finite()).then(|| (x * (1.0 / nn), mx * (1.0 / nn), nn))
@@ -319,22 +322,19 @@ fn top_of<O: Operator>(
             "search region: the start vector vanished on the manifold".into(),
         ));
     };
-    v.push(x0);
-    mv.push(mx0);
+    v.col_mut(0).copy_from(x0.col(0));
+    mv.col_mut(0).copy_from(mx0.col(0));
     let mut alpha: Vec<f64> = Vec::new();
     let mut beta: Vec<f64> = Vec::new();
     for j in 0..kmax {
-        let mut w = apply(cl, mu, v[j].as_ref())?;
+        let mut w = apply(cl, mu, v.as_ref().subcols(j, 1))?;
         // full reorthogonalization in the M inner product, twice
+        // (classical Gram-Schmidt, each pass two products with the blocks)
         let mut a = 0.0;
         for _ in 0..2 {
-            for (i, (vi, mvi)) in v.iter().zip(&mv).enumerate() {
-                let c = inner(mvi, &w);
-                w -= vi * faer::Scale(c);
-                if i == j {
-                    a += c.re;
-                }
-            }
+            let c = mv.as_ref().subcols(0, j + 1).adjoint() * &w;
+            w -= v.as_ref().subcols(0, j + 1) * &c;
+            a += c[(j, 0)].re;
         }
         alpha.push(a);
         let mw = mul_m_c(cl, w.as_ref());
@@ -344,7 +344,8 @@ fn top_of<O: Operator>(
         let conv = res <= 1e-3 * theta.abs().max(spread) || b <= 1e-13 * spread.max(1e-300);
         if conv || j + 1 == kmax {
             let margin = res;
-            let x = combine(&v, y.as_ref());
+            let yc = Mat::from_fn(j + 1, 1, |i, _| c64::new(y[(i, 0)], 0.0));
+            let x = v.as_ref().subcols(0, j + 1) * &yc;
             let slope = rayleigh_h(cl, x.as_ref())?;
             let s = Support {
                 mu,
@@ -354,29 +355,16 @@ fn top_of<O: Operator>(
             return Ok((s, x, j + 1));
         }
         beta.push(b);
-        v.push(w * (1.0 / b));
-        mv.push(mw * (1.0 / b));
+        let scale = c64::new(1.0 / b, 0.0);
+        v.col_mut(j + 1).copy_from((w * faer::Scale(scale)).col(0));
+        mv.col_mut(j + 1).copy_from((mw * faer::Scale(scale)).col(0));
     }
     unreachable!("the Lanczos loop returns at its last step")
 }
 
 /// `a^H b`.
 fn inner(a: &Mat<c64>, b: &Mat<c64>) -> c64 {
-    let mut s = c64::new(0.0, 0.0);
-    for i in 0..a.nrows() {
-        s += a[(i, 0)].conj() * b[(i, 0)];
-    }
-    s
-}
-
-/// `V y`.
-fn combine(v: &[Mat<c64>], y: MatRef<'_, f64>) -> Mat<c64> {
-    let n = v[0].nrows();
-    let mut x = Mat::<c64>::zeros(n, 1);
-    for (j, vj) in v.iter().enumerate().take(y.nrows()) {
-        x += vj * faer::Scale(c64::new(y[(j, 0)], 0.0));
-    }
-    x
+    (a.adjoint() * b)[(0, 0)]
 }
 
 /// `x^H H x / x^H M x` for `H = (T + T^T) / 2`.
@@ -441,32 +429,79 @@ fn tridiagonal_top(alpha: &[f64], beta: &[f64]) -> Result<(f64, Mat<f64>, f64)> 
 /// 2 Re μ ||Z^T M x||^2 = x^H R x - λ ||C x||^2 - ||K x||^2,
 /// ```
 ///
-/// so `Re μ >= 0` forces `||K x||^2 <= x^H R x <= ||Π~ R Π~^T||_2 / λ_min`
-/// (`λ_min` the least eigenvalue of `M` on the manifold), and then
+/// so `Re μ >= 0` forces `||K x||^2 <= x^H R x <= ρ = λ_max(R, M)` (the
+/// largest eigenvalue of the pencil `(R, M)` on the manifold), and then
 /// `μ = x^H A x - x^H V (K x)` lies within
-/// `ε = ||M^-1/2 Π~ V||_2 sqrt(||Π~ R Π~^T||_2 / λ_min)` of the open loop's
-/// numerical range. `residual` is `||Π~ R Π~^T||_2` (the normalized residual
-/// times `||λ Π~ C^T C Π~^T||_2`, as Newton and RADI report it);
-/// `||M^-1/2 Π~ V||_2^2 = λ_max(V^T Θ (Θ^T M Θ)^-1 Θ^T V)` exactly, and
-/// `1 / λ_min` by Lanczos with the constrained mass solves (top Ritz value
-/// plus its residual).
-pub fn riccati_margin<O: Operator>(op: &O, v: MatRef<'_, f64>, residual: f64) -> Result<f64> {
+/// `ε = ||M^-1/2 Π~ V||_2 sqrt(ρ)` of the open loop's numerical range.
+/// `||M^-1/2 Π~ V||_2^2 = λ_max(V^T Θ (Θ^T M Θ)^-1 Θ^T V)` exactly, and `ρ`
+/// from the residual `residual` itself: [`residual_mass_top`], exact for the
+/// low-rank residual both methods keep; without it (a residual known only
+/// by its norm) [`riccati_margin_of_norm`] bounds `ρ` by
+/// `||Π~ R Π~^T||_2 / λ_min(M)`.
+pub fn riccati_margin<O: Operator>(
+    op: &O,
+    v: MatRef<'_, f64>,
+    residual: &SymLowRank,
+) -> Result<f64> {
+    let rho = residual_mass_top(op, residual)?;
+    Ok(gain_input_norm(op, v)? * rho.sqrt())
+}
+
+/// [`riccati_margin`] for a residual known only by its norm
+/// `||Π~ R Π~^T||_2` (the normalized residual times
+/// `||λ Π~ C^T C Π~^T||_2`, as Newton and RADI report it): `ρ <=
+/// ||Π~ R Π~^T||_2 / λ_min`, `1 / λ_min` by Lanczos with the constrained
+/// mass solves (top Ritz value plus its residual), a bound that grows with
+/// the mesh's `1 / h^2`.
+pub fn riccati_margin_of_norm<O: Operator>(
+    op: &O,
+    v: MatRef<'_, f64>,
+    residual: f64,
+) -> Result<f64> {
     if !(residual >= 0.0 && residual.is_finite()) {
         return Ok(f64::INFINITY);
     }
-    let mv = op.solve_m(v)?;
-    let gram = v.transpose() * &mv;
-    let e = gram
-        .self_adjoint_eigen(Side::Lower)
-        .map_err(|e| Error::Numerical(format!("Riccati margin: eigenvalues failed: {e:?}")))?;
-    let m = gram.nrows();
-    let beta_v = if m == 0 {
-        0.0
-    } else {
-        e.S()[m - 1].max(0.0).sqrt()
-    };
     let inv_lmin = mass_inverse_top(op, 30)?;
-    Ok(beta_v * (residual * inv_lmin).sqrt())
+    Ok(gain_input_norm(op, v)? * (residual * inv_lmin).sqrt())
+}
+
+/// `||M^-1/2 Π~ V||_2 = sqrt(λ_max(V^T Θ (Θ^T M Θ)^-1 Θ^T V))`: how much a
+/// unit of `K x` can move `μ`.
+fn gain_input_norm<O: Operator>(op: &O, v: MatRef<'_, f64>) -> Result<f64> {
+    let mv = op.solve_m(v)?;
+    Ok(small_top(&(v.transpose() * &mv))?.max(0.0).sqrt())
+}
+
+/// `ρ = max x^H R x / x^H M x` over the manifold (`G~^T x = 0`), `0` when
+/// `R <= 0` there: with `R = U diag(s) U^T` and `F = U_+ diag(s_+)^1/2` its
+/// positive part (`x^H R x <= ||F^T x||^2`, equal where the negative part
+/// vanishes on `x`), `ρ <= λ_max(F^T Θ (Θ^T M Θ)^-1 Θ^T F)`, one
+/// constrained mass solve with the few columns of `F`.
+pub fn residual_mass_top<O: Operator>(op: &O, residual: &SymLowRank) -> Result<f64> {
+    let keep: Vec<usize> = (0..residual.s.len())
+        .filter(|&j| residual.s[j] > 0.0)
+        .collect();
+    if keep.is_empty() {
+        return Ok(0.0);
+    }
+    let f = Mat::from_fn(residual.u.nrows(), keep.len(), |i, j| {
+        residual.u[(i, keep[j])] * residual.s[keep[j]].sqrt()
+    });
+    let mf = op.solve_m(f.as_ref())?;
+    Ok(small_top(&(f.transpose() * &mf))?.max(0.0))
+}
+
+/// The largest eigenvalue of a small symmetric matrix (symmetrized first).
+fn small_top(g: &Mat<f64>) -> Result<f64> {
+    let m = g.nrows();
+    if m == 0 {
+        return Ok(0.0);
+    }
+    let sym = Mat::from_fn(m, m, |i, j| 0.5 * (g[(i, j)] + g[(j, i)]));
+    let e = sym
+        .self_adjoint_eigenvalues(Side::Lower)
+        .map_err(|e| Error::Numerical(format!("Riccati margin: eigenvalues failed: {e:?}")))?;
+    Ok(e.into_iter().fold(f64::NEG_INFINITY, f64::max))
 }
 
 /// An estimate from above of `λ_max(Θ (Θ^T M Θ)^-1 Θ^T) = 1 / λ_min(M)` on

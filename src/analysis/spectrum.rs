@@ -15,13 +15,16 @@
 //! inside a disc around its shift (radius: the distance to the nearest Ritz
 //! value that did not converge). The shifts cover the segment
 //! `i [0, omega_max]` of the search region ([`crate::region`]: where
-//! eigenvalues with `Re λ >= 0` can be): from 0 up the axis, the next shift
-//! goes where a disc of 0.9 times the radius-to-height ratio of the disc
-//! that ends the covered segment would touch it (radii grow about in
+//! eigenvalues with `Re λ >= 0` can be): from 0 up the axis, the next
+//! height goes where a disc of 0.9 times the chord-to-height ratio of the
+//! disc that ends the covered segment would touch it (chords grow about in
 //! proportion to the distance from the eigenvalues near the axis, so the
 //! shifts go up geometrically), or into the middle of a gap left below;
-//! then the gaps that remain are filled, the widest first, until the
-//! segment is covered or `max_shifts` shifts ran on the axis. Eigenvalues
+//! each shift but the one at 0 lies right of the axis by the chord it is
+//! expected to certify ([`OFFSET`]: the nearest eigenvalues lie left of
+//! the axis, so such a disc holds a longer chord of it and is more often
+//! empty); then the gaps that remain are filled, the widest first, until
+//! the segment is covered or `max_shifts` shifts walked it. Eigenvalues
 //! of a real pencil come in conjugate pairs, so the upper half plane is
 //! enough.
 //!
@@ -62,12 +65,16 @@ pub struct SpectrumOptions {
     /// the search region's bound derived from the pencil
     /// ([`crate::region::search_region`]).
     pub omega_max: Option<f64>,
-    /// At most this many shifts on the imaginary axis, the first pass and
-    /// the shifts that fill its gaps together.
+    /// At most this many shifts along the imaginary axis (their centres
+    /// right of it), the first pass and the shifts that fill its gaps
+    /// together.
     pub max_shifts: usize,
     /// At most this many shifts off the axis, where the discs along it leave
     /// a part of the search region right of the axis uncovered.
     pub max_off_axis: usize,
+    /// How far right of the axis the walk puts its shifts, in the axis
+    /// chords they are expected to certify ([`OFFSET`]; `0`: on the axis).
+    pub offset: f64,
     /// How the search region is estimated (when `omega_max` is `None`).
     pub region: RegionOptions,
     /// A region already known to hold every eigenvalue with `Re λ >= 0`
@@ -92,6 +99,7 @@ impl Default for SpectrumOptions {
             omega_max: None,
             max_shifts: 24,
             max_off_axis: 8,
+            offset: OFFSET,
             region: RegionOptions::default(),
             known_region: None,
             extra_shifts: Vec::new(),
@@ -311,6 +319,7 @@ pub fn rightmost<O: Operator>(cl: &ClosedLoop<'_, O>, opts: &SpectrumOptions) ->
     let Found {
         mut eigenvalues,
         runs,
+        ..
     } = found;
     eigenvalues.sort_by(|a, b| b.re.total_cmp(&a.re).then(b.im.total_cmp(&a.im)));
     let gaps = axis_gaps(&runs, omega_max);
@@ -348,7 +357,7 @@ fn fill_gaps<O: Operator>(
     omega_max: f64,
     found: &mut Found,
 ) -> Result<()> {
-    while on_axis(&found.runs) < opts.max_shifts {
+    while found.walked < opts.max_shifts {
         let gaps = axis_gaps(&found.runs, omega_max);
         let Some(&[a, b]) = gaps
             .iter()
@@ -358,9 +367,13 @@ fn fill_gaps<O: Operator>(
         };
         let mid = 0.5 * (a + b);
         let seed = 200 + found.runs.len() as u64;
-        found.add(shift_invert(
+        // right of the axis by half the gap's half-width: a disc there
+        // covers the gap with a radius of 1.12 times the half-width,
+        // and its nearest eigenvalues, left of the axis, are farther
+        let x = (0.25 * (b - a)).min(opts.offset * (b - a));
+        found.add_walk(shift_invert(
             cl,
-            c64::new(0.0, mid),
+            c64::new(x, mid),
             opts,
             Some([a, b]),
             seed,
@@ -463,6 +476,11 @@ fn crossings(a: &ShiftRun, b: &ShiftRun) -> Vec<f64> {
 struct Found {
     eigenvalues: Vec<Eigen>,
     runs: Vec<ShiftRun>,
+    /// Runs that walked up the axis or filled its gaps (those that count
+    /// against [`SpectrumOptions::max_shifts`]).
+    walked: usize,
+    /// Height and axis chord (half-length) of the last such run above 0.
+    last_walk: Option<(f64, f64)>,
 }
 
 impl Found {
@@ -474,6 +492,41 @@ impl Found {
         }
         self.runs.push(run);
     }
+
+    /// [`Found::add`] for a run of the walk up the axis or of its gaps.
+    fn add_walk(&mut self, done: (ShiftRun, Vec<Pair>)) {
+        let (w, h) = (done.0.shift[1], half_chord(&done.0));
+        if w > 0.0 {
+            self.last_walk = Some((w, h));
+        }
+        self.walked += 1;
+        self.add(done);
+    }
+
+    /// The axis chord a run at height `omega` is expected to certify
+    /// before it ran: 0.9 times the ratio chord / height of the last run of
+    /// the walk above 0 (chords grow about in proportion to the distance
+    /// from the eigenvalues near 0; a little less, so that a run placed by
+    /// it falls where the rule accepts it as the next one), or the radius
+    /// of the run at 0 when none ran above it.
+    fn expected_chord(&self, omega: f64) -> f64 {
+        match self.last_walk {
+            Some((w, h)) => 0.9 * h / w * omega,
+            None => self.runs.first().map_or(0.0, half_chord),
+        }
+    }
+}
+
+/// The shift of the walk at height `omega`: right of the axis by
+/// `offset` ([`SpectrumOptions::offset`]) times the chord it is expected
+/// to certify.
+fn walk_shift(found: &Found, offset: f64, omega: f64) -> c64 {
+    c64::new(offset * found.expected_chord(omega), omega)
+}
+
+/// Half the length of the part of the imaginary axis inside a run's disc.
+fn half_chord(run: &ShiftRun) -> f64 {
+    run.axis_interval().map_or(0.0, |(a, b)| 0.5 * (b - a))
 }
 
 /// The runs up the imaginary axis (see the module docs), with a run ahead
@@ -494,18 +547,21 @@ fn walk_axis<O: Operator>(
     };
     let mut right = None;
     let mut omega = Some(0.0f64);
-    while let Some(w) = omega.filter(|_| on_axis(&found.runs) < opts.max_shifts) {
+    while let Some(w) = omega.filter(|_| found.walked < opts.max_shifts) {
         // what is left of the axis above the discs so far: a disc that
         // covers it needs to grow no further
         let top = axis_top(&found.runs);
         let left = (top < omega_max).then_some([top, omega_max]);
         let seed = found.runs.len() as u64;
-        let run = |_: ()| shift_invert(cl, c64::new(0.0, w), opts, left, seed);
+        // the first run at 0 (real); then right of the axis (see OFFSET)
+        let here = if w > 0.0 { walk_shift(found, opts.offset, w) } else { c64::new(0.0, 0.0) };
+        let run = |_: ()| shift_invert(cl, here, opts, left, seed);
         // the second lane: a run at where the rule is expected to put the
         // next shift
-        let guess = (lanes > 1 && on_axis(&found.runs) + 1 < opts.max_shifts)
-            .then(|| w + 0.7 * (next_shift(w, expected_radius(&found.runs, w)) - w))
-            .filter(|&g| g <= omega_max && g > w);
+        let guess = (lanes > 1 && found.walked + 1 < opts.max_shifts)
+            .then(|| w + 0.7 * (next_shift(w, found.expected_chord(w)) - w))
+            .filter(|&g| g <= omega_max && g > w)
+            .map(|g| walk_shift(found, opts.offset, g));
         let (done, ahead) = if lanes > 1 {
             // the Ritz values of M^-1 T (once) after the run at 0, whose
             // real solves are the cheapest, so that the two lanes take
@@ -513,7 +569,7 @@ fn walk_axis<O: Operator>(
             let need_right = right.is_none();
             let ((done, r), ahead) = both(
                 |_: ()| (run(()), need_right.then(|| right_ritz(cl, opts.krylov))),
-                |_: ()| guess.map(|g| shift_invert(cl, c64::new(0.0, g), opts, left, seed + 1)),
+                |_: ()| guess.map(|g| shift_invert(cl, g, opts, left, seed + 1)),
             );
             if let Some(r) = r {
                 right = Some(r?);
@@ -522,9 +578,9 @@ fn walk_axis<O: Operator>(
         } else {
             (run(())?, None)
         };
-        found.add(done);
+        found.add_walk(done);
         if let Some(extra) = ahead {
-            found.add(extra);
+            found.add_walk(extra);
         }
         // the next shift from the end of the covered segment i [0, reach]
         // (the run ahead may have extended it, or left a gap that the next
@@ -552,13 +608,14 @@ fn walk_axis<O: Operator>(
 }
 
 /// The end `reach` of the segment `i [0, reach]` that the discs cover
-/// without a gap, and the height and radius of the disc that reaches it.
+/// without a gap, and the height and axis chord (half-length) of the disc
+/// that reaches it.
 fn frontier(runs: &[ShiftRun]) -> (f64, f64, f64) {
     let mut iv: Vec<(f64, f64, f64, f64)> = runs
         .iter()
         .filter_map(|r| {
             r.axis_interval()
-                .map(|(a, b)| (a, b, r.shift[1].abs(), r.radius))
+                .map(|(a, b)| (a, b, r.shift[1].abs(), 0.5 * (b - a)))
         })
         .collect();
     iv.sort_by(|x, y| x.0.total_cmp(&y.0));
@@ -574,12 +631,13 @@ fn frontier(runs: &[ShiftRun]) -> (f64, f64, f64) {
     (reach, w, r)
 }
 
-/// From a run at `i w` that certified `radius` to the next shift: where a
-/// disc whose radius has 0.9 times the same ratio to its height touches
-/// this one (`next - ρ' next = w + radius`, `ρ' = 0.9 radius / w`, at most
-/// 1/2: radii grow about in proportion to the distance from the eigenvalues
-/// near the axis, so the shifts go up geometrically, at most doubling the
-/// disc's top), one diameter from 0.
+/// From a run at height `w` whose disc holds `i [w - radius, w + radius]`
+/// of the axis to the next height: where a disc whose chord has 0.9 times
+/// the same ratio to its height touches this one (`next - ρ' next = w +
+/// radius`, `ρ' = 0.9 radius / w`, at most 1/2: chords grow about in
+/// proportion to the distance from the eigenvalues near the axis, so the
+/// shifts go up geometrically, at most doubling the disc's top), one
+/// diameter from 0.
 fn next_shift(w: f64, radius: f64) -> f64 {
     let top = w + radius;
     if w <= 0.0 {
@@ -589,30 +647,12 @@ fn next_shift(w: f64, radius: f64) -> f64 {
     top / (1.0 - rho)
 }
 
-/// How many runs had their shift on the imaginary axis (those that count
-/// against [`SpectrumOptions::max_shifts`]).
-fn on_axis(runs: &[ShiftRun]) -> usize {
-    runs.iter().filter(|r| r.shift[0] == 0.0).count()
-}
-
 /// The highest point of the imaginary axis that a disc of `runs` covers.
 fn axis_top(runs: &[ShiftRun]) -> f64 {
     runs.iter()
         .filter_map(|r| r.axis_interval())
         .map(|(_, b)| b)
         .fold(0.0, f64::max)
-}
-
-/// The radius a run at `i omega` is expected to certify, before it ran:
-/// 0.9 times the ratio radius / omega of the last run on the axis above 0
-/// (radii grow about in proportion to the distance from the eigenvalues
-/// near 0; a little less, so that a run placed by it falls where the rule
-/// accepts it as the next one), or 0 when none ran.
-fn expected_radius(runs: &[ShiftRun], omega: f64) -> f64 {
-    runs.iter()
-        .rev()
-        .find(|r| r.shift[0] == 0.0 && r.shift[1] > 0.0)
-        .map_or(0.0, |r| 0.9 * r.radius / r.shift[1] * omega)
 }
 
 /// Run `a` and `b` at once on two threads (they share the closed loop and
@@ -705,6 +745,18 @@ fn start(n: usize, seed: u64) -> Mat<c64> {
 /// take many runs; such a run goes on to [`SMALL_DISC_KRYLOV`] times the
 /// Krylov dimension, until its Ritz values there converge and it grows.
 const SMALL_DISC: f64 = 0.35;
+
+/// The walk up the axis puts its shifts right of it, at this many times
+/// the axis chord a run is expected to certify (`x = OFFSET h`): the
+/// eigenvalues nearest the axis lie left of it, so a disc centred at `x`
+/// reaches about `x` farther and holds a chord of about
+/// `sqrt(r0^2 + 2 r0 x)` where a disc on the axis holds `r0`; and it is
+/// empty more often (no eigenvalue to converge: a short run). On the Re
+/// 300 closed loop (2026-12-22) a run at `4 + 16i` certified a chord of
+/// 5.6 with 25 vectors, one at `16i` a chord of 3.9 with 60, and the
+/// radii of empty discs lay within 5 % of the distance to the nearest
+/// eigenvalue of the dense pencil.
+pub const OFFSET: f64 = 1.0;
 const SMALL_DISC_KRYLOV: usize = 2;
 
 /// One shift-invert Arnoldi run at `sigma` and its accepted eigenpairs (see
@@ -849,6 +901,13 @@ impl Picture {
     }
 }
 
+/// The certified radius is this fraction of the distance to the nearest
+/// Ritz value not accepted: that Ritz value approaches the eigenvalue
+/// nearest the shift from inside the spectrum's hull, so the eigenvalue can
+/// lie a little closer (on the Re 300 closed loop, 2026-12-22: up to 1.6 %
+/// for a run right of the axis, against the dense pencil).
+const RADIUS_SAFETY: f64 = 0.98;
+
 /// The accepted Ritz pairs of a `k`-step run and the certified radius.
 ///
 /// Residuals come from the Arnoldi relation `S V_k = V_k H_k + β v_{k+1}
@@ -902,7 +961,7 @@ fn ritz_pairs<O: Operator>(
         let res = dist * beta * (y[k - 1].norm() / ynorm) * tail;
         let rel_best = res / (2.0 * lambda.norm() * m_bound).max(1e-300);
         if rel_best > tol {
-            radius = radius.min(dist);
+            radius = radius.min(RADIUS_SAFETY * dist);
             continue;
         }
         let xc = v.as_ref().subcols(0, k) * y;
@@ -921,7 +980,7 @@ fn ritz_pairs<O: Operator>(
             pairs.push((lambda, rel, vec));
             farthest = farthest.max(dist);
         } else {
-            radius = radius.min(dist);
+            radius = radius.min(RADIUS_SAFETY * dist);
         }
     }
     if !radius.is_finite() {

@@ -70,6 +70,8 @@ pub struct RadiResult {
     pub distinct_shifts: usize,
     /// Those shifts (upper members of pairs), in order of first use.
     pub used_shifts: Vec<c64>,
+    /// The residual factor: `R(X) = r r^T` for the `X` behind `kt`.
+    pub r: Mat<f64>,
 }
 
 /// Run RADI from `kt0` (zero when `None`; see the module docs for what it
@@ -104,6 +106,7 @@ pub fn radi<O: Operator>(
             dropped_imag,
             distinct_shifts: 0,
             used_shifts: Vec::new(),
+            r,
         });
     }
     let mut chooser = ShiftChooser::new(
@@ -167,6 +170,7 @@ pub fn radi<O: Operator>(
         dropped_imag,
         distinct_shifts: chooser.distinct(),
         used_shifts: chooser.used().to_vec(),
+        r,
     })
 }
 
@@ -439,14 +443,39 @@ pub fn solve<O: Operator>(
         },
         _ => opts.clone(),
     };
-    let plan = ShiftPlan::initial(op, &problem, kt0.as_ref(), &sopts, k0.is_some())?;
+    let plan = ShiftPlan::initial(op, &problem, kt0.as_ref(), &sopts, k0.is_some(), true)?;
+    if k0.is_none() && !plan.info.unstable.is_empty() {
+        let mut seen: Vec<String> = plan
+            .info
+            .unstable
+            .iter()
+            .map(|&(re, im)| crate::spectrum::format_eigenvalue(c64::new(re, im.abs())))
+            .collect();
+        // both Arnoldi processes may show the same value
+        let mut once: Vec<String> = Vec::new();
+        for v in seen.drain(..) {
+            if !once.contains(&v) {
+                once.push(v);
+            }
+        }
+        events(Event::Note(&format!(
+            "the open loop's Ritz values show it unstable ({}); RADI runs from zero (it needs no stabilizing start), its shifts kept off their mirror images",
+            once.join(", ")
+        )));
+    }
     events(Event::Shifts(&plan.shifts));
+    // a shift at the mirror image -λ of an open-loop eigenvalue λ makes
+    // `op(A) + q M`, which the closed loop's solves factor, singular
+    let mut avoid = opts.avoid_shifts.clone();
+    if k0.is_none() {
+        avoid.extend(plan.info.unstable.iter().map(|&(re, im)| c64::new(-re, -im)));
+    }
     let ropts = RadiOptions {
         tol: opts.residual_tol.unwrap_or(RESIDUAL_TOL),
         max_steps: opts.max_adi,
         shifts: opts.radi_shifts.clone(),
         prior: prior.to_vec(),
-        avoid: opts.avoid_shifts.clone(),
+        avoid,
     };
     let r = radi(
         op,
@@ -471,5 +500,9 @@ pub fn solve<O: Operator>(
         shift_sets: plan.sets,
         radi: r.steps,
         radi_shifts_used: r.used_shifts,
+        residual: Some(crate::algebra::lowrank::SymLowRank::weighted(
+            r.r.as_ref(),
+            &vec![1.0; r.r.ncols()],
+        )),
     })
 }

@@ -69,6 +69,12 @@ pub struct RiccatiResult {
     pub radi: Vec<RadiStep>,
     /// RADI: the distinct shifts it used (upper members of pairs).
     pub radi_shifts_used: Vec<faer::c64>,
+    /// The Riccati residual `R` of the gain returned (projected, of the
+    /// equation as solved), low-rank as the method kept it: Newton's
+    /// `R(X_m)` (eq. 2.21), RADI's `R R^T`; `None` where it is not known
+    /// (a run stopped before its first step). The final check's search
+    /// region uses it ([`crate::region::riccati_margin`]).
+    pub residual: Option<crate::algebra::lowrank::SymLowRank>,
 }
 
 /// Progress events for a user interface.

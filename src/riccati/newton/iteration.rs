@@ -316,6 +316,7 @@ impl Iteration {
             shift_sets: plan.sets,
             radi: Vec::new(),
             radi_shifts_used: Vec::new(),
+            residual: self.r_cur,
         }
     }
 

@@ -212,7 +212,7 @@ pub fn solve<O: Operator>(
 ) -> Result<NewtonResult> {
     let problem = Problem::new(op, bq, cq, opts)?;
     let kt = problem.initial_gain(op, k0)?;
-    let plan = ShiftPlan::initial(op, &problem, kt.as_ref(), opts, k0.is_some())?;
+    let plan = ShiftPlan::initial(op, &problem, kt.as_ref(), opts, k0.is_some(), false)?;
     events(Event::Shifts(&plan.shifts));
     let mut it = Iteration::new(&problem, kt, plan);
     let mut stop = None;

@@ -32,13 +32,18 @@ impl ShiftPlan {
     /// Shifts from the closed loop of the initial gain `kt` (Penzl, given, or
     /// projection shifts from one solve with `[Π~ √λ Cq, K0^T]`). Refuses a
     /// pencil whose Arnoldi runs show a converged Ritz value in the right half
-    /// plane.
+    /// plane, unless `allow_unstable` (RADI from zero, which needs no
+    /// stabilizing start): then the shifts come from the stable Ritz values
+    /// and the unstable ones stay in [`ShiftPlan::info`] (a shift at their
+    /// mirror image `-λ` would make the open loop's shifted matrix, which
+    /// the closed loop's solves factor, singular).
     pub fn initial<O: Operator>(
         op: &O,
         problem: &Problem<'_>,
         kt: Option<&Mat<f64>>,
         opts: &NewtonOptions,
         k0_given: bool,
+        allow_unstable: bool,
     ) -> Result<ShiftPlan> {
         let t = Instant::now();
         let mut info = ShiftInfo::default();
@@ -70,7 +75,9 @@ impl ShiftPlan {
                 )
             }
         };
-        if let Some(&(re, im)) = info.unstable.first() {
+        if allow_unstable && !k0_given {
+            // the shifts of the stable Ritz values only (below)
+        } else if let Some(&(re, im)) = info.unstable.first() {
             let what = if k0_given {
                 "the closed loop with the initial feedback K0 is unstable"
             } else {
