@@ -638,29 +638,22 @@ impl Run<'_> {
     }
 
     /// The search region of the closed loop of a Riccati solution: the open
-    /// loop's region (computed once) widened by [`region::riccati_margin`],
-    /// from the low-rank residual the method kept or, without it, from the
-    /// normalized residual `res` at λ ([`region::riccati_margin_of_norm`]).
-    /// `None` (the closed loop's own numerical range then) where the
-    /// residual is unknown or the margin does not give a smaller region.
+    /// loop's region (computed once) widened by [`region::riccati_margin`]
+    /// from the low-rank residual the method kept. `None` (the closed loop's
+    /// own numerical range then) where the residual is unknown (a run that
+    /// stopped before its first step) or the margin is not finite.
     fn riccati_region<O: Operator>(
         &self,
         op: &O,
-        lambda: f64,
         result: &NewtonResult,
     ) -> Result<Option<SearchRegion>> {
         if self.start.spectrum.omega_max.is_some() {
             return Ok(None);
         }
-        let eps = match (&result.residual, result.final_residual()) {
-            (Some(r), _) => region::riccati_margin(op, self.bq.as_ref(), r)?,
-            (None, Some(res)) if res.is_finite() && res >= 0.0 => {
-                let pcq = op.project(self.cq.as_ref())? * lambda.sqrt();
-                let cnorm = crate::algebra::sparse::norm2(pcq.as_ref()).powi(2);
-                region::riccati_margin_of_norm(op, self.bq.as_ref(), res * cnorm)?
-            }
-            _ => return Ok(None),
+        let Some(residual) = &result.residual else {
+            return Ok(None);
         };
+        let eps = region::riccati_margin(op, self.bq.as_ref(), residual)?;
         if !eps.is_finite() {
             return Ok(None);
         }
@@ -914,7 +907,7 @@ impl Run<'_> {
         let stats = op.stats().since(&before);
         if !self.start.no_spectra {
             let (t, before) = (Instant::now(), op.stats());
-            let known = self.riccati_region(op, lambda, &result)?;
+            let known = self.riccati_region(op, &result)?;
             let sp = self.spectrum_in(op, Some(&result.k), false, known)?;
             spectra.closed_loop_stable = sp.verdict;
             spectra.final_ = Some(sp);

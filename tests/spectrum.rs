@@ -406,7 +406,11 @@ fn the_region_right_of_the_axis_is_covered_before_a_verdict() {
     for (far, verdict) in [((-15.0, 2.0), Some(true)), ((15.0, 2.0), Some(false))] {
         let b = pencil(far);
         let seen = run_at(&b, 8, flowlqr::spectrum::OFFSET);
-        assert!(seen.uncovered.is_empty() && seen.gaps.is_empty(), "{}", seen.describe_gaps());
+        assert!(
+            seen.uncovered.is_empty() && seen.gaps.is_empty(),
+            "{}",
+            seen.describe_gaps()
+        );
         assert_eq!(seen.verdict, verdict, "far pair {far:?}");
         if verdict == Some(false) {
             let top = seen.rightmost().unwrap().value();
@@ -449,12 +453,18 @@ fn riccati_margin_is_the_pencil_top_of_the_residual_on_the_manifold() {
     let (m, _, gt) = dense::dense_system(&b);
     assert_eq!(m.nrows(), n);
     let th = dense::null_basis(&gt).unwrap();
-    let rd = &r.u * Mat::from_fn(r.s.len(), r.s.len(), |i, j| if i == j { r.s[i] } else { 0.0 })
-        * r.u.transpose();
+    let rd =
+        &r.u * Mat::from_fn(
+            r.s.len(),
+            r.s.len(),
+            |i, j| if i == j { r.s[i] } else { 0.0 },
+        ) * r.u.transpose();
     let e = rd.self_adjoint_eigen(faer::Side::Lower).unwrap();
     let (s, u) = (e.S(), e.U());
     let rplus = Mat::from_fn(n, n, |i, j| {
-        (0..n).map(|k| s[k].max(0.0) * u[(i, k)] * u[(j, k)]).sum::<f64>()
+        (0..n)
+            .map(|k| s[k].max(0.0) * u[(i, k)] * u[(j, k)])
+            .sum::<f64>()
     });
     let mp = th.transpose() * &m * &th;
     let top = |x: &Mat<f64>| -> f64 {
@@ -470,14 +480,21 @@ fn riccati_margin_is_the_pencil_top_of_the_residual_on_the_manifold() {
         (rho - dense_plus).abs() <= 1e-9 * dense_plus,
         "rho {rho:e} against the dense {dense_plus:e}"
     );
-    assert!(dense_r > 0.0 && rho >= dense_r * (1.0 - 1e-9), "{rho:e} < {dense_r:e}");
+    assert!(
+        dense_r > 0.0 && rho >= dense_r * (1.0 - 1e-9),
+        "{rho:e} < {dense_r:e}"
+    );
     let lmin = mp
         .self_adjoint_eigenvalues(faer::Side::Lower)
         .unwrap()
         .into_iter()
         .fold(f64::INFINITY, f64::min);
     let plus_norm = (0..n).map(|k| s[k]).fold(0.0, f64::max);
-    assert!(rho <= plus_norm / lmin * (1.0 + 1e-9), "{rho:e} > {:e}", plus_norm / lmin);
+    assert!(
+        rho <= plus_norm / lmin * (1.0 + 1e-9),
+        "{rho:e} > {:e}",
+        plus_norm / lmin
+    );
     // the margin on top: the input's M^-1/2 norm times sqrt(rho)
     let eps = flowlqr::region::riccati_margin(&op, flowlqr::system::input_matrix(&b).as_ref(), &r)
         .unwrap();

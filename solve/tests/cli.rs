@@ -290,7 +290,10 @@ fn unstable_open_loop_bernoulli_start_initial_zero_and_a_bad_k0() {
     };
     let (kr, kn) = (k("r"), k("o"));
     let e = (&kr - &kn).norm_l2() / kn.norm_l2();
-    assert!(e < 1e-6, "K of RADI from zero vs Newton-ADI from Bernoulli: {e:.2e}");
+    assert!(
+        e < 1e-6,
+        "K of RADI from zero vs Newton-ADI from Bernoulli: {e:.2e}"
+    );
     // K0 = 0 given explicitly does not stabilize: the eigenvalues that stay
     let k0 = faer::Mat::<f64>::zeros(2, b.sizes().n());
     flowlqr::mtx::write_dense(&d.join("k0.mtx"), k0.as_ref(), "").unwrap();

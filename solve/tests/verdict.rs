@@ -220,11 +220,18 @@ fn bernoulli_start_reaches_the_reference_with_both_methods() {
         let rep = json(&out.join("report.json"));
         // RADI needs no stabilizing start: from zero, the mirrored unstable
         // Ritz values among its first shifts; Newton-ADI from the Bernoulli K0
-        let start = if name == "defaults" { "zero" } else { "bernoulli" };
+        let start = if name == "defaults" {
+            "zero"
+        } else {
+            "bernoulli"
+        };
         assert_eq!(rep["initial_feedback"]["source"], start, "{name}: {rep}");
         if name == "defaults" {
             let seen = rep["ritz_values"]["unstable"].as_array().unwrap();
-            assert!(!seen.is_empty(), "the open loop's Ritz values show the pair");
+            assert!(
+                !seen.is_empty(),
+                "the open loop's Ritz values show the pair"
+            );
         }
         assert_eq!(rep["closed_loop_verdict"], "stable", "{name}");
         let e = k_error(&out, &kref);

@@ -632,7 +632,12 @@ use kernels;
 
 /// `out[t NC + c] <- w[col c][idx[t]]` for the group's columns.
 #[inline(always)]
-fn gather_il<T: Scalar, const NC: usize>(w: &[T], cols: Cols, idx: impl Iterator<Item = usize>, out: &mut [T]) {
+fn gather_il<T: Scalar, const NC: usize>(
+    w: &[T],
+    cols: Cols,
+    idx: impl Iterator<Item = usize>,
+    out: &mut [T],
+) {
     for (t, i) in idx.enumerate() {
         for c in 0..NC {
             out[t * NC + c] = w[cols.at(c, i)];
@@ -642,7 +647,12 @@ fn gather_il<T: Scalar, const NC: usize>(w: &[T], cols: Cols, idx: impl Iterator
 
 /// `w[col c][idx[t]] <- from[t NC + c]`.
 #[inline(always)]
-fn scatter_il<T: Scalar, const NC: usize>(w: &mut [T], cols: Cols, idx: impl Iterator<Item = usize>, from: &[T]) {
+fn scatter_il<T: Scalar, const NC: usize>(
+    w: &mut [T],
+    cols: Cols,
+    idx: impl Iterator<Item = usize>,
+    from: &[T],
+) {
     for (t, i) in idx.enumerate() {
         for c in 0..NC {
             w[cols.at(c, i)] = from[t * NC + c];
@@ -696,13 +706,22 @@ fn row<T: Scalar, const NC: usize>(y: &[T], t: usize) -> [T; NC] {
 }
 
 /// [`Symbolic::solve_l`] on one supernode for `NC` columns.
-fn group_l<T: Scalar, const NC: usize>(blk: &Block<'_, T>, w: &mut [T], cols: Cols, ws: &mut SolveWorkspace<T>) {
+fn group_l<T: Scalar, const NC: usize>(
+    blk: &Block<'_, T>,
+    w: &mut [T],
+    cols: Cols,
+    ws: &mut SolveWorkspace<T>,
+) {
     let (b, k, f, r) = (blk.b, blk.k, blk.f, blk.rows.len());
     let y = &mut ws.tmp[..k * NC];
     gather_il::<T, NC>(w, cols, blk.piv.iter().map(|&p| b + p), y);
     for j in 0..k {
         let yj = row::<T, NC>(y, j);
-        axpy_neg_il::<T, NC>(&mut y[(j + 1) * NC..], yj, &blk.ls[j * f + j + 1..j * f + k]);
+        axpy_neg_il::<T, NC>(
+            &mut y[(j + 1) * NC..],
+            yj,
+            &blk.ls[j * f + j + 1..j * f + k],
+        );
     }
     if r > 0 {
         let g = &mut ws.gathered[..r * NC];
@@ -716,7 +735,12 @@ fn group_l<T: Scalar, const NC: usize>(blk: &Block<'_, T>, w: &mut [T], cols: Co
 }
 
 /// [`Symbolic::solve_u`] on one supernode for `NC` columns.
-fn group_u<T: Scalar, const NC: usize>(blk: &Block<'_, T>, w: &mut [T], cols: Cols, ws: &mut SolveWorkspace<T>) {
+fn group_u<T: Scalar, const NC: usize>(
+    blk: &Block<'_, T>,
+    w: &mut [T],
+    cols: Cols,
+    ws: &mut SolveWorkspace<T>,
+) {
     let (b, k, f, r) = (blk.b, blk.k, blk.f, blk.rows.len());
     let x = &mut ws.tmp[..k * NC];
     gather_il::<T, NC>(w, cols, b..b + k, x);
@@ -740,7 +764,12 @@ fn group_u<T: Scalar, const NC: usize>(blk: &Block<'_, T>, w: &mut [T], cols: Co
 }
 
 /// [`Symbolic::solve_ut`] on one supernode for `NC` columns.
-fn group_ut<T: Scalar, const NC: usize>(blk: &Block<'_, T>, w: &mut [T], cols: Cols, ws: &mut SolveWorkspace<T>) {
+fn group_ut<T: Scalar, const NC: usize>(
+    blk: &Block<'_, T>,
+    w: &mut [T],
+    cols: Cols,
+    ws: &mut SolveWorkspace<T>,
+) {
     let (b, k, f, r) = (blk.b, blk.k, blk.f, blk.rows.len());
     let y = &mut ws.tmp[..k * NC];
     gather_il::<T, NC>(w, cols, b..b + k, y);
@@ -764,7 +793,12 @@ fn group_ut<T: Scalar, const NC: usize>(blk: &Block<'_, T>, w: &mut [T], cols: C
 }
 
 /// [`Symbolic::solve_lt`] on one supernode for `NC` columns.
-fn group_lt<T: Scalar, const NC: usize>(blk: &Block<'_, T>, w: &mut [T], cols: Cols, ws: &mut SolveWorkspace<T>) {
+fn group_lt<T: Scalar, const NC: usize>(
+    blk: &Block<'_, T>,
+    w: &mut [T],
+    cols: Cols,
+    ws: &mut SolveWorkspace<T>,
+) {
     let (b, k, f, r) = (blk.b, blk.k, blk.f, blk.rows.len());
     let g = &mut ws.gathered[..r * NC];
     gather_il::<T, NC>(w, cols, blk.rows.iter().copied(), g);
@@ -1047,8 +1081,6 @@ impl Structure {
     }
 }
 
-
-
 /// One pass of a triangular solve over some supernodes.
 type Pass<T> = fn(&Symbolic, &Numeric<T>, &mut [T], &mut SolveWorkspace<T>, &[usize]);
 
@@ -1181,8 +1213,6 @@ impl TreeSplit {
         Some(split)
     }
 }
-
-
 
 /// A postorder of the forest given by `parent` (`usize::MAX`: a root) and
 /// its children lists.
@@ -1605,9 +1635,16 @@ mod tests {
             let d = (&x - &want).norm_l2() / want.norm_l2();
             assert!(d < 1e-12, "transpose {transpose}: {d:.1e}");
         }
-        let vc: Vec<c64> = a.vals.iter().enumerate().map(|(k, &v)| c64::new(v, 0.1 * (k % 3) as f64)).collect();
+        let vc: Vec<c64> = a
+            .vals
+            .iter()
+            .enumerate()
+            .map(|(k, &v)| c64::new(v, 0.1 * (k % 3) as f64))
+            .collect();
         let numc = sym.factor(&vc).unwrap();
-        let bc = Mat::<c64>::from_fn(n, 5, |i, j| c64::new((i % 7) as f64 - 3.0, (j + i % 2) as f64));
+        let bc = Mat::<c64>::from_fn(n, 5, |i, j| {
+            c64::new((i % 7) as f64 - 3.0, (j + i % 2) as f64)
+        });
         for transpose in [false, true] {
             let mut x = bc.clone();
             sym.solve_in_place(&numc, transpose, x.as_mut());
@@ -1631,7 +1668,11 @@ mod tests {
                     }
                 }
             }
-            assert!(r.norm_l2() < 1e-12 * bc.norm_l2(), "complex residual {:.1e}", r.norm_l2());
+            assert!(
+                r.norm_l2() < 1e-12 * bc.norm_l2(),
+                "complex residual {:.1e}",
+                r.norm_l2()
+            );
         }
     }
 

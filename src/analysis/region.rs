@@ -357,7 +357,8 @@ fn top_of<O: Operator>(
         beta.push(b);
         let scale = c64::new(1.0 / b, 0.0);
         v.col_mut(j + 1).copy_from((w * faer::Scale(scale)).col(0));
-        mv.col_mut(j + 1).copy_from((mw * faer::Scale(scale)).col(0));
+        mv.col_mut(j + 1)
+            .copy_from((mw * faer::Scale(scale)).col(0));
     }
     unreachable!("the Lanczos loop returns at its last step")
 }
@@ -435,9 +436,8 @@ fn tridiagonal_top(alpha: &[f64], beta: &[f64]) -> Result<(f64, Mat<f64>, f64)> 
 /// `ε = ||M^-1/2 Π~ V||_2 sqrt(ρ)` of the open loop's numerical range.
 /// `||M^-1/2 Π~ V||_2^2 = λ_max(V^T Θ (Θ^T M Θ)^-1 Θ^T V)` exactly, and `ρ`
 /// from the residual `residual` itself: [`residual_mass_top`], exact for the
-/// low-rank residual both methods keep; without it (a residual known only
-/// by its norm) [`riccati_margin_of_norm`] bounds `ρ` by
-/// `||Π~ R Π~^T||_2 / λ_min(M)`.
+/// low-rank residual both methods keep (the bound `||Π~ R Π~^T||_2 /
+/// λ_min(M)` used before 2026-12-22 grew with the mesh's `1 / h^2`).
 pub fn riccati_margin<O: Operator>(
     op: &O,
     v: MatRef<'_, f64>,
@@ -445,24 +445,6 @@ pub fn riccati_margin<O: Operator>(
 ) -> Result<f64> {
     let rho = residual_mass_top(op, residual)?;
     Ok(gain_input_norm(op, v)? * rho.sqrt())
-}
-
-/// [`riccati_margin`] for a residual known only by its norm
-/// `||Π~ R Π~^T||_2` (the normalized residual times
-/// `||λ Π~ C^T C Π~^T||_2`, as Newton and RADI report it): `ρ <=
-/// ||Π~ R Π~^T||_2 / λ_min`, `1 / λ_min` by Lanczos with the constrained
-/// mass solves (top Ritz value plus its residual), a bound that grows with
-/// the mesh's `1 / h^2`.
-pub fn riccati_margin_of_norm<O: Operator>(
-    op: &O,
-    v: MatRef<'_, f64>,
-    residual: f64,
-) -> Result<f64> {
-    if !(residual >= 0.0 && residual.is_finite()) {
-        return Ok(f64::INFINITY);
-    }
-    let inv_lmin = mass_inverse_top(op, 30)?;
-    Ok(gain_input_norm(op, v)? * (residual * inv_lmin).sqrt())
 }
 
 /// `||M^-1/2 Π~ V||_2 = sqrt(λ_max(V^T Θ (Θ^T M Θ)^-1 Θ^T V))`: how much a
@@ -502,47 +484,4 @@ fn small_top(g: &Mat<f64>) -> Result<f64> {
         .self_adjoint_eigenvalues(Side::Lower)
         .map_err(|e| Error::Numerical(format!("Riccati margin: eigenvalues failed: {e:?}")))?;
     Ok(e.into_iter().fold(f64::NEG_INFINITY, f64::max))
-}
-
-/// An estimate from above of `λ_max(Θ (Θ^T M Θ)^-1 Θ^T) = 1 / λ_min(M)` on
-/// the manifold: Lanczos with the constrained mass solves, top Ritz value
-/// plus its residual.
-fn mass_inverse_top<O: Operator>(op: &O, kmax: usize) -> Result<f64> {
-    let n = op.n();
-    let kmax = kmax.clamp(1, n.max(2) - 1);
-    let r = crate::algebra::krylov::start_vector(n, 0x5EED_0F_3A55);
-    let mut x = op.solve_m(r.as_ref())?;
-    let mut v: Vec<Mat<f64>> = Vec::with_capacity(kmax + 1);
-    let (mut alpha, mut beta) = (Vec::new(), Vec::new());
-    let nrm = x.norm_l2();
-    if !(nrm > 0.0) {
-        return Err(Error::Numerical(
-            "Riccati margin: the mass solve vanished".into(),
-        ));
-    }
-    x *= faer::Scale(1.0 / nrm);
-    v.push(x);
-    for j in 0..kmax {
-        let mut w = op.solve_m(v[j].as_ref())?;
-        let mut a = 0.0;
-        for _ in 0..2 {
-            for (i, vi) in v.iter().enumerate() {
-                let c = (vi.transpose() * &w)[(0, 0)];
-                w -= vi * faer::Scale(c);
-                if i == j {
-                    a += c;
-                }
-            }
-        }
-        alpha.push(a);
-        let b = w.norm_l2();
-        let (theta, y, _) = tridiagonal_top(&alpha, &beta)?;
-        let res = b * y[(j, 0)].abs();
-        if res <= 1e-6 * theta.abs() || j + 1 == kmax || !(b > 0.0) {
-            return Ok(theta + res);
-        }
-        beta.push(b);
-        v.push(w * faer::Scale(1.0 / b));
-    }
-    unreachable!("the Lanczos loop returns at its last step")
 }

@@ -554,7 +554,11 @@ fn walk_axis<O: Operator>(
         let left = (top < omega_max).then_some([top, omega_max]);
         let seed = found.runs.len() as u64;
         // the first run at 0 (real); then right of the axis (see OFFSET)
-        let here = if w > 0.0 { walk_shift(found, opts.offset, w) } else { c64::new(0.0, 0.0) };
+        let here = if w > 0.0 {
+            walk_shift(found, opts.offset, w)
+        } else {
+            c64::new(0.0, 0.0)
+        };
         let run = |_: ()| shift_invert(cl, here, opts, left, seed);
         // the second lane: a run at where the rule is expected to put the
         // next shift

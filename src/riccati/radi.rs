@@ -445,15 +445,11 @@ pub fn solve<O: Operator>(
     };
     let plan = ShiftPlan::initial(op, &problem, kt0.as_ref(), &sopts, k0.is_some(), true)?;
     if k0.is_none() && !plan.info.unstable.is_empty() {
-        let mut seen: Vec<String> = plan
-            .info
-            .unstable
-            .iter()
-            .map(|&(re, im)| crate::spectrum::format_eigenvalue(c64::new(re, im.abs())))
-            .collect();
-        // both Arnoldi processes may show the same value
+        // both Arnoldi processes, and both members of a pair, may show the
+        // same value: each once
         let mut once: Vec<String> = Vec::new();
-        for v in seen.drain(..) {
+        for &(re, im) in &plan.info.unstable {
+            let v = crate::spectrum::format_eigenvalue(c64::new(re, im.abs()));
             if !once.contains(&v) {
                 once.push(v);
             }
@@ -468,7 +464,12 @@ pub fn solve<O: Operator>(
     // `op(A) + q M`, which the closed loop's solves factor, singular
     let mut avoid = opts.avoid_shifts.clone();
     if k0.is_none() {
-        avoid.extend(plan.info.unstable.iter().map(|&(re, im)| c64::new(-re, -im)));
+        avoid.extend(
+            plan.info
+                .unstable
+                .iter()
+                .map(|&(re, im)| c64::new(-re, -im)),
+        );
     }
     let ropts = RadiOptions {
         tol: opts.residual_tol.unwrap_or(RESIDUAL_TOL),
