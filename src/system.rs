@@ -411,6 +411,7 @@ pub fn solve_bundle_many(
         start,
         lambdas,
         open_region: std::sync::OnceLock::new(),
+        region_stop: std::sync::atomic::AtomicBool::new(false),
     };
     with_operator(
         b,
@@ -446,6 +447,7 @@ pub fn solve_on<O: Operator>(
         start,
         lambdas: &lambdas,
         open_region: std::sync::OnceLock::new(),
+        region_stop: std::sync::atomic::AtomicBool::new(false),
     };
     let mut outs = run.all(op, 0.0, &mut |_| {}, events)?;
     Ok(outs.remove(0))
@@ -600,8 +602,12 @@ struct Run<'a> {
     opts: &'a NewtonOptions,
     start: &'a StartOptions,
     lambdas: &'a [f64],
-    /// The open loop's search region, once computed.
-    open_region: std::sync::OnceLock<SearchRegion>,
+    /// The open loop's search region, once computed (an error as its
+    /// message), possibly by the thread [`Run::all`] starts beside the
+    /// Riccati iteration.
+    open_region: std::sync::OnceLock<std::result::Result<SearchRegion, String>>,
+    /// Set when the run ends: that thread gives up.
+    region_stop: std::sync::atomic::AtomicBool,
 }
 
 impl Run<'_> {
@@ -611,7 +617,30 @@ impl Run<'_> {
         k: Option<&Mat<f64>>,
         keep_vectors: bool,
     ) -> Result<Spectrum> {
-        self.spectrum_in(op, k, keep_vectors, None)
+        // the open loop's region is the one the final check widens
+        let known = match (k, self.start.spectrum.omega_max) {
+            (None, None) => Some(self.open_region(op)?),
+            _ => None,
+        };
+        self.spectrum_in(op, k, keep_vectors, known)
+    }
+
+    /// The open loop's search region ([`region::search_region`]), computed
+    /// once; a caller that comes while the thread of [`Run::all`] computes
+    /// it waits for it.
+    fn open_region<O: Operator>(&self, op: &O) -> Result<SearchRegion> {
+        let r = self.open_region.get_or_init(|| {
+            let cl = ClosedLoop::new(op, self.opts.equation.trans(), None, self.bq.clone());
+            region::search_region_until(&cl, &self.start.spectrum.region, &self.region_stop)
+                .map_err(|e| e.to_string())
+        });
+        r.clone().map_err(Error::Numerical)
+    }
+
+    /// Whether a run will ask for the open loop's search region: the
+    /// spectra are on and the user gave no `--omega-max`.
+    fn needs_open_region(&self) -> bool {
+        !self.start.no_spectra && self.start.spectrum.omega_max.is_none()
     }
 
     /// [`Run::spectrum_of`] within a known search region.
@@ -657,15 +686,7 @@ impl Run<'_> {
         if !eps.is_finite() {
             return Ok(None);
         }
-        let open = match self.open_region.get() {
-            Some(r) => r.clone(),
-            None => {
-                let cl = ClosedLoop::new(op, self.opts.equation.trans(), None, self.bq.clone());
-                let r = region::search_region(&cl, &self.start.spectrum.region)?;
-                let _ = self.open_region.set(r.clone());
-                r
-            }
-        };
+        let open = self.open_region(op)?;
         Ok(Some(open.widened(eps, "open loop + Riccati margin")))
     }
 
@@ -917,8 +938,34 @@ impl Run<'_> {
         Ok((result, stats))
     }
 
-    /// Every λ in turn, each from what the λ before left ([`Carry`]).
+    /// Every λ in turn ([`Run::each_lambda`]); the open loop's search region,
+    /// which depends on neither the gain nor λ, is computed beside them on a
+    /// second thread (the iteration keeps about one core busy), ready for
+    /// the final check; with one lane ([`SpectrumOptions::lanes`]) it waits
+    /// for the check.
     fn all<O: Operator>(
+        &self,
+        op: &O,
+        setup_seconds: f64,
+        on_lambda: &mut dyn FnMut(f64),
+        events: &mut dyn FnMut(Event<'_>),
+    ) -> Result<Vec<SolveOutcome>> {
+        use std::sync::atomic::Ordering;
+        if !self.needs_open_region() || self.start.spectrum.lanes < 2 {
+            return self.each_lambda(op, setup_seconds, on_lambda, events);
+        }
+        std::thread::scope(|s| {
+            s.spawn(|| {
+                let _ = self.open_region(op);
+            });
+            let out = self.each_lambda(op, setup_seconds, on_lambda, events);
+            self.region_stop.store(true, Ordering::Relaxed);
+            out
+        })
+    }
+
+    /// Every λ in turn, each from what the λ before left ([`Carry`]).
+    fn each_lambda<O: Operator>(
         &self,
         op: &O,
         mut setup_seconds: f64,

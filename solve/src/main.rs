@@ -92,7 +92,7 @@ pub(crate) struct SpectrumArgs {
     /// Accept an eigenpair when its relative residual in the pencil is below this
     #[arg(long, default_value = "1e-8")]
     spectrum_tol: f64,
-    /// Independent computations at once, one thread each (1 or 2): two shift-invert runs of a spectrum, Penzl's two Arnoldi processes [default: 2 when the machine has two cores]
+    /// Independent computations at once, one thread each (1 or 2): two shift-invert runs of a spectrum, Penzl's two Arnoldi processes, the open loop's search region beside the Riccati iteration [default: 2 when the machine has two cores]
     #[arg(long)]
     lanes: Option<usize>,
 }

@@ -238,3 +238,53 @@ fn bernoulli_start_reaches_the_reference_with_both_methods() {
         assert!(e < 1e-8, "{name}: K error {e:.2e}");
     }
 }
+
+/// The open loop's search region that the final check widens is computed on
+/// a second thread beside the Riccati iteration (two lanes): the same lines
+/// as the one computed after the iteration with `--lanes 1`, and the same K.
+#[test]
+fn search_region_beside_the_iteration_is_the_one_computed_after_it() {
+    let d = ScratchDir::new("flowlqr-region-beside");
+    let b = Spectral::slow_cluster_with_unstable_pair().bundle();
+    let bdir = d.join("bundle");
+    b.writer(b.manifest.clone()).write(&bdir).unwrap();
+    let bs = bdir.to_str().unwrap();
+    let kref = reference(&b);
+    let region_of = |lanes: &str| {
+        let out = d.join(format!("lanes{lanes}"));
+        let (code, err) = solve(&[
+            bs,
+            "--out",
+            out.to_str().unwrap(),
+            "--lanes",
+            lanes,
+            "--quiet",
+        ]);
+        assert_eq!(code, 0, "{err}");
+        let rep = json(&out.join("report.json"));
+        assert_eq!(rep["closed_loop_verdict"], "stable", "{rep}");
+        let e = k_error(&out, &kref);
+        assert!(e < 1e-8, "--lanes {lanes}: K error {e:.2e}");
+        rep["spectra"]["final"]["region"].clone()
+    };
+    let (two, one) = (region_of("2"), region_of("1"));
+    assert_eq!(two["source"], "open loop + Riccati margin", "{two}");
+    assert_eq!(one["source"], two["source"]);
+    let lines = |r: &Value| -> Vec<f64> {
+        r["lines"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .flat_map(|l| l.as_array().unwrap().iter().map(|v| v.as_f64().unwrap()))
+            .collect()
+    };
+    let (l2, l1) = (lines(&two), lines(&one));
+    assert!(l2.len() >= 2 && l2.len() == l1.len(), "{two} / {one}");
+    for (a, b) in l2.iter().zip(&l1) {
+        assert!((a - b).abs() <= 1e-9 * b.abs().max(1.0), "{two} / {one}");
+    }
+    // the region holds the open loop's unstable pair (0.26 + 2.65i)
+    let w = two["omega_max"].as_f64().unwrap();
+    assert!(w >= 2.65, "omega_max {w}");
+    assert!(two["seconds"].as_f64().unwrap() > 0.0);
+}

@@ -38,6 +38,7 @@ use crate::operator::closed_loop::ClosedLoop;
 use crate::operator::{join, split, Operator};
 use faer::{c64, Mat, MatRef, Side};
 use serde::Serialize;
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Instant;
 
 /// The region of the upper half plane that can hold eigenvalues with
@@ -175,12 +176,23 @@ pub fn search_region<O: Operator>(
     cl: &ClosedLoop<'_, O>,
     opts: &RegionOptions,
 ) -> Result<SearchRegion> {
+    search_region_until(cl, opts, &AtomicBool::new(false))
+}
+
+/// [`search_region`], given up (an error) at the next Lanczos step after
+/// `stop` is set: a region computed beside other work that ended without
+/// needing it.
+pub fn search_region_until<O: Operator>(
+    cl: &ClosedLoop<'_, O>,
+    opts: &RegionOptions,
+    stop: &AtomicBool,
+) -> Result<SearchRegion> {
     let t = Instant::now();
     let mut steps = 0;
     let mut supports: Vec<Support> = Vec::new();
     let mut warm: Option<Mat<c64>> = None;
     let mut eval = |mu: f64, supports: &mut Vec<Support>| -> Result<Support> {
-        let (s, x, k) = top_of(cl, mu, opts.lanczos, warm.as_ref())?;
+        let (s, x, k) = top_of(cl, mu, opts.lanczos, warm.as_ref(), stop)?;
         steps += k;
         warm = Some(x);
         supports.push(s);
@@ -295,6 +307,7 @@ fn top_of<O: Operator>(
     mu: f64,
     kmax: usize,
     warm: Option<&Mat<c64>>,
+    stop: &AtomicBool,
 ) -> Result<(Support, Mat<c64>, usize)> {
     let n = cl.n();
     let kmax = kmax.clamp(2, n.max(2) - 1);
@@ -327,6 +340,9 @@ fn top_of<O: Operator>(
     let mut alpha: Vec<f64> = Vec::new();
     let mut beta: Vec<f64> = Vec::new();
     for j in 0..kmax {
+        if stop.load(Ordering::Relaxed) {
+            return Err(Error::Numerical("search region: given up".into()));
+        }
         let mut w = apply(cl, mu, v.as_ref().subcols(j, 1))?;
         // full reorthogonalization in the M inner product, twice
         // (classical Gram-Schmidt, each pass two products with the blocks)

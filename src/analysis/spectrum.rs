@@ -88,7 +88,9 @@ pub struct SpectrumOptions {
     /// Keep the eigenvectors (for the Bernoulli feedback, for simulations).
     pub keep_vectors: bool,
     /// Shift-invert runs at once on this many threads (1 or 2): the next
-    /// shift along the axis runs beside the current one.
+    /// shift along the axis runs beside the current one; with 2, `solve`
+    /// also computes the open loop's search region beside the Riccati
+    /// iteration.
     pub lanes: usize,
 }
 
