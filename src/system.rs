@@ -485,16 +485,8 @@ pub fn with_operator<W: WithOperator>(
     let t = Instant::now();
 
     match &b.g {
-        Some(g) => {
-            let mut op = SaddlePointOperator::new(
-                b.mz.clone(),
-                b.az.clone(),
-                g.clone(),
-                b.mc.clone(),
-                b.ac.clone(),
-                b.rw.clone(),
-                budget,
-            )?;
+        Some(_) => {
+            let mut op = SaddlePointOperator::from_bundle(b, budget)?;
             work.run(&mut op, t.elapsed().as_secs_f64())
         }
         None => {

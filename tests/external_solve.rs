@@ -17,16 +17,7 @@ fn load(name: &str) -> Option<Bundle> {
 }
 
 fn op(b: &Bundle) -> SaddlePointOperator {
-    SaddlePointOperator::new(
-        b.mz.clone(),
-        b.az.clone(),
-        b.g.clone().unwrap(),
-        None,
-        None,
-        None,
-        flowlqr::MemoryBudget::Bytes(1 << 30),
-    )
-    .unwrap()
+    SaddlePointOperator::from_bundle(b, flowlqr::MemoryBudget::Bytes(1 << 30)).unwrap()
 }
 
 /// Converged Ritz values of the closed loop in the right half plane.

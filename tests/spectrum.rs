@@ -432,13 +432,8 @@ fn riccati_margin_is_the_pencil_top_of_the_residual_on_the_manifold() {
     use flowlqr::lowrank::SymLowRank;
     use flowlqr::operator::Operator;
     let b = flowlqr::spectral::Spectral::slow_cluster_with_unstable_pair().bundle();
-    let op = flowlqr::saddle::SaddlePointOperator::new(
-        b.mz.clone(),
-        b.az.clone(),
-        b.g.clone().unwrap(),
-        b.mc.clone(),
-        b.ac.clone(),
-        b.rw.clone(),
+    let op = flowlqr::saddle::SaddlePointOperator::from_bundle(
+        &b,
         flowlqr::MemoryBudget::Bytes(1 << 28),
     )
     .unwrap();

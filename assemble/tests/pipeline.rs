@@ -105,16 +105,8 @@ fn tiny_set_v_solves_to_a_stabilizing_feedback() {
     let rc: Vec<f64> = r.steps.iter().map(|s| s.rel_change).collect();
     let i = rc.iter().position(|&c| c < 1e-2).unwrap();
     assert!(rc[i + 1] < 10.0 * rc[i] * rc[i], "{rc:?}");
-    let mut op = SaddlePointOperator::new(
-        b.mz.clone(),
-        b.az.clone(),
-        b.g.clone().unwrap(),
-        b.mc.clone(),
-        b.ac.clone(),
-        b.rw.clone(),
-        flowlqr::MemoryBudget::Bytes(1 << 30),
-    )
-    .unwrap();
+    let mut op =
+        SaddlePointOperator::from_bundle(&b, flowlqr::MemoryBudget::Bytes(1 << 30)).unwrap();
     let mut cl = ClosedLoop::new(
         &mut op,
         Trans::T,

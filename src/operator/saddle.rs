@@ -89,6 +89,27 @@ pub struct SaddlePointOperator {
 }
 
 impl SaddlePointOperator {
+    /// The operator of a bundle's blocks (`Mz`, `Az`, `G` and the coupled
+    /// `Mc`, `Ac`, `Rw` where it has them), as [`SaddlePointOperator::new`];
+    /// a bundle without `G` is refused (its operator is the state-space one).
+    pub fn from_bundle(b: &crate::format::bundle::Bundle, budget: MemoryBudget) -> Result<Self> {
+        let g = b.g.clone().ok_or_else(|| {
+            Error::Input(
+                "the bundle has no G: it is a state-space system, not an index-2 saddle point"
+                    .into(),
+            )
+        })?;
+        SaddlePointOperator::new(
+            b.mz.clone(),
+            b.az.clone(),
+            g,
+            b.mc.clone(),
+            b.ac.clone(),
+            b.rw.clone(),
+            budget,
+        )
+    }
+
     /// Build from the blocks of a bundle; `budget` bounds the memory of cached
     /// factorizations (bytes). Checks that `G` has full column rank through the
     /// mass saddle point.
@@ -422,5 +443,54 @@ impl Operator for SaddlePointOperator {
                 None => String::new(),
             }
         )
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::reference::synthetic::Synthetic;
+
+    /// The operator of a coupled bundle is the one of its blocks, coupling
+    /// included; a bundle without `G` is refused with a line that says so.
+    #[test]
+    fn from_bundle_takes_every_block_and_refuses_a_bundle_without_g() {
+        let mut b = Synthetic::default().bundle();
+        assert!(b.rw.is_some() && b.mc.is_some());
+        let budget = MemoryBudget::Bytes(1 << 26);
+        let op = SaddlePointOperator::from_bundle(&b, budget).unwrap();
+        let by_hand = SaddlePointOperator::new(
+            b.mz.clone(),
+            b.az.clone(),
+            b.g.clone().unwrap(),
+            b.mc.clone(),
+            b.ac.clone(),
+            b.rw.clone(),
+            budget,
+        )
+        .unwrap();
+        let n = op.n();
+        assert_eq!(n, b.sizes().n());
+        let x = Mat::from_fn(n, 2, |i, j| ((i * 3 + j * 5) % 7) as f64 - 3.0);
+        let (y, z) = (
+            op.mul_a(Trans::N, x.as_ref()),
+            by_hand.mul_a(Trans::N, x.as_ref()),
+        );
+        assert!((&y - &z).norm_l2() <= 1e-14 * z.norm_l2());
+        // the coupling -Rw acts: the concentration rows see the velocity
+        let mut xv = x.clone();
+        xv.as_mut()
+            .subrows_mut(b.sizes().nv, n - b.sizes().nv)
+            .fill(0.0);
+        let yc = op.mul_a(Trans::N, xv.as_ref());
+        assert!(
+            yc.as_ref()
+                .subrows(b.sizes().nv, n - b.sizes().nv)
+                .norm_l2()
+                > 0.0
+        );
+        b.g = None;
+        let e = SaddlePointOperator::from_bundle(&b, budget).err().unwrap();
+        assert!(e.to_string().contains("no G"), "{e}");
     }
 }
