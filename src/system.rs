@@ -610,8 +610,8 @@ impl Run<'_> {
         keep_vectors: bool,
     ) -> Result<Spectrum> {
         // the open loop's region is the one the final check widens
-        let known = match (k, self.start.spectrum.omega_max) {
-            (None, None) => Some(self.open_region(op)?),
+        let known = match k {
+            None if self.needs_open_region() => Some(self.open_region(op)?),
             _ => None,
         };
         self.spectrum_in(op, k, keep_vectors, known)
@@ -668,7 +668,7 @@ impl Run<'_> {
         op: &O,
         result: &NewtonResult,
     ) -> Result<Option<SearchRegion>> {
-        if self.start.spectrum.omega_max.is_some() {
+        if !self.needs_open_region() {
             return Ok(None);
         }
         let Some(residual) = &result.residual else {

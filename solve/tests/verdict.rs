@@ -11,10 +11,10 @@ use flowlqr::atomic::ScratchDir;
 use flowlqr::bundle::Bundle;
 use flowlqr::spectral::Spectral;
 use serde_json::Value;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 mod common;
-use common::{json, solve};
+use common::{json, solve, write};
 
 /// The dense reference gain of the bundle (λ = 1).
 fn reference(b: &Bundle) -> Mat<f64> {
@@ -33,6 +33,16 @@ fn reference(b: &Bundle) -> Mat<f64> {
     flowlqr::dense::reference_gain(&m, &a, &gt, &bq, &cq, 1.0).unwrap()
 }
 
+/// A scratch folder `tag` with the bundle of the slow cluster and the
+/// unstable pair written in its `bundle` folder.
+fn pair_bundle(tag: &str) -> (ScratchDir, Bundle, PathBuf) {
+    let d = ScratchDir::new(tag);
+    let b = Spectral::slow_cluster_with_unstable_pair().bundle();
+    let bdir = d.join("bundle");
+    write(&b, &bdir);
+    (d, b, bdir)
+}
+
 fn k_error(dir: &Path, kref: &Mat<f64>) -> f64 {
     let k = flowlqr::mtx::read(&dir.join("K.mtx")).unwrap().into_dense();
     (&k - kref).norm_l2() / kref.norm_l2()
@@ -40,10 +50,7 @@ fn k_error(dir: &Path, kref: &Mat<f64>) -> f64 {
 
 #[test]
 fn unstable_pair_in_a_fixed_placement_gap_is_found_and_stabilized() {
-    let d = ScratchDir::new("flowlqr-verdict");
-    let b = Spectral::slow_cluster_with_unstable_pair().bundle();
-    let bdir = d.join("bundle");
-    b.writer(b.manifest.clone()).write(&bdir).unwrap();
+    let (d, b, bdir) = pair_bundle("flowlqr-verdict");
     let bs = bdir.to_str().unwrap();
     // the builder's claim, independently: the projected pencil has the pair
     let (m, a, gt) = flowlqr::dense::dense_system(&b);
@@ -152,10 +159,7 @@ fn unstable_pair_in_a_fixed_placement_gap_is_found_and_stabilized() {
 
 #[test]
 fn initial_zero_on_an_unstable_open_loop_is_refused() {
-    let d = ScratchDir::new("flowlqr-verdict-zero");
-    let b = Spectral::slow_cluster_with_unstable_pair().bundle();
-    let bdir = d.join("bundle");
-    b.writer(b.manifest.clone()).write(&bdir).unwrap();
+    let (d, _, bdir) = pair_bundle("flowlqr-verdict-zero");
     let out = d.join("out");
     let (code, err) = solve(&[
         bdir.to_str().unwrap(),
@@ -195,7 +199,7 @@ fn bernoulli_start_reaches_the_reference_with_both_methods() {
     }
     let b = sp.bundle();
     let bdir = d.join("bundle");
-    b.writer(b.manifest.clone()).write(&bdir).unwrap();
+    write(&b, &bdir);
     let bs = bdir.to_str().unwrap();
     let kref = reference(&b);
     for (name, extra) in [
@@ -244,10 +248,7 @@ fn bernoulli_start_reaches_the_reference_with_both_methods() {
 /// as the one computed after the iteration with `--lanes 1`, and the same K.
 #[test]
 fn search_region_beside_the_iteration_is_the_one_computed_after_it() {
-    let d = ScratchDir::new("flowlqr-region-beside");
-    let b = Spectral::slow_cluster_with_unstable_pair().bundle();
-    let bdir = d.join("bundle");
-    b.writer(b.manifest.clone()).write(&bdir).unwrap();
+    let (d, b, bdir) = pair_bundle("flowlqr-region-beside");
     let bs = bdir.to_str().unwrap();
     let kref = reference(&b);
     let region_of = |lanes: &str| {
