@@ -25,6 +25,10 @@ fn main() {
     } else {
         faer::Par::Seq
     }); // Seq as `solve` runs by default
+    let repeat: usize = std::env::var("REPEAT")
+        .ok()
+        .and_then(|t| t.parse().ok())
+        .unwrap_or(0);
     let path = std::env::args().nth(1).expect("bundle");
     let only = std::env::args().nth(2);
     let b = Bundle::load(std::path::Path::new(&path)).unwrap();
@@ -57,15 +61,29 @@ fn main() {
         let lu = pat.factor(q).unwrap();
         let tn = t.elapsed().as_secs_f64();
         let grown = rss() - r0;
+        // again, into the storage the first one leaves (what a run's later
+        // factorizations of this pattern see)
+        let again: Vec<String> = (0..repeat)
+            .map(|_| {
+                let t = Instant::now();
+                drop(pat.factor(q).unwrap());
+                format!("{:.2}", t.elapsed().as_secs_f64())
+            })
+            .collect();
         let mut x = rhs.clone();
         let t = Instant::now();
         lu.solve_in_place(false, x.as_mut());
         let tsol = t.elapsed().as_secs_f64();
         println!(
             "{name:>6} ({ordering:?}, {}): ordering + symbolic {ts:.2} s, numeric {tn:.2} s, \
-             solve {tsol:.3} s, memory +{grown:.0} MiB, |x| {:.6e} [{engine_before}]",
+             solve {tsol:.3} s, memory +{grown:.0} MiB, |x| {:.6e} [{engine_before}]{}",
             pat.engine(),
-            x.norm_l2()
+            x.norm_l2(),
+            if again.is_empty() {
+                String::new()
+            } else {
+                format!("; again {} s", again.join(", "))
+            }
         );
     }
 }

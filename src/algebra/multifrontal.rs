@@ -15,6 +15,15 @@
 //! the structure never changes, and the Schur complement goes to the parent
 //! front.
 //!
+//! A factorization goes over two cores when no other one runs
+//! ([`Symbolic::factor`]): the tree is cut by the fronts' arithmetic
+//! (`FactorSplit`) into two sets of whole subtrees, factored side by side,
+//! each with its own stack of contribution blocks, and the top above them
+//! (the largest fronts, a nested dissection's separators), whose triangular
+//! solves and Schur-complement updates then go half on each core. Each
+//! front sees the same operations in the same order either way, so the
+//! factors are the same to the last bit.
+//!
 //! A solve goes over two cores ([`Symbolic::solve_in_place`]): many
 //! columns half on each; a few (one, most often) along a cut of the
 //! supernodal tree (`TreeSplit`) into two sets of whole subtrees, one per
@@ -38,7 +47,7 @@ use faer::sparse::linalg::cholesky::{
     factorize_symbolic_cholesky, CholeskySymbolicParams, SymbolicCholeskyRaw, SymmetricOrdering,
 };
 use faer::sparse::linalg::SupernodalThreshold;
-use faer::{Accum, MatMut, Par, Side};
+use faer::{Accum, MatMut, MatRef, Par, Side};
 use std::any::Any;
 use std::sync::{Arc, Mutex};
 
@@ -80,6 +89,9 @@ pub struct Symbolic {
     /// split of the tree for solves on two cores.
     all: Vec<usize>,
     split: Option<TreeSplit>,
+    /// The split of the tree for factorizations on two cores (by the
+    /// fronts' arithmetic, not the factor's size: [`FactorSplit`]).
+    factor_split: Option<FactorSplit>,
     /// Solves with these factors under way (one on each core already: the
     /// next does not split).
     solving: std::sync::atomic::AtomicUsize,
@@ -128,6 +140,10 @@ impl Symbolic {
         let stack_len = st.stack_len(&post, &children_ptr, &children);
         let (l_ptr, u_ptr) = st.block_offsets();
         let split = TreeSplit::new(&st.begin, &parent, &children_ptr, &children, &l_ptr, &u_ptr);
+        let factor_split = FactorSplit::new(&st, &parent, &children_ptr, &children, &post);
+        let stack_len = factor_split
+            .as_ref()
+            .map_or(stack_len, |fs| stack_len.max(fs.stack_len));
         let Structure {
             fwd,
             inv,
@@ -138,6 +154,7 @@ impl Symbolic {
         } = st;
         Ok(Symbolic {
             split,
+            factor_split,
             n,
             fwd,
             inv,
@@ -188,7 +205,16 @@ impl Symbolic {
     /// Numeric factorization of the matrix with this pattern and the values
     /// `vals` (in the pattern's order). `Err` with the reason when a pivot
     /// fails (see the module docs).
+    /// On two cores ([`FactorSplit`]) when the machine has them and no other
+    /// factorization runs (the lanes of a spectrum already keep both busy).
     pub fn factor<T: Scalar>(&self, vals: &[T]) -> Result<Numeric<T>, String> {
+        let running = Running::enter();
+        self.factor_as(vals, running.alone && two_cores())
+    }
+
+    /// [`Symbolic::factor`], on two cores when `parallel` and the tree has
+    /// a cut worth it.
+    fn factor_as<T: Scalar>(&self, vals: &[T], parallel: bool) -> Result<Numeric<T>, String> {
         let ns = self.n_supernodes();
         let zero = T::from_f64(0.0);
         // storage from an earlier factorization of this pattern where there
@@ -197,15 +223,29 @@ impl Symbolic {
             .pool
             .take::<(Vec<T>, Vec<T>)>()
             .unwrap_or_else(|| (vec![zero; self.l_ptr[ns]], vec![zero; self.u_ptr[ns]]));
-        let mut ws = self
-            .pool
-            .take::<Workspace<T>>()
-            .unwrap_or_else(|| Workspace {
-                front: vec![zero; self.max_front * self.max_front],
-                stack: vec![zero; self.stack_len],
-            });
-        let result = self.factor_into(vals, &mut l, &mut u, &mut ws);
-        self.pool.put(ws, Pool::WORKSPACES);
+        let parallel = parallel && self.factor_split.is_some();
+        let mut ws: Vec<Workspace<T>> = (0..if parallel { 3 } else { 1 })
+            .map(|_| {
+                self.pool
+                    .take::<Workspace<T>>()
+                    .unwrap_or_else(|| Workspace {
+                        front: vec![zero; self.max_front * self.max_front],
+                        stack: vec![zero; self.stack_len],
+                    })
+            })
+            .collect();
+        let result = match (&self.factor_split, parallel) {
+            (Some(split), true) => self.factor_on_two_cores(vals, &mut l, &mut u, &mut ws, split),
+            _ => {
+                let mut piv = vec![0usize; self.n];
+                let out = Out::new(&mut l, &mut u, &mut piv);
+                self.factor_nodes(&self.post, vals, &out, &mut ws[0], None, Par::Seq)
+                    .map(|_| piv)
+            }
+        };
+        for w in ws {
+            self.pool.put(w, Pool::WORKSPACES);
+        }
         match result {
             Ok(piv) => Ok(Numeric {
                 l,
@@ -220,29 +260,71 @@ impl Symbolic {
         }
     }
 
-    /// The factorization proper, into `l` and `u`, the supernodes in
-    /// postorder so that the contribution blocks waiting for their parent
-    /// form a stack; returns the pivot rows.
-    fn factor_into<T: Scalar>(
+    /// The factorization along the cut `split`: its two sets of subtrees
+    /// side by side on two cores, each with its own stack of contribution
+    /// blocks, then the top, whose fronts (the largest) use both cores in
+    /// their dense kernels. Every front sees the same operations in the same
+    /// order as on one core, so the factors are the same.
+    fn factor_on_two_cores<T: Scalar>(
         &self,
         vals: &[T],
         l: &mut [T],
         u: &mut [T],
+        ws: &mut [Workspace<T>],
+        split: &FactorSplit,
+    ) -> Result<Vec<usize>, String> {
+        let mut piv = vec![0usize; self.n];
+        let out = Out::new(l, u, &mut piv);
+        let [w0, w1, w2] = ws else {
+            unreachable!("three work spaces")
+        };
+        let (first, second) = std::thread::scope(|scope| {
+            let other =
+                scope.spawn(|| self.factor_nodes(&split.parts[1], vals, &out, w1, None, Par::Seq));
+            let first = self.factor_nodes(&split.parts[0], vals, &out, w0, None, Par::Seq);
+            (
+                first,
+                other
+                    .join()
+                    .unwrap_or_else(|p| std::panic::resume_unwind(p)),
+            )
+        });
+        let (cb0, cb1) = (first?, second?);
+        let below = Below {
+            part: &split.part,
+            stacks: [&w0.stack, &w1.stack],
+            cb_at: [&cb0, &cb1],
+        };
+        self.factor_nodes(&split.top, vals, &out, w2, Some(&below), Par::rayon(2))?;
+        Ok(piv)
+    }
+
+    /// Factor the supernodes `order` (a postorder of whole subtrees, or of
+    /// the top above such subtrees whose contribution blocks wait in
+    /// `below`), their fronts on `ws`, into `out`; the children's
+    /// contribution blocks form a stack on `ws.stack`. Returns where each
+    /// supernode's contribution block was left on that stack.
+    fn factor_nodes<T: Scalar>(
+        &self,
+        order: &[usize],
+        vals: &[T],
+        out: &Out<T>,
         ws: &mut Workspace<T>,
+        below: Option<&Below<'_, T>>,
+        par: Par,
     ) -> Result<Vec<usize>, String> {
         let zero = T::from_f64(0.0);
-        let mut piv = vec![0usize; self.n];
         let mut pos = vec![0usize; self.n];
         let mut cb_at = vec![0usize; self.n_supernodes()];
         let mut top = 0usize;
         let mut mem = MemBuffer::new(lu_in_place_scratch::<usize, T>(
             self.max_cols,
             self.max_cols,
-            Par::Seq,
+            par,
             Default::default(),
         ));
         let (mut perm, mut perm_inv) = (vec![0usize; self.max_cols], vec![0usize; self.max_cols]);
-        for &s in &self.post {
+        for &s in order {
             let (b, e) = (self.begin[s], self.begin[s + 1]);
             let k = e - b;
             let rows = self.rows_of(s);
@@ -256,12 +338,18 @@ impl Symbolic {
             for &(vi, p) in &self.assembly[self.assembly_ptr[s]..self.assembly_ptr[s + 1]] {
                 fr[p as usize] += vals[vi as usize];
             }
-            // the children's contribution blocks: the top of the stack
+            // the children's contribution blocks: the top of the stack, or
+            // where a subtree below the cut left them
             for &c in &self.children[self.children_ptr[s]..self.children_ptr[s + 1]] {
                 let crow = self.rows_of(c);
                 let rc = crow.len();
-                let cb = &ws.stack[cb_at[c]..cb_at[c] + rc * rc];
-                top = top.min(cb_at[c]);
+                let cb = match below.and_then(|bl| bl.of(c)) {
+                    Some((stack, at)) => &stack[at..at + rc * rc],
+                    None => {
+                        top = top.min(cb_at[c]);
+                        &ws.stack[cb_at[c]..cb_at[c] + rc * rc]
+                    }
+                };
                 for (jj, &gj) in crow.iter().enumerate() {
                     let col = &mut fr[pos[gj] * f..(pos[gj] + 1) * f];
                     for (&gi, &v) in crow.iter().zip(&cb[jj * rc..(jj + 1) * rc]) {
@@ -278,12 +366,21 @@ impl Symbolic {
                 f22,
                 &mut perm[..k],
                 &mut perm_inv[..k],
+                par,
                 MemStack::new(&mut mem),
             )
             .map_err(|(j, why)| format!("pivot {} of {} ({why})", b + j, self.n))?;
-            piv[b..e].copy_from_slice(&perm[..k]);
-            l[self.l_ptr[s]..self.l_ptr[s + 1]].copy_from_slice(&fr[..f * k]);
-            let us = &mut u[self.u_ptr[s]..self.u_ptr[s + 1]];
+            // SAFETY: each supernode's ranges of the factors are written by
+            // the one thread that factors it, once
+            let (ls, us, ps) = unsafe {
+                (
+                    out.l(self.l_ptr[s], self.l_ptr[s + 1]),
+                    out.u(self.u_ptr[s], self.u_ptr[s + 1]),
+                    out.piv(b, e),
+                )
+            };
+            ps.copy_from_slice(&perm[..k]);
+            ls.copy_from_slice(&fr[..f * k]);
             // U12 by rows (each row's `r` entries contiguous: the solves'
             // inner loops then run over the rows below, not over `k`)
             for t in 0..r {
@@ -298,7 +395,7 @@ impl Symbolic {
                 top += r;
             }
         }
-        Ok(piv)
+        Ok(cb_at)
     }
 
     /// Solve `A x = b` (`transpose = false`) or `A^T x = b` in place (plain
@@ -1056,11 +1153,25 @@ impl Structure {
     /// The largest size the stack of contribution blocks takes when the
     /// supernodes are factored in the order `post`.
     fn stack_len(&self, post: &[usize], children_ptr: &[usize], children: &[usize]) -> usize {
+        self.stack_len_where(post, children_ptr, children, |_, _| true)
+    }
+
+    /// [`Structure::stack_len`] where only the children `c` of `s` with
+    /// `on_stack(s, c)` come from this stack.
+    fn stack_len_where(
+        &self,
+        post: &[usize],
+        children_ptr: &[usize],
+        children: &[usize],
+        on_stack: impl Fn(usize, usize) -> bool,
+    ) -> usize {
         let (mut top, mut peak) = (0usize, 0usize);
         let cb = |s: usize| self.rows_below(s).pow(2);
         for &s in post {
             for &c in &children[children_ptr[s]..children_ptr[s + 1]] {
-                top -= cb(c);
+                if on_stack(s, c) {
+                    top -= cb(c);
+                }
             }
             top += cb(s);
             peak = peak.max(top);
@@ -1107,14 +1218,9 @@ struct TreeSplit {
 impl TreeSplit {
     /// Largest share of the factor the top may hold.
     const TOP_SHARE_MAX: f64 = 0.25;
-    /// Expansions of the top tried.
-    const STEPS_MAX: usize = 200;
 
-    /// Descend from the roots: the heaviest subtree of the frontier is
-    /// replaced by its children (its root joins the top), and after each step
-    /// the frontier's subtrees are dealt to two parts, heaviest first to the
-    /// lighter part; the cut with the least `top + max(part)` is kept.
-    /// `None` when no cut does better than three quarters of the whole.
+    /// The cut by the size of the factor below and at each supernode (a
+    /// solve reads each entry once), see [`cut`].
     fn new(
         begin: &[usize],
         parent: &[usize],
@@ -1123,73 +1229,17 @@ impl TreeSplit {
         l_ptr: &[usize],
         u_ptr: &[usize],
     ) -> Option<TreeSplit> {
-        let ns = parent.len();
-        // the factor below and at each supernode (children come first)
-        let mut weight: Vec<usize> = (0..ns)
-            .map(|s| l_ptr[s + 1] - l_ptr[s] + u_ptr[s + 1] - u_ptr[s] + 1)
+        let own: Vec<f64> = (0..parent.len())
+            .map(|s| (l_ptr[s + 1] - l_ptr[s] + u_ptr[s + 1] - u_ptr[s] + 1) as f64)
             .collect();
-        for s in 0..ns {
-            if parent[s] != usize::MAX {
-                weight[parent[s]] += weight[s];
-            }
-        }
-        let total: usize = (0..ns)
-            .filter(|&s| parent[s] == usize::MAX)
-            .map(|s| weight[s])
-            .sum();
-        let mut frontier: Vec<usize> = (0..ns).filter(|&s| parent[s] == usize::MAX).collect();
-        let (mut top, mut top_weight) = (Vec::new(), 0usize);
-        let mut best: Option<(usize, usize, Vec<usize>)> = None; // (cost, top length, roots of part 0)
-        for _ in 0..Self::STEPS_MAX {
-            if top_weight as f64 > Self::TOP_SHARE_MAX * total as f64 || frontier.is_empty() {
-                break;
-            }
-            frontier.sort_by_key(|&s| std::cmp::Reverse(weight[s]));
-            let (mut loads, mut first) = ([0usize; 2], Vec::new());
-            for &s in &frontier {
-                let p = usize::from(loads[1] < loads[0]);
-                loads[p] += weight[s];
-                if p == 0 {
-                    first.push(s);
-                }
-            }
-            let cost = top_weight + loads[0].max(loads[1]);
-            if best.as_ref().map_or(true, |b| cost < b.0) {
-                best = Some((cost, top.len(), first));
-            }
-            let s = frontier.remove(0);
-            top.push(s);
-            top_weight += weight[s]
-                - children[children_ptr[s]..children_ptr[s + 1]]
-                    .iter()
-                    .map(|&c| weight[c])
-                    .sum::<usize>();
-            frontier.extend_from_slice(&children[children_ptr[s]..children_ptr[s + 1]]);
-        }
-        let (cost, top_len, first) = best?;
-        if cost as f64 > 0.75 * total as f64 {
-            return None;
-        }
-        top.truncate(top_len);
-        // every supernode below the top: in part 0 when under one of
-        // `first`, else in part 1 (descendants come before ancestors, so go
-        // down from the parents)
-        let mut part = vec![2u8; ns];
-        for &s in &top {
-            part[s] = 3;
-        }
-        for &s in &first {
-            part[s] = 0;
-        }
-        for s in (0..ns).rev() {
-            if part[s] == 2 {
-                part[s] = match parent[s] {
-                    usize::MAX => 1,
-                    p if part[p] == 3 => 1,
-                    p => part[p],
-                };
-            }
-        }
+        let part = cut(
+            parent,
+            children_ptr,
+            children,
+            &own,
+            1.0,
+            Self::TOP_SHARE_MAX,
+        )?;
         let mut split = TreeSplit {
             parts: [Vec::new(), Vec::new()],
             top: Vec::new(),
@@ -1212,6 +1262,162 @@ impl TreeSplit {
         }
         Some(split)
     }
+}
+
+/// The supernodal tree cut for a factorization on two cores: two sets of
+/// whole subtrees of about the same arithmetic (`parts`, each in a
+/// postorder, factored side by side, each with its own stack of
+/// contribution blocks) and the `top` above them (in postorder), factored
+/// after them with both cores in its fronts' dense kernels (the top holds
+/// the largest fronts: the separators of a nested dissection).
+#[derive(Debug)]
+struct FactorSplit {
+    parts: [Vec<usize>; 2],
+    top: Vec<usize>,
+    /// Per supernode: 0 or 1 (the part below the cut), [`TOP`].
+    part: Vec<u8>,
+    /// The largest stack any of the three passes needs.
+    stack_len: usize,
+}
+
+/// The part of a supernode above a cut of the tree.
+const TOP: u8 = 3;
+
+impl FactorSplit {
+    /// The cost of the top's arithmetic against that of a part, its fronts'
+    /// kernels running on two cores.
+    const TOP_COST: f64 = 0.6;
+    /// Largest share of the arithmetic the top may hold.
+    const TOP_SHARE_MAX: f64 = 0.6;
+    /// Below this many floating-point operations a factorization stays on
+    /// one core (a thread costs more than it gains).
+    const MIN_FLOPS: f64 = 2e8;
+
+    fn new(
+        st: &Structure,
+        parent: &[usize],
+        children_ptr: &[usize],
+        children: &[usize],
+        post: &[usize],
+    ) -> Option<FactorSplit> {
+        // per front: the arithmetic of its elimination and (as much again as
+        // a few passes over it) the assembly of the front
+        let own: Vec<f64> = (0..parent.len())
+            .map(|s| {
+                let (k, r) = (st.cols(s) as f64, st.rows_below(s) as f64);
+                let f = k + r;
+                2.0 * k * f * f - 2.0 * k * k * f + 2.0 * k * k * k / 3.0 + 8.0 * f * f
+            })
+            .collect();
+        if own.iter().sum::<f64>() < Self::MIN_FLOPS {
+            return None;
+        }
+        let part = cut(
+            parent,
+            children_ptr,
+            children,
+            &own,
+            Self::TOP_COST,
+            Self::TOP_SHARE_MAX,
+        )?;
+        let of = |p: u8| -> Vec<usize> { post.iter().copied().filter(|&s| part[s] == p).collect() };
+        let (parts, top) = ([of(0), of(1)], of(TOP));
+
+        let on_stack = |s: usize, c: usize| part[c] == part[s];
+        let stack_len = [&parts[0], &parts[1], &top]
+            .iter()
+            .map(|order| st.stack_len_where(order, children_ptr, children, on_stack))
+            .max()
+            .unwrap_or(0);
+        Some(FactorSplit {
+            parts,
+            top,
+            part,
+            stack_len,
+        })
+    }
+}
+
+/// A cut of the supernodal tree into two sets of whole subtrees (0, 1) and
+/// the supernodes above them ([`TOP`]), by the weight `own` of each
+/// supernode. Descend from the roots: the heaviest subtree of the frontier
+/// is replaced by its children (its root joins the top), and after each
+/// step the frontier's subtrees are dealt to two parts, heaviest first to
+/// the lighter part; the cut with the least `top_cost * top + max(part)` is
+/// kept, while the top holds at most `top_share_max` of the whole. `None`
+/// when no cut does better than three quarters of the whole.
+fn cut(
+    parent: &[usize],
+    children_ptr: &[usize],
+    children: &[usize],
+    own: &[f64],
+    top_cost: f64,
+    top_share_max: f64,
+) -> Option<Vec<u8>> {
+    /// Expansions of the top tried.
+    const STEPS_MAX: usize = 200;
+    let ns = parent.len();
+    // the weight below and at each supernode (children come first)
+    let mut weight = own.to_vec();
+    for s in 0..ns {
+        if parent[s] != usize::MAX {
+            weight[parent[s]] += weight[s];
+        }
+    }
+    let total: f64 = (0..ns)
+        .filter(|&s| parent[s] == usize::MAX)
+        .map(|s| weight[s])
+        .sum();
+    let mut frontier: Vec<usize> = (0..ns).filter(|&s| parent[s] == usize::MAX).collect();
+    let (mut top, mut top_weight) = (Vec::new(), 0.0f64);
+    let mut best: Option<(f64, usize, Vec<usize>)> = None; // (cost, top length, roots of part 0)
+    for _ in 0..STEPS_MAX {
+        if top_weight > top_share_max * total || frontier.is_empty() {
+            break;
+        }
+        frontier.sort_by(|&a, &b| weight[b].total_cmp(&weight[a]));
+        let (mut loads, mut first) = ([0.0f64; 2], Vec::new());
+        for &s in &frontier {
+            let p = usize::from(loads[1] < loads[0]);
+            loads[p] += weight[s];
+            if p == 0 {
+                first.push(s);
+            }
+        }
+        let cost = top_cost * top_weight + loads[0].max(loads[1]);
+        if best.as_ref().map_or(true, |b| cost < b.0) {
+            best = Some((cost, top.len(), first));
+        }
+        let s = frontier.remove(0);
+        top.push(s);
+        top_weight += own[s];
+        frontier.extend_from_slice(&children[children_ptr[s]..children_ptr[s + 1]]);
+    }
+    let (cost, top_len, first) = best?;
+    if cost > 0.75 * total {
+        return None;
+    }
+    top.truncate(top_len);
+    // every supernode below the top: in part 0 when under one of `first`,
+    // else in part 1 (descendants come before ancestors, so go down from
+    // the parents)
+    let mut part = vec![2u8; ns];
+    for &s in &top {
+        part[s] = TOP;
+    }
+    for &s in &first {
+        part[s] = 0;
+    }
+    for s in (0..ns).rev() {
+        if part[s] == 2 {
+            part[s] = match parent[s] {
+                usize::MAX => 1,
+                p if part[p] == TOP => 1,
+                p => part[p],
+            };
+        }
+    }
+    Some(part)
 }
 
 /// A postorder of the forest given by `parent` (`usize::MAX`: a root) and
@@ -1256,7 +1462,7 @@ struct Pool {
 
 impl Pool {
     const FACTORS: usize = 1;
-    const WORKSPACES: usize = 2;
+    const WORKSPACES: usize = 3;
 
     fn take<X: Any + Send>(&self) -> Option<X> {
         let mut spare = self.spare.lock().unwrap_or_else(|e| e.into_inner());
@@ -1446,10 +1652,14 @@ fn symmetric_upper_pattern(a: &Csc) -> Csc {
     Csc::from_triplets(n, n, &rr, &cc, &ones)
 }
 
-/// Eliminate the `k` fully summed columns of a front `[[F11, F12], [F21,
-/// F22]]`: `perm F11 = L11 U11` (pivoting among the `k` rows),
-/// `U12 = L11^-1 perm F12`, `L21 = F21 U11^-1`, and the contribution block
-/// `F22 - L21 U12` in place of `F22`. `Err((j, why))` for a failed pivot `j`.
+/// Factor a front's fully summed block `F11` with partial pivoting among
+/// its rows, then `U12 = L11^-1 P F12`, `L21 = F21 U11^-1` and the Schur
+/// complement `F22 -= L21 U12`. With `par` parallel the LU of `F11` uses
+/// faer's parallel kernels, and the two triangular solves and the update,
+/// whose columns (rows of `L21`) are independent, go half on each core from
+/// [`PARALLEL_FRONT_ROWS`] rows below the block: each half sees the same
+/// operations as on one core. `Err((j, why))` for a failed pivot `j`.
+#[allow(clippy::too_many_arguments)]
 fn partial_factor<T: Scalar>(
     mut f11: MatMut<'_, T>,
     mut f12: MatMut<'_, T>,
@@ -1457,6 +1667,7 @@ fn partial_factor<T: Scalar>(
     f22: MatMut<'_, T>,
     perm: &mut [usize],
     perm_inv: &mut [usize],
+    par: Par,
     stack: &mut MemStack,
 ) -> Result<(), (usize, &'static str)> {
     let k = f11.nrows();
@@ -1465,14 +1676,7 @@ fn partial_factor<T: Scalar>(
     }
     // the pivoting may only use the front's own rows: compare each pivot
     // with its column below, and refuse what cannot be stable
-    lu_in_place(
-        f11.rb_mut(),
-        perm,
-        perm_inv,
-        Par::Seq,
-        stack,
-        Default::default(),
-    );
+    lu_in_place(f11.rb_mut(), perm, perm_inv, par, stack, Default::default());
     for j in 0..k {
         let p = f11[(j, j)];
         if !(p.abs_val() > 0.0) || !p.is_finite_val() {
@@ -1480,47 +1684,156 @@ fn partial_factor<T: Scalar>(
         }
     }
     let r = f12.ncols();
-    // U12 = L11^-1 (perm F12)
-    if r > 0 {
-        let mut tmp = vec![T::from_f64(0.0); k];
-        for t in 0..r {
-            let mut col = f12.rb_mut().col_mut(t);
-            for i in 0..k {
-                tmp[i] = col[perm[i]];
-            }
-            for i in 0..k {
-                col[i] = tmp[i];
-            }
+    if r == 0 {
+        return Ok(());
+    }
+    let mut tmp = vec![T::from_f64(0.0); k];
+    for t in 0..r {
+        let mut col = f12.rb_mut().col_mut(t);
+        for i in 0..k {
+            tmp[i] = col[perm[i]];
         }
-        faer::linalg::triangular_solve::solve_unit_lower_triangular_in_place(
-            f11.rb(),
-            f12.rb_mut(),
-            Par::Seq,
-        );
-        // L21 = F21 U11^-1, i.e. U11^T L21^T = F21^T
+        for i in 0..k {
+            col[i] = tmp[i];
+        }
+    }
+    let halves = !matches!(par, Par::Seq) && r >= PARALLEL_FRONT_ROWS;
+    let f11 = f11.rb();
+    // U12 = L11^-1 (perm F12); L21 = F21 U11^-1, i.e. U11^T L21^T = F21^T
+    let solves = |f12: MatMut<'_, T>, f21: MatMut<'_, T>| {
+        faer::linalg::triangular_solve::solve_unit_lower_triangular_in_place(f11, f12, Par::Seq);
         faer::linalg::triangular_solve::solve_lower_triangular_in_place(
-            f11.rb().transpose(),
-            f21.rb_mut().transpose_mut(),
+            f11.transpose(),
+            f21.transpose_mut(),
             Par::Seq,
         );
-        let big = f21
-            .rb()
-            .col_iter()
-            .flat_map(|c| c.iter().map(|v| v.abs_val()))
-            .fold(0.0f64, f64::max);
-        if !(big <= MAX_MULTIPLIER) {
-            return Err((0, "multiplier too large for a pivot inside the front"));
-        }
-        faer::linalg::matmul::matmul(
-            f22,
-            Accum::Add,
-            f21.rb(),
-            f12.rb(),
-            T::from_f64(-1.0),
-            Par::Seq,
-        );
+    };
+    if halves {
+        let h = r / 2;
+        let (f12a, f12b) = f12.rb_mut().split_at_col_mut(h);
+        let (f21a, f21b) = f21.rb_mut().split_at_row_mut(h);
+        std::thread::scope(|scope| {
+            scope.spawn(|| solves(f12b, f21b));
+            solves(f12a, f21a);
+        });
+    } else {
+        solves(f12.rb_mut(), f21.rb_mut());
+    }
+    let big = f21
+        .rb()
+        .col_iter()
+        .flat_map(|c| c.iter().map(|v| v.abs_val()))
+        .fold(0.0f64, f64::max);
+    if !(big <= MAX_MULTIPLIER) {
+        return Err((0, "multiplier too large for a pivot inside the front"));
+    }
+    let (f21, f12) = (f21.rb(), f12.rb());
+    let update = |f22: MatMut<'_, T>, f12: MatRef<'_, T>| {
+        faer::linalg::matmul::matmul(f22, Accum::Add, f21, f12, T::from_f64(-1.0), Par::Seq);
+    };
+    if halves {
+        let h = r / 2;
+        let (f22a, f22b) = f22.split_at_col_mut(h);
+        let (f12a, f12b) = f12.split_at_col(h);
+        std::thread::scope(|scope| {
+            scope.spawn(|| update(f22b, f12b));
+            update(f22a, f12a);
+        });
+    } else {
+        update(f22, f12);
     }
     Ok(())
+}
+
+/// Fronts with at least this many rows below their block split their
+/// triangular solves and update over two cores (on the top of a
+/// factorization's [`FactorSplit`]).
+pub const PARALLEL_FRONT_ROWS: usize = 160;
+
+/// A process's multifrontal factorizations under way: one alone gets both
+/// cores ([`FactorSplit`]); side by side (the lanes of a spectrum) each
+/// keeps one.
+static FACTORING: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
+
+/// One factorization counted in [`FACTORING`] while it lives.
+struct Running {
+    alone: bool,
+}
+
+impl Running {
+    fn enter() -> Running {
+        let before = FACTORING.fetch_add(1, std::sync::atomic::Ordering::SeqCst);
+        Running { alone: before == 0 }
+    }
+}
+
+impl Drop for Running {
+    fn drop(&mut self) {
+        FACTORING.fetch_sub(1, std::sync::atomic::Ordering::SeqCst);
+    }
+}
+
+/// Where a factorization writes its factors: the `L` and `U12` blocks and
+/// the pivot rows of every supernode, disjoint ranges of three arrays, each
+/// written by the one thread that factors that supernode.
+struct Out<T> {
+    l: *mut T,
+    u: *mut T,
+    piv: *mut usize,
+}
+
+// SAFETY: the threads of one factorization write disjoint ranges (see
+// `Out`), and the arrays outlive the scope of those threads.
+unsafe impl<T: Send> Sync for Out<T> {}
+
+impl<T> Out<T> {
+    fn new(l: &mut [T], u: &mut [T], piv: &mut [usize]) -> Out<T> {
+        Out {
+            l: l.as_mut_ptr(),
+            u: u.as_mut_ptr(),
+            piv: piv.as_mut_ptr(),
+        }
+    }
+
+    /// # Safety
+    /// No other live slice of `l` may overlap `a..b`, which must lie inside it.
+    #[allow(clippy::mut_from_ref)]
+    unsafe fn l(&self, a: usize, b: usize) -> &mut [T] {
+        std::slice::from_raw_parts_mut(self.l.add(a), b - a)
+    }
+
+    /// # Safety
+    /// As [`Out::l`], for `u`.
+    #[allow(clippy::mut_from_ref)]
+    unsafe fn u(&self, a: usize, b: usize) -> &mut [T] {
+        std::slice::from_raw_parts_mut(self.u.add(a), b - a)
+    }
+
+    /// # Safety
+    /// As [`Out::l`], for the pivot rows.
+    #[allow(clippy::mut_from_ref)]
+    unsafe fn piv(&self, a: usize, b: usize) -> &mut [usize] {
+        std::slice::from_raw_parts_mut(self.piv.add(a), b - a)
+    }
+}
+
+/// The contribution blocks the two parts below a [`FactorSplit`]'s cut
+/// left on their stacks, for the top's fronts.
+struct Below<'a, T> {
+    part: &'a [u8],
+    stacks: [&'a [T]; 2],
+    cb_at: [&'a [usize]; 2],
+}
+
+impl<T> Below<'_, T> {
+    /// The stack holding the contribution block of `c` and where on it,
+    /// when `c` lies below the cut.
+    fn of(&self, c: usize) -> Option<(&[T], usize)> {
+        match self.part[c] {
+            p @ (0 | 1) => Some((self.stacks[p as usize], self.cb_at[p as usize][c])),
+            _ => None,
+        }
+    }
 }
 
 #[cfg(test)]
@@ -1744,6 +2057,82 @@ mod tests {
             }
         }
         (Csc::from_triplets(n, n, &rr, &cc, &vv), nu)
+    }
+
+    /// A nonsymmetric 3-D grid operator (convection-diffusion-like, 7-point)
+    /// of `g^3` unknowns: nested dissection gives it large separators.
+    fn grid3d(g: usize) -> Csc {
+        let n = g * g * g;
+        let id = |i: usize, j: usize, k: usize| i + g * (j + g * k);
+        let (mut rr, mut cc, mut vv) = (Vec::new(), Vec::new(), Vec::new());
+        for k in 0..g {
+            for j in 0..g {
+                for i in 0..g {
+                    let a = id(i, j, k);
+                    rr.push(a);
+                    cc.push(a);
+                    vv.push(6.5 + (i % 3) as f64 * 0.1);
+                    for (b, up, down) in [
+                        (i + 1 < g).then(|| id(i + 1, j, k)),
+                        (j + 1 < g).then(|| id(i, j + 1, k)),
+                        (k + 1 < g).then(|| id(i, j, k + 1)),
+                    ]
+                    .into_iter()
+                    .flatten()
+                    .zip([(-1.3, -0.7), (-0.9, -1.1), (-1.2, -0.8)])
+                    .map(|(b, (u, d))| (b, u, d))
+                    {
+                        rr.extend([a, b]);
+                        cc.extend([b, a]);
+                        vv.extend([up + 0.01 * (j % 5) as f64, down]);
+                    }
+                }
+            }
+        }
+        Csc::from_triplets(n, n, &rr, &cc, &vv)
+    }
+
+    /// The factorization on two cores (two parts of the tree side by
+    /// side, the top with split kernels) gives the factors of the one on
+    /// one core, real and complex, and solves with them.
+    #[test]
+    fn two_core_factorization_equals_one_core() {
+        let a = grid3d(26);
+        let sym = Symbolic::with_choice(&a, None, Choice::Auto).unwrap();
+        let split = sym.factor_split.as_ref().expect("a cut for a 3-D grid");
+        assert!(!split.top.is_empty() && !split.parts[0].is_empty() && !split.parts[1].is_empty());
+        let one = sym.factor_as(&a.vals, false).unwrap();
+        let two = sym.factor_as(&a.vals, true).unwrap();
+        assert_eq!(one.piv, two.piv);
+        let diff = |x: &[f64], y: &[f64]| {
+            x.iter()
+                .zip(y)
+                .map(|(a, b)| (a - b).abs())
+                .fold(0.0, f64::max)
+                / x.iter().map(|a| a.abs()).fold(0.0, f64::max)
+        };
+        assert!(diff(&one.l, &two.l) == 0.0 && diff(&one.u, &two.u) == 0.0);
+        let be = two.backward_error(&sym, &a, &a.vals);
+        assert!(be < 1e-14, "{be:.1e}");
+        let vc: Vec<c64> = a
+            .vals
+            .iter()
+            .enumerate()
+            .map(|(i, &v)| c64::new(v, 0.1 * (i % 3) as f64))
+            .collect();
+        let one = sym.factor_as(&vc, false).unwrap();
+        let two = sym.factor_as(&vc, true).unwrap();
+        assert_eq!(one.piv, two.piv);
+        let d = one
+            .l
+            .iter()
+            .zip(&two.l)
+            .chain(one.u.iter().zip(&two.u))
+            .map(|(a, b)| (*a - *b).abs_val())
+            .fold(0.0, f64::max);
+        assert!(d == 0.0, "{d:.1e}");
+        let be = two.backward_error(&sym, &a, &vc);
+        assert!(be < 1e-14, "{be:.1e}");
     }
 
     /// The permuted columns of `b`, one after the other (a solve's work).
