@@ -6,6 +6,8 @@
 //! Usage: cargo run --release --example lu_ordering -- BUNDLE [colamd|ata|amd|mf|mf-amd|mf-nd]
 //! (`mf` chooses between AMD and METIS by the smaller factor; `mf-amd`, `mf-nd` force one)
 //! (one variant per process measures its memory growth cleanly).
+//! `REPEAT=N` factors N times more into the storage the first one leaves
+//! (what a run's later factorizations of the pattern cost: no fresh pages).
 use faer::Mat;
 use flowlqr::bundle::Bundle;
 use flowlqr::factor::{Ordering, ShiftedPattern};
