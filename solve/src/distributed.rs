@@ -9,7 +9,7 @@ use std::path::PathBuf;
 #[derive(clap::Args, Debug, Clone)]
 pub(crate) struct LuArgs {
     /// LU engine of the shifted solves: `multifrontal` (the default: the
-    /// project's multifrontal LU from 10 000 unknowns on, faer's LU below),
+    /// project's multifrontal LU from 3 000 unknowns on, faer's LU below),
     /// `faer` (faer's general LUs only), `mumps` (MUMPS over MPI: a build with
     /// `--features mumps`, run as `mpirun -n N solve ... --lu mumps`; see
     /// docs/distributed.md)

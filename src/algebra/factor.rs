@@ -102,9 +102,14 @@ pub fn engine_in_use() -> LuEngine {
 pub const MUMPS_MISSING: &str = "--lu mumps needs a build with the MUMPS back end: cargo build --release -p solve --features mumps (with MUMPS and MPI installed, see docs/distributed.md)";
 
 /// Patterns of at least this order get the multifrontal LU; below it faer's
-/// LU solves faster (Newton-ADI on the Re 300 data, n = 3 595: 2.9 s of
-/// solves against 5.3-6.4 s).
-pub const MULTIFRONTAL_MIN_N: usize = 10_000;
+/// LU. On the Re 300 data (n = 3 595) the multifrontal LU's factor is a
+/// third of faer's (3-4 MiB against 10-11 MiB) and the default solve (RADI
+/// and the closed-loop check) takes 0.90-0.93 of the time (2026-12-23, five
+/// alternating runs each); Newton-ADI's many-column solves there are a
+/// quarter slower with it, its whole run the same. (Until 2026-12-23 the
+/// limit was 10 000, set when the multifrontal LU lost on that bundle,
+/// before its solves were reworked in commit 66d2837.)
+pub const MULTIFRONTAL_MIN_N: usize = 3_000;
 
 /// Patterns with at least this fraction of their off-diagonal entries
 /// mirrored get the multifrontal LU.
