@@ -15,7 +15,7 @@
 //! the structure never changes, and the Schur complement goes to the parent
 //! front.
 //!
-//! A factorization goes over two cores when no other one runs
+//! A factorization goes over two cores when no other one of the pattern runs
 //! ([`Symbolic::factor`]): the tree is cut by the fronts' arithmetic
 //! (`FactorSplit`) into two sets of whole subtrees, factored side by side,
 //! each with its own stack of contribution blocks, and the top above them
@@ -95,6 +95,9 @@ pub struct Symbolic {
     /// Solves with these factors under way (one on each core already: the
     /// next does not split).
     solving: std::sync::atomic::AtomicUsize,
+    /// Factorizations of this pattern under way (one alone goes over two
+    /// cores).
+    factoring: std::sync::atomic::AtomicUsize,
     /// Storage of dropped factorizations and workspaces, for the next one.
     pool: Arc<Pool>,
     /// The fill-reducing ordering chosen (`AMD`, `METIS`).
@@ -171,6 +174,7 @@ impl Symbolic {
             max_cols,
             all: (0..ns).collect(),
             solving: Default::default(),
+            factoring: Default::default(),
             post,
             stack_len,
             pool: Arc::new(Pool::default()),
@@ -206,9 +210,10 @@ impl Symbolic {
     /// `vals` (in the pattern's order). `Err` with the reason when a pivot
     /// fails (see the module docs).
     /// On two cores ([`FactorSplit`]) when the machine has them and no other
-    /// factorization runs (the lanes of a spectrum already keep both busy).
+    /// factorization of this pattern runs (the lanes of a spectrum already
+    /// keep both busy).
     pub fn factor<T: Scalar>(&self, vals: &[T]) -> Result<Numeric<T>, String> {
-        let running = Running::enter();
+        let running = Running::enter(&self.factoring);
         self.factor_as(vals, running.alone && two_cores())
     }
 
@@ -1750,26 +1755,27 @@ fn partial_factor<T: Scalar>(
 /// factorization's [`FactorSplit`]).
 pub const PARALLEL_FRONT_ROWS: usize = 160;
 
-/// A process's multifrontal factorizations under way: one alone gets both
-/// cores ([`FactorSplit`]); side by side (the lanes of a spectrum) each
-/// keeps one.
-static FACTORING: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
-
-/// One factorization counted in [`FACTORING`] while it lives.
-struct Running {
+/// One factorization counted in its pattern's [`Symbolic::factoring`] while
+/// it lives: one alone gets both cores ([`FactorSplit`]); side by side (the
+/// lanes of a spectrum factor the same pattern) each keeps one.
+struct Running<'a> {
+    count: &'a std::sync::atomic::AtomicUsize,
     alone: bool,
 }
 
-impl Running {
-    fn enter() -> Running {
-        let before = FACTORING.fetch_add(1, std::sync::atomic::Ordering::SeqCst);
-        Running { alone: before == 0 }
+impl Running<'_> {
+    fn enter(count: &std::sync::atomic::AtomicUsize) -> Running<'_> {
+        let before = count.fetch_add(1, std::sync::atomic::Ordering::SeqCst);
+        Running {
+            count,
+            alone: before == 0,
+        }
     }
 }
 
-impl Drop for Running {
+impl Drop for Running<'_> {
     fn drop(&mut self) {
-        FACTORING.fetch_sub(1, std::sync::atomic::Ordering::SeqCst);
+        self.count.fetch_sub(1, std::sync::atomic::Ordering::SeqCst);
     }
 }
 
