@@ -1305,8 +1305,8 @@ impl FactorSplit {
         children: &[usize],
         post: &[usize],
     ) -> Option<FactorSplit> {
-        // per front: the arithmetic of its elimination and (as much again as
-        // a few passes over it) the assembly of the front
+        // per front: the arithmetic of its elimination, and `8 f^2` for
+        // assembling it (zeroing, extend-add, the copies out)
         let own: Vec<f64> = (0..parent.len())
             .map(|s| {
                 let (k, r) = (st.cols(s) as f64, st.rows_below(s) as f64);
