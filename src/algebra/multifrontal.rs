@@ -209,6 +209,7 @@ impl Symbolic {
     /// Numeric factorization of the matrix with this pattern and the values
     /// `vals` (in the pattern's order). `Err` with the reason when a pivot
     /// fails (see the module docs).
+    ///
     /// On two cores ([`FactorSplit`]) when the machine has them and no other
     /// factorization of this pattern runs (the lanes of a spectrum already
     /// keep both busy).
@@ -1459,7 +1460,8 @@ struct Workspace<T> {
 /// arithmetic (page faults), and every factorization of a pattern has
 /// exactly the same sizes. Memory held here is outside the budget of
 /// cached factorizations: at most one evicted factorization of each scalar
-/// type ([`Pool::FACTORS`]) and a work space per thread ([`Pool::WORKSPACES`]).
+/// type ([`Pool::FACTORS`]) and the work spaces of one factorization on two
+/// cores, three ([`Pool::WORKSPACES`]; one on one core).
 #[derive(Default)]
 struct Pool {
     spare: Mutex<Vec<Box<dyn Any + Send>>>,
@@ -2078,16 +2080,14 @@ mod tests {
                     rr.push(a);
                     cc.push(a);
                     vv.push(6.5 + (i % 3) as f64 * 0.1);
-                    for (b, up, down) in [
-                        (i + 1 < g).then(|| id(i + 1, j, k)),
-                        (j + 1 < g).then(|| id(i, j + 1, k)),
-                        (k + 1 < g).then(|| id(i, j, k + 1)),
-                    ]
-                    .into_iter()
-                    .flatten()
-                    .zip([(-1.3, -0.7), (-0.9, -1.1), (-1.2, -0.8)])
-                    .map(|(b, (u, d))| (b, u, d))
-                    {
+                    // the next neighbour along x, y, z (where there is one),
+                    // with the coefficients of the edge in both directions
+                    let next = [
+                        (i + 1 < g, id(i + 1, j, k), -1.3, -0.7),
+                        (j + 1 < g, id(i, j + 1, k), -0.9, -1.1),
+                        (k + 1 < g, id(i, j, k + 1), -1.2, -0.8),
+                    ];
+                    for (_, b, up, down) in next.into_iter().filter(|t| t.0) {
                         rr.extend([a, b]);
                         cc.extend([b, a]);
                         vv.extend([up + 0.01 * (j % 5) as f64, down]);
