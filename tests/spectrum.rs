@@ -151,6 +151,73 @@ fn plain_navier_stokes_unstable_matches_dense() {
     assert!(top.re > 0.0);
 }
 
+/// Runs whose empty disc settled before 20 vectors stop there: their discs
+/// hold no dense eigenvalue, and reach most of the way to the nearest one
+/// (a radius shrunk to nothing would still be "valid" but cover nothing).
+#[test]
+fn empty_discs_stopped_early_hold_no_eigenvalue() {
+    // an unstable Navier-Stokes bundle, and a pencil of known spectrum
+    // with a branch of eigenvalues along the axis (as 3-D wakes have)
+    let spectral = flowlqr::spectral::Spectral {
+        flow: (0..30)
+            .map(|k| (-0.2 - 0.02 * k as f64, 0.3 + 0.3 * k as f64))
+            .chain((0..24).map(|k| (-1e4 * (1.0 + k as f64), 0.0)))
+            .collect(),
+        transport: (0..12)
+            .map(|k| (-0.05 - 0.02 * k as f64, 0.05 + 0.1 * k as f64))
+            .collect(),
+        np: 8,
+        m: 2,
+        p: 2,
+        seed: 7,
+    }
+    .bundle();
+    let navier_stokes = Synthetic {
+        nx: 12,
+        ny: 8,
+        sigma: 8.0,
+        concentration: false,
+        velocity_output: true,
+        ..Default::default()
+    }
+    .bundle();
+    let mut stopped = 0;
+    for b in [navier_stokes, spectral] {
+        let reference = dense_eigs(&b, None);
+        let opts = SpectrumOptions {
+            lanes: 1,
+            ..Default::default()
+        };
+        let (sp, _) = bundle_spectrum(
+            &b,
+            None,
+            Equation::Control,
+            &opts,
+            flowlqr::MemoryBudget::Bytes(1 << 30),
+        )
+        .unwrap();
+        for r in sp
+            .shifts
+            .iter()
+            .filter(|r| r.krylov < 20 && r.accepted == 0)
+        {
+            let c = c64::new(r.shift[0], r.shift[1]);
+            let nearest = reference
+                .iter()
+                .map(|l| (l - c).norm())
+                .fold(f64::INFINITY, f64::min);
+            assert!(
+                r.radius < nearest && r.radius > 0.8 * nearest,
+                "run {:?}: radius {} against the nearest dense eigenvalue at {nearest}",
+                r.shift,
+                r.radius
+            );
+            stopped += 1;
+        }
+    }
+    assert!(stopped >= 3, "{stopped} runs stopped early");
+}
+
 /// The synthetic unstable coupled bundle of the Bernoulli tests: several
 /// unstable eigenvalues, real ones and complex pairs.
 fn unstable_coupled() -> Bundle {

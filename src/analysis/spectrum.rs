@@ -765,6 +765,16 @@ const SMALL_DISC: f64 = 0.35;
 pub const OFFSET: f64 = 1.0;
 const SMALL_DISC_KRYLOV: usize = 2;
 
+/// Checkpoints before 20 vectors, for runs off 0: an empty disc (no Ritz
+/// pair accepted) whose radius changed by at most 5 % from the checkpoint
+/// before stops there. On the paper reactor's closed loop (2026-12-24) the
+/// radii of its ten empty discs at 15 vectors lay within -2 % and +2.2 % of
+/// those at 25; such a disc keeps [`EARLY_SAFETY`] of the smaller of its
+/// last two radii. A run with an eigenvalue inside goes on as before (its
+/// Ritz values near the shift converge later).
+const EARLY_CHECKS: [usize; 2] = [10, 15];
+const EARLY_SAFETY: f64 = 0.97;
+
 /// One shift-invert Arnoldi run at `sigma` and its accepted eigenpairs (see
 /// [`ritz_pairs`]).
 fn shift_invert<O: Operator>(
@@ -804,6 +814,8 @@ fn shift_invert<O: Operator>(
     // residual cannot pass even with it is priced without forming its vector
     let m_bound = cl.op.mass_norm_bound();
     let mut last: Option<Picture> = None;
+    let mut early: Option<Picture> = None;
+    let mut checked: Option<(Vec<Pair>, Picture)> = None;
     let mut k = kmax;
     for j in 0..kmax {
         if j + 1 >= v.ncols() {
@@ -817,14 +829,27 @@ fn shift_invert<O: Operator>(
             break;
         }
         let at_base = j + 1 == kbase;
+        // an empty disc whose radius settled before 20 vectors stops there
+        if sigma != c64::new(0.0, 0.0) && EARLY_CHECKS.contains(&(j + 1)) && j + 1 < kbase {
+            let (pairs, now) = ritz_pairs(cl, sigma, &v, &h, j + 1, opts.tol, m_bound, false)?;
+            let small = now.radius < SMALL_DISC * sigma.norm();
+            if let Some(before) = early.filter(|b| !small && now.accepted == 0 && now.settled(b)) {
+                k = j + 1;
+                let radius = EARLY_SAFETY * now.radius.min(before.radius);
+                checked = Some((pairs, Picture { radius, ..now }));
+                break;
+            }
+            early = Some(now);
+        }
         if (j + 1 >= 20 && (j + 1) % 5 == 0 && j + 1 < kmax) || (at_base && j + 1 < kmax) {
-            let (_, now) = ritz_pairs(cl, sigma, &v, &h, j + 1, opts.tol, m_bound, false)?;
+            let (pairs, now) = ritz_pairs(cl, sigma, &v, &h, j + 1, opts.tol, m_bound, false)?;
             // a disc small against its height (many more runs would be
             // needed to cover the axis there) keeps going to kmax: its Ritz
             // values near the shift converge later, and then it grows
             let small = now.radius < SMALL_DISC * sigma.norm();
             if !small && j + 1 >= kbase {
                 k = j + 1;
+                checked = Some((pairs, now));
                 break;
             }
             let covers = |p: &Picture| {
@@ -844,12 +869,22 @@ fn shift_invert<O: Operator>(
                     || (now.accepted == before.accepted && covers(&now))
             }) {
                 k = j + 1;
+                checked = Some((pairs, now));
                 break;
             }
             last = Some(now);
         }
     }
-    let (pairs, picture) = ritz_pairs(cl, sigma, &v, &h, k, opts.tol, m_bound, opts.keep_vectors)?;
+    // the last checkpoint's pairs when it ended the run (without vectors)
+    let (pairs, picture) = match checked {
+        Some(done) if !opts.keep_vectors => done,
+        checked => {
+            let (pairs, now) =
+                ritz_pairs(cl, sigma, &v, &h, k, opts.tol, m_bound, opts.keep_vectors)?;
+            let radius = checked.map_or(now.radius, |(_, p)| p.radius.min(now.radius));
+            (pairs, Picture { radius, ..now })
+        }
+    };
     let run = ShiftRun {
         shift: [sigma.re, sigma.im],
         krylov: k,
