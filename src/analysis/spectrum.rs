@@ -306,12 +306,12 @@ pub fn rightmost<O: Operator>(cl: &ClosedLoop<'_, O>, opts: &SpectrumOptions) ->
     let targets: Vec<c64> = uncovered(&right, &found.runs).into_iter().take(2).collect();
     for (k, t) in targets.into_iter().enumerate() {
         if !found.runs.iter().any(|r| r.contains(t)) {
-            found.add(shift_invert(cl, t, opts, None, 500 + k as u64)?);
+            found.add(shift_invert(cl, t, opts, None, None, 500 + k as u64)?);
         }
     }
     for (k, &s) in opts.extra_shifts.iter().enumerate() {
         let s = if s.im < 0.0 { s.conj() } else { s };
-        found.add(shift_invert(cl, s, opts, None, 1000 + k as u64)?);
+        found.add(shift_invert(cl, s, opts, None, None, 1000 + k as u64)?);
     }
     let uncovered = if axis_gaps(&found.runs, omega_max).is_empty() {
         cover_region(cl, opts, &region, &mut found)?
@@ -378,6 +378,7 @@ fn fill_gaps<O: Operator>(
             c64::new(x, mid),
             opts,
             Some([a, b]),
+            Some(a),
             seed,
         )?);
     }
@@ -561,7 +562,8 @@ fn walk_axis<O: Operator>(
         } else {
             c64::new(0.0, 0.0)
         };
-        let run = |_: ()| shift_invert(cl, here, opts, left, seed);
+        let floor = left.map(|[a, _]| a);
+        let run = |_: ()| shift_invert(cl, here, opts, left, floor, seed);
         // the second lane: a run at where the rule is expected to put the
         // next shift
         let guess = (lanes > 1 && found.walked + 1 < opts.max_shifts)
@@ -575,7 +577,7 @@ fn walk_axis<O: Operator>(
             let need_right = right.is_none();
             let ((done, r), ahead) = both(
                 |_: ()| (run(()), need_right.then(|| right_ritz(cl, opts.krylov))),
-                |_: ()| guess.map(|g| shift_invert(cl, g, opts, left, seed + 1)),
+                |_: ()| guess.map(|g| shift_invert(cl, g, opts, left, None, seed + 1)),
             );
             if let Some(r) = r {
                 right = Some(r?);
@@ -766,22 +768,32 @@ pub const OFFSET: f64 = 1.0;
 const SMALL_DISC_KRYLOV: usize = 2;
 
 /// Checkpoints before 20 vectors, for runs off 0: an empty disc (no Ritz
-/// pair accepted) whose radius changed by at most 5 % from the checkpoint
-/// before stops there. On the paper reactor's closed loop (2026-12-24) the
-/// radii of its ten empty discs at 15 vectors lay within -2 % and +2.2 % of
-/// those at 25; such a disc keeps [`EARLY_SAFETY`] of the smaller of its
-/// last two radii. A run with an eigenvalue inside goes on as before (its
-/// Ritz values near the shift converge later).
+/// pair accepted, and the Ritz value nearest the shift far from converged:
+/// relative residual at least [`EARLY_EDGE`]) whose radius changed by at
+/// most 5 % from the checkpoint before stops there. On the paper reactor's
+/// closed loop (2026-12-24) the radii of its ten empty discs at 15 vectors
+/// lay within -2 % and +2.2 % of those at 25, and the residuals of their
+/// nearest Ritz values between 1e-2 and 1; such a disc keeps
+/// [`EARLY_SAFETY`] of the smaller of its last two radii. A run with an
+/// eigenvalue inside, or one whose nearest Ritz value is converging to an
+/// eigenvalue (residual 4.5e-6 at 15 vectors for the Re 300 open loop's
+/// unstable pair), goes on as before: once that eigenvalue is accepted the
+/// disc grows past it.
 const EARLY_CHECKS: [usize; 2] = [10, 15];
 const EARLY_SAFETY: f64 = 0.97;
+const EARLY_EDGE: f64 = 1e-3;
 
 /// One shift-invert Arnoldi run at `sigma` and its accepted eigenpairs (see
-/// [`ritz_pairs`]).
+/// [`ritz_pairs`]). `left`: the part of the axis above the discs so far (a
+/// disc that covers it needs to grow no further); `floor`: the height the
+/// disc must reach down to for an early stop ([`EARLY_CHECKS`]; the end of
+/// the covered segment below it, else a gap would cost another run).
 fn shift_invert<O: Operator>(
     cl: &ClosedLoop<'_, O>,
     sigma: c64,
     opts: &SpectrumOptions,
     left: Option<[f64; 2]>,
+    floor: Option<f64>,
     seed: u64,
 ) -> Result<(ShiftRun, Vec<Pair>)> {
     let n = cl.n();
@@ -833,9 +845,19 @@ fn shift_invert<O: Operator>(
         if sigma != c64::new(0.0, 0.0) && EARLY_CHECKS.contains(&(j + 1)) && j + 1 < kbase {
             let (pairs, now) = ritz_pairs(cl, sigma, &v, &h, j + 1, opts.tol, m_bound, false)?;
             let small = now.radius < SMALL_DISC * sigma.norm();
-            if let Some(before) = early.filter(|b| !small && now.accepted == 0 && now.settled(b)) {
+            let empty = now.accepted == 0 && now.edge >= EARLY_EDGE;
+            let radius = early.map_or(0.0, |b| EARLY_SAFETY * now.radius.min(b.radius));
+            let reaches = floor.map_or(true, |a| {
+                let run = ShiftRun {
+                    shift: [sigma.re, sigma.im],
+                    krylov: j + 1,
+                    accepted: 0,
+                    radius,
+                };
+                run.axis_interval().is_some_and(|(lo, _)| lo <= a)
+            });
+            if early.is_some_and(|b| !small && empty && reaches && now.settled(&b)) {
                 k = j + 1;
-                let radius = EARLY_SAFETY * now.radius.min(before.radius);
                 checked = Some((pairs, Picture { radius, ..now }));
                 break;
             }
@@ -931,6 +953,8 @@ struct Picture {
     accepted: usize,
     /// Distance from the shift to the nearest Ritz value not accepted.
     radius: f64,
+    /// The relative residual (a lower bound of it) of that Ritz value.
+    edge: f64,
 }
 
 impl Picture {
@@ -986,6 +1010,7 @@ fn ritz_pairs<O: Operator>(
     let (s, u) = (eig.S(), eig.U());
     let mut pairs = Vec::new();
     let mut radius = f64::INFINITY;
+    let mut edge = f64::INFINITY;
     let mut farthest: f64 = 0.0;
     // |θ| tiny: eigenvalues at "infinity" (numerically: far beyond the
     // spectrum of interest), never accepted
@@ -1002,7 +1027,9 @@ fn ritz_pairs<O: Operator>(
         let res = dist * beta * (y[k - 1].norm() / ynorm) * tail;
         let rel_best = res / (2.0 * lambda.norm() * m_bound).max(1e-300);
         if rel_best > tol {
-            radius = radius.min(RADIUS_SAFETY * dist);
+            if RADIUS_SAFETY * dist < radius {
+                (radius, edge) = (RADIUS_SAFETY * dist, rel_best);
+            }
             continue;
         }
         let xc = v.as_ref().subcols(0, k) * y;
@@ -1020,8 +1047,8 @@ fn ritz_pairs<O: Operator>(
             });
             pairs.push((lambda, rel, vec));
             farthest = farthest.max(dist);
-        } else {
-            radius = radius.min(RADIUS_SAFETY * dist);
+        } else if RADIUS_SAFETY * dist < radius {
+            (radius, edge) = (RADIUS_SAFETY * dist, rel);
         }
     }
     if !radius.is_finite() {
@@ -1030,6 +1057,7 @@ fn ritz_pairs<O: Operator>(
     let picture = Picture {
         accepted: pairs.len(),
         radius,
+        edge,
     };
     Ok((pairs, picture))
 }
@@ -1121,7 +1149,7 @@ fn cover_region<O: Operator>(
             .copied()
             .unwrap();
         let sigma = c64::new(best[0], best[1].max(0.0));
-        found.add(shift_invert(cl, sigma, opts, None, 2000 + k as u64)?);
+        found.add(shift_invert(cl, sigma, opts, None, None, 2000 + k as u64)?);
     }
     Ok(vec![])
 }
