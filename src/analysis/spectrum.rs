@@ -562,8 +562,10 @@ fn walk_axis<O: Operator>(
         } else {
             c64::new(0.0, 0.0)
         };
-        let floor = left.map(|[a, _]| a);
-        let run = |_: ()| shift_invert(cl, here, opts, left, floor, seed);
+        let run = |_: ()| shift_invert(cl, here, opts, left, Some(top), seed);
+        // the run ahead stops early only reaching down to where this one is
+        // expected to end
+        let ahead_floor = Some(w + found.expected_chord(w));
         // the second lane: a run at where the rule is expected to put the
         // next shift
         let guess = (lanes > 1 && found.walked + 1 < opts.max_shifts)
@@ -577,7 +579,7 @@ fn walk_axis<O: Operator>(
             let need_right = right.is_none();
             let ((done, r), ahead) = both(
                 |_: ()| (run(()), need_right.then(|| right_ritz(cl, opts.krylov))),
-                |_: ()| guess.map(|g| shift_invert(cl, g, opts, left, None, seed + 1)),
+                |_: ()| guess.map(|g| shift_invert(cl, g, opts, left, ahead_floor, seed + 1)),
             );
             if let Some(r) = r {
                 right = Some(r?);
@@ -787,7 +789,9 @@ const EARLY_EDGE: f64 = 1e-3;
 /// [`ritz_pairs`]). `left`: the part of the axis above the discs so far (a
 /// disc that covers it needs to grow no further); `floor`: the height the
 /// disc must reach down to for an early stop ([`EARLY_CHECKS`]; the end of
-/// the covered segment below it, else a gap would cost another run).
+/// the covered segment below it, else a gap would cost another run), `None`
+/// for no early stop (the runs off the axis, which cover what is left of
+/// the search region with the radius a full run reaches).
 fn shift_invert<O: Operator>(
     cl: &ClosedLoop<'_, O>,
     sigma: c64,
@@ -847,7 +851,7 @@ fn shift_invert<O: Operator>(
             let small = now.radius < SMALL_DISC * sigma.norm();
             let empty = now.accepted == 0 && now.edge >= EARLY_EDGE;
             let radius = early.map_or(0.0, |b| EARLY_SAFETY * now.radius.min(b.radius));
-            let reaches = floor.map_or(true, |a| {
+            let reaches = floor.is_some_and(|a| {
                 let run = ShiftRun {
                     shift: [sigma.re, sigma.im],
                     krylov: j + 1,
