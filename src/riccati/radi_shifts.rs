@@ -81,7 +81,22 @@ pub struct ShiftChooser {
     /// Per step taken: whether its shift was a reused one in place of the
     /// proposal, and `||R||_F^2` of the residual factor it started from.
     steps: Vec<(bool, f64)>,
+    /// The shift of the last step, and how many steps in a row took it
+    /// again without a proposal ([`STEADY_SKIPS`]).
+    last: Option<c64>,
+    skipped: usize,
 }
+
+/// A reused shift that works is taken again without a proposal: when the
+/// last two steps took the same cached shift in place of their proposals
+/// and the last one cut `||R||_F^2` by at least the factor `STEADY_FALL`,
+/// the next step takes it again, at most `STEADY_SKIPS` steps in a row
+/// (then a proposal is computed, as after any step that cut less). The
+/// proposal (a dense eigenproblem of twice the history's columns, 84 x 84
+/// on the Re 300 data) was 14 % of a RADI run there, and nearly every one
+/// went to the same cached shift.
+const STEADY_SKIPS: usize = 2;
+const STEADY_FALL: f64 = 0.7;
 
 /// Reused shifts that stall are given up: when each of the last
 /// `STALL_STEPS` steps took a reused shift in place of its proposal and the
@@ -108,7 +123,22 @@ impl ShiftChooser {
             used: Vec::new(),
             prior,
             steps: Vec::new(),
+            last: None,
+            skipped: 0,
         }
+    }
+
+    /// The last two steps reused the same shift in place of their
+    /// proposals, the last one cut the residual well, and fewer than
+    /// [`STEADY_SKIPS`] steps in a row skipped the proposal.
+    fn steady(&self, now: f64) -> Option<c64> {
+        let n = self.steps.len();
+        (n >= 2
+            && self.steps[n - 2..].iter().all(|s| s.0)
+            && now <= STEADY_FALL * self.steps[n - 1].1
+            && self.skipped < STEADY_SKIPS)
+            .then_some(self.last)
+            .flatten()
     }
 
     /// The last steps reused shifts without progress (see [`STALL_STEPS`]).
@@ -139,6 +169,15 @@ impl ShiftChooser {
         kt: &Mat<f64>,
         r: &Mat<f64>,
     ) -> Result<c64> {
+        let now = r.squared_norm_l2();
+        if let (RadiShiftRule::Hamiltonian { .. }, Some(c)) = (&self.rule, self.steady(now)) {
+            if op.is_cached(c) {
+                self.skipped += 1;
+                self.steps.push((true, now));
+                return Ok(c);
+            }
+        }
+        self.skipped = 0;
         let proposal = match self.rule {
             RadiShiftRule::Cycle => None,
             RadiShiftRule::Hamiltonian { .. } => {
@@ -161,7 +200,6 @@ impl ShiftChooser {
                 hamiltonian_shift(&space, bq, kt, r)
             }
         };
-        let now = r.squared_norm_l2();
         let q = match proposal {
             Some(q) if self.stalled(now) => {
                 self.steps.push((false, now));
@@ -182,6 +220,7 @@ impl ShiftChooser {
         if !self.used.contains(&q) {
             self.used.push(q);
         }
+        self.last = Some(q);
         Ok(q)
     }
 
