@@ -133,13 +133,13 @@ pub fn radi<O: Operator>(
         let p = r.ncols();
         let kt_old = kt.clone();
         if q.im == 0.0 {
-            let v = real_step(op, &mut solves, trans, bq, q.re, &mut r, &mut kt)?;
-            chooser.record(op, trans, v, p);
+            let (v, mv) = real_step(op, &mut solves, trans, bq, q.re, &mut r, &mut kt)?;
+            chooser.record(op, trans, v, mv, p);
             rank += r.ncols();
             step += 1;
         } else {
-            let (v, dropped) = real_pair_step(op, &mut solves, trans, bq, q, &mut r, &mut kt)?;
-            chooser.record(op, trans, v, p);
+            let (v, mv, dropped) = real_pair_step(op, &mut solves, trans, bq, q, &mut r, &mut kt)?;
+            chooser.record(op, trans, v, mv, p);
             dropped_imag = dropped_imag.max(dropped);
             rank += 2 * r.ncols();
             step += 2;
@@ -197,8 +197,8 @@ fn shift_pairs<O: Operator>(op: &O, shifts: &[c64], opts: &RadiOptions) -> Resul
 
 /// A complex pair `q`, `conj(q)` on the real `r` and `kt` ([`complex_pair`]
 /// in complex arithmetic, whose results are real up to rounding): the
-/// solves `[Re V, Im V]` for the shift chooser and the relative size of the
-/// imaginary parts dropped.
+/// solves `[Re V, Im V]` and their products with `M` for the shift chooser,
+/// and the relative size of the imaginary parts dropped.
 #[allow(clippy::too_many_arguments)]
 fn real_pair_step<O: Operator>(
     op: &O,
@@ -208,17 +208,22 @@ fn real_pair_step<O: Operator>(
     q: c64,
     r: &mut Mat<f64>,
     kt: &mut Mat<f64>,
-) -> Result<(Mat<f64>, f64)> {
+) -> Result<(Mat<f64>, Mat<f64>, f64)> {
     let (mut rc, mut ktc) = (to_complex(r.as_ref()), to_complex(kt.as_ref()));
-    let v1 = complex_pair(op, solves, trans, bq, q, &mut rc, &mut ktc)?;
+    let (v1, mv1) = complex_pair(op, solves, trans, bq, q, &mut rc, &mut ktc)?;
     let (v1r, v1i) = split(v1.as_ref());
+    let (mv1r, mv1i) = split(mv1.as_ref());
     let (rr, ri) = split(rc.as_ref());
     let (kr, ki) = split(ktc.as_ref());
     let scale = |re: &Mat<f64>, im: &Mat<f64>| im.norm_l2() / re.norm_l2().max(1e-300);
     let dropped = scale(&rr, &ri).max(scale(&kr, &ki));
     *r = rr;
     *kt = kr;
-    Ok((hcat(v1r.as_ref(), v1i.as_ref()), dropped))
+    Ok((
+        hcat(v1r.as_ref(), v1i.as_ref()),
+        hcat(mv1r.as_ref(), mv1i.as_ref()),
+        dropped,
+    ))
 }
 
 /// Whether RADI stops at normalized residual `res` (`least`: the smallest
@@ -335,7 +340,7 @@ fn real_step<O: Operator>(
     q: f64,
     r: &mut Mat<f64>,
     kt: &mut Mat<f64>,
-) -> Result<Mat<f64>> {
+) -> Result<(Mat<f64>, Mat<f64>)> {
     let alpha = -2.0 * q;
     let v = alpha.sqrt() * solves.solve_real(op, trans, kt, q, r.as_ref())?;
     let vb = v.transpose() * bq;
@@ -346,7 +351,7 @@ fn real_step<O: Operator>(
     let mvy = &mv * &yinv;
     *r += alpha.sqrt() * &mvy;
     *kt += &mvy * &vb;
-    Ok(v)
+    Ok((v, mv))
 }
 
 /// The two steps of a pair `σ`, `conj(σ)` with one complex solve. With
@@ -365,7 +370,7 @@ fn complex_pair<O: Operator>(
     q: c64,
     r: &mut Mat<c64>,
     kt: &mut Mat<c64>,
-) -> Result<Mat<c64>> {
+) -> Result<(Mat<c64>, Mat<c64>)> {
     let alpha = -2.0 * q.re;
     let sa = faer::Scale(c64::new(alpha.sqrt(), 0.0));
     let bqc = to_complex(bq.as_ref());
@@ -395,7 +400,7 @@ fn complex_pair<O: Operator>(
     let vb2 = v2.adjoint() * &bqc;
     let y2 = &eye + (&vb2 * vb2.adjoint()) * faer::Scale(c64::new(1.0 / alpha, 0.0));
     update(r, kt, &mv2, &vb2, &y2, sa);
-    Ok(v1)
+    Ok((v1, mv1))
 }
 
 /// `R <- R + √α M V Ỹ^-1`, `K^T <- K^T + M V Ỹ^-1 (V^H Bq)`.

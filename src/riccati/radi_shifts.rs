@@ -224,12 +224,14 @@ impl ShiftChooser {
         Ok(q)
     }
 
-    /// Record the real basis `v` of a step's new solution-factor columns.
+    /// Record the real basis `v` of a step's new solution-factor columns
+    /// and `mv = M v` (the step has it).
     pub fn record<O: Operator>(
         &mut self,
         op: &O,
         trans: Trans,
         v: Mat<f64>,
+        mv: Mat<f64>,
         residual_columns: usize,
     ) {
         let RadiShiftRule::Hamiltonian { history, .. } = self.rule else {
@@ -240,7 +242,7 @@ impl ShiftChooser {
         } else {
             history
         };
-        let (av, mv) = (op.mul_a(trans, v.as_ref()), op.mul_m(v.as_ref()));
+        let av = op.mul_a(trans, v.as_ref());
         self.blocks.push_back(Block { v, av, mv });
         while self.blocks.len() > 1 && self.blocks.iter().map(|b| b.v.ncols()).sum::<usize>() > keep
         {
