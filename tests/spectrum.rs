@@ -136,9 +136,10 @@ fn coupled_open_and_closed_loop_match_dense() {
     compare(&b, Some(&k));
 }
 
-#[test]
-fn plain_navier_stokes_unstable_matches_dense() {
-    let b = Synthetic {
+/// A plain Navier-Stokes bundle (no concentration) with an unstable open
+/// loop.
+fn unstable_navier_stokes() -> Bundle {
+    Synthetic {
         nx: 12,
         ny: 8,
         sigma: 8.0,
@@ -146,7 +147,12 @@ fn plain_navier_stokes_unstable_matches_dense() {
         velocity_output: true,
         ..Default::default()
     }
-    .bundle();
+    .bundle()
+}
+
+#[test]
+fn plain_navier_stokes_unstable_matches_dense() {
+    let b = unstable_navier_stokes();
     let (_, top) = compare(&b, None);
     assert!(top.re > 0.0);
 }
@@ -172,17 +178,8 @@ fn empty_discs_stopped_early_hold_no_eigenvalue() {
         seed: 7,
     }
     .bundle();
-    let navier_stokes = Synthetic {
-        nx: 12,
-        ny: 8,
-        sigma: 8.0,
-        concentration: false,
-        velocity_output: true,
-        ..Default::default()
-    }
-    .bundle();
     let mut stopped = 0;
-    for b in [navier_stokes, spectral] {
+    for b in [unstable_navier_stokes(), spectral] {
         let reference = dense_eigs(&b, None);
         let opts = SpectrumOptions {
             lanes: 1,
