@@ -88,9 +88,9 @@ pub struct ShiftChooser {
 }
 
 /// A reused shift that works is taken again without a proposal: when the
-/// last two steps took the same cached shift in place of their proposals
-/// and the last one cut `||R||_F^2` by at least the factor `STEADY_FALL`,
-/// the next step takes it again, at most `STEADY_SKIPS` steps in a row
+/// last two steps took cached shifts in place of their proposals and the
+/// last one cut `||R||_F^2` by at least the factor `STEADY_FALL`, the next
+/// step takes the last one's shift again, at most `STEADY_SKIPS` steps in a row
 /// (then a proposal is computed, as after any step that cut less). The
 /// proposal (a dense eigenproblem of twice the history's columns, 84 x 84
 /// on the Re 300 data) was 14 % of a RADI run there, and nearly every one
@@ -128,9 +128,13 @@ impl ShiftChooser {
         }
     }
 
-    /// The last two steps reused the same shift in place of their
+    /// The last two steps reused cached shifts in place of their
     /// proposals, the last one cut the residual well, and fewer than
-    /// [`STEADY_SKIPS`] steps in a row skipped the proposal.
+    /// [`STEADY_SKIPS`] steps in a row skipped the proposal: the last
+    /// step's shift. (Requiring the same shift in both steps, tried
+    /// 2026-12-24, gave 102, 112, 65 and 151 steps on Re 300, its filter
+    /// equation, the reactor and the 11 427-unknown 3-D bundle against 101,
+    /// 114, 71 and 149, with 1-2 more factorizations on three of them.)
     fn steady(&self, now: f64) -> Option<c64> {
         let n = self.steps.len();
         (n >= 2
