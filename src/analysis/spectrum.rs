@@ -148,17 +148,22 @@ impl ShiftRun {
     /// The part `i (a, b)` of the imaginary axis (upper half) inside the
     /// certified disc, if any.
     pub fn axis_interval(&self) -> Option<(f64, f64)> {
-        let [re, im] = self.shift;
-        (self.radius > re.abs()).then(|| {
-            let h = (self.radius * self.radius - re * re).sqrt();
-            (im.abs() - h, im.abs() + h)
-        })
+        axis_interval(self.shift, self.radius)
     }
 
     /// Whether `z` lies inside the certified disc of this run.
     pub fn contains(&self, z: c64) -> bool {
         (z - c64::new(self.shift[0], self.shift[1])).norm() < self.radius
     }
+}
+
+/// The part `i (a, b)` of the imaginary axis (upper half) inside the disc
+/// of `radius` around `shift`, if any.
+fn axis_interval([re, im]: [f64; 2], radius: f64) -> Option<(f64, f64)> {
+    (radius > re.abs()).then(|| {
+        let h = (radius * radius - re * re).sqrt();
+        (im.abs() - h, im.abs() + h)
+    })
 }
 
 /// The rightmost eigenvalues found, rightmost first; with a complex pair only
@@ -806,29 +811,13 @@ fn shift_invert<O: Operator>(
     let kmax = (SMALL_DISC_KRYLOV * opts.krylov)
         .min(n.saturating_sub(1))
         .max(1);
-    // one application puts the start vector on the manifold
-    let v0 = apply_si(cl, sigma, start(n, seed).as_ref())?;
-    let nrm = v0.col(0).norm_l2();
-    if !(nrm > 0.0) || !nrm.is_finite() {
-        return Err(Error::Numerical(
-            "spectrum: the start vector vanished on the manifold".into(),
-        ));
-    }
     // room for the common case; a small disc's run grows it to kmax
-    let mut v = Mat::<c64>::zeros(n, kbase + 1);
+    let mut v = start_basis(cl, sigma, kbase + 1, seed)?;
     let mut h = Mat::<c64>::zeros(kbase + 1, kbase);
-    for i in 0..n {
-        v[(i, 0)] = v0[(i, 0)] / c64::new(nrm, 0.0);
-    }
-    // checkpoints every 5 steps from 20 on (earlier stops miss eigenvalues
-    // inside the disc that no Ritz value approaches yet): stop once the
-    // picture has settled (see `Picture::settled`), so shifts far from any
-    // eigenvalue stay cheap, or once the disc covers what is `left` of the
-    // imaginary axis with the eigenvalues it had before (a larger disc
-    // would certify nothing more there)
     // ||M x|| <= m_bound for ||x|| = 1 (once per run): a candidate whose
     // residual cannot pass even with it is priced without forming its vector
     let m_bound = cl.op.mass_norm_bound();
+    let shift = [sigma.re, sigma.im];
     let mut last: Option<Picture> = None;
     let mut early: Option<Picture> = None;
     let mut checked: Option<(Vec<Pair>, Picture)> = None;
@@ -845,22 +834,9 @@ fn shift_invert<O: Operator>(
             break;
         }
         let at_base = j + 1 == kbase;
-        // an empty disc whose radius settled before 20 vectors stops there
         if sigma != c64::new(0.0, 0.0) && EARLY_CHECKS.contains(&(j + 1)) && j + 1 < kbase {
             let (pairs, now) = ritz_pairs(cl, sigma, &v, &h, j + 1, opts.tol, m_bound, false)?;
-            let small = now.radius < SMALL_DISC * sigma.norm();
-            let empty = now.accepted == 0 && now.edge >= EARLY_EDGE;
-            let radius = early.map_or(0.0, |b| EARLY_SAFETY * now.radius.min(b.radius));
-            let reaches = floor.is_some_and(|a| {
-                let run = ShiftRun {
-                    shift: [sigma.re, sigma.im],
-                    krylov: j + 1,
-                    accepted: 0,
-                    radius,
-                };
-                run.axis_interval().is_some_and(|(lo, _)| lo <= a)
-            });
-            if early.is_some_and(|b| !small && empty && reaches && now.settled(&b)) {
+            if let Some(radius) = early_stop(shift, &now, early.as_ref(), floor) {
                 k = j + 1;
                 checked = Some((pairs, Picture { radius, ..now }));
                 break;
@@ -869,31 +845,7 @@ fn shift_invert<O: Operator>(
         }
         if (j + 1 >= 20 && (j + 1) % 5 == 0 && j + 1 < kmax) || (at_base && j + 1 < kmax) {
             let (pairs, now) = ritz_pairs(cl, sigma, &v, &h, j + 1, opts.tol, m_bound, false)?;
-            // a disc small against its height (many more runs would be
-            // needed to cover the axis there) keeps going to kmax: its Ritz
-            // values near the shift converge later, and then it grows
-            let small = now.radius < SMALL_DISC * sigma.norm();
-            if !small && j + 1 >= kbase {
-                k = j + 1;
-                checked = Some((pairs, now));
-                break;
-            }
-            let covers = |p: &Picture| {
-                left.is_some_and(|[a, b]| {
-                    let run = ShiftRun {
-                        shift: [sigma.re, sigma.im],
-                        krylov: j + 1,
-                        accepted: p.accepted,
-                        radius: p.radius,
-                    };
-                    run.axis_interval()
-                        .is_some_and(|(lo, hi)| lo <= a && hi >= b)
-                })
-            };
-            if last.is_some_and(|before| {
-                (now.settled(&before) && !small)
-                    || (now.accepted == before.accepted && covers(&now))
-            }) {
+            if checkpoint_stop(shift, &now, last.as_ref(), left, j + 1 >= kbase) {
                 k = j + 1;
                 checked = Some((pairs, now));
                 break;
@@ -918,6 +870,79 @@ fn shift_invert<O: Operator>(
         radius: picture.radius,
     };
     Ok((run, pairs))
+}
+
+/// Room for `cols` Arnoldi vectors, the first one the normalized start
+/// vector after one application of `(T - σ M)^-1 M` (which puts it on the
+/// manifold).
+fn start_basis<O: Operator>(
+    cl: &ClosedLoop<'_, O>,
+    sigma: c64,
+    cols: usize,
+    seed: u64,
+) -> Result<Mat<c64>> {
+    let n = cl.n();
+    let v0 = apply_si(cl, sigma, start(n, seed).as_ref())?;
+    let nrm = v0.col(0).norm_l2();
+    if !(nrm > 0.0) || !nrm.is_finite() {
+        return Err(Error::Numerical(
+            "spectrum: the start vector vanished on the manifold".into(),
+        ));
+    }
+    let mut v = Mat::<c64>::zeros(n, cols);
+    for i in 0..n {
+        v[(i, 0)] = v0[(i, 0)] / c64::new(nrm, 0.0);
+    }
+    Ok(v)
+}
+
+/// The early checks ([`EARLY_CHECKS`]): the radius an empty disc keeps
+/// when it stops at this check, or `None` to go on. It stops when its
+/// radius settled since the check `before`, nothing was accepted, the Ritz
+/// value nearest the shift is far from converged ([`EARLY_EDGE`]), the
+/// disc is not small, and it reaches down to `floor` (`None`: never early).
+fn early_stop(
+    shift: [f64; 2],
+    now: &Picture,
+    before: Option<&Picture>,
+    floor: Option<f64>,
+) -> Option<f64> {
+    let before = before?;
+    let small = now.radius < SMALL_DISC * shift[0].hypot(shift[1]);
+    let empty = now.accepted == 0 && now.edge >= EARLY_EDGE;
+    let radius = EARLY_SAFETY * now.radius.min(before.radius);
+    let reaches =
+        floor.is_some_and(|a| axis_interval(shift, radius).is_some_and(|(lo, _)| lo <= a));
+    (!small && empty && reaches && now.settled(before)).then_some(radius)
+}
+
+/// The checks from 20 vectors on: stop once past the Krylov dimension
+/// (`past_base`) unless the disc is small against its height ([`SMALL_DISC`]:
+/// many more runs would be needed to cover the axis there; its Ritz values
+/// near the shift converge later, and then it grows), or once the picture
+/// settled since the check `before` ([`Picture::settled`]: shifts far from
+/// any eigenvalue stay cheap), or once the disc covers what is `left` of
+/// the axis with the eigenvalues it had before (a larger disc would certify
+/// nothing more there). Earlier stops miss eigenvalues inside the disc that
+/// no Ritz value approaches yet, except for the empty discs of
+/// [`early_stop`].
+fn checkpoint_stop(
+    shift: [f64; 2],
+    now: &Picture,
+    before: Option<&Picture>,
+    left: Option<[f64; 2]>,
+    past_base: bool,
+) -> bool {
+    let small = now.radius < SMALL_DISC * shift[0].hypot(shift[1]);
+    if !small && past_base {
+        return true;
+    }
+    let covers = left.is_some_and(|[a, b]| {
+        axis_interval(shift, now.radius).is_some_and(|(lo, hi)| lo <= a && hi >= b)
+    });
+    before.is_some_and(|before| {
+        (now.settled(before) && !small) || (now.accepted == before.accepted && covers)
+    })
 }
 
 /// One Arnoldi step: orthogonalize `w = S v_j` against `v_0..v_j` (classical
