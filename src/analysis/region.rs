@@ -101,6 +101,12 @@ impl SearchRegion {
         r
     }
 
+    /// A bounded polygon (derived from the pencil, not a user's strip):
+    /// what discs off the axis can cover ([`crate::cover`]).
+    pub fn is_polygon(&self) -> bool {
+        !self.is_empty() && self.re_max.is_finite() && !self.lines.is_empty()
+    }
+
     /// The region holds no point with `Re >= 0` at all.
     pub fn is_empty(&self) -> bool {
         self.source == "empty"

@@ -300,29 +300,42 @@ pub fn rightmost<O: Operator>(cl: &ClosedLoop<'_, O>, opts: &SpectrumOptions) ->
     // an empty region still gets the run at 0, for the rightmost eigenvalues
     let omega_max = region.omega_max;
     let mut found = Found::default();
-    let right = walk_axis(cl, opts, omega_max, &mut found)?;
+    // a bounded region is covered by discs off the axis (`cover_region`):
+    // Ritz values of M^-1 T right of the axis are then needed only where
+    // that cover falls short
+    let bounded = region.is_empty() || region.is_polygon();
+    let right = walk_axis(cl, opts, omega_max, !bounded, &mut found)?;
     fill_gaps(cl, opts, omega_max, &mut found)?;
-    // the right half plane away from the axis: shifts at uncovered Ritz
-    // values of M^-1 T (at most two runs)
-    let right = match right {
-        Some(r) => r,
-        None => right_ritz(cl, opts.krylov)?,
-    };
-    let targets: Vec<c64> = uncovered(&right, &found.runs).into_iter().take(2).collect();
-    for (k, t) in targets.into_iter().enumerate() {
-        if !found.runs.iter().any(|r| r.contains(t)) {
-            found.add(shift_invert(cl, t, opts, None, None, 500 + k as u64)?);
-        }
-    }
     for (k, &s) in opts.extra_shifts.iter().enumerate() {
         let s = if s.im < 0.0 { s.conj() } else { s };
         found.add(shift_invert(cl, s, opts, None, None, 1000 + k as u64)?);
     }
-    let uncovered = if axis_gaps(&found.runs, omega_max).is_empty() {
+    let axis_covered = axis_gaps(&found.runs, omega_max).is_empty();
+    let mut uncovered = if axis_covered {
         cover_region(cl, opts, &region, &mut found)?
     } else {
         vec![]
     };
+    // the right half plane away from the axis, where no region's cover
+    // certifies it: shifts at uncovered Ritz values of M^-1 T (at most two)
+    if !(region.is_empty() || (bounded && axis_covered && uncovered.is_empty())) {
+        let right = match right {
+            Some(r) => r,
+            None => right_ritz(cl, opts.krylov)?,
+        };
+        let targets: Vec<c64> = uncovered_ritz(&right, &found.runs)
+            .into_iter()
+            .take(2)
+            .collect();
+        for (k, t) in targets.into_iter().enumerate() {
+            if !found.runs.iter().any(|r| r.contains(t)) {
+                found.add(shift_invert(cl, t, opts, None, None, 500 + k as u64)?);
+            }
+        }
+        if !uncovered.is_empty() {
+            uncovered = uncovered_points(&region.polygon(), &discs_of(&found.runs));
+        }
+    }
     let Found {
         mut eigenvalues,
         runs,
@@ -544,15 +557,10 @@ fn walk_axis<O: Operator>(
     cl: &ClosedLoop<'_, O>,
     opts: &SpectrumOptions,
     omega_max: f64,
+    want_right: bool,
     found: &mut Found,
 ) -> Result<Option<Vec<c64>>> {
-    // two runs at once need two complex factorizations in the budget at
-    // once (otherwise each run would evict the other's, step after step)
-    let lanes = if cl.op.capacity().complex >= 2 {
-        opts.lanes.clamp(1, 2)
-    } else {
-        1
-    };
+    let lanes = lanes(cl, opts);
     let mut right = None;
     let mut omega = Some(0.0f64);
     while let Some(w) = omega.filter(|_| found.walked < opts.max_shifts) {
@@ -581,7 +589,7 @@ fn walk_axis<O: Operator>(
             // the Ritz values of M^-1 T (once) after the run at 0, whose
             // real solves are the cheapest, so that the two lanes take
             // about as long
-            let need_right = right.is_none();
+            let need_right = want_right && right.is_none();
             let ((done, r), ahead) = both(
                 |_: ()| (run(()), need_right.then(|| right_ritz(cl, opts.krylov))),
                 |_: ()| guess.map(|g| shift_invert(cl, g, opts, left, ahead_floor, seed + 1)),
@@ -620,6 +628,17 @@ fn walk_axis<O: Operator>(
         });
     }
     Ok(right)
+}
+
+/// How many runs go at once: two need two complex factorizations in the
+/// budget at once (otherwise each run would evict the other's, step after
+/// step).
+fn lanes<O: Operator>(cl: &ClosedLoop<'_, O>, opts: &SpectrumOptions) -> usize {
+    if cl.op.capacity().complex >= 2 {
+        opts.lanes.clamp(1, 2)
+    } else {
+        1
+    }
 }
 
 /// The end `reach` of the segment `i [0, reach]` that the discs cover
@@ -1144,48 +1163,80 @@ fn discs_of(runs: &[ShiftRun]) -> Vec<Disc> {
 /// region's polygon lies in no certified disc, and at most
 /// `opts.max_off_axis` times, a shift-invert run at the uncovered candidate
 /// point farthest from every eigenvalue found (the disc a run certifies
-/// reaches about that far; rightmost first when none was found). Returns
-/// the candidate points still uncovered (empty: covered). A region the user
-/// gave (`--omega-max`) is the axis segment alone: nothing to do.
+/// reaches about that far; rightmost first when none was found). With two
+/// lanes a second run goes beside it, at the farthest candidate outside the
+/// disc the first one is expected to certify. Returns the candidate points
+/// still uncovered (empty: covered). A region the user gave
+/// (`--omega-max`) is the axis segment alone: nothing to do.
 fn cover_region<O: Operator>(
     cl: &ClosedLoop<'_, O>,
     opts: &SpectrumOptions,
     region: &SearchRegion,
     found: &mut Found,
 ) -> Result<Vec<[f64; 2]>> {
-    if region.is_empty() || !region.re_max.is_finite() || region.lines.is_empty() {
+    if !region.is_polygon() {
         return Ok(vec![]);
     }
+    let lanes = lanes(cl, opts);
     let poly = region.polygon();
-    for k in 0..=opts.max_off_axis {
+    let mut k = 0;
+    loop {
         let open = uncovered_points(&poly, &discs_of(&found.runs));
-        if open.is_empty() || k == opts.max_off_axis {
+        if open.is_empty() || k >= opts.max_off_axis {
             return Ok(open);
         }
-        let reach = |p: &[f64; 2]| {
-            found
-                .eigenvalues
-                .iter()
-                .flat_map(|e| [e.value(), e.value().conj()])
-                .map(|l| (l - c64::new(p[0], p[1])).norm())
-                .fold(f64::INFINITY, f64::min)
-                .min(1e300)
-                + 1e-6 * p[0]
+        let reach = |p: &[f64; 2]| expected_radius(&found.eigenvalues, *p);
+        let farthest = |points: &mut dyn Iterator<Item = &[f64; 2]>| {
+            points.max_by(|a, b| reach(a).total_cmp(&reach(b))).copied()
         };
-        let best = open
-            .iter()
-            .max_by(|a, b| reach(a).total_cmp(&reach(b)))
-            .copied()
-            .unwrap();
-        let sigma = c64::new(best[0], best[1].max(0.0));
-        found.add(shift_invert(cl, sigma, opts, None, None, 2000 + k as u64)?);
+        let Some(first) = farthest(&mut open.iter()) else {
+            return Ok(open);
+        };
+        let beside = (lanes > 1 && k + 1 < opts.max_off_axis)
+            .then(|| {
+                let r = reach(&first);
+                farthest(&mut open.iter().filter(|p| dist(**p, first) >= r))
+            })
+            .flatten();
+        let run = |p: [f64; 2], seed: u64| {
+            shift_invert(cl, c64::new(p[0], p[1].max(0.0)), opts, None, None, seed)
+        };
+        let seed = 2000 + k as u64;
+        match beside {
+            Some(second) => {
+                let (a, b) = both(|_: ()| run(first, seed), |_: ()| run(second, seed + 1));
+                found.add(a?);
+                found.add(b?);
+                k += 2;
+            }
+            None => {
+                found.add(run(first, seed)?);
+                k += 1;
+            }
+        }
     }
-    Ok(vec![])
+}
+
+/// The radius a run at `p` is expected to certify: the distance to the
+/// nearest eigenvalue found (or its mirror image), a little more the
+/// farther right (rightmost first when none was found).
+fn expected_radius(eigenvalues: &[Eigen], p: [f64; 2]) -> f64 {
+    eigenvalues
+        .iter()
+        .flat_map(|e| [e.value(), e.value().conj()])
+        .map(|l| (l - c64::new(p[0], p[1])).norm())
+        .fold(f64::INFINITY, f64::min)
+        .min(1e300)
+        + 1e-6 * p[0]
+}
+
+fn dist(a: [f64; 2], b: [f64; 2]) -> f64 {
+    (a[0] - b[0]).hypot(a[1] - b[1])
 }
 
 /// The Ritz values `ritz` in the right half plane that no certified disc
 /// contains, rightmost first.
-fn uncovered(ritz: &[c64], runs: &[ShiftRun]) -> Vec<c64> {
+fn uncovered_ritz(ritz: &[c64], runs: &[ShiftRun]) -> Vec<c64> {
     let mut out: Vec<c64> = ritz
         .iter()
         .copied()
