@@ -572,3 +572,69 @@ fn riccati_margin_is_the_pencil_top_of_the_residual_on_the_manifold() {
         bnorm * dense_plus.sqrt()
     );
 }
+
+/// `β(μ) = λ_max(μ H - i S, M)` on the manifold, dense: `Θ` the null-space
+/// basis of `G~^T`, `W = Θ (Θ^T M Θ)^-1/2`, the top eigenvalue of `W^H P W`.
+fn dense_support(b: &Bundle, mu: f64) -> f64 {
+    let (m, a, gt) = dense::dense_system(b);
+    let th = dense::null_basis(&gt).unwrap();
+    let mt = th.transpose() * &m * &th;
+    let e = mt.self_adjoint_eigen(faer::Side::Lower).unwrap();
+    let k = mt.nrows();
+    let w = &th * Mat::from_fn(k, k, |i, j| e.U()[(i, j)] / e.S()[j].sqrt());
+    let n = a.nrows();
+    let p = Mat::from_fn(n, n, |i, j| {
+        c64::new(
+            mu * 0.5 * (a[(i, j)] + a[(j, i)]),
+            -0.5 * (a[(i, j)] - a[(j, i)]),
+        )
+    });
+    let wc = Mat::from_fn(n, k, |i, j| c64::new(w[(i, j)], 0.0));
+    let t = wc.adjoint() * p * &wc;
+    let t = Mat::from_fn(k, k, |i, j| (t[(i, j)] + t[(j, i)].conj()) * 0.5);
+    t.self_adjoint_eigenvalues(faer::Side::Lower)
+        .unwrap()
+        .into_iter()
+        .fold(f64::NEG_INFINITY, f64::max)
+}
+
+#[test]
+fn the_search_region_is_proved_and_bounds_the_dense_numerical_range() {
+    for (name, b) in [
+        ("Navier-Stokes", unstable_navier_stokes()),
+        ("coupled", unstable_coupled()),
+    ] {
+        let (sp, _) = bundle_spectrum(
+            &b,
+            None,
+            Equation::Control,
+            &SpectrumOptions::default(),
+            flowlqr::MemoryBudget::Bytes(1 << 30),
+        )
+        .unwrap();
+        let r = &sp.region;
+        assert!(r.certified, "{name}: region not proved: {r:?}");
+        assert!(r.factorizations > 0 && !r.lines.is_empty(), "{name}: {r:?}");
+        for &[mu, beta] in &r.lines {
+            let exact = dense_support(&b, mu);
+            let scale = 1.0 + exact.abs();
+            // a bound (a missing term or a wrong sign of S gives another
+            // pencil, whose top the proof does not bound), and a tight one
+            assert!(
+                beta >= exact - 1e-8 * scale,
+                "{name} mu {mu}: {beta} < dense {exact}"
+            );
+            assert!(
+                beta <= exact + 0.1 * scale,
+                "{name} mu {mu}: {beta} far above dense {exact}"
+            );
+        }
+        // the unstable eigenvalues lie inside it
+        for e in sp.eigenvalues.iter().filter(|e| e.re >= 0.0) {
+            assert!(
+                e.im.abs() <= r.omega_max && e.re <= r.re_max,
+                "{name}: {e:?} outside {r:?}"
+            );
+        }
+    }
+}

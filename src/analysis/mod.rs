@@ -5,6 +5,7 @@
 //! Built on the operator trait, beside the algorithms of [`crate::riccati`].
 
 pub mod cover;
+pub mod inertia;
 pub mod region;
 pub mod simulation;
 pub mod spectrum;

@@ -33,6 +33,7 @@
 //! open loop's numerical range ([`SearchRegion::widened`]).
 
 use crate::algebra::lowrank::SymLowRank;
+use crate::analysis::inertia::EigenCount;
 use crate::error::{Error, Result};
 use crate::operator::closed_loop::ClosedLoop;
 use crate::operator::{join, split, Operator};
@@ -60,6 +61,13 @@ pub struct SearchRegion {
     pub source: String,
     /// Lanczos steps spent on it.
     pub lanczos_steps: usize,
+    /// Every line proved by the inertia of a factorization
+    /// ([`crate::analysis::inertia`]); `false`: Lanczos estimates (a closed
+    /// loop's own range, an operator without sparse matrices, or proofs
+    /// that failed).
+    pub certified: bool,
+    /// Factorizations spent on the proofs.
+    pub factorizations: usize,
     pub seconds: f64,
 }
 
@@ -72,6 +80,8 @@ impl SearchRegion {
             lines: vec![],
             source: "user".into(),
             lanczos_steps: 0,
+            certified: false,
+            factorizations: 0,
             seconds: 0.0,
         }
     }
@@ -86,6 +96,7 @@ impl SearchRegion {
                 mu,
                 beta: beta + eps * (1.0 + mu * mu).sqrt(),
                 slope: 0.0,
+                theta: f64::NEG_INFINITY,
             })
             .collect();
         let mut r = if supports.is_empty() {
@@ -97,6 +108,8 @@ impl SearchRegion {
             r.source = source.into();
         }
         r.lanczos_steps = self.lanczos_steps;
+        r.certified = self.certified;
+        r.factorizations = self.factorizations;
         r.seconds = self.seconds;
         r
     }
@@ -175,6 +188,8 @@ struct Support {
     mu: f64,
     beta: f64,
     slope: f64,
+    /// The top Ritz value: `β(μ)` is at least this.
+    theta: f64,
 }
 
 /// The search region of the closed loop `cl` (see the module docs).
@@ -240,12 +255,113 @@ pub fn search_region_until<O: Operator>(
             break;
         }
     }
+    let (supports, certified, factorizations) = match certifier(cl)? {
+        Some(count) => {
+            let (proved, spent) = certify(&count, &supports, stop)?;
+            let ok = !proved.is_empty();
+            (if ok { proved } else { supports }, ok, spent)
+        }
+        None => (supports, false, 0),
+    };
     let region = from_supports(&supports);
     Ok(SearchRegion {
         lanczos_steps: steps,
+        certified,
+        factorizations,
         seconds: t.elapsed().as_secs_f64(),
         ..region
     })
+}
+
+/// The inertia counts of the open loop's pencil, when its matrices are
+/// sparse ones (a closed loop's low-rank term has no sparse factorization).
+fn certifier<O: Operator>(cl: &ClosedLoop<'_, O>) -> Result<Option<EigenCount>> {
+    if cl.kt().is_some() {
+        return Ok(None);
+    }
+    cl.op
+        .sparse_pencil()
+        .map(|p| EigenCount::new(&p))
+        .transpose()
+}
+
+/// At most this many factorizations prove the supports of one region
+/// ([`proof_budget`]).
+const PROOFS: usize = 24;
+/// Bisection steps between the top Ritz value and a proved bound. None by
+/// default: four (2026-12-24) tightened the 3-D bundle of 11 427 unknowns'
+/// closed-loop region from (512, 414) to (142, 28) and its final check from
+/// 17 runs to 11 (spectra 8.3 -> 5.8 s), but the extra proofs beside the
+/// Riccati iteration made the paper reactor's and the Re 300 data's whole
+/// runs slower (8.3-10.8 -> 11.4-12.5 s; 1.07 -> 1.47 s).
+const BISECTIONS: usize = 0;
+/// Factor entries up to which a region gets all [`PROOFS`]; above, the
+/// budget falls with the cost of one proof (about `entries^1.5`), to two.
+/// On the 3-D bundle of 38 318 unknowns (19.2 million entries, 3.5 s per
+/// proof) 10 proofs beside RADI slowed its factorizations from about 50 to
+/// 87 s (2026-12-24); the paper reactor and the 3-D bundle of 11 427
+/// unknowns have 3.2 million.
+const PROOF_ENTRIES: f64 = 4e6;
+
+/// How many factorizations the proofs of one region may take.
+fn proof_budget(count: &EigenCount) -> usize {
+    let ratio = PROOF_ENTRIES / count.factor_entries().max(1) as f64;
+    ((PROOFS as f64 * ratio.powf(1.5)) as usize).clamp(2, PROOFS)
+}
+
+/// Proved supports: for each Lanczos estimate (the least `β` first), a
+/// bound `τ` with no eigenvalue of `(μ H - i S, M)` above it on the
+/// manifold, from the estimate (or farther up, when the estimate is below
+/// the top) down towards the top Ritz value by bisection, within
+/// [`proof_budget`]. Returns them and the factorizations spent; an estimate
+/// that no bound up to 16 times its distance from the Ritz value beyond it
+/// proves is left out.
+fn certify(
+    count: &EigenCount,
+    supports: &[Support],
+    stop: &AtomicBool,
+) -> Result<(Vec<Support>, usize)> {
+    let budget = proof_budget(count);
+    let mut order: Vec<&Support> = supports.iter().collect();
+    order.sort_by(|a, b| a.beta.total_cmp(&b.beta));
+    let spent = std::cell::Cell::new(0);
+    let none_above = |mu: f64, tau: f64| -> Result<bool> {
+        if stop.load(Ordering::Relaxed) {
+            return Err(Error::Numerical("search region: given up".into()));
+        }
+        spent.set(spent.get() + 1);
+        Ok(count.none_above(mu, tau))
+    };
+    let mut proved = Vec::new();
+    for s in order {
+        let step = (s.beta - s.theta).max(1e-3 * (1.0 + s.beta.abs()));
+        let mut bound = None;
+        for k in 0..3 {
+            if spent.get() >= budget {
+                break;
+            }
+            let tau = s.beta + step * (4f64.powi(k) - 1.0);
+            if none_above(s.mu, tau)? {
+                bound = Some(tau);
+                break;
+            }
+        }
+        let Some(mut hi) = bound else { continue };
+        let mut lo = s.theta.min(hi);
+        for _ in 0..BISECTIONS {
+            if spent.get() >= budget {
+                break;
+            }
+            let mid = 0.5 * (lo + hi);
+            if none_above(s.mu, mid)? {
+                hi = mid;
+            } else {
+                lo = mid;
+            }
+        }
+        proved.push(Support { beta: hi, ..*s });
+    }
+    Ok((proved, spent.get()))
 }
 
 /// The region bounded by the lines of `supports`.
@@ -256,6 +372,8 @@ fn from_supports(supports: &[Support]) -> SearchRegion {
         lines: supports.iter().map(|s| [s.mu, s.beta]).collect(),
         source: "numerical range".into(),
         lanczos_steps: 0,
+        certified: false,
+        factorizations: 0,
         seconds: 0.0,
     };
     if supports.iter().any(|s| s.beta < 0.0) {
@@ -373,6 +491,7 @@ fn top_of<O: Operator>(
                 mu,
                 beta: theta + margin,
                 slope,
+                theta,
             };
             return Ok((s, x, j + 1));
         }

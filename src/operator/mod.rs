@@ -17,6 +17,7 @@ pub mod statespace;
 
 use crate::algebra::factor::FactorCache;
 pub use crate::algebra::factor::{Room, COMPLEX_TO_REAL};
+use crate::algebra::sparse::Csc;
 use crate::error::Result;
 use faer::{c64, Mat, MatRef};
 use serde::Serialize;
@@ -240,6 +241,16 @@ impl OpStats {
     }
 }
 
+/// The pencil's matrices as sparse matrices of the whole state, for
+/// factorizations other than the shifted ones (the certified search region,
+/// [`crate::analysis::inertia`]): `A` and `M` (`n x n`) and, in the index-2
+/// case, `G~` (`n x np`).
+pub struct SparsePencil {
+    pub a: Csc,
+    pub m: Csc,
+    pub g: Option<Csc>,
+}
+
 /// The system `M x' = A x + G~ p + B u, 0 = G~^T x` as the algorithms see it.
 /// Solves take `&self`, so several threads may solve at once (the operator
 /// is `Sync`; its cache of factorizations is shared, see `factors`).
@@ -332,6 +343,12 @@ pub trait Operator: Sync {
     /// Whether the factorization for `q` (or `conj(q)`) is cached.
     fn is_cached(&self, q: c64) -> bool {
         self.factorizations().is_some_and(|c| c.is_cached(q))
+    }
+
+    /// `A`, `M` and `G~` as sparse matrices (default: none, an operator
+    /// known only by its products and solves).
+    fn sparse_pencil(&self) -> Option<SparsePencil> {
+        None
     }
 }
 

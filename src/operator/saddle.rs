@@ -316,6 +316,28 @@ impl Operator for SaddlePointOperator {
         Some(&self.factors)
     }
 
+    /// `A = [[Az, 0], [-Rw, Ac]]`, `M = blkdiag(Mz, Mc)`, `G~ = [G; 0]`
+    /// (eq. 2.12).
+    fn sparse_pencil(&self) -> Option<crate::operator::SparsePencil> {
+        let (nv, nc) = (self.nv, self.nc);
+        let n = nv + nc;
+        let mrw = self.rw.as_ref().map(|rw| rw.scaled(-1.0));
+        let mut a = vec![(0, 0, &self.az)];
+        let mut m = vec![(0, 0, &self.mz)];
+        if let (Some(mc), Some(ac)) = (&self.mc, &self.ac) {
+            a.push((nv, nv, ac));
+            m.push((nv, nv, mc));
+        }
+        if let Some(mrw) = &mrw {
+            a.push((nv, 0, mrw));
+        }
+        Some(crate::operator::SparsePencil {
+            a: Csc::from_blocks(n, n, &a),
+            m: Csc::from_blocks(n, n, &m),
+            g: Some(Csc::from_blocks(n, self.np, &[(0, 0, &self.g)])),
+        })
+    }
+
     fn n(&self) -> usize {
         self.nv + self.nc
     }

@@ -109,6 +109,14 @@ fn finite<T: crate::algebra::factor::Scalar>(y: &Mat<T>, what: &str) -> Result<(
 }
 
 impl Operator for StateSpaceOperator {
+    fn sparse_pencil(&self) -> Option<crate::operator::SparsePencil> {
+        Some(crate::operator::SparsePencil {
+            a: self.a.clone(),
+            m: self.m.clone(),
+            g: None,
+        })
+    }
+
     fn factorizations(&self) -> Option<&dyn crate::operator::FactorizationCache> {
         Some(&self.factors)
     }

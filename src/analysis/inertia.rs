@@ -1,0 +1,331 @@
+//! How many eigenvalues of a Hermitian pencil lie above a bound, counted
+//! exactly by the inertia of one sparse factorization: the certificate of
+//! the search region's supports ([`crate::region`]).
+//!
+//! The search region rests on `β(μ) = λ_max(μ H - i S, M)` on the hidden
+//! manifold (`H`, `S` the symmetric and skew parts of `A`). Lanczos
+//! estimates it from below; an upper bound `τ` is proved by Sylvester's law
+//! of inertia. With `N = τ M - (μ H - i S)` (Hermitian) and `γ > 0` the
+//! quasi-definite matrix
+//!
+//! ```text
+//! Q = [[N, G~], [G~^T, -I / γ]]
+//! ```
+//!
+//! is congruent to `blkdiag(N + γ G~ G~^T, -I / γ)`, so its `LDL^H`
+//! factorization (no pivoting: a quasi-definite matrix has one for every
+//! symmetric ordering, Vanderbei 1995) has `np` negative pivots more than
+//! `N + γ G~ G~^T` has negative eigenvalues. On the manifold (`G~^T x = 0`)
+//! the penalty vanishes, so `n` positive and `np` negative pivots prove
+//! `x^H (μ H - i S) x < τ x^H M x` for every `x` on it: `β(μ) < τ`, for
+//! every `γ` (a larger `γ` only brings the count closer to the manifold's).
+//! A state-space pencil has no `G~` and no penalty. The count holds up to
+//! rounding in the pivots; a factorization that breaks down (a zero or
+//! non-finite pivot) proves nothing.
+
+use crate::algebra::sparse::Csc;
+use crate::error::{Error, Result};
+use crate::operator::SparsePencil;
+use faer::dyn_stack::{MemBuffer, MemStack};
+use faer::linalg::cholesky::ldlt::factor::LdltRegularization;
+use faer::sparse::linalg::cholesky::{
+    factorize_symbolic_cholesky, CholeskySymbolicParams, SymbolicCholesky, SymbolicCholeskyRaw,
+    SymmetricOrdering,
+};
+use faer::{c64, Par, Side};
+
+/// Penalty `γ` of the constraint, relative to `scale(N) / scale(G~)^2`
+/// (largest entries): the count exceeds the manifold's by eigenvalues
+/// within about `1 / γ` above `τ` (on a 14 x 14 pencil, `1e4` counted one
+/// above `β + 2e-6`); on the paper reactor (2026-12-24) the counts at `1e4`
+/// and `1e8` were the same (42 eigenvalues above 8 at `μ = 1`).
+const PENALTY: f64 = 1e8;
+
+/// The lower triangle of `Q`'s pattern, with the coefficients each entry
+/// takes from `H`, `S`, `M`, `G~` and the penalty block, and the symbolic
+/// `LDL^H` (one per pencil, reused for every `μ`, `τ`).
+pub struct EigenCount {
+    n: usize,
+    np: usize,
+    pattern: Csc,
+    h: Vec<f64>,
+    s: Vec<f64>,
+    m: Vec<f64>,
+    /// `G~` entries (`1`) and the penalty diagonal (`2`), else `0`.
+    kind: Vec<u8>,
+    scale_a: f64,
+    scale_m: f64,
+    scale_g: f64,
+    symbolic: SymbolicCholesky<usize>,
+}
+
+impl EigenCount {
+    /// The pattern and symbolic factorization of `Q` for `pencil`.
+    pub fn new(pencil: &SparsePencil) -> Result<EigenCount> {
+        let (a, m) = (&pencil.a, &pencil.m);
+        let n = a.nrows;
+        let np = pencil.g.as_ref().map_or(0, |g| g.ncols);
+        // (row, col) in the lower triangle, and what the entry adds to each
+        // coefficient: H = (A + A^T) / 2, S = (A - A^T) / 2
+        let mut rows = Vec::new();
+        let mut cols = Vec::new();
+        let mut terms: Vec<[f64; 4]> = Vec::new();
+        let mut push = |r: usize, c: usize, t: [f64; 4]| {
+            rows.push(r.max(c));
+            cols.push(r.min(c));
+            terms.push(t);
+        };
+        for c in 0..n {
+            let (ri, vi) = a.col(c);
+            for (&r, &v) in ri.iter().zip(vi) {
+                let (h, s) = match r.cmp(&c) {
+                    std::cmp::Ordering::Equal => (v, 0.0),
+                    std::cmp::Ordering::Greater => (0.5 * v, 0.5 * v),
+                    std::cmp::Ordering::Less => (0.5 * v, -0.5 * v),
+                };
+                push(r, c, [h, s, 0.0, 0.0]);
+            }
+            let (ri, vi) = m.col(c);
+            for (&r, &v) in ri.iter().zip(vi) {
+                if r >= c {
+                    push(r, c, [0.0, 0.0, v, 0.0]);
+                }
+            }
+        }
+        if let Some(g) = &pencil.g {
+            for j in 0..np {
+                let (ri, vi) = g.col(j);
+                for (&r, &v) in ri.iter().zip(vi) {
+                    push(n + j, r, [0.0, 0.0, 0.0, v]);
+                }
+                push(n + j, n + j, [0.0, 0.0, 0.0, f64::NAN]);
+            }
+        }
+        // one pattern, one coefficient array per term (duplicates summed;
+        // the penalty diagonal marked by NaN, which nothing else adds to)
+        let dim = n + np;
+        let term = |k: usize| -> Csc {
+            let v: Vec<f64> = terms.iter().map(|t| t[k]).collect();
+            Csc::from_triplets(dim, dim, &rows, &cols, &v)
+        };
+        let (ph, ps, pm, pg) = (term(0), term(1), term(2), term(3));
+        let kind = pg
+            .vals
+            .iter()
+            .map(|v| if v.is_nan() { 2 } else { u8::from(*v != 0.0) })
+            .collect();
+        let symbolic = factorize_symbolic_cholesky(
+            ph.symbolic(),
+            Side::Lower,
+            SymmetricOrdering::Amd,
+            CholeskySymbolicParams::default(),
+        )
+        .map_err(|e| Error::Numerical(format!("search region: symbolic LDL^H failed: {e:?}")))?;
+        let scale_g = pg
+            .vals
+            .iter()
+            .filter(|v| !v.is_nan())
+            .fold(0.0f64, |a, v| a.max(v.abs()));
+        Ok(EigenCount {
+            n,
+            np,
+            h: ph.vals,
+            s: ps.vals,
+            m: pm.vals,
+            kind,
+            scale_a: a.max_abs(),
+            scale_m: m.max_abs(),
+            scale_g,
+            pattern: Csc {
+                vals: pg.vals,
+                ..ps
+            },
+            symbolic,
+        })
+    }
+
+    /// Entries of the `LDL^H` factor (what one proof costs grows with it).
+    pub fn factor_entries(&self) -> usize {
+        self.symbolic.len_val()
+    }
+
+    /// Whether `β(μ) < τ` is proved: the `LDL^H` of `Q(μ, τ)` has `n`
+    /// positive and `np` negative pivots. `false` also when it breaks down.
+    pub fn none_above(&self, mu: f64, tau: f64) -> bool {
+        let scale_n = tau.abs() * self.scale_m + mu.max(1.0) * self.scale_a;
+        let gamma = if self.scale_g > 0.0 {
+            PENALTY * scale_n / (self.scale_g * self.scale_g)
+        } else {
+            1.0
+        };
+        let vals: Vec<c64> = (0..self.h.len())
+            .map(|k| match self.kind[k] {
+                2 => c64::new(-1.0 / gamma, 0.0),
+                1 => c64::new(self.pattern.vals[k], 0.0),
+                _ => c64::new(tau * self.m[k] - mu * self.h[k], self.s[k]),
+            })
+            .collect();
+        match self.pivot_signs(&vals) {
+            Some((pos, neg)) => pos == self.n && neg == self.np,
+            None => false,
+        }
+    }
+
+    /// The numbers of positive and negative pivots of `LDL^H` of the
+    /// matrix with these values, `None` on a breakdown.
+    fn pivot_signs(&self, vals: &[c64]) -> Option<(usize, usize)> {
+        let a = self.pattern.faer_view(vals);
+        let sym = &self.symbolic;
+        let mut l = vec![c64::new(0.0, 0.0); sym.len_val()];
+        let mut mem =
+            MemBuffer::new(sym.factorize_numeric_ldlt_scratch::<c64>(Par::Seq, Default::default()));
+        let stack = MemStack::new(&mut mem);
+        sym.factorize_numeric_ldlt(
+            &mut l,
+            a,
+            Side::Lower,
+            LdltRegularization::default(),
+            Par::Seq,
+            stack,
+            Default::default(),
+        )
+        .ok()?;
+        let diag = pivots(sym, &l);
+        let mut signs = (0, 0);
+        for d in diag {
+            if !d.is_finite() || d == 0.0 {
+                return None;
+            }
+            if d > 0.0 {
+                signs.0 += 1;
+            } else {
+                signs.1 += 1;
+            }
+        }
+        Some(signs)
+    }
+}
+
+/// The diagonal `D` of an `LDL^H` factor (real parts).
+fn pivots(sym: &SymbolicCholesky<usize>, l: &[c64]) -> Vec<f64> {
+    match sym.raw() {
+        SymbolicCholeskyRaw::Simplicial(s) => {
+            let cp = s.col_ptr();
+            (0..sym.nrows()).map(|j| l[cp[j]].re).collect()
+        }
+        SymbolicCholeskyRaw::Supernodal(s) => {
+            let (begin, end) = (s.supernode_begin(), s.supernode_end());
+            let (rp, vp) = (s.col_ptr_for_row_idx(), s.col_ptr_for_val());
+            let mut d = Vec::with_capacity(sym.nrows());
+            for k in 0..s.n_supernodes() {
+                let ncols = end[k] - begin[k];
+                let nrows = ncols + (rp[k + 1] - rp[k]);
+                let vals = &l[vp[k]..vp[k + 1]];
+                d.extend((0..ncols).map(|j| vals[j * nrows + j].re));
+            }
+            d
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use faer::Mat;
+
+    /// `λ_max(μ H - i S, M)` on `G~^T x = 0`, dense: `Z` spans the null
+    /// space of `G~^T` (the last left singular vectors of `G~`), `W` = `Z
+    /// (Z^T M Z)^-1/2`, and the top eigenvalue of `W^H P W`.
+    fn dense_beta(p: &SparsePencil, mu: f64) -> f64 {
+        let a = p.a.to_dense();
+        let n = a.nrows();
+        let z = match &p.g {
+            None => Mat::<f64>::identity(n, n),
+            Some(g) => {
+                let svd = g.to_dense().svd().unwrap();
+                let r = g.ncols;
+                Mat::from_fn(n, n - r, |i, j| svd.U()[(i, r + j)])
+            }
+        };
+        let mz = z.transpose() * p.m.to_dense() * &z;
+        let e = mz.self_adjoint_eigen(Side::Lower).unwrap();
+        let k = mz.nrows();
+        let w = &z * Mat::from_fn(k, k, |i, j| e.U()[(i, j)] / e.S()[j].sqrt());
+        let wc = Mat::from_fn(n, k, |i, j| c64::new(w[(i, j)], 0.0));
+        let pc = Mat::from_fn(n, n, |i, j| {
+            c64::new(
+                mu * 0.5 * (a[(i, j)] + a[(j, i)]),
+                -0.5 * (a[(i, j)] - a[(j, i)]),
+            )
+        });
+        let t = wc.adjoint() * pc * &wc;
+        let t = Mat::from_fn(k, k, |i, j| (t[(i, j)] + t[(j, i)].conj()) * 0.5);
+        t.self_adjoint_eigenvalues(Side::Lower)
+            .unwrap()
+            .into_iter()
+            .fold(f64::NEG_INFINITY, f64::max)
+    }
+
+    fn rand(seed: &mut u64) -> f64 {
+        *seed = seed
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        ((*seed >> 11) as f64) / ((1u64 << 53) as f64) - 0.5
+    }
+
+    /// A sparse-ish random pencil: `A` nonsymmetric with a stable diagonal,
+    /// `M` symmetric positive definite, `G~` of full column rank.
+    fn pencil(n: usize, np: usize, seed: u64) -> SparsePencil {
+        let mut s = seed;
+        let a = Mat::from_fn(n, n, |i, j| {
+            let v = rand(&mut s);
+            if i == j {
+                -1.0 + 2.0 * v
+            } else if (i + 2 * j) % 3 == 0 {
+                4.0 * v
+            } else {
+                0.0
+            }
+        });
+        let b = Mat::from_fn(
+            n,
+            n,
+            |i, j| if (i + j) % 4 == 0 { rand(&mut s) } else { 0.0 },
+        );
+        let m = &b * b.transpose() + Mat::<f64>::identity(n, n);
+        let g = Mat::from_fn(n, np, |i, j| {
+            if (i + j) % 2 == 0 {
+                rand(&mut s) + 0.1
+            } else {
+                0.0
+            }
+        });
+        SparsePencil {
+            a: Csc::from_dense(a.as_ref()),
+            m: Csc::from_dense(m.as_ref()),
+            g: (np > 0).then(|| Csc::from_dense(g.as_ref())),
+        }
+    }
+
+    #[test]
+    fn counts_prove_the_dense_top_eigenvalue_and_no_less() {
+        for (n, np, seed) in [(14, 4, 1), (20, 6, 7), (16, 0, 3)] {
+            let p = pencil(n, np, seed);
+            let count = EigenCount::new(&p).unwrap();
+            for mu in [0.0, 0.3, 1.0, 6.0] {
+                let beta = dense_beta(&p, mu);
+                let d = 1e-5 * (1.0 + beta.abs());
+                assert!(
+                    count.none_above(mu, beta + d),
+                    "n {n} mu {mu}: beta {beta} + {d} not proved"
+                );
+                // an eigenvalue above: never a proof, even just below the top
+                assert!(
+                    !count.none_above(mu, beta - 1e-3 * (1.0 + beta.abs())),
+                    "n {n} mu {mu}"
+                );
+                assert!(!count.none_above(mu, beta - 1.0), "n {n} mu {mu}");
+            }
+        }
+    }
+}
