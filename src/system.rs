@@ -412,6 +412,7 @@ pub fn solve_bundle_many(
         lambdas,
         open_region: std::sync::OnceLock::new(),
         region_stop: std::sync::atomic::AtomicBool::new(false),
+        region_hurry: std::sync::atomic::AtomicBool::new(false),
     };
     with_operator(
         b,
@@ -448,6 +449,7 @@ pub fn solve_on<O: Operator>(
         lambdas: &lambdas,
         open_region: std::sync::OnceLock::new(),
         region_stop: std::sync::atomic::AtomicBool::new(false),
+        region_hurry: std::sync::atomic::AtomicBool::new(false),
     };
     let mut outs = run.all(op, 0.0, &mut |_| {}, events)?;
     Ok(outs.remove(0))
@@ -600,6 +602,9 @@ struct Run<'a> {
     open_region: std::sync::OnceLock<std::result::Result<SearchRegion, String>>,
     /// Set when the run ends: that thread gives up.
     region_stop: std::sync::atomic::AtomicBool,
+    /// Set when the final check needs the region: that thread stops
+    /// tightening it.
+    region_hurry: std::sync::atomic::AtomicBool,
 }
 
 impl Run<'_> {
@@ -623,8 +628,13 @@ impl Run<'_> {
     fn open_region<O: Operator>(&self, op: &O) -> Result<SearchRegion> {
         let r = self.open_region.get_or_init(|| {
             let cl = ClosedLoop::new(op, self.opts.equation.trans(), None, self.bq.clone());
-            region::search_region_until(&cl, &self.start.spectrum.region, &self.region_stop)
-                .map_err(|e| e.to_string())
+            region::search_region_until(
+                &cl,
+                &self.start.spectrum.region,
+                &self.region_stop,
+                &self.region_hurry,
+            )
+            .map_err(|e| e.to_string())
         });
         r.clone().map_err(Error::Numerical)
     }
@@ -678,6 +688,9 @@ impl Run<'_> {
         if !eps.is_finite() {
             return Ok(None);
         }
+        // the iteration is done: what the region's thread proved so far
+        self.region_hurry
+            .store(true, std::sync::atomic::Ordering::Relaxed);
         let open = self.open_region(op)?;
         Ok(Some(open.widened(eps, "open loop + Riccati margin")))
     }

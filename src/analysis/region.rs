@@ -197,16 +197,20 @@ pub fn search_region<O: Operator>(
     cl: &ClosedLoop<'_, O>,
     opts: &RegionOptions,
 ) -> Result<SearchRegion> {
-    search_region_until(cl, opts, &AtomicBool::new(false))
+    let never = AtomicBool::new(false);
+    search_region_until(cl, opts, &never, &never)
 }
 
-/// [`search_region`], given up (an error) at the next Lanczos step after
-/// `stop` is set: a region computed beside other work that ended without
-/// needing it.
+/// [`search_region`], given up (an error) at the next Lanczos step or proof
+/// after `stop` is set: a region computed beside other work that ended
+/// without needing it. Once `hurry` is set (the work beside it is done and
+/// waits for the region) the bisections that tighten the proved lines stop
+/// and the region is what they proved so far.
 pub fn search_region_until<O: Operator>(
     cl: &ClosedLoop<'_, O>,
     opts: &RegionOptions,
     stop: &AtomicBool,
+    hurry: &AtomicBool,
 ) -> Result<SearchRegion> {
     let t = Instant::now();
     let mut steps = 0;
@@ -257,7 +261,7 @@ pub fn search_region_until<O: Operator>(
     }
     let (supports, certified, factorizations) = match certifier(cl)? {
         Some(count) => {
-            let (proved, spent) = certify(&count, &supports, stop)?;
+            let (proved, spent) = certify(&count, &supports, stop, hurry)?;
             let ok = !proved.is_empty();
             (if ok { proved } else { supports }, ok, spent)
         }
@@ -288,13 +292,20 @@ fn certifier<O: Operator>(cl: &ClosedLoop<'_, O>) -> Result<Option<EigenCount>> 
 /// At most this many factorizations prove the supports of one region
 /// ([`proof_budget`]).
 const PROOFS: usize = 24;
-/// Bisection steps between the top Ritz value and a proved bound. None by
-/// default: four (2026-12-24) tightened the 3-D bundle of 11 427 unknowns'
-/// closed-loop region from (512, 414) to (142, 28) and its final check from
-/// 17 runs to 11 (spectra 8.3 -> 5.8 s), but the extra proofs beside the
-/// Riccati iteration made the paper reactor's and the Re 300 data's whole
-/// runs slower (8.3-10.8 -> 11.4-12.5 s; 1.07 -> 1.47 s).
-const BISECTIONS: usize = 0;
+/// Bisection steps between the top Ritz value and a proved bound, while
+/// the work beside the region does not wait for it (`hurry`). On 2026-12-24
+/// four tightened the 3-D bundle of 11 427 unknowns' closed-loop region
+/// from (512, 414) to (142, 28) and its final check from 17 runs to 11
+/// (spectra 8.3 -> 5.8 s); done to the end, they made the paper reactor's
+/// and the Re 300 data's whole runs slower (8.3-10.8 -> 11.4-12.5 s;
+/// 1.07 -> 1.47 s), the final check waiting for them.
+const BISECTIONS: usize = 4;
+/// Lines whose proved bound lies within this fraction of itself above the
+/// top Ritz value are not bisected: the Re 300 data's (217 Lanczos steps)
+/// moved by 5 % and cost the final check a run more, where the loose ones
+/// of the reactor (`β(1)`: Ritz value 2.1, estimate 158) and of 3-D bundles
+/// (19 steps) shrink several times.
+const LOOSE: f64 = 0.5;
 /// Factor entries up to which a region gets all [`PROOFS`]; above, the
 /// budget falls with the cost of one proof (about `entries^1.5`), to two.
 /// On the 3-D bundle of 38 318 unknowns (19.2 million entries, 3.5 s per
@@ -312,14 +323,15 @@ fn proof_budget(count: &EigenCount) -> usize {
 /// Proved supports: for each Lanczos estimate (the least `β` first), a
 /// bound `τ` with no eigenvalue of `(μ H - i S, M)` above it on the
 /// manifold, from the estimate (or farther up, when the estimate is below
-/// the top) down towards the top Ritz value by bisection, within
-/// [`proof_budget`]. Returns them and the factorizations spent; an estimate
+/// the top); then down towards the top Ritz value by bisection
+/// ([`BISECTIONS`], until `hurry`), within [`proof_budget`]. Returns them and the factorizations spent; an estimate
 /// that no bound up to 16 times its distance from the Ritz value beyond it
 /// proves is left out.
 fn certify(
     count: &EigenCount,
     supports: &[Support],
     stop: &AtomicBool,
+    hurry: &AtomicBool,
 ) -> Result<(Vec<Support>, usize)> {
     let budget = proof_budget(count);
     let mut order: Vec<&Support> = supports.iter().collect();
@@ -332,6 +344,8 @@ fn certify(
         spent.set(spent.get() + 1);
         Ok(count.none_above(mu, tau))
     };
+    // first every estimate proved (or raised until it is), then the
+    // bisections, the least line first, while nobody waits
     let mut proved = Vec::new();
     for s in order {
         let step = (s.beta - s.theta).max(1e-3 * (1.0 + s.beta.abs()));
@@ -346,21 +360,29 @@ fn certify(
                 break;
             }
         }
-        let Some(mut hi) = bound else { continue };
-        let mut lo = s.theta.min(hi);
+        if let Some(hi) = bound {
+            proved.push((Support { beta: hi, ..*s }, s.theta.min(hi)));
+        }
+    }
+    proved.sort_by(|a, b| a.0.beta.total_cmp(&b.0.beta));
+    for (s, lo) in proved.iter_mut() {
+        // an estimate within LOOSE of its Ritz value is kept as it is
+        if s.beta - *lo <= LOOSE * s.beta.abs() {
+            continue;
+        }
         for _ in 0..BISECTIONS {
-            if spent.get() >= budget {
+            if spent.get() >= budget || hurry.load(Ordering::Relaxed) {
                 break;
             }
-            let mid = 0.5 * (lo + hi);
+            let mid = 0.5 * (*lo + s.beta);
             if none_above(s.mu, mid)? {
-                hi = mid;
+                s.beta = mid;
             } else {
-                lo = mid;
+                *lo = mid;
             }
         }
-        proved.push(Support { beta: hi, ..*s });
     }
+    let proved: Vec<Support> = proved.into_iter().map(|(s, _)| s).collect();
     Ok((proved, spent.get()))
 }
 
