@@ -573,29 +573,10 @@ fn riccati_margin_is_the_pencil_top_of_the_residual_on_the_manifold() {
     );
 }
 
-/// `β(μ) = λ_max(μ H - i S, M)` on the manifold, dense: `Θ` the null-space
-/// basis of `G~^T`, `W = Θ (Θ^T M Θ)^-1/2`, the top eigenvalue of `W^H P W`.
+/// `β(μ)` of a bundle's open loop, dense ([`dense::numerical_range_support`]).
 fn dense_support(b: &Bundle, mu: f64) -> f64 {
     let (m, a, gt) = dense::dense_system(b);
-    let th = dense::null_basis(&gt).unwrap();
-    let mt = th.transpose() * &m * &th;
-    let e = mt.self_adjoint_eigen(faer::Side::Lower).unwrap();
-    let k = mt.nrows();
-    let w = &th * Mat::from_fn(k, k, |i, j| e.U()[(i, j)] / e.S()[j].sqrt());
-    let n = a.nrows();
-    let p = Mat::from_fn(n, n, |i, j| {
-        c64::new(
-            mu * 0.5 * (a[(i, j)] + a[(j, i)]),
-            -0.5 * (a[(i, j)] - a[(j, i)]),
-        )
-    });
-    let wc = Mat::from_fn(n, k, |i, j| c64::new(w[(i, j)], 0.0));
-    let t = wc.adjoint() * p * &wc;
-    let t = Mat::from_fn(k, k, |i, j| (t[(i, j)] + t[(j, i)].conj()) * 0.5);
-    t.self_adjoint_eigenvalues(faer::Side::Lower)
-        .unwrap()
-        .into_iter()
-        .fold(f64::NEG_INFINITY, f64::max)
+    dense::numerical_range_support(&m, &a, &gt, mu).unwrap()
 }
 
 #[test]

@@ -57,7 +57,8 @@ pub fn uncovered_points(poly: &[[f64; 2]], discs: &[Disc]) -> Vec<[f64; 2]> {
         .collect()
 }
 
-fn dist(a: [f64; 2], b: [f64; 2]) -> f64 {
+/// Euclidean distance of two points of the plane.
+pub(crate) fn dist(a: [f64; 2], b: [f64; 2]) -> f64 {
     (a[0] - b[0]).hypot(a[1] - b[1])
 }
 

@@ -233,37 +233,14 @@ mod tests {
     use super::*;
     use faer::Mat;
 
-    /// `λ_max(μ H - i S, M)` on `G~^T x = 0`, dense: `Z` spans the null
-    /// space of `G~^T` (the last left singular vectors of `G~`), `W` = `Z
-    /// (Z^T M Z)^-1/2`, and the top eigenvalue of `W^H P W`.
+    /// The dense reference of `β(μ)` for a pencil.
     fn dense_beta(p: &SparsePencil, mu: f64) -> f64 {
-        let a = p.a.to_dense();
-        let n = a.nrows();
-        let z = match &p.g {
-            None => Mat::<f64>::identity(n, n),
-            Some(g) => {
-                let svd = g.to_dense().svd().unwrap();
-                let r = g.ncols;
-                Mat::from_fn(n, n - r, |i, j| svd.U()[(i, r + j)])
-            }
-        };
-        let mz = z.transpose() * p.m.to_dense() * &z;
-        let e = mz.self_adjoint_eigen(Side::Lower).unwrap();
-        let k = mz.nrows();
-        let w = &z * Mat::from_fn(k, k, |i, j| e.U()[(i, j)] / e.S()[j].sqrt());
-        let wc = Mat::from_fn(n, k, |i, j| c64::new(w[(i, j)], 0.0));
-        let pc = Mat::from_fn(n, n, |i, j| {
-            c64::new(
-                mu * 0.5 * (a[(i, j)] + a[(j, i)]),
-                -0.5 * (a[(i, j)] - a[(j, i)]),
-            )
-        });
-        let t = wc.adjoint() * pc * &wc;
-        let t = Mat::from_fn(k, k, |i, j| (t[(i, j)] + t[(j, i)].conj()) * 0.5);
-        t.self_adjoint_eigenvalues(Side::Lower)
+        let n = p.a.nrows;
+        let gt =
+            p.g.as_ref()
+                .map_or_else(|| Mat::zeros(0, n), |g| g.to_dense().transpose().to_owned());
+        crate::reference::dense::numerical_range_support(&p.m.to_dense(), &p.a.to_dense(), &gt, mu)
             .unwrap()
-            .into_iter()
-            .fold(f64::NEG_INFINITY, f64::max)
     }
 
     fn rand(seed: &mut u64) -> f64 {

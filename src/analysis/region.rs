@@ -259,7 +259,7 @@ pub fn search_region_until<O: Operator>(
             break;
         }
     }
-    let (supports, certified, factorizations) = match certifier(cl)? {
+    let (supports, certified, factorizations) = match certifier(cl) {
         Some(count) => {
             let (proved, spent) = certify(&count, &supports, stop, hurry)?;
             let ok = !proved.is_empty();
@@ -279,14 +279,13 @@ pub fn search_region_until<O: Operator>(
 
 /// The inertia counts of the open loop's pencil, when its matrices are
 /// sparse ones (a closed loop's low-rank term has no sparse factorization).
-fn certifier<O: Operator>(cl: &ClosedLoop<'_, O>) -> Result<Option<EigenCount>> {
+/// The proofs only add to the estimates: where their analysis fails, the
+/// region stays estimated (`certified: false`), not an error.
+fn certifier<O: Operator>(cl: &ClosedLoop<'_, O>) -> Option<EigenCount> {
     if cl.kt().is_some() {
-        return Ok(None);
+        return None;
     }
-    cl.op
-        .sparse_pencil()
-        .map(|p| EigenCount::new(&p))
-        .transpose()
+    EigenCount::new(&cl.op.sparse_pencil()?).ok()
 }
 
 /// At most this many factorizations prove the supports of one region
@@ -324,9 +323,9 @@ fn proof_budget(count: &EigenCount) -> usize {
 /// bound `τ` with no eigenvalue of `(μ H - i S, M)` above it on the
 /// manifold, from the estimate (or farther up, when the estimate is below
 /// the top); then down towards the top Ritz value by bisection
-/// ([`BISECTIONS`], until `hurry`), within [`proof_budget`]. Returns them and the factorizations spent; an estimate
-/// that no bound up to 16 times its distance from the Ritz value beyond it
-/// proves is left out.
+/// ([`BISECTIONS`], until `hurry`), within [`proof_budget`]. Returns them
+/// and the factorizations spent; an estimate that no bound up to 16 times
+/// its distance from the Ritz value beyond it proves is left out.
 fn certify(
     count: &EigenCount,
     supports: &[Support],

@@ -47,7 +47,7 @@
 //! Each distinct shift costs one factorization (complex for `Im σ != 0`),
 //! cached by the operator and reused for every feedback.
 
-use crate::analysis::cover::{uncovered_points, Disc};
+use crate::analysis::cover::{dist, uncovered_points, Disc};
 use crate::analysis::region::{search_region, RegionOptions, SearchRegion};
 use crate::error::{Error, Result};
 use crate::operator::closed_loop::ClosedLoop;
@@ -1228,10 +1228,6 @@ fn expected_radius(eigenvalues: &[Eigen], p: [f64; 2]) -> f64 {
         .fold(f64::INFINITY, f64::min)
         .min(1e300)
         + 1e-6 * p[0]
-}
-
-fn dist(a: [f64; 2], b: [f64; 2]) -> f64 {
-    (a[0] - b[0]).hypot(a[1] - b[1])
 }
 
 /// The Ritz values `ritz` in the right half plane that no certified disc

@@ -30,6 +30,35 @@ pub fn null_basis(gt: &Mat<f64>) -> Result<Mat<f64>> {
     Ok(v.subcols(np, n - np).to_owned())
 }
 
+/// `β(μ) = λ_max(μ H - i S, M)` on `ker gt` (`H`, `S` the symmetric and
+/// skew parts of `a`), the support of the numerical range that bounds the
+/// search region: with `Θ` = [`null_basis`] and `W = Θ (Θ^T M Θ)^-1/2`, the
+/// top eigenvalue of `W^T (μ H - i S) W`.
+pub fn numerical_range_support(m: &Mat<f64>, a: &Mat<f64>, gt: &Mat<f64>, mu: f64) -> Result<f64> {
+    use faer::{c64, Side};
+    let th = null_basis(gt)?;
+    let mt = th.transpose() * m * &th;
+    let e = mt
+        .self_adjoint_eigen(Side::Lower)
+        .map_err(|e| Error::Numerical(format!("eigenvalues of the projected M failed: {e:?}")))?;
+    let k = mt.nrows();
+    let w = &th * Mat::from_fn(k, k, |i, j| e.U()[(i, j)] / e.S()[j].sqrt());
+    let n = a.nrows();
+    let p = Mat::from_fn(n, n, |i, j| {
+        c64::new(
+            mu * 0.5 * (a[(i, j)] + a[(j, i)]),
+            -0.5 * (a[(i, j)] - a[(j, i)]),
+        )
+    });
+    let wc = Mat::from_fn(n, k, |i, j| c64::new(w[(i, j)], 0.0));
+    let t = wc.adjoint() * p * &wc;
+    let t = Mat::from_fn(k, k, |i, j| (t[(i, j)] + t[(j, i)].conj()) * 0.5);
+    let ev = t
+        .self_adjoint_eigenvalues(Side::Lower)
+        .map_err(|e| Error::Numerical(format!("eigenvalues of the support failed: {e:?}")))?;
+    Ok(ev.into_iter().fold(f64::NEG_INFINITY, f64::max))
+}
+
 /// Stabilizing solution `P` of `F^T P + P F - P Bs Bs^T P + Q = 0` by the sign function.
 pub fn care_sign(f: &Mat<f64>, bs: &Mat<f64>, q: &Mat<f64>) -> Result<Mat<f64>> {
     let r = f.nrows();
