@@ -961,6 +961,7 @@ impl Run<'_> {
         }
         std::thread::scope(|s| {
             s.spawn(|| {
+                let _beside = crate::machine::Beside::start();
                 let _ = self.open_region(op);
             });
             let out = self.each_lambda(op, setup_seconds, on_lambda, events);

@@ -27,7 +27,10 @@
 //! A solve goes over two cores ([`Symbolic::solve_in_place`]): many
 //! columns half on each; a few (one, most often) along a cut of the
 //! supernodal tree (`TreeSplit`) into two sets of whole subtrees, one per
-//! core, and the top above them after. Each supernode's blocks are read once
+//! core, and the top above them after. A smaller system
+//! ([`PARALLEL_COLUMNS_MIN_N`] to [`PARALLEL_SOLVE_MIN_N`] unknowns) splits
+//! only its columns, and only while no long computation runs beside
+//! ([`crate::machine::beside`]). Each supernode's blocks are read once
 //! per group of up to four columns (`GROUP`), held interleaved. On one core the solve follows the same cut, so
 //! the result does not depend on the cores it got.
 //!
@@ -412,7 +415,9 @@ impl Symbolic {
     /// A large system's solve goes over two cores when no other solve with
     /// these factors is under way: from two full groups of columns
     /// ([`GROUP`]) on, half the columns on each, fewer along the tree's cut
-    /// (see the module docs). (A solve is a
+    /// (see the module docs); a smaller one's columns go half on each core
+    /// from two on when, besides, no long computation takes the second
+    /// core ([`PARALLEL_COLUMNS_MIN_N`]). (A solve is a
     /// chain of short loops over small supernodes; one core's share of the
     /// machine's caches and memory does not limit it, two cores halve it.)
     pub fn solve_in_place<T: Scalar>(
@@ -437,6 +442,13 @@ impl Symbolic {
         use std::sync::atomic::Ordering::Relaxed;
         let alone = self.solving.fetch_add(1, Relaxed) == 0;
         let parallel = n >= PARALLEL_SOLVE_MIN_N && two_cores() && alone;
+        // a smaller system: only its columns split, half on each core
+        // (unless the second core is taken by a computation beside)
+        let halves = n >= PARALLEL_COLUMNS_MIN_N
+            && nc >= 2
+            && two_cores()
+            && alone
+            && !crate::machine::beside();
         // every way gives the same numbers to the last bit (the columns are
         // independent, and one core follows the cut as two would)
         match &self.split {
@@ -445,8 +457,8 @@ impl Symbolic {
             Some(split) if parallel && nc < 2 * GROUP => {
                 self.solve_cut(num, transpose, &mut w, split, true)
             }
-            // more: half the columns on each core
-            _ if parallel && nc >= 2 => {
+            // more (or a smaller system): half the columns on each core
+            _ if (parallel && nc >= 2) || halves => {
                 let (first, second) = w.split_at_mut(nc / 2 * n);
                 std::thread::scope(|scope| {
                     scope.spawn(|| self.solve_one_core(num, transpose, second));
@@ -1492,9 +1504,16 @@ impl std::fmt::Debug for Pool {
     }
 }
 
-/// Solves with several columns split them over two threads from this many
-/// unknowns.
+/// Solves split over two threads from this many unknowns: several columns
+/// half on each, one column along the cut of the tree.
 pub const PARALLEL_SOLVE_MIN_N: usize = 10_000;
+
+/// Solves with several columns split them, half on each of two threads,
+/// from this many unknowns (below [`PARALLEL_SOLVE_MIN_N`] the cut of the
+/// tree costs more than it saves). On the shared Re 300 data (n = 3 595,
+/// RADI's solves of 7 complex columns, `--no-spectra --method radi`,
+/// 2026-12-24) the solves took 0.23-0.25 s against 0.37-0.41 s on one core.
+pub const PARALLEL_COLUMNS_MIN_N: usize = 2_000;
 
 /// Whether the machine has a second core.
 fn two_cores() -> bool {
@@ -2249,6 +2268,45 @@ mod tests {
             plain(&sym, &numc, transpose, &mut want);
             let d = max_rel(&w, &want);
             assert!(d <= 1e-13, "complex, transpose {transpose}: {d:.1e}");
+        }
+    }
+
+    /// A system below [`PARALLEL_SOLVE_MIN_N`] with several columns: half of
+    /// them on each core gives what one column at a time gives, to the
+    /// last bit, real and complex, plain and transposed.
+    #[test]
+    fn column_halves_agree_with_single_columns() {
+        let (a, nu) = saddle_like(50, 44);
+        let n = a.nrows;
+        assert!((PARALLEL_COLUMNS_MIN_N..PARALLEL_SOLVE_MIN_N).contains(&n));
+        let zero: Vec<bool> = (0..n).map(|j| j >= nu).collect();
+        let sym = Symbolic::new(&a, Some(&zero)).unwrap();
+        let num = sym.factor(&a.vals).unwrap();
+        let vc: Vec<c64> = a.vals.iter().map(|&v| c64::new(v, 0.1 * v)).collect();
+        let numc = sym.factor(&vc).unwrap();
+        for nc in [2usize, 7] {
+            for transpose in [false, true] {
+                let b = Mat::<f64>::from_fn(n, nc, |i, j| ((i * 7 + j * 3) % 11) as f64 - 5.0);
+                let mut x = b.clone();
+                sym.solve_in_place(&num, transpose, x.as_mut());
+                for j in 0..nc {
+                    let mut xj = b.as_ref().subcols(j, 1).to_owned();
+                    sym.solve_in_place(&num, transpose, xj.as_mut());
+                    assert!(xj.col(0) == x.col(j), "real, column {j} of {nc}");
+                }
+                let r = &a.mul(transpose, x.as_ref()) - &b;
+                assert!(r.norm_l2() < 1e-12 * b.norm_l2());
+                let bc = Mat::<c64>::from_fn(n, nc, |i, j| {
+                    c64::new((i % 5) as f64 + j as f64, (i % 3) as f64)
+                });
+                let mut xc = bc.clone();
+                sym.solve_in_place(&numc, transpose, xc.as_mut());
+                for j in 0..nc {
+                    let mut xj = bc.as_ref().subcols(j, 1).to_owned();
+                    sym.solve_in_place(&numc, transpose, xj.as_mut());
+                    assert!(xj.col(0) == xc.col(j), "complex, column {j} of {nc}");
+                }
+            }
         }
     }
 }
