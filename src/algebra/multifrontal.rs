@@ -440,15 +440,11 @@ impl Symbolic {
             }
         }
         use std::sync::atomic::Ordering::Relaxed;
-        let alone = self.solving.fetch_add(1, Relaxed) == 0;
-        let parallel = n >= PARALLEL_SOLVE_MIN_N && two_cores() && alone;
+        let alone = self.solving.fetch_add(1, Relaxed) == 0 && two_cores();
+        let parallel = n >= PARALLEL_SOLVE_MIN_N && alone;
         // a smaller system: only its columns split, half on each core
         // (unless the second core is taken by a computation beside)
-        let halves = n >= PARALLEL_COLUMNS_MIN_N
-            && nc >= 2
-            && two_cores()
-            && alone
-            && !crate::machine::beside();
+        let halves = n >= PARALLEL_COLUMNS_MIN_N && nc >= 2 && alone && !crate::machine::beside();
         // every way gives the same numbers to the last bit (the columns are
         // independent, and one core follows the cut as two would)
         match &self.split {
@@ -2287,26 +2283,37 @@ mod tests {
         for nc in [2usize, 7] {
             for transpose in [false, true] {
                 let b = Mat::<f64>::from_fn(n, nc, |i, j| ((i * 7 + j * 3) % 11) as f64 - 5.0);
-                let mut x = b.clone();
-                sym.solve_in_place(&num, transpose, x.as_mut());
-                for j in 0..nc {
-                    let mut xj = b.as_ref().subcols(j, 1).to_owned();
-                    sym.solve_in_place(&num, transpose, xj.as_mut());
-                    assert!(xj.col(0) == x.col(j), "real, column {j} of {nc}");
-                }
+                let x = halves_and_singles(&sym, &num, transpose, &b, "real");
                 let r = &a.mul(transpose, x.as_ref()) - &b;
                 assert!(r.norm_l2() < 1e-12 * b.norm_l2());
                 let bc = Mat::<c64>::from_fn(n, nc, |i, j| {
                     c64::new((i % 5) as f64 + j as f64, (i % 3) as f64)
                 });
-                let mut xc = bc.clone();
-                sym.solve_in_place(&numc, transpose, xc.as_mut());
-                for j in 0..nc {
-                    let mut xj = bc.as_ref().subcols(j, 1).to_owned();
-                    sym.solve_in_place(&numc, transpose, xj.as_mut());
-                    assert!(xj.col(0) == xc.col(j), "complex, column {j} of {nc}");
-                }
+                halves_and_singles(&sym, &numc, transpose, &bc, "complex");
             }
         }
+    }
+
+    /// The solve of all columns of `b` at once, checked column by column
+    /// against one solve per column (the same to the last bit).
+    fn halves_and_singles<T: Scalar + PartialEq>(
+        sym: &Symbolic,
+        num: &Numeric<T>,
+        transpose: bool,
+        b: &Mat<T>,
+        what: &str,
+    ) -> Mat<T> {
+        let mut x = b.clone();
+        sym.solve_in_place(num, transpose, x.as_mut());
+        for j in 0..b.ncols() {
+            let mut xj = b.as_ref().subcols(j, 1).to_owned();
+            sym.solve_in_place(num, transpose, xj.as_mut());
+            assert!(
+                xj.col(0) == x.col(j),
+                "{what}, column {j} of {}, transpose {transpose}",
+                b.ncols()
+            );
+        }
+        x
     }
 }
