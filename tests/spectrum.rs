@@ -554,23 +554,127 @@ fn riccati_margin_is_the_pencil_top_of_the_residual_on_the_manifold() {
         "{rho:e} > {:e}",
         plus_norm / lmin
     );
-    // the margin on top: the input's M^-1/2 norm times sqrt(rho)
+    // the margin on top: at most the input's M^-1/2 norm times sqrt(rho),
+    // and the dense min_t λ_max(t P + Q / t) / 2 of the two forms
     let eps = flowlqr::region::riccati_margin(&op, flowlqr::system::input_matrix(&b).as_ref(), &r)
         .unwrap();
     let bq = flowlqr::system::input_matrix(&b);
     let bt = th.transpose() * &bq;
-    let gb = bt.transpose() * mp.partial_piv_lu().solve(&bt);
-    let bnorm = gb
-        .self_adjoint_eigenvalues(faer::Side::Lower)
-        .unwrap()
-        .into_iter()
-        .fold(0.0, f64::max)
-        .sqrt();
+    // Θ^T M Θ = U D U^T, its inverse square root
+    let em = mp.self_adjoint_eigen(faer::Side::Lower).unwrap();
+    let (dm, um) = (em.S(), em.U());
+    let isq = Mat::from_fn(mp.nrows(), mp.nrows(), |i, j| {
+        (0..mp.nrows())
+            .map(|k| um[(i, k)] * um[(j, k)] / dm[k].sqrt())
+            .sum::<f64>()
+    });
+    let pl = &isq * &bt;
+    let gb = pl.transpose() * &pl;
+    let sym_top = |g: &Mat<f64>| {
+        g.self_adjoint_eigenvalues(faer::Side::Lower)
+            .unwrap()
+            .into_iter()
+            .fold(0.0, f64::max)
+    };
+    let bnorm = sym_top(&gb).sqrt();
     assert!(
-        (eps - bnorm * dense_plus.sqrt()).abs() <= 1e-8 * eps,
-        "{eps:e} against {:e}",
+        eps <= bnorm * dense_plus.sqrt() * (1.0 + 1e-9) && eps >= 0.5 * bnorm * dense_plus.sqrt(),
+        "{eps:e} against the product bound {:e}",
         bnorm * dense_plus.sqrt()
     );
+    // the forms in M-unit coordinates of the manifold: P = S B~ B~^T S,
+    // Q = S Θ^T R_+ Θ S, S = (Θ^T M Θ)^-1/2
+    let ql = &isq * (th.transpose() * &rplus * &th) * &isq;
+    let p_form = &pl * pl.transpose();
+    let grid = (0..4001)
+        .map(|k| {
+            let t = 10f64.powf(-8.0 + 16.0 * k as f64 / 4000.0);
+            0.5 * sym_top(&(&p_form * t + &ql * (1.0 / t)))
+        })
+        .fold(f64::INFINITY, f64::min);
+    assert!(
+        eps <= grid * (1.0 + 1e-9) && eps >= grid * (1.0 - 1e-4),
+        "{eps:e} against the dense minimum over t {grid:e}"
+    );
+    // and it bounds the product itself: sqrt((z^T P z)(z^T Q z)) at the top
+    // eigenvectors of P + Q / t for many t
+    let k = p_form.nrows();
+    let mut best = 0.0f64;
+    for e in -30..=30 {
+        let t = 10f64.powf(e as f64 / 5.0);
+        let h = &p_form * t + &ql * (1.0 / t);
+        let ev = h.self_adjoint_eigen(faer::Side::Lower).unwrap();
+        let z = ev.U().col(k - 1).to_owned();
+        let f = |q: &Mat<f64>| -> f64 { z.transpose() * q * &z };
+        best = best.max((f(&p_form) * f(&ql)).max(0.0).sqrt());
+    }
+    assert!(best <= eps * (1.0 + 1e-9), "{best:e} > {eps:e}");
+    assert!(best >= 0.5 * eps, "{best:e} far below {eps:e}");
+}
+
+/// The Riccati margin holds where it is used: for rough solutions `X = α
+/// X_ref` of the synthetic unstable bundle, whose closed loops keep
+/// eigenvalues with `Re >= 0`, each such eigenvalue `μ` lies within the
+/// margin of its own eigenvector's Rayleigh quotient `x^H A x / x^H M x`
+/// (a point of the open loop's numerical range), the residual given to the
+/// margin as the solver keeps it (projected, low-rank). A margin without its
+/// positive part of `R`, or one from the negative part, fails here.
+#[test]
+fn riccati_margin_bounds_the_closed_loops_of_rough_solutions() {
+    use flowlqr::lowrank::SymLowRank;
+    use flowlqr::operator::Operator;
+    let b = flowlqr::spectral::Spectral::slow_cluster_with_unstable_pair().bundle();
+    let op = flowlqr::saddle::SaddlePointOperator::from_bundle(
+        &b,
+        flowlqr::MemoryBudget::Bytes(1 << 28),
+    )
+    .unwrap();
+    let (m, a, gt) = dense::dense_system(&b);
+    let th = dense::null_basis(&gt).unwrap();
+    let v = flowlqr::system::input_matrix(&b);
+    let ct = dense::dense_ct(&b);
+    let xref = dense::reference_solution(&m, &a, &gt, &v, &ct, 1.0).unwrap();
+    let mut checked = 0;
+    let mut closest = 0.0f64;
+    for alpha in [0.02, 0.1, 0.3, 0.6] {
+        let x = &xref * alpha;
+        let k = v.transpose() * &x * &m;
+        let r = a.transpose() * &x * &m + &m * &x * &a - k.transpose() * &k + &ct * ct.transpose();
+        let e = r.self_adjoint_eigen(faer::Side::Lower).unwrap();
+        let s: Vec<f64> = (0..r.nrows()).map(|i| e.S()[i]).collect();
+        let u = op.project(e.U()).unwrap();
+        let eps =
+            flowlqr::region::riccati_margin(&op, v.as_ref(), &SymLowRank::weighted(u.as_ref(), &s))
+                .unwrap();
+        let ar = th.transpose() * (&a - &v * &k) * &th;
+        let mr = th.transpose() * &m * &th;
+        let ev = mr.partial_piv_lu().solve(&ar).eigen().unwrap();
+        let (mu, y) = (ev.S(), ev.U());
+        let ac = flowlqr::operator::to_complex((th.transpose() * &a * &th).as_ref());
+        let mc = flowlqr::operator::to_complex(mr.as_ref());
+        for i in 0..y.ncols() {
+            if mu[i].re < 0.0 {
+                continue;
+            }
+            let yi = y.col(i).as_mat();
+            let num: c64 = (yi.adjoint() * &ac * yi)[(0, 0)];
+            let den: c64 = (yi.adjoint() * &mc * yi)[(0, 0)];
+            let dist = (mu[i] - num / den).norm();
+            assert!(
+                dist <= eps * (1.0 + 1e-9),
+                "alpha {alpha}: {} lies {dist:e} from its Rayleigh quotient, margin {eps:e}",
+                mu[i]
+            );
+            checked += 1;
+            closest = closest.max(dist / eps);
+        }
+    }
+    eprintln!("{checked} eigenvalues with Re >= 0 checked, largest distance / margin {closest:.3}");
+    assert!(
+        checked >= 2,
+        "no closed loop kept an eigenvalue right of the axis"
+    );
+    assert!(closest > 1e-3, "the gains moved no eigenvalue: {closest:e}");
 }
 
 /// `β(μ)` of a bundle's open loop, dense ([`dense::numerical_range_support`]).

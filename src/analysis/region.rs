@@ -592,28 +592,86 @@ fn tridiagonal_top(alpha: &[f64], beta: &[f64]) -> Result<(f64, Mat<f64>, f64)> 
 /// 2 Re μ ||Z^T M x||^2 = x^H R x - λ ||C x||^2 - ||K x||^2,
 /// ```
 ///
-/// so `Re μ >= 0` forces `||K x||^2 <= x^H R x <= ρ = λ_max(R, M)` (the
-/// largest eigenvalue of the pencil `(R, M)` on the manifold), and then
-/// `μ = x^H A x - x^H V (K x)` lies within
-/// `ε = ||M^-1/2 Π~ V||_2 sqrt(ρ)` of the open loop's numerical range.
-/// `||M^-1/2 Π~ V||_2^2 = λ_max(V^T Θ (Θ^T M Θ)^-1 Θ^T V)` exactly, and `ρ`
-/// from the residual `residual` itself: [`residual_mass_top`], exact for the
-/// low-rank residual both methods keep (the bound `||Π~ R Π~^T||_2 /
-/// λ_min(M)` used before 2026-12-22 grew with the mesh's `1 / h^2`).
+/// so `Re μ >= 0` forces `||K x||^2 <= x^H R x <= ||F^T x||^2` (`F F^T` the
+/// positive part of `R`), and then `μ = x^H A x - (V^H x)^H (K x)` lies
+/// within `ε = max ||V^H x|| ||F^T x||` (over `M`-unit `x` on the manifold)
+/// of the open loop's numerical range. With `P`, `Q` the forms
+/// `||V^H x||^2`, `||F^T x||^2` and `sqrt(ab) <= (t a + b / t) / 2`,
+///
+/// ```text
+/// ε <= min_t λ_max(t P + Q / t) / 2,
+/// ```
+///
+/// a small dense eigenproblem on the columns of `[V, F]` after one
+/// constrained mass solve with them ([`joint_top`]). It is at most
+/// `||M^-1/2 Π~ V||_2 sqrt(ρ)` (`ρ = λ_max(R, M)` on the manifold,
+/// [`residual_mass_top`]; the margin before 2026-12-24), and about half of
+/// it where the two forms peak in different directions: on the paper
+/// reactor 7.45 against 14.9, on the Re 300 data 0.0074 against 0.0147.
+/// (`||Π~ R Π~^T||_2 / λ_min(M)` in place of `ρ`, before 2026-12-22, grew
+/// with the mesh's `1 / h^2`.)
 pub fn riccati_margin<O: Operator>(
     op: &O,
     v: MatRef<'_, f64>,
     residual: &SymLowRank,
 ) -> Result<f64> {
-    let rho = residual_mass_top(op, residual)?;
-    Ok(gain_input_norm(op, v)? * rho.sqrt())
+    let f = residual_positive_factor(residual);
+    if f.ncols() == 0 || v.ncols() == 0 {
+        return Ok(0.0);
+    }
+    let w = crate::algebra::sparse::hcat(v, f.as_ref());
+    let gram = w.transpose() * op.solve_m(w.as_ref())?;
+    joint_top(&gram, v.ncols())
 }
 
-/// `||M^-1/2 Π~ V||_2 = sqrt(λ_max(V^T Θ (Θ^T M Θ)^-1 Θ^T V))`: how much a
-/// unit of `K x` can move `μ`.
-fn gain_input_norm<O: Operator>(op: &O, v: MatRef<'_, f64>) -> Result<f64> {
-    let mv = op.solve_m(v)?;
-    Ok(small_top(&(v.transpose() * &mv))?.max(0.0).sqrt())
+/// `min_t λ_max(t P + Q / t) / 2` for the Gram matrix `gram` of `[V, F]`
+/// in the metric of the constrained mass solve (its first `m` columns
+/// `V`): the nonzero eigenvalues of `t P + Q / t` are those of
+/// `D^1/2 gram D^1/2`, `D = diag(t I_m, I / t)`. The function is convex in
+/// `ln t` (a maximum of `a e^s + b e^-s`, `a, b >= 0`), so a golden-section
+/// search finds its minimum; any `t` gives a bound.
+fn joint_top(gram: &Mat<f64>, m: usize) -> Result<f64> {
+    let k = gram.nrows();
+    let top = |s: f64| -> Result<f64> {
+        let d = |i: usize| {
+            if i < m {
+                (0.5 * s).exp()
+            } else {
+                (-0.5 * s).exp()
+            }
+        };
+        small_top(&Mat::from_fn(k, k, |i, j| gram[(i, j)] * d(i) * d(j)))
+    };
+    // around the t of the product of the two norms' diagonal estimates
+    let peak = |r: std::ops::Range<usize>| r.map(|i| gram[(i, i)]).fold(1e-300, f64::max);
+    let s0 = 0.5 * (peak(m..k) / peak(0..m)).ln();
+    let (mut lo, mut hi) = (s0 - 12.0, s0 + 12.0);
+    let g = 0.5 * (5f64.sqrt() - 1.0);
+    let (mut x1, mut x2) = (hi - g * (hi - lo), lo + g * (hi - lo));
+    let (mut f1, mut f2) = (top(x1)?, top(x2)?);
+    for _ in 0..80 {
+        if f1 <= f2 {
+            (hi, x2, f2) = (x2, x1, f1);
+            x1 = hi - g * (hi - lo);
+            f1 = top(x1)?;
+        } else {
+            (lo, x1, f1) = (x1, x2, f2);
+            x2 = lo + g * (hi - lo);
+            f2 = top(x2)?;
+        }
+    }
+    Ok(0.5 * f1.min(f2).max(0.0))
+}
+
+/// `F` with `F F^T` the positive part of the low-rank residual
+/// `U diag(s) U^T` (its columns with `s > 0`, scaled by `sqrt(s)`).
+fn residual_positive_factor(residual: &SymLowRank) -> Mat<f64> {
+    let keep: Vec<usize> = (0..residual.s.len())
+        .filter(|&j| residual.s[j] > 0.0)
+        .collect();
+    Mat::from_fn(residual.u.nrows(), keep.len(), |i, j| {
+        residual.u[(i, keep[j])] * residual.s[keep[j]].sqrt()
+    })
 }
 
 /// `ρ = max x^H R x / x^H M x` over the manifold (`G~^T x = 0`), `0` when
@@ -622,15 +680,10 @@ fn gain_input_norm<O: Operator>(op: &O, v: MatRef<'_, f64>) -> Result<f64> {
 /// vanishes on `x`), `ρ <= λ_max(F^T Θ (Θ^T M Θ)^-1 Θ^T F)`, one
 /// constrained mass solve with the few columns of `F`.
 pub fn residual_mass_top<O: Operator>(op: &O, residual: &SymLowRank) -> Result<f64> {
-    let keep: Vec<usize> = (0..residual.s.len())
-        .filter(|&j| residual.s[j] > 0.0)
-        .collect();
-    if keep.is_empty() {
+    let f = residual_positive_factor(residual);
+    if f.ncols() == 0 {
         return Ok(0.0);
     }
-    let f = Mat::from_fn(residual.u.nrows(), keep.len(), |i, j| {
-        residual.u[(i, keep[j])] * residual.s[keep[j]].sqrt()
-    });
     let mf = op.solve_m(f.as_ref())?;
     Ok(small_top(&(f.transpose() * &mf))?.max(0.0))
 }
