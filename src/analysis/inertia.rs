@@ -29,10 +29,10 @@ use crate::operator::SparsePencil;
 use faer::dyn_stack::{MemBuffer, MemStack};
 use faer::linalg::cholesky::ldlt::factor::LdltRegularization;
 use faer::sparse::linalg::cholesky::{
-    factorize_symbolic_cholesky, CholeskySymbolicParams, SymbolicCholesky, SymbolicCholeskyRaw,
-    SymmetricOrdering,
+    factorize_symbolic_cholesky, CholeskySymbolicParams, LdltRef, SymbolicCholesky,
+    SymbolicCholeskyRaw, SymmetricOrdering,
 };
-use faer::{c64, Par, Side};
+use faer::{c64, Mat, MatRef, Par, Side};
 
 /// Penalty `γ` of the constraint, relative to `scale(N) / scale(G~)^2`
 /// (largest entries): the count exceeds the manifold's by eigenvalues
@@ -152,6 +152,13 @@ impl EigenCount {
     /// Whether `β(μ) < τ` is proved: the `LDL^H` of `Q(μ, τ)` has `n`
     /// positive and `np` negative pivots. `false` also when it breaks down.
     pub fn none_above(&self, mu: f64, tau: f64) -> bool {
+        self.factor(mu, tau).is_some_and(|f| f.proved)
+    }
+
+    /// The `LDL^H` factorization of `Q(μ, τ)` and whether its inertia
+    /// proves `β(μ) < τ`; `None` when it breaks down (a zero or non-finite
+    /// pivot).
+    pub fn factor(&self, mu: f64, tau: f64) -> Option<QFactor<'_>> {
         let scale_n = tau.abs() * self.scale_m + mu.max(1.0) * self.scale_a;
         let gamma = if self.scale_g > 0.0 {
             PENALTY * scale_n / (self.scale_g * self.scale_g)
@@ -165,16 +172,7 @@ impl EigenCount {
                 _ => c64::new(tau * self.m[k] - mu * self.h[k], self.s[k]),
             })
             .collect();
-        match self.pivot_signs(&vals) {
-            Some((pos, neg)) => pos == self.n && neg == self.np,
-            None => false,
-        }
-    }
-
-    /// The numbers of positive and negative pivots of `LDL^H` of the
-    /// matrix with these values, `None` on a breakdown.
-    fn pivot_signs(&self, vals: &[c64]) -> Option<(usize, usize)> {
-        let a = self.pattern.faer_view(vals);
+        let a = self.pattern.faer_view(&vals);
         let sym = &self.symbolic;
         let mut l = vec![c64::new(0.0, 0.0); sym.len_val()];
         let mut mem =
@@ -190,9 +188,8 @@ impl EigenCount {
             Default::default(),
         )
         .ok()?;
-        let diag = pivots(sym, &l);
         let mut signs = (0, 0);
-        for d in diag {
+        for d in pivots(sym, &l) {
             if !d.is_finite() || d == 0.0 {
                 return None;
             }
@@ -202,7 +199,45 @@ impl EigenCount {
                 signs.1 += 1;
             }
         }
-        Some(signs)
+        Some(QFactor {
+            count: self,
+            proved: signs == (self.n, self.np),
+            l,
+        })
+    }
+}
+
+/// One `LDL^H` factorization of `Q(μ, τ)` ([`EigenCount::factor`]).
+pub struct QFactor<'a> {
+    count: &'a EigenCount,
+    l: Vec<c64>,
+    /// Its inertia proves `β(μ) < τ`.
+    pub proved: bool,
+}
+
+impl QFactor<'_> {
+    /// `n`, the pencil's dimension (without the constraint's rows).
+    pub fn dim(&self) -> usize {
+        self.count.n
+    }
+
+    /// `x` of `Q [x; y] = [b; 0]` (`b`: `n x k`). Where the inertia proved
+    /// the bound, `x = (N + γ G~ G~^T)^-1 b` with `N + γ G~ G~^T` Hermitian
+    /// positive definite (`N = τ M - (μ H - i S)`): on the manifold the
+    /// solve with `N` restricted to it, up to `1 / γ`.
+    pub fn solve(&self, b: MatRef<'_, c64>) -> Mat<c64> {
+        let (n, np, k) = (self.count.n, self.count.np, b.ncols());
+        let sym = &self.count.symbolic;
+        let mut rhs = Mat::<c64>::zeros(n + np, k);
+        rhs.as_mut().subrows_mut(0, n).copy_from(b);
+        let mut mem = MemBuffer::new(sym.solve_in_place_scratch::<c64>(k, Par::Seq));
+        LdltRef::new(sym, &self.l).solve_in_place_with_conj(
+            faer::Conj::No,
+            rhs.as_mut(),
+            Par::Seq,
+            MemStack::new(&mut mem),
+        );
+        rhs.subrows(0, n).to_owned()
     }
 }
 
@@ -302,6 +337,41 @@ mod tests {
                     "n {n} mu {mu}"
                 );
                 assert!(!count.none_above(mu, beta - 1.0), "n {n} mu {mu}");
+            }
+        }
+    }
+
+    /// The estimate of `β(μ)` from a proof's factorization
+    /// ([`crate::analysis::region::top_from_factor`]): from a bound far
+    /// above the dense top it lands at the top (the next proof holds there,
+    /// and the one just below it fails), which a wrong inner product, a
+    /// solve without `M` or `τ + 1 / ν` for `τ - 1 / ν` would miss.
+    #[test]
+    fn the_factor_of_a_proof_estimates_the_top() {
+        use std::sync::atomic::AtomicBool;
+        let never = AtomicBool::new(false);
+        for (n, np, seed) in [(14, 4, 1), (20, 6, 7), (16, 0, 3)] {
+            let p = pencil(n, np, seed);
+            let count = EigenCount::new(&p).unwrap();
+            let md = p.m.to_dense();
+            let mul_m = |x: MatRef<'_, c64>| -> Mat<c64> {
+                Mat::from_fn(n, x.ncols(), |i, j| {
+                    (0..n).map(|k| x[(k, j)] * md[(i, k)]).sum::<c64>()
+                })
+            };
+            for mu in [0.3, 1.0, 6.0] {
+                let beta = dense_beta(&p, mu);
+                let tau = beta + 2.0 * (1.0 + beta.abs());
+                let f = count.factor(mu, tau).unwrap();
+                assert!(f.proved, "n {n} mu {mu}");
+                let est =
+                    crate::analysis::region::top_from_factor(&f, tau, &mul_m, mu, &never).unwrap();
+                let d = 1e-6 * (1.0 + beta.abs());
+                assert!(
+                    est >= beta - d && est <= beta + 0.01 * (tau - beta),
+                    "n {n} mu {mu}: estimate {est} against the dense top {beta} (bound {tau})"
+                );
+                assert!(count.none_above(mu, est.max(beta) + d), "n {n} mu {mu}");
             }
         }
     }

@@ -33,7 +33,7 @@
 //! open loop's numerical range ([`SearchRegion::widened`]).
 
 use crate::algebra::lowrank::SymLowRank;
-use crate::analysis::inertia::EigenCount;
+use crate::analysis::inertia::{EigenCount, QFactor};
 use crate::error::{Error, Result};
 use crate::operator::closed_loop::ClosedLoop;
 use crate::operator::{join, split, Operator};
@@ -261,7 +261,8 @@ pub fn search_region_until<O: Operator>(
     }
     let (supports, certified, factorizations) = match certifier(cl) {
         Some(count) => {
-            let (proved, spent) = certify(&count, &supports, stop, hurry)?;
+            let mul_m = |x: MatRef<'_, c64>| mul_m_c(cl, x);
+            let (proved, spent) = certify(&count, &supports, stop, hurry, &mul_m)?;
             let ok = !proved.is_empty();
             (if ok { proved } else { supports }, ok, spent)
         }
@@ -313,40 +314,60 @@ const LOOSE: f64 = 0.5;
 /// unknowns have 3.2 million.
 const PROOF_ENTRIES: f64 = 4e6;
 
+/// The least budget: a first proof and a proof at the top estimated from
+/// its factorization for each of two lines ([`top_from_factor`]). With 2,
+/// the budget before 2026-12-24, the `cylinder3d small` level's region
+/// stayed at the first proofs, (4757, 2936), and its final check took 17
+/// runs and 421 of its 1005 s.
+const MIN_PROOFS: usize = 4;
+
 /// How many factorizations the proofs of one region may take.
 fn proof_budget(count: &EigenCount) -> usize {
     let ratio = PROOF_ENTRIES / count.factor_entries().max(1) as f64;
-    ((PROOFS as f64 * ratio.powf(1.5)) as usize).clamp(2, PROOFS)
+    ((PROOFS as f64 * ratio.powf(1.5)) as usize).clamp(MIN_PROOFS, PROOFS)
 }
 
 /// Proved supports: for each Lanczos estimate (the least `β` first), a
 /// bound `τ` with no eigenvalue of `(μ H - i S, M)` above it on the
 /// manifold, from the estimate (or farther up, when the estimate is below
-/// the top); then down towards the top Ritz value by bisection
-/// ([`BISECTIONS`], until `hurry`), within [`proof_budget`]. Returns them
-/// and the factorizations spent; an estimate that no bound up to 16 times
-/// its distance from the Ritz value beyond it proves is left out.
+/// the top). Where that bound is loose and the budget leaves a proof for
+/// it, the proof's own factorization estimates the top
+/// ([`top_from_factor`]) and, while nobody waits (`hurry`), a proof there
+/// moves the line to it (or, failing, raises the bisection's lower end);
+/// then down towards the top by bisection ([`BISECTIONS`], until `hurry`),
+/// all within [`proof_budget`]. On 2026-12-24 the estimate took the open
+/// loop's region of the paper reactor from (10.0, 1.00) to (3.86, 0.39)
+/// and of the 11 427-unknown 3-D bundle from (137.9, 25.3) to (117.4,
+/// 15.1), with 12 proofs instead of 10 (`examples/region_check`, no
+/// `hurry`); the Re 300 data's lines are tight already. Returns them and the factorizations
+/// spent; an estimate that no bound up to 16 times its distance from the
+/// Ritz value beyond it proves is left out.
 fn certify(
     count: &EigenCount,
     supports: &[Support],
     stop: &AtomicBool,
     hurry: &AtomicBool,
+    mul_m: &dyn Fn(MatRef<'_, c64>) -> Mat<c64>,
 ) -> Result<(Vec<Support>, usize)> {
     let budget = proof_budget(count);
     let mut order: Vec<&Support> = supports.iter().collect();
     order.sort_by(|a, b| a.beta.total_cmp(&b.beta));
     let spent = std::cell::Cell::new(0);
-    let none_above = |mu: f64, tau: f64| -> Result<bool> {
+    let factor = |mu: f64, tau: f64| -> Result<Option<QFactor<'_>>> {
         if stop.load(Ordering::Relaxed) {
             return Err(Error::Numerical("search region: given up".into()));
         }
         spent.set(spent.get() + 1);
-        Ok(count.none_above(mu, tau))
+        Ok(count.factor(mu, tau))
     };
-    // first every estimate proved (or raised until it is), then the
-    // bisections, the least line first, while nobody waits
+    let none_above =
+        |mu: f64, tau: f64| -> Result<bool> { Ok(factor(mu, tau)?.is_some_and(|f| f.proved)) };
+    let loose = |hi: f64, lo: f64| hi - lo > LOOSE * hi.abs();
+    // first every estimate proved (or raised until it is), each loose one
+    // with an estimate of its top from the proof's own factorization
     let mut proved = Vec::new();
-    for s in order {
+    let lines = order.len();
+    for (i, s) in order.into_iter().enumerate() {
         let step = (s.beta - s.theta).max(1e-3 * (1.0 + s.beta.abs()));
         let mut bound = None;
         for k in 0..3 {
@@ -354,19 +375,39 @@ fn certify(
                 break;
             }
             let tau = s.beta + step * (4f64.powi(k) - 1.0);
-            if none_above(s.mu, tau)? {
-                bound = Some(tau);
+            if let Some(f) = factor(s.mu, tau)?.filter(|f| f.proved) {
+                let lo = s.theta.min(tau);
+                // only where a proof is left for it after every line's first
+                let room = spent.get() + (lines - i - 1) < budget;
+                let top = if room && loose(tau, lo) && !hurry.load(Ordering::Relaxed) {
+                    top_from_factor(&f, tau, mul_m, s.mu, hurry)
+                } else {
+                    None
+                };
+                bound = Some((tau, lo, top));
                 break;
             }
         }
-        if let Some(hi) = bound {
-            proved.push((Support { beta: hi, ..*s }, s.theta.min(hi)));
+        if let Some((hi, lo, top)) = bound {
+            proved.push((Support { beta: hi, ..*s }, lo, top));
         }
     }
     proved.sort_by(|a, b| a.0.beta.total_cmp(&b.0.beta));
-    for (s, lo) in proved.iter_mut() {
-        // an estimate within LOOSE of its Ritz value is kept as it is
-        if s.beta - *lo <= LOOSE * s.beta.abs() {
+    // then, the least line first while nobody waits: the estimated tops,
+    // then bisections between what failed and what held
+    for (s, lo, top) in proved.iter_mut() {
+        if let Some(t) = top.filter(|&t| t < s.beta && t > *lo) {
+            if spent.get() < budget && !hurry.load(Ordering::Relaxed) {
+                if none_above(s.mu, t)? {
+                    s.beta = t;
+                } else {
+                    *lo = t;
+                }
+            }
+        }
+    }
+    for (s, lo, _) in proved.iter_mut() {
+        if !loose(s.beta, *lo) {
             continue;
         }
         for _ in 0..BISECTIONS {
@@ -381,8 +422,74 @@ fn certify(
             }
         }
     }
-    let proved: Vec<Support> = proved.into_iter().map(|(s, _)| s).collect();
+    let proved: Vec<Support> = proved.into_iter().map(|(s, _, _)| s).collect();
     Ok((proved, spent.get()))
+}
+
+/// Lanczos steps of [`top_from_factor`].
+const TOP_STEPS: usize = 12;
+
+/// An estimate of `β(μ)` from the factorization `f` that proved `β(μ) <
+/// τ`: the largest eigenvalue `ν` of `(N + γ G~ G~^T)^-1 M` (`N = τ M -
+/// (μ H - i S)`, positive definite, so `ν = 1 / (τ - β)` on the manifold up
+/// to `1 / γ`) by Lanczos in the `M` inner product, which converges fast
+/// where Lanczos on `μ H - i S` itself does not (the diffusion's spread
+/// `1 / h^2` below the top); returns `τ - 1 / (ν + r)` with `r` the top
+/// Ritz value's residual, above the top when that Ritz value belongs to it.
+/// A proof decides: the estimate is only where the next one goes.
+pub(crate) fn top_from_factor(
+    f: &QFactor<'_>,
+    tau: f64,
+    mul_m: &dyn Fn(MatRef<'_, c64>) -> Mat<c64>,
+    mu: f64,
+    hurry: &AtomicBool,
+) -> Option<f64> {
+    let n = f.dim();
+    let r = crate::algebra::krylov::start_vector(n, 0x5EED ^ (mu.to_bits() >> 20));
+    let x0 = Mat::from_fn(n, 1, |i, _| c64::new(r[(i, 0)], 0.0));
+    let mut x = f.solve(mul_m(x0.as_ref()).as_ref());
+    let (mut v, mut mv): (Vec<Mat<c64>>, Vec<Mat<c64>>) = (Vec::new(), Vec::new());
+    let (mut alpha, mut beta) = (Vec::new(), Vec::new());
+    for j in 0..TOP_STEPS {
+        if hurry.load(Ordering::Relaxed) {
+            return None;
+        }
+        let mx = mul_m(x.as_ref());
+        let nn = (x.adjoint() * &mx)[(0, 0)].re;
+        if !(nn > 0.0) || !nn.is_finite() {
+            break;
+        }
+        let inv = c64::new(1.0 / nn.sqrt(), 0.0);
+        let (xj, mxj) = (&x * faer::Scale(inv), &mx * faer::Scale(inv));
+        if j > 0 {
+            beta.push(nn.sqrt());
+        }
+        let mut w = f.solve(mxj.as_ref());
+        v.push(xj);
+        mv.push(mxj);
+        // full reorthogonalization in the M inner product, twice
+        let mut a = 0.0;
+        for _ in 0..2 {
+            for (vi, mvi) in v.iter().zip(&mv) {
+                let c = (mvi.adjoint() * &w)[(0, 0)];
+                w -= vi * faer::Scale(c);
+                if std::ptr::eq(vi, v.last().unwrap()) {
+                    a += c.re;
+                }
+            }
+        }
+        alpha.push(a);
+        x = w;
+    }
+    if alpha.is_empty() {
+        return None;
+    }
+    beta.truncate(alpha.len() - 1);
+    let (nu, y, _) = tridiagonal_top(&alpha, &beta).ok()?;
+    let mx = mul_m(x.as_ref());
+    let last = (x.adjoint() * &mx)[(0, 0)].re.max(0.0).sqrt();
+    let res = last * y[(alpha.len() - 1, 0)].abs();
+    (nu > 0.0 && nu.is_finite()).then(|| tau - 1.0 / (nu + res))
 }
 
 /// The region bounded by the lines of `supports`.
