@@ -483,6 +483,18 @@ fn the_region_right_of_the_axis_is_covered_before_a_verdict() {
     }
 }
 
+/// The synthetic bundle with a slow cluster and an unstable pair, and its
+/// saddle-point operator.
+fn slow_cluster_operator() -> (Bundle, flowlqr::saddle::SaddlePointOperator) {
+    let b = flowlqr::spectral::Spectral::slow_cluster_with_unstable_pair().bundle();
+    let op = flowlqr::saddle::SaddlePointOperator::from_bundle(
+        &b,
+        flowlqr::MemoryBudget::Bytes(1 << 28),
+    )
+    .unwrap();
+    (b, op)
+}
+
 /// The Riccati margin's `ρ = max x^H R x / x^H M x` on the manifold, from
 /// the low-rank residual and one constrained mass solve
 /// ([`flowlqr::region::residual_mass_top`]), against the dense generalized
@@ -495,12 +507,7 @@ fn the_region_right_of_the_axis_is_covered_before_a_verdict() {
 fn riccati_margin_is_the_pencil_top_of_the_residual_on_the_manifold() {
     use flowlqr::lowrank::SymLowRank;
     use flowlqr::operator::Operator;
-    let b = flowlqr::spectral::Spectral::slow_cluster_with_unstable_pair().bundle();
-    let op = flowlqr::saddle::SaddlePointOperator::from_bundle(
-        &b,
-        flowlqr::MemoryBudget::Bytes(1 << 28),
-    )
-    .unwrap();
+    let (b, op) = slow_cluster_operator();
     let n = op.n();
     let f = Mat::from_fn(n, 3, |i, j| {
         (((i * 7 + j * 13 + i * i * (j + 1)) % 23) as f64 - 11.0) / 11.0
@@ -623,12 +630,7 @@ fn riccati_margin_is_the_pencil_top_of_the_residual_on_the_manifold() {
 fn riccati_margin_bounds_the_closed_loops_of_rough_solutions() {
     use flowlqr::lowrank::SymLowRank;
     use flowlqr::operator::Operator;
-    let b = flowlqr::spectral::Spectral::slow_cluster_with_unstable_pair().bundle();
-    let op = flowlqr::saddle::SaddlePointOperator::from_bundle(
-        &b,
-        flowlqr::MemoryBudget::Bytes(1 << 28),
-    )
-    .unwrap();
+    let (b, op) = slow_cluster_operator();
     let (m, a, gt) = dense::dense_system(&b);
     let th = dense::null_basis(&gt).unwrap();
     let v = flowlqr::system::input_matrix(&b);

@@ -89,13 +89,13 @@ pub const LEVELS: [Level3; 4] = [
         name: "small",
         section: [1, 3, 4],
         nz: 6,
-        note: "the 3-D wake, a few minutes",
+        note: "the 3-D wake, 144 710 unknowns: assembly + solve ~22 min",
     },
     Level3 {
         name: "medium",
         section: [1, 3, 4],
         nz: 12,
-        note: "the largest this machine's 24 GiB solve",
+        note: "twice small in z; not solved on 24 GiB yet",
     },
 ];
 
