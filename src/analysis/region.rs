@@ -24,8 +24,11 @@
 //! `M^-1 Π (μ H - i S)` (constrained mass solves only: no shifted
 //! factorization), with full reorthogonalization. Lanczos approaches the
 //! largest eigenvalue from below; the bound used is the top Ritz value plus
-//! its residual norm (an eigenvalue lies within it). What this guarantees
-//! and what it does not: docs/solve.md, "The search region".
+//! its residual norm (an eigenvalue lies within it). Each line is then
+//! proved by the inertia of one factorization ([`crate::analysis::inertia`]);
+//! where the proved bound is loose, that factorization estimates the top
+//! and a second proof moves the line there (`top_from_factor`). What this
+//! guarantees and what it does not: docs/solve.md, "The search region".
 //!
 //! The closed loop of a Riccati solution has a much smaller region than its
 //! own numerical range, which a large gain inflates ([`riccati_margin`]):
@@ -307,7 +310,8 @@ const BISECTIONS: usize = 4;
 /// (19 steps) shrink several times.
 const LOOSE: f64 = 0.5;
 /// Factor entries up to which a region gets all [`PROOFS`]; above, the
-/// budget falls with the cost of one proof (about `entries^1.5`), to two.
+/// budget falls with the cost of one proof (about `entries^1.5`), to
+/// [`MIN_PROOFS`].
 /// On the 3-D bundle of 38 318 unknowns (19.2 million entries, 3.5 s per
 /// proof) 10 proofs beside RADI slowed its factorizations from about 50 to
 /// 87 s (2026-12-24); the paper reactor and the 3-D bundle of 11 427
@@ -710,7 +714,7 @@ fn tridiagonal_top(alpha: &[f64], beta: &[f64]) -> Result<(f64, Mat<f64>, f64)> 
 /// ```
 ///
 /// a small dense eigenproblem on the columns of `[V, F]` after one
-/// constrained mass solve with them ([`joint_top`]). It is at most
+/// constrained mass solve with them (`joint_top`). It is at most
 /// `||M^-1/2 Π~ V||_2 sqrt(ρ)` (`ρ = λ_max(R, M)` on the manifold,
 /// [`residual_mass_top`]; the margin before 2026-12-24), and about half of
 /// it where the two forms peak in different directions: on the paper
