@@ -474,10 +474,10 @@ pub(crate) fn top_from_factor(
         // full reorthogonalization in the M inner product, twice
         let mut a = 0.0;
         for _ in 0..2 {
-            for (vi, mvi) in v.iter().zip(&mv) {
+            for (i, (vi, mvi)) in v.iter().zip(&mv).enumerate() {
                 let c = (mvi.adjoint() * &w)[(0, 0)];
                 w -= vi * faer::Scale(c);
-                if std::ptr::eq(vi, v.last().unwrap()) {
+                if i == j {
                     a += c.re;
                 }
             }
