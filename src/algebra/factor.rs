@@ -372,6 +372,9 @@ impl ShiftedPattern {
                         }
                         _ => {
                             failures.fetch_add(1, AtomicOrdering::Relaxed);
+                            // this stage is left for good: what it keeps
+                            // for its next factorization is of no use
+                            mf.release_spare();
                         }
                     }
                 }

@@ -185,6 +185,12 @@ impl Symbolic {
         })
     }
 
+    /// Free the storage kept from earlier factorizations (for a pattern
+    /// that will not be factored again).
+    pub fn release_spare(&self) {
+        self.pool.clear();
+    }
+
     /// The fill-reducing ordering of this structure: `AMD` or `METIS`
     /// (nested dissection).
     pub fn ordering(&self) -> &'static str {
@@ -253,7 +259,8 @@ impl Symbolic {
             }
         };
         for w in ws {
-            self.pool.put(w, Pool::WORKSPACES);
+            let bytes = (w.front.len() + w.stack.len()) * std::mem::size_of::<T>();
+            self.pool.put(w, bytes, Pool::WORKSPACES);
         }
         match result {
             Ok(piv) => Ok(Numeric {
@@ -263,7 +270,8 @@ impl Symbolic {
                 pool: self.pool.clone(),
             }),
             Err(e) => {
-                self.pool.put((l, u), Pool::FACTORS);
+                let bytes = (l.len() + u.len()) * std::mem::size_of::<T>();
+                self.pool.put((l, u), bytes, Pool::FACTORS);
                 Err(e)
             }
         }
@@ -1464,33 +1472,58 @@ struct Workspace<T> {
 
 /// Storage kept from dropped factorizations (and work spaces) of one
 /// pattern, for the next factorization: on this kind of machine memory
-/// touched for the first time costs more than the factorization's
+/// touched for the first time costs more than a small factorization's
 /// arithmetic (page faults), and every factorization of a pattern has
 /// exactly the same sizes. Memory held here is outside the budget of
 /// cached factorizations: at most one evicted factorization of each scalar
 /// type ([`Pool::FACTORS`]) and the work spaces of one factorization on two
-/// cores, three ([`Pool::WORKSPACES`]; one on one core).
+/// cores, three ([`Pool::WORKSPACES`]; one on one core), and never more
+/// than [`Pool::BYTES_MAX`] in all.
 #[derive(Default)]
 struct Pool {
-    spare: Mutex<Vec<Box<dyn Any + Send>>>,
+    /// The items kept and their sizes in bytes.
+    spare: Mutex<Vec<(Box<dyn Any + Send>, usize)>>,
 }
 
 impl Pool {
     const FACTORS: usize = 1;
     const WORKSPACES: usize = 3;
+    /// Bytes the pool of one pattern holds at most. A 3-D factorization's
+    /// arithmetic grows faster than its storage, so the pages a large one
+    /// faults in cost less beside it, while keeping them costs memory
+    /// outside the budget: at the `cylinder3d 1/3/4/9` level (221 945
+    /// unknowns; factors of 2.3 GB real and 4.7 GB complex, work spaces of
+    /// 2.2 GB) the spares would have taken the solve beyond the machine's
+    /// memory; with this bound it peaked at 19.7 GiB (`--memory-budget 3x`,
+    /// 2026-12-24). It costs the 3-D bundle of 38 318 unknowns (complex
+    /// spares of 0.52 GB, not kept now) 0.3 GB less peak and about 8 % more
+    /// time (one pair of runs, see docs/benchmarks.md).
+    const BYTES_MAX: usize = 256 << 20;
 
-    fn take<X: Any + Send>(&self) -> Option<X> {
-        let mut spare = self.spare.lock().unwrap_or_else(|e| e.into_inner());
-        let i = spare.iter().position(|x| x.is::<X>())?;
-        spare.swap_remove(i).downcast::<X>().ok().map(|b| *b)
+    fn lock(&self) -> std::sync::MutexGuard<'_, Vec<(Box<dyn Any + Send>, usize)>> {
+        self.spare.lock().unwrap_or_else(|e| e.into_inner())
     }
 
-    /// Keep `x` unless `keep` of its kind are kept already.
-    fn put<X: Any + Send>(&self, x: X, keep: usize) {
-        let mut spare = self.spare.lock().unwrap_or_else(|e| e.into_inner());
-        if spare.iter().filter(|s| s.is::<X>()).count() < keep {
-            spare.push(Box::new(x));
+    fn take<X: Any + Send>(&self) -> Option<X> {
+        let mut spare = self.lock();
+        let i = spare.iter().position(|(x, _)| x.is::<X>())?;
+        spare.swap_remove(i).0.downcast::<X>().ok().map(|b| *b)
+    }
+
+    /// Keep `x` (of `bytes` bytes) unless `keep` of its kind are kept
+    /// already or the pool would hold more than [`Pool::BYTES_MAX`].
+    fn put<X: Any + Send>(&self, x: X, bytes: usize, keep: usize) {
+        let mut spare = self.lock();
+        let held: usize = spare.iter().map(|(_, b)| b).sum();
+        let kind = spare.iter().filter(|(s, _)| s.is::<X>()).count();
+        if kind < keep && held + bytes <= Self::BYTES_MAX {
+            spare.push((Box::new(x), bytes));
         }
+    }
+
+    /// Free everything kept.
+    fn clear(&self) {
+        self.lock().clear();
     }
 }
 
@@ -1530,8 +1563,10 @@ pub struct Numeric<T: Scalar> {
 
 impl<T: Scalar> Drop for Numeric<T> {
     fn drop(&mut self) {
+        let bytes = (self.l.len() + self.u.len()) * std::mem::size_of::<T>();
         self.pool.put(
             (std::mem::take(&mut self.l), std::mem::take(&mut self.u)),
+            bytes,
             Pool::FACTORS,
         );
     }
@@ -1863,6 +1898,27 @@ impl<T> Below<'_, T> {
 mod tests {
     use super::*;
     use faer::{c64, Mat};
+
+    /// The pool keeps at most its count of each kind and at most
+    /// [`Pool::BYTES_MAX`] in all; `clear` frees it.
+    #[test]
+    fn the_pool_holds_its_counts_within_its_bytes() {
+        let pool = Pool::default();
+        let half = Pool::BYTES_MAX / 2;
+        pool.put(1u8, half, 2);
+        pool.put(2u8, half, 2);
+        pool.put(3u8, 1, 2); // a third of the kind: not kept
+        pool.put(4u16, 1, 2); // over the bytes: not kept
+        assert_eq!(pool.take::<u16>(), None);
+        let mut got = [pool.take::<u8>(), pool.take::<u8>(), pool.take::<u8>()];
+        got.sort();
+        assert_eq!(got, [None, Some(1), Some(2)]);
+        pool.put(5u16, Pool::BYTES_MAX + 1, 2); // larger than the pool
+        assert_eq!(pool.take::<u16>(), None);
+        pool.put(6u16, 8, 2);
+        pool.clear();
+        assert_eq!(pool.take::<u16>(), None);
+    }
 
     /// A nonsymmetric matrix on the pattern of a 2-D grid Laplacian with
     /// a zero-diagonal block coupled to it (a small saddle point), against

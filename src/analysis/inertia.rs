@@ -59,6 +59,37 @@ pub struct EigenCount {
     symbolic: SymbolicCholesky<usize>,
 }
 
+/// faer's symbolic `LDL^H` of the lower triangle `lower` by AMD and, where
+/// METIS is built in, by its nested dissection: the one with fewer factor
+/// entries. On 3-D saddle points AMD's fill grows the faster: at the
+/// `cylinder3d 1/3/4/9` level (221 945 unknowns) its proof held 5.4 GB,
+/// more than the complex multifrontal LU by METIS (4.7 GB), and was the
+/// largest single item of the solve's peak (heaptrack, 2026-12-24); on the
+/// 3-D bundle of 38 318 unknowns METIS's holds 17.3 against 19.2 million
+/// entries.
+fn smaller_symbolic(lower: &Csc) -> Result<SymbolicCholesky<usize>> {
+    let analyse = |ordering: SymmetricOrdering<'_, usize>| {
+        factorize_symbolic_cholesky(
+            lower.symbolic(),
+            Side::Lower,
+            ordering,
+            CholeskySymbolicParams::default(),
+        )
+        .map_err(|e| Error::Numerical(format!("search region: symbolic LDL^H failed: {e:?}")))
+    };
+    let amd = analyse(SymmetricOrdering::Amd)?;
+    #[cfg(feature = "metis")]
+    if let Some((fwd, inv)) = crate::algebra::ordering::nd_sym(lower) {
+        let perm = faer::perm::PermRef::new_checked(&fwd, &inv, lower.nrows);
+        if let Ok(nd) = analyse(SymmetricOrdering::Custom(perm)) {
+            if nd.len_val() < amd.len_val() {
+                return Ok(nd);
+            }
+        }
+    }
+    Ok(amd)
+}
+
 impl EigenCount {
     /// The pattern and symbolic factorization of `Q` for `pencil`.
     pub fn new(pencil: &SparsePencil) -> Result<EigenCount> {
@@ -114,13 +145,7 @@ impl EigenCount {
             .iter()
             .map(|v| if v.is_nan() { 2 } else { u8::from(*v != 0.0) })
             .collect();
-        let symbolic = factorize_symbolic_cholesky(
-            ph.symbolic(),
-            Side::Lower,
-            SymmetricOrdering::Amd,
-            CholeskySymbolicParams::default(),
-        )
-        .map_err(|e| Error::Numerical(format!("search region: symbolic LDL^H failed: {e:?}")))?;
+        let symbolic = smaller_symbolic(&ph)?;
         let scale_g = pg
             .vals
             .iter()
