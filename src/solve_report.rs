@@ -137,6 +137,11 @@ pub struct Memory {
     pub memory_budget: usize,
     pub peak_factor_bytes: usize,
     pub working_set_bytes: Option<usize>,
+    /// What the process's live allocations may reach before cached
+    /// factorizations leave ([`crate::machine::MEMORY_CEILING`] of the
+    /// machine's memory); `counts.evictions_for_memory` says how often it
+    /// bound.
+    pub memory_ceiling: Option<usize>,
 }
 
 /// What the report needs besides the outcome: where the options came from
@@ -323,6 +328,7 @@ impl Memory {
             memory_budget: stats.factor_budget_bytes,
             peak_factor_bytes: stats.peak_factor_bytes,
             working_set_bytes: peak.map(|p| (p as usize).saturating_sub(stats.peak_factor_bytes)),
+            memory_ceiling: crate::machine::memory_ceiling_bytes(),
         }
     }
 }

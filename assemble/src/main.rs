@@ -192,6 +192,10 @@ static ALLOC: flowlqr::allocated::CountingAllocator = flowlqr::allocated::Counti
 fn main() -> ExitCode {
     ALLOC.activate();
     let cli = Cli::parse();
+    if let Err(e) = flowlqr::machine::memory_ceiling_from_env() {
+        flowlqr::say!("error: {e}");
+        return ExitCode::from(2);
+    }
     let res = match cli.cmd {
         Some(Cmd::Import { bundle, out }) => import(&bundle, &out),
         Some(Cmd::Synthetic {

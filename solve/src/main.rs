@@ -1012,6 +1012,10 @@ fn run_main() -> ExitCode {
         Ok(t) => t,
         Err(e) => return clap_exit(e),
     };
+    if let Err(e) = flowlqr::machine::memory_ceiling_from_env() {
+        flowlqr::say!("error: {e}");
+        return ExitCode::from(2);
+    }
     if let Err(e) = distributed::select(&top.lu) {
         flowlqr::say!("error: {e}");
         return ExitCode::from(e.exit_code() as u8);

@@ -537,6 +537,78 @@ fn help_lists_the_subcommands_and_help_study_works() {
     }
 }
 
+/// A machine's ceiling below the process itself (`FLOWLQR_MEMORY_CEILING`):
+/// the cache keeps no factorization beside the next one, so every new one
+/// evicts the last and the evictions are the memory's; the run still ends,
+/// with the spectra's two lanes, at the same K and verdict. A ceiling that
+/// cannot be read is refused in one line naming the variable.
+#[test]
+fn the_machine_ceiling_evicts_for_memory_and_keeps_the_answer() {
+    let d = tmp("ceiling");
+    let bundle = Path::new(env!("CARGO_MANIFEST_DIR")).join("../matrices/reactor-tiny");
+    let run = |out: &str, ceiling: Option<&str>| {
+        let mut c = Command::new(env!("CARGO_BIN_EXE_solve"));
+        c.arg(&bundle)
+            .arg("--out")
+            .arg(d.join(out))
+            .arg("--quiet")
+            .env_remove("FLOWLQR_MEMORY_CEILING");
+        if let Some(v) = ceiling {
+            c.env("FLOWLQR_MEMORY_CEILING", v);
+        }
+        let o = c.output().unwrap();
+        (
+            o.status.code().unwrap_or(-1),
+            String::from_utf8_lossy(&o.stderr).into_owned(),
+        )
+    };
+    let report = |out: &str| common::json(&d.join(out).join("report.json"));
+    let (code, err) = run("free", None);
+    assert_eq!(code, 0, "{err}");
+    let (code, err) = run("tight", Some("1"));
+    assert_eq!(code, 0, "{err}");
+    let (free, tight) = (report("free"), report("tight"));
+    assert_eq!(
+        free["counts"]["evictions_for_memory"], 0,
+        "{}",
+        free["counts"]
+    );
+    let evicted = tight["counts"]["evictions_for_memory"].as_u64().unwrap();
+    assert!(evicted > 0, "{}", tight["counts"]);
+    assert_eq!(tight["counts"]["evictions"].as_u64(), Some(evicted));
+    assert_eq!(tight["memory"]["memory_ceiling"], 1);
+    let held = |r: &serde_json::Value| r["memory"]["peak_factor_bytes"].as_u64().unwrap();
+    assert!(
+        2 * held(&tight) < held(&free),
+        "held {} under the ceiling against {} without",
+        held(&tight),
+        held(&free)
+    );
+    assert_eq!(tight["closed_loop_stable"], free["closed_loop_stable"]);
+    assert_eq!(free["closed_loop_stable"], true);
+    let rel = common::gain_difference(&d.join("free"), &d.join("tight"));
+    assert!(rel < 1e-8, "K differs by {rel:.1e} under the ceiling");
+    // a share of the machine's memory is read too (the machine tells here)
+    let (code, err) = run("share", Some("50%"));
+    assert_eq!(code, 0, "{err}");
+    assert!(
+        report("share")["memory"]["memory_ceiling"]
+            .as_u64()
+            .unwrap()
+            > 1 << 20
+    );
+    for bad in ["abc", "0", "150%"] {
+        let (code, err) = run("bad", Some(bad));
+        assert_eq!(code, 2, "{bad}: {err}");
+        assert_eq!(err.trim_end().lines().count(), 1, "{err}");
+        assert!(
+            err.contains(&format!("FLOWLQR_MEMORY_CEILING={bad}")),
+            "{err}"
+        );
+        assert!(!d.join("bad").join("K.mtx").exists());
+    }
+}
+
 #[test]
 fn the_memory_budget_bounds_the_factorizations_and_a_too_small_one_is_refused() {
     let d = tmp("budget");

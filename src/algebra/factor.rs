@@ -720,6 +720,17 @@ pub struct FactorCache<F> {
     estimate: usize,
     /// Bytes set aside for factorizations under way (on other threads).
     reserved: usize,
+    /// The most the process's live allocations may reach
+    /// ([`crate::machine::memory_ceiling_bytes`]); `None`: no ceiling.
+    ceiling: Option<usize>,
+    /// The process's live allocations now ([`crate::machine::allocated::live_bytes`]).
+    live: fn() -> Option<usize>,
+    /// Bytes set aside for work beside the cache (an inertia proof's
+    /// factorization about to be allocated, [`FactorCache::set_aside`]).
+    aside: usize,
+    /// Of [`FactorCache::evictions`], those the budget alone would not
+    /// have made: made for the machine's memory.
+    pub evictions_for_memory: usize,
 }
 
 /// A complex factorization takes about this many times a real one of the
@@ -764,7 +775,64 @@ impl<F> FactorCache<F> {
             seen: [0; 2],
             estimate: 0,
             reserved: 0,
+            ceiling: crate::machine::memory_ceiling_bytes(),
+            live: crate::machine::allocated::live_bytes,
+            aside: 0,
+            evictions_for_memory: 0,
         }
+    }
+
+    /// The same cache under another memory ceiling, with another probe of
+    /// the process's live allocations (for tests).
+    #[cfg(test)]
+    fn with_machine(mut self, ceiling: Option<usize>, live: fn() -> Option<usize>) -> Self {
+        self.ceiling = ceiling;
+        self.live = live;
+        self
+    }
+
+    /// The most `held + reserved` and the next factorization may reach: the
+    /// budget and, below it where the process's live allocations are
+    /// counted, what the machine's ceiling leaves beside everything else
+    /// the process holds and has set aside. `fresh`: bytes of a new
+    /// factorization already allocated (so among the live ones) but not yet
+    /// held.
+    fn limit(&self, fresh: usize) -> usize {
+        let machine = match (self.ceiling, (self.live)()) {
+            (Some(ceiling), Some(live)) => {
+                let outside = live.saturating_sub(self.held + fresh) + self.aside;
+                ceiling.saturating_sub(outside)
+            }
+            _ => usize::MAX,
+        };
+        self.budget.min(machine)
+    }
+
+    /// Evict the least recently used entries while `held + reserved +
+    /// next` exceeds `limit`.
+    fn evict_over(&mut self, next: usize, limit: usize) {
+        while self.held + self.reserved + next > limit && !self.entries.is_empty() {
+            if self.held + self.reserved + next <= self.budget {
+                self.evictions_for_memory += 1;
+            }
+            self.evict_oldest();
+        }
+    }
+
+    /// Set `bytes` of memory aside for work beside the cache that is about
+    /// to allocate them (an inertia proof's `LDL^H`): entries are evicted
+    /// until the machine's ceiling holds them, and none is admitted that
+    /// would not leave them, until [`FactorCache::give_back`].
+    pub fn set_aside(&mut self, bytes: usize) {
+        self.aside += bytes;
+        let limit = self.limit(0);
+        self.evict_over(0, limit);
+    }
+
+    /// Give back bytes of [`FactorCache::set_aside`] (their work has
+    /// allocated them, so the live count holds them now, or has ended).
+    pub fn give_back(&mut self, bytes: usize) {
+        self.aside = self.aside.saturating_sub(bytes);
     }
 
     /// A cache whose budget is room for `count` real factorizations of
@@ -817,13 +885,14 @@ impl<F> FactorCache<F> {
     /// How many more factorizations of each kind fit beside those held and
     /// under way, without evicting.
     pub fn room(&self) -> Room {
-        let free = self.budget.saturating_sub(self.held + self.reserved);
+        let free = self.limit(0).saturating_sub(self.held + self.reserved);
         self.count_in(free)
     }
 
-    /// How many factorizations of each kind fit in the whole budget.
+    /// How many factorizations of each kind fit in the whole budget (and
+    /// beside the rest of the process, under the machine's ceiling).
     pub fn capacity(&self) -> Room {
-        self.count_in(self.budget)
+        self.count_in(self.limit(0))
     }
 
     fn count_in(&self, bytes: usize) -> Room {
@@ -859,17 +928,18 @@ impl<F> FactorCache<F> {
     /// real one)
     /// beside the factorizations under way, so the old ones are gone before
     /// the new one is allocated and the cache never holds more than its
-    /// budget. Returns the bytes set aside (give them back to
+    /// budget, nor more than the machine's ceiling leaves beside the rest
+    /// of the process ([`crate::machine::MEMORY_CEILING`]; where even an
+    /// empty cache would not leave it, the factorization goes ahead). Returns the bytes set aside (give them back to
     /// [`FactorCache::insert`] or [`FactorCache::release`]), or `None` when
     /// only the end of a factorization under way can make room. A budget
     /// smaller than that size is refused.
     pub fn make_room(&mut self, complex: bool) -> std::result::Result<Option<usize>, String> {
         let expected = self.expected()[usize::from(complex)];
         self.fits(expected)?;
-        while self.held + self.reserved + expected > self.budget && !self.entries.is_empty() {
-            self.evict_oldest();
-        }
-        if self.reserved > 0 && self.held + self.reserved + expected > self.budget {
+        let limit = self.limit(0);
+        self.evict_over(expected, limit);
+        if self.reserved > 0 && self.held + self.reserved + expected > limit {
             return Ok(None);
         }
         self.reserved += expected;
@@ -925,9 +995,8 @@ impl<F> FactorCache<F> {
         self.seen[k] = self.seen[k].max(bytes);
         self.replan();
         self.fits(bytes)?;
-        while self.held + self.reserved + bytes > self.budget && !self.entries.is_empty() {
-            self.evict_oldest();
-        }
+        let limit = self.limit(bytes);
+        self.evict_over(bytes, limit);
         self.clock += 1;
         self.held += bytes;
         self.peak = self.peak.max(self.held);
@@ -1130,5 +1199,67 @@ mod tests {
         // and the floor
         let c: FactorCache<()> = FactorCache::planned(2.0, 600, 1000, 50);
         assert_eq!(c.budget(), 600);
+    }
+
+    /// The process's live allocations of the test below.
+    static LIVE: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
+
+    fn live() -> Option<usize> {
+        Some(LIVE.load(std::sync::atomic::Ordering::Relaxed))
+    }
+
+    /// Under the machine's ceiling the cache holds only what the rest of
+    /// the process leaves, whatever its budget: it evicts (and counts
+    /// those evictions as the memory's), plans with the smaller room, makes
+    /// room for work set aside beside it and gives it back after.
+    #[test]
+    fn the_machine_ceiling_bounds_the_cache_beside_the_rest_of_the_process() {
+        use std::sync::atomic::Ordering::Relaxed;
+        // a budget of ten factorizations of 100 bytes; the ceiling leaves
+        // 600 bytes, of which 200 are held outside the cache
+        let mut c: FactorCache<()> = FactorCache::new(1000).with_machine(Some(600), live);
+        let outside = 200;
+        LIVE.store(outside, Relaxed);
+        for k in 0..6u64 {
+            let r = c.make_room(false).unwrap().unwrap();
+            // the factorization allocates: the live count holds it now
+            LIVE.store(outside + c.held + 100, Relaxed);
+            c.insert((k, 0), (), 100, false, r).unwrap();
+            LIVE.store(outside + c.held, Relaxed);
+            assert!(c.held <= 400, "step {k}: {} bytes held", c.held);
+        }
+        assert_eq!(c.held, 400);
+        assert_eq!((c.evictions, c.evictions_for_memory), (2, 2));
+        assert_eq!(
+            c.room(),
+            Room {
+                real: 0,
+                complex: 0
+            }
+        );
+        assert_eq!(c.capacity().real, 4);
+        // the rest of the process grows: the cache plans with less
+        LIVE.store(outside + 100 + c.held, Relaxed);
+        assert_eq!(c.capacity().real, 3);
+        LIVE.store(outside + c.held, Relaxed);
+        // work beside it sets 150 bytes aside: two entries go at once
+        c.set_aside(150);
+        LIVE.store(outside + c.held, Relaxed);
+        assert_eq!(c.held, 200);
+        assert_eq!(c.evictions_for_memory, 4);
+        // the work has allocated them and given the reservation back
+        LIVE.store(outside + 150 + c.held, Relaxed);
+        c.give_back(150);
+        assert_eq!(c.room().real, 0);
+        // and ended: room for two again
+        LIVE.store(outside + c.held, Relaxed);
+        assert_eq!(c.room().real, 2);
+        // without a ceiling (or a count of live bytes) only the budget holds
+        let mut c: FactorCache<()> = FactorCache::new(1000).with_machine(None, live);
+        for k in 0..10u64 {
+            let r = c.make_room(false).unwrap().unwrap();
+            c.insert((k, 0), (), 100, false, r).unwrap();
+        }
+        assert_eq!((c.held, c.evictions), (1000, 0));
     }
 }

@@ -180,10 +180,26 @@ impl EigenCount {
         self.factor(mu, tau).is_some_and(|f| f.proved)
     }
 
+    /// Bytes one proof's factorization allocates: its `LDL^H` factor and
+    /// the scratch of the numeric factorization.
+    pub fn proof_bytes(&self) -> usize {
+        let scratch = self
+            .symbolic
+            .factorize_numeric_ldlt_scratch::<c64>(Par::Seq, Default::default());
+        self.symbolic.len_val() * std::mem::size_of::<c64>() + scratch.size_bytes()
+    }
+
     /// The `LDL^H` factorization of `Q(μ, τ)` and whether its inertia
     /// proves `β(μ) < τ`; `None` when it breaks down (a zero or non-finite
     /// pivot).
     pub fn factor(&self, mu: f64, tau: f64) -> Option<QFactor<'_>> {
+        self.factor_then(mu, tau, || ())
+    }
+
+    /// [`EigenCount::factor`], calling `allocated` once the factorization's
+    /// memory ([`EigenCount::proof_bytes`]) is allocated, before the
+    /// numeric work (memory set aside for it can be given back then).
+    pub fn factor_then(&self, mu: f64, tau: f64, allocated: impl FnOnce()) -> Option<QFactor<'_>> {
         let scale_n = tau.abs() * self.scale_m + mu.max(1.0) * self.scale_a;
         let gamma = if self.scale_g > 0.0 {
             PENALTY * scale_n / (self.scale_g * self.scale_g)
@@ -203,6 +219,7 @@ impl EigenCount {
         let mut mem =
             MemBuffer::new(sym.factorize_numeric_ldlt_scratch::<c64>(Par::Seq, Default::default()));
         let stack = MemStack::new(&mut mem);
+        allocated();
         sym.factorize_numeric_ldlt(
             &mut l,
             a,

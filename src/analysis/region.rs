@@ -39,7 +39,7 @@ use crate::algebra::lowrank::SymLowRank;
 use crate::analysis::inertia::{EigenCount, QFactor};
 use crate::error::{Error, Result};
 use crate::operator::closed_loop::ClosedLoop;
-use crate::operator::{join, split, Operator};
+use crate::operator::{join, split, Aside, Operator};
 use faer::{c64, Mat, MatRef, Side};
 use serde::Serialize;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -265,7 +265,8 @@ pub fn search_region_until<O: Operator>(
     let (supports, certified, factorizations) = match certifier(cl) {
         Some(count) => {
             let mul_m = |x: MatRef<'_, c64>| mul_m_c(cl, x);
-            let (proved, spent) = certify(&count, &supports, stop, hurry, &mul_m)?;
+            let set_aside = |bytes: usize| cl.op.set_aside(bytes);
+            let (proved, spent) = certify(&count, &supports, stop, hurry, &mul_m, &set_aside)?;
             let ok = !proved.is_empty();
             (if ok { proved } else { supports }, ok, spent)
         }
@@ -346,14 +347,16 @@ fn proof_budget(count: &EigenCount) -> usize {
 /// `hurry`); the Re 300 data's lines are tight already. Returns them and the factorizations
 /// spent; an estimate that no bound up to 16 times its distance from the
 /// Ritz value beyond it proves is left out.
-fn certify(
+fn certify<'a>(
     count: &EigenCount,
     supports: &[Support],
     stop: &AtomicBool,
     hurry: &AtomicBool,
     mul_m: &dyn Fn(MatRef<'_, c64>) -> Mat<c64>,
+    set_aside: &dyn Fn(usize) -> Aside<'a>,
 ) -> Result<(Vec<Support>, usize)> {
     let budget = proof_budget(count);
+    let proof_bytes = count.proof_bytes();
     let mut order: Vec<&Support> = supports.iter().collect();
     order.sort_by(|a, b| a.beta.total_cmp(&b.beta));
     let spent = std::cell::Cell::new(0);
@@ -362,7 +365,9 @@ fn certify(
             return Err(Error::Numerical("search region: given up".into()));
         }
         spent.set(spent.get() + 1);
-        Ok(count.factor(mu, tau))
+        // (the cached shifts beside it make room before it allocates)
+        let aside = set_aside(proof_bytes);
+        Ok(count.factor_then(mu, tau, || drop(aside)))
     };
     let none_above =
         |mu: f64, tau: f64| -> Result<bool> { Ok(factor(mu, tau)?.is_some_and(|f| f.proved)) };

@@ -9,7 +9,7 @@
 
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
-use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicIsize, Ordering};
 
 thread_local! {
     static NET: Cell<isize> = const { Cell::new(0) };
@@ -17,11 +17,15 @@ thread_local! {
 
 static ACTIVE: AtomicBool = AtomicBool::new(false);
 
+/// Bytes allocated minus bytes freed by the whole process.
+static LIVE: AtomicIsize = AtomicIsize::new(0);
+
 /// The system allocator, counting per thread the bytes allocated minus the
 /// bytes freed.
 pub struct CountingAllocator;
 
 fn add(delta: isize) {
+    LIVE.fetch_add(delta, Ordering::Relaxed);
     // during a thread's exit its counter may be gone: nothing to count then
     let _ = NET.try_with(|c| c.set(c.get() + delta));
 }
@@ -90,6 +94,16 @@ pub fn thread_net() -> Option<isize> {
         .flatten()
 }
 
+/// Bytes the whole process holds from the allocator now (allocated minus
+/// freed, on every thread), when the [`CountingAllocator`] is the global
+/// allocator: what the memory ceiling of the factorization caches
+/// measures against ([`crate::machine::memory_ceiling_bytes`]).
+pub fn live_bytes() -> Option<usize> {
+    ACTIVE
+        .load(Ordering::Relaxed)
+        .then(|| LIVE.load(Ordering::Relaxed).max(0) as usize)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -99,6 +113,7 @@ mod tests {
     fn inactive_without_the_global_allocator() {
         if !ACTIVE.load(Ordering::Relaxed) {
             assert_eq!(thread_net(), None);
+            assert_eq!(live_bytes(), None);
         }
     }
 }

@@ -62,3 +62,86 @@ pub fn total_memory_bytes() -> Option<u64> {
     let kb: u64 = line.split_whitespace().nth(1)?.parse().ok()?;
     Some(kb * 1024)
 }
+
+/// The memory this process may use: the machine's RAM or, where smaller,
+/// the control group's limit (`memory.max`, a container's).
+pub fn usable_memory_bytes() -> Option<u64> {
+    let cgroup = std::fs::read_to_string("/sys/fs/cgroup/memory.max")
+        .ok()
+        .and_then(|s| s.trim().parse::<u64>().ok());
+    match (total_memory_bytes(), cgroup) {
+        (Some(t), Some(c)) => Some(t.min(c)),
+        (t, c) => t.or(c),
+    }
+}
+
+/// Of [`usable_memory_bytes`], the share the process's live allocations
+/// may reach before the caches of factorizations give up entries: the
+/// rest is for the work spaces of a factorization under way (not counted
+/// before it starts), the allocator's own fragmentation and the system. On
+/// 2026-12-24 the 221 945-unknown 3-D wake was killed by the kernel at
+/// 24.4 GB of 25.1 GB with a cache plan that knew nothing of the rest of
+/// the process; its solve with `--memory-budget 3x` peaked at 19.66 GiB.
+pub const MEMORY_CEILING: f64 = 0.75;
+
+/// The environment variable that sets another ceiling: bytes (`8G`,
+/// `512M`, `100000`, binary units) or a share of the machine's memory
+/// (`50%`).
+pub const MEMORY_CEILING_VAR: &str = "FLOWLQR_MEMORY_CEILING";
+
+/// The ceiling [`MEMORY_CEILING_VAR`] sets, if it is set; an error naming
+/// it when it cannot be read.
+pub fn memory_ceiling_from_env() -> Result<Option<usize>, String> {
+    let Ok(s) = std::env::var(MEMORY_CEILING_VAR) else {
+        return Ok(None);
+    };
+    let bad = || {
+        format!("{MEMORY_CEILING_VAR}={s}: cannot read it (bytes such as 8G, 512M, or a share of the memory such as 50%)")
+    };
+    if let Some(p) = s.trim().strip_suffix('%') {
+        let share = p
+            .trim()
+            .parse::<f64>()
+            .ok()
+            .filter(|v| *v > 0.0 && *v <= 100.0);
+        let total = usable_memory_bytes();
+        return match (share, total) {
+            (Some(v), Some(t)) => Ok(Some((t as f64 * v / 100.0) as usize)),
+            (Some(_), None) => Err(format!(
+                "{MEMORY_CEILING_VAR}={s}: the machine does not tell its memory, give bytes (e.g. 8G)"
+            )),
+            _ => Err(bad()),
+        };
+    }
+    parse_bytes(&s).map(Some).ok_or_else(bad)
+}
+
+/// A size in bytes as the options take it: `8G`, `512M`, `1.5GiB`,
+/// `4096K`, `100000` (binary units); `None` unless positive and finite.
+pub fn parse_bytes(s: &str) -> Option<usize> {
+    let t = s.trim().to_ascii_uppercase();
+    let t = t.trim_end_matches('B').trim_end_matches('I');
+    let (num, mult) = match t.chars().last() {
+        Some('K') => (&t[..t.len() - 1], 1u64 << 10),
+        Some('M') => (&t[..t.len() - 1], 1 << 20),
+        Some('G') => (&t[..t.len() - 1], 1 << 30),
+        Some('T') => (&t[..t.len() - 1], 1 << 40),
+        _ => (t, 1),
+    };
+    num.trim()
+        .parse::<f64>()
+        .ok()
+        .filter(|v| *v > 0.0 && v.is_finite())
+        .map(|v| (v * mult as f64) as usize)
+}
+
+/// The ceiling on the process's live allocations: [`MEMORY_CEILING_VAR`]
+/// where set (a value it cannot read counts as unset here; the binaries
+/// refuse it at start), else [`MEMORY_CEILING`] of [`usable_memory_bytes`],
+/// when the OS tells.
+pub fn memory_ceiling_bytes() -> Option<usize> {
+    memory_ceiling_from_env()
+        .ok()
+        .flatten()
+        .or_else(|| usable_memory_bytes().map(|b| (b as f64 * MEMORY_CEILING) as usize))
+}

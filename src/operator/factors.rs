@@ -105,6 +105,7 @@ impl<F> Factors<F> {
             }
         };
         st.stats.evictions = st.cache.evictions;
+        st.stats.evictions_for_memory = st.cache.evictions_for_memory;
         st.stats.peak_factor_bytes = st.cache.peak;
         st.stats.factor_budget_bytes = st.cache.budget();
         drop(st);
@@ -146,6 +147,20 @@ impl<F> Factors<F> {
         self.lock().cache.contains(FactorCache::<Arc<F>>::key(q))
     }
 
+    /// [`FactorCache::set_aside`] (the counters follow its evictions).
+    pub fn set_aside(&self, bytes: usize) {
+        let mut st = self.lock();
+        st.cache.set_aside(bytes);
+        st.stats.evictions = st.cache.evictions;
+        st.stats.evictions_for_memory = st.cache.evictions_for_memory;
+    }
+
+    /// [`FactorCache::give_back`]; a thread waiting for room may find it.
+    pub fn give_back(&self, bytes: usize) {
+        self.lock().cache.give_back(bytes);
+        self.changed.notify_all();
+    }
+
     /// Drop every cached factorization.
     pub fn clear(&self) {
         self.lock().cache.clear();
@@ -165,6 +180,12 @@ impl<F> crate::operator::FactorizationCache for Factors<F> {
     }
     fn is_cached(&self, q: c64) -> bool {
         Factors::is_cached(self, q)
+    }
+    fn set_aside(&self, bytes: usize) {
+        Factors::set_aside(self, bytes)
+    }
+    fn give_back(&self, bytes: usize) {
+        Factors::give_back(self, bytes)
     }
 }
 

@@ -144,20 +144,8 @@ impl MemoryBudget {
                 )),
             };
         }
-        let t = s.trim().to_ascii_uppercase();
-        let t = t.trim_end_matches('B').trim_end_matches('I');
-        let (num, mult) = match t.chars().last() {
-            Some('K') => (&t[..t.len() - 1], 1u64 << 10),
-            Some('M') => (&t[..t.len() - 1], 1 << 20),
-            Some('G') => (&t[..t.len() - 1], 1 << 30),
-            Some('T') => (&t[..t.len() - 1], 1 << 40),
-            _ => (t, 1),
-        };
-        num.trim()
-            .parse::<f64>()
-            .ok()
-            .filter(|v| *v > 0.0 && v.is_finite())
-            .map(|v| MemoryBudget::Bytes((v * mult as f64) as usize))
+        crate::machine::parse_bytes(s)
+            .map(MemoryBudget::Bytes)
             .ok_or_else(|| format!("cannot read '{s}' (e.g. 8G, 512M, or 6x)"))
     }
 
@@ -195,6 +183,10 @@ pub struct OpStats {
     pub factorizations_complex: usize,
     /// Factorizations evicted to stay within the memory budget.
     pub evictions: usize,
+    /// Of `evictions`, those made because the rest of the process left the
+    /// cache less than its budget under the machine's ceiling
+    /// ([`crate::machine::MEMORY_CEILING`]).
+    pub evictions_for_memory: usize,
     /// Shifted solves (counted per right-hand side column).
     pub solves: usize,
     /// Solves with the mass saddle point (projections, Arnoldi with M^-1 A).
@@ -216,6 +208,7 @@ impl OpStats {
             factorizations_real: self.factorizations_real + other.factorizations_real,
             factorizations_complex: self.factorizations_complex + other.factorizations_complex,
             evictions: self.evictions + other.evictions,
+            evictions_for_memory: self.evictions_for_memory + other.evictions_for_memory,
             solves: self.solves + other.solves,
             mass_solves: self.mass_solves + other.mass_solves,
             factor_seconds: self.factor_seconds + other.factor_seconds,
@@ -231,6 +224,7 @@ impl OpStats {
             factorizations_real: self.factorizations_real - before.factorizations_real,
             factorizations_complex: self.factorizations_complex - before.factorizations_complex,
             evictions: self.evictions - before.evictions,
+            evictions_for_memory: self.evictions_for_memory - before.evictions_for_memory,
             solves: self.solves - before.solves,
             mass_solves: self.mass_solves - before.mass_solves,
             factor_seconds: self.factor_seconds - before.factor_seconds,
@@ -345,6 +339,19 @@ pub trait Operator: Sync {
         self.factorizations().is_some_and(|c| c.is_cached(q))
     }
 
+    /// Set `bytes` aside for work beside the shifted factorizations that is
+    /// about to allocate them (an inertia proof's factorization on the
+    /// search region's thread): cached factorizations leave until the
+    /// machine's ceiling holds them too, and none is admitted that would
+    /// not, for as long as the guard lives.
+    fn set_aside(&self, bytes: usize) -> Aside<'_> {
+        let cache = self.factorizations();
+        if let Some(c) = cache {
+            c.set_aside(bytes);
+        }
+        Aside { cache, bytes }
+    }
+
     /// `A`, `M` and `G~` as sparse matrices (default: none, an operator
     /// known only by its products and solves).
     fn sparse_pencil(&self) -> Option<SparsePencil> {
@@ -363,6 +370,25 @@ pub trait FactorizationCache {
     fn capacity(&self) -> Room;
     /// Whether `q` (or its conjugate) is cached.
     fn is_cached(&self, q: c64) -> bool;
+    /// Set `bytes` aside for work beside the cache ([`Operator::set_aside`]).
+    fn set_aside(&self, bytes: usize);
+    /// Give back bytes set aside.
+    fn give_back(&self, bytes: usize);
+}
+
+/// Memory set aside beside an operator's cached factorizations, given back
+/// when dropped ([`Operator::set_aside`]).
+pub struct Aside<'a> {
+    cache: Option<&'a dyn FactorizationCache>,
+    bytes: usize,
+}
+
+impl Drop for Aside<'_> {
+    fn drop(&mut self) {
+        if let Some(c) = self.cache {
+            c.give_back(self.bytes);
+        }
+    }
 }
 
 /// Split a complex matrix into real and imaginary parts.

@@ -39,3 +39,10 @@ pub fn json(p: &Path) -> Value {
 pub fn write(b: &Bundle, dir: &Path) {
     b.writer(b.manifest.clone()).write(dir).unwrap();
 }
+
+/// `||K_a - K_b|| / ||K_a||` of the gains in two output directories.
+pub fn gain_difference(a: &Path, b: &Path) -> f64 {
+    let k = |d: &Path| flowlqr::mtx::read(&d.join("K.mtx")).unwrap().into_dense();
+    let (ka, kb) = (k(a), k(b));
+    (&ka - &kb).norm_l2() / ka.norm_l2()
+}
