@@ -8,13 +8,13 @@
 //! | [`machine`] | [`allocated`] | memory probes and the counting allocator |
 //! | [`output`] | [`report`], [`plot`] | time stamps, figures (SVG; PNG with the feature `png`) |
 //! | [`algebra`] | [`sparse`], [`algebra::scalar`], [`algebra::krylov`], [`factor`], [`multifrontal`], [`ordering`], [`lowrank`] | sparse and dense algebra, Arnoldi, sparse LU and its cache |
-//! | [`format`] | [`mtx`], [`bundle`], [`atomic`] | files: Matrix Market, the bundle, atomic writes |
+//! | [`format`](mod@format) | [`mtx`], [`bundle`], [`atomic`] | files: Matrix Market, the bundle, atomic writes |
 //! | [`operator`] | [`saddle`], [`statespace`], [`closed_loop`] | what the algorithms know of a system (the trait) and its implementations |
 //! | [`analysis`] | [`spectrum`], [`region`], [`cover`], [`simulation`] | rightmost eigenvalues of the open and closed loop, the region they are searched in and its cover by discs; the linearized system in time |
 //! | [`riccati`] | [`newton`], [`adi`], [`shifts`], [`radi`], [`bernoulli`], [`riccati::result`] | the algorithms, written once against [`operator::Operator`] (the Bernoulli start uses the spectrum's eigenvectors) |
 //! | [`system`] | | the driver: bundle -> operator -> Newton or RADI -> K, and the policy of a run |
 //! | [`solve_report`], [`spectrum_report`], [`simulation_report`] | | the typed reports of `solve` (`report.json`), `solve spectrum` (`spectrum.json`) and `solve simulate` (`simulation.json`) |
-//! | [`reference`] | [`dense`], [`spectral`], [`synthetic`] | independent references and test data (tests only reach down into it) |
+//! | [`reference`](mod@reference) | [`dense`], [`spectral`], [`synthetic`] | independent references and test data (tests only reach down into it) |
 //!
 //! Data flows one way: matrices -> [`bundle`] -> [`operator`] ([`saddle`],
 //! [`statespace`]) -> [`newton`] -> [`adi`] (with [`shifts`]) ->

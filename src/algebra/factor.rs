@@ -52,7 +52,8 @@ pub enum Ordering {
     MultifrontalAmd,
     /// The multifrontal LU with METIS's nested dissection (for comparison).
     MultifrontalNd,
-    /// MUMPS over MPI (feature `mumps`; see [`crate::algebra::mumps`]).
+    /// MUMPS over MPI (feature `mumps`; see `flowlqr::algebra::mumps` in a
+    /// build with it).
     Mumps,
 }
 
@@ -66,7 +67,7 @@ pub enum LuEngine {
     /// [`AMD_ATA_MIN_N`] unknowns on).
     Faer,
     /// MUMPS over MPI for every pattern (feature `mumps`, started by
-    /// [`crate::algebra::mumps::start`]).
+    /// `flowlqr::algebra::mumps::start`).
     Mumps,
 }
 

@@ -112,7 +112,7 @@ impl Symbolic {
     /// the smaller-factor ordering of `A + A^T` ([`Choice::Auto`]); with `zero_diagonal` (`[j]`: column `j`
     /// has no diagonal entry to pivot on, a pressure of a saddle point) the
     /// ordering that puts each such unknown after a neighbour, see
-    /// [`paired_ordering`].
+    /// `paired_ordering`.
     pub fn new(a: &Csc, zero_diagonal: Option<&[bool]>) -> Result<Symbolic, String> {
         Symbolic::with_choice(a, zero_diagonal, Choice::Auto)
     }
@@ -219,7 +219,7 @@ impl Symbolic {
     /// `vals` (in the pattern's order). `Err` with the reason when a pivot
     /// fails (see the module docs).
     ///
-    /// On two cores ([`FactorSplit`]) when the machine has them and no other
+    /// On two cores (`FactorSplit`) when the machine has them and no other
     /// factorization of this pattern runs (the lanes of a spectrum already
     /// keep both busy).
     pub fn factor<T: Scalar>(&self, vals: &[T]) -> Result<Numeric<T>, String> {
@@ -422,7 +422,7 @@ impl Symbolic {
     /// column and supernode, so the inner loops run over contiguous memory.
     /// A large system's solve goes over two cores when no other solve with
     /// these factors is under way: from two full groups of columns
-    /// ([`GROUP`]) on, half the columns on each, fewer along the tree's cut
+    /// (`GROUP`) on, half the columns on each, fewer along the tree's cut
     /// (see the module docs); a smaller one's columns go half on each core
     /// from two on when, besides, no long computation takes the second
     /// core ([`PARALLEL_COLUMNS_MIN_N`]). (A solve is a
@@ -1804,7 +1804,7 @@ fn partial_factor<T: Scalar>(
 
 /// Fronts with at least this many rows below their block split their
 /// triangular solves and update over two cores (on the top of a
-/// factorization's [`FactorSplit`]).
+/// factorization's `FactorSplit`).
 pub const PARALLEL_FRONT_ROWS: usize = 160;
 
 /// One factorization counted in its pattern's [`Symbolic::factoring`] while

@@ -1,7 +1,7 @@
 //! Controllers that read only the outputs `y = C x`: the LQG compensator
 //! from the control and the filter Riccati equations, reduced by LQG
 //! balanced truncation ([`balanced`]), the verdict of plant + controller
-//! ([`controlled`]), the driver of `solve controller` ([`design`]) and the
+//! ([`controlled`]), the driver of `solve controller` ([`design`](mod@design)) and the
 //! controller's files ([`files`]).
 
 pub mod balanced;

@@ -1,7 +1,7 @@
 //! The closed-loop operator `op(A - Bq K) + q M` of a Newton step, solved by
 //! Sherman-Morrison-Woodbury on top of the operator's factorization of
 //! `op(A) + q M`, so one factorization per shift serves every Newton step
-//! (seed paper, Sect. 2.4, "following the algebra in [5]").
+//! (seed paper, Sect. 2.4, "following the algebra in \[5\]").
 //!
 //! For the control equation `op(A - B K) = A^T - K^T B^T`; for the filter
 //! equation `A - L C` with `L = K^T`, `Bq = C^T`. Both are `op(A) - U V^T` with
