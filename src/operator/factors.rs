@@ -23,6 +23,16 @@ struct State<F> {
     stats: OpStats,
 }
 
+impl<F> State<F> {
+    /// The counters that the cache keeps: its evictions, peak and budget.
+    fn follow_cache(&mut self) {
+        self.stats.evictions = self.cache.evictions;
+        self.stats.evictions_for_memory = self.cache.evictions_for_memory;
+        self.stats.peak_factor_bytes = self.cache.peak;
+        self.stats.factor_budget_bytes = self.cache.budget();
+    }
+}
+
 /// Cached factorizations `F` keyed by shift, with the operator's counters.
 pub(crate) struct Factors<F> {
     state: Mutex<State<F>>,
@@ -104,10 +114,7 @@ impl<F> Factors<F> {
                 Err(e)
             }
         };
-        st.stats.evictions = st.cache.evictions;
-        st.stats.evictions_for_memory = st.cache.evictions_for_memory;
-        st.stats.peak_factor_bytes = st.cache.peak;
-        st.stats.factor_budget_bytes = st.cache.budget();
+        st.follow_cache();
         drop(st);
         self.changed.notify_all();
         out
@@ -151,8 +158,7 @@ impl<F> Factors<F> {
     pub fn set_aside(&self, bytes: usize) {
         let mut st = self.lock();
         st.cache.set_aside(bytes);
-        st.stats.evictions = st.cache.evictions;
-        st.stats.evictions_for_memory = st.cache.evictions_for_memory;
+        st.follow_cache();
     }
 
     /// [`FactorCache::give_back`]; a thread waiting for room may find it.
