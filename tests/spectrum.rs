@@ -407,11 +407,11 @@ fn the_region_right_of_the_axis_is_covered_before_a_verdict() {
     };
     // the walk on the axis itself (`offset: 0`, the placement before
     // 2026-12-22): its discs reach little into the right half plane
-    let run_at = |b: &Bundle, max_off_axis: usize, offset: f64| {
+    let run_lanes = |b: &Bundle, max_off_axis: usize, offset: f64, lanes: usize| {
         let opts = SpectrumOptions {
             max_off_axis,
             offset,
-            lanes: 1,
+            lanes,
             ..Default::default()
         };
         bundle_spectrum(
@@ -424,6 +424,8 @@ fn the_region_right_of_the_axis_is_covered_before_a_verdict() {
         .unwrap()
         .0
     };
+    let run_at =
+        |b: &Bundle, max_off_axis: usize, offset: f64| run_lanes(b, max_off_axis, offset, 1);
     let run = |b: &Bundle, max_off_axis: usize| run_at(b, max_off_axis, 0.0);
     // stable: the far pair at -15 ± 2i
     let b = pencil((-15.0, 2.0));
@@ -465,17 +467,23 @@ fn the_region_right_of_the_axis_is_covered_before_a_verdict() {
     assert_eq!(seen.verdict, Some(false));
     let top = seen.rightmost().unwrap().value();
     assert!((top - c64::new(15.0, 2.0)).norm() < 1e-6, "{top}");
-    // the default walk, right of the axis, on both pencils: the same
-    // verdicts, the far pair found
-    for (far, verdict) in [((-15.0, 2.0), Some(true)), ((15.0, 2.0), Some(false))] {
+    // the default walk, right of the axis, on both pencils, on one lane and
+    // on two (whose second lane runs ahead on the axis, in a second gap, or
+    // off the axis): the same verdicts, the far pair found
+    for (far, verdict, lanes) in [
+        ((-15.0, 2.0), Some(true), 1),
+        ((15.0, 2.0), Some(false), 1),
+        ((-15.0, 2.0), Some(true), 2),
+        ((15.0, 2.0), Some(false), 2),
+    ] {
         let b = pencil(far);
-        let seen = run_at(&b, 8, flowlqr::spectrum::OFFSET);
+        let seen = run_lanes(&b, 8, flowlqr::spectrum::OFFSET, lanes);
         assert!(
             seen.uncovered.is_empty() && seen.gaps.is_empty(),
             "{}",
             seen.describe_gaps()
         );
-        assert_eq!(seen.verdict, verdict, "far pair {far:?}");
+        assert_eq!(seen.verdict, verdict, "far pair {far:?}, {lanes} lane(s)");
         if verdict == Some(false) {
             let top = seen.rightmost().unwrap().value();
             assert!((top - c64::new(15.0, 2.0)).norm() < 1e-6, "{top}");

@@ -30,8 +30,11 @@
 //!
 //! With two lanes ([`SpectrumOptions::lanes`]) a second run goes beside each
 //! one, a little below where the rule is expected to put the next shift
-//! (both count against `max_shifts`); the next shift is then placed from
-//! the end of the segment the discs cover.
+//! (both count against `max_shifts`), unless discs already certify the
+//! axis there; the next shift is then placed from the end of the segment
+//! the discs cover. Once discs cover the top of the segment, a run that
+//! fills a gap below has beside it a run in the next gap, or one off the
+//! axis where `cover_region` would go next.
 //! Every eigenpair is accepted only with a small residual in the original
 //! pencil, `||Π~ (T x - λ M x)|| <= tol (||Π~ T x|| + |λ| ||M x||)`.
 //!
@@ -155,6 +158,45 @@ impl ShiftRun {
     pub fn contains(&self, z: c64) -> bool {
         (z - c64::new(self.shift[0], self.shift[1])).norm() < self.radius
     }
+}
+
+/// What the second lane runs beside a run of the walk.
+#[derive(Clone, Copy)]
+enum Beside {
+    /// A run ahead, where the walk is expected to go next.
+    Ahead(c64),
+    /// A run in another gap `i [a, b]` of the axis ([`fill_gaps`]).
+    Gap([f64; 2]),
+    /// A run off the axis, in the part of the search region right of it
+    /// ([`cover_region`]).
+    Off(c64),
+}
+
+impl Beside {
+    /// The run on the second lane (`left`, `floor`: those of a run ahead,
+    /// see [`shift_invert`]; a run in a gap has its own, and one off the
+    /// axis none).
+    fn run<O: Operator>(
+        self,
+        cl: &ClosedLoop<'_, O>,
+        opts: &SpectrumOptions,
+        left: Option<[f64; 2]>,
+        floor: Option<f64>,
+        seed: u64,
+    ) -> Result<(ShiftRun, Vec<Pair>)> {
+        match self {
+            Beside::Ahead(g) => shift_invert(cl, g, opts, left, floor, seed),
+            Beside::Gap(g) => shift_invert(cl, gap_shift(g, opts), opts, Some(g), Some(g[0]), seed),
+            Beside::Off(p) => shift_invert(cl, p, opts, None, None, 2000 + seed),
+        }
+    }
+}
+
+/// Whether a certified disc of `runs` holds `i omega`.
+fn axis_covered_at(runs: &[ShiftRun], omega: f64) -> bool {
+    runs.iter()
+        .filter_map(|r| r.axis_interval())
+        .any(|(a, b)| a < omega && omega < b)
 }
 
 /// The part `i (a, b)` of the imaginary axis (upper half) inside the disc
@@ -304,8 +346,16 @@ pub fn rightmost<O: Operator>(cl: &ClosedLoop<'_, O>, opts: &SpectrumOptions) ->
     // Ritz values of M^-1 T right of the axis are then needed only where
     // that cover falls short
     let bounded = region.is_empty() || region.is_polygon();
-    let right = walk_axis(cl, opts, omega_max, !bounded, &mut found)?;
-    fill_gaps(cl, opts, omega_max, &mut found)?;
+    let polygon = region.is_polygon().then(|| region.polygon());
+    let right = walk_axis(
+        cl,
+        opts,
+        omega_max,
+        !bounded,
+        polygon.as_deref(),
+        &mut found,
+    )?;
+    fill_gaps(cl, opts, omega_max, polygon.as_deref(), &mut found)?;
     for (k, &s) in opts.extra_shifts.iter().enumerate() {
         let s = if s.im < 0.0 { s.conj() } else { s };
         found.add(shift_invert(cl, s, opts, None, None, 1000 + k as u64)?);
@@ -375,32 +425,69 @@ fn fill_gaps<O: Operator>(
     cl: &ClosedLoop<'_, O>,
     opts: &SpectrumOptions,
     omega_max: f64,
+    polygon: Option<&[[f64; 2]]>,
     found: &mut Found,
 ) -> Result<()> {
+    let lanes = lanes(cl, opts);
     while found.walked < opts.max_shifts {
-        let gaps = axis_gaps(&found.runs, omega_max);
-        let Some(&[a, b]) = gaps
-            .iter()
-            .max_by(|x, y| (x[1] - x[0]).total_cmp(&(y[1] - y[0])))
-        else {
+        let mut gaps = axis_gaps(&found.runs, omega_max);
+        gaps.sort_by(|x, y| (y[1] - y[0]).total_cmp(&(x[1] - x[0])));
+        let Some(&first) = gaps.first() else {
             break;
         };
-        let mid = 0.5 * (a + b);
         let seed = 200 + found.runs.len() as u64;
-        // right of the axis by half the gap's half-width: a disc there
-        // covers the gap with a radius of 1.12 times the half-width,
-        // and its nearest eigenvalues, left of the axis, are farther
-        let x = (0.25 * (b - a)).min(opts.offset * (b - a));
-        found.add_walk(shift_invert(
-            cl,
-            c64::new(x, mid),
-            opts,
-            Some([a, b]),
-            Some(a),
-            seed,
-        )?);
+        let here = gap_shift(first, opts);
+        let run = |gap: [f64; 2], seed: u64| Beside::Gap(gap).run(cl, opts, None, None, seed);
+        // the second lane: the next gap, else the region right of the axis
+        let beside = if lanes < 2 {
+            None
+        } else if let (Some(&second), true) = (gaps.get(1), found.walked + 1 < opts.max_shifts) {
+            Some(Beside::Gap(second))
+        } else {
+            off_axis_beside(polygon, found, opts, here, first[0]).map(Beside::Off)
+        };
+        match beside {
+            None => found.add_walk(run(first, seed)?),
+            Some(b) => {
+                let (done, extra) = both(
+                    |_: ()| run(first, seed),
+                    |_: ()| b.run(cl, opts, None, None, seed + 1),
+                );
+                found.add_walk(done?);
+                found.add_beside(b, extra?);
+            }
+        }
     }
     Ok(())
+}
+
+/// The shift that fills the gap `i [a, b]`: at its middle, right of the
+/// axis by half the gap's half-width (a disc there covers the gap with a
+/// radius of 1.12 times the half-width, and its nearest eigenvalues, left
+/// of the axis, are farther).
+fn gap_shift([a, b]: [f64; 2], opts: &SpectrumOptions) -> c64 {
+    c64::new((0.25 * (b - a)).min(opts.offset * (b - a)), 0.5 * (a + b))
+}
+
+/// A run off the axis for the second lane while the first, at `here`,
+/// fills a gap of the axis from `i gap_start` up: where [`cover_region`]
+/// would go next, among the uncovered points of the search region's
+/// `polygon` off the axis and outside the disc that the run in the gap
+/// needs to fill it (points inside, it is likely to hold); `None` without
+/// a polygon or once `max_off_axis` runs went off the axis.
+fn off_axis_beside(
+    polygon: Option<&[[f64; 2]]>,
+    found: &Found,
+    opts: &SpectrumOptions,
+    here: c64,
+    gap_start: f64,
+) -> Option<c64> {
+    let poly = polygon.filter(|_| found.off_axis < opts.max_off_axis)?;
+    let open = uncovered_points(poly, &discs_of(&found.runs));
+    let here = [here.re, here.im];
+    // the radius the run in the gap needs to fill it
+    let near = dist(here, [0.0, gap_start]);
+    off_axis_target(&open, found, None, |p| p[0] > 0.0 && dist(*p, here) >= near)
 }
 
 /// How deep into the right half plane the union of the discs reaches along
@@ -502,6 +589,9 @@ struct Found {
     walked: usize,
     /// Height and axis chord (half-length) of the last such run above 0.
     last_walk: Option<(f64, f64)>,
+    /// Runs off the axis (those that count against
+    /// [`SpectrumOptions::max_off_axis`]).
+    off_axis: usize,
 }
 
 impl Found {
@@ -512,6 +602,20 @@ impl Found {
             merge(&mut self.eigenvalues, lambda, rel, sigma, x);
         }
         self.runs.push(run);
+    }
+
+    /// [`Found::add`] for a run off the axis ([`cover_region`]).
+    fn add_off_axis(&mut self, done: (ShiftRun, Vec<Pair>)) {
+        self.off_axis += 1;
+        self.add(done);
+    }
+
+    /// [`Found::add`] for a run of the second lane.
+    fn add_beside(&mut self, b: Beside, done: (ShiftRun, Vec<Pair>)) {
+        match b {
+            Beside::Off(_) => self.add_off_axis(done),
+            Beside::Ahead(_) | Beside::Gap(_) => self.add_walk(done),
+        }
     }
 
     /// [`Found::add`] for a run of the walk up the axis or of its gaps.
@@ -558,6 +662,7 @@ fn walk_axis<O: Operator>(
     opts: &SpectrumOptions,
     omega_max: f64,
     want_right: bool,
+    polygon: Option<&[[f64; 2]]>,
     found: &mut Found,
 ) -> Result<Option<Vec<c64>>> {
     let lanes = lanes(cl, opts);
@@ -583,8 +688,24 @@ fn walk_axis<O: Operator>(
         // next shift
         let guess = (lanes > 1 && found.walked + 1 < opts.max_shifts)
             .then(|| w + 0.7 * (next_shift(w, found.expected_chord(w)) - w))
-            .filter(|&g| g <= omega_max && g > w)
+            .filter(|&g| g <= omega_max && g > w && !axis_covered_at(&found.runs, g))
             .map(|g| walk_shift(found, opts.offset, g));
+        // (none where the guess falls on a part of the axis that discs
+        // certify already: it would certify nothing there). Without one,
+        // once discs cover the axis above (this run fills a gap below),
+        // the second lane goes off the axis, where `cover_region` would
+        // go next. (Before that, the run that extends the top decides
+        // much of what is left right of the axis: a run off the axis
+        // chosen before it cost the paper reactor a run more on
+        // 2026-12-24.)
+        let beside = match guess {
+            Some(g) => Some(Beside::Ahead(g)),
+            None if lanes > 1 && w > 0.0 && left.is_none() => {
+                let gap_start = frontier(&found.runs).0;
+                off_axis_beside(polygon, found, opts, here, gap_start).map(Beside::Off)
+            }
+            None => None,
+        };
         let (done, ahead) = if lanes > 1 {
             // the Ritz values of M^-1 T (once) after the run at 0, whose
             // real solves are the cheapest, so that the two lanes take
@@ -592,7 +713,7 @@ fn walk_axis<O: Operator>(
             let need_right = want_right && right.is_none();
             let ((done, r), ahead) = both(
                 |_: ()| (run(()), need_right.then(|| right_ritz(cl, opts.krylov))),
-                |_: ()| guess.map(|g| shift_invert(cl, g, opts, left, ahead_floor, seed + 1)),
+                |_: ()| beside.map(|b| b.run(cl, opts, left, ahead_floor, seed + 1)),
             );
             if let Some(r) = r {
                 right = Some(r?);
@@ -602,8 +723,8 @@ fn walk_axis<O: Operator>(
             (run(())?, None)
         };
         found.add_walk(done);
-        if let Some(extra) = ahead {
-            found.add_walk(extra);
+        if let (Some(b), Some(extra)) = (beside, ahead) {
+            found.add_beside(b, extra);
         }
         // the next shift from the end of the covered segment i [0, reach]
         // (the run ahead may have extended it, or left a gap that the next
@@ -1179,42 +1300,48 @@ fn cover_region<O: Operator>(
     }
     let lanes = lanes(cl, opts);
     let poly = region.polygon();
-    let mut k = 0;
     loop {
         let open = uncovered_points(&poly, &discs_of(&found.runs));
-        if open.is_empty() || k >= opts.max_off_axis {
+        if open.is_empty() || found.off_axis >= opts.max_off_axis {
             return Ok(open);
         }
-        let reach = |p: &[f64; 2]| expected_radius(&found.eigenvalues, *p);
-        let farthest = |points: &mut dyn Iterator<Item = &[f64; 2]>| {
-            points.max_by(|a, b| reach(a).total_cmp(&reach(b))).copied()
-        };
-        let Some(first) = farthest(&mut open.iter()) else {
+        let Some(first) = off_axis_target(&open, found, None, |_| true) else {
             return Ok(open);
         };
-        let beside = (lanes > 1 && k + 1 < opts.max_off_axis)
-            .then(|| {
-                let r = reach(&first);
-                farthest(&mut open.iter().filter(|p| dist(**p, first) >= r))
-            })
+        let beside = (lanes > 1 && found.off_axis + 1 < opts.max_off_axis)
+            .then(|| off_axis_target(&open, found, Some(first), |_| true))
             .flatten();
-        let run = |p: [f64; 2], seed: u64| {
-            shift_invert(cl, c64::new(p[0], p[1].max(0.0)), opts, None, None, seed)
-        };
-        let seed = 2000 + k as u64;
+        let run = |p: c64, seed: u64| shift_invert(cl, p, opts, None, None, seed);
+        let seed = 2000 + found.off_axis as u64;
         match beside {
             Some(second) => {
                 let (a, b) = both(|_: ()| run(first, seed), |_: ()| run(second, seed + 1));
-                found.add(a?);
-                found.add(b?);
-                k += 2;
+                found.add_off_axis(a?);
+                found.add_off_axis(b?);
             }
-            None => {
-                found.add(run(first, seed)?);
-                k += 1;
-            }
+            None => found.add_off_axis(run(first, seed)?),
         }
     }
+}
+
+/// The next shift off the axis among the uncovered points `open` of the
+/// search region that `keep` accepts: the one farthest from every
+/// eigenvalue found (the disc a run certifies reaches about that far;
+/// rightmost first when none was found), outside the disc that a run at
+/// `beside`, going at the same time, is expected to certify.
+fn off_axis_target(
+    open: &[[f64; 2]],
+    found: &Found,
+    beside: Option<c64>,
+    keep: impl Fn(&[f64; 2]) -> bool,
+) -> Option<c64> {
+    let reach = |p: &[f64; 2]| expected_radius(&found.eigenvalues, *p);
+    let other = beside.map(|b| ([b.re, b.im], reach(&[b.re, b.im])));
+    open.iter()
+        .filter(|p| keep(p))
+        .filter(|p| other.map_or(true, |(b, r)| dist(**p, b) >= r))
+        .max_by(|a, b| reach(a).total_cmp(&reach(b)))
+        .map(|p| c64::new(p[0], p[1].max(0.0)))
 }
 
 /// The radius a run at `p` is expected to certify: the distance to the
