@@ -1409,3 +1409,23 @@ fn merge(found: &mut Vec<Eigen>, lambda: c64, res: f64, sigma: c64, x: Option<Ma
         vector: x,
     });
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_point_of_the_axis_is_covered_inside_a_disc_only() {
+        let run = ShiftRun {
+            shift: [3.0, 10.0],
+            krylov: 15,
+            accepted: 0,
+            radius: 5.0,
+        };
+        // the chord: 10 ± 4
+        assert!(axis_covered_at(&[run.clone()], 7.0));
+        assert!(axis_covered_at(&[run.clone()], 13.9));
+        assert!(!axis_covered_at(&[run.clone()], 5.9));
+        assert!(!axis_covered_at(&[run], 14.1));
+    }
+}
