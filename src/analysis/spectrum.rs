@@ -487,7 +487,7 @@ fn off_axis_beside(
     let here = [here.re, here.im];
     // the radius the run in the gap needs to fill it
     let near = dist(here, [0.0, gap_start]);
-    off_axis_target(&open, found, None, |p| p[0] > 0.0 && dist(*p, here) >= near)
+    off_axis_target(&open, found, |p| p[0] > 0.0 && dist(*p, here) >= near)
 }
 
 /// How deep into the right half plane the union of the discs reaches along
@@ -1305,11 +1305,14 @@ fn cover_region<O: Operator>(
         if open.is_empty() || found.off_axis >= opts.max_off_axis {
             return Ok(open);
         }
-        let Some(first) = off_axis_target(&open, found, None, |_| true) else {
+        let Some(first) = off_axis_target(&open, found, |_| true) else {
             return Ok(open);
         };
+        // beside it: outside the disc it is expected to certify
+        let at = [first.re, first.im];
+        let r = expected_radius(&found.eigenvalues, at);
         let beside = (lanes > 1 && found.off_axis + 1 < opts.max_off_axis)
-            .then(|| off_axis_target(&open, found, Some(first), |_| true))
+            .then(|| off_axis_target(&open, found, |p| dist(*p, at) >= r))
             .flatten();
         let run = |p: c64, seed: u64| shift_invert(cl, p, opts, None, None, seed);
         let seed = 2000 + found.off_axis as u64;
@@ -1327,19 +1330,15 @@ fn cover_region<O: Operator>(
 /// The next shift off the axis among the uncovered points `open` of the
 /// search region that `keep` accepts: the one farthest from every
 /// eigenvalue found (the disc a run certifies reaches about that far;
-/// rightmost first when none was found), outside the disc that a run at
-/// `beside`, going at the same time, is expected to certify.
+/// rightmost first when none was found).
 fn off_axis_target(
     open: &[[f64; 2]],
     found: &Found,
-    beside: Option<c64>,
     keep: impl Fn(&[f64; 2]) -> bool,
 ) -> Option<c64> {
     let reach = |p: &[f64; 2]| expected_radius(&found.eigenvalues, *p);
-    let other = beside.map(|b| ([b.re, b.im], reach(&[b.re, b.im])));
     open.iter()
         .filter(|p| keep(p))
-        .filter(|p| other.map_or(true, |(b, r)| dist(**p, b) >= r))
         .max_by(|a, b| reach(a).total_cmp(&reach(b)))
         .map(|p| c64::new(p[0], p[1].max(0.0)))
 }
