@@ -1478,7 +1478,8 @@ struct Workspace<T> {
 /// cached factorizations: at most one evicted factorization of each scalar
 /// type ([`Pool::FACTORS`]) and the work spaces of one factorization on two
 /// cores, three ([`Pool::WORKSPACES`]; one on one core), and never more
-/// than [`Pool::BYTES_MAX`] in all.
+/// than [`Pool::BYTES_MAX`] in all, unless the process holds little against
+/// the machine ([`Pool::ROOM_SHARE`]).
 #[derive(Default)]
 struct Pool {
     /// The items kept and their sizes in bytes.
@@ -1495,10 +1496,40 @@ impl Pool {
     /// unknowns; factors of 2.3 GB real and 4.7 GB complex, work spaces of
     /// 2.2 GB) the spares would have taken the solve beyond the machine's
     /// memory; with this bound it peaked at 19.7 GiB (`--memory-budget 3x`,
-    /// 2026-12-24). It costs the 3-D bundle of 38 318 unknowns (complex
-    /// spares of 0.52 GB, not kept now) 0.3 GB less peak and about 8 % more
-    /// time (one pair of runs, see docs/benchmarks.md).
+    /// 2026-12-24). Where the process holds little against the machine,
+    /// larger spares are kept all the same ([`Pool::ROOM_SHARE`]).
     const BYTES_MAX: usize = 256 << 20;
+    /// Beyond [`Pool::BYTES_MAX`] the pool keeps a spare while the whole
+    /// process, the spare counted, holds at most this share of the memory
+    /// ceiling ([`crate::machine::memory_ceiling_bytes`], as the allocator
+    /// counts it: [`crate::allocated::live_bytes`]; unknown without the
+    /// counting allocator, and then never), and the spare itself is at
+    /// most [`Pool::SPARE_SHARE`] of it. On the 38 318-unknown 3-D bundle
+    /// (spares of 0.26 and 0.52 GB, a ceiling of 19 GB) the spares are kept
+    /// again: half the system time, 2.5 instead of 5.9 million page faults,
+    /// 0.3 GB more peak (2026-12-24, docs/benchmarks.md); at the 221
+    /// 945-unknown level (factors of 2.3 and 4.7 GB, a live set of 12-19
+    /// GB once the cache fills) the bound holds as before.
+    const ROOM_SHARE: f64 = 1.0 / 3.0;
+    /// ... and the spare is at most this share of the ceiling.
+    const SPARE_SHARE: f64 = 1.0 / 16.0;
+
+    /// Whether the process holds little enough beside the machine for a
+    /// spare of `bytes` beyond [`Pool::BYTES_MAX`] (see
+    /// [`Pool::ROOM_SHARE`]).
+    fn roomy(bytes: usize) -> bool {
+        match (
+            crate::machine::allocated::live_bytes(),
+            crate::machine::memory_ceiling_bytes(),
+        ) {
+            (Some(live), Some(ceiling)) => {
+                let ceiling = ceiling as f64;
+                live as f64 <= Self::ROOM_SHARE * ceiling
+                    && bytes as f64 <= Self::SPARE_SHARE * ceiling
+            }
+            _ => false,
+        }
+    }
 
     fn lock(&self) -> std::sync::MutexGuard<'_, Vec<(Box<dyn Any + Send>, usize)>> {
         self.spare.lock().unwrap_or_else(|e| e.into_inner())
@@ -1510,13 +1541,15 @@ impl Pool {
         spare.swap_remove(i).0.downcast::<X>().ok().map(|b| *b)
     }
 
-    /// Keep `x` (of `bytes` bytes) unless `keep` of its kind are kept
-    /// already or the pool would hold more than [`Pool::BYTES_MAX`].
+    /// Keep `x` (of `bytes` bytes, still allocated) unless `keep` of its
+    /// kind are kept already or the pool would hold more than
+    /// [`Pool::BYTES_MAX`] while the process holds much
+    /// ([`Pool::roomy`]).
     fn put<X: Any + Send>(&self, x: X, bytes: usize, keep: usize) {
         let mut spare = self.lock();
         let held: usize = spare.iter().map(|(_, b)| b).sum();
         let kind = spare.iter().filter(|(s, _)| s.is::<X>()).count();
-        if kind < keep && held + bytes <= Self::BYTES_MAX {
+        if kind < keep && (held + bytes <= Self::BYTES_MAX || Self::roomy(bytes)) {
             spare.push((Box::new(x), bytes));
         }
     }
