@@ -1479,7 +1479,7 @@ struct Workspace<T> {
 /// type ([`Pool::FACTORS`]) and the work spaces of one factorization on two
 /// cores, three ([`Pool::WORKSPACES`]; one on one core), and never more
 /// than [`Pool::BYTES_MAX`] in all, unless the process holds little against
-/// the machine ([`Pool::ROOM_SHARE`]).
+/// the machine ([`Pool::roomy`]).
 #[derive(Default)]
 struct Pool {
     /// The items kept and their sizes in bytes.
@@ -1497,38 +1497,17 @@ impl Pool {
     /// 2.2 GB) the spares would have taken the solve beyond the machine's
     /// memory; with this bound it peaked at 19.7 GiB (`--memory-budget 3x`,
     /// 2026-12-24). Where the process holds little against the machine,
-    /// larger spares are kept all the same ([`Pool::ROOM_SHARE`]).
+    /// larger spares are kept all the same ([`Pool::roomy`]).
     const BYTES_MAX: usize = 256 << 20;
-    /// Beyond [`Pool::BYTES_MAX`] the pool keeps a spare while the whole
-    /// process, the spare counted, holds at most this share of the memory
-    /// ceiling ([`crate::machine::memory_ceiling_bytes`], as the allocator
-    /// counts it: [`crate::allocated::live_bytes`]; unknown without the
-    /// counting allocator, and then never), and the spare itself is at
-    /// most [`Pool::SPARE_SHARE`] of it. On the 38 318-unknown 3-D bundle
-    /// (spares of 0.26 and 0.52 GB, a ceiling of 19 GB) the spares are kept
-    /// again: half the system time, 2.5 instead of 5.9 million page faults,
-    /// 0.3 GB more peak (2026-12-24, docs/benchmarks.md); at the 221
-    /// 945-unknown level (factors of 2.3 and 4.7 GB, a live set of 12-19
-    /// GB once the cache fills) the bound holds as before.
-    const ROOM_SHARE: f64 = 1.0 / 3.0;
-    /// ... and the spare is at most this share of the ceiling.
-    const SPARE_SHARE: f64 = 1.0 / 16.0;
-
-    /// Whether the process holds little enough beside the machine for a
-    /// spare of `bytes` beyond [`Pool::BYTES_MAX`] (see
-    /// [`Pool::ROOM_SHARE`]).
+    /// Beyond [`Pool::BYTES_MAX`] the pool keeps a spare where
+    /// [`crate::machine::spare_fits`]: while the process holds little
+    /// against the memory ceiling. On the 38 318-unknown 3-D bundle (spares
+    /// of 0.26 and 0.52 GB, a ceiling of 19 GB) the spares are kept again:
+    /// half the system time, 2.5 instead of 5.9 million page faults, 0.3 GB
+    /// more peak (2026-12-24, docs/benchmarks.md); at the 221 945-unknown
+    /// level the bound holds as before.
     fn roomy(bytes: usize) -> bool {
-        match (
-            crate::machine::allocated::live_bytes(),
-            crate::machine::memory_ceiling_bytes(),
-        ) {
-            (Some(live), Some(ceiling)) => {
-                let ceiling = ceiling as f64;
-                live as f64 <= Self::ROOM_SHARE * ceiling
-                    && bytes as f64 <= Self::SPARE_SHARE * ceiling
-            }
-            _ => false,
-        }
+        crate::machine::spare_fits(bytes)
     }
 
     fn lock(&self) -> std::sync::MutexGuard<'_, Vec<(Box<dyn Any + Send>, usize)>> {

@@ -33,6 +33,7 @@ use faer::sparse::linalg::cholesky::{
     SymbolicCholeskyRaw, SymmetricOrdering,
 };
 use faer::{c64, Mat, MatRef, Par, Side};
+use std::sync::Mutex;
 
 /// Penalty `γ` of the constraint, relative to `scale(N) / scale(G~)^2`
 /// (largest entries): the count exceeds the manifold's by eigenvalues
@@ -57,6 +58,10 @@ pub struct EigenCount {
     scale_m: f64,
     scale_g: f64,
     symbolic: SymbolicCholesky<usize>,
+    /// The storage of a dropped proof's factor, for the next proof (where
+    /// `keeps_spare`: [`crate::machine::spare_fits`]).
+    spare: Mutex<Option<Vec<c64>>>,
+    keeps_spare: fn(usize) -> bool,
 }
 
 /// faer's symbolic `LDL^H` of the lower triangle `lower` by AMD and, where
@@ -166,6 +171,8 @@ impl EigenCount {
                 ..ps
             },
             symbolic,
+            spare: Mutex::new(None),
+            keeps_spare: crate::machine::spare_fits,
         })
     }
 
@@ -215,7 +222,18 @@ impl EigenCount {
             .collect();
         let a = self.pattern.faer_view(&vals);
         let sym = &self.symbolic;
-        let mut l = vec![c64::new(0.0, 0.0); sym.len_val()];
+        let zero = c64::new(0.0, 0.0);
+        // a dropped proof's storage where there is one, no page to fault
+        // in (zeroed as a fresh one is: faer's numeric factorization writes
+        // every entry, as the test of spare storage finds also without the
+        // fill, but nothing here depends on that)
+        let mut l = match self.lock_spare().take() {
+            Some(mut l) if l.len() == sym.len_val() => {
+                l.fill(zero);
+                l
+            }
+            _ => vec![zero; sym.len_val()],
+        };
         let mut mem =
             MemBuffer::new(sym.factorize_numeric_ldlt_scratch::<c64>(Par::Seq, Default::default()));
         let stack = MemStack::new(&mut mem);
@@ -255,6 +273,23 @@ pub struct QFactor<'a> {
     l: Vec<c64>,
     /// Its inertia proves `β(μ) < τ`.
     pub proved: bool,
+}
+
+impl EigenCount {
+    fn lock_spare(&self) -> std::sync::MutexGuard<'_, Option<Vec<c64>>> {
+        self.spare.lock().unwrap_or_else(|e| e.into_inner())
+    }
+}
+
+impl Drop for QFactor<'_> {
+    /// The factor's storage stays for the next proof where the process has
+    /// room ([`crate::machine::spare_fits`]).
+    fn drop(&mut self) {
+        let bytes = self.l.len() * std::mem::size_of::<c64>();
+        if (self.count.keeps_spare)(bytes) {
+            *self.count.lock_spare() = Some(std::mem::take(&mut self.l));
+        }
+    }
 }
 
 impl QFactor<'_> {
@@ -358,6 +393,30 @@ mod tests {
             a: Csc::from_dense(a.as_ref()),
             m: Csc::from_dense(m.as_ref()),
             g: (np > 0).then(|| Csc::from_dense(g.as_ref())),
+        }
+    }
+
+    /// A proof on the storage a dropped one left gives what a proof on
+    /// fresh storage gives, to the last bit: the inertia and the solves.
+    #[test]
+    fn a_proof_on_spare_storage_is_a_fresh_one() {
+        for (n, np, seed) in [(14, 4, 1), (16, 0, 3)] {
+            let p = pencil(n, np, seed);
+            let fresh = EigenCount::new(&p).unwrap();
+            let mut reused = EigenCount::new(&p).unwrap();
+            reused.keeps_spare = |_| true;
+            let b = Mat::from_fn(n, 2, |i, j| c64::new(i as f64 - 3.0, j as f64));
+            for (mu, tau) in [(0.3, 50.0), (1.0, -50.0), (6.0, 80.0), (0.0, 0.1)] {
+                let (f, r) = (fresh.factor(mu, tau), reused.factor(mu, tau));
+                assert_eq!(f.is_some(), r.is_some(), "n {n} mu {mu} tau {tau}");
+                let (Some(f), Some(r)) = (f, r) else { continue };
+                assert_eq!(f.proved, r.proved, "n {n} mu {mu} tau {tau}");
+                assert!(f.l == r.l, "n {n} mu {mu} tau {tau}: factors differ");
+                assert!(f.solve(b.as_ref()) == r.solve(b.as_ref()));
+                drop(r);
+                assert!(reused.lock_spare().is_some(), "no spare kept");
+                assert!(fresh.lock_spare().is_none(), "a spare kept without room");
+            }
         }
     }
 

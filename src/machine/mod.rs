@@ -135,6 +135,34 @@ pub fn parse_bytes(s: &str) -> Option<usize> {
         .map(|v| (v * mult as f64) as usize)
 }
 
+/// Whether the process may keep a spare block of `bytes` (storage a
+/// computation dropped, for the next one of the same size) outside every
+/// budget: while the whole process holds at most [`SPARE_ROOM_SHARE`] of
+/// the memory ceiling ([`memory_ceiling_bytes`], as the counting allocator
+/// measures it: [`allocated::live_bytes`]; the block, still allocated when
+/// asked, counted) and the block is at most [`SPARE_SHARE`] of it. `false`
+/// without the counting allocator. On this kind of machine memory touched
+/// afresh costs page faults that a spare saves (docs/benchmarks.md, "Spare
+/// factors kept where the machine has room").
+pub fn spare_fits(bytes: usize) -> bool {
+    match (allocated::live_bytes(), memory_ceiling_bytes()) {
+        (Some(live), Some(ceiling)) => {
+            let ceiling = ceiling as f64;
+            live as f64 <= SPARE_ROOM_SHARE * ceiling && bytes as f64 <= SPARE_SHARE * ceiling
+        }
+        _ => false,
+    }
+}
+
+/// See [`spare_fits`]: on the 38 318-unknown 3-D bundle (spares of 0.26
+/// and 0.52 GB, a ceiling of 19 GB) they are kept; at the 221 945-unknown
+/// level (factors of 2.3 and 4.7 GB, a live set of 12-19 GB once the
+/// cache fills) they are not.
+pub const SPARE_ROOM_SHARE: f64 = 1.0 / 3.0;
+
+/// See [`spare_fits`].
+pub const SPARE_SHARE: f64 = 1.0 / 16.0;
+
 /// The ceiling on the process's live allocations: [`MEMORY_CEILING_VAR`]
 /// where set (a value it cannot read counts as unset here; the binaries
 /// refuse it at start), else [`MEMORY_CEILING`] of [`usable_memory_bytes`],
