@@ -17,6 +17,9 @@ old=$1 new=$2 bundle=$3
 shift 3
 pairs=2
 if [ $# -gt 0 ] && [ "$1" != "--" ]; then pairs=$1; shift; fi
+case $pairs in
+  ''|*[!0-9]*|0) echo "$0: PAIRS must be a positive whole number, not '$pairs'" >&2; exit 2 ;;
+esac
 [ $# -gt 0 ] && [ "$1" = "--" ] && shift
 [ -x /usr/bin/time ] || { echo "$0: needs /usr/bin/time (Debian: apt-get install time)" >&2; exit 2; }
 out=$(mktemp -d)
@@ -24,7 +27,12 @@ trap 'rm -rf "$out"' EXIT
 for i in $(seq "$pairs"); do
   for which in old new; do
     bin=$old; [ "$which" = new ] && bin=$new
-    /usr/bin/time -v "$bin" "$bundle" --out "$out/$which" --quiet "$@" 2> "$out/time"
+    if ! /usr/bin/time -v "$bin" "$bundle" --out "$out/$which" --quiet "$@" 2> "$out/time"; then
+      # the solve's own one-line error, without time's report
+      grep -v -e '^	' -e '^Command exited' "$out/time" >&2
+      echo "$0: $which run ($bin) failed" >&2
+      exit 1
+    fi
     python3 - "$which" "$out/$which/report.json" "$out/time" <<'PY'
 import json, re, sys
 which, report, timing = sys.argv[1:4]

@@ -68,3 +68,26 @@ fn a_tight_budget_bounds_memory_without_refactorizations() {
         r.distinct_shifts
     );
 }
+
+/// The rule for spares kept outside every budget
+/// (`flowlqr::machine::spare_fits`), against the ceiling it reads: with
+/// this small test process (far below a third of the ceiling) a block up to
+/// a sixteenth of the ceiling may stay, a larger one may not.
+#[test]
+fn a_spare_fits_while_the_process_holds_little() {
+    ALLOC.activate();
+    let Some(ceiling) = flowlqr::machine::memory_ceiling_bytes() else {
+        eprintln!("SKIPPED: this machine does not tell its memory");
+        return;
+    };
+    let live = flowlqr::allocated::live_bytes().unwrap();
+    assert!(
+        live * 3 < ceiling,
+        "the test process holds {live} of {ceiling} bytes"
+    );
+    let sixteenth = ceiling / 16;
+    assert!(flowlqr::machine::spare_fits(1 << 20));
+    assert!(flowlqr::machine::spare_fits(sixteenth - 1));
+    assert!(!flowlqr::machine::spare_fits(sixteenth + 16));
+    assert!(!flowlqr::machine::spare_fits(ceiling));
+}

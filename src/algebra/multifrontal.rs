@@ -1479,7 +1479,7 @@ struct Workspace<T> {
 /// type ([`Pool::FACTORS`]) and the work spaces of one factorization on two
 /// cores, three ([`Pool::WORKSPACES`]; one on one core), and never more
 /// than [`Pool::BYTES_MAX`] in all, unless the process holds little against
-/// the machine ([`Pool::roomy`]).
+/// the machine ([`crate::machine::spare_fits`]).
 #[derive(Default)]
 struct Pool {
     /// The items kept and their sizes in bytes.
@@ -1496,20 +1496,12 @@ impl Pool {
     /// unknowns; factors of 2.3 GB real and 4.7 GB complex, work spaces of
     /// 2.2 GB) the spares would have taken the solve beyond the machine's
     /// memory; with this bound it peaked at 19.7 GiB (`--memory-budget 3x`,
-    /// 2026-12-24). Where the process holds little against the machine,
-    /// larger spares are kept all the same ([`Pool::roomy`]).
-    const BYTES_MAX: usize = 256 << 20;
-    /// Beyond [`Pool::BYTES_MAX`] the pool keeps a spare where
-    /// [`crate::machine::spare_fits`]: while the process holds little
-    /// against the memory ceiling. On the 38 318-unknown 3-D bundle (spares
-    /// of 0.26 and 0.52 GB, a ceiling of 19 GB) the spares are kept again:
+    /// 2026-12-24). Where the process holds little against the machine
+    /// ([`crate::machine::spare_fits`]), larger spares are kept all the
+    /// same: on the 38 318-unknown 3-D bundle (spares of 0.26 and 0.52 GB)
     /// half the system time, 2.5 instead of 5.9 million page faults, 0.3 GB
-    /// more peak (2026-12-24, docs/benchmarks.md); at the 221 945-unknown
-    /// level the bound holds as before.
-    fn roomy(bytes: usize) -> bool {
-        crate::machine::spare_fits(bytes)
-    }
-
+    /// more peak (2026-12-24, docs/benchmarks.md).
+    const BYTES_MAX: usize = 256 << 20;
     fn lock(&self) -> std::sync::MutexGuard<'_, Vec<(Box<dyn Any + Send>, usize)>> {
         self.spare.lock().unwrap_or_else(|e| e.into_inner())
     }
@@ -1523,12 +1515,12 @@ impl Pool {
     /// Keep `x` (of `bytes` bytes, still allocated) unless `keep` of its
     /// kind are kept already or the pool would hold more than
     /// [`Pool::BYTES_MAX`] while the process holds much
-    /// ([`Pool::roomy`]).
+    /// ([`crate::machine::spare_fits`]).
     fn put<X: Any + Send>(&self, x: X, bytes: usize, keep: usize) {
         let mut spare = self.lock();
         let held: usize = spare.iter().map(|(_, b)| b).sum();
         let kind = spare.iter().filter(|(s, _)| s.is::<X>()).count();
-        if kind < keep && (held + bytes <= Self::BYTES_MAX || Self::roomy(bytes)) {
+        if kind < keep && (held + bytes <= Self::BYTES_MAX || crate::machine::spare_fits(bytes)) {
             spare.push((Box::new(x), bytes));
         }
     }

@@ -145,13 +145,14 @@ pub fn parse_bytes(s: &str) -> Option<usize> {
 /// afresh costs page faults that a spare saves (docs/benchmarks.md, "Spare
 /// factors kept where the machine has room").
 pub fn spare_fits(bytes: usize) -> bool {
-    match (allocated::live_bytes(), memory_ceiling_bytes()) {
-        (Some(live), Some(ceiling)) => {
-            let ceiling = ceiling as f64;
-            live as f64 <= SPARE_ROOM_SHARE * ceiling && bytes as f64 <= SPARE_SHARE * ceiling
-        }
-        _ => false,
-    }
+    // without the counting allocator, no reading of the machine's memory
+    let Some(live) = allocated::live_bytes() else {
+        return false;
+    };
+    memory_ceiling_bytes().is_some_and(|ceiling| {
+        let ceiling = ceiling as f64;
+        live as f64 <= SPARE_ROOM_SHARE * ceiling && bytes as f64 <= SPARE_SHARE * ceiling
+    })
 }
 
 /// See [`spare_fits`]: on the 38 318-unknown 3-D bundle (spares of 0.26
