@@ -27,7 +27,8 @@
 //! its residual norm (an eigenvalue lies within it). Each line is then
 //! proved by the inertia of one factorization ([`crate::analysis::inertia`]);
 //! where the proved bound is loose, that factorization estimates the top
-//! and a second proof moves the line there (`top_from_factor`). What this
+//! and further proofs move the line towards it, each proof that holds
+//! estimating the next (`top_from_factor`, `certify`). What this
 //! guarantees and what it does not: docs/solve.md, "The search region".
 //!
 //! The closed loop of a Riccati solution has a much smaller region than its
@@ -207,7 +208,7 @@ pub fn search_region<O: Operator>(
 /// [`search_region`], given up (an error) at the next Lanczos step or proof
 /// after `stop` is set: a region computed beside other work that ended
 /// without needing it. Once `hurry` is set (the work beside it is done and
-/// waits for the region) the bisections that tighten the proved lines stop
+/// waits for the region) the refinements that tighten the proved lines stop
 /// and the region is what they proved so far.
 pub fn search_region_until<O: Operator>(
     cl: &ClosedLoop<'_, O>,
@@ -219,8 +220,14 @@ pub fn search_region_until<O: Operator>(
     let mut steps = 0;
     let mut supports: Vec<Support> = Vec::new();
     let mut warm: Option<Mat<c64>> = None;
+    // where proofs will bound the lines, Lanczos only places them
+    let count = certifier(cl);
+    let lz = match &count {
+        Some(_) => opts.lanczos.min(PLACING_LANCZOS),
+        None => opts.lanczos,
+    };
     let mut eval = |mu: f64, supports: &mut Vec<Support>| -> Result<Support> {
-        let (s, x, k) = top_of(cl, mu, opts.lanczos, warm.as_ref(), stop)?;
+        let (s, x, k) = top_of(cl, mu, lz, warm.as_ref(), stop)?;
         steps += k;
         warm = Some(x);
         supports.push(s);
@@ -262,11 +269,13 @@ pub fn search_region_until<O: Operator>(
             break;
         }
     }
-    let (supports, certified, factorizations) = match certifier(cl) {
+    let (supports, certified, factorizations) = match count {
         Some(count) => {
             let mul_m = |x: MatRef<'_, c64>| mul_m_c(cl, x);
             let set_aside = |bytes: usize| cl.op.set_aside(bytes);
-            let (proved, spent) = certify(&count, &supports, stop, hurry, &mul_m, &set_aside)?;
+            let budget = proof_budget(&count);
+            let (proved, spent) =
+                certify(&count, &supports, budget, stop, hurry, &mul_m, &set_aside)?;
             let ok = !proved.is_empty();
             (if ok { proved } else { supports }, ok, spent)
         }
@@ -293,23 +302,24 @@ fn certifier<O: Operator>(cl: &ClosedLoop<'_, O>) -> Option<EigenCount> {
     EigenCount::new(&cl.op.sparse_pencil()?).ok()
 }
 
+/// Lanczos steps per line where proofs bound the lines ([`certifier`]):
+/// the estimate then only says where the first proof goes, and the proofs'
+/// own factorizations find the top ([`certify`]). On the paper reactor
+/// (2026-12-25) the default 40 steps took 1.2 s per line beside the Riccati
+/// iteration and ended 10 times above the proved top (`β(1)`: Ritz value
+/// -47, estimate 158, proved 17.4).
+const PLACING_LANCZOS: usize = 12;
+
 /// At most this many factorizations prove the supports of one region
 /// ([`proof_budget`]).
 const PROOFS: usize = 24;
-/// Bisection steps between the top Ritz value and a proved bound, while
-/// the work beside the region does not wait for it (`hurry`). On 2026-12-24
-/// four tightened the 3-D bundle of 11 427 unknowns' closed-loop region
-/// from (512, 414) to (142, 28) and its final check from 17 runs to 11
-/// (spectra 8.3 -> 5.8 s); done to the end, they made the paper reactor's
-/// and the Re 300 data's whole runs slower (8.3-10.8 -> 11.4-12.5 s;
-/// 1.07 -> 1.47 s), the final check waiting for them.
-const BISECTIONS: usize = 4;
-/// Lines whose proved bound lies within this fraction of itself above the
-/// top Ritz value are not bisected: the Re 300 data's (217 Lanczos steps)
-/// moved by 5 % and cost the final check a run more, where the loose ones
-/// of the reactor (`β(1)`: Ritz value 2.1, estimate 158) and of 3-D bundles
-/// (19 steps) shrink several times.
-const LOOSE: f64 = 0.5;
+/// Lines whose proved bound lies within this fraction of itself above
+/// the lower end are not refined. 0.5 until 2026-12-25, when the lower end
+/// was the Lanczos Ritz value of 40 steps; with 12 steps and the lower end
+/// from the proofs' factorizations, 0.5 left the shared Re 300 data's
+/// region at `omega_max` 39.4 (8 runs in its final check), 0.1 takes it to
+/// 29.8 (7 runs, as with 40 steps).
+const LOOSE: f64 = 0.1;
 /// Factor entries up to which a region gets all [`PROOFS`]; above, the
 /// budget falls with the cost of one proof (about `entries^1.5`), to
 /// [`MIN_PROOFS`].
@@ -335,28 +345,26 @@ fn proof_budget(count: &EigenCount) -> usize {
 /// Proved supports: for each Lanczos estimate (the least `β` first), a
 /// bound `τ` with no eigenvalue of `(μ H - i S, M)` above it on the
 /// manifold, from the estimate (or farther up, when the estimate is below
-/// the top). Where that bound is loose and the budget leaves a proof for
-/// it, the proof's own factorization estimates the top
-/// ([`top_from_factor`]) and, while nobody waits (`hurry`), a proof there
-/// moves the line to it (or, failing, raises the bisection's lower end);
-/// then down towards the top by bisection ([`BISECTIONS`], until `hurry`),
-/// all within [`proof_budget`]. On 2026-12-24 the estimate took the open
-/// loop's region of the paper reactor from (10.0, 1.00) to (3.86, 0.39)
-/// and of the 11 427-unknown 3-D bundle from (137.9, 25.3) to (117.4,
-/// 15.1), with 12 proofs instead of 10 (`examples/region_check`, no
-/// `hurry`); the Re 300 data's lines are tight already. Returns them and the factorizations
-/// spent; an estimate that no bound up to 16 times its distance from the
-/// Ritz value beyond it proves is left out.
+/// the top). Then, the least line first and while nobody waits (`hurry`),
+/// each loose line is refined ([`REFINEMENTS`] proofs at most, all within
+/// [`proof_budget`]): a proof just above the top that the latest proved
+/// factorization estimates ([`top_from_factor`]), or, where there is no
+/// estimate inside the bracket, halfway between what failed and what held;
+/// a proof that holds estimates the next top from its own factorization,
+/// which is the better the nearer its bound lies to the top. Returns them
+/// and the factorizations spent; an estimate that no bound up to 16 times
+/// its distance from the Ritz value beyond it proves is left out.
 fn certify<'a>(
     count: &EigenCount,
     supports: &[Support],
+    budget: usize,
     stop: &AtomicBool,
     hurry: &AtomicBool,
     mul_m: &dyn Fn(MatRef<'_, c64>) -> Mat<c64>,
     set_aside: &dyn Fn(usize) -> Aside<'a>,
 ) -> Result<(Vec<Support>, usize)> {
-    let budget = proof_budget(count);
     let proof_bytes = count.proof_bytes();
+    let steps = top_steps(count);
     let mut order: Vec<&Support> = supports.iter().collect();
     order.sort_by(|a, b| a.beta.total_cmp(&b.beta));
     let spent = std::cell::Cell::new(0);
@@ -369,79 +377,143 @@ fn certify<'a>(
         let aside = set_aside(proof_bytes);
         Ok(count.factor_then(mu, tau, || drop(aside)))
     };
-    let none_above =
-        |mu: f64, tau: f64| -> Result<bool> { Ok(factor(mu, tau)?.is_some_and(|f| f.proved)) };
-    let loose = |hi: f64, lo: f64| hi - lo > LOOSE * hi.abs();
+    let waited = || hurry.load(Ordering::Relaxed);
     // first every estimate proved (or raised until it is), each loose one
     // with an estimate of its top from the proof's own factorization
-    let mut proved = Vec::new();
+    let mut proved: Vec<Line> = Vec::new();
     let lines = order.len();
     for (i, s) in order.into_iter().enumerate() {
         let step = (s.beta - s.theta).max(1e-3 * (1.0 + s.beta.abs()));
-        let mut bound = None;
         for k in 0..3 {
             if spent.get() >= budget {
                 break;
             }
             let tau = s.beta + step * (4f64.powi(k) - 1.0);
             if let Some(f) = factor(s.mu, tau)?.filter(|f| f.proved) {
-                let lo = s.theta.min(tau);
-                // only where a proof is left for it after every line's first
-                let room = spent.get() + (lines - i - 1) < budget;
-                let top = if room && loose(tau, lo) && !hurry.load(Ordering::Relaxed) {
-                    top_from_factor(&f, tau, mul_m, s.mu, hurry)
-                } else {
-                    None
+                let mut line = Line {
+                    s: Support { beta: tau, ..*s },
+                    lo: s.theta.min(tau),
+                    top: None,
                 };
-                bound = Some((tau, lo, top));
-                break;
-            }
-        }
-        if let Some((hi, lo, top)) = bound {
-            proved.push((Support { beta: hi, ..*s }, lo, top));
-        }
-    }
-    proved.sort_by(|a, b| a.0.beta.total_cmp(&b.0.beta));
-    // then, the least line first while nobody waits: the estimated tops,
-    // then bisections between what failed and what held
-    for (s, lo, top) in proved.iter_mut() {
-        if let Some(t) = top.filter(|&t| t < s.beta && t > *lo) {
-            if spent.get() < budget && !hurry.load(Ordering::Relaxed) {
-                if none_above(s.mu, t)? {
-                    s.beta = t;
-                } else {
-                    *lo = t;
+                // only where a proof is left for it after every line's first
+                if spent.get() + (lines - i - 1) < budget && line.loose() && !waited() {
+                    line.estimate(&f, mul_m, steps, hurry);
                 }
-            }
-        }
-    }
-    for (s, lo, _) in proved.iter_mut() {
-        if !loose(s.beta, *lo) {
-            continue;
-        }
-        for _ in 0..BISECTIONS {
-            if spent.get() >= budget || hurry.load(Ordering::Relaxed) {
+                proved.push(line);
                 break;
             }
-            let mid = 0.5 * (*lo + s.beta);
-            if none_above(s.mu, mid)? {
-                s.beta = mid;
-            } else {
-                *lo = mid;
+        }
+    }
+    proved.sort_by(|a, b| a.s.beta.total_cmp(&b.s.beta));
+    // then the refinements while nobody waits, one per loose line in each
+    // round, the least line first (so that a small budget tightens every
+    // line once before any twice)
+    for _ in 0..REFINEMENTS {
+        for line in proved.iter_mut() {
+            if spent.get() >= budget || waited() || !line.loose() {
+                continue;
+            }
+            let (mu, tau) = (line.s.mu, line.next());
+            match factor(mu, tau)?.filter(|f| f.proved) {
+                Some(f) => {
+                    line.s.beta = tau;
+                    if spent.get() < budget && line.loose() && !waited() {
+                        line.estimate(&f, mul_m, steps, hurry);
+                    }
+                }
+                None => line.lo = tau,
             }
         }
     }
-    let proved: Vec<Support> = proved.into_iter().map(|(s, _, _)| s).collect();
+    let proved: Vec<Support> = proved.into_iter().map(|l| l.s).collect();
     Ok((proved, spent.get()))
 }
 
-/// Lanczos steps of [`top_from_factor`].
-const TOP_STEPS: usize = 12;
+/// Proofs that refine one line after its first ([`certify`]), while the
+/// work beside the region does not wait for it (`hurry`). Until 2026-12-25
+/// these were one proof at the top estimated from the first proof's
+/// factorization and four bisections towards the Lanczos Ritz value; on
+/// the paper reactor with 12 Lanczos steps per line the estimate from a
+/// bound 45 times the top fell below it, and the bisections from the Ritz
+/// value (-1523 for `β(10)`, whose top is below 3.9) failed four times.
+const REFINEMENTS: usize = 5;
+
+/// A line under refinement: its proved support, a lower end below which
+/// its top is not expected (a failed proof, the Lanczos Ritz value, or
+/// what a proof's factorization saw), and the top that factorization
+/// estimated.
+struct Line {
+    s: Support,
+    lo: f64,
+    top: Option<f64>,
+}
+
+impl Line {
+    /// More than [`LOOSE`] of the bound lies above the lower end.
+    fn loose(&self) -> bool {
+        self.s.beta - self.lo > LOOSE * self.s.beta.abs()
+    }
+
+    /// The estimated top from the factorization `f` that proved the
+    /// current bound ([`top_from_factor`]); what it saw below the top
+    /// raises the lower end (a guide, never a bound: only proofs bound).
+    fn estimate(
+        &mut self,
+        f: &QFactor<'_>,
+        mul_m: &dyn Fn(MatRef<'_, c64>) -> Mat<c64>,
+        steps: usize,
+        hurry: &AtomicBool,
+    ) {
+        self.top = None;
+        if let Some(t) = top_from_factor(f, self.s.beta, mul_m, self.s.mu, steps, hurry) {
+            self.lo = self.lo.max(t.below.min(self.s.beta));
+            self.top = Some(t.top);
+        }
+    }
+
+    /// Where the next proof goes: a little above the estimated top where it
+    /// lies inside the bracket (5 % of the way to the bound), else halfway
+    /// (in proportion where both ends are positive).
+    fn next(&mut self) -> f64 {
+        let (lo, hi) = (self.lo, self.s.beta);
+        match self.top.take() {
+            Some(t) if t >= lo && t < hi => t + 0.05 * (hi - t),
+            _ if lo > 0.0 => (lo * hi).sqrt(),
+            _ => 0.5 * (lo + hi),
+        }
+    }
+}
+
+/// Lanczos steps of [`top_from_factor`] where a proof is cheap.
+pub(crate) const TOP_STEPS: usize = 12;
+
+/// Lanczos steps of [`top_from_factor`] where a proof is costly (its
+/// factor has more than [`PROOF_ENTRIES`] entries), so that the few proofs
+/// the budget leaves go where the estimate has settled. At the
+/// `cylinder3d 1/3/4/9` level (221 945 unknowns, 2026-12-25; a proof 18-29
+/// s) 12 steps from the first bound `9948` of `β(1)` estimated `1412`,
+/// which held; with 40 the closed loop's line, the margin included, ended
+/// at `1347`.
+const TOP_STEPS_COSTLY: usize = 40;
+
+/// The Lanczos steps of [`top_from_factor`] for the proofs of `count`.
+fn top_steps(count: &EigenCount) -> usize {
+    if count.factor_entries() as f64 > PROOF_ENTRIES {
+        TOP_STEPS_COSTLY
+    } else {
+        TOP_STEPS
+    }
+}
+
+/// An estimate stops early once its two ends ([`TopEstimate`]) lie within
+/// this fraction of the estimate.
+const TOP_SETTLED: f64 = 0.01;
 
 /// An estimate of `β(μ)` from the factorization `f` that proved `β(μ) <
 /// τ`: the largest eigenvalue `ν` of `(N + γ G~ G~^T)^-1 M` (`N = τ M -
 /// (μ H - i S)`, positive definite, so `ν = 1 / (τ - β)` on the manifold up
-/// to `1 / γ`) by Lanczos in the `M` inner product, which converges fast
+/// to `1 / γ`) by Lanczos in the `M` inner product (at most `steps`, fewer
+/// once the estimate has settled: [`TOP_SETTLED`]), which converges fast
 /// where Lanczos on `μ H - i S` itself does not (the diffusion's spread
 /// `1 / h^2` below the top); returns `τ - 1 / (ν + r)` with `r` the top
 /// Ritz value's residual, above the top when that Ritz value belongs to it.
@@ -451,19 +523,21 @@ pub(crate) fn top_from_factor(
     tau: f64,
     mul_m: &dyn Fn(MatRef<'_, c64>) -> Mat<c64>,
     mu: f64,
+    steps: usize,
     hurry: &AtomicBool,
-) -> Option<f64> {
+) -> Option<TopEstimate> {
     let n = f.dim();
     let r = crate::algebra::krylov::start_vector(n, 0x5EED ^ (mu.to_bits() >> 20));
     let x0 = Mat::from_fn(n, 1, |i, _| c64::new(r[(i, 0)], 0.0));
     let mut x = f.solve(mul_m(x0.as_ref()).as_ref());
+    let mut mx = mul_m(x.as_ref());
     let (mut v, mut mv): (Vec<Mat<c64>>, Vec<Mat<c64>>) = (Vec::new(), Vec::new());
     let (mut alpha, mut beta) = (Vec::new(), Vec::new());
-    for j in 0..TOP_STEPS {
+    let mut estimate = None;
+    for j in 0..steps {
         if hurry.load(Ordering::Relaxed) {
             return None;
         }
-        let mx = mul_m(x.as_ref());
         let nn = (x.adjoint() * &mx)[(0, 0)].re;
         if !(nn > 0.0) || !nn.is_finite() {
             break;
@@ -488,17 +562,34 @@ pub(crate) fn top_from_factor(
             }
         }
         alpha.push(a);
+        mx = mul_m(w.as_ref());
         x = w;
+        let Ok((nu, y, _)) = tridiagonal_top(&alpha, &beta) else {
+            break;
+        };
+        let last = (x.adjoint() * &mx)[(0, 0)].re.max(0.0).sqrt();
+        let res = last * y[(j, 0)].abs();
+        if nu > 0.0 && nu.is_finite() {
+            let t = TopEstimate {
+                top: tau - 1.0 / (nu + res),
+                below: tau - 1.0 / nu,
+            };
+            let settled = t.top - t.below <= TOP_SETTLED * t.top.abs();
+            estimate = Some(t);
+            if settled {
+                break;
+            }
+        }
     }
-    if alpha.is_empty() {
-        return None;
-    }
-    beta.truncate(alpha.len() - 1);
-    let (nu, y, _) = tridiagonal_top(&alpha, &beta).ok()?;
-    let mx = mul_m(x.as_ref());
-    let last = (x.adjoint() * &mx)[(0, 0)].re.max(0.0).sqrt();
-    let res = last * y[(alpha.len() - 1, 0)].abs();
-    (nu > 0.0 && nu.is_finite()).then(|| tau - 1.0 / (nu + res))
+    estimate
+}
+
+/// What [`top_from_factor`] finds: the estimated top `τ - 1 / (ν + r)`
+/// and `τ - 1 / ν`, where the top Ritz value `ν` itself puts it (below the
+/// top while `ν` has not converged).
+pub(crate) struct TopEstimate {
+    pub top: f64,
+    pub below: f64,
 }
 
 /// The region bounded by the lines of `supports`.
@@ -815,4 +906,64 @@ fn small_top(g: &Mat<f64>) -> Result<f64> {
         .self_adjoint_eigenvalues(Side::Lower)
         .map_err(|e| Error::Numerical(format!("Riccati margin: eigenvalues failed: {e:?}")))?;
     Ok(e.into_iter().fold(f64::NEG_INFINITY, f64::max))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::analysis::inertia::tests::{dense_beta, pencil};
+
+    /// Two loose lines (first bounds 30 scales above the dense top, Ritz
+    /// values 30 below) and a budget of four proofs: after each line's
+    /// first proof, each gets one refinement, which lands near its top. A
+    /// budget spent on the least line alone leaves the other at its first
+    /// bound; every bound stays above the dense top.
+    #[test]
+    fn a_small_budget_tightens_every_line() {
+        let (n, np) = (20, 6);
+        let p = pencil(n, np, 7);
+        let count = EigenCount::new(&p).unwrap();
+        let md = p.m.to_dense();
+        let mul_m = |x: MatRef<'_, c64>| -> Mat<c64> {
+            Mat::from_fn(n, x.ncols(), |i, j| {
+                (0..n).map(|k| x[(k, j)] * md[(i, k)]).sum::<c64>()
+            })
+        };
+        let never = AtomicBool::new(false);
+        let supports: Vec<Support> = [1.0, 10.0]
+            .iter()
+            .map(|&mu| {
+                let top = dense_beta(&p, mu);
+                let scale = 1.0 + top.abs();
+                Support {
+                    mu,
+                    beta: top + 30.0 * scale,
+                    slope: 0.0,
+                    theta: top - 30.0 * scale,
+                }
+            })
+            .collect();
+        let set_aside = |_: usize| Aside::nothing();
+        let (proved, spent) =
+            certify(&count, &supports, 4, &never, &never, &mul_m, &set_aside).unwrap();
+        assert_eq!(spent, 4);
+        assert_eq!(proved.len(), 2, "{proved:?}");
+        for s in &proved {
+            let top = dense_beta(&p, s.mu);
+            let scale = 1.0 + top.abs();
+            assert!(
+                s.beta >= top - 1e-8 * scale,
+                "mu {}: {} below the top {top}",
+                s.mu,
+                s.beta
+            );
+            assert!(
+                s.beta <= top + 2.0 * scale,
+                "mu {}: {} not refined towards the top {top} (first bound {})",
+                s.mu,
+                s.beta,
+                top + 30.0 * scale
+            );
+        }
+    }
 }

@@ -383,6 +383,17 @@ pub struct Aside<'a> {
     bytes: usize,
 }
 
+impl Aside<'_> {
+    /// A guard that sets nothing aside (no cache beside the work).
+    #[cfg(test)]
+    pub(crate) fn nothing() -> Aside<'static> {
+        Aside {
+            cache: None,
+            bytes: 0,
+        }
+    }
+}
+
 impl Drop for Aside<'_> {
     fn drop(&mut self) {
         if let Some(c) = self.cache {
