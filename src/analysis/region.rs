@@ -364,7 +364,7 @@ fn certify<'a>(
     set_aside: &dyn Fn(usize) -> Aside<'a>,
 ) -> Result<(Vec<Support>, usize)> {
     let proof_bytes = count.proof_bytes();
-    let steps = top_steps(count);
+    let steps = TOP_STEPS;
     let mut order: Vec<&Support> = supports.iter().collect();
     order.sort_by(|a, b| a.beta.total_cmp(&b.beta));
     let spent = std::cell::Cell::new(0);
@@ -484,26 +484,14 @@ impl Line {
     }
 }
 
-/// Lanczos steps of [`top_from_factor`] where a proof is cheap.
+/// Lanczos steps of [`top_from_factor`]. 40 where a proof's factor has
+/// more than [`PROOF_ENTRIES`] entries (commit ed2269d) changed little
+/// and cost the region's thread more (2026-12-25): at the `cylinder3d
+/// 1/3/4/9` level (221 945 unknowns) the closed loop's line of `β(1)` ended
+/// at 1347 instead of 1412 for the open loop's with 12 (four proofs from
+/// the first bound 9948), and on the 38 318-unknown 3-D bundle the thread
+/// took 10.2 instead of 7.4 s.
 pub(crate) const TOP_STEPS: usize = 12;
-
-/// Lanczos steps of [`top_from_factor`] where a proof is costly (its
-/// factor has more than [`PROOF_ENTRIES`] entries), so that the few proofs
-/// the budget leaves go where the estimate has settled. At the
-/// `cylinder3d 1/3/4/9` level (221 945 unknowns, 2026-12-25; a proof 18-29
-/// s) 12 steps from the first bound `9948` of `β(1)` estimated `1412`,
-/// which held; with 40 the closed loop's line, the margin included, ended
-/// at `1347`.
-const TOP_STEPS_COSTLY: usize = 40;
-
-/// The Lanczos steps of [`top_from_factor`] for the proofs of `count`.
-fn top_steps(count: &EigenCount) -> usize {
-    if count.factor_entries() as f64 > PROOF_ENTRIES {
-        TOP_STEPS_COSTLY
-    } else {
-        TOP_STEPS
-    }
-}
 
 /// An estimate stops early once its two ends ([`TopEstimate`]) lie within
 /// this fraction of the estimate.
