@@ -77,7 +77,9 @@ fn a_tight_budget_bounds_memory_without_refactorizations() {
 fn a_spare_fits_while_the_process_holds_little() {
     ALLOC.activate();
     let Some(ceiling) = flowlqr::machine::memory_ceiling_bytes() else {
-        eprintln!("SKIPPED: this machine does not tell its memory");
+        flowlqr::reference::skip_notice(
+            "a_spare_fits_while_the_process_holds_little: this machine does not tell its memory",
+        );
         return;
     };
     let live = flowlqr::allocated::live_bytes().unwrap();

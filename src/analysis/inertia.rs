@@ -64,17 +64,20 @@ pub struct EigenCount {
     keeps_spare: fn(usize) -> bool,
 }
 
-/// AMD factors with at most this many entries are kept without trying
-/// METIS: a proof of that size costs less than the ordering. On the paper
-/// reactor (2026-12-25) METIS's ordering and analysis took 0.65 s beside
-/// the Riccati iteration, AMD's 0.12 s, for 3.33 against 3.20 million
-/// entries; a proof there takes 0.1 s.
-#[cfg(feature = "metis")]
-const ND_TRIED_ABOVE: f64 = 4e6;
+/// Factor entries above which a proof is costly: below, a proof costs
+/// less than METIS's ordering (so AMD's is kept without trying METIS) and
+/// a region gets its whole budget of proofs
+/// ([`crate::analysis::region`]). On the paper reactor (2026-12-25)
+/// METIS's ordering and analysis took 0.65 s beside the Riccati iteration,
+/// AMD's 0.12 s, for 3.33 against 3.20 million entries; a proof there
+/// takes 0.1 s.
+pub(crate) const COSTLY_PROOF_ENTRIES: f64 = 4e6;
 
 /// faer's symbolic `LDL^H` of the lower triangle `lower` by AMD and, where
-/// METIS is built in and AMD's factor has more than [`ND_TRIED_ABOVE`]
-/// entries, by its nested dissection: the one with fewer factor entries. On 3-D saddle points AMD's fill grows the faster: at the
+/// METIS is built in and AMD's factor has more than
+/// [`COSTLY_PROOF_ENTRIES`] entries, by its nested dissection: the one
+/// with fewer factor entries. On 3-D saddle points AMD's fill grows the
+/// faster: at the
 /// `cylinder3d 1/3/4/9` level (221 945 unknowns) its proof held 5.4 GB,
 /// more than the complex multifrontal LU by METIS (4.7 GB), and was the
 /// largest single item of the solve's peak (heaptrack, 2026-12-24); on the
@@ -92,7 +95,7 @@ fn smaller_symbolic(lower: &Csc) -> Result<SymbolicCholesky<usize>> {
     };
     let amd = analyse(SymmetricOrdering::Amd)?;
     #[cfg(feature = "metis")]
-    if amd.len_val() as f64 > ND_TRIED_ABOVE {
+    if amd.len_val() as f64 > COSTLY_PROOF_ENTRIES {
         if let Some((fwd, inv)) = crate::algebra::ordering::nd_sym(lower) {
             let perm = faer::perm::PermRef::new_checked(&fwd, &inv, lower.nrows);
             if let Ok(nd) = analyse(SymmetricOrdering::Custom(perm)) {
@@ -475,16 +478,9 @@ pub(crate) mod tests {
                 let tau = beta + 2.0 * (1.0 + beta.abs());
                 let f = count.factor(mu, tau).unwrap();
                 assert!(f.proved, "n {n} mu {mu}");
-                let est = crate::analysis::region::top_from_factor(
-                    &f,
-                    tau,
-                    &mul_m,
-                    mu,
-                    crate::analysis::region::TOP_STEPS,
-                    &never,
-                )
-                .unwrap()
-                .top;
+                let est = crate::analysis::region::top_from_factor(&f, tau, &mul_m, mu, &never)
+                    .unwrap()
+                    .top;
                 let d = 1e-6 * (1.0 + beta.abs());
                 assert!(
                     est >= beta - d && est <= beta + 0.01 * (tau - beta),

@@ -37,7 +37,7 @@
 //! open loop's numerical range ([`SearchRegion::widened`]).
 
 use crate::algebra::lowrank::SymLowRank;
-use crate::analysis::inertia::{EigenCount, QFactor};
+use crate::analysis::inertia::{EigenCount, QFactor, COSTLY_PROOF_ENTRIES};
 use crate::error::{Error, Result};
 use crate::operator::closed_loop::ClosedLoop;
 use crate::operator::{join, split, Aside, Operator};
@@ -320,14 +320,6 @@ const PROOFS: usize = 24;
 /// region at `omega_max` 39.4 (8 runs in its final check), 0.1 takes it to
 /// 29.8 (7 runs, as with 40 steps).
 const LOOSE: f64 = 0.1;
-/// Factor entries up to which a region gets all [`PROOFS`]; above, the
-/// budget falls with the cost of one proof (about `entries^1.5`), to
-/// [`MIN_PROOFS`].
-/// On the 3-D bundle of 38 318 unknowns (19.2 million entries, 3.5 s per
-/// proof) 10 proofs beside RADI slowed its factorizations from about 50 to
-/// 87 s (2026-12-24); the paper reactor and the 3-D bundle of 11 427
-/// unknowns have 3.2 million.
-const PROOF_ENTRIES: f64 = 4e6;
 
 /// The least budget: a first proof and a proof at the top estimated from
 /// its factorization for each of two lines ([`top_from_factor`]). With 2,
@@ -336,18 +328,24 @@ const PROOF_ENTRIES: f64 = 4e6;
 /// runs and 421 of its 1005 s.
 const MIN_PROOFS: usize = 4;
 
-/// How many factorizations the proofs of one region may take.
+/// How many factorizations the proofs of one region may take: all
+/// [`PROOFS`] up to [`COSTLY_PROOF_ENTRIES`] factor entries; above, the
+/// budget falls with the cost of one proof (about `entries^1.5`), to
+/// [`MIN_PROOFS`]. On the 3-D bundle of 38 318 unknowns (19.2 million
+/// entries, 3.5 s per proof) 10 proofs beside RADI slowed its
+/// factorizations from about 50 to 87 s (2026-12-24); the paper reactor
+/// and the 3-D bundle of 11 427 unknowns have 3.2 million.
 fn proof_budget(count: &EigenCount) -> usize {
-    let ratio = PROOF_ENTRIES / count.factor_entries().max(1) as f64;
+    let ratio = COSTLY_PROOF_ENTRIES / count.factor_entries().max(1) as f64;
     ((PROOFS as f64 * ratio.powf(1.5)) as usize).clamp(MIN_PROOFS, PROOFS)
 }
 
 /// Proved supports: for each Lanczos estimate (the least `β` first), a
 /// bound `τ` with no eigenvalue of `(μ H - i S, M)` above it on the
 /// manifold, from the estimate (or farther up, when the estimate is below
-/// the top). Then, the least line first and while nobody waits (`hurry`),
-/// each loose line is refined ([`REFINEMENTS`] proofs at most, all within
-/// [`proof_budget`]): a proof just above the top that the latest proved
+/// the top). Then, while nobody waits (`hurry`), each loose line is
+/// refined, one proof per line and round, the least line first
+/// ([`REFINEMENTS`] proofs per line at most, all within the budget): a proof just above the top that the latest proved
 /// factorization estimates ([`top_from_factor`]), or, where there is no
 /// estimate inside the bracket, halfway between what failed and what held;
 /// a proof that holds estimates the next top from its own factorization,
@@ -364,7 +362,6 @@ fn certify<'a>(
     set_aside: &dyn Fn(usize) -> Aside<'a>,
 ) -> Result<(Vec<Support>, usize)> {
     let proof_bytes = count.proof_bytes();
-    let steps = TOP_STEPS;
     let mut order: Vec<&Support> = supports.iter().collect();
     order.sort_by(|a, b| a.beta.total_cmp(&b.beta));
     let spent = std::cell::Cell::new(0);
@@ -397,7 +394,7 @@ fn certify<'a>(
                 };
                 // only where a proof is left for it after every line's first
                 if spent.get() + (lines - i - 1) < budget && line.loose() && !waited() {
-                    line.estimate(&f, mul_m, steps, hurry);
+                    line.estimate(&f, mul_m, hurry);
                 }
                 proved.push(line);
                 break;
@@ -418,7 +415,7 @@ fn certify<'a>(
                 Some(f) => {
                     line.s.beta = tau;
                     if spent.get() < budget && line.loose() && !waited() {
-                        line.estimate(&f, mul_m, steps, hurry);
+                        line.estimate(&f, mul_m, hurry);
                     }
                 }
                 None => line.lo = tau,
@@ -461,11 +458,10 @@ impl Line {
         &mut self,
         f: &QFactor<'_>,
         mul_m: &dyn Fn(MatRef<'_, c64>) -> Mat<c64>,
-        steps: usize,
         hurry: &AtomicBool,
     ) {
         self.top = None;
-        if let Some(t) = top_from_factor(f, self.s.beta, mul_m, self.s.mu, steps, hurry) {
+        if let Some(t) = top_from_factor(f, self.s.beta, mul_m, self.s.mu, hurry) {
             self.lo = self.lo.max(t.below.min(self.s.beta));
             self.top = Some(t.top);
         }
@@ -485,13 +481,13 @@ impl Line {
 }
 
 /// Lanczos steps of [`top_from_factor`]. 40 where a proof's factor has
-/// more than [`PROOF_ENTRIES`] entries (commit ed2269d) changed little
+/// more than [`COSTLY_PROOF_ENTRIES`] entries (commit ed2269d) changed little
 /// and cost the region's thread more (2026-12-25): at the `cylinder3d
 /// 1/3/4/9` level (221 945 unknowns) the closed loop's line of `β(1)` ended
 /// at 1347 instead of 1412 for the open loop's with 12 (four proofs from
 /// the first bound 9948), and on the 38 318-unknown 3-D bundle the thread
 /// took 10.2 instead of 7.4 s.
-pub(crate) const TOP_STEPS: usize = 12;
+const TOP_STEPS: usize = 12;
 
 /// An estimate stops early once its two ends ([`TopEstimate`]) lie within
 /// this fraction of the estimate.
@@ -500,7 +496,7 @@ const TOP_SETTLED: f64 = 0.01;
 /// An estimate of `β(μ)` from the factorization `f` that proved `β(μ) <
 /// τ`: the largest eigenvalue `ν` of `(N + γ G~ G~^T)^-1 M` (`N = τ M -
 /// (μ H - i S)`, positive definite, so `ν = 1 / (τ - β)` on the manifold up
-/// to `1 / γ`) by Lanczos in the `M` inner product (at most `steps`, fewer
+/// to `1 / γ`) by Lanczos in the `M` inner product ([`TOP_STEPS`], fewer
 /// once the estimate has settled: [`TOP_SETTLED`]), which converges fast
 /// where Lanczos on `μ H - i S` itself does not (the diffusion's spread
 /// `1 / h^2` below the top); returns `τ - 1 / (ν + r)` with `r` the top
@@ -511,7 +507,6 @@ pub(crate) fn top_from_factor(
     tau: f64,
     mul_m: &dyn Fn(MatRef<'_, c64>) -> Mat<c64>,
     mu: f64,
-    steps: usize,
     hurry: &AtomicBool,
 ) -> Option<TopEstimate> {
     let n = f.dim();
@@ -522,7 +517,7 @@ pub(crate) fn top_from_factor(
     let (mut v, mut mv): (Vec<Mat<c64>>, Vec<Mat<c64>>) = (Vec::new(), Vec::new());
     let (mut alpha, mut beta) = (Vec::new(), Vec::new());
     let mut estimate = None;
-    for j in 0..steps {
+    for j in 0..TOP_STEPS {
         if hurry.load(Ordering::Relaxed) {
             return None;
         }
