@@ -1780,12 +1780,13 @@ fn partial_factor<T: Scalar>(
     } else {
         solves(f12.rb_mut(), f21.rb_mut());
     }
-    let big = f21
+    // (squares: a square root per entry of L took 4 % of a 3-D solve)
+    let big2 = f21
         .rb()
         .col_iter()
-        .flat_map(|c| c.iter().map(|v| v.abs_val()))
+        .flat_map(|c| c.iter().map(|v| v.abs2_val()))
         .fold(0.0f64, f64::max);
-    if !(big <= MAX_MULTIPLIER) {
+    if !(big2 <= MAX_MULTIPLIER * MAX_MULTIPLIER) {
         return Err((0, "multiplier too large for a pivot inside the front"));
     }
     let (f21, f12) = (f21.rb(), f12.rb());
