@@ -1,6 +1,8 @@
 //! Experiment: cost of a triangular solve pair with 1, 2, 4, 8 right-hand
 //! sides, real and complex, on a bundle's saddle point (paper level: the
-//! supernodal LU). Usage: cargo run --release --example solve_columns -- BUNDLE
+//! supernodal LU, or the multifrontal one that the solver uses with a
+//! second argument `mf`). Usage: cargo run --release --example
+//! solve_columns -- BUNDLE [mf]
 use faer::{c64, Mat};
 use flowlqr::bundle::Bundle;
 use flowlqr::factor::{Ordering, ShiftedPattern};
@@ -16,7 +18,11 @@ fn main() {
     let (azt, gt) = (b.az.transpose(), g.transpose());
     let base = [(0, 0, &azt), (0, nv, &g), (nv, 0, &gt)];
     let mass = [(0, 0, &b.mz)];
-    let pat = ShiftedPattern::with_ordering("s", n, &base, &mass, Ordering::AmdAta).unwrap();
+    let ordering = match std::env::args().nth(2).as_deref() {
+        Some("mf") => Ordering::Multifrontal,
+        _ => Ordering::AmdAta,
+    };
+    let pat = ShiftedPattern::with_ordering("s", n, &base, &mass, ordering).unwrap();
     let t = Instant::now();
     let lr = pat.factor(-1.0f64).unwrap();
     println!("n = {n}; real factor {:.2} s", t.elapsed().as_secs_f64());
@@ -41,6 +47,28 @@ fn main() {
             "{k:>2} columns: real {:.1} ms ({:.1} per column), complex {:.1} ms ({:.1} per column)",
             tr * 1e3,
             tr * 1e3 / k as f64,
+            tc * 1e3,
+            tc * 1e3 / k as f64
+        );
+    }
+    // two solves at once, one per core (as the spectrum's two lanes run)
+    for k in [1usize, 2, 4, 8] {
+        let reps = 6;
+        let t = Instant::now();
+        std::thread::scope(|scope| {
+            for _ in 0..2 {
+                scope.spawn(|| {
+                    let mut z =
+                        Mat::<c64>::from_fn(n, k, |i, j| c64::new(((i + j) % 7) as f64 - 3.0, 1.0));
+                    for _ in 0..reps {
+                        lc.solve_in_place(false, z.as_mut());
+                    }
+                });
+            }
+        });
+        let tc = t.elapsed().as_secs_f64() / reps as f64;
+        println!(
+            "{k:>2} columns, two solves at once: complex {:.1} ms each ({:.1} per column)",
             tc * 1e3,
             tc * 1e3 / k as f64
         );

@@ -82,6 +82,25 @@ fn compare_lanes(b: &Bundle, k: Option<&Mat<f64>>, lanes: usize) -> (usize, c64)
             "{l} (#{i}) is {d:.1e} from the dense spectrum"
         );
     }
+    let covered = certified_dense_found(&sp, &reference);
+    // the rightmost eigenvalue is found
+    let top = reference[0];
+    let got = sp.rightmost().unwrap().value();
+    assert!(
+        (got - c64::new(top.re, top.im.abs())).norm() <= 1e-8 * top.norm().max(1.0),
+        "rightmost {got} vs dense {top}"
+    );
+    eprintln!(
+        "{lanes} lane(s): {} eigenvalues found, {covered} dense ones certified, rightmost {got}; runs {:?}",
+        sp.eigenvalues.len(),
+        sp.shifts
+    );
+    (covered, got)
+}
+
+/// Every dense eigenvalue of the upper half plane inside a certified disc of
+/// `sp` was found (to 1e-6 relative); returns how many discs held.
+fn certified_dense_found(sp: &flowlqr::spectrum::Spectrum, reference: &[c64]) -> usize {
     let mut covered = 0;
     for r in reference.iter().filter(|r| r.im >= 0.0) {
         let inside = sp
@@ -101,19 +120,7 @@ fn compare_lanes(b: &Bundle, k: Option<&Mat<f64>>, lanes: usize) -> (usize, c64)
             );
         }
     }
-    // the rightmost eigenvalue is found
-    let top = reference[0];
-    let got = sp.rightmost().unwrap().value();
-    assert!(
-        (got - c64::new(top.re, top.im.abs())).norm() <= 1e-8 * top.norm().max(1.0),
-        "rightmost {got} vs dense {top}"
-    );
-    eprintln!(
-        "{lanes} lane(s): {} eigenvalues found, {covered} dense ones certified, rightmost {got}; runs {:?}",
-        sp.eigenvalues.len(),
-        sp.shifts
-    );
-    (covered, got)
+    covered
 }
 
 #[test]
@@ -160,11 +167,10 @@ fn plain_navier_stokes_unstable_matches_dense() {
 /// Runs whose empty disc settled before 20 vectors stop there: their discs
 /// hold no dense eigenvalue, and reach most of the way to the nearest one
 /// (a radius shrunk to nothing would still be "valid" but cover nothing).
-#[test]
-fn empty_discs_stopped_early_hold_no_eigenvalue() {
-    // an unstable Navier-Stokes bundle, and a pencil of known spectrum
-    // with a branch of eigenvalues along the axis (as 3-D wakes have)
-    let spectral = flowlqr::spectral::Spectral {
+/// A pencil of known spectrum with a branch of eigenvalues along the axis
+/// (as 3-D wakes have), fast real ones and a transport cluster.
+fn axis_branch() -> Bundle {
+    flowlqr::spectral::Spectral {
         flow: (0..30)
             .map(|k| (-0.2 - 0.02 * k as f64, 0.3 + 0.3 * k as f64))
             .chain((0..24).map(|k| (-1e4 * (1.0 + k as f64), 0.0)))
@@ -177,7 +183,14 @@ fn empty_discs_stopped_early_hold_no_eigenvalue() {
         p: 2,
         seed: 7,
     }
-    .bundle();
+    .bundle()
+}
+
+#[test]
+fn empty_discs_stopped_early_hold_no_eigenvalue() {
+    // an unstable Navier-Stokes bundle, and a pencil of known spectrum
+    // with a branch of eigenvalues along the axis (as 3-D wakes have)
+    let spectral = axis_branch();
     let mut stopped = 0;
     for b in [unstable_navier_stokes(), spectral] {
         let reference = dense_eigs(&b, None);
@@ -732,4 +745,75 @@ fn the_search_region_is_proved_and_bounds_the_dense_numerical_range() {
             );
         }
     }
+}
+
+/// A check after another one (walking with other offsets) on the same
+/// operator: the walk's shifts move to the factorizations the first check
+/// left in the cache where they lie near (`SpectrumOptions::cached_reach`),
+/// so it factors less than the same check without the reach, and it finds
+/// the same eigenvalues with the same verdict; every dense eigenvalue
+/// inside its certified discs is found.
+#[test]
+fn cached_factorizations_take_the_walks_places_and_change_no_eigenvalue() {
+    use flowlqr::operator::Operator;
+    use flowlqr::spectrum::Spectrum;
+    let b = axis_branch();
+    let reference = dense_eigs(&b, None);
+    // a check walking with `offset` 0.8 (its factorizations stay cached),
+    // then the default check with `reach`; the second's spectrum and its
+    // new complex factorizations
+    let after_another = |reach: f64| -> (Spectrum, usize) {
+        let op = flowlqr::saddle::SaddlePointOperator::from_bundle(
+            &b,
+            flowlqr::MemoryBudget::Bytes(1 << 30),
+        )
+        .unwrap();
+        let bq = flowlqr::system::gain_blocks(&b, Equation::Control).0;
+        let cl = flowlqr::closed_loop::ClosedLoop::new(&op, Equation::Control.trans(), None, bq);
+        let run = |offset: f64, reach: f64| {
+            let opts = SpectrumOptions {
+                lanes: 1,
+                offset,
+                cached_reach: reach,
+                ..Default::default()
+            };
+            flowlqr::spectrum::rightmost(&cl, &opts).unwrap()
+        };
+        run(0.8, 0.0);
+        let before = op.stats().factorizations_complex;
+        let sp = run(flowlqr::spectrum::OFFSET, reach);
+        (sp, op.stats().factorizations_complex - before)
+    };
+    let (plain, made_plain) = after_another(0.0);
+    let (second, made_second) = after_another(flowlqr::spectrum::CACHED_REACH);
+    let moved = second
+        .shifts
+        .iter()
+        .filter(|r| r.reused && r.shift[1] > 0.0)
+        .count();
+    assert!(moved >= 2, "{:?}", second.shifts);
+    assert!(
+        made_second + 2 <= made_plain,
+        "complex factorizations: {made_plain} without the reach, {made_second} with it"
+    );
+    assert_eq!(plain.verdict, second.verdict);
+    assert_eq!(second.verdict, Some(reference[0].re < 0.0));
+    for e in &second.eigenvalues {
+        let d = reference
+            .iter()
+            .map(|r| (r - e.value()).norm())
+            .fold(f64::INFINITY, f64::min);
+        assert!(
+            d <= 1e-8 * e.value().norm().max(1.0),
+            "{} off the dense spectrum",
+            e.value()
+        );
+    }
+    assert!(certified_dense_found(&second, &reference) > 0);
+    let top = |sp: &Spectrum| sp.rightmost().unwrap().value();
+    assert!((top(&plain) - top(&second)).norm() <= 1e-9 * top(&plain).norm().max(1.0));
+    eprintln!(
+        "new complex factorizations {made_plain} -> {made_second}; runs {:?}",
+        second.shifts
+    );
 }

@@ -83,6 +83,9 @@ pub(crate) struct SpectrumArgs {
     /// Krylov dimension per shift
     #[arg(long, default_value_t = 30)]
     spectrum_krylov: usize,
+    /// A shift of the walk up the axis moves to one whose factorization RADI or ADI left in the cache (no factorization of its own) within this many times the radius its disc is expected to have (0: never)
+    #[arg(long, default_value_t = flowlqr::spectrum::CACHED_REACH)]
+    spectrum_cached_reach: f64,
     /// How far right of the imaginary axis the shifts that walk up it go, in axis chords they are expected to certify (0: on the axis, as before 2026-12-22)
     #[arg(long, default_value_t = flowlqr::spectrum::OFFSET)]
     spectrum_offset: f64,
@@ -109,6 +112,12 @@ impl SpectrumArgs {
         }
         if self.spectrum_krylov < 2 {
             return Err(Error::Input("--spectrum-krylov must be at least 2".into()));
+        }
+        if !(self.spectrum_cached_reach >= 0.0 && self.spectrum_cached_reach.is_finite()) {
+            return Err(Error::Input(format!(
+                "--spectrum-cached-reach must be >= 0, got {}",
+                self.spectrum_cached_reach
+            )));
         }
         if !(self.spectrum_offset >= 0.0 && self.spectrum_offset <= 10.0) {
             return Err(Error::Input(format!(
@@ -144,6 +153,7 @@ impl SpectrumArgs {
             region: Default::default(),
             known_region: None,
             extra_shifts: extra,
+            cached_reach: self.spectrum_cached_reach,
             tol: self.spectrum_tol,
             keep_vectors: false,
             lanes: self.lanes()?,

@@ -48,7 +48,9 @@
 //! in a gap can be missed: add a shift near it
 //! ([`SpectrumOptions::extra_shifts`]).
 //! Each distinct shift costs one factorization (complex for `Im σ != 0`),
-//! cached by the operator and reused for every feedback.
+//! cached by the operator and reused for every feedback; a shift of the
+//! walk near one whose factorization the operator holds already (RADI's,
+//! ADI's) moves there ([`CACHED_REACH`]).
 
 use crate::analysis::cover::{dist, uncovered_points, Disc};
 use crate::analysis::region::{search_region, RegionOptions, SearchRegion};
@@ -86,6 +88,11 @@ pub struct SpectrumOptions {
     pub known_region: Option<SearchRegion>,
     /// Shifts added by the user (the upper one of a pair is enough).
     pub extra_shifts: Vec<c64>,
+    /// A shift of the walk up the axis moves to a shift whose factorization
+    /// the operator already holds (RADI's or ADI's) within this many times
+    /// the radius the run is expected to certify ([`CACHED_REACH`]; 0:
+    /// never).
+    pub cached_reach: f64,
     /// Acceptance tolerance of the relative eigenpair residual.
     pub tol: f64,
     /// Keep the eigenvectors (for the Bernoulli feedback, for simulations).
@@ -108,6 +115,7 @@ impl Default for SpectrumOptions {
             region: RegionOptions::default(),
             known_region: None,
             extra_shifts: Vec::new(),
+            cached_reach: CACHED_REACH,
             tol: 1e-8,
             keep_vectors: false,
             lanes: crate::machine::default_lanes(),
@@ -145,6 +153,9 @@ pub struct ShiftRun {
     pub accepted: usize,
     /// Every eigenvalue within this distance of the shift was found.
     pub radius: f64,
+    /// The shift's factorization was held before the run (made for RADI,
+    /// ADI or an earlier run): the run cost only its solves.
+    pub reused: bool,
 }
 
 impl ShiftRun {
@@ -341,7 +352,11 @@ pub fn rightmost<O: Operator>(cl: &ClosedLoop<'_, O>, opts: &SpectrumOptions) ->
     };
     // an empty region still gets the run at 0, for the rightmost eigenvalues
     let omega_max = region.omega_max;
-    let mut found = Found::default();
+    let mut found = Found {
+        cached: cached_centres(cl, omega_max),
+        cached_reach: opts.cached_reach,
+        ..Found::default()
+    };
     // a bounded region is covered by discs off the axis (`cover_region`):
     // Ritz values of M^-1 T right of the axis are then needed only where
     // that cover falls short
@@ -417,6 +432,31 @@ pub fn rightmost<O: Operator>(cl: &ClosedLoop<'_, O>, opts: &SpectrumOptions) ->
         seconds: t.elapsed().as_secs_f64(),
     })
 }
+
+/// The shifts whose factorizations the operator holds (RADI's or ADI's
+/// shifts `q`, `Re q < 0`, are the spectrum's `σ = -q`, right of the axis)
+/// where a run of the walk could go: `0 < Im σ <= omega_max` and
+/// `CACHED_OFFSET_MIN Im σ <= Re σ <= Im σ`. Nearer the axis than that, a
+/// disc is small against its height (the eigenvalues nearest the axis lie
+/// left of it, see [`OFFSET`]): on the 38 318-unknown 3-D bundle a cached
+/// shift at `14.3 + 133.4i` took 60 vectors for a radius of 29 where the
+/// walk's own run nearby certified 48 (2026-12-25).
+fn cached_centres<O: Operator>(cl: &ClosedLoop<'_, O>, omega_max: f64) -> Vec<c64> {
+    cl.op
+        .cached_shifts()
+        .into_iter()
+        .map(|q| {
+            let s = shift_of(q);
+            c64::new(s.re, s.im.abs())
+        })
+        .filter(|s| {
+            s.im > 0.0 && s.im <= omega_max && s.re >= CACHED_OFFSET_MIN * s.im && s.re <= s.im
+        })
+        .collect()
+}
+
+/// See [`cached_centres`].
+const CACHED_OFFSET_MIN: f64 = 0.25;
 
 /// Shifts inside the gaps the first pass left on `i [0, omega_max]`, widest
 /// gap first, at its middle, until the segment is covered or the runs on
@@ -592,6 +632,11 @@ struct Found {
     /// Runs off the axis (those that count against
     /// [`SpectrumOptions::max_off_axis`]).
     off_axis: usize,
+    /// Shifts whose factorizations the operator held when the search began
+    /// ([`cached_centres`]), and how near a planned shift one must be to
+    /// take its place ([`SpectrumOptions::cached_reach`]).
+    cached: Vec<c64>,
+    cached_reach: f64,
 }
 
 impl Found {
@@ -628,6 +673,21 @@ impl Found {
         self.add(done);
     }
 
+    /// The cached shift ([`Found::cached`]) nearest to `planned`, when
+    /// within `cached_reach` times `radius` of it and not run yet (nor
+    /// `taken` by the run beside).
+    fn cached_near(&self, planned: c64, radius: f64, taken: Option<c64>) -> Option<c64> {
+        let ran = |c: c64| taken == Some(c) || self.runs.iter().any(|r| r.shift == [c.re, c.im]);
+        self.cached
+            .iter()
+            .copied()
+            .filter(|&c| !ran(c))
+            .map(|c| (c, (c - planned).norm()))
+            .filter(|&(_, d)| d <= self.cached_reach * radius)
+            .min_by(|a, b| a.1.total_cmp(&b.1))
+            .map(|(c, _)| c)
+    }
+
     /// The axis chord a run at height `omega` is expected to certify
     /// before it ran: 0.9 times the ratio chord / height of the last run of
     /// the walk above 0 (chords grow about in proportion to the distance
@@ -643,10 +703,16 @@ impl Found {
 }
 
 /// The shift of the walk at height `omega`: right of the axis by
-/// `offset` ([`SpectrumOptions::offset`]) times the chord it is expected
-/// to certify.
-fn walk_shift(found: &Found, offset: f64, omega: f64) -> c64 {
-    c64::new(offset * found.expected_chord(omega), omega)
+/// `offset` ([`SpectrumOptions::offset`]) times the chord `c` it is
+/// expected to certify, or a cached shift within `cached_reach` times the
+/// disc's expected radius `sqrt(x^2 + c^2)` of it ([`Found::cached_near`];
+/// not the one `taken` by the run beside).
+fn walk_shift(found: &Found, offset: f64, omega: f64, taken: Option<c64>) -> c64 {
+    let c = found.expected_chord(omega);
+    let planned = c64::new(offset * c, omega);
+    found
+        .cached_near(planned, planned.re.hypot(c), taken)
+        .unwrap_or(planned)
 }
 
 /// Half the length of the part of the imaginary axis inside a run's disc.
@@ -676,11 +742,12 @@ fn walk_axis<O: Operator>(
         let seed = found.runs.len() as u64;
         // the first run at 0 (real); then right of the axis (see OFFSET)
         let here = if w > 0.0 {
-            walk_shift(found, opts.offset, w)
+            walk_shift(found, opts.offset, w, None)
         } else {
             c64::new(0.0, 0.0)
         };
-        let run = |_: ()| shift_invert(cl, here, opts, left, Some(top), seed);
+        let reach = frontier(&found.runs).0;
+        let run = |_: ()| shift_invert(cl, here, opts, left, Some(reach), seed);
         // the run ahead stops early only reaching down to where this one is
         // expected to end
         let ahead_floor = Some(w + found.expected_chord(w));
@@ -689,7 +756,7 @@ fn walk_axis<O: Operator>(
         let guess = (lanes > 1 && found.walked + 1 < opts.max_shifts)
             .then(|| w + 0.7 * (next_shift(w, found.expected_chord(w)) - w))
             .filter(|&g| g <= omega_max && g > w && !axis_covered_at(&found.runs, g))
-            .map(|g| walk_shift(found, opts.offset, g));
+            .map(|g| walk_shift(found, opts.offset, g, Some(here)));
         // (none where the guess falls on a part of the axis that discs
         // certify already: it would certify nothing there). Without one,
         // once discs cover the axis above (this run fills a gap below),
@@ -745,10 +812,26 @@ fn walk_axis<O: Operator>(
                 .map(|(a, _)| a)
                 .filter(|&a| a > reach)
                 .fold(f64::INFINITY, f64::min);
-            next.min(0.5 * (reach + above)).min(omega_max)
+            let end = above.min(omega_max);
+            last_disc(found, reach, end)
+                .unwrap_or_else(|| next.min(0.5 * (reach + above)).min(omega_max))
         });
     }
     Ok(right)
+}
+
+/// The height of the last run the segment `i [reach, end]` left to cover
+/// needs: its middle, when the chord a disc there is expected to certify
+/// ([`Found::expected_chord`]) spans it. Centred there the disc has the same
+/// margin at both ends; the walk's own next height (where it would touch
+/// the covered segment) can lie at or beyond `end`, where half its chord
+/// is wasted and its lower end is all margin it has: on the 38 318-unknown
+/// 3-D bundle (2026-12-25) the run placed at `omega_max` = 197 certified a
+/// chord down to 133 where the segment ended at 117, and the gap cost a run
+/// of its own; at the middle, 157, the run certified `157 ± 48`.
+fn last_disc(found: &Found, reach: f64, end: f64) -> Option<f64> {
+    let mid = 0.5 * (reach + end);
+    (found.last_walk.is_some() && found.expected_chord(mid) >= 0.5 * (end - reach)).then_some(mid)
 }
 
 /// How many runs go at once: two need two complex factorizations in the
@@ -912,6 +995,15 @@ const SMALL_DISC: f64 = 0.35;
 /// radii of empty discs lay within 5 % of the distance to the nearest
 /// eigenvalue of the dense pencil.
 pub const OFFSET: f64 = 1.0;
+
+/// Default of [`SpectrumOptions::cached_reach`]. A run at a cached shift
+/// costs its solves but no factorization; the walk then goes on from the
+/// end of the segment the discs cover, so a disc a little off the planned
+/// one changes where the next shift goes, not what is certified. On the
+/// paper reactor's final check (2026-12-25) RADI's shifts at `0.24 +
+/// 0.29i` and `0.36 + 1.16i` took the places of the walk's at `0.08 +
+/// 0.35i` and `1.04 + 1.31i`.
+pub const CACHED_REACH: f64 = 0.5;
 const SMALL_DISC_KRYLOV: usize = 2;
 
 /// Checkpoints before 20 vectors, for runs off 0: an empty disc (no Ritz
@@ -946,6 +1038,7 @@ fn shift_invert<O: Operator>(
     seed: u64,
 ) -> Result<(ShiftRun, Vec<Pair>)> {
     let n = cl.n();
+    let reused = cl.op.is_cached(shift_of(sigma));
     let kbase = opts.krylov.min(n.saturating_sub(1)).max(1);
     // a disc small against its height may grow to twice the vectors
     let kmax = (SMALL_DISC_KRYLOV * opts.krylov)
@@ -1008,6 +1101,7 @@ fn shift_invert<O: Operator>(
         krylov: k,
         accepted: pairs.len(),
         radius: picture.radius,
+        reused,
     };
     Ok((run, pairs))
 }
@@ -1420,11 +1514,28 @@ mod tests {
             krylov: 15,
             accepted: 0,
             radius: 5.0,
+            reused: false,
         };
         // the chord: 10 ± 4
         assert!(axis_covered_at(&[run.clone()], 7.0));
         assert!(axis_covered_at(&[run.clone()], 13.9));
         assert!(!axis_covered_at(&[run.clone()], 5.9));
         assert!(!axis_covered_at(&[run], 14.1));
+    }
+
+    #[test]
+    fn the_last_run_goes_to_the_middle_of_what_one_disc_is_expected_to_span() {
+        // the last run of the walk: a chord of 5 at height 10, so a disc
+        // at height w is expected to certify 0.9 * 0.5 * w
+        let found = Found {
+            last_walk: Some((10.0, 5.0)),
+            ..Found::default()
+        };
+        // [20, 30]: a disc at 25 is expected to hold 25 ± 11.25
+        assert_eq!(last_disc(&found, 20.0, 30.0), Some(25.0));
+        // [20, 60]: at 40, 40 ± 18 falls short of both ends: no last run yet
+        assert_eq!(last_disc(&found, 20.0, 60.0), None);
+        // nothing walked above 0 yet: no ratio to go by
+        assert_eq!(last_disc(&Found::default(), 0.1, 0.2), None);
     }
 }

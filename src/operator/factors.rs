@@ -154,6 +154,11 @@ impl<F> Factors<F> {
         self.lock().cache.contains(FactorCache::<Arc<F>>::key(q))
     }
 
+    /// The cached shifts, most recently used first.
+    pub fn shifts(&self) -> Vec<c64> {
+        self.lock().cache.shifts()
+    }
+
     /// [`FactorCache::set_aside`] (the counters follow its evictions).
     pub fn set_aside(&self, bytes: usize) {
         let mut st = self.lock();
@@ -186,6 +191,9 @@ impl<F> crate::operator::FactorizationCache for Factors<F> {
     }
     fn is_cached(&self, q: c64) -> bool {
         Factors::is_cached(self, q)
+    }
+    fn shifts(&self) -> Vec<c64> {
+        Factors::shifts(self)
     }
     fn set_aside(&self, bytes: usize) {
         Factors::set_aside(self, bytes)

@@ -339,6 +339,12 @@ pub trait Operator: Sync {
         self.factorizations().is_some_and(|c| c.is_cached(q))
     }
 
+    /// The shifts whose factorizations are cached (`Im >= 0`), most
+    /// recently used first.
+    fn cached_shifts(&self) -> Vec<c64> {
+        self.factorizations().map_or(Vec::new(), |c| c.shifts())
+    }
+
     /// Set `bytes` aside for work beside the shifted factorizations that is
     /// about to allocate them (an inertia proof's factorization on the
     /// search region's thread): cached factorizations leave until the
@@ -370,6 +376,8 @@ pub trait FactorizationCache {
     fn capacity(&self) -> Room;
     /// Whether `q` (or its conjugate) is cached.
     fn is_cached(&self, q: c64) -> bool;
+    /// The cached shifts (`Im >= 0`), most recently used first.
+    fn shifts(&self) -> Vec<c64>;
     /// Set `bytes` aside for work beside the cache ([`Operator::set_aside`]).
     fn set_aside(&self, bytes: usize);
     /// Give back bytes set aside.
