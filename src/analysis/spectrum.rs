@@ -746,6 +746,9 @@ fn walk_axis<O: Operator>(
         } else {
             c64::new(0.0, 0.0)
         };
+        // an early stop needs the disc to reach down to the end of the
+        // segment covered from 0 (below a disc above a gap, the gap's
+        // lower end, not that disc's top)
         let reach = frontier(&found.runs).0;
         let run = |_: ()| shift_invert(cl, here, opts, left, Some(reach), seed);
         // the run ahead stops early only reaching down to where this one is
