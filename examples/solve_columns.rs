@@ -30,19 +30,10 @@ fn main() {
     let lc = pat.factor(c64::new(0.0, -3.0)).unwrap();
     println!("complex factor {:.2} s", t.elapsed().as_secs_f64());
     for k in [1usize, 2, 4, 8, 16] {
-        let reps = 6;
         let mut x = Mat::<f64>::from_fn(n, k, |i, j| ((i + j) % 7) as f64 - 3.0);
-        let t = Instant::now();
-        for _ in 0..reps {
-            lr.solve_in_place(false, x.as_mut());
-        }
-        let tr = t.elapsed().as_secs_f64() / reps as f64;
-        let mut z = Mat::<c64>::from_fn(n, k, |i, j| c64::new(((i + j) % 7) as f64 - 3.0, 1.0));
-        let t = Instant::now();
-        for _ in 0..reps {
-            lc.solve_in_place(false, z.as_mut());
-        }
-        let tc = t.elapsed().as_secs_f64() / reps as f64;
+        let tr = per_solve(|| lr.solve_in_place(false, x.as_mut()));
+        let mut z = complex_rhs(n, k);
+        let tc = per_solve(|| lc.solve_in_place(false, z.as_mut()));
         println!(
             "{k:>2} columns: real {:.1} ms ({:.1} per column), complex {:.1} ms ({:.1} per column)",
             tr * 1e3,
@@ -53,24 +44,32 @@ fn main() {
     }
     // two solves at once, one per core (as the spectrum's two lanes run)
     for k in [1usize, 2, 4, 8] {
-        let reps = 6;
-        let t = Instant::now();
-        std::thread::scope(|scope| {
-            for _ in 0..2 {
-                scope.spawn(|| {
-                    let mut z =
-                        Mat::<c64>::from_fn(n, k, |i, j| c64::new(((i + j) % 7) as f64 - 3.0, 1.0));
-                    for _ in 0..reps {
-                        lc.solve_in_place(false, z.as_mut());
-                    }
-                });
-            }
+        let tc = per_solve(|| {
+            std::thread::scope(|scope| {
+                for _ in 0..2 {
+                    scope.spawn(|| lc.solve_in_place(false, complex_rhs(n, k).as_mut()));
+                }
+            })
         });
-        let tc = t.elapsed().as_secs_f64() / reps as f64;
         println!(
             "{k:>2} columns, two solves at once: complex {:.1} ms each ({:.1} per column)",
             tc * 1e3,
             tc * 1e3 / k as f64
         );
     }
+}
+
+/// Seconds per call of `solve`, over a few calls.
+fn per_solve(mut solve: impl FnMut()) -> f64 {
+    let reps = 6;
+    let t = Instant::now();
+    for _ in 0..reps {
+        solve();
+    }
+    t.elapsed().as_secs_f64() / reps as f64
+}
+
+/// A complex right-hand side of `k` columns.
+fn complex_rhs(n: usize, k: usize) -> Mat<c64> {
+    Mat::from_fn(n, k, |i, j| c64::new(((i + j) % 7) as f64 - 3.0, 1.0))
 }

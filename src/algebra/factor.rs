@@ -923,15 +923,12 @@ impl<F> FactorCache<F> {
         self.entries.contains_key(&key)
     }
 
-    /// The cached shifts (`Im >= 0`), most recently used first.
+    /// The cached shifts (`Im >= 0`, the keys of [`FactorCache::key`]).
     pub fn shifts(&self) -> Vec<c64> {
-        let mut e: Vec<(u64, c64)> = self
-            .entries
-            .iter()
-            .map(|(&(re, im), v)| (v.2, c64::new(f64::from_bits(re), f64::from_bits(im))))
-            .collect();
-        e.sort_by(|a, b| b.0.cmp(&a.0));
-        e.into_iter().map(|(_, q)| q).collect()
+        self.entries
+            .keys()
+            .map(|&(re, im)| c64::new(f64::from_bits(re), f64::from_bits(im)))
+            .collect()
     }
 
     /// Before a factorization (`complex` or real): evict the least recently

@@ -469,7 +469,9 @@ impl Line {
 
     /// Where the next proof goes: a little above the estimated top where it
     /// lies inside the bracket (5 % of the way to the bound), else halfway
-    /// (in proportion where both ends are positive).
+    /// (in proportion where both ends are positive). The estimate is used
+    /// up: the next one comes from the factorization of that proof, if it
+    /// holds ([`Line::estimate`]).
     fn next(&mut self) -> f64 {
         let (lo, hi) = (self.lo, self.s.beta);
         match self.top.take() {

@@ -154,7 +154,7 @@ impl<F> Factors<F> {
         self.lock().cache.contains(FactorCache::<Arc<F>>::key(q))
     }
 
-    /// The cached shifts, most recently used first.
+    /// The cached shifts (`Im >= 0`).
     pub fn shifts(&self) -> Vec<c64> {
         self.lock().cache.shifts()
     }

@@ -339,8 +339,7 @@ pub trait Operator: Sync {
         self.factorizations().is_some_and(|c| c.is_cached(q))
     }
 
-    /// The shifts whose factorizations are cached (`Im >= 0`), most
-    /// recently used first.
+    /// The shifts whose factorizations are cached (`Im >= 0`).
     fn cached_shifts(&self) -> Vec<c64> {
         self.factorizations().map_or(Vec::new(), |c| c.shifts())
     }
@@ -376,7 +375,7 @@ pub trait FactorizationCache {
     fn capacity(&self) -> Room;
     /// Whether `q` (or its conjugate) is cached.
     fn is_cached(&self, q: c64) -> bool;
-    /// The cached shifts (`Im >= 0`), most recently used first.
+    /// The cached shifts (`Im >= 0`).
     fn shifts(&self) -> Vec<c64>;
     /// Set `bytes` aside for work beside the cache ([`Operator::set_aside`]).
     fn set_aside(&self, bytes: usize);
