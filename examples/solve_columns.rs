@@ -28,7 +28,12 @@ fn main() {
     println!("n = {n}; real factor {:.2} s", t.elapsed().as_secs_f64());
     let t = Instant::now();
     let lc = pat.factor(c64::new(0.0, -3.0)).unwrap();
-    println!("complex factor {:.2} s", t.elapsed().as_secs_f64());
+    println!(
+        "complex factor {:.2} s; bytes real {} complex {}",
+        t.elapsed().as_secs_f64(),
+        lr.bytes,
+        lc.bytes
+    );
     for k in [1usize, 2, 4, 8, 16] {
         let mut x = Mat::<f64>::from_fn(n, k, |i, j| ((i + j) % 7) as f64 - 3.0);
         let tr = per_solve(|| lr.solve_in_place(false, x.as_mut()));

@@ -289,3 +289,71 @@ fn search_region_beside_the_iteration_is_the_one_computed_after_it() {
     assert!(w >= 2.65, "omega_max {w}");
     assert!(two["seconds"].as_f64().unwrap() > 0.0);
 }
+
+/// The external Re 300 data's default solve: every eigenvalue of the dense
+/// closed-loop pencil (the `K.mtx` written, projected onto the manifold)
+/// that lies inside a disc of the final check's report was found. Before
+/// 2026-12-25 an empty disc stopped early at `0.78 + 3.43i` held
+/// `-1.19 + 3.72i` unfound (at 0.986 of its radius).
+#[test]
+#[ignore = "needs ../shared/data/nse-cylinder-lvl1; run with -- --include-ignored (.ci/run does where the data are)"]
+fn re300_final_check_finds_every_dense_eigenvalue_inside_its_discs() {
+    let data = common::root().join("../shared/data/nse-cylinder-lvl1/re300_A.mtx");
+    if !data.is_file() {
+        flowlqr::reference::skip_notice(
+            "../shared/data is absent: solve/tests/verdict.rs skips the Re 300 discs",
+        );
+        return;
+    }
+    let d = common::tmp("re300-discs");
+    let out = d.join("out");
+    let (code, err) = solve(&[
+        "matrices/nse-re300",
+        "--out",
+        out.to_str().unwrap(),
+        "--quiet",
+    ]);
+    assert_eq!(code, 0, "{err}");
+    let b = Bundle::load(&common::root().join("matrices/nse-re300")).unwrap();
+    let k = flowlqr::mtx::read(&out.join("K.mtx")).unwrap().into_dense();
+    let (m, a, gt) = flowlqr::dense::dense_system(&b);
+    let a = a - flowlqr::dense::dense_b(&b) * &k;
+    let th = flowlqr::dense::null_basis(&gt).unwrap();
+    let f = (th.transpose() * &m * &th)
+        .partial_piv_lu()
+        .solve(th.transpose() * &a * &th);
+    let dense: Vec<faer::c64> = f.eigenvalues().unwrap().iter().copied().collect();
+    let report = json(&out.join("report.json"));
+    let fin = &report["spectra"]["final"];
+    let c = |v: &Value| faer::c64::new(v[0].as_f64().unwrap(), v[1].as_f64().unwrap());
+    let discs: Vec<(faer::c64, f64)> = fin["shifts"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|r| (c(&r["shift"]), r["radius"].as_f64().unwrap()))
+        .collect();
+    let found: Vec<faer::c64> = fin["eigenvalues"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|e| faer::c64::new(e["re"].as_f64().unwrap(), e["im"].as_f64().unwrap()))
+        .collect();
+    assert_eq!(fin["verdict"], Value::Bool(true), "{fin}");
+    let mut inside = 0;
+    for l in dense.iter().filter(|l| l.im >= 0.0) {
+        if let Some((s, r)) = discs.iter().find(|(s, r)| (l - s).norm() < *r) {
+            inside += 1;
+            let d = found
+                .iter()
+                .map(|e| (e - l).norm())
+                .fold(f64::INFINITY, f64::min);
+            assert!(
+                d <= 1e-6 * l.norm().max(1.0),
+                "dense eigenvalue {l} lies in the disc of radius {r} at {s} ({:.4} of it) and was not found",
+                (l - s).norm() / r
+            );
+        }
+    }
+    // the discs hold the rightmost eigenvalues (two real ones at least)
+    assert!(inside >= 2, "{inside} dense eigenvalues inside the discs");
+}

@@ -1021,6 +1021,17 @@ const SMALL_DISC_KRYLOV: usize = 2;
 /// eigenvalue (residual 4.5e-6 at 15 vectors for the Re 300 open loop's
 /// unstable pair), goes on as before: once that eigenvalue is accepted the
 /// disc grows past it.
+///
+/// A radius that still shrank from the check before may shrink as much
+/// again: the kept radius is less that shrinkage too. On the closed loop
+/// of the default solve of the Re 300 data (2026-12-25) a disc at
+/// `0.78 + 3.43i` settled from 2.158 at 10 vectors to 2.081 at 15; 0.97
+/// of the smaller, 2.019, held the eigenvalue `-1.19 + 3.72i` of the dense
+/// pencil at 1.991 unfound. With the shrinkage taken off it keeps 1.945.
+/// Discs that settled lose little: the final checks of the paper reactor
+/// and of the 38 318-unknown 3-D bundle kept their 7 runs (181 and 166
+/// solves); the Re 300 data's takes 8 runs and 219 solves against 7 and
+/// 181, the price of the disc that held an eigenvalue unfound.
 const EARLY_CHECKS: [usize; 2] = [10, 15];
 const EARLY_SAFETY: f64 = 0.97;
 const EARLY_EDGE: f64 = 1e-3;
@@ -1147,7 +1158,9 @@ fn early_stop(
     let before = before?;
     let small = now.radius < SMALL_DISC * shift[0].hypot(shift[1]);
     let empty = now.accepted == 0 && now.edge >= EARLY_EDGE;
-    let radius = EARLY_SAFETY * now.radius.min(before.radius);
+    // a radius still shrinking may shrink as much again
+    let trend = (before.radius - now.radius).max(0.0);
+    let radius = EARLY_SAFETY * (now.radius.min(before.radius) - trend);
     let reaches =
         floor.is_some_and(|a| axis_interval(shift, radius).is_some_and(|(lo, _)| lo <= a));
     (!small && empty && reaches && now.settled(before)).then_some(radius)
