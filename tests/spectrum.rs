@@ -17,12 +17,7 @@ fn dense_eigs(b: &Bundle, k: Option<&Mat<f64>>) -> Vec<c64> {
     if let Some(k) = k {
         a -= dense::dense_b(b) * k;
     }
-    let th = dense::null_basis(&gt).unwrap();
-    let f = (th.transpose() * &m * &th)
-        .partial_piv_lu()
-        .solve(th.transpose() * &a * &th);
-    let ev = f.eigenvalues().unwrap();
-    let mut v: Vec<c64> = ev.iter().copied().collect();
+    let mut v = dense::manifold_eigenvalues(&m, &a, &gt).unwrap();
     v.sort_by(|x, y| y.re.total_cmp(&x.re));
     v
 }

@@ -124,14 +124,8 @@ fn not_converged_exits_1_and_still_writes() {
 /// The unstable eigenvalues (upper half plane) of a bundle's projected open
 /// loop, by a dense eigensolver: the independent reference of the messages.
 fn dense_unstable(b: &Bundle) -> Vec<faer::c64> {
-    use faer::linalg::solvers::Solve;
     let (m, a, gt) = flowlqr::dense::dense_system(b);
-    let th = flowlqr::dense::null_basis(&gt).unwrap();
-    let f = (th.transpose() * &m * &th)
-        .partial_piv_lu()
-        .solve(th.transpose() * &a * &th);
-    let mut v: Vec<faer::c64> = f
-        .eigenvalues()
+    let mut v: Vec<faer::c64> = flowlqr::dense::manifold_eigenvalues(&m, &a, &gt)
         .unwrap()
         .into_iter()
         .filter(|l| l.re > 0.0 && l.im >= 0.0)

@@ -5,7 +5,6 @@
 //! pairs up to `20i`. Solved with Newton's options and with the defaults,
 //! both against the dense reference K; the spectrum lists the pair; a run
 //! whose coverage is limited never says `stable`.
-use faer::linalg::solvers::Solve;
 use faer::Mat;
 use flowlqr::atomic::ScratchDir;
 use flowlqr::bundle::Bundle;
@@ -54,11 +53,7 @@ fn unstable_pair_in_a_fixed_placement_gap_is_found_and_stabilized() {
     let bs = bdir.to_str().unwrap();
     // the builder's claim, independently: the projected pencil has the pair
     let (m, a, gt) = flowlqr::dense::dense_system(&b);
-    let th = flowlqr::dense::null_basis(&gt).unwrap();
-    let ap = th.transpose() * &a * &th;
-    let mp = th.transpose() * &m * &th;
-    let f = mp.partial_piv_lu().solve(&ap);
-    let ev = f.eigenvalues().unwrap();
+    let ev = flowlqr::dense::manifold_eigenvalues(&m, &a, &gt).unwrap();
     let unstable: Vec<_> = ev.iter().filter(|z| z.re > 0.0).collect();
     assert_eq!(unstable.len(), 2, "{unstable:?}");
     assert!((unstable[0].re - 0.26).abs() < 1e-8 && (unstable[0].im.abs() - 2.65).abs() < 1e-8);
@@ -318,11 +313,7 @@ fn re300_final_check_finds_every_dense_eigenvalue_inside_its_discs() {
     let k = flowlqr::mtx::read(&out.join("K.mtx")).unwrap().into_dense();
     let (m, a, gt) = flowlqr::dense::dense_system(&b);
     let a = a - flowlqr::dense::dense_b(&b) * &k;
-    let th = flowlqr::dense::null_basis(&gt).unwrap();
-    let f = (th.transpose() * &m * &th)
-        .partial_piv_lu()
-        .solve(th.transpose() * &a * &th);
-    let dense: Vec<faer::c64> = f.eigenvalues().unwrap().iter().copied().collect();
+    let dense = flowlqr::dense::manifold_eigenvalues(&m, &a, &gt).unwrap();
     let report = json(&out.join("report.json"));
     let fin = &report["spectra"]["final"];
     let c = |v: &Value| faer::c64::new(v[0].as_f64().unwrap(), v[1].as_f64().unwrap());

@@ -30,6 +30,18 @@ pub fn null_basis(gt: &Mat<f64>) -> Result<Mat<f64>> {
     Ok(v.subcols(np, n - np).to_owned())
 }
 
+/// The finite eigenvalues of the pencil `(a, m)` on the hidden manifold
+/// `gt x = 0` (seed paper, eq. 2.14): those of `(Θ^T a Θ, Θ^T m Θ)` with
+/// `Θ` = [`null_basis`], in no particular order.
+pub fn manifold_eigenvalues(m: &Mat<f64>, a: &Mat<f64>, gt: &Mat<f64>) -> Result<Vec<faer::c64>> {
+    let th = null_basis(gt)?;
+    let f = (th.transpose() * m * &th)
+        .partial_piv_lu()
+        .solve(th.transpose() * a * &th);
+    f.eigenvalues()
+        .map_err(|e| Error::Numerical(format!("dense eigenvalues failed: {e:?}")))
+}
+
 /// `β(μ) = λ_max(μ H - i S, M)` on `ker gt` (`H`, `S` the symmetric and
 /// skew parts of `a`), the support of the numerical range that bounds the
 /// search region: with `Θ` = [`null_basis`] and `W = Θ (Θ^T M Θ)^-1/2`, the
