@@ -7,7 +7,8 @@
 //! (`mf` chooses between AMD and METIS by the smaller factor; `mf-amd`, `mf-nd` force one)
 //! (one variant per process measures its memory growth cleanly).
 //! `REPEAT=N` factors N times more into the storage the first one leaves
-//! (what a run's later factorizations of the pattern cost: no fresh pages).
+//! (what a run's later factorizations of the pattern cost: no fresh pages);
+//! with `COMPLEX=1` those factor the complex shift `q + 3i`.
 use faer::Mat;
 use flowlqr::bundle::Bundle;
 use flowlqr::factor::{Ordering, ShiftedPattern};
@@ -65,10 +66,16 @@ fn main() {
         let grown = rss() - r0;
         // again, into the storage the first one leaves (what a run's later
         // factorizations of this pattern see)
+        // COMPLEX=1: the repeats factor the complex shift q + 3i instead
+        let complex = std::env::var("COMPLEX").is_ok_and(|c| c == "1");
         let again: Vec<String> = (0..repeat)
             .map(|_| {
                 let t = Instant::now();
-                drop(pat.factor(q).unwrap());
+                if complex {
+                    drop(pat.factor(faer::c64::new(q, 3.0)).unwrap());
+                } else {
+                    drop(pat.factor(q).unwrap());
+                }
                 format!("{:.2}", t.elapsed().as_secs_f64())
             })
             .collect();

@@ -64,14 +64,20 @@ fn main() {
     }
 }
 
-/// Seconds per call of `solve`, over a few calls.
+/// Seconds per call of `solve`: the fastest of `REPS` calls (default 20;
+/// the fastest is the least disturbed by whatever else the machine runs).
 fn per_solve(mut solve: impl FnMut()) -> f64 {
-    let reps = 6;
-    let t = Instant::now();
-    for _ in 0..reps {
-        solve();
-    }
-    t.elapsed().as_secs_f64() / reps as f64
+    let reps: usize = std::env::var("REPS")
+        .ok()
+        .and_then(|r| r.parse().ok())
+        .unwrap_or(20);
+    (0..reps.max(1))
+        .map(|_| {
+            let t = Instant::now();
+            solve();
+            t.elapsed().as_secs_f64()
+        })
+        .fold(f64::INFINITY, f64::min)
 }
 
 /// A complex right-hand side of `k` columns.
