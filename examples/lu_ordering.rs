@@ -32,6 +32,8 @@ fn main() {
         .ok()
         .and_then(|t| t.parse().ok())
         .unwrap_or(0);
+    // COMPLEX=1: the repeats factor the complex shift q + 3i instead
+    let complex = std::env::var("COMPLEX").is_ok_and(|c| c == "1");
     let path = std::env::args().nth(1).expect("bundle");
     let only = std::env::args().nth(2);
     let b = Bundle::load(std::path::Path::new(&path)).unwrap();
@@ -66,15 +68,12 @@ fn main() {
         let grown = rss() - r0;
         // again, into the storage the first one leaves (what a run's later
         // factorizations of this pattern see)
-        // COMPLEX=1: the repeats factor the complex shift q + 3i instead
-        let complex = std::env::var("COMPLEX").is_ok_and(|c| c == "1");
         let again: Vec<String> = (0..repeat)
             .map(|_| {
                 let t = Instant::now();
-                if complex {
-                    drop(pat.factor(faer::c64::new(q, 3.0)).unwrap());
-                } else {
-                    drop(pat.factor(q).unwrap());
+                match complex {
+                    true => drop(pat.factor(faer::c64::new(q, 3.0)).unwrap()),
+                    false => drop(pat.factor(q).unwrap()),
                 }
                 format!("{:.2}", t.elapsed().as_secs_f64())
             })

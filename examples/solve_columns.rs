@@ -2,7 +2,8 @@
 //! sides, real and complex, on a bundle's saddle point (paper level: the
 //! supernodal LU, or the multifrontal one that the solver uses with a
 //! second argument `mf`). Usage: cargo run --release --example
-//! solve_columns -- BUNDLE [mf]
+//! solve_columns -- BUNDLE [mf]; each time is the fastest of `REPS` calls
+//! (default 20).
 use faer::{c64, Mat};
 use flowlqr::bundle::Bundle;
 use flowlqr::factor::{Ordering, ShiftedPattern};
