@@ -126,27 +126,38 @@ struct Canvas {
 
 impl Canvas {
     fn put(&mut self, x: i64, y: i64, c: [u8; 3], a: f64) {
-        if x < 0 || y < 0 || x as usize >= self.w || y as usize >= self.h {
+        if x < 0 || y < 0 || x as usize >= self.w || y as usize >= self.h || a <= 0.0 {
             return;
         }
         let i = (y as usize * self.w + x as usize) * 3;
-        for k in 0..3 {
-            self.px[i + k] = (self.px[i + k] as f64 * (1.0 - a) + c[k] as f64 * a).round() as u8;
-        }
+        blend(&mut self.px[i..i + 3], c, a);
+    }
+    /// The pixels of `0..n` that `[lo, hi)`, rounded to pixels, covers.
+    fn span(lo: f64, hi: f64, n: usize) -> std::ops::Range<usize> {
+        let clamp = |v: f64| (v.round().max(0.0) as usize).min(n);
+        clamp(lo)..clamp(hi)
     }
     fn fill(&mut self, x: f64, y: f64, w: f64, h: f64, c: [u8; 3], a: f64) {
-        for yy in y.round() as i64..(y + h).round() as i64 {
-            for xx in x.round() as i64..(x + w).round() as i64 {
-                self.put(xx, yy, c, a);
+        if a <= 0.0 {
+            return;
+        }
+        let (xs, ys) = (Self::span(x, x + w, self.w), Self::span(y, y + h, self.h));
+        if xs.is_empty() {
+            return;
+        }
+        for yy in ys {
+            let row = &mut self.px[(yy * self.w + xs.start) * 3..(yy * self.w + xs.end) * 3];
+            for p in row.chunks_exact_mut(3) {
+                blend(p, c, a);
             }
         }
     }
     fn disc(&mut self, x: f64, y: f64, r: f64, c: [u8; 3], a: f64) {
         let r = r.max(0.5);
         for yy in (y - r).floor() as i64..=(y + r).ceil() as i64 {
+            let dy2 = (yy as f64 - y).powi(2);
             for xx in (x - r).floor() as i64..=(x + r).ceil() as i64 {
-                let d = ((xx as f64 - x).powi(2) + (yy as f64 - y).powi(2)).sqrt();
-                if d <= r {
+                if (xx as f64 - x).powi(2) + dy2 <= r * r {
                     self.put(xx, yy, c, a);
                 }
             }
@@ -207,6 +218,19 @@ impl Canvas {
                 );
             });
         }
+    }
+}
+
+/// The pixel `p` (RGB) covered by colour `c` with opacity `a` (0 < a):
+/// `p (1 - a) + c a`, rounded.
+fn blend(p: &mut [u8], c: [u8; 3], a: f64) {
+    if a >= 1.0 {
+        p.copy_from_slice(&c);
+        return;
+    }
+    for k in 0..3 {
+        // (non-negative, so + 0.5 and truncation round as `round` does)
+        p[k] = (p[k] as f64 * (1.0 - a) + c[k] as f64 * a + 0.5) as u8;
     }
 }
 
