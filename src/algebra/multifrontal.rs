@@ -997,7 +997,9 @@ impl Structure {
     /// [`paired_ordering`]) and faer's supernodal symbolic Cholesky of it,
     /// relaxed supernodes; with [`Choice::Auto`] the candidate whose factor
     /// holds fewer entries (a measurement of each: the symbolic analysis is
-    /// cheap against the numeric factorizations that follow).
+    /// cheap against the numeric factorizations that follow; the two side by
+    /// side where a core is free: on the 38 318-unknown 3-D bundle AMD took
+    /// 0.29 s and METIS 0.70 s, on the Re 300 data 0.013 and 0.024 s).
     fn of(a: &Csc, zero_diagonal: Option<&[bool]>, choice: Choice) -> Result<Structure, String> {
         let upper = symmetric_upper_pattern(a);
         let candidates: &[Choice] = match choice {
@@ -1005,12 +1007,30 @@ impl Structure {
             Choice::Auto | Choice::Amd => &[Choice::Amd],
             Choice::NestedDissection => &[Choice::NestedDissection],
         };
-        let mut best: Option<Structure> = None;
-        for &c in candidates {
-            let Some((pf, pi, name)) = ordering_of(&upper, zero_diagonal, c) else {
-                continue;
+        let candidate = |c: Choice| -> Option<Result<Structure, String>> {
+            let (pf, pi, name) = ordering_of(&upper, zero_diagonal, c)?;
+            Some(Structure::with_ordering(&upper, &pf, &pi, name))
+        };
+        // two candidates side by side where a core is free (the choice is
+        // the same either way: the candidates in their order)
+        let found: Vec<Option<Result<Structure, String>>> =
+            if candidates.len() == 2 && two_cores() && !crate::machine::beside() {
+                std::thread::scope(|scope| {
+                    let second = scope.spawn(|| candidate(candidates[1]));
+                    let first = candidate(candidates[0]);
+                    vec![
+                        first,
+                        second
+                            .join()
+                            .unwrap_or_else(|e| std::panic::resume_unwind(e)),
+                    ]
+                })
+            } else {
+                candidates.iter().map(|&c| candidate(c)).collect()
             };
-            let st = Structure::with_ordering(&upper, &pf, &pi, name)?;
+        let mut best: Option<Structure> = None;
+        for st in found.into_iter().flatten() {
+            let st = st?;
             if best.as_ref().is_none_or(|b| st.entries() < b.entries()) {
                 best = Some(st);
             }
