@@ -720,16 +720,20 @@ fn verdict_words(out: &SolveOutcome) -> String {
         None => "closed loop not checked (--no-spectra)".into(),
         Some(sp) => match sp.verdict {
             Some(true) => format!(
-                "closed loop stable (no eigenvalue with Re >= 0, rightmost {}; search region {} covered)",
+                "closed loop stable (no eigenvalue with Re >= 0, rightmost {}; {})",
                 sp.rightmost()
                     .map(|e| flowlqr::spectrum::format_eigenvalue(e.value()))
                     .unwrap_or_else(|| "none found".into()),
                 if sp.region.is_empty() {
-                    "empty".to_string()
+                    "the search region is empty (its Re bound is below 0), no disc needed"
+                        .to_string()
                 } else if sp.region.re_max.is_finite() {
-                    format!("Im <= {:.3}, Re <= {:.3}", sp.region.omega_max, sp.region.re_max)
+                    format!(
+                        "search region Im <= {:.3}, Re <= {:.3} covered",
+                        sp.region.omega_max, sp.region.re_max
+                    )
                 } else {
-                    format!("i[0, {:.3}]", sp.region.omega_max)
+                    format!("search region i[0, {:.3}] covered", sp.region.omega_max)
                 }
             ),
             Some(false) => format!(
