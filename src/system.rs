@@ -562,8 +562,8 @@ pub fn bundle_spectrum(
         type Output = (Spectrum, OpStats);
         fn run<O: Operator>(self, op: &mut O, _setup: f64) -> Result<(Spectrum, OpStats)> {
             let kt = self.k.map(|k| k.transpose().to_owned());
-            let mut cl = ClosedLoop::new(op, self.trans, kt, self.bq);
-            let sp = spectrum::rightmost(&mut cl, self.opts)?;
+            let cl = ClosedLoop::new(op, self.trans, kt, self.bq);
+            let sp = spectrum::rightmost(&cl, self.opts)?;
             Ok((sp, op.stats()))
         }
     }
@@ -654,7 +654,7 @@ impl Run<'_> {
         known_region: Option<SearchRegion>,
     ) -> Result<Spectrum> {
         // Newton's closed loop `T = (Â - Bq K)^T` for the gain `k` (rows)
-        let mut cl = ClosedLoop::new(
+        let cl = ClosedLoop::new(
             op,
             self.opts.equation.trans(),
             k.map(|k| k.transpose().to_owned()),
@@ -665,7 +665,7 @@ impl Run<'_> {
             known_region,
             ..self.start.spectrum.clone()
         };
-        spectrum::rightmost(&mut cl, &opts)
+        spectrum::rightmost(&cl, &opts)
     }
 
     /// The search region of the closed loop of a Riccati solution: the open

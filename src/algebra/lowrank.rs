@@ -23,7 +23,7 @@ impl SymLowRank {
         let mut c = 0;
         for (f, w) in terms {
             u.as_mut().submatrix_mut(0, c, n, f.ncols()).copy_from(f);
-            s.extend(std::iter::repeat(*w).take(f.ncols()));
+            s.extend(std::iter::repeat_n(*w, f.ncols()));
             c += f.ncols();
         }
         compress(u, s)

@@ -1427,7 +1427,7 @@ fn cut(
             }
         }
         let cost = top_cost * top_weight + loads[0].max(loads[1]);
-        if best.as_ref().map_or(true, |b| cost < b.0) {
+        if best.as_ref().is_none_or(|b| cost < b.0) {
             best = Some((cost, top.len(), first));
         }
         let s = frontier.remove(0);

@@ -115,8 +115,8 @@ pub fn rightmost_state<O: Operator>(op: &O) -> Result<(Mat<f64>, faer::c64)> {
         ..Default::default()
     };
     let mut sp = {
-        let mut cl = ClosedLoop::new(op, Trans::N, None, Mat::zeros(n, 1));
-        crate::spectrum::rightmost(&mut cl, &sopts)?
+        let cl = ClosedLoop::new(op, Trans::N, None, Mat::zeros(n, 1));
+        crate::spectrum::rightmost(&cl, &sopts)?
     };
     // a strongly damped system: the discs along the axis are empty, so look
     // left of the disc at 0, on the real axis, one radius further each time
@@ -131,8 +131,8 @@ pub fn rightmost_state<O: Operator>(op: &O) -> Result<(Mat<f64>, faer::c64)> {
             extra_shifts: vec![faer::c64::new(-(k as f64) * r0, 0.0)],
             ..sopts.clone()
         };
-        let mut cl = ClosedLoop::new(op, Trans::N, None, Mat::zeros(n, 1));
-        sp = crate::spectrum::rightmost(&mut cl, &opts)?;
+        let cl = ClosedLoop::new(op, Trans::N, None, Mat::zeros(n, 1));
+        sp = crate::spectrum::rightmost(&cl, &opts)?;
     }
     let e = sp.rightmost().ok_or_else(|| {
         Error::Numerical(

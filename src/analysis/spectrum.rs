@@ -339,7 +339,7 @@ pub fn format_eigenvalue(l: c64) -> String {
 /// The rightmost eigenvalues of the closed loop `cl` (see the module docs).
 pub fn rightmost<O: Operator>(cl: &ClosedLoop<'_, O>, opts: &SpectrumOptions) -> Result<Spectrum> {
     let t = Instant::now();
-    if opts.krylov < 2 || opts.max_shifts < 1 || !opts.omega_max.map_or(true, |w| w >= 0.0) {
+    if opts.krylov < 2 || opts.max_shifts < 1 || !opts.omega_max.is_none_or(|w| w >= 0.0) {
         return Err(Error::Input(format!(
             "spectrum: Krylov dimension {} (>= 2), shifts {} (>= 1) and omega_max {:?} (>= 0) out of range",
             opts.krylov, opts.max_shifts, opts.omega_max
@@ -532,9 +532,10 @@ fn off_axis_beside(
 
 /// How deep into the right half plane the union of the discs reaches along
 /// all of `i [0, omega_max]`: the least, over the segment, of the largest
-/// `x` with `x + i y` in some disc. Each disc's reach `sqrt(r^2 - (y - c)^2)
-/// + Re σ` is concave in `y`, so the least of their maximum lies at the
-/// segment's ends or where two reaches cross; those points are checked.
+/// `x` with `x + i y` in some disc. Each disc's reach
+/// `sqrt(r^2 - (y - c)^2) + Re σ` is concave in `y`, so the least of their
+/// maximum lies at the segment's ends or where two reaches cross; those
+/// points are checked.
 pub fn coverage_depth(runs: &[ShiftRun], omega_max: f64) -> f64 {
     let reach = |r: &ShiftRun, y: f64| -> f64 {
         let d = r.radius * r.radius - (y - r.shift[1]).powi(2);

@@ -326,7 +326,7 @@ impl Bundle {
                         return Err(Error::matrix(
                             name,
                             &p,
-                            &missing_file(&mpath, manifest.as_ref(), name),
+                            missing_file(&mpath, manifest.as_ref(), name),
                         ));
                     }
                     let limits = mtx::Limits {

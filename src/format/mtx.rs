@@ -58,7 +58,7 @@ impl MtxData {
     pub fn try_into_dense(self) -> std::result::Result<Mat<f64>, String> {
         if let MtxData::Sparse(a) = &self {
             let entries = a.nrows.checked_mul(a.ncols);
-            if entries.map_or(true, |e| e > FREE_DENSE.max(a.nnz().saturating_mul(16))) {
+            if entries.is_none_or(|e| e > FREE_DENSE.max(a.nnz().saturating_mul(16))) {
                 return Err(format!(
                     "{} x {} with {} stored entries is too large to hold densely (a dense input, output or gain matrix has few columns or rows)",
                     a.nrows,

@@ -353,7 +353,7 @@ fn hamiltonian_shift(space: &Block, bq: &Mat<f64>, kt: &Mat<f64>, r: &Mat<f64>) 
         let xmy = xmy.norm();
         let yy = y.squared_norm_l2();
         let tau = if xmy > 0.0 { yy / xmy } else { f64::INFINITY };
-        if best.map_or(true, |(_, t)| tau > t) {
+        if best.is_none_or(|(_, t)| tau > t) {
             best = Some((lam, tau));
         }
     }

@@ -228,7 +228,7 @@ impl Iteration {
         let n = problem.n;
         let lres = lyapunov_residual(n, &rhs, &adi);
         let dfull = gain_change(self.kt.as_ref(), &rhs, adi.kt);
-        let far = self.steps.last().map_or(true, |s| s.residual > 1e-3);
+        let far = self.steps.last().is_none_or(|s| s.residual > 1e-3);
         let search = opts.line_search && far && !self.no_search_next;
         self.no_search_next = false;
         let up = newton_update(
