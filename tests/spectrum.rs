@@ -742,6 +742,50 @@ fn the_search_region_is_proved_and_bounds_the_dense_numerical_range() {
     }
 }
 
+/// A closed loop's own search region (no Riccati residual to widen the open
+/// loop's by, as in `solve spectrum --k`) is proved as well, the gain term
+/// counted by the bordered inertia, and bounds the dense numerical range of
+/// `A - B K` tightly. The gain (three times the dense LQR gain) moves the
+/// lines far from the open loop's, so proofs of the open loop's pencil, or
+/// of a gain term with a wrong sign, fail the bounds.
+#[test]
+fn a_closed_loops_own_region_is_proved_and_bounds_its_dense_numerical_range() {
+    let b = unstable_navier_stokes();
+    let (m, a, gt) = dense::dense_system(&b);
+    let v = flowlqr::system::input_matrix(&b);
+    let ct = dense::dense_ct(&b);
+    let x = dense::reference_solution(&m, &a, &gt, &v, &ct, 1.0).unwrap();
+    let k = (v.transpose() * &x * &m) * 3.0;
+    let (sp, _) = bundle_spectrum(
+        &b,
+        Some(&k),
+        Equation::Control,
+        &SpectrumOptions::default(),
+        flowlqr::MemoryBudget::Bytes(1 << 30),
+    )
+    .unwrap();
+    let r = &sp.region;
+    assert!(r.certified, "closed loop's region not proved: {r:?}");
+    assert!(r.factorizations > 0 && !r.lines.is_empty(), "{r:?}");
+    let ac = &a - &v * &k;
+    let mut moved = 0.0f64;
+    for &[mu, beta] in &r.lines {
+        let exact = dense::numerical_range_support(&m, &ac, &gt, mu).unwrap();
+        let open = dense_support(&b, mu);
+        let scale = 1.0 + exact.abs();
+        moved = moved.max((exact - open).abs() / scale);
+        assert!(
+            beta >= exact - 1e-8 * scale,
+            "mu {mu}: {beta} < dense {exact} (open loop {open})"
+        );
+        assert!(
+            beta <= exact + 0.1 * scale,
+            "mu {mu}: {beta} far above dense {exact}"
+        );
+    }
+    assert!(moved > 0.2, "the gain hardly moves the lines ({moved})");
+}
+
 /// A check after another one (walking with other offsets) on the same
 /// operator: the walk's shifts move to the factorizations the first check
 /// left in the cache where they lie near (`SpectrumOptions::cached_reach`),

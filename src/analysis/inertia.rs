@@ -58,6 +58,9 @@ pub struct EigenCount {
     scale_m: f64,
     scale_g: f64,
     symbolic: SymbolicCholesky<usize>,
+    /// A closed loop's gain term: the pencil's `A` is `A - V U^T`
+    /// ([`EigenCount::with_low_rank`]).
+    low_rank: Option<LowRank>,
     /// The storage of a dropped proof's factor, for the next proof (where
     /// `keeps_spare`: [`crate::machine::spare_fits`]).
     spare: Mutex<Option<Vec<c64>>>,
@@ -184,9 +187,66 @@ impl EigenCount {
                 ..ps
             },
             symbolic,
+            low_rank: None,
             spare: Mutex::new(None),
             keeps_spare: crate::machine::spare_fits,
         })
+    }
+
+    /// The counts of the pencil `(A - V U^T, M)` (`V`, `U`: `n x r`), a
+    /// closed loop's: its matrix `N' = N + W C W^T` is `N` of `A` plus a
+    /// Hermitian term of rank `2 r`, with `W = [V, U]` and
+    /// `C = [[0, a I], [conj(a) I, 0]]`, `a = (μ - i) / 2`, and
+    /// `Q' = Q + Ŵ C Ŵ^T` (`Ŵ = [W; 0]`). The inertia of the bordered matrix
+    /// `[[Q, Ŵ], [Ŵ^T, -C^-1]]` by its two Schur complements (Haynsworth)
+    /// gives `In(Q') = In(Q) + In(-C^-1 - Ŵ^T Q^-1 Ŵ) - In(-C^-1)`, with
+    /// `In(-C^-1) = (r, r)`: the `LDL^H` of the sparse `Q` (which only has
+    /// to be nonsingular), `2 r` solves with it and the eigenvalues of a
+    /// `2 r x 2 r` Hermitian matrix count `Q'` exactly, and `Q'` solves by
+    /// Woodbury.
+    pub fn with_low_rank(mut self, v: MatRef<'_, f64>, u: MatRef<'_, f64>) -> Result<EigenCount> {
+        if v.nrows() != self.n || u.nrows() != self.n || v.ncols() != u.ncols() {
+            return Err(Error::Input(format!(
+                "search region: a gain term of {} x {} and {} x {} for a pencil of {}",
+                v.nrows(),
+                v.ncols(),
+                u.nrows(),
+                u.ncols(),
+                self.n
+            )));
+        }
+        let r = v.ncols();
+        // `V U^T = (t V) (U / t)^T`: `t` balances the two blocks of `W`
+        // (a gain's `U = K^T` can be 1e5 times `V = B`), so that the small
+        // bordered matrix has no scale of its own in its eigenvalues
+        let (nv, nu) = (v.norm_l2(), u.norm_l2());
+        let t = if nv > 0.0 && nu > 0.0 {
+            (nu / nv).sqrt()
+        } else {
+            1.0
+        };
+        let w = Mat::from_fn(self.n, 2 * r, |i, j| {
+            c64::new(
+                if j < r {
+                    t * v[(i, j)]
+                } else {
+                    u[(i, j - r)] / t
+                },
+                0.0,
+            )
+        });
+        // the penalty scales with the closed loop's entries, the gain's
+        // included (a bound of the largest entry of `V U^T`): against the
+        // open loop's alone a large gain's coupling off the manifold left
+        // proofs 0.2 % above the top
+        let top = |x: MatRef<'_, f64>| {
+            x.col_iter()
+                .flat_map(|c| c.iter().map(|v| v.abs()))
+                .fold(0.0, f64::max)
+        };
+        self.scale_a += r as f64 * top(v) * top(u);
+        self.low_rank = (r > 0).then_some(LowRank { w, r });
+        Ok(self)
     }
 
     /// Entries of the `LDL^H` factor (what one proof costs grows with it).
@@ -272,11 +332,80 @@ impl EigenCount {
                 signs.1 += 1;
             }
         }
-        Some(QFactor {
+        let mut f = QFactor {
             count: self,
-            proved: signs == (self.n, self.np),
+            proved: false,
             l,
-        })
+            correction: None,
+        };
+        let Some(lr) = &self.low_rank else {
+            f.proved = signs == (self.n, self.np);
+            return Some(f);
+        };
+        let (sc, counts) = lr.bordered(mu, &f)?;
+        f.proved = (signs.0 + counts.0, signs.1 + counts.1) == (self.n + lr.r, self.np + lr.r);
+        f.correction = Some(sc);
+        Some(f)
+    }
+}
+
+/// The gain term `V U^T` of a closed loop's pencil, as `W = [V, U]`
+/// ([`EigenCount::with_low_rank`]).
+struct LowRank {
+    w: Mat<c64>,
+    r: usize,
+}
+
+/// An eigenvalue of the bordered `S = -C^-1 - Ŵ^T Q^-1 Ŵ` within this
+/// many units of rounding of `||C^-1||_F + ||Ŵ||_F ||Q^-1 Ŵ||_F` (what
+/// rounding in the solves and products can move it by) of zero has no
+/// sign that can be trusted: the count proves nothing then. (Relative to
+/// `S`'s largest eigenvalue, 1e-10, it refused proofs 0.2 % above the top
+/// of a closed loop with a large gain, where `S` has eigenvalues from
+/// -1.3e4 to 6e-7.)
+const BORDER_SIGN_ULPS: f64 = 1e4;
+
+/// The Woodbury term of `Q'^-1` ([`LowRank::bordered`]).
+struct Correction {
+    /// `Q^-1 Ŵ` (its first `n` rows).
+    y: Mat<c64>,
+    /// The LU of `S = -C^-1 - Ŵ^T Q^-1 Ŵ`.
+    s: faer::linalg::solvers::PartialPivLu<c64>,
+}
+
+impl LowRank {
+    /// `S = -C^-1 - Ŵ^T Q^-1 Ŵ` at slope `mu` from the factor `f` of `Q`,
+    /// and the numbers of its positive and negative eigenvalues; `None`
+    /// where one is too close to zero to have a sign
+    /// ([`BORDER_SIGN_ULPS`]).
+    fn bordered(&self, mu: f64, f: &QFactor<'_>) -> Option<(Correction, (usize, usize))> {
+        use faer::linalg::solvers::PartialPivLu;
+        let r = self.r;
+        let y = f.solve_q(self.w.as_ref());
+        let wy = self.w.adjoint() * &y;
+        // C^-1 = [[0, I / conj(a)], [I / a, 0]], a = (mu - i) / 2
+        let a = c64::new(0.5 * mu, -0.5);
+        let (ia, iac) = (c64::new(1.0, 0.0) / a, c64::new(1.0, 0.0) / a.conj());
+        let s = Mat::from_fn(2 * r, 2 * r, |i, j| {
+            let cinv = match (i < r, j < r) {
+                (true, false) if j - r == i => iac,
+                (false, true) if i - r == j => ia,
+                _ => c64::new(0.0, 0.0),
+            };
+            -cinv - wy[(i, j)]
+        });
+        // Hermitian up to rounding
+        let herm = Mat::from_fn(2 * r, 2 * r, |i, j| (s[(i, j)] + s[(j, i)].conj()) * 0.5);
+        let e = herm.self_adjoint_eigenvalues(Side::Lower).ok()?;
+        // ||C^-1||_F = sqrt(2 r) / |a|
+        let cinv = ((2 * r) as f64).sqrt() / a.norm();
+        let noise = BORDER_SIGN_ULPS * f64::EPSILON * (cinv + self.w.norm_l2() * y.norm_l2());
+        if !noise.is_finite() || e.iter().any(|v| !v.is_finite() || v.abs() <= noise) {
+            return None;
+        }
+        let pos = e.iter().filter(|v| **v > 0.0).count();
+        let s = PartialPivLu::new(herm.as_ref());
+        Some((Correction { y, s }, (pos, 2 * r - pos)))
     }
 }
 
@@ -286,6 +415,8 @@ pub struct QFactor<'a> {
     l: Vec<c64>,
     /// Its inertia proves `β(μ) < τ`.
     pub proved: bool,
+    /// With a gain term: what turns solves with `Q` into solves with `Q'`.
+    correction: Option<Correction>,
 }
 
 impl EigenCount {
@@ -316,6 +447,17 @@ impl QFactor<'_> {
     /// positive definite (`N = τ M - (μ H - i S)`): on the manifold the
     /// solve with `N` restricted to it, up to `1 / γ`.
     pub fn solve(&self, b: MatRef<'_, c64>) -> Mat<c64> {
+        let mut x = self.solve_q(b);
+        if let (Some(c), Some(lr)) = (&self.correction, &self.count.low_rank) {
+            // Q'^-1 = Q^-1 + (Q^-1 Ŵ) S^-1 Ŵ^T Q^-1
+            let t = lr.w.adjoint() * &x;
+            x += &c.y * faer::linalg::solvers::Solve::solve(&c.s, &t);
+        }
+        x
+    }
+
+    /// `x` of `Q [x; y] = [b; 0]` for the sparse `Q`, without a gain term.
+    fn solve_q(&self, b: MatRef<'_, c64>) -> Mat<c64> {
         let (n, np, k) = (self.count.n, self.count.np, b.ncols());
         let sym = &self.count.symbolic;
         let mut rhs = Mat::<c64>::zeros(n + np, k);
@@ -433,26 +575,77 @@ pub(crate) mod tests {
         }
     }
 
+    /// `count` proves a bound just above the dense top `beta` and, an
+    /// eigenvalue lying above them, none just below it or farther down.
+    fn assert_top_proved(count: &EigenCount, mu: f64, beta: f64, n: usize) {
+        let d = 1e-5 * (1.0 + beta.abs());
+        assert!(
+            count.none_above(mu, beta + d),
+            "n {n} mu {mu}: beta {beta} + {d} not proved"
+        );
+        assert!(
+            !count.none_above(mu, beta - 1e-3 * (1.0 + beta.abs())),
+            "n {n} mu {mu}: proved below the top {beta}"
+        );
+        assert!(!count.none_above(mu, beta - 1.0), "n {n} mu {mu}");
+    }
+
     #[test]
     fn counts_prove_the_dense_top_eigenvalue_and_no_less() {
         for (n, np, seed) in [(14, 4, 1), (20, 6, 7), (16, 0, 3)] {
             let p = pencil(n, np, seed);
             let count = EigenCount::new(&p).unwrap();
             for mu in [0.0, 0.3, 1.0, 6.0] {
-                let beta = dense_beta(&p, mu);
-                let d = 1e-5 * (1.0 + beta.abs());
-                assert!(
-                    count.none_above(mu, beta + d),
-                    "n {n} mu {mu}: beta {beta} + {d} not proved"
-                );
-                // an eigenvalue above: never a proof, even just below the top
-                assert!(
-                    !count.none_above(mu, beta - 1e-3 * (1.0 + beta.abs())),
-                    "n {n} mu {mu}"
-                );
-                assert!(!count.none_above(mu, beta - 1.0), "n {n} mu {mu}");
+                assert_top_proved(&count, mu, dense_beta(&p, mu), n);
             }
         }
+    }
+
+    /// A closed loop's gain term `V U^T`, counted by the bordered inertia
+    /// ([`EigenCount::with_low_rank`]): proofs hold just above the dense
+    /// top of the pencil `(A - V U^T, M)` and fail just below it, and the
+    /// Woodbury solve is the closed loop's `Q'^-1`. The gains move the tops
+    /// far more than the margins, so a wrong sign of the term, `V` and `U`
+    /// swapped or a wrong `C` fails.
+    #[test]
+    fn a_gain_term_is_counted_by_the_bordered_inertia() {
+        let mut moved = 0.0f64;
+        for (n, np, seed, r) in [(14, 4, 1, 2), (20, 6, 7, 3), (16, 0, 3, 1)] {
+            let p = pencil(n, np, seed);
+            let mut s = seed + 100;
+            let v = Mat::from_fn(n, r, |_, _| 3.0 * rand(&mut s));
+            let u = Mat::from_fn(n, r, |_, _| 3.0 * rand(&mut s));
+            let ad = p.a.to_dense() - &v * u.transpose();
+            let closed = SparsePencil {
+                a: Csc::from_dense(ad.as_ref()),
+                m: p.m.clone(),
+                g: p.g.clone(),
+            };
+            let count = EigenCount::new(&p)
+                .unwrap()
+                .with_low_rank(v.as_ref(), u.as_ref())
+                .unwrap();
+            let exact = EigenCount::new(&closed).unwrap();
+            let b = Mat::from_fn(n, 2, |i, j| c64::new(i as f64 - 3.0, 1.0 + j as f64));
+            for mu in [0.0, 0.3, 1.0, 6.0] {
+                let beta = dense_beta(&closed, mu);
+                moved = moved.max((beta - dense_beta(&p, mu)).abs() / (1.0 + beta.abs()));
+                assert_top_proved(&count, mu, beta, n);
+                // the Woodbury solve against the factor of the closed
+                // loop's own sparse matrix (their penalties differ, `γ` from
+                // each matrix's largest entry, so they agree to about 1 / γ)
+                let tau = beta + 2.0 * (1.0 + beta.abs());
+                let (f, g) = (
+                    count.factor(mu, tau).unwrap(),
+                    exact.factor(mu, tau).unwrap(),
+                );
+                assert!(f.proved && g.proved, "n {n} mu {mu}");
+                let (x, y) = (f.solve(b.as_ref()), g.solve(b.as_ref()));
+                let err = (&x - &y).norm_l2() / y.norm_l2();
+                assert!(err < 1e-6, "n {n} mu {mu}: Woodbury solve off by {err}");
+            }
+        }
+        assert!(moved > 0.1, "the gains hardly move the tops ({moved})");
     }
 
     /// The estimate of `β(μ)` from a proof's factorization

@@ -40,7 +40,7 @@ use crate::algebra::lowrank::SymLowRank;
 use crate::analysis::inertia::{EigenCount, QFactor, COSTLY_PROOF_ENTRIES};
 use crate::error::{Error, Result};
 use crate::operator::closed_loop::ClosedLoop;
-use crate::operator::{join, split, Aside, Operator};
+use crate::operator::{join, split, Aside, Operator, Trans};
 use faer::{c64, Mat, MatRef, Side};
 use serde::Serialize;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -66,9 +66,9 @@ pub struct SearchRegion {
     /// Lanczos steps spent on it.
     pub lanczos_steps: usize,
     /// Every line proved by the inertia of a factorization
-    /// ([`crate::analysis::inertia`]); `false`: Lanczos estimates (a closed
-    /// loop's own range, an operator without sparse matrices, or proofs
-    /// that failed).
+    /// ([`crate::analysis::inertia`]; a closed loop's gain term by
+    /// bordering); `false`: Lanczos estimates (an operator without sparse
+    /// matrices, or proofs that failed).
     pub certified: bool,
     /// Factorizations spent on the proofs.
     pub factorizations: usize,
@@ -291,15 +291,25 @@ pub fn search_region_until<O: Operator>(
     })
 }
 
-/// The inertia counts of the open loop's pencil, when its matrices are
-/// sparse ones (a closed loop's low-rank term has no sparse factorization).
-/// The proofs only add to the estimates: where their analysis fails, the
-/// region stays estimated (`certified: false`), not an error.
+/// The inertia counts of the pencil, when the operator's matrices are
+/// sparse ones; a closed loop's gain term is counted by bordering
+/// ([`EigenCount::with_low_rank`]). The proofs only add to the estimates:
+/// where their analysis fails, the region stays estimated (`certified:
+/// false`), not an error.
 fn certifier<O: Operator>(cl: &ClosedLoop<'_, O>) -> Option<EigenCount> {
-    if cl.kt().is_some() {
-        return None;
-    }
-    EigenCount::new(&cl.op.sparse_pencil()?).ok()
+    let count = EigenCount::new(&cl.op.sparse_pencil()?).ok()?;
+    let Some(kt) = cl.kt() else {
+        return Some(count);
+    };
+    // `op(A) - K^T Bq^T` on the pencil's `A`: for the control equation
+    // `A^T - K^T B^T`, whose transpose `A - Bq K` has the same bounds (a
+    // real matrix: its numerical range is the conjugate one); for the
+    // filter `A - L C`, `L = K^T`
+    let (v, u) = match cl.trans {
+        Trans::T => (cl.bq(), kt),
+        Trans::N => (kt, cl.bq()),
+    };
+    count.with_low_rank(v.as_ref(), u.as_ref()).ok()
 }
 
 /// Lanczos steps per line where proofs bound the lines ([`certifier`]):
@@ -897,6 +907,69 @@ fn small_top(g: &Mat<f64>) -> Result<f64> {
 mod tests {
     use super::*;
     use crate::analysis::inertia::tests::{dense_beta, pencil};
+
+    /// The counts [`certifier`] makes for closed loops bound the dense
+    /// numerical range of the closed loop itself, for both equations: the
+    /// control side's `A^T - K^T B^T` (its transpose `A - B K` on the
+    /// pencil's `A`) and the filter's `A - L C`. A proof holds just above
+    /// the dense top and fails just below it; with `V` and `U` the wrong
+    /// way round the top lies about 5 % lower on the Navier-Stokes case,
+    /// and proofs below the dense top hold.
+    #[test]
+    fn closed_loop_counts_bound_the_dense_closed_loop() {
+        use crate::reference::synthetic::Synthetic;
+        // Navier-Stokes alone, and coupled (the transport block and its
+        // coupling `R_w`; there the filter's gain hardly moves the top, the
+        // control's by four orders of magnitude)
+        for concentration in [false, true] {
+            closed_loop_counts_on(Synthetic {
+                nx: 12,
+                ny: 8,
+                sigma: 6.0,
+                concentration,
+                velocity_output: !concentration,
+                ..Default::default()
+            });
+        }
+    }
+
+    fn closed_loop_counts_on(s: crate::reference::synthetic::Synthetic) {
+        use crate::reference::dense;
+        let b = s.bundle();
+        let op = crate::operator::saddle::SaddlePointOperator::from_bundle(
+            &b,
+            crate::operator::MemoryBudget::Bytes(1 << 28),
+        )
+        .unwrap();
+        let (m, a, gt) = dense::dense_system(&b);
+        let v = crate::system::input_matrix(&b);
+        let ct = dense::dense_ct(&b);
+        let x = dense::reference_solution(&m, &a, &gt, &v, &ct, 1.0).unwrap();
+        // control: K (m x n), closed loop A - B K; filter: L (n x p),
+        // closed loop A - L C (an arbitrary gain of that shape)
+        let k = (v.transpose() * &x * &m) * 3.0;
+        let l = (&m * &x * &ct) * 3.0;
+        let cases = [
+            (Trans::T, k.transpose().to_owned(), v.clone(), &a - &v * &k),
+            (Trans::N, l.clone(), ct.clone(), &a - &l * ct.transpose()),
+        ];
+        for (trans, kt, bq, ac) in cases {
+            let cl = ClosedLoop::new(&op, trans, Some(kt), bq);
+            let count = certifier(&cl).expect("a closed loop's counts");
+            for mu in [0.1, 1.0, 10.0] {
+                let exact = dense::numerical_range_support(&m, &ac, &gt, mu).unwrap();
+                let d = 1e-5 * (1.0 + exact.abs());
+                assert!(
+                    count.none_above(mu, exact + d),
+                    "{trans:?} mu {mu}: {exact} + {d}"
+                );
+                assert!(
+                    !count.none_above(mu, exact - d),
+                    "{trans:?} mu {mu}: below {exact}"
+                );
+            }
+        }
+    }
 
     /// Two loose lines (first bounds 30 scales above the dense top, Ritz
     /// values 30 below) and a budget of four proofs: after each line's

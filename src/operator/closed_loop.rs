@@ -60,6 +60,11 @@ impl<'a, O: Operator> ClosedLoop<'a, O> {
         self.kt.as_ref()
     }
 
+    /// `Bq` (n x r).
+    pub fn bq(&self) -> &Mat<f64> {
+        &self.bq
+    }
+
     /// `op(A - Bq K) x`.
     pub fn mul_a(&self, x: MatRef<'_, f64>) -> Mat<f64> {
         let mut y = self.op.mul_a(self.trans, x);
