@@ -701,37 +701,58 @@ fn dense_support(b: &Bundle, mu: f64) -> f64 {
     dense::numerical_range_support(&m, &a, &gt, mu).unwrap()
 }
 
+/// The default spectrum of `b` with the gain `k` (`None`: the open loop),
+/// after asserting that its search region is proved and that every line is
+/// a bound of the dense numerical range of `ad` (that loop's `A`) on the
+/// manifold, and a tight one; with the largest distance of those dense
+/// tops from the open loop's, relative to their size.
+fn proved_region_bounds(
+    name: &str,
+    b: &Bundle,
+    k: Option<&Mat<f64>>,
+    ad: &Mat<f64>,
+) -> (flowlqr::spectrum::Spectrum, f64) {
+    let (sp, _) = bundle_spectrum(
+        b,
+        k,
+        Equation::Control,
+        &SpectrumOptions::default(),
+        flowlqr::MemoryBudget::Bytes(1 << 30),
+    )
+    .unwrap();
+    let r = &sp.region;
+    assert!(r.certified, "{name}: region not proved: {r:?}");
+    assert!(r.factorizations > 0 && !r.lines.is_empty(), "{name}: {r:?}");
+    let (m, _, gt) = dense::dense_system(b);
+    let mut moved = 0.0f64;
+    for &[mu, beta] in &r.lines {
+        let exact = dense::numerical_range_support(&m, ad, &gt, mu).unwrap();
+        let open = dense_support(b, mu);
+        let scale = 1.0 + exact.abs();
+        moved = moved.max((exact - open).abs() / scale);
+        // a bound (a missing term or a wrong sign of S gives another
+        // pencil, whose top the proof does not bound), and a tight one
+        assert!(
+            beta >= exact - 1e-8 * scale,
+            "{name} mu {mu}: {beta} < dense {exact} (open loop {open})"
+        );
+        assert!(
+            beta <= exact + 0.1 * scale,
+            "{name} mu {mu}: {beta} far above dense {exact}"
+        );
+    }
+    (sp, moved)
+}
+
 #[test]
 fn the_search_region_is_proved_and_bounds_the_dense_numerical_range() {
     for (name, b) in [
         ("Navier-Stokes", unstable_navier_stokes()),
         ("coupled", unstable_coupled()),
     ] {
-        let (sp, _) = bundle_spectrum(
-            &b,
-            None,
-            Equation::Control,
-            &SpectrumOptions::default(),
-            flowlqr::MemoryBudget::Bytes(1 << 30),
-        )
-        .unwrap();
+        let (_, a, _) = dense::dense_system(&b);
+        let (sp, _) = proved_region_bounds(name, &b, None, &a);
         let r = &sp.region;
-        assert!(r.certified, "{name}: region not proved: {r:?}");
-        assert!(r.factorizations > 0 && !r.lines.is_empty(), "{name}: {r:?}");
-        for &[mu, beta] in &r.lines {
-            let exact = dense_support(&b, mu);
-            let scale = 1.0 + exact.abs();
-            // a bound (a missing term or a wrong sign of S gives another
-            // pencil, whose top the proof does not bound), and a tight one
-            assert!(
-                beta >= exact - 1e-8 * scale,
-                "{name} mu {mu}: {beta} < dense {exact}"
-            );
-            assert!(
-                beta <= exact + 0.1 * scale,
-                "{name} mu {mu}: {beta} far above dense {exact}"
-            );
-        }
         // the unstable eigenvalues lie inside it
         for e in sp.eigenvalues.iter().filter(|e| e.re >= 0.0) {
             assert!(
@@ -743,11 +764,14 @@ fn the_search_region_is_proved_and_bounds_the_dense_numerical_range() {
 }
 
 /// A closed loop's own search region (no Riccati residual to widen the open
-/// loop's by, as in `solve spectrum --k`) is proved as well, the gain term
-/// counted by the bordered inertia, and bounds the dense numerical range of
-/// `A - B K` tightly. The gain (three times the dense LQR gain) moves the
-/// lines far from the open loop's, so proofs of the open loop's pencil, or
-/// of a gain term with a wrong sign, fail the bounds.
+/// loop's by, as in `solve spectrum --k`) is proved as well (closed loops
+/// were refused proofs before 2026-12-25), and bounds the dense numerical
+/// range of `A - B K` tightly. The gain (three times the dense LQR gain)
+/// moves the lines far from the open loop's. The count itself, a wrong
+/// sign of the gain term or `V` and `U` swapped, is caught by the unit
+/// tests of `analysis::inertia` and `analysis::region`: here the lines
+/// start at Lanczos estimates of the closed loop, which such proofs also
+/// let stand.
 #[test]
 fn a_closed_loops_own_region_is_proved_and_bounds_its_dense_numerical_range() {
     let b = unstable_navier_stokes();
@@ -756,33 +780,7 @@ fn a_closed_loops_own_region_is_proved_and_bounds_its_dense_numerical_range() {
     let ct = dense::dense_ct(&b);
     let x = dense::reference_solution(&m, &a, &gt, &v, &ct, 1.0).unwrap();
     let k = (v.transpose() * &x * &m) * 3.0;
-    let (sp, _) = bundle_spectrum(
-        &b,
-        Some(&k),
-        Equation::Control,
-        &SpectrumOptions::default(),
-        flowlqr::MemoryBudget::Bytes(1 << 30),
-    )
-    .unwrap();
-    let r = &sp.region;
-    assert!(r.certified, "closed loop's region not proved: {r:?}");
-    assert!(r.factorizations > 0 && !r.lines.is_empty(), "{r:?}");
-    let ac = &a - &v * &k;
-    let mut moved = 0.0f64;
-    for &[mu, beta] in &r.lines {
-        let exact = dense::numerical_range_support(&m, &ac, &gt, mu).unwrap();
-        let open = dense_support(&b, mu);
-        let scale = 1.0 + exact.abs();
-        moved = moved.max((exact - open).abs() / scale);
-        assert!(
-            beta >= exact - 1e-8 * scale,
-            "mu {mu}: {beta} < dense {exact} (open loop {open})"
-        );
-        assert!(
-            beta <= exact + 0.1 * scale,
-            "mu {mu}: {beta} far above dense {exact}"
-        );
-    }
+    let (_, moved) = proved_region_bounds("closed loop", &b, Some(&k), &(&a - &v * &k));
     assert!(moved > 0.2, "the gain hardly moves the lines ({moved})");
 }
 

@@ -235,17 +235,16 @@ impl EigenCount {
                 0.0,
             )
         });
-        // the penalty scales with the closed loop's entries, the gain's
-        // included (a bound of the largest entry of `V U^T`): against the
-        // open loop's alone a large gain's coupling off the manifold left
-        // proofs 0.2 % above the top
+        // the penalty scales with the entries of the closed loop's `N'`,
+        // the gain's included (a bound of the largest entry of `V U^T`), as
+        // it does with `A`'s for an open loop
         let top = |x: MatRef<'_, f64>| {
             x.col_iter()
                 .flat_map(|c| c.iter().map(|v| v.abs()))
                 .fold(0.0, f64::max)
         };
         self.scale_a += r as f64 * top(v) * top(u);
-        self.low_rank = (r > 0).then_some(LowRank { w, r });
+        self.low_rank = (r > 0).then_some(LowRank { w });
         Ok(self)
     }
 
@@ -343,17 +342,17 @@ impl EigenCount {
             return Some(f);
         };
         let (sc, counts) = lr.bordered(mu, &f)?;
-        f.proved = (signs.0 + counts.0, signs.1 + counts.1) == (self.n + lr.r, self.np + lr.r);
+        let r = lr.r();
+        f.proved = (signs.0 + counts.0, signs.1 + counts.1) == (self.n + r, self.np + r);
         f.correction = Some(sc);
         Some(f)
     }
 }
 
-/// The gain term `V U^T` of a closed loop's pencil, as `W = [V, U]`
-/// ([`EigenCount::with_low_rank`]).
+/// The gain term `V U^T` of a closed loop's pencil, as `W = [t V, U / t]`
+/// (`n x 2 r`, [`EigenCount::with_low_rank`]).
 struct LowRank {
     w: Mat<c64>,
-    r: usize,
 }
 
 /// An eigenvalue of the bordered `S = -C^-1 - Ŵ^T Q^-1 Ŵ` within this
@@ -374,13 +373,18 @@ struct Correction {
 }
 
 impl LowRank {
+    /// `r`, the rank of `V U^T`.
+    fn r(&self) -> usize {
+        self.w.ncols() / 2
+    }
+
     /// `S = -C^-1 - Ŵ^T Q^-1 Ŵ` at slope `mu` from the factor `f` of `Q`,
     /// and the numbers of its positive and negative eigenvalues; `None`
     /// where one is too close to zero to have a sign
     /// ([`BORDER_SIGN_ULPS`]).
     fn bordered(&self, mu: f64, f: &QFactor<'_>) -> Option<(Correction, (usize, usize))> {
         use faer::linalg::solvers::PartialPivLu;
-        let r = self.r;
+        let r = self.r();
         let y = f.solve_q(self.w.as_ref());
         let wy = self.w.adjoint() * &y;
         // C^-1 = [[0, I / conj(a)], [I / a, 0]], a = (mu - i) / 2
@@ -445,7 +449,8 @@ impl QFactor<'_> {
     /// `x` of `Q [x; y] = [b; 0]` (`b`: `n x k`). Where the inertia proved
     /// the bound, `x = (N + γ G~ G~^T)^-1 b` with `N + γ G~ G~^T` Hermitian
     /// positive definite (`N = τ M - (μ H - i S)`): on the manifold the
-    /// solve with `N` restricted to it, up to `1 / γ`.
+    /// solve with `N` restricted to it, up to `1 / γ`. With a gain term,
+    /// the same with `Q'` and `N'` (Woodbury on the factor of `Q`).
     pub fn solve(&self, b: MatRef<'_, c64>) -> Mat<c64> {
         let mut x = self.solve_q(b);
         if let (Some(c), Some(lr)) = (&self.correction, &self.count.low_rank) {
