@@ -3,7 +3,10 @@
 //! supernodal LU, or the multifrontal one that the solver uses with a
 //! second argument `mf`). Usage: cargo run --release --example
 //! solve_columns -- BUNDLE [mf]; each time is the fastest of `REPS` calls
-//! (default 20).
+//! (default 20), each call on a fresh copy of the same right-hand side
+//! (solving in place again and again would iterate `x <- A^-1 x` towards
+//! overflow or subnormal numbers). With `SERIES=N` only one-column complex
+//! solves: the mean of `N` back to back and the fastest.
 use faer::{c64, Mat};
 use flowlqr::bundle::Bundle;
 use flowlqr::factor::{Ordering, ShiftedPattern};
@@ -35,11 +38,31 @@ fn main() {
         lr.bytes,
         lc.bytes
     );
+    // SERIES=N: N one-column complex solves back to back, their mean
+    // (what a Krylov run's solves see), beside the fastest of REPS
+    if let Some(count) = std::env::var("SERIES")
+        .ok()
+        .and_then(|c| c.parse::<usize>().ok())
+    {
+        let z0 = complex_rhs(n, 1);
+        let t = Instant::now();
+        for _ in 0..count.max(1) {
+            lc.solve_in_place(false, z0.clone().as_mut());
+        }
+        let mean = t.elapsed().as_secs_f64() / count.max(1) as f64;
+        let fastest = per_solve(|| lc.solve_in_place(false, z0.clone().as_mut()));
+        println!(
+            "one complex column: mean of {count} {:.3} ms, fastest {:.3} ms",
+            mean * 1e3,
+            fastest * 1e3
+        );
+        return;
+    }
     for k in [1usize, 2, 4, 8, 16] {
-        let mut x = Mat::<f64>::from_fn(n, k, |i, j| ((i + j) % 7) as f64 - 3.0);
-        let tr = per_solve(|| lr.solve_in_place(false, x.as_mut()));
-        let mut z = complex_rhs(n, k);
-        let tc = per_solve(|| lc.solve_in_place(false, z.as_mut()));
+        let x0 = Mat::<f64>::from_fn(n, k, |i, j| ((i + j) % 7) as f64 - 3.0);
+        let tr = per_solve(|| lr.solve_in_place(false, x0.clone().as_mut()));
+        let z0 = complex_rhs(n, k);
+        let tc = per_solve(|| lc.solve_in_place(false, z0.clone().as_mut()));
         println!(
             "{k:>2} columns: real {:.1} ms ({:.1} per column), complex {:.1} ms ({:.1} per column)",
             tr * 1e3,
