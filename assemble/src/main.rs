@@ -119,12 +119,10 @@ fn import(src: &std::path::Path, out: &std::path::Path) -> flowlqr::Result<()> {
     man.m = Some(s.m);
     man.mc = Some(s.mc);
     man.p = Some(s.p);
-    man.provenance = Some(Provenance {
-        tool: "assemble import".into(),
-        version: env!("CARGO_PKG_VERSION").into(),
-        command: std::env::args().collect::<Vec<_>>().join(" "),
-        date: flowlqr::report::now_rfc3339(),
-    });
+    man.provenance = Some(Provenance::of_this_process(
+        "assemble import",
+        env!("CARGO_PKG_VERSION"),
+    ));
     if man.description.is_empty() {
         man.description = format!("imported from {}", b.dir.display());
     }
@@ -161,12 +159,10 @@ fn synthetic(
     }
     .bundle();
     let mut man = b.manifest.clone();
-    man.provenance = Some(Provenance {
-        tool: "assemble synthetic".into(),
-        version: env!("CARGO_PKG_VERSION").into(),
-        command: std::env::args().collect::<Vec<_>>().join(" "),
-        date: flowlqr::report::now_rfc3339(),
-    });
+    man.provenance = Some(Provenance::of_this_process(
+        "assemble synthetic",
+        env!("CARGO_PKG_VERSION"),
+    ));
     man.parameters.insert("nu".into(), serde_json::json!(0.05));
     man.parameters
         .insert("kappa".into(), serde_json::json!(0.05));

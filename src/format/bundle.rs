@@ -44,6 +44,19 @@ pub struct Provenance {
     pub date: String,
 }
 
+impl Provenance {
+    /// This process as the writer: `tool` at `version`, the command line
+    /// it was started with, and the time now (RFC 3339).
+    pub fn of_this_process(tool: &str, version: &str) -> Provenance {
+        Provenance {
+            tool: tool.into(),
+            version: version.into(),
+            command: std::env::args().collect::<Vec<_>>().join(" "),
+            date: crate::report::now_rfc3339(),
+        }
+    }
+}
+
 /// The manifest `problem.json`.
 #[derive(Serialize, Deserialize, Clone, Debug, PartialEq)]
 pub struct Manifest {

@@ -108,12 +108,10 @@ fn params_of(a: &AssembleArgs, channel: bool) -> Params {
 
 fn manifest_of(a: &AssembleArgs, channel: bool, level_name: &str, asm: &Assembled3) -> Manifest {
     let mut man = Manifest::new();
-    man.provenance = Some(Provenance {
-        tool: "assemble".into(),
-        version: env!("CARGO_PKG_VERSION").into(),
-        command: std::env::args().collect::<Vec<_>>().join(" "),
-        date: flowlqr::report::now_rfc3339(),
-    });
+    man.provenance = Some(Provenance::of_this_process(
+        "assemble",
+        env!("CARGO_PKG_VERSION"),
+    ));
     man.description = if channel {
         format!(
             "Linearized Navier-Stokes + diffusion-convection in the DFG 3-D channel with a cylinder (3D-1Z/3D-2Z geometry): P2-P1 / P1 on tetrahedra, mesh {level_name}, Re = U_mean D / ν = {}, Sc = {}; outputs: vertical velocity at the wake probes {:?}",

@@ -184,12 +184,10 @@ fn steady_log(
 /// mesh and its counts, and a warning for a bundle without inputs.
 fn manifest_of(a: &AssembleArgs, cylinder: bool, level_name: &str, asm: &Assembled) -> Manifest {
     let mut man = Manifest::new();
-    man.provenance = Some(Provenance {
-        tool: "assemble".into(),
-        version: env!("CARGO_PKG_VERSION").into(),
-        command: std::env::args().collect::<Vec<_>>().join(" "),
-        date: flowlqr::report::now_rfc3339(),
-    });
+    man.provenance = Some(Provenance::of_this_process(
+        "assemble",
+        env!("CARGO_PKG_VERSION"),
+    ));
     man.description = if cylinder {
         format!(
             "Linearized Navier-Stokes + diffusion-convection in the Schäfer-Turek channel with a cylinder: P2-P1 / P1, mesh {level_name}, Re = U_mean D / ν = {}, Sc = {}; outputs: vertical velocity at the wake probes {:?}",

@@ -368,3 +368,15 @@ fn boundary_faces(space: &TetSpace, tagged: &[([usize; 3], Tag)]) -> Result<Vec<
     }
     Ok(faces)
 }
+
+impl crate::dofs::FreeUnknowns for TetFlowSpace {
+    fn vel_free(&self) -> &[usize] {
+        &self.vel_free
+    }
+    fn vel_free_list(&self) -> &[usize] {
+        &self.vel_free_list
+    }
+    fn nvert(&self) -> usize {
+        TetFlowSpace::nvert(self)
+    }
+}

@@ -3,7 +3,7 @@
 //! structured box mesh for tests, the P2 node numbering (vertices, then one
 //! node per edge), and the Stokes blocks — the viscous operator `ν ∫ ∇u : ∇v`
 //! on the 3 components of the P2 velocity, the mass, and the divergence
-//! `∫ q div u` against P1 — assembled with [`tetrahedra::tet14`], which
+//! `∫ q div u` against P1 — assembled with [`crate::tetrahedra::tet14`], which
 //! integrates them exactly.
 
 use crate::assembly::Triplets;

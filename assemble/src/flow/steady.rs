@@ -3,7 +3,7 @@
 //! does not converge directly), then the stationary concentration c_w of (2.6).
 
 use crate::assembly::{concentration_operators, flow_residual, gradient, FlowData, Triplets};
-use crate::dofs::Space;
+use crate::dofs::{free_norm, newton_matrix, FreeUnknowns, Space};
 use flowlqr::sparse::Csc;
 use flowlqr::{Error, Result};
 
@@ -70,43 +70,92 @@ pub struct SteadyFlow {
     pub relative_residual: f64,
 }
 
-pub(crate) fn free_norm(space: &Space, ru: &[f64], rp: &[f64]) -> f64 {
-    let s: f64 = space
-        .vel_free_list
-        .iter()
-        .map(|&i| ru[i] * ru[i])
-        .sum::<f64>()
-        + rp.iter().map(|v| v * v).sum::<f64>();
-    s.sqrt()
+/// A steady flow problem as Newton's method sees it, in either dimension
+/// (triangles: [`Flow2`]; tetrahedra: [`crate::steady3d`]): the residual
+/// at a viscosity, `G`, and the free unknowns. [`steady_flow`] is written
+/// once against it.
+pub(crate) trait SteadyProblem {
+    /// The free unknowns (the space's numbering).
+    fn unknowns(&self) -> &dyn FreeUnknowns;
+    /// `R_u` (all velocity unknowns), `R_p` at (u, p) with viscosity `nu`
+    /// (`convection` false: Stokes), and `∂R_u/∂u` where `jacobian`.
+    fn residual(
+        &self,
+        nu: f64,
+        convection: bool,
+        u: &[f64],
+        p: &[f64],
+        jacobian: bool,
+    ) -> (Vec<f64>, Vec<f64>, Option<Triplets>);
+    /// Whether the residual's assembly yields `∂R_u/∂u` at little extra
+    /// cost (2-D: one pass); else [`Self::jacobian`] assembles it apart,
+    /// only for the steps that need it.
+    const JACOBIAN_WITH_RESIDUAL: bool;
+    /// `∂R_u/∂u` at `u`.
+    fn jacobian(&self, nu: f64, convection: bool, u: &[f64]) -> Triplets;
+    /// `G` (velocity x pressure) on all velocity unknowns.
+    fn gradient(&self) -> &Triplets;
+    /// Added to the names in messages (`""`, `" (3-D)"`).
+    fn label(&self) -> &'static str;
+    /// Give a Newton stage up once four steps did not halve the residual:
+    /// where each step is a costly LU (3-D), continuation in Re does better
+    /// than more steps.
+    fn quits_on_stagnation(&self) -> bool;
 }
 
-/// The saddle-point matrix `[[J_ff, -G_f], [-G_f^T, 0]]` on the free unknowns.
-pub(crate) fn newton_matrix(space: &Space, jac: &Triplets, g: &Triplets) -> Csc {
-    let nf = space.vel_free_list.len();
-    let np = space.nvert();
-    let mut t = Triplets::with_capacity(jac.vals.len() + 2 * g.vals.len());
-    for k in 0..jac.vals.len() {
-        let (i, j) = (space.vel_free[jac.rows[k]], space.vel_free[jac.cols[k]]);
-        if i != usize::MAX && j != usize::MAX {
-            t.push(i, j, jac.vals[k]);
-        }
-    }
-    for k in 0..g.vals.len() {
-        let i = space.vel_free[g.rows[k]];
-        if i != usize::MAX {
-            t.push(i, nf + g.cols[k], -g.vals[k]);
-            t.push(nf + g.cols[k], i, -g.vals[k]);
-        }
-    }
-    t.csc(nf + np, nf + np)
+/// The flow on triangles ([`Space`], [`FlowData`]) as a [`SteadyProblem`].
+pub(crate) struct Flow2<'a, 'b> {
+    pub space: &'a Space,
+    pub data: &'a FlowData<'b>,
+    pub g: Triplets,
 }
 
-/// Newton's method for the flow at viscosity `data.nu` from (u, p); returns
-/// whether it converged to `target` (absolute residual norm).
-fn newton(
-    space: &Space,
-    data: &FlowData,
-    g: &Triplets,
+impl SteadyProblem for Flow2<'_, '_> {
+    fn unknowns(&self) -> &dyn FreeUnknowns {
+        self.space
+    }
+    fn residual(
+        &self,
+        nu: f64,
+        convection: bool,
+        u: &[f64],
+        p: &[f64],
+        jacobian: bool,
+    ) -> (Vec<f64>, Vec<f64>, Option<Triplets>) {
+        let data = FlowData {
+            nu,
+            convection,
+            ..*self.data
+        };
+        let r = flow_residual(self.space, &data, u, p, jacobian);
+        (r.ru, r.rp, r.jac)
+    }
+    const JACOBIAN_WITH_RESIDUAL: bool = true;
+    fn jacobian(&self, nu: f64, convection: bool, u: &[f64]) -> Triplets {
+        let p = vec![0.0; self.space.nvert()];
+        let (_, _, jac) = self.residual(nu, convection, u, &p, true);
+        jac.expect("flow_residual with its Jacobian")
+    }
+    fn gradient(&self) -> &Triplets {
+        &self.g
+    }
+    fn label(&self) -> &'static str {
+        ""
+    }
+    fn quits_on_stagnation(&self) -> bool {
+        false
+    }
+}
+
+/// One stage of Newton's method at viscosity `nu` from (u, p), with
+/// backtracking on the residual norm (it keeps Newton on the branch it
+/// starts on); whether it reached `target` (absolute residual norm), and
+/// the last residual.
+#[allow(clippy::too_many_arguments)]
+fn newton<P: SteadyProblem>(
+    prob: &P,
+    nu: f64,
+    convection: bool,
     u: &mut [f64],
     p: &mut [f64],
     target: f64,
@@ -114,16 +163,19 @@ fn newton(
     history: &mut Vec<NewtonStep>,
     log: &mut dyn FnMut(&NewtonStep),
 ) -> Result<(bool, f64)> {
-    let nf = space.vel_free_list.len();
+    let s = prob.unknowns();
+    let nf = s.vel_free_list().len();
     let mut last = f64::INFINITY;
+    // the residuals of the last four steps
+    let mut window = [f64::INFINITY; 4];
     for it in 0..=opts.max_newton {
-        let r = flow_residual(space, data, u, p, true);
-        let norm = free_norm(space, &r.ru, &r.rp);
+        let (ru, rp, jac) = prob.residual(nu, convection, u, p, P::JACOBIAN_WITH_RESIDUAL);
+        let norm = free_norm(s, &ru, &rp);
         let step = NewtonStep {
-            re: 1.0 / data.nu,
+            re: 1.0 / nu,
+            stokes: !convection,
             iteration: it,
             residual: norm,
-            stokes: !data.convection,
         };
         log(&step);
         history.push(step);
@@ -136,75 +188,68 @@ fn newton(
         if it == opts.max_newton || (it >= 3 && norm > 10.0 * last) {
             return Ok((false, norm));
         }
+        if prob.quits_on_stagnation() && it >= 4 && norm > 0.5 * window[it % 4] {
+            return Ok((false, norm));
+        }
+        window[it % 4] = norm;
         last = norm;
-        let a = newton_matrix(space, r.jac.as_ref().unwrap(), g);
-        let mut rhs = vec![0.0; nf + space.nvert()];
-        for (k, &i) in space.vel_free_list.iter().enumerate() {
-            rhs[k] = -r.ru[i];
-        }
-        for (k, v) in r.rp.iter().enumerate() {
-            rhs[nf + k] = -v;
-        }
-        let dx = lu_solve("steady Navier-Stokes Newton matrix", &a, &rhs)?;
-        // backtracking on the residual norm keeps Newton on the branch it starts on
+        let jac = jac.unwrap_or_else(|| prob.jacobian(nu, convection, u));
+        let a = newton_matrix(s, &jac, prob.gradient());
+        let mut rhs: Vec<f64> = s.vel_free_list().iter().map(|&i| -ru[i]).collect();
+        rhs.extend(rp.iter().map(|v| -v));
+        let name = format!("steady Navier-Stokes Newton matrix{}", prob.label());
+        let dx = lu_solve(&name, &a, &rhs)?;
         let (u0, p0) = (u.to_vec(), p.to_vec());
-        let mut step = 1.0;
+        let mut t = 1.0;
         loop {
-            for (k, &i) in space.vel_free_list.iter().enumerate() {
-                u[i] = u0[i] + step * dx[k];
+            for (k, &i) in s.vel_free_list().iter().enumerate() {
+                u[i] = u0[i] + t * dx[k];
             }
-            for k in 0..space.nvert() {
-                p[k] = p0[k] + step * dx[nf + k];
+            for k in 0..s.nvert() {
+                p[k] = p0[k] + t * dx[nf + k];
             }
-            if step < 1.0 / 32.0 {
+            if t < 1.0 / 32.0 {
                 break;
             }
-            let r = flow_residual(space, data, u, p, false);
-            if free_norm(space, &r.ru, &r.rp) < (1.0 - 1e-4 * step) * norm {
+            let (ru, rp, _) = prob.residual(nu, convection, u, p, false);
+            if free_norm(s, &ru, &rp) < (1.0 - 1e-4 * t) * norm {
                 break;
             }
-            step *= 0.5;
+            t *= 0.5;
         }
     }
     Ok((false, last))
 }
 
-/// The steady flow: Dirichlet values `ubc` at the fixed nodes (full vector;
-/// other entries ignored), Stokes start, Newton, continuation in Re. `log`
-/// sees every iteration (residual norm of the free rows).
-pub fn solve_flow(
-    space: &Space,
-    data: &FlowData,
+/// The steady flow of `prob` at viscosity `nu`: Dirichlet values `ubc`
+/// (full vector, used at the fixed unknowns), the Stokes start, Newton,
+/// and continuation in `Re = 1/ν` (halving the step where Newton fails)
+/// when `convection`. `log` sees every iteration (the residual norm of the
+/// free rows).
+pub(crate) fn steady_flow<P: SteadyProblem>(
+    prob: &P,
+    nu: f64,
+    convection: bool,
     ubc: &[f64],
     opts: &SteadyOptions,
     log: &mut dyn FnMut(&NewtonStep),
 ) -> Result<SteadyFlow> {
-    let g = gradient(space);
-    let mut u: Vec<f64> = (0..2 * space.nnodes())
-        .map(|i| {
-            if space.vel_free[i] == usize::MAX {
-                ubc[i]
-            } else {
-                0.0
-            }
-        })
+    let s = prob.unknowns();
+    let vf = s.vel_free();
+    let mut u: Vec<f64> = (0..ubc.len())
+        .map(|i| if vf[i] == usize::MAX { ubc[i] } else { 0.0 })
         .collect();
-    let mut p = vec![0.0; space.nvert()];
+    let mut p = vec![0.0; s.nvert()];
     let mut history = Vec::new();
-    // Stokes
-    let stokes = FlowData {
-        convection: false,
-        ..*data
-    };
     let r0 = {
-        let r = flow_residual(space, &stokes, &u, &p, false);
-        free_norm(space, &r.ru, &r.rp)
+        let (ru, rp, _) = prob.residual(nu, false, &u, &p, false);
+        free_norm(s, &ru, &rp)
     };
     let target = (opts.tol * r0).max(1e-14);
     let (ok, res) = newton(
-        space,
-        &stokes,
-        &g,
+        prob,
+        nu,
+        false,
         &mut u,
         &mut p,
         target,
@@ -214,33 +259,28 @@ pub fn solve_flow(
     )?;
     if !ok {
         return Err(Error::Numerical(format!(
-            "steady Stokes problem did not converge (residual {res:.3e})"
+            "steady Stokes problem{} did not converge (residual {res:.3e})",
+            prob.label()
         )));
     }
-    if !data.convection {
-        return Ok(SteadyFlow {
-            u,
-            p,
-            history,
-            residual: res,
-            relative_residual: res / r0.max(1e-300),
-        });
+    let done = |u: Vec<f64>, p: Vec<f64>, history: Vec<NewtonStep>, res: f64| SteadyFlow {
+        u,
+        p,
+        history,
+        residual: res,
+        relative_residual: res / r0.max(1e-300),
+    };
+    if !convection {
+        return Ok(done(u, p, history, res));
     }
-    // Navier-Stokes with continuation in Re = 1/ν
-    let re_target = 1.0 / data.nu;
-    let mut re_done = 0.0;
-    let mut re_try = re_target;
-    let mut failures = 0;
+    let re_target = 1.0 / nu;
+    let (mut re_done, mut re_try, mut failures) = (0.0, re_target, 0);
     loop {
         let (us, ps) = (u.clone(), p.clone());
-        let d = FlowData {
-            nu: 1.0 / re_try,
-            ..*data
-        };
         let (ok, res) = newton(
-            space,
-            &d,
-            &g,
+            prob,
+            1.0 / re_try,
+            true,
             &mut u,
             &mut p,
             target,
@@ -248,31 +288,44 @@ pub fn solve_flow(
             &mut history,
             log,
         )?;
+        if ok && re_try >= re_target {
+            return Ok(done(u, p, history, res));
+        }
         if ok {
-            if re_try >= re_target {
-                return Ok(SteadyFlow {
-                    u,
-                    p,
-                    history,
-                    residual: res,
-                    relative_residual: res / r0.max(1e-300),
-                });
-            }
             re_done = re_try;
-            re_try = re_target.min(2.0 * re_try.max(re_done));
+            re_try = re_target.min(2.0 * re_try);
         } else {
-            u = us;
-            p = ps;
+            (u, p) = (us, ps);
             failures += 1;
             if failures > 12 {
                 return Err(Error::Numerical(format!(
-                    "steady Navier-Stokes: Newton does not converge at {:.1} % of the target Reynolds number (1/ν = {re_try:.4}) even with continuation (last residual {res:.3e})",
+                    "steady Navier-Stokes{}: Newton does not converge at {:.1} % of the target Reynolds number (1/ν = {re_try:.4}) even with continuation (last residual {res:.3e})",
+                    prob.label(),
                     100.0 * re_try / re_target
                 )));
             }
             re_try = 0.5 * (re_done + re_try);
         }
     }
+}
+
+/// The steady flow on triangles: Dirichlet values `ubc` at the fixed nodes
+/// (full vector; other entries ignored), Stokes start, Newton, continuation
+/// in Re (`steady_flow`). `log` sees every iteration (residual norm of
+/// the free rows).
+pub fn solve_flow(
+    space: &Space,
+    data: &FlowData,
+    ubc: &[f64],
+    opts: &SteadyOptions,
+    log: &mut dyn FnMut(&NewtonStep),
+) -> Result<SteadyFlow> {
+    let prob = Flow2 {
+        space,
+        data,
+        g: gradient(space),
+    };
+    steady_flow(&prob, data.nu, data.convection, ubc, opts, log)
 }
 
 /// The stationary concentration of (2.6): `a_c(c, ψ) = (load, ψ)` with

@@ -9,11 +9,14 @@
 //! ∂_d φ_i` (as in 2-D: `M z' = A z + G p`, `0 = G^T z` after linearizing).
 
 use crate::assembly::Triplets;
+use crate::dofs::FreeUnknowns;
 use crate::fem::tet_flow::TetFlowSpace;
-use crate::steady::{lu_solve, mul, NewtonStep, SteadyFlow, SteadyOptions};
+use crate::steady::{
+    lu_solve, mul, steady_flow, NewtonStep, SteadyFlow, SteadyOptions, SteadyProblem,
+};
 use crate::tet_space::{convection, convection_residual, stokes_blocks};
 use flowlqr::sparse::Csc;
-use flowlqr::{Error, Result};
+use flowlqr::Result;
 
 /// The parts of the flow operator that do not change in Newton's method,
 /// on all unknowns.
@@ -121,108 +124,46 @@ impl FlowOperators {
     }
 }
 
-fn free_norm(s: &TetFlowSpace, ru: &[f64], rp: &[f64]) -> f64 {
-    (s.vel_free_list.iter().map(|&i| ru[i] * ru[i]).sum::<f64>()
-        + rp.iter().map(|v| v * v).sum::<f64>())
-    .sqrt()
+/// The flow on tetrahedra as a [`SteadyProblem`] ([`steady_flow`]).
+struct Flow3<'a> {
+    s: &'a TetFlowSpace,
+    ops: &'a FlowOperators,
 }
 
-/// `[[J_ff, -G_f], [-G_f^T, 0]]` on the free unknowns.
-fn newton_matrix(s: &TetFlowSpace, jac: &Triplets, g: &Triplets) -> Csc {
-    let nf = s.vel_free_list.len();
-    let np = s.nvert();
-    let mut t = Triplets::with_capacity(jac.vals.len() + 2 * g.vals.len());
-    for k in 0..jac.vals.len() {
-        let (i, j) = (s.vel_free[jac.rows[k]], s.vel_free[jac.cols[k]]);
-        if i != usize::MAX && j != usize::MAX {
-            t.push(i, j, jac.vals[k]);
-        }
+impl SteadyProblem for Flow3<'_> {
+    fn unknowns(&self) -> &dyn FreeUnknowns {
+        self.s
     }
-    for k in 0..g.vals.len() {
-        let i = s.vel_free[g.rows[k]];
-        if i != usize::MAX {
-            t.push(i, nf + g.cols[k], -g.vals[k]);
-            t.push(nf + g.cols[k], i, -g.vals[k]);
-        }
+    fn residual(
+        &self,
+        nu: f64,
+        convection: bool,
+        u: &[f64],
+        p: &[f64],
+        jacobian: bool,
+    ) -> (Vec<f64>, Vec<f64>, Option<Triplets>) {
+        let (ru, rp) = self.ops.residual(self.s, nu, convection, true, u, p);
+        let jac = jacobian.then(|| self.jacobian(nu, convection, u));
+        (ru, rp, jac)
     }
-    t.csc(nf + np, nf + np)
-}
-
-/// One stage of Newton's method at viscosity `nu` from (u, p), with
-/// backtracking on the residual norm; whether it reached `target`.
-#[allow(clippy::too_many_arguments)]
-fn newton(
-    s: &TetFlowSpace,
-    ops: &FlowOperators,
-    nu: f64,
-    conv: bool,
-    u: &mut [f64],
-    p: &mut [f64],
-    target: f64,
-    opts: &SteadyOptions,
-    history: &mut Vec<NewtonStep>,
-    log: &mut dyn FnMut(&NewtonStep),
-) -> Result<(bool, f64)> {
-    let nf = s.vel_free_list.len();
-    let mut last = f64::INFINITY;
-    // the residuals of the last four steps
-    let mut window = [f64::INFINITY; 4];
-    for it in 0..=opts.max_newton {
-        let (ru, rp) = ops.residual(s, nu, conv, true, u, p);
-        let norm = free_norm(s, &ru, &rp);
-        let step = NewtonStep {
-            re: 1.0 / nu,
-            stokes: !conv,
-            iteration: it,
-            residual: norm,
-        };
-        log(&step);
-        history.push(step);
-        if !norm.is_finite() {
-            return Ok((false, norm));
-        }
-        if norm <= target {
-            return Ok((true, norm));
-        }
-        // diverging, or stagnating (four steps without halving the residual):
-        // continuation in Re does better than more steps (each is an LU)
-        if it == opts.max_newton || (it >= 3 && norm > 10.0 * last) {
-            return Ok((false, norm));
-        }
-        if it >= 4 && norm > 0.5 * window[it % 4] {
-            return Ok((false, norm));
-        }
-        window[it % 4] = norm;
-        last = norm;
-        let a = newton_matrix(s, &ops.jacobian(s, nu, conv, u), &ops.g_triplets);
-        let mut rhs: Vec<f64> = s.vel_free_list.iter().map(|&i| -ru[i]).collect();
-        rhs.extend(rp.iter().map(|v| -v));
-        let dx = lu_solve("steady Navier-Stokes Newton matrix (3-D)", &a, &rhs)?;
-        let (u0, p0) = (u.to_vec(), p.to_vec());
-        let mut t = 1.0;
-        loop {
-            for (k, &i) in s.vel_free_list.iter().enumerate() {
-                u[i] = u0[i] + t * dx[k];
-            }
-            for k in 0..s.nvert() {
-                p[k] = p0[k] + t * dx[nf + k];
-            }
-            if t < 1.0 / 32.0 {
-                break;
-            }
-            let (ru, rp) = ops.residual(s, nu, conv, true, u, p);
-            if free_norm(s, &ru, &rp) < (1.0 - 1e-4 * t) * norm {
-                break;
-            }
-            t *= 0.5;
-        }
+    const JACOBIAN_WITH_RESIDUAL: bool = false;
+    fn jacobian(&self, nu: f64, convection: bool, u: &[f64]) -> Triplets {
+        self.ops.jacobian(self.s, nu, convection, u)
     }
-    Ok((false, last))
+    fn gradient(&self) -> &Triplets {
+        &self.ops.g_triplets
+    }
+    fn label(&self) -> &'static str {
+        " (3-D)"
+    }
+    fn quits_on_stagnation(&self) -> bool {
+        true
+    }
 }
 
 /// The steady flow at viscosity `nu`: Dirichlet values `ubc` (full vector,
 /// used at the fixed unknowns), Stokes start, Newton, continuation in
-/// `1/ν` halving the step where Newton fails.
+/// `1/ν` halving the step where Newton fails (`steady_flow`).
 pub fn solve_flow(
     s: &TetFlowSpace,
     ops: &FlowOperators,
@@ -231,79 +172,7 @@ pub fn solve_flow(
     opts: &SteadyOptions,
     log: &mut dyn FnMut(&NewtonStep),
 ) -> Result<SteadyFlow> {
-    let mut u: Vec<f64> = (0..ubc.len())
-        .map(|i| {
-            if s.vel_free[i] == usize::MAX {
-                ubc[i]
-            } else {
-                0.0
-            }
-        })
-        .collect();
-    let mut p = vec![0.0; s.nvert()];
-    let mut history = Vec::new();
-    let r0 = {
-        let (ru, rp) = ops.residual(s, nu, false, true, &u, &p);
-        free_norm(s, &ru, &rp)
-    };
-    let target = (opts.tol * r0).max(1e-14);
-    let (ok, res) = newton(
-        s,
-        ops,
-        nu,
-        false,
-        &mut u,
-        &mut p,
-        target,
-        opts,
-        &mut history,
-        log,
-    )?;
-    if !ok {
-        return Err(Error::Numerical(format!(
-            "steady Stokes problem (3-D) did not converge (residual {res:.3e})"
-        )));
-    }
-    let re_target = 1.0 / nu;
-    let (mut re_done, mut re_try, mut failures) = (0.0, re_target, 0);
-    loop {
-        let (us, ps) = (u.clone(), p.clone());
-        let (ok, res) = newton(
-            s,
-            ops,
-            1.0 / re_try,
-            true,
-            &mut u,
-            &mut p,
-            target,
-            opts,
-            &mut history,
-            log,
-        )?;
-        if ok && re_try >= re_target {
-            return Ok(SteadyFlow {
-                u,
-                p,
-                history,
-                residual: res,
-                relative_residual: res / r0.max(1e-300),
-            });
-        }
-        if ok {
-            re_done = re_try;
-            re_try = re_target.min(2.0 * re_try);
-        } else {
-            (u, p) = (us, ps);
-            failures += 1;
-            if failures > 12 {
-                return Err(Error::Numerical(format!(
-                    "steady Navier-Stokes (3-D): Newton does not converge at {:.1} % of the target Reynolds number even with continuation (last residual {res:.3e})",
-                    100.0 * re_try / re_target
-                )));
-            }
-            re_try = 0.5 * (re_done + re_try);
-        }
-    }
+    steady_flow(&Flow3 { s, ops }, nu, true, ubc, opts, log)
 }
 
 /// The stationary concentration: `a_c(c, ψ) = 0` with Dirichlet values

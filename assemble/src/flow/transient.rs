@@ -32,6 +32,7 @@ use crate::assembly::{
     concentration_operators, flow_residual, gradient, velocity_mass, volume_residual, FlowData,
     Triplets,
 };
+use crate::dofs::{free_norm, newton_matrix, FreeUnknowns};
 use crate::linearization::{flux, Assembled, ReactorData};
 use crate::mesh::{Boundary, Tag};
 use crate::steady::mul;
@@ -136,16 +137,14 @@ pub struct State {
 /// residual with the Robin data of given controls, the volume terms for the
 /// forces, the transport operators, the flux output, the numbering.
 pub trait FlowModel {
+    /// The free velocity unknowns and the pressure count (the space's).
+    fn unknowns(&self) -> &dyn FreeUnknowns;
     /// Velocity components per node (2 or 3).
     fn dim(&self) -> usize;
     /// The steady state.
     fn steady(&self) -> State;
-    fn vel_free(&self) -> &[usize];
-    fn vel_free_list(&self) -> &[usize];
     fn conc_free(&self) -> &[usize];
     fn conc_free_list(&self) -> &[usize];
-    /// P1 unknowns (pressure; concentration before boundary conditions).
-    fn nvert(&self) -> usize;
     /// The bundle's `Mz`, `Mc` (free unknowns) and its number of inputs.
     fn mz(&self) -> &Csc;
     fn mc(&self) -> &Csc;
@@ -222,6 +221,9 @@ impl<'a> Model2<'a> {
 }
 
 impl FlowModel for Model2<'_> {
+    fn unknowns(&self) -> &dyn FreeUnknowns {
+        &self.a.space
+    }
     fn dim(&self) -> usize {
         2
     }
@@ -232,20 +234,11 @@ impl FlowModel for Model2<'_> {
             c: self.a.cw.clone(),
         }
     }
-    fn vel_free(&self) -> &[usize] {
-        &self.a.space.vel_free
-    }
-    fn vel_free_list(&self) -> &[usize] {
-        &self.a.space.vel_free_list
-    }
     fn conc_free(&self) -> &[usize] {
         &self.a.space.conc_free
     }
     fn conc_free_list(&self) -> &[usize] {
         &self.a.space.conc_free_list
-    }
-    fn nvert(&self) -> usize {
-        self.a.space.nvert()
     }
     fn mz(&self) -> &Csc {
         &self.a.mz
@@ -302,37 +295,6 @@ pub struct Transient<'a> {
     /// Symbolic LUs of the step matrices (the pattern stays, the values change).
     flow_lu: SymbolicCache,
     conc_lu: SymbolicCache,
-}
-
-/// `sqrt(Σ ru_i^2 + Σ rp^2)` over the free velocity rows and the pressure rows.
-fn free_norm(model: &dyn FlowModel, ru: &[f64], rp: &[f64]) -> f64 {
-    (model
-        .vel_free_list()
-        .iter()
-        .map(|&i| ru[i] * ru[i])
-        .sum::<f64>()
-        + rp.iter().map(|v| v * v).sum::<f64>())
-    .sqrt()
-}
-
-/// `[[J_ff, -G_f], [-G_f^T, 0]]` on the free unknowns.
-fn newton_matrix(model: &dyn FlowModel, jac: &Triplets, g: &Triplets) -> Csc {
-    let (vf, nf, np) = (model.vel_free(), model.vel_free_list().len(), model.nvert());
-    let mut t = Triplets::with_capacity(jac.vals.len() + 2 * g.vals.len());
-    for k in 0..jac.vals.len() {
-        let (i, j) = (vf[jac.rows[k]], vf[jac.cols[k]]);
-        if i != usize::MAX && j != usize::MAX {
-            t.push(i, j, jac.vals[k]);
-        }
-    }
-    for k in 0..g.vals.len() {
-        let i = vf[g.rows[k]];
-        if i != usize::MAX {
-            t.push(i, nf + g.cols[k], -g.vals[k]);
-            t.push(nf + g.cols[k], i, -g.vals[k]);
-        }
-    }
-    t.csc(nf + np, nf + np)
 }
 
 /// A sparse LU whose symbolic part is computed once for a fixed pattern.
@@ -542,7 +504,7 @@ impl<'c> Controls<'c> {
 impl<'a> Transient<'a> {
     pub fn new(model: &'a dyn FlowModel) -> Self {
         let m_full = model.velocity_mass();
-        let n = model.vel_free().len();
+        let n = model.unknowns().vel_free().len();
         let m_csc = m_full.csc(n, n);
         Transient {
             g: model.gradient(),
@@ -564,7 +526,7 @@ impl<'a> Transient<'a> {
     /// concentration unknowns).
     pub fn perturbed(&self, x: &[f64]) -> State {
         let mut st = self.steady();
-        let vl = self.model.vel_free_list();
+        let vl = self.model.unknowns().vel_free_list();
         for (k, &i) in vl.iter().enumerate() {
             st.u[i] += x[k];
         }
@@ -579,6 +541,7 @@ impl<'a> Transient<'a> {
         let w = self.steady();
         let mut x: Vec<f64> = self
             .model
+            .unknowns()
             .vel_free_list()
             .iter()
             .map(|&i| st.u[i] - w.u[i])
@@ -731,7 +694,10 @@ impl<'a> Transient<'a> {
     /// pressure rows): the residual is affine in the Robin data, so column
     /// `j` is `R(x_w; e_j) - R(x_w; 0)`.
     fn control_derivative(&self, m: usize) -> Mat<f64> {
-        let (vl, np) = (self.model.vel_free_list(), self.model.nvert());
+        let (vl, np) = (
+            self.model.unknowns().vel_free_list(),
+            self.model.unknowns().nvert(),
+        );
         let nf = vl.len();
         let w = self.steady();
         let at = |ctrl: &[f64]| self.model.residual(&w.u, &w.p, ctrl, false);
@@ -784,7 +750,7 @@ impl<'a> Transient<'a> {
         } else {
             (1.0, cur.u.clone())
         };
-        let (vl, np) = (model.vel_free_list(), model.nvert());
+        let (vl, np) = (model.unknowns().vel_free_list(), model.unknowns().nvert());
         let nf = vl.len();
         let mut st = guess;
         let mut it = 0;
@@ -797,7 +763,7 @@ impl<'a> Transient<'a> {
                 .collect();
             let mdu = mul(&self.m_csc, &du);
             let ru: Vec<f64> = ru0.iter().zip(&mdu).map(|(a, b)| a + b).collect();
-            let norm = free_norm(model, &ru, &rp);
+            let norm = free_norm(model.unknowns(), &ru, &rp);
             if norm <= opts.newton_tol || it >= opts.max_newton {
                 if it >= opts.max_newton && norm > 1e3 * opts.newton_tol.max(1e-12) {
                     return Err(Error::Numerical(format!(
@@ -818,7 +784,7 @@ impl<'a> Transient<'a> {
                     alpha / h * self.m_full.vals[k],
                 );
             }
-            let a = newton_matrix(model, &jac, &self.g);
+            let a = newton_matrix(model.unknowns(), &jac, &self.g);
             let mut rhs = vec![0.0; nf + np];
             for (k, &i) in vl.iter().enumerate() {
                 rhs[k] = -ru[i];
@@ -876,7 +842,7 @@ impl<'a> Transient<'a> {
             (1.0, c.to_vec())
         };
         let (mass, op) = self.model.concentration_operators(u);
-        let nv = self.model.nvert();
+        let nv = self.model.unknowns().nvert();
         let (mc, ac) = (mass.csc(nv, nv), op.csc(nv, nv));
         // residual at c (fixed values already right): r = Mc (α c - hist)/h + A c
         let d: Vec<f64> = (0..nv).map(|i| (alpha * c[i] - hist[i]) / h).collect();

@@ -4,6 +4,7 @@
 //! and the reassembly of a 3-D bundle written by `assemble`.
 
 use crate::assembly::Triplets;
+use crate::dofs::FreeUnknowns;
 use crate::linearization3d::{assemble3, control_loads, flow_operators, Assembled3, Outputs3};
 use crate::mesh::Boundary;
 use crate::steady::mul;
@@ -29,6 +30,9 @@ impl<'a> Model3<'a> {
 }
 
 impl FlowModel for Model3<'_> {
+    fn unknowns(&self) -> &dyn FreeUnknowns {
+        &self.a.space
+    }
     fn dim(&self) -> usize {
         3
     }
@@ -39,20 +43,11 @@ impl FlowModel for Model3<'_> {
             c: self.a.cw.clone(),
         }
     }
-    fn vel_free(&self) -> &[usize] {
-        &self.a.space.vel_free
-    }
-    fn vel_free_list(&self) -> &[usize] {
-        &self.a.space.vel_free_list
-    }
     fn conc_free(&self) -> &[usize] {
         &self.a.space.conc_free
     }
     fn conc_free_list(&self) -> &[usize] {
         &self.a.space.conc_free_list
-    }
-    fn nvert(&self) -> usize {
-        self.a.space.nvert()
     }
     fn mz(&self) -> &Csc {
         &self.a.mz
@@ -105,7 +100,7 @@ impl FlowModel for Model3<'_> {
     }
     fn flux(&self, u: &[f64], c: &[f64]) -> f64 {
         let (_, op) = self.concentration_operators(u);
-        let nv = self.nvert();
+        let nv = self.a.space.nvert();
         let r = mul(&op.csc(nv, nv), c);
         crate::linearization3d::flux_value(&self.a.space, &r, self.a.params.kappa())
     }
