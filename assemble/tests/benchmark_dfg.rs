@@ -64,7 +64,7 @@ fn schaefer_turek_2d1_drag_and_lift() {
     let dp = a.flow.p[near(0.15, 0.2)] - a.flow.p[near(0.25, 0.2)];
     eprintln!(
         "nv = {}: c_D = {cd:.5} c_L = {cl:.5} Δp = {dp:.5}",
-        a.mz.nrows
+        a.matrices.mz.nrows
     );
     assert!((cd - 5.57953523384).abs() < 0.003 * 5.5795, "c_D = {cd}");
     assert!((cl - 0.010618948146).abs() < 0.02 * 0.010619, "c_L = {cl}");

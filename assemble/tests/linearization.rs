@@ -163,7 +163,7 @@ fn az_is_the_jacobian_of_the_discrete_residual() {
         xf[i] = x[k];
     }
     let jx = mulv(&jac, &xf);
-    let ax = mulv(&asm.az, &x);
+    let ax = mulv(&asm.matrices.az, &x);
     let e: f64 = s
         .vel_free_list
         .iter()
@@ -241,7 +241,7 @@ fn bz_is_the_derivative_of_the_residual_in_the_control() {
     let p = &asm.params;
     let rd = ReactorData::new(s, p);
     let m = &s.mesh;
-    assert_eq!(asm.bz.ncols(), 2);
+    assert_eq!(asm.matrices.bz.ncols(), 2);
     for k in 0..2u16 {
         let delta = 0.25;
         let robin = |t: &Tag, a: usize, b: usize, x: f64, _: [f64; 2]| {
@@ -270,16 +270,18 @@ fn bz_is_the_derivative_of_the_residual_in_the_control() {
         let mut scale = 0.0f64;
         for (j, &i) in s.vel_free_list.iter().enumerate() {
             let fd = -(r1[i] - r0[i]) / delta;
-            err = err.max((fd - asm.bz[(j, k as usize)]).abs());
-            scale = scale.max(asm.bz[(j, k as usize)].abs());
+            err = err.max((fd - asm.matrices.bz[(j, k as usize)]).abs());
+            scale = scale.max(asm.matrices.bz[(j, k as usize)].abs());
         }
         assert!(scale > 1.0, "Bz column {k} is empty");
         assert!(err < 1e-9 * scale, "Bz column {k}: {err}");
         // the input acts on its own half of the inflow only: the two columns
         // share only the node between the segments (its two components)
         let other = 1 - k as usize;
-        let shared = (0..asm.bz.nrows())
-            .filter(|&j| asm.bz[(j, k as usize)] != 0.0 && asm.bz[(j, other)] != 0.0)
+        let shared = (0..asm.matrices.bz.nrows())
+            .filter(|&j| {
+                asm.matrices.bz[(j, k as usize)] != 0.0 && asm.matrices.bz[(j, other)] != 0.0
+            })
             .count();
         assert!(shared <= 2, "{shared} rows shared by both inputs");
     }
@@ -296,17 +298,17 @@ fn g_has_full_column_rank_and_the_divergence_of_w_vanishes() {
         &mut |_| {},
     )
     .unwrap();
-    check_rank(&asm.mz, &asm.g).unwrap();
+    check_rank(&asm.matrices.mz, &asm.matrices.g).unwrap();
     // dropping the do-nothing outflow (all Dirichlet) would make constants a kernel:
     // a G with one column duplicated is caught
-    let mut g2 = asm.g.clone();
+    let mut g2 = asm.matrices.g.clone();
     let (c0, c1) = (g2.colptr[0], g2.colptr[1]);
     let (r, v): (Vec<usize>, Vec<f64>) = (g2.rowidx[c0..c1].to_vec(), g2.vals[c0..c1].to_vec());
     let (d0, d1) = (g2.colptr[1], g2.colptr[2]);
     if d1 - d0 == c1 - c0 {
         g2.rowidx[d0..d1].copy_from_slice(&r);
         g2.vals[d0..d1].copy_from_slice(&v);
-        assert!(check_rank(&asm.mz, &g2).is_err());
+        assert!(check_rank(&asm.matrices.mz, &g2).is_err());
     }
     // G^T w restricted to free rows plus the fixed part: the discrete divergence of the steady state is ~0
     let s = &asm.space;
@@ -401,7 +403,7 @@ fn flux_output_matches_an_analytic_flux() {
         .conc_free_list
         .iter()
         .enumerate()
-        .map(|(k, &v)| asm.cc[(0, k)] * c[v])
+        .map(|(k, &v)| asm.matrices.cc[(0, k)] * c[v])
         .sum();
     assert!((cc - qf).abs() < 1e-10 * qf.abs().max(1.0), "{cc} vs {qf}");
     // and the reported q is the functional at c_w

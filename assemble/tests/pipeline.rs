@@ -51,7 +51,13 @@ fn coarse_reactor_matches_the_dense_reference() {
     let s = b.sizes();
     assert_eq!(
         (s.nv, s.np, s.nc, s.m, s.p),
-        (a.mz.nrows, a.g.ncols, a.mc.nrows, 2, 1)
+        (
+            a.matrices.mz.nrows,
+            a.matrices.g.ncols,
+            a.matrices.mc.nrows,
+            2,
+            1
+        )
     );
     let (m, am, gt) = dense::dense_system(&b);
     let (bm, ct) = (input_matrix(&b), output_matrix_t(&b));

@@ -129,7 +129,7 @@ fn manifest_of(a: &AssembleArgs, channel: bool, level_name: &str, asm: &Assemble
         "mesh_counts".into(),
         serde_json::json!(asm.space.domain().counts()),
     );
-    if asm.bz.ncols() == 0 {
+    if asm.matrices.bz.ncols() == 0 {
         let w = "the mesh has no control patches (surface groups control1, control2, ...), so the bundle has no inputs (m = 0): `solve` cannot compute a feedback for it";
         flowlqr::say!("warning: {w}");
         man.extra.insert("warnings".into(), serde_json::json!([w]));
@@ -163,10 +163,10 @@ fn summary(out: &Path, asm: &Assembled3, channel: bool, re: f64, t_write: f64) {
     flowlqr::say!(
         "wrote bundle {}: nv = {}, np = {}, nc = {}, m = {}; q = {:.6e}, drag = {:.6e}, lift = {:.6e}, side force = {:.3e}",
         out.display(),
-        asm.mz.nrows,
-        asm.g.ncols,
-        asm.mc.nrows,
-        asm.bz.ncols(),
+        asm.matrices.mz.nrows,
+        asm.matrices.g.ncols,
+        asm.matrices.mc.nrows,
+        asm.matrices.bz.ncols(),
         asm.q,
         f[0],
         f[1],

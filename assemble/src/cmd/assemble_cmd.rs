@@ -46,8 +46,8 @@ pub fn run(a: &AssembleArgs) -> Result<()> {
     let mut asm = assemble(mesh, &params, &mut log)?;
     if cylinder {
         // outputs: the vertical velocity at the wake probes
-        asm.cz = assemble::linearization::probe_rows(&asm.space, &cylinder::PROBES)?;
-        asm.cc = faer::Mat::zeros(cylinder::PROBES.len(), asm.mc.nrows);
+        asm.matrices.cz = assemble::linearization::probe_rows(&asm.space, &cylinder::PROBES)?;
+        asm.matrices.cc = faer::Mat::zeros(cylinder::PROBES.len(), asm.matrices.mc.nrows);
     }
     let total = t.elapsed().as_secs_f64();
     timing.insert("steady".into(), serde_json::json!(asm.time_steady));
@@ -203,7 +203,7 @@ fn manifest_of(a: &AssembleArgs, cylinder: bool, level_name: &str, asm: &Assembl
         .insert("mesh".into(), serde_json::json!(level_name));
     let c = asm.space.mesh.counts();
     man.extra.insert("mesh_counts".into(), serde_json::json!(c));
-    if asm.bz.ncols() == 0 {
+    if asm.matrices.bz.ncols() == 0 {
         // still a useful bundle (steady state, forces, simulation), but no
         // feedback can be computed for it: say so where it is made
         let w = "the mesh has no control segments (physical groups control1, control2, ... on the inflow boundary), so the bundle has no inputs (m = 0): `solve` cannot compute a feedback for it";
@@ -260,10 +260,10 @@ fn print_summary(
     flowlqr::say!(
         "wrote bundle {}: nv = {}, np = {}, nc = {}, m = {}; q = {:.6e}, drag = {:.6e}, lift = {:.6e}",
         out.display(),
-        asm.mz.nrows,
-        asm.g.ncols,
-        asm.mc.nrows,
-        asm.bz.ncols(),
+        asm.matrices.mz.nrows,
+        asm.matrices.g.ncols,
+        asm.matrices.mc.nrows,
+        asm.matrices.bz.ncols(),
         asm.q,
         asm.drag,
         asm.lift

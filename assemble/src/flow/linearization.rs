@@ -49,6 +49,7 @@ use crate::dofs::{chains, Space};
 use crate::mesh::{Boundary, Mesh, Tag};
 use crate::steady::{mul, solve_concentration, solve_flow, NewtonStep, SteadyFlow, SteadyOptions};
 use faer::Mat;
+use flowlqr::bundle::{Bundle, Manifest};
 use flowlqr::sparse::Csc;
 use flowlqr::{Error, Result};
 
@@ -144,15 +145,10 @@ impl Profile {
     }
 }
 
-/// Everything `assemble` computes on a mesh.
-pub struct Assembled {
-    pub space: Space,
-    pub params: Params,
-    pub flow: SteadyFlow,
-    /// Stationary concentration on all vertices.
-    pub cw: Vec<f64>,
-    pub conc_residual: f64,
-    pub controls: usize,
+/// The matrices of a bundle as `assemble` builds them, on triangles or on
+/// tetrahedra (seed paper, (2.12)-(2.13)): `Mz z' = Az z + G p + Bz u`,
+/// `0 = G^T z`, `Mc c' = Ac c + R_w z`, `y = Cz z + Cc c`.
+pub struct BundleMatrices {
     pub mz: Csc,
     pub az: Csc,
     pub g: Csc,
@@ -162,6 +158,40 @@ pub struct Assembled {
     pub bz: Mat<f64>,
     pub cz: Mat<f64>,
     pub cc: Mat<f64>,
+}
+
+impl BundleMatrices {
+    /// The bundle of these matrices (no `Bc`, no `K0`) at `dir`.
+    pub fn bundle(&self, dir: &std::path::Path, manifest: Manifest) -> Bundle {
+        Bundle {
+            dir: dir.to_path_buf(),
+            manifest,
+            mz: self.mz.clone(),
+            az: self.az.clone(),
+            g: Some(self.g.clone()),
+            mc: Some(self.mc.clone()),
+            ac: Some(self.ac.clone()),
+            rw: Some(self.rw.clone()),
+            bz: self.bz.clone(),
+            bc: None,
+            cz: Some(self.cz.clone()),
+            cc: Some(self.cc.clone()),
+            k0: None,
+            files: Default::default(),
+        }
+    }
+}
+
+/// Everything `assemble` computes on a mesh.
+pub struct Assembled {
+    pub space: Space,
+    pub params: Params,
+    pub flow: SteadyFlow,
+    /// Stationary concentration on all vertices.
+    pub cw: Vec<f64>,
+    pub conc_residual: f64,
+    pub controls: usize,
+    pub matrices: BundleMatrices,
     pub q: f64,
     pub drag: f64,
     pub lift: f64,
@@ -359,15 +389,17 @@ pub fn assemble(
         cw,
         conc_residual,
         controls,
-        mz,
-        az,
-        g,
-        mc,
-        ac,
-        rw,
-        bz,
-        cz,
-        cc,
+        matrices: BundleMatrices {
+            mz,
+            az,
+            g,
+            mc,
+            ac,
+            rw,
+            bz,
+            cz,
+            cc,
+        },
         q,
         drag,
         lift,

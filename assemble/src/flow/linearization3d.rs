@@ -19,14 +19,14 @@
 //!   of the residual, as in 2-D.
 
 use crate::fem::tet_flow::TetFlowSpace;
-use crate::linearization::{check_rank, Params};
+use crate::linearization::{check_rank, BundleMatrices, Params};
 use crate::mesh::{Boundary, Tag};
 use crate::profile3d::Profile3;
 use crate::steady::{NewtonStep, SteadyFlow};
 use crate::steady3d::{solve_concentration, solve_flow, FlowOperators};
 use crate::tet_domain::TetDomain;
 use faer::Mat;
-use flowlqr::sparse::Csc;
+
 use flowlqr::{Error, Result};
 
 /// What the outputs `y = Cz z + Cc c` measure.
@@ -49,15 +49,7 @@ pub struct Assembled3 {
     pub cw: Vec<f64>,
     pub conc_residual: f64,
     pub controls: usize,
-    pub mz: Csc,
-    pub az: Csc,
-    pub g: Csc,
-    pub mc: Csc,
-    pub ac: Csc,
-    pub rw: Csc,
-    pub bz: Mat<f64>,
-    pub cz: Mat<f64>,
-    pub cc: Mat<f64>,
+    pub matrices: BundleMatrices,
     /// The flux through Γ_r at the steady state.
     pub q: f64,
     /// Drag, lift, side force.
@@ -141,15 +133,17 @@ fn linearize(
         cw,
         conc_residual,
         controls,
-        mz,
-        az,
-        g,
-        mc,
-        ac,
-        rw,
-        bz,
-        cz,
-        cc,
+        matrices: BundleMatrices {
+            mz,
+            az,
+            g,
+            mc,
+            ac,
+            rw,
+            bz,
+            cz,
+            cc,
+        },
         q: 0.0,
         force,
         inflow_patches: (0, 0),
@@ -298,9 +292,14 @@ mod tests {
         };
         let a = assemble3(d, &params, &Outputs3::Flux, &mut |_| {}).unwrap();
         assert!(a.flow.relative_residual < 1e-9);
-        let n = a.mz.nrows;
+        let n = a.matrices.mz.nrows;
         assert_eq!(
-            (a.az.ncols, a.g.nrows, a.bz.nrows(), a.bz.ncols()),
+            (
+                a.matrices.az.ncols,
+                a.matrices.g.nrows,
+                a.matrices.bz.nrows(),
+                a.matrices.bz.ncols()
+            ),
             (n, n, n, 2)
         );
         // Mz symmetric positive: x^T M x for x = 1 on the x-components is the volume
@@ -311,7 +310,7 @@ mod tests {
                 0.0
             }
         });
-        let mx = a.mz.mul(false, ones.as_ref());
+        let mx = a.matrices.mz.mul(false, ones.as_ref());
         let vol: f64 = (0..n).map(|i| ones[(i, 0)] * mx[(i, 0)]).sum();
         assert!(vol > 0.0 && vol < cylinder3d::L * cylinder3d::H * cylinder3d::H);
         // G^T w = 0 on the steady flow's free part equals minus the fixed part's

@@ -241,13 +241,13 @@ impl FlowModel for Model2<'_> {
         &self.a.space.conc_free_list
     }
     fn mz(&self) -> &Csc {
-        &self.a.mz
+        &self.a.matrices.mz
     }
     fn mc(&self) -> &Csc {
-        &self.a.mc
+        &self.a.matrices.mc
     }
     fn inputs(&self) -> usize {
-        self.a.bz.ncols()
+        self.a.matrices.bz.ncols()
     }
     fn velocity_mass(&self) -> Triplets {
         velocity_mass(&self.a.space)
@@ -900,7 +900,7 @@ pub fn reassemble(
     let mesh = crate::gmsh::read_file(&bundle_mesh_file(b)?)?.mesh;
     let params = bundle_params(b, "cylinder")?;
     let a = crate::linearization::assemble(mesh, &params, log)?;
-    check_same_bundle(b, &a.mz, a.bz.ncols())?;
+    check_same_bundle(b, &a.matrices.mz, a.matrices.bz.ncols())?;
     Ok(a)
 }
 

@@ -50,13 +50,13 @@ impl FlowModel for Model3<'_> {
         &self.a.space.conc_free_list
     }
     fn mz(&self) -> &Csc {
-        &self.a.mz
+        &self.a.matrices.mz
     }
     fn mc(&self) -> &Csc {
-        &self.a.mc
+        &self.a.matrices.mc
     }
     fn inputs(&self) -> usize {
-        self.a.bz.ncols()
+        self.a.matrices.bz.ncols()
     }
     fn velocity_mass(&self) -> Triplets {
         self.ops.m.clone()
@@ -132,6 +132,6 @@ pub fn reassemble3(
         Outputs3::Flux
     };
     let a = assemble3(domain, &params, &outputs, log)?;
-    crate::transient::check_same_bundle(b, &a.mz, a.bz.ncols())?;
+    crate::transient::check_same_bundle(b, &a.matrices.mz, a.matrices.bz.ncols())?;
     Ok(a)
 }

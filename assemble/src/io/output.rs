@@ -12,10 +12,11 @@
 //! so that a row of K, split into its z and c parts, can be drawn as a field.
 
 use crate::gmsh;
-use crate::linearization::Assembled;
+use crate::linearization::{Assembled, BundleMatrices, Params};
+use crate::steady::SteadyFlow;
 use crate::vtu::{Data, Grid, VTK_QUADRATIC_TRIANGLE};
 use faer::Mat;
-use flowlqr::bundle::{Bundle, Manifest};
+use flowlqr::bundle::Manifest;
 use flowlqr::Result;
 use std::path::Path;
 
@@ -89,7 +90,7 @@ pub fn write_fields(
 
 /// Write the bundle directory. `manifest` carries parameters, provenance and
 /// description; sizes, results and file names are filled in here.
-pub fn write_bundle(a: &Assembled, dir: &Path, mut manifest: Manifest) -> Result<Manifest> {
+pub fn write_bundle(a: &Assembled, dir: &Path, manifest: Manifest) -> Result<Manifest> {
     flowlqr::atomic::create_dir(dir)?;
     let s = &a.space;
     gmsh::write(&s.mesh, &dir.join("mesh.msh"), gmsh::Version::V41)?;
@@ -114,13 +115,34 @@ pub fn write_bundle(a: &Assembled, dir: &Path, mut manifest: Manifest) -> Result
         dc.as_ref(),
         "x, y of each concentration unknown (rows of Mc)",
     )?;
-    manifest.nv = Some(a.mz.nrows);
-    manifest.np = Some(a.g.ncols);
-    manifest.nc = Some(a.mc.nrows);
-    manifest.m = Some(a.bz.ncols());
+    let keys = [
+        ("q", serde_json::json!(a.q)),
+        ("drag", serde_json::json!(a.drag)),
+        ("lift", serde_json::json!(a.lift)),
+    ];
+    let steady = (&a.flow, a.conc_residual);
+    write_matrices(dir, manifest, &a.matrices, &a.params, &keys, steady)
+}
+
+/// The manifest of an assembly in either dimension and its bundle written
+/// to `dir`: the sizes of `m`, the physical parameters, then `keys` (the
+/// flux `q`, the forces, ...), the steady state's record (its Newton steps,
+/// residuals and the concentration's residual) and the files beside the
+/// matrices; returns the manifest as written.
+pub(crate) fn write_matrices(
+    dir: &Path,
+    mut manifest: Manifest,
+    m: &BundleMatrices,
+    p: &Params,
+    keys: &[(&str, serde_json::Value)],
+    (flow, conc_residual): (&SteadyFlow, f64),
+) -> Result<Manifest> {
+    manifest.nv = Some(m.mz.nrows);
+    manifest.np = Some(m.g.ncols);
+    manifest.nc = Some(m.mc.nrows);
+    manifest.m = Some(m.bz.ncols());
     manifest.mc = Some(0);
-    manifest.p = Some(a.cz.nrows());
-    let p = &a.params;
+    manifest.p = Some(m.cz.nrows());
     for (k, v) in [
         ("Re", p.re),
         ("Sc", p.sc),
@@ -131,16 +153,16 @@ pub fn write_bundle(a: &Assembled, dir: &Path, mut manifest: Manifest) -> Result
         manifest.parameters.insert(k.into(), serde_json::json!(v));
     }
     let ex = &mut manifest.extra;
-    ex.insert("q".into(), serde_json::json!(a.q));
-    ex.insert("drag".into(), serde_json::json!(a.drag));
-    ex.insert("lift".into(), serde_json::json!(a.lift));
+    for (k, v) in keys {
+        ex.insert((*k).into(), v.clone());
+    }
     ex.insert(
         "steady".into(),
         serde_json::json!({
-            "newton": a.flow.history,
-            "residual": a.flow.residual,
-            "relative_residual": a.flow.relative_residual,
-            "concentration_residual": a.conc_residual,
+            "newton": flow.history,
+            "residual": flow.residual,
+            "relative_residual": flow.relative_residual,
+            "concentration_residual": conc_residual,
         }),
     );
     ex.insert(
@@ -150,21 +172,5 @@ pub fn write_bundle(a: &Assembled, dir: &Path, mut manifest: Manifest) -> Result
             "dofs_z": "dofs_z.mtx", "dofs_c": "dofs_c.mtx",
         }),
     );
-    let bundle = Bundle {
-        dir: dir.to_path_buf(),
-        manifest: manifest.clone(),
-        mz: a.mz.clone(),
-        az: a.az.clone(),
-        g: Some(a.g.clone()),
-        mc: Some(a.mc.clone()),
-        ac: Some(a.ac.clone()),
-        rw: Some(a.rw.clone()),
-        bz: a.bz.clone(),
-        bc: None,
-        cz: Some(a.cz.clone()),
-        cc: Some(a.cc.clone()),
-        k0: None,
-        files: Default::default(),
-    };
-    bundle.writer(manifest).write(dir)
+    m.bundle(dir, manifest.clone()).writer(manifest).write(dir)
 }

@@ -11,7 +11,7 @@ use crate::fem::tet_flow::TetFlowSpace;
 use crate::linearization3d::Assembled3;
 use crate::vtu::{Data, Grid, Points, VTK_QUADRATIC_TETRA};
 use faer::Mat;
-use flowlqr::bundle::{Bundle, Manifest};
+use flowlqr::bundle::Manifest;
 use flowlqr::Result;
 use std::path::Path;
 
@@ -68,7 +68,7 @@ pub fn write_fields3(
 }
 
 /// Write the bundle directory of a 3-D problem.
-pub fn write_bundle3(a: &Assembled3, dir: &Path, mut manifest: Manifest) -> Result<Manifest> {
+pub fn write_bundle3(a: &Assembled3, dir: &Path, manifest: Manifest) -> Result<Manifest> {
     flowlqr::atomic::create_dir(dir)?;
     let s = &a.space;
     crate::gmsh3d::write(&s.domain(), &dir.join("mesh.msh"))?;
@@ -100,68 +100,17 @@ pub fn write_bundle3(a: &Assembled3, dir: &Path, mut manifest: Manifest) -> Resu
         dc.as_ref(),
         "x, y, z of each concentration unknown (rows of Mc)",
     )?;
-    fill_manifest(a, &mut manifest);
-    let bundle = Bundle {
-        dir: dir.to_path_buf(),
-        manifest: manifest.clone(),
-        mz: a.mz.clone(),
-        az: a.az.clone(),
-        g: Some(a.g.clone()),
-        mc: Some(a.mc.clone()),
-        ac: Some(a.ac.clone()),
-        rw: Some(a.rw.clone()),
-        bz: a.bz.clone(),
-        bc: None,
-        cz: Some(a.cz.clone()),
-        cc: Some(a.cc.clone()),
-        k0: None,
-        files: Default::default(),
-    };
-    bundle.writer(manifest).write(dir)
-}
-
-/// Sizes, parameters, the steady state's record and the forces.
-fn fill_manifest(a: &Assembled3, manifest: &mut Manifest) {
-    manifest.nv = Some(a.mz.nrows);
-    manifest.np = Some(a.g.ncols);
-    manifest.nc = Some(a.mc.nrows);
-    manifest.m = Some(a.bz.ncols());
-    manifest.mc = Some(0);
-    manifest.p = Some(a.cz.nrows());
-    let p = &a.params;
-    for (k, v) in [
-        ("Re", p.re),
-        ("Sc", p.sc),
-        ("penalty", p.penalty),
-        ("inflow_peak", p.inflow_peak),
-        ("h_in", p.h_in),
-    ] {
-        manifest.parameters.insert(k.into(), serde_json::json!(v));
-    }
-    let ex = &mut manifest.extra;
-    ex.insert("dimension".into(), serde_json::json!(3));
-    ex.insert("q".into(), serde_json::json!(a.q));
-    ex.insert("drag".into(), serde_json::json!(a.force[0]));
-    ex.insert("lift".into(), serde_json::json!(a.force[1]));
-    ex.insert("side_force".into(), serde_json::json!(a.force[2]));
-    ex.insert(
-        "inflow_patches".into(),
-        serde_json::json!({"patches": a.inflow_patches.0, "rectangles": a.inflow_patches.1}),
-    );
-    ex.insert(
-        "steady".into(),
-        serde_json::json!({
-            "newton": a.flow.history,
-            "residual": a.flow.residual,
-            "relative_residual": a.flow.relative_residual,
-            "concentration_residual": a.conc_residual,
-        }),
-    );
-    ex.insert(
-        "files".into(),
-        serde_json::json!({
-            "mesh": "mesh.msh", "steady": "steady.vtu",
-            "dofs_z": "dofs_z.mtx", "dofs_c": "dofs_c.mtx",
-        }),
-    );
+    let keys = [
+        ("dimension", serde_json::json!(3)),
+        ("q", serde_json::json!(a.q)),
+        ("drag", serde_json::json!(a.force[0])),
+        ("lift", serde_json::json!(a.force[1])),
+        ("side_force", serde_json::json!(a.force[2])),
+        (
+            "inflow_patches",
+            serde_json::json!({"patches": a.inflow_patches.0, "rectangles": a.inflow_patches.1}),
+        ),
+    ];
+    let steady = (&a.flow, a.conc_residual);
+    crate::output::write_matrices(dir, manifest, &a.matrices, &a.params, &keys, steady)
 }
