@@ -18,14 +18,13 @@
 //!
 //! A node on a Dirichlet edge is fixed even if it also lies on a Robin edge.
 
-use crate::assembly::Triplets;
 use crate::mesh::{Mesh, Tag, Topology};
-use flowlqr::sparse::Csc;
 
 /// The free velocity unknowns and the pressure count of a flow space, in
 /// either dimension ([`Space`], [`crate::tet_flow::TetFlowSpace`], and the
 /// models of the time stepper, [`crate::transient::FlowModel`]): what the
-/// Newton systems on the free unknowns are built from.
+/// Newton systems on the free unknowns are built from
+/// ([`crate::steady::newton_matrix`], [`crate::steady::free_norm`]).
 pub trait FreeUnknowns {
     /// Index of each full velocity unknown among the free ones
     /// (`usize::MAX` where fixed).
@@ -46,39 +45,6 @@ impl FreeUnknowns for Space {
     fn nvert(&self) -> usize {
         Space::nvert(self)
     }
-}
-
-/// `sqrt(Σ ru_i^2 + Σ rp^2)` over the free velocity rows and the pressure
-/// rows: the residual norm Newton's methods stop on.
-pub fn free_norm<S: FreeUnknowns + ?Sized>(s: &S, ru: &[f64], rp: &[f64]) -> f64 {
-    (s.vel_free_list()
-        .iter()
-        .map(|&i| ru[i] * ru[i])
-        .sum::<f64>()
-        + rp.iter().map(|v| v * v).sum::<f64>())
-    .sqrt()
-}
-
-/// The Newton matrix `[[J_ff, -G_f], [-G_f^T, 0]]` on the free unknowns,
-/// from the Jacobian `jac` of `R_u` and `G` (velocity x pressure), both on
-/// all velocity unknowns.
-pub fn newton_matrix<S: FreeUnknowns + ?Sized>(s: &S, jac: &Triplets, g: &Triplets) -> Csc {
-    let (vf, nf, np) = (s.vel_free(), s.vel_free_list().len(), s.nvert());
-    let mut t = Triplets::with_capacity(jac.vals.len() + 2 * g.vals.len());
-    for k in 0..jac.vals.len() {
-        let (i, j) = (vf[jac.rows[k]], vf[jac.cols[k]]);
-        if i != usize::MAX && j != usize::MAX {
-            t.push(i, j, jac.vals[k]);
-        }
-    }
-    for k in 0..g.vals.len() {
-        let i = vf[g.rows[k]];
-        if i != usize::MAX {
-            t.push(i, nf + g.cols[k], -g.vals[k]);
-            t.push(nf + g.cols[k], i, -g.vals[k]);
-        }
-    }
-    t.csc(nf + np, nf + np)
 }
 
 /// The discrete spaces on a mesh.

@@ -3,7 +3,7 @@
 //! does not converge directly), then the stationary concentration c_w of (2.6).
 
 use crate::assembly::{concentration_operators, flow_residual, gradient, FlowData, Triplets};
-use crate::dofs::{free_norm, newton_matrix, FreeUnknowns, Space};
+use crate::dofs::{FreeUnknowns, Space};
 use flowlqr::sparse::Csc;
 use flowlqr::{Error, Result};
 
@@ -70,6 +70,39 @@ pub struct SteadyFlow {
     pub relative_residual: f64,
 }
 
+/// `sqrt(Σ ru_i^2 + Σ rp^2)` over the free velocity rows and the pressure
+/// rows: the residual norm Newton's methods stop on.
+pub fn free_norm<S: FreeUnknowns + ?Sized>(s: &S, ru: &[f64], rp: &[f64]) -> f64 {
+    (s.vel_free_list()
+        .iter()
+        .map(|&i| ru[i] * ru[i])
+        .sum::<f64>()
+        + rp.iter().map(|v| v * v).sum::<f64>())
+    .sqrt()
+}
+
+/// The Newton matrix `[[J_ff, -G_f], [-G_f^T, 0]]` on the free unknowns,
+/// from the Jacobian `jac` of `R_u` and `G` (velocity x pressure), both on
+/// all velocity unknowns.
+pub fn newton_matrix<S: FreeUnknowns + ?Sized>(s: &S, jac: &Triplets, g: &Triplets) -> Csc {
+    let (vf, nf, np) = (s.vel_free(), s.vel_free_list().len(), s.nvert());
+    let mut t = Triplets::with_capacity(jac.vals.len() + 2 * g.vals.len());
+    for k in 0..jac.vals.len() {
+        let (i, j) = (vf[jac.rows[k]], vf[jac.cols[k]]);
+        if i != usize::MAX && j != usize::MAX {
+            t.push(i, j, jac.vals[k]);
+        }
+    }
+    for k in 0..g.vals.len() {
+        let i = vf[g.rows[k]];
+        if i != usize::MAX {
+            t.push(i, nf + g.cols[k], -g.vals[k]);
+            t.push(nf + g.cols[k], i, -g.vals[k]);
+        }
+    }
+    t.csc(nf + np, nf + np)
+}
+
 /// A steady flow problem as Newton's method sees it, in either dimension
 /// (triangles: [`Flow2`]; tetrahedra: [`crate::steady3d`]): the residual
 /// at a viscosity, `G`, and the free unknowns. [`steady_flow`] is written
@@ -104,10 +137,10 @@ pub(crate) trait SteadyProblem {
 }
 
 /// The flow on triangles ([`Space`], [`FlowData`]) as a [`SteadyProblem`].
-pub(crate) struct Flow2<'a, 'b> {
-    pub space: &'a Space,
-    pub data: &'a FlowData<'b>,
-    pub g: Triplets,
+struct Flow2<'a, 'b> {
+    space: &'a Space,
+    data: &'a FlowData<'b>,
+    g: Triplets,
 }
 
 impl SteadyProblem for Flow2<'_, '_> {

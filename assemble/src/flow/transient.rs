@@ -32,10 +32,10 @@ use crate::assembly::{
     concentration_operators, flow_residual, gradient, velocity_mass, volume_residual, FlowData,
     Triplets,
 };
-use crate::dofs::{free_norm, newton_matrix, FreeUnknowns};
+use crate::dofs::FreeUnknowns;
 use crate::linearization::{flux, Assembled, ReactorData};
 use crate::mesh::{Boundary, Tag};
-use crate::steady::mul;
+use crate::steady::{free_norm, mul, newton_matrix};
 use faer::linalg::solvers::Solve;
 use faer::Mat;
 use flowlqr::sparse::Csc;
